@@ -1,0 +1,106 @@
+# dotcal: `make demo` and `make test` are all a fresh Debian 12 machine needs.
+# Run `make help` for the targets.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+VPY := $(VENV)/bin/python
+ARCH ?= native
+export PYTHONDONTWRITEBYTECODE := 1
+
+C_SOURCES := $(shell find common firmware host/native -name '*.[ch]' -o -name '*.cpp' -o -name '*.hpp' 2>/dev/null)
+HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES)
+
+ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
+
+.PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test lint test test-arm64 \
+        firmware demo bench-detect bench-solve clean
+
+help:
+	@echo "make demo          build everything and run the main job on the emulator"
+	@echo "make test          run every test (C native + ASan/UBSan, Python, lint)"
+	@echo "make test-arm64    cross-build common/ and firmware/vision/ for aarch64"
+	@echo "                   (-mgeneral-regs-only) and run their tests under qemu"
+	@echo "make build         build the C libraries, the firmware and the host tool"
+	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
+	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera"
+	@echo "make deps          install missing system and Python packages"
+
+# ---- set-up ---------------------------------------------------------------
+deps: build/.deps-host $(VENV)/.deps
+
+build/.deps-host: scripts/deps.sh
+	scripts/deps.sh host
+	@mkdir -p build && touch $@
+
+deps-arm64: build/.deps-arm64
+build/.deps-arm64: scripts/deps.sh
+	scripts/deps.sh arm64
+	@mkdir -p build && touch $@
+
+$(VENV)/.deps: host/pyproject.toml scripts/venv.sh | build/.deps-host
+	PYTHON=$(PYTHON) scripts/venv.sh $(VENV)
+	@touch $@
+
+# The native module is rebuilt incrementally (CMake build folder kept in
+# build/py) whenever a C/C++ source changes; flock keeps parallel builds
+# from treading on each other.
+$(VENV)/.native: $(HOST_BUILD_INPUTS) $(VENV)/.deps
+	@mkdir -p build
+	flock build/.native.lock $(VPY) -m pip install --quiet --no-build-isolation --no-deps -e host
+	@touch $@
+
+native: $(VENV)/.native
+
+# ---- build ------------------------------------------------------------------
+c-build: build/.deps-host
+	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/native all
+
+build: deps c-build native firmware
+
+firmware: build/.deps-host
+	@if [ -f firmware/firmware.mk ]; then $(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=$(ARCH); \
+	 else echo "firmware: dotcamd and dotcam-emu are not built yet (issue: the camera program and emulator)"; fi
+
+# ---- tests ------------------------------------------------------------------
+c-test: build/.deps-host
+	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/native run-tests
+
+c-test-asan: build/.deps-host
+	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/asan VARIANT_FLAGS="$(ASAN_FLAGS)" run-tests
+
+py-test: deps native
+	$(VPY) -m pytest -q tests/py
+
+lint: deps
+	$(VENV)/bin/ruff check host tests
+	$(VENV)/bin/ruff format --check host tests
+
+test: deps
+	@$(MAKE) --no-print-directory c-test
+	@$(MAKE) --no-print-directory c-test-asan
+	@$(MAKE) --no-print-directory native
+	@$(MAKE) --no-print-directory lint
+	@$(MAKE) --no-print-directory py-test
+
+test-arm64: deps-arm64
+	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/arm64 CC=aarch64-linux-gnu-gcc \
+	  LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0 RUNNER="$(ARM64_RUNNER)" run-tests
+
+# ---- the main job -------------------------------------------------------------
+demo: build
+	@if [ -x build/bin/dotcam-emu ] && [ -f scripts/demo.sh ]; then scripts/demo.sh; \
+	 else echo "demo: the emulator (dotcam-emu) is not built yet, so there is no camera to calibrate."; \
+	      echo "demo: what works today:"; \
+	      $(VENV)/bin/dotcal --help; \
+	 fi
+
+bench-detect: build
+	$(VPY) tests/bench/bench_detect.py
+
+bench-solve: build
+	$(VPY) tests/bench/bench_solve.py
+
+clean:
+	rm -rf build $(VENV)

@@ -1,0 +1,49 @@
+/* Dot candidates: every closed edge contour that fits an ellipse, found by
+ * blur -> sobel -> canny -> subpixel edges -> contours -> ellipse fit.
+ * Integer only; scratch comes from the caller's arena. */
+#ifndef DC_VISION_BLOBS_H
+#define DC_VISION_BLOBS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/arena.h"
+#include "common/fixed.h"
+#include "common/image.h"
+
+typedef enum {
+    DC_POLARITY_ANY = 0,   /* accept both; the grid stage picks the majority */
+    DC_POLARITY_DARK = 1,  /* dark dots on a light board */
+    DC_POLARITY_LIGHT = 2, /* light dots on a dark board */
+} dc_polarity;
+
+/* One ellipse candidate. Pixel convention: centre of the top-left pixel is (0, 0). */
+typedef struct {
+    dc_q16 u, v;          /* ellipse centre, px */
+    dc_q16 major, minor;  /* full axis lengths (diameters), px, major >= minor */
+    dc_q16 angle_deg;     /* major axis direction from +u towards +v, [0, 180) */
+    dc_q16 residual;      /* RMS distance of the edge points from the ellipse, px */
+    uint16_t contrast;    /* grey-level difference between inside and outside */
+    uint16_t edge_points; /* subpixel edge points used by the fit */
+    uint8_t polarity;     /* DC_POLARITY_DARK or DC_POLARITY_LIGHT */
+} dc_blob;
+
+typedef struct {
+    dc_polarity polarity; /* which dots to look for */
+    int32_t min_radius_px; /* 0: default 3 px */
+    int32_t max_radius_px; /* 0: no limit but the frame */
+} dc_blob_params;
+
+/* Arena bytes dc_find_blobs needs for a width x height frame, with room for
+ * max_blobs candidates. */
+size_t dc_find_blobs_arena_bytes(int32_t width, int32_t height, uint32_t max_blobs);
+
+/* Finds up to blobs_cap candidates. Returns the number found (>= 0), or a
+ * negative DC_BLOBS_E* code. Releases all its scratch before returning. */
+int32_t dc_find_blobs(const dc_image *img, const dc_blob_params *params, dc_arena *arena, dc_blob *blobs,
+                      uint32_t blobs_cap);
+
+#define DC_BLOBS_E_ARENA (-1) /* the arena is too small for this frame */
+#define DC_BLOBS_E_IMAGE (-2) /* invalid image view */
+
+#endif

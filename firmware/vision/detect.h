@@ -1,0 +1,61 @@
+/* The camera's per-frame pipeline: dot candidates, then the board's grid.
+ * Integer only; no heap; scratch from the caller's arena. */
+#ifndef DC_VISION_DETECT_H
+#define DC_VISION_DETECT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/arena.h"
+#include "common/image.h"
+#include "common/target.h"
+#include "firmware/vision/blobs.h"
+
+typedef struct {
+    int16_t row, col; /* board position; dot (0, 0) is the board origin */
+    dc_blob ellipse;  /* the detected ellipse, no bias correction */
+} dc_dot;
+
+typedef enum {
+    DC_DETECT_FOUND = 0,     /* every dot of the board, ordered */
+    DC_DETECT_PARTIAL = 1,   /* an ordered part of the board */
+    DC_DETECT_NOT_FOUND = 2, /* see the reason */
+} dc_detect_status;
+
+typedef enum {
+    DC_REASON_NONE = 0,
+    DC_REASON_BAD_IMAGE,      /* invalid view, or smaller than the smallest dot */
+    DC_REASON_ARENA_TOO_SMALL, /* the frame needs more scratch than given */
+    DC_REASON_NO_CONTRAST,    /* blank or saturated frame */
+    DC_REASON_NO_CANDIDATES,  /* no ellipse-shaped contours */
+    DC_REASON_NO_GRID,        /* candidates, but no lattice of the board's shape */
+    DC_REASON_AMBIGUOUS,      /* lattice found but orientation cannot be decided */
+    DC_REASON_BAD_TARGET,     /* target fails dc_target_validate */
+} dc_detect_reason;
+
+typedef struct {
+    dc_polarity polarity;
+    uint8_t allow_partial; /* report PARTIAL grids instead of NOT_FOUND */
+} dc_detect_params;
+
+typedef struct {
+    dc_detect_status status;
+    dc_detect_reason reason;
+    uint32_t dot_count;       /* dots written to the caller's array */
+    uint32_t candidate_count; /* ellipse candidates seen */
+    size_t arena_peak;        /* peak scratch bytes of this call */
+} dc_detect_result;
+
+/* Arena bytes enough for any frame up to width x height with this target. */
+size_t dc_detect_arena_bytes(int32_t width, int32_t height, const dc_target *target);
+
+/* Detects the board. dots must hold dc_target_dot_count(target) entries;
+ * they come out row-major (row 0 col 0 first). Returns 0, or -1 with the
+ * reason in *result. */
+int dc_detect(const dc_image *img, const dc_target *target, const dc_detect_params *params, dc_arena *arena,
+              dc_dot *dots, uint32_t dots_cap, dc_detect_result *result);
+
+/* Short English text for a reason, e.g. "no grid of the board's shape". */
+const char *dc_detect_reason_text(dc_detect_reason reason);
+
+#endif

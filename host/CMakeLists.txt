@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.18)
+project(dotcal_native LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_package(pybind11 CONFIG REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+get_filename_component(DOTCAL_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
+
+# The camera's own C code, compiled unchanged, so the host gets the camera's numbers.
+file(GLOB DOTCAL_CORE_SRC CONFIGURE_DEPENDS
+     "${DOTCAL_ROOT}/common/*.c"
+     "${DOTCAL_ROOT}/firmware/vision/*.c")
+add_library(dotcal_core STATIC ${DOTCAL_CORE_SRC})
+target_include_directories(dotcal_core PUBLIC "${DOTCAL_ROOT}")
+target_compile_options(dotcal_core PRIVATE -Wall -Wextra -Werror)
+
+# The emulator's renderer: ground truth for tests and benchmarks.
+file(GLOB DOTCAL_RENDER_SRC CONFIGURE_DEPENDS "${DOTCAL_ROOT}/firmware/hal/emu/render/*.c")
+add_library(dotcal_render STATIC ${DOTCAL_RENDER_SRC} "${DOTCAL_ROOT}/common/fixed.c")
+target_include_directories(dotcal_render PUBLIC "${DOTCAL_ROOT}")
+target_compile_options(dotcal_render PRIVATE -Wall -Wextra -Werror)
+target_link_libraries(dotcal_render PUBLIC m)
+
+file(GLOB_RECURSE DOTCAL_NATIVE_SRC CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/native/*.cpp")
+pybind11_add_module(_native ${DOTCAL_NATIVE_SRC})
+target_include_directories(_native PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/native")
+target_compile_options(_native PRIVATE -Wall -Wextra -Werror)
+target_link_libraries(_native PRIVATE dotcal_core dotcal_render Eigen3::Eigen)
+
+install(TARGETS _native DESTINATION dotcal)

@@ -1,0 +1,3 @@
+"""dotcal: dot-board camera calibration for smart cameras on production lines."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,21 @@
+"""The `dotcal` command line. Each subcommand lives in its own module."""
+
+from __future__ import annotations
+
+import click
+
+from dotcal import __version__
+from dotcal.cmd_target import target_command
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, prog_name="dotcal")
+def main() -> None:
+    """Calibrate smart cameras with dot (circle-grid) boards.
+
+    Targets are written as `dots:COLSxROWS:PITCH[:dDIAMETER][:marker]` or
+    `adots:COLSxROWS:PITCH[:dDIAMETER]`, lengths in millimetres.
+    """
+
+
+main.add_command(target_command)

@@ -1,0 +1,62 @@
+// Target spec parsing for Python, through common/target.c.
+#include <stdexcept>
+#include <string>
+
+#include "bindings.hpp"
+
+extern "C" {
+#include "common/target.h"
+}
+
+namespace py = pybind11;
+
+namespace {
+
+dc_target parse_or_throw(const std::string &spec)
+{
+    dc_target t;
+    char err[DC_TARGET_ERR_MAX];
+    if (dc_target_parse(spec.data(), spec.size(), &t, err, sizeof err) != 0)
+        throw py::value_error("target '" + spec + "': " + err);
+    return t;
+}
+
+py::dict target_to_dict(const dc_target &t)
+{
+    char canonical[DC_TARGET_SPEC_MAX + 1];
+    dc_target_format(&t, canonical, sizeof canonical);
+    py::dict d;
+    d["kind"] = t.kind == DC_GRID_ASYMMETRIC ? "adots" : "dots";
+    d["cols"] = t.cols;
+    d["rows"] = t.rows;
+    d["pitch_mm"] = t.pitch_um / 1000.0;
+    d["diameter_mm"] = t.diameter_um ? py::object(py::float_(t.diameter_um / 1000.0)) : py::object(py::none());
+    d["marker"] = bool(t.has_marker);
+    d["spec"] = std::string(canonical);
+    return d;
+}
+
+} // namespace
+
+void dotcal::bind_target(py::module_ &m)
+{
+    m.def(
+        "parse_target", [](const std::string &spec) { return target_to_dict(parse_or_throw(spec)); },
+        py::arg("spec"),
+        "Parse a target spec string; returns a dict (kind, cols, rows, pitch_mm, diameter_mm, marker, "
+        "spec). Raises ValueError naming the bad part.");
+    m.def(
+        "target_object_points",
+        [](const std::string &spec) {
+            dc_target t = parse_or_throw(spec);
+            py::list pts;
+            for (int r = 0; r < t.rows; r++)
+                for (int c = 0; c < t.cols; c++) {
+                    int32_t x, y;
+                    dc_target_object_point(&t, r, c, &x, &y);
+                    pts.append(py::make_tuple(r, c, x / 1000.0, y / 1000.0));
+                }
+            return pts;
+        },
+        py::arg("spec"), "List of (row, col, x_mm, y_mm) for every dot of the board, row-major.");
+}

@@ -1,0 +1,4 @@
+// Placeholder until this part of the native module exists.
+#include "bindings.hpp"
+
+void dotcal::bind_vision(pybind11::module_ &) {}

@@ -1,0 +1,94 @@
+# Builds the C libraries and cmocka tests for one toolchain into $(OUT).
+# Called by the top-level Makefile; see there for the variants.
+#   OUT          output folder (build/native, build/asan, build/arm64, ...)
+#   CC           compiler
+#   VARIANT_FLAGS  extra flags for everything (sanitizers, -O level)
+#   LIB_FLAGS    extra flags for common/ and firmware/vision/ only
+#                (arm64: -mgeneral-regs-only, so any float is an error)
+#   CMOCKA_LIBS  how to link cmocka
+#   WITH_EMU     1 to build the emulator's renderer and its tests (host only)
+
+OUT ?= build/native
+CC ?= cc
+VARIANT_FLAGS ?= -O2 -g
+LIB_FLAGS ?=
+CMOCKA_LIBS ?= -lcmocka
+WITH_EMU ?= 1
+
+BASE_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L
+CFLAGS_ALL := $(BASE_CFLAGS) $(VARIANT_FLAGS)
+
+COMMON_SRC := $(wildcard common/*.c)
+VISION_SRC := $(wildcard firmware/vision/*.c)
+RENDER_SRC := $(wildcard firmware/hal/emu/render/*.c)
+
+obj = $(patsubst %.c,$(OUT)/obj/%.o,$(1))
+
+COMMON_LIB := $(OUT)/lib/libdc_common.a
+VISION_LIB := $(OUT)/lib/libdc_vision.a
+RENDER_LIB := $(OUT)/lib/libdc_render.a
+
+COMMON_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/common/test_*.c))
+VISION_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/vision/test_*.c))
+EMU_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/emu/test_*.c))
+
+TESTS := $(COMMON_TESTS) $(VISION_TESTS)
+LIBS := $(COMMON_LIB) $(VISION_LIB)
+ifeq ($(WITH_EMU),1)
+TESTS += $(EMU_TESTS)
+LIBS += $(RENDER_LIB)
+endif
+
+.PHONY: all libs tests run-tests
+all: libs tests
+libs: $(LIBS)
+tests: $(TESTS)
+
+$(OUT)/obj/common/%.o: common/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LIB_FLAGS) -MMD -MP -c $< -o $@
+
+$(OUT)/obj/firmware/vision/%.o: firmware/vision/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LIB_FLAGS) -MMD -MP -c $< -o $@
+
+$(OUT)/obj/firmware/hal/emu/render/%.o: firmware/hal/emu/render/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(COMMON_LIB): $(call obj,$(COMMON_SRC))
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(VISION_LIB): $(call obj,$(VISION_SRC))
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(RENDER_LIB): $(call obj,$(RENDER_SRC))
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+# Tests are linked against the libraries below them in the layout.
+$(OUT)/tests/common/%: tests/c/common/%.c tests/c/test_util.h $(COMMON_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(COMMON_LIB) $(CMOCKA_LIBS)
+
+$(OUT)/tests/vision/%: tests/c/vision/%.c tests/c/test_util.h $(VISION_LIB) $(COMMON_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS)
+
+$(OUT)/tests/emu/%: tests/c/emu/%.c tests/c/test_util.h $(RENDER_LIB) $(VISION_LIB) $(COMMON_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(RENDER_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS) -lm
+
+# RUNNER: empty for native, 'qemu-aarch64 -L ...' for arm64. Tests find
+# golden vectors through DOTCAL_VECTORS.
+run-tests: $(TESTS)
+	@failed=0; for t in $(TESTS); do \
+	  echo "== $$t"; \
+	  DOTCAL_VECTORS=tests/vectors $(RUNNER) $$t || failed=$$((failed+1)); \
+	done; \
+	echo "C tests in $(OUT): $$failed of $(words $(TESTS)) programs failed"; \
+	test $$failed -eq 0
+
+-include $(shell find $(OUT)/obj $(OUT)/tests -name '*.d' 2>/dev/null)

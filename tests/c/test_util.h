@@ -1,0 +1,31 @@
+/* Shared includes for the cmocka tests. cmocka needs these before it. */
+#ifndef DC_TEST_UTIL_H
+#define DC_TEST_UTIL_H
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+/* Reads a whole file of at most cap bytes; returns its length or -1. The
+ * path is relative to $DOTCAL_VECTORS (default tests/vectors). */
+static inline long dc_test_read_vector(const char *name, uint8_t *buf, size_t cap)
+{
+    const char *dir = getenv("DOTCAL_VECTORS");
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir ? dir : "tests/vectors", name);
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return -1;
+    size_t n = fread(buf, 1, cap, f);
+    int more = fgetc(f) != EOF;
+    fclose(f);
+    return more ? -1 : (long)n;
+}
+
+#endif
