@@ -15,7 +15,7 @@ ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-s
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
 
 .PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve clean
+        firmware demo bench-detect bench-solve bench-render clean
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -25,6 +25,7 @@ help:
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera"
+	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make deps          install missing system and Python packages"
 
 # ---- set-up ---------------------------------------------------------------
@@ -101,6 +102,9 @@ bench-detect: build
 
 bench-solve: build
 	$(VPY) tests/bench/bench_solve.py
+
+bench-render: build
+	$(VPY) tests/bench/bench_render.py
 
 clean:
 	rm -rf build $(VENV)

@@ -20,8 +20,19 @@ dc_q16 dc_q16_ratio(int64_t num, int64_t den)
     int negative = (num < 0) != (den < 0);
     uint64_t n = num < 0 ? (uint64_t)0 - (uint64_t)num : (uint64_t)num;
     uint64_t d = den < 0 ? (uint64_t)0 - (uint64_t)den : (uint64_t)den;
-    if (n >= ((uint64_t)1 << 47)) /* would overflow the shift; the ratio is huge unless d is too */
-        return dc_sat32(negative ? -(int64_t)(n / d) * DC_Q16_ONE : (int64_t)(n / d) * DC_Q16_ONE);
+    if (n >= ((uint64_t)1 << 47)) { /* n << 16 would overflow: whole part and fraction apart */
+        uint64_t whole = n / d, rem = n % d;
+        if (whole > ((uint64_t)INT32_MAX >> DC_Q16_SHIFT))
+            return negative ? INT32_MIN : INT32_MAX;
+        int shift = 0; /* rem < d: drop low bits of both until rem << 16 fits */
+        while ((d >> shift) >= ((uint64_t)1 << 47))
+            shift++;
+        uint64_t ds = d >> shift, rs = rem >> shift;
+        uint64_t q = (whole << DC_Q16_SHIFT) + ((rs << DC_Q16_SHIFT) + ds / 2) / ds;
+        if (q > (uint64_t)INT32_MAX)
+            return negative ? INT32_MIN : INT32_MAX;
+        return negative ? -(dc_q16)q : (dc_q16)q;
+    }
     uint64_t q = ((n << DC_Q16_SHIFT) + d / 2) / d;
     if (q > (uint64_t)INT32_MAX)
         return negative ? INT32_MIN : INT32_MAX;

@@ -26,8 +26,12 @@ static inline int64_t dc_shr_round(int64_t v, unsigned shift)
 {
     if (shift == 0)
         return v;
-    int64_t half = (int64_t)1 << (shift - 1);
-    return v >= 0 ? (v + half) >> shift : -((-v + half) >> shift);
+    uint64_t half = (uint64_t)1 << (shift - 1);
+    if (v >= 0)
+        return (int64_t)(((uint64_t)v + half) >> shift);
+    /* magnitude in unsigned arithmetic, so INT64_MIN is defined too */
+    uint64_t magnitude = (uint64_t)0 - (uint64_t)v;
+    return -(int64_t)((magnitude + half) >> shift);
 }
 
 static inline dc_q16 dc_q16_from_int(int32_t v) { return (dc_q16)((uint32_t)v << DC_Q16_SHIFT); }

@@ -43,6 +43,22 @@ size_t dc_find_blobs_arena_bytes(int32_t width, int32_t height, uint32_t max_blo
 int32_t dc_find_blobs(const dc_image *img, const dc_blob_params *params, dc_arena *arena, dc_blob *blobs,
                       uint32_t blobs_cap);
 
+/* What one dc_find_blobs_ex call saw, for status reports and tuning. */
+typedef struct {
+    uint32_t low2, high2;       /* canny thresholds used (squared sobel.h units) */
+    uint32_t noise2;            /* estimated mean squared gradient of the noise */
+    uint32_t edge_pixels;       /* strong edge pixels after hysteresis */
+    uint32_t contours;          /* connected edge components examined */
+    uint32_t rejected_shape;    /* too small/large, open, truncated or not an ellipse */
+    uint32_t rejected_polarity; /* mixed or unwanted polarity, or no contrast */
+    uint32_t dropped_cap;       /* accepted candidates beyond blobs_cap */
+    size_t arena_peak;          /* peak arena bytes of the call, above the arena's use at entry */
+} dc_blob_stats;
+
+/* dc_find_blobs, also filling *stats when stats is not NULL. */
+int32_t dc_find_blobs_ex(const dc_image *img, const dc_blob_params *params, dc_arena *arena, dc_blob *blobs,
+                         uint32_t blobs_cap, dc_blob_stats *stats);
+
 #define DC_BLOBS_E_ARENA (-1) /* the arena is too small for this frame */
 #define DC_BLOBS_E_IMAGE (-2) /* invalid image view */
 

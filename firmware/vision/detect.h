@@ -31,6 +31,7 @@ typedef enum {
     DC_REASON_NO_GRID,        /* candidates, but no lattice of the board's shape */
     DC_REASON_AMBIGUOUS,      /* lattice found but orientation cannot be decided */
     DC_REASON_BAD_TARGET,     /* target fails dc_target_validate */
+    DC_REASON_BAD_ARGUMENT,   /* NULL pointer, or dots_cap below the board's dot count */
 } dc_detect_reason;
 
 typedef struct {

@@ -5,6 +5,8 @@ from __future__ import annotations
 import click
 
 from dotcal import __version__
+from dotcal.cmd_calibrate import calibrate_command
+from dotcal.cmd_detect import detect_command
 from dotcal.cmd_target import target_command
 
 
@@ -19,3 +21,5 @@ def main() -> None:
 
 
 main.add_command(target_command)
+main.add_command(detect_command)
+main.add_command(calibrate_command)

@@ -1,4 +1,305 @@
-// Placeholder until this part of the native module exists.
+// The ground-truth renderer (firmware/hal/emu/render/) for Python.
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
 #include "bindings.hpp"
 
-void dotcal::bind_render(pybind11::module_ &) {}
+extern "C" {
+#include "common/target.h"
+#include "firmware/hal/emu/render/board.h"
+#include "firmware/hal/emu/render/camera_model.h"
+#include "firmware/hal/emu/render/render.h"
+#include "firmware/hal/emu/render/truth.h"
+}
+
+namespace py = pybind11;
+
+namespace {
+
+double number(const py::dict &d, const char *key, bool required, double fallback)
+{
+    if (!d.contains(key)) {
+        if (required)
+            throw py::value_error(std::string("camera: missing '") + key + "'");
+        return fallback;
+    }
+    try {
+        return py::cast<double>(d[key]);
+    } catch (const py::cast_error &) {
+        throw py::value_error(std::string("camera: '") + key + "' must be a number");
+    }
+}
+
+dc_emu_camera camera_from_dict(const py::dict &d)
+{
+    dc_emu_camera cam{};
+    double w = number(d, "width", true, 0), h = number(d, "height", true, 0);
+    if (w != std::floor(w) || h != std::floor(h) || w < 1 || h < 1 || w > DC_EMU_CAMERA_MAX_SIDE || h > DC_EMU_CAMERA_MAX_SIDE)
+        throw py::value_error("camera: width and height must be whole numbers 1..16384");
+    cam.width = static_cast<int32_t>(w);
+    cam.height = static_cast<int32_t>(h);
+    cam.fx = number(d, "fx", true, 0);
+    cam.fy = number(d, "fy", true, 0);
+    cam.cx = number(d, "cx", true, 0);
+    cam.cy = number(d, "cy", true, 0);
+    cam.skew = number(d, "skew", false, 0.0);
+    if (d.contains("dist") && !d["dist"].is_none()) {
+        std::vector<double> dist;
+        try {
+            dist = py::cast<std::vector<double>>(d["dist"]);
+        } catch (const py::cast_error &) {
+            throw py::value_error("camera: 'dist' must be a list of numbers");
+        }
+        if (dist.size() != 0 && dist.size() != 4 && dist.size() != 5 && dist.size() != 8)
+            throw py::value_error("camera: 'dist' must have 0, 4, 5 or 8 coefficients (k1 k2 p1 p2 [k3 [k4 k5 k6]]), got " +
+                                  std::to_string(dist.size()));
+        for (size_t i = 0; i < dist.size(); i++)
+            cam.dist[i] = dist[i];
+        cam.dist_count = static_cast<int32_t>(dist.size());
+    }
+    char err[128];
+    if (dc_emu_camera_validate(&cam, err, sizeof err) != 0)
+        throw py::value_error(std::string("camera: ") + err);
+    return cam;
+}
+
+dc_emu_board board_from_spec(const std::string &spec)
+{
+    dc_target t;
+    char err[DC_TARGET_ERR_MAX];
+    if (dc_target_parse(spec.data(), spec.size(), &t, err, sizeof err) != 0)
+        throw py::value_error("target '" + spec + "': " + err);
+    dc_emu_board b;
+    if (dc_emu_board_init(&b, &t) != 0)
+        throw py::value_error("target '" + spec + "': dots would overlap (diameter too large for the pitch)");
+    return b;
+}
+
+std::vector<double> vec3(const py::object &o, const char *name)
+{
+    auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(o);
+    if (!a || a.size() != 3)
+        throw py::value_error(std::string(name) + " must be 3 numbers");
+    std::vector<double> v(a.data(), a.data() + 3);
+    if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+        throw py::value_error(std::string(name) + " must be 3 finite numbers");
+    return v;
+}
+
+dc_emu_pose pose_from(const py::object &rvec, const py::object &tvec)
+{
+    std::vector<double> r = vec3(rvec, "rvec"), t = vec3(tvec, "tvec");
+    dc_emu_pose pose;
+    dc_emu_pose_from_rvec(r.data(), t.data(), &pose);
+    return pose;
+}
+
+bool same_camera(const dc_emu_camera &a, const dc_emu_camera &b)
+{
+    if (a.width != b.width || a.height != b.height || a.dist_count != b.dist_count)
+        return false;
+    if (a.fx != b.fx || a.fy != b.fy || a.cx != b.cx || a.cy != b.cy || a.skew != b.skew)
+        return false;
+    for (int i = 0; i < 8; i++)
+        if (a.dist[i] != b.dist[i])
+            return false;
+    return true;
+}
+
+struct renderer_deleter {
+    void operator()(dc_renderer *r) const { dc_renderer_destroy(r); }
+};
+using renderer_ptr = std::unique_ptr<dc_renderer, renderer_deleter>;
+
+// Renderers cache what depends on the camera only (rays, tile bounds), so
+// the last few cameras are kept; a 5 Mpx camera holds about 120 MB.
+dc_renderer *renderer_for(const dc_emu_camera &cam)
+{
+    static std::vector<renderer_ptr> cache;
+    for (size_t i = 0; i < cache.size(); i++)
+        if (same_camera(*dc_renderer_camera(cache[i].get()), cam)) {
+            if (i != 0)
+                std::swap(cache[0], cache[i]);
+            return cache[0].get();
+        }
+    char err[160];
+    renderer_ptr r(dc_renderer_create(&cam, err, sizeof err));
+    if (!r)
+        throw py::value_error(std::string("camera: ") + err);
+    if (cache.size() >= 3)
+        cache.pop_back();
+    cache.insert(cache.begin(), std::move(r));
+    return cache[0].get();
+}
+
+py::dict truth_dict(const dc_emu_camera &cam, const dc_emu_board &board, const dc_emu_pose &pose)
+{
+    size_t n = static_cast<size_t>(board.target.rows) * board.target.cols;
+    std::vector<dc_dot_truth> t(n);
+    dc_truth_board(&cam, &board, &pose, t.data(), n);
+    py::array_t<int32_t> row(n), col(n);
+    py::array_t<bool> visible(n);
+    const char *names[] = {"u_centre", "v_centre", "u_contour", "v_contour", "major", "minor",
+                           "angle_deg", "x_mm", "y_mm", "radius_mm"};
+    std::vector<py::array_t<double>> cols;
+    for (size_t k = 0; k < 10; k++)
+        cols.emplace_back(n);
+    for (size_t i = 0; i < n; i++) {
+        row.mutable_at(i) = t[i].row;
+        col.mutable_at(i) = t[i].col;
+        visible.mutable_at(i) = t[i].visible != 0;
+        double vals[] = {t[i].u_centre, t[i].v_centre, t[i].u_contour, t[i].v_contour, t[i].major,
+                         t[i].minor,    t[i].angle_deg, t[i].x_mm,     t[i].y_mm,      t[i].radius_mm};
+        for (size_t k = 0; k < 10; k++)
+            cols[k].mutable_at(i) = vals[k];
+    }
+    py::dict d;
+    d["row"] = row;
+    d["col"] = col;
+    for (size_t k = 0; k < 10; k++)
+        d[names[k]] = cols[k];
+    d["visible"] = visible;
+    return d;
+}
+
+dc_render_params params_from(double noise, double blur, double light, uint64_t seed, int supersample, double dark,
+                             double bright, bool light_dots, double background, double texture)
+{
+    dc_render_params p;
+    dc_render_params_default(&p);
+    p.noise_sigma = noise;
+    p.blur_sigma = blur;
+    p.light = light;
+    p.seed = seed;
+    p.supersample = supersample;
+    p.dark = dark;
+    p.bright = bright;
+    p.light_dots = light_dots ? 1 : 0;
+    p.background = background;
+    p.texture = texture;
+    char err[128];
+    if (dc_render_params_validate(&p, err, sizeof err) != 0)
+        throw py::value_error(err);
+    return p;
+}
+
+} // namespace
+
+void dotcal::bind_render(py::module_ &m)
+{
+    m.def(
+        "render_board",
+        [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
+           double noise, double blur, double light, uint64_t seed, int supersample, double dark, double bright,
+           bool light_dots, double background, double texture) {
+            dc_emu_camera cam = camera_from_dict(camera);
+            dc_emu_board board = board_from_spec(target);
+            dc_emu_pose pose = pose_from(rvec, tvec);
+            dc_render_params p =
+                params_from(noise, blur, light, seed, supersample, dark, bright, light_dots, background, texture);
+            dc_renderer *r = renderer_for(cam);
+            py::array_t<uint8_t> image({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+            char err[160];
+            if (dc_render_board(r, &board, &pose, &p, image.mutable_data(), cam.width, err, sizeof err) != 0)
+                throw py::value_error(err);
+            return py::make_tuple(image, truth_dict(cam, board, pose));
+        },
+        py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"), py::kw_only(),
+        py::arg("noise") = 2.0, py::arg("blur") = 0.8, py::arg("light") = 0.3, py::arg("seed") = 1,
+        py::arg("supersample") = 8, py::arg("dark") = 40.0, py::arg("bright") = 210.0, py::arg("light_dots") = false,
+        py::arg("background") = 90.0, py::arg("texture") = 0.0,
+        "Render a dot board (target spec) seen by camera (dict: width, height, fx, fy, cx, cy, skew, dist) at pose "
+        "rvec, tvec (board -> camera, mm). Returns (uint8 image HxW, truth dict of 1-D arrays: row, col, "
+        "u_centre, v_centre, u_contour, v_contour, major, minor, angle_deg, x_mm, y_mm, radius_mm, visible). "
+        "noise: Gaussian sigma in grey levels; blur: Gaussian sigma in px; light: 0..1 uneven illumination; "
+        "background: grey level around the board; texture: amplitude of its smooth texture.");
+    m.def(
+        "render_radiance",
+        [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
+           int supersample, double dark, double bright, bool light_dots, double background) {
+            dc_emu_camera cam = camera_from_dict(camera);
+            dc_emu_board board = board_from_spec(target);
+            dc_emu_pose pose = pose_from(rvec, tvec);
+            dc_render_params p =
+                params_from(0.0, 0.0, 0.0, 1, supersample, dark, bright, light_dots, background, 0.0);
+            dc_renderer *r = renderer_for(cam);
+            std::vector<uint8_t> scratch(static_cast<size_t>(cam.width) * cam.height);
+            char err[160];
+            if (dc_render_board(r, &board, &pose, &p, scratch.data(), cam.width, err, sizeof err) != 0)
+                throw py::value_error(err);
+            py::array_t<float> out({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+            std::copy(dc_renderer_scene(r), dc_renderer_scene(r) + scratch.size(), out.mutable_data());
+            return py::make_tuple(out, static_cast<int64_t>(dc_renderer_supersampled(r)));
+        },
+        py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"), py::kw_only(),
+        py::arg("supersample") = 8, py::arg("dark") = 40.0, py::arg("bright") = 210.0, py::arg("light_dots") = false,
+        py::arg("background") = 90.0,
+        "The coverage integral alone (no blur, light, noise or rounding): (float32 image HxW, number of "
+        "supersampled pixels).");
+    m.def(
+        "project_points",
+        [](const py::dict &camera, const py::object &rvec, const py::object &tvec,
+           const py::array_t<double, py::array::c_style | py::array::forcecast> &points) {
+            dc_emu_camera cam = camera_from_dict(camera);
+            dc_emu_pose pose = pose_from(rvec, tvec);
+            if (points.ndim() != 2 || points.shape(1) != 3)
+                throw py::value_error("points_mm must be an N x 3 array");
+            py::ssize_t n = points.shape(0);
+            py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
+            auto in = points.unchecked<2>();
+            auto o = out.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < n; i++) {
+                double p[3];
+                for (int k = 0; k < 3; k++)
+                    p[k] = pose.R[3 * k] * in(i, 0) + pose.R[3 * k + 1] * in(i, 1) + pose.R[3 * k + 2] * in(i, 2) +
+                           pose.t[k];
+                double u, v;
+                if (dc_emu_camera_project(&cam, p, &u, &v) != 0)
+                    u = v = NAN;
+                o(i, 0) = u;
+                o(i, 1) = v;
+            }
+            return out;
+        },
+        py::arg("camera"), py::arg("rvec"), py::arg("tvec"), py::arg("points_mm"),
+        "Project N x 3 board-frame points (mm) to pixels with the renderer's camera model (OpenCV's); "
+        "points behind the camera give NaN.");
+    m.def(
+        "undistort_points",
+        [](const py::dict &camera, const py::array_t<double, py::array::c_style | py::array::forcecast> &pixels) {
+            dc_emu_camera cam = camera_from_dict(camera);
+            if (pixels.ndim() != 2 || pixels.shape(1) != 2)
+                throw py::value_error("pixels must be an N x 2 array");
+            py::ssize_t n = pixels.shape(0);
+            py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
+            auto in = pixels.unchecked<2>();
+            auto o = out.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < n; i++) {
+                double x, y;
+                if (dc_emu_camera_undistort(&cam, in(i, 0), in(i, 1), &x, &y) < 0)
+                    x = y = NAN;
+                o(i, 0) = x;
+                o(i, 1) = y;
+            }
+            return out;
+        },
+        py::arg("camera"), py::arg("pixels"),
+        "Pixels (N x 2) -> normalised undistorted coordinates (x, y) by Newton iteration; NaN where the "
+        "distortion cannot be inverted.");
+    m.def(
+        "ideal_contour_centres",
+        [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec) {
+            dc_emu_camera cam = camera_from_dict(camera);
+            dc_emu_board board = board_from_spec(target);
+            dc_emu_pose pose = pose_from(rvec, tvec);
+            return truth_dict(cam, board, pose);
+        },
+        py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"),
+        "The render_board truth dict without rendering.");
+}

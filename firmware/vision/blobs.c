@@ -1,0 +1,301 @@
+/* Dot candidates: canny edges -> hysteresis -> contours -> subpixel points
+ * -> ellipse fit -> per-contour checks. The checks here look at one contour
+ * alone (closed, elliptical, of one polarity with measurable contrast, within
+ * the size limits); whether its contrast, residual and size agree with its
+ * neighbours is left to the grid stage, which knows which blobs are
+ * neighbours. */
+#include "firmware/vision/blobs.h"
+
+#include <string.h>
+
+#include "firmware/vision/canny.h"
+#include "firmware/vision/contour.h"
+#include "firmware/vision/ellipse.h"
+#include "firmware/vision/subpixel.h"
+
+#define HYSTERESIS_STACK 65536u
+#define CONTOUR_MIN_CAP 4096u
+#define CONTOUR_MAX_CAP 32768u
+#define DEFAULT_MIN_RADIUS 3
+#define MIN_AXIS_RATIO_Q16 (DC_Q16_ONE * 15 / 100) /* about 81 deg of tilt */
+#define POLARITY_AGREEMENT_PERCENT 90
+#define MIN_CONTRAST 4 /* grey levels */
+#define ALL_SECTORS 0xFFFFu
+
+static size_t round16(size_t n) { return (n + 15u) & ~(size_t)15u; }
+
+static uint32_t contour_cap(int32_t w, int32_t h)
+{
+    /* A closed contour has at most 2 (bbox width + height) pixels; dots no
+     * larger than the frame's short side fit easily. */
+    uint32_t cap = 2u * (uint32_t)(w + h);
+    return cap < CONTOUR_MIN_CAP ? CONTOUR_MIN_CAP : (cap > CONTOUR_MAX_CAP ? CONTOUR_MAX_CAP : cap);
+}
+
+static size_t contour_bytes(uint32_t cap)
+{
+    return round16((size_t)cap * sizeof(uint32_t)) + round16((size_t)cap * sizeof(dc_edge_point));
+}
+
+size_t dc_find_blobs_arena_bytes(int32_t width, int32_t height, uint32_t max_blobs)
+{
+    (void)max_blobs; /* candidates go to the caller's array, not the arena */
+    if (width <= 0 || height <= 0 || width > DC_IMAGE_MAX_WIDTH || height > DC_IMAGE_MAX_HEIGHT)
+        return 0;
+    size_t map = round16((size_t)width * (size_t)height) + round16(dc_canny_active_bytes(width, height));
+    size_t stage = dc_canny_scratch_bytes(width);
+    size_t stack = round16(HYSTERESIS_STACK * sizeof(uint32_t));
+    size_t contours = contour_bytes(contour_cap(width, height));
+    if (stack > stage)
+        stage = stack;
+    if (contours > stage)
+        stage = contours;
+    return map + stage;
+}
+
+static int image_valid(const dc_image *img)
+{
+    return img != NULL && img->data != NULL && img->width > 0 && img->height > 0 &&
+           img->width <= DC_IMAGE_MAX_WIDTH && img->height <= DC_IMAGE_MAX_HEIGHT && img->stride >= img->width;
+}
+
+/* cos(k * 22.5 deg) in Q15, k = 0 .. 15. */
+static const int32_t cos16_q15[16] = {32768,  30274,  23170,  12540,  0,     -12540, -23170, -30274,
+                                      -32768, -30274, -23170, -12540, 0,     12540,  23170,  30274};
+static int32_t sin16_q15(int k) { return cos16_q15[(k + 12) & 15]; }
+
+/* Which of 16 equal sectors around the centre the offset (dx, dy) falls in. */
+static uint32_t sector16(int64_t dx, int64_t dy)
+{
+    int64_t ax = dx < 0 ? -dx : dx, ay = dy < 0 ? -dy : dy;
+    uint32_t k;
+    if (ay * 32768 < ax * 13573) /* tan(22.5 deg) */
+        k = 0;
+    else if (ay < ax)
+        k = 1;
+    else if (ax * 32768 >= ay * 13573)
+        k = 2;
+    else
+        k = 3;
+    if (dy >= 0)
+        return dx >= 0 ? k : 7 - k;
+    return dx < 0 ? 8 + k : 15 - k;
+}
+
+typedef struct {
+    int64_t sum;
+    uint32_t count;
+} grey_mean;
+
+/* Adds the pixel nearest to centre + scale (a cos(phi) e1 + b sin(phi) e2). */
+static void sample_ellipse(const dc_image *img, const dc_ellipse *e, dc_q30 c, dc_q30 s, int k, dc_q16 scale,
+                           grey_mean *acc)
+{
+    int64_t ua = ((int64_t)e->major / 2 * cos16_q15[k]) >> 15; /* along the major axis, Q16 px */
+    int64_t vb = ((int64_t)e->minor / 2 * sin16_q15(k)) >> 15; /* along the minor axis */
+    int64_t dx = (ua * c - vb * s) >> 30, dy = (ua * s + vb * c) >> 30;
+    int64_t px = e->cx + ((dx * scale) >> 16), py = e->cy + ((dy * scale) >> 16);
+    int32_t x = (int32_t)((px + DC_Q16_HALF) >> 16), y = (int32_t)((py + DC_Q16_HALF) >> 16);
+    if (x < 0 || y < 0 || x >= img->width || y >= img->height)
+        return;
+    acc->sum += dc_image_at(img, x, y);
+    acc->count++;
+}
+
+/* Mean grey inside (centre and half-way out) minus mean grey in a ring
+ * just outside the blur of the edge; > 0 for a dark dot. */
+static int32_t ellipse_contrast(const dc_image *img, const dc_ellipse *e)
+{
+    dc_q30 c, s;
+    dc_cos_sin_q30(e->angle_deg, &c, &s);
+    grey_mean in = {0, 0}, out = {0, 0};
+    sample_ellipse(img, e, c, s, 0, 0, &in);
+    for (int k = 0; k < 16; k += 2)
+        sample_ellipse(img, e, c, s, k, DC_Q16_HALF, &in);
+    /* Out past the edge's blur (~2.5 px) but short of a neighbour dot. */
+    dc_q16 semi_minor = e->minor / 2 > DC_Q16_ONE ? e->minor / 2 : DC_Q16_ONE;
+    dc_q16 scale = DC_Q16_ONE + dc_q16_div(dc_q16_ratio(5, 2), semi_minor);
+    if (scale < DC_Q16_ONE + DC_Q16_ONE * 3 / 10)
+        scale = DC_Q16_ONE + DC_Q16_ONE * 3 / 10;
+    if (scale > DC_Q16_ONE * 16 / 10)
+        scale = DC_Q16_ONE * 16 / 10;
+    for (int k = 0; k < 16; k++)
+        sample_ellipse(img, e, c, s, k, scale, &out);
+    if (in.count == 0 || out.count == 0)
+        return 0;
+    int64_t mean_in = in.sum / in.count, mean_out = out.sum / out.count;
+    return (int32_t)(mean_out - mean_in);
+}
+
+typedef struct {
+    const dc_image *img;
+    uint8_t *edges;
+    int32_t min_radius, max_radius;
+    dc_polarity polarity;
+    dc_blob_stats *stats;
+} blob_context;
+
+static int reject_shape(blob_context *ctx)
+{
+    ctx->stats->rejected_shape++;
+    return 0;
+}
+
+static int reject_polarity(blob_context *ctx)
+{
+    ctx->stats->rejected_polarity++;
+    return 0;
+}
+
+/* Turns one contour into a candidate. Returns 1 and fills *out if it is one. */
+static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32_t *pixels, dc_edge_point *pts,
+                           dc_blob *out)
+{
+    if (ct->truncated)
+        return reject_shape(ctx);
+    int32_t bw = ct->max_x - ct->min_x + 1, bh = ct->max_y - ct->min_y + 1;
+    int32_t span = bw > bh ? bw : bh, narrow = bw > bh ? bh : bw;
+    /* Cheap tests first: a closed ring of this bounding box has between
+     * ~1.4 and 2 (bw + bh) pixels (a little slack for small gaps). */
+    if (span < 2 * ctx->min_radius || span > 2 * ctx->max_radius + 4)
+        return reject_shape(ctx);
+    if (narrow * 100 < span * 10 || ct->count * 10 < (uint32_t)span * 12 || ct->count > 2u * (uint32_t)(bw + bh) + 8u)
+        return reject_shape(ctx);
+
+    size_t w = (size_t)ctx->img->width;
+    for (uint32_t i = 0; i < ct->count; i++) {
+        int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+        int along_x = (ctx->edges[(size_t)y * w + (size_t)x] & DC_EDGE_XMAJOR) != 0;
+        dc_subpixel_edge(ctx->img, x, y, along_x, &pts[i]);
+    }
+    dc_ellipse e;
+    if (dc_ellipse_fit(pts, ct->count, &e) != 0)
+        return reject_shape(ctx);
+    dc_q16 semi_major = e.major / 2;
+    if (semi_major < dc_q16_from_int(ctx->min_radius) || semi_major > dc_q16_from_int(ctx->max_radius))
+        return reject_shape(ctx);
+    if (dc_q16_div(e.minor, e.major) < MIN_AXIS_RATIO_Q16)
+        return reject_shape(ctx);
+    /* Elliptical: RMS distance within 0.15 px plus 2% of the semi-major axis
+     * (lens distortion bends big dots away from a true ellipse). */
+    if (e.residual > DC_Q16_ONE * 15 / 100 + semi_major / 50)
+        return reject_shape(ctx);
+
+    /* Closed: edge points all round the centre, and the gradient pointing
+     * the same way (out of a dark dot, into a light one) nearly everywhere. */
+    uint32_t sectors = 0, outward = 0;
+    for (uint32_t i = 0; i < ct->count; i++) {
+        int64_t dx = (int64_t)pts[i].x - e.cx, dy = (int64_t)pts[i].y - e.cy;
+        sectors |= 1u << sector16(dx, dy);
+        outward += dx * pts[i].gx + dy * pts[i].gy > 0;
+    }
+    if (sectors != ALL_SECTORS)
+        return reject_shape(ctx);
+    uint32_t inward = ct->count - outward;
+    uint8_t polarity;
+    if (outward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
+        polarity = DC_POLARITY_DARK;
+    else if (inward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
+        polarity = DC_POLARITY_LIGHT;
+    else
+        return reject_polarity(ctx);
+    if (ctx->polarity != DC_POLARITY_ANY && (uint8_t)ctx->polarity != polarity)
+        return reject_polarity(ctx);
+    int32_t contrast = ellipse_contrast(ctx->img, &e);
+    if (polarity == DC_POLARITY_LIGHT)
+        contrast = -contrast;
+    if (contrast < MIN_CONTRAST)
+        return reject_polarity(ctx);
+
+    out->u = e.cx;
+    out->v = e.cy;
+    out->major = e.major;
+    out->minor = e.minor;
+    out->angle_deg = e.angle_deg;
+    out->residual = e.residual;
+    out->contrast = (uint16_t)(contrast > 65535 ? 65535 : contrast);
+    out->edge_points = (uint16_t)(e.used > 65535 ? 65535 : e.used);
+    out->polarity = polarity;
+    return 1;
+}
+
+int32_t dc_find_blobs(const dc_image *img, const dc_blob_params *params, dc_arena *arena, dc_blob *blobs,
+                      uint32_t blobs_cap)
+{
+    return dc_find_blobs_ex(img, params, arena, blobs, blobs_cap, NULL);
+}
+
+int32_t dc_find_blobs_ex(const dc_image *img, const dc_blob_params *params, dc_arena *arena, dc_blob *blobs,
+                         uint32_t blobs_cap, dc_blob_stats *stats)
+{
+    dc_blob_stats local;
+    if (stats == NULL)
+        stats = &local;
+    memset(stats, 0, sizeof *stats);
+    if (!image_valid(img) || (blobs == NULL && blobs_cap > 0))
+        return DC_BLOBS_E_IMAGE;
+    if (arena == NULL)
+        return DC_BLOBS_E_ARENA;
+    int32_t w = img->width, h = img->height;
+    blob_context ctx;
+    ctx.img = img;
+    ctx.stats = stats;
+    ctx.polarity = params != NULL ? params->polarity : DC_POLARITY_ANY;
+    ctx.min_radius = params != NULL && params->min_radius_px > 0 ? params->min_radius_px : DEFAULT_MIN_RADIUS;
+    ctx.max_radius = params != NULL && params->max_radius_px > 0 ? params->max_radius_px : (w > h ? w : h) / 2;
+
+    size_t mark = dc_arena_mark(arena), peak_before = arena->peak;
+    arena->peak = arena->used;
+    int32_t result = 0;
+    uint8_t *edges = dc_arena_alloc(arena, (size_t)w * (size_t)h);
+    uint8_t *active = dc_arena_alloc(arena, dc_canny_active_bytes(w, h));
+    dc_canny_thresholds th;
+    if (edges == NULL || active == NULL || dc_canny_thresholds_estimate(img, arena, &th) != 0 ||
+        dc_canny_edges(img, &th, arena, edges, active) != 0) {
+        result = DC_BLOBS_E_ARENA;
+        goto done;
+    }
+    stats->low2 = th.low2;
+    stats->high2 = th.high2;
+    stats->noise2 = th.noise2;
+    ctx.edges = edges;
+
+    size_t stage = dc_arena_mark(arena);
+    uint32_t *stack = dc_arena_alloc_array(arena, HYSTERESIS_STACK, sizeof(uint32_t));
+    if (stack == NULL) {
+        result = DC_BLOBS_E_ARENA;
+        goto done;
+    }
+    dc_canny_hysteresis(edges, active, w, h, stack, HYSTERESIS_STACK);
+    dc_arena_release(arena, stage);
+
+    uint32_t cap = contour_cap(w, h);
+    uint32_t *pixels = dc_arena_alloc_array(arena, cap, sizeof(uint32_t));
+    dc_edge_point *pts = dc_arena_alloc_array(arena, cap, sizeof(dc_edge_point));
+    if (pixels == NULL || pts == NULL) {
+        result = DC_BLOBS_E_ARENA;
+        goto done;
+    }
+    dc_contour_scan scan;
+    dc_contour_scan_init(&scan, edges, active, w, h);
+    dc_contour ct;
+    uint32_t found = 0;
+    while (dc_contour_next(&scan, pixels, cap, &ct)) {
+        stats->contours++;
+        stats->edge_pixels += ct.count;
+        dc_blob b;
+        if (!examine_contour(&ctx, &ct, pixels, pts, &b))
+            continue;
+        if (found < blobs_cap)
+            blobs[found++] = b;
+        else
+            stats->dropped_cap++;
+    }
+    result = (int32_t)found;
+done:
+    stats->arena_peak = arena->peak - mark;
+    if (peak_before > arena->peak)
+        arena->peak = peak_before;
+    dc_arena_release(arena, mark);
+    return result;
+}

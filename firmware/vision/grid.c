@@ -1,0 +1,228 @@
+#include "firmware/vision/grid.h"
+
+#include "common/fixed.h"
+#include "firmware/vision/grid_lattice.h"
+#include "firmware/vision/grid_place.h"
+
+#define MAX_LATTICES 256   /* seeds grown per frame at most */
+#define WORK_PER_DOT 32    /* lattice nodes grown per frame at most, per board dot (dense clutter) */
+#define MAX_PLACEMENTS 8   /* full-board placements kept for orientation */
+#define MAX_PARTIAL_PLACEMENTS 64
+#define MARKER_AREA_NUM 8  /* marker: area >= 1.6x the mean of its neighbours */
+#define MARKER_AREA_DEN 5
+#define PARTIAL_MIN_NODES 6
+
+static int64_t blob_area(const dc_blob *b) { return (int64_t)b->major * b->minor; }
+
+/* 1 when board dot (0, 0) under p is clearly larger than its neighbours. */
+static int marker_at_origin(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    int32_t m = dc_grid_placed_node(lat, tg, p, 0, 0);
+    if (m < 0)
+        return 0;
+    int64_t sum = 0, n = 0;
+    int32_t nb[2] = {dc_grid_placed_node(lat, tg, p, 0, 1), dc_grid_placed_node(lat, tg, p, 1, 0)};
+    for (int k = 0; k < 2; k++)
+        if (nb[k] >= 0) {
+            sum += blob_area(&lat->blobs[lat->nodes[nb[k]].blob]) >> 8;
+            n++;
+        }
+    if (n == 0)
+        return 0;
+    int64_t area = blob_area(&lat->blobs[lat->nodes[m].blob]) >> 8;
+    return area * MARKER_AREA_DEN * n >= sum * MARKER_AREA_NUM;
+}
+
+/* Image directions of the board's +X and +Y under p, summed over adjacent
+ * pairs present in the lattice (Q16.16 px, may be large). */
+static void board_axes(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p, int64_t axes[4])
+{
+    axes[0] = axes[1] = axes[2] = axes[3] = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t a = dc_grid_placed_node(lat, tg, p, r, c);
+            if (a < 0)
+                continue;
+            const dc_blob *ba = &lat->blobs[lat->nodes[a].blob];
+            int32_t x = c + 1 < tg->cols ? dc_grid_placed_node(lat, tg, p, r, c + 1) : -1;
+            int32_t y = r + 1 < tg->rows ? dc_grid_placed_node(lat, tg, p, r + 1, c) : -1;
+            if (x >= 0) {
+                axes[0] += (int64_t)lat->blobs[lat->nodes[x].blob].u - ba->u;
+                axes[1] += (int64_t)lat->blobs[lat->nodes[x].blob].v - ba->v;
+            }
+            if (y >= 0) {
+                axes[2] += (int64_t)lat->blobs[lat->nodes[y].blob].u - ba->u;
+                axes[3] += (int64_t)lat->blobs[lat->nodes[y].blob].v - ba->v;
+            }
+        }
+}
+
+/* Cosine (Q16.16) of the angle between (u, v) and the unit axis picked by
+ * take_v (0: +u, 1: +v). */
+static int64_t axis_cosine(int64_t u, int64_t v, int take_v)
+{
+    while (u > (1 << 29) || u < -(1 << 29) || v > (1 << 29) || v < -(1 << 29)) {
+        u /= 2;
+        v /= 2;
+    }
+    int64_t len = (int64_t)dc_isqrt64((uint64_t)(u * u + v * v));
+    if (len == 0)
+        return -DC_Q16_ONE;
+    return dc_q16_ratio(take_v ? v : u, len);
+}
+
+/* Convention for symmetric boards: +X most along +u plus +Y most along +v. */
+static int64_t upright_score(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    int64_t ax[4];
+    board_axes(lat, tg, p, ax);
+    return axis_cosine(ax[0], ax[1], 0) + axis_cosine(ax[2], ax[3], 1);
+}
+
+/* Right-handed in the image (u right, v down): never emit a mirror. */
+static int right_handed(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    int64_t ax[4];
+    board_axes(lat, tg, p, ax);
+    for (int k = 0; k < 4; k++)
+        ax[k] >>= 16;
+    return ax[0] * ax[3] - ax[1] * ax[2] > 0;
+}
+
+/* Picks one dc_grid_placement among n; returns its index or -1 (ambiguous). A
+ * marker board needs exactly one dc_grid_placement with the marker at the origin.
+ * Otherwise two placements with the same matrix (or shear) mean the lattice's
+ * place on the board is unknown; placements that differ only by rotation are the
+ * board's own symmetry, broken by the upright convention. */
+static int choose_placement(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *pl, uint32_t n)
+{
+    int best = -1;
+    if (tg->has_marker) {
+        for (uint32_t i = 0; i < n; i++)
+            if (marker_at_origin(lat, tg, &pl[i])) {
+                if (best >= 0)
+                    return -1;
+                best = (int)i;
+            }
+        return best;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t j = i + 1; j < n; j++)
+            if (pl[i].m == pl[j].m || pl[i].m / 4 != pl[j].m / 4) /* same matrix, or sheared differently */
+                return -1;
+    int64_t best_score = INT64_MIN;
+    for (uint32_t i = 0; i < n; i++) {
+        int64_t score = upright_score(lat, tg, &pl[i]);
+        if (score > best_score) {
+            best_score = score;
+            best = (int)i;
+        }
+    }
+    return best;
+}
+
+static uint32_t emit(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p,
+                     int32_t *board_to_blob)
+{
+    uint32_t matched = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t node = dc_grid_placed_node(lat, tg, p, r, c);
+            board_to_blob[r * tg->cols + c] = node >= 0 ? lat->nodes[node].blob : -1;
+            matched += node >= 0;
+        }
+    return matched;
+}
+
+size_t dc_grid_arena_bytes(uint32_t count, const dc_target *target)
+{
+    if (target == NULL || dc_target_validate(target) != 0)
+        return 0;
+    return dc_grid_lattice_bytes(count, (int32_t)target->cols + target->rows + 2);
+}
+
+static dc_grid_status finish(dc_grid_result *res, dc_grid_status st)
+{
+    res->status = st;
+    return st;
+}
+
+dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target, int allow_partial,
+                             dc_arena *arena, int32_t *board_to_blob, dc_grid_result *res)
+{
+    dc_grid_result dummy;
+    if (res == NULL)
+        res = &dummy;
+    res->matched = res->lattices = res->largest_lattice = 0;
+    if (target == NULL || arena == NULL || board_to_blob == NULL || (blobs == NULL && count > 0) ||
+        dc_target_validate(target) != 0)
+        return finish(res, DC_GRID_E_INPUT);
+    uint32_t total = dc_target_dot_count(target);
+    for (uint32_t k = 0; k < total; k++)
+        board_to_blob[k] = -1;
+    if (count < 2)
+        return finish(res, DC_GRID_NO_GRID);
+
+    size_t mark = dc_arena_mark(arena);
+    dc_grid_lattice lat;
+    if (dc_grid_lattice_init(&lat, blobs, count, (int32_t)target->cols + target->rows + 2, arena) != 0) {
+        dc_arena_release(arena, mark);
+        return finish(res, DC_GRID_E_ARENA);
+    }
+
+    /* A lattice much larger than the board is clutter (or several boards):
+     * growing it further cannot help and would cost time. */
+    uint32_t cap = 2 * total + 2 * ((uint32_t)target->cols + target->rows);
+    if (cap < lat.max_nodes)
+        lat.max_nodes = cap;
+    dc_grid_status st = DC_GRID_NO_GRID;
+    int32_t largest_seed = -1;
+    dc_q16 largest_basis[4] = {0, 0, 0, 0};
+    /* Blobs already in a lattice do not seed again: each board is grown once. */
+    int32_t *used = lat.stamp;
+    uint64_t work = 0, budget = (uint64_t)WORK_PER_DOT * total + 1024;
+    for (uint32_t pos = 0; pos < count && res->lattices < MAX_LATTICES && work < budget; pos++) {
+        int32_t seed = lat.order[pos];
+        dc_q16 basis[4];
+        if (used[seed] != 0 || !dc_grid_seed_basis(&lat, seed, basis))
+            continue;
+        uint32_t nodes = dc_grid_lattice_grow(&lat, seed, basis);
+        res->lattices++;
+        work += nodes;
+        if (nodes > res->largest_lattice) {
+            res->largest_lattice = nodes;
+            largest_seed = seed;
+            for (int k = 0; k < 4; k++)
+                largest_basis[k] = basis[k];
+        }
+        if (nodes < total)
+            continue;
+        dc_grid_placement pl[MAX_PLACEMENTS];
+        uint32_t n = dc_grid_find_full_placements(&lat, target, pl, MAX_PLACEMENTS);
+        if (n == 0)
+            continue;
+        int pick = choose_placement(&lat, target, pl, n);
+        if (pick < 0 || !right_handed(&lat, target, &pl[pick])) {
+            st = DC_GRID_AMBIGUOUS;
+            continue;
+        }
+        res->matched = emit(&lat, target, &pl[pick], board_to_blob);
+        dc_arena_release(arena, mark);
+        return finish(res, DC_GRID_FOUND);
+    }
+
+    if (allow_partial && largest_seed >= 0 && res->largest_lattice >= PARTIAL_MIN_NODES) {
+        dc_grid_lattice_grow(&lat, largest_seed, largest_basis);
+        dc_grid_placement pl[MAX_PARTIAL_PLACEMENTS];
+        uint32_t n = dc_grid_find_partial_placements(&lat, target, pl, MAX_PARTIAL_PLACEMENTS);
+        int pick = n > 0 && n <= MAX_PARTIAL_PLACEMENTS ? choose_placement(&lat, target, pl, n) : -1;
+        if (pick >= 0 && right_handed(&lat, target, &pl[pick])) {
+            res->matched = emit(&lat, target, &pl[pick], board_to_blob);
+            dc_arena_release(arena, mark);
+            return finish(res, DC_GRID_PARTIAL);
+        }
+        st = DC_GRID_AMBIGUOUS;
+    }
+    dc_arena_release(arena, mark);
+    return finish(res, st);
+}

@@ -1,0 +1,73 @@
+/* Grid ordering: finds the board's COLS x ROWS lattice among dot candidates
+ * and gives every board position (row, col) its candidate.
+ *
+ * How: each candidate's four nearest size-compatible neighbours must form two
+ * opposite pairs for it to seed a lattice. From a seed the lattice grows
+ * breadth-first in integer lattice coordinates (s, t); the next dot is
+ * predicted by extrapolating from the two dots behind it (or from the local
+ * step vectors), so perspective and lens distortion bend the lattice without
+ * breaking it. Candidates are accepted only near the prediction and with a
+ * size and contrast compatible with the dot they are reached from, which
+ * rejects clutter (text, clips, texture, a second board apart from this one).
+ * Once grown, each node is checked against the midpoint of its two
+ * neighbours (a better candidate there replaces it; an empty cell there is
+ * filled). The lattice is then placed on the board by one of the four proper
+ * rotations (each also after a unit shear, for strongly foreshortened
+ * views) and a translation; a placement whose rows and columns are not
+ * smooth (second differences above 30 % of the step) is refused, so clutter
+ * standing in for a dot gives NO_GRID rather than a wrong grid. The seed's basis is made right-handed in the
+ * image (cross(e_s, e_t) > 0 with u right and v down), and only rotations are
+ * tried, so a mirrored ordering cannot come out.
+ *
+ * Orientation: a `marker` board puts the corner whose dot is clearly larger
+ * (area >= 1.6x its two neighbours') at row 0, col 0. An `adots` board with an
+ * odd row count is fixed by its staggering. Otherwise (plain symmetric boards,
+ * adots with even rows) the board's symmetry is broken by a convention: of the
+ * placements that fit, the one whose +X (along a row) points most along +u
+ * and whose +Y (down the rows) points most along +v, i.e. row 0 at the top and
+ * col 0 at the left for an upright board; for square boards this picks the
+ * rotation nearest to upright.
+ *
+ * Lattice coordinates: symmetric dot (row, col) sits at (s, t) = (col, row);
+ * adots dot (row i, col j), board point (x, y) = (2j + i%2, i) in pitch units,
+ * sits at (s, t) = ((x + y) / 2, (y - x) / 2), because its nearest neighbours
+ * are the diagonal ones.
+ *
+ * Integer only; scratch from the caller's arena, all released on return. */
+#ifndef DC_VISION_GRID_H
+#define DC_VISION_GRID_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/arena.h"
+#include "common/target.h"
+#include "firmware/vision/blobs.h"
+
+typedef enum {
+    DC_GRID_FOUND = 0,     /* every board dot has a candidate */
+    DC_GRID_PARTIAL = 1,   /* part of the board, placed unambiguously */
+    DC_GRID_NO_GRID = 2,   /* no lattice of the board's shape */
+    DC_GRID_AMBIGUOUS = 3, /* lattice found, orientation or position undecidable */
+    DC_GRID_E_ARENA = 4,   /* the arena is too small */
+    DC_GRID_E_INPUT = 5,   /* invalid target or arguments */
+} dc_grid_status;
+
+typedef struct {
+    dc_grid_status status;
+    uint32_t matched;         /* board positions that got a candidate */
+    uint32_t lattices;        /* lattices grown */
+    uint32_t largest_lattice; /* nodes of the largest lattice grown */
+} dc_grid_result;
+
+/* Arena bytes dc_grid_order needs for count candidates on this target. */
+size_t dc_grid_arena_bytes(uint32_t count, const dc_target *target);
+
+/* Orders candidates onto the board. board_to_blob must hold
+ * dc_target_dot_count(target) entries: entry row * cols + col receives the
+ * index into blobs of that dot, or -1 when it has none (PARTIAL). With
+ * allow_partial == 0 only FOUND fills it. Returns the status (also in *res). */
+dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target, int allow_partial,
+                             dc_arena *arena, int32_t *board_to_blob, dc_grid_result *res);
+
+#endif

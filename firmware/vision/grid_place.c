@@ -1,0 +1,200 @@
+#include "firmware/vision/grid_place.h"
+
+/* The matrices M: the four rotations, each also after a unit shear,
+ * because under strong foreshortening of a rotated board a dot's four
+ * nearest neighbours can include a diagonal one, and the lattice then grows
+ * on a sheared basis. Determinant +1 keeps the ordering right-handed. */
+#define MATRIX_COUNT 20
+static const int8_t matrices[MATRIX_COUNT][4] = {
+    {1, 0, 0, 1},   {0, -1, 1, 0},  {-1, 0, 0, -1}, {0, 1, -1, 0},  /* rotations */
+    {1, 1, 0, 1},   {1, -1, 1, 0},  {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* shear s += t */
+    {1, -1, 0, 1},  {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0},  /* shear s -= t */
+    {1, 0, 1, 1},   {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1},  /* shear t += s */
+    {1, 0, -1, 1},  {0, -1, 1, 1},  {-1, 0, 1, -1}, {0, 1, -1, -1},  /* shear t -= s */
+};
+
+static void rotate(int32_t m, int32_t s, int32_t t, int32_t *rs, int32_t *rt)
+{
+    const int8_t *a = matrices[m];
+    *rs = a[0] * s + a[1] * t;
+    *rt = a[2] * s + a[3] * t;
+}
+
+/* Inverse of matrix m applied to (s, t): det is 1, so the adjugate. */
+static void unrotate(int32_t m, int32_t s, int32_t t, int32_t *rs, int32_t *rt)
+{
+    const int8_t *a = matrices[m];
+    *rs = a[3] * s - a[1] * t;
+    *rt = -a[2] * s + a[0] * t;
+}
+
+/* Board dot (row, col) in lattice coordinates (see grid.h). */
+static void board_point(const dc_target *tg, int32_t row, int32_t col, int32_t *s, int32_t *t)
+{
+    if (tg->kind == DC_GRID_ASYMMETRIC) {
+        int32_t x = 2 * col + (row & 1), y = row;
+        *s = (x + y) / 2;
+        *t = (y - x) / 2;
+    } else {
+        *s = col;
+        *t = row;
+    }
+}
+
+/* Inverse of board_point: 1 and (row, col) when (s, t) is a board dot. */
+static int board_index(const dc_target *tg, int32_t s, int32_t t, int32_t *row, int32_t *col)
+{
+    int32_t r, c;
+    if (tg->kind == DC_GRID_ASYMMETRIC) {
+        int32_t x = s - t, y = s + t;
+        if (y < 0 || x < (y & 1))
+            return 0;
+        r = y;
+        c = (x - (y & 1)) / 2;
+    } else {
+        r = t;
+        c = s;
+    }
+    if (r < 0 || c < 0 || r >= tg->rows || c >= tg->cols)
+        return 0;
+    *row = r;
+    *col = c;
+    return 1;
+}
+
+/* Lattice node of board dot (row, col) under p, or -1. */
+int32_t dc_grid_placed_node(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p,
+                            int32_t row, int32_t col)
+{
+    int32_t s, t, rs, rt;
+    board_point(tg, row, col, &s, &t);
+    rotate(p->m, s, t, &rs, &rt);
+    return dc_grid_cell(lat, rs + p->ts, rt + p->tt);
+}
+
+static int board_covered(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++)
+            if (dc_grid_placed_node(lat, tg, p, r, c) < 0)
+                return 0;
+    return 1;
+}
+
+/* Every lattice node lands on a board dot under p. */
+static int lattice_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    for (uint32_t i = 0; i < lat->node_count; i++) {
+        int32_t s, t, row, col;
+        unrotate(p->m, lat->nodes[i].s - p->ts, lat->nodes[i].t - p->tt, &s, &t);
+        if (!board_index(tg, s, t, &row, &col))
+            return 0;
+    }
+    return 1;
+}
+
+/* Bounding box of the board's lattice points under matrix rot. */
+static void rotated_bbox(const dc_target *tg, int32_t rot, int32_t *smin, int32_t *smax, int32_t *tmin,
+                         int32_t *tmax)
+{
+    *smin = *tmin = INT32_MAX;
+    *smax = *tmax = INT32_MIN;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c += (r == 0 || r == tg->rows - 1) ? 1 : tg->cols - 1) {
+            int32_t s, t, rs, rt;
+            board_point(tg, r, c, &s, &t);
+            rotate(rot, s, t, &rs, &rt);
+            *smin = rs < *smin ? rs : *smin;
+            *smax = rs > *smax ? rs : *smax;
+            *tmin = rt < *tmin ? rt : *tmin;
+            *tmax = rt > *tmax ? rt : *tmax;
+            if (tg->cols == 1)
+                break;
+        }
+}
+
+#define SMOOTH_MAX_PCT 30 /* second difference at most this share of the half span */
+
+/* 1 when the dots a, b, c (lattice nodes, or -1) that should be equally
+ * spaced on a line are nearly so: |a - 2b + c| <= 30 % of |c - a| / 2.
+ * True dots stay below ~16 % even under strong perspective and barrel
+ * distortion (measured on renders and the real photos); a clutter blob
+ * standing in for a dot, or a lattice that joined clutter, does not. */
+static int triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c)
+{
+    if (a < 0 || b < 0 || c < 0)
+        return 1;
+    const dc_blob *pa = &lat->blobs[lat->nodes[a].blob], *pb = &lat->blobs[lat->nodes[b].blob],
+                  *pc = &lat->blobs[lat->nodes[c].blob];
+    /* Q24.8 keeps the squares times 200^2 within int64 */
+    int64_t du = ((int64_t)pa->u - 2 * (int64_t)pb->u + pc->u) >> 8;
+    int64_t dv = ((int64_t)pa->v - 2 * (int64_t)pb->v + pc->v) >> 8;
+    int64_t su = ((int64_t)pc->u - pa->u) >> 8, sv = ((int64_t)pc->v - pa->v) >> 8;
+    /* |d| <= pct/100 * |s|/2  <=>  |d|^2 * 200^2 <= pct^2 * |s|^2 */
+    return (du * du + dv * dv) * 40000 <= (int64_t)SMOOTH_MAX_PCT * SMOOTH_MAX_PCT * (su * su + sv * sv);
+}
+
+/* Every row and column of the placed board is smooth (see triple_smooth).
+ * adots columns are checked two rows apart, where dots share an X. */
+static int placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    int32_t dr = tg->kind == DC_GRID_ASYMMETRIC ? 2 : 1;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t here = dc_grid_placed_node(lat, tg, p, r, c);
+            if (here < 0)
+                continue;
+            if (c > 0 && c + 1 < tg->cols) {
+                int32_t left = dc_grid_placed_node(lat, tg, p, r, c - 1);
+                int32_t right = dc_grid_placed_node(lat, tg, p, r, c + 1);
+                if (!triple_smooth(lat, left, here, right))
+                    return 0;
+            }
+            if (r >= dr && r + dr < tg->rows) {
+                int32_t up = dc_grid_placed_node(lat, tg, p, r - dr, c);
+                int32_t down = dc_grid_placed_node(lat, tg, p, r + dr, c);
+                if (!triple_smooth(lat, up, here, down))
+                    return 0;
+            }
+        }
+    return 1;
+}
+
+/* Placements of the whole board on the lattice; returns how many (<= cap). */
+uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
+                                      uint32_t cap)
+{
+    uint32_t n = 0;
+    for (int32_t rot = 0; rot < MATRIX_COUNT; rot++) {
+        int32_t smin, smax, tmin, tmax;
+        rotated_bbox(tg, rot, &smin, &smax, &tmin, &tmax);
+        for (int32_t ts = lat->smin - smin; ts <= lat->smax - smax; ts++)
+            for (int32_t tt = lat->tmin - tmin; tt <= lat->tmax - tmax; tt++) {
+                dc_grid_placement p = {rot, ts, tt};
+                if (board_covered(lat, tg, &p) && placement_smooth(lat, tg, &p) && n < cap)
+                    out[n++] = p;
+            }
+    }
+    return n;
+}
+
+/* Placements that put every lattice node on the board; returns how many. */
+uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
+                                         uint32_t cap)
+{
+    uint32_t n = 0;
+    for (int32_t rot = 0; rot < MATRIX_COUNT; rot++) {
+        int32_t smin, smax, tmin, tmax;
+        rotated_bbox(tg, rot, &smin, &smax, &tmin, &tmax);
+        for (int32_t ts = lat->smax - smax; ts <= lat->smin - smin; ts++)
+            for (int32_t tt = lat->tmax - tmax; tt <= lat->tmin - tmin; tt++) {
+                dc_grid_placement p = {rot, ts, tt};
+                if (lattice_inside(lat, tg, &p) && placement_smooth(lat, tg, &p)) {
+                    if (n < cap)
+                        out[n] = p;
+                    n++;
+                }
+            }
+    }
+    return n;
+}

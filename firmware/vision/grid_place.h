@@ -1,0 +1,31 @@
+/* Internal to grid ordering: placing a grown lattice on the board
+ * (grid_place.c). A placement maps the board's lattice point b (see grid.h
+ * for lattice coordinates) to the lattice cell M b + (ts, tt), M one of
+ * DC_GRID_MATRIX_COUNT integer matrices of determinant +1. */
+#ifndef DC_VISION_GRID_PLACE_H
+#define DC_VISION_GRID_PLACE_H
+
+#include <stdint.h>
+
+#include "common/target.h"
+#include "firmware/vision/grid_lattice.h"
+
+typedef struct {
+    int32_t m, ts, tt; /* matrix index, translation */
+} dc_grid_placement;
+
+/* Lattice node of board dot (row, col) under p, or -1. */
+int32_t dc_grid_placed_node(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p,
+                            int32_t row, int32_t col);
+
+/* Placements that give every board dot a node and pass the smoothness
+ * check; writes up to cap of them and returns how many were written. */
+uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
+                                      uint32_t cap);
+
+/* Placements that put every lattice node on a board dot and pass the
+ * smoothness check; writes up to cap, returns how many exist. */
+uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
+                                         uint32_t cap);
+
+#endif

@@ -1,0 +1,53 @@
+/* Subpixel edge localisation, after Devernay: at a pixel that survived
+ * non-maximum suppression, fit a parabola through the gradient magnitude of
+ * the pixel and its two neighbours along x (when |gx| >= |gy|) or along y,
+ * and move the point to the parabola's vertex on that line. The point lies
+ * on the edge curve whichever line crosses it, and axis-aligned lines share
+ * their kernel sums, so no diagonal sampling is needed.
+ *
+ * Two choices differ from the textbook version, both measured on renders:
+ * - The parabola is fitted to log |g| rather than |g|: across a blurred
+ *   straight edge |g| is close to a Gaussian, whose logarithm is exactly a
+ *   parabola, so the vertex barely depends on the subpixel phase (|g| itself
+ *   leaves a phase bias of ~0.02 px). log2 comes from a 257-entry table.
+ * - The gradient here is recomputed from the source pixels with wider 9-tap
+ *   binomial kernels (smoothing sigma^2 = 2) than the streaming canny pass
+ *   uses: edges are sparse, and the wider support averages more of the
+ *   noise (on the issue's renders the centre RMS drops by ~12%). The vertex
+ *   may then lie up to one pixel from the canny pixel. */
+#ifndef DC_VISION_SUBPIXEL_H
+#define DC_VISION_SUBPIXEL_H
+
+#include <stdint.h>
+
+#include "common/fixed.h"
+#include "common/image.h"
+
+/* Distance from the border a pixel needs for dc_subpixel_edge: 4 for the
+ * kernels plus 1 for the neighbours. */
+#define DC_SUBPIXEL_MARGIN 5
+
+typedef struct {
+    dc_q16 x, y;    /* subpixel position, px (centre of pixel (0, 0) = (0, 0)) */
+    int16_t gx, gy; /* 9-tap gradient at the pixel over its smoothing gain 256 (|g| <= 8925) */
+    uint32_t mag2;  /* gx^2 + gy^2 */
+} dc_edge_point;
+
+/* log2(v) in Q16.16 for v >= 1 (0 for v == 0); error below 2^-16. */
+int32_t dc_subpixel_log2_q16(uint64_t v);
+
+/* Vertex offset along the step, in Q16 px within [-1, 1], of the parabola
+ * through (-1, log m_before), (0, log m_here), (1, log m_after); 0 when the
+ * three do not bend down (no maximum). */
+dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag2_after);
+
+/* Gradient at (x, y) with the 9-tap kernels, unscaled (smoothing gain 256):
+ * |gx|, |gy| <= 255 * 35 * 256. (x, y) must lie 4 px inside the frame. */
+void dc_subpixel_gradient(const dc_image *img, int32_t x, int32_t y, int32_t *gx, int32_t *gy);
+
+/* The subpixel point of edge pixel (x, y), interpolated along x when
+ * along_x is non-zero (canny's DC_EDGE_XMAJOR), else along y; (x, y) must
+ * lie DC_SUBPIXEL_MARGIN inside the frame. */
+void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, dc_edge_point *out);
+
+#endif

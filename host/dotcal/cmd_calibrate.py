@@ -1,0 +1,148 @@
+"""`dotcal calibrate --images`: detect the dots in image files, solve, report."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from dotcal.calibrate import FIX_CHOICES, MODELS, calibrate_images
+
+
+def parse_fix(text: str) -> list[str]:
+    """'aspect,k3' -> ['aspect', 'k3']; 'none' -> []."""
+    items = [s.strip() for s in text.split(",") if s.strip()]
+    if items == ["none"]:
+        return []
+    bad = [s for s in items if s not in FIX_CHOICES]
+    if bad:
+        choices = ", ".join(FIX_CHOICES)
+        raise click.BadParameter(f"unknown item(s) {', '.join(bad)}; choose from {choices} or none")
+    return items
+
+
+def _pm(value: float, std: float | None, digits: int = 3) -> str:
+    if std is None or not math.isfinite(std) or std == 0.0:
+        return f"{value:.{digits}f}"
+    return f"{value:.{digits}f} ± {std:.{digits}f}"
+
+
+def print_summary(console: Console, result: dict[str, Any], pixel_um: float | None) -> None:
+    cam, std = result["camera"], result["std"]
+    t = Table(title=f"camera ({cam['model']}, {cam['width']}x{cam['height']})")
+    t.add_column("parameter")
+    t.add_column("value ± std", justify="right")
+    for key in ("fx", "fy", "cx", "cy", "skew"):
+        t.add_row(key, _pm(cam[key], std[key]))
+    names = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+    for name, value, s in zip(names, cam["dist"], std["dist"], strict=False):
+        t.add_row(name, _pm(value, s, 6))
+    if pixel_um:
+        fx_mm, fy_mm = cam["fx"] * pixel_um / 1000, cam["fy"] * pixel_um / 1000
+        t.add_row("focal length mm", f"{fx_mm:.4f} (x) {fy_mm:.4f} (y)")
+    console.print(t)
+
+    f = Table(title="fit and the seed paper's figures")
+    f.add_column("figure")
+    f.add_column("value", justify="right")
+    f.add_row("RMS residual, bias-corrected", f"{result['rms_px']:.4f} px")
+    f.add_row("RMS residual, raw (centre projection)", f"{result['rms_raw_px']:.4f} px")
+    f.add_row("bias correction", "on" if result["bias_corrected"] else "off")
+    phys = result["physical_error_mm"]
+    f.add_row(
+        "physical error mean / RMS / max, mm", f"{phys['mean']:.4f} / {phys['rms']:.4f} / {phys['max']:.4f}"
+    )
+    if result["radius_std_px"] is not None:
+        f.add_row(
+            "dot radius mean ± std",
+            f"{result['radius_mean_px']:.3f} ± {result['radius_std_px']:.4f} px, "
+            f"{result['radius_mean_mm']:.4f} ± {result['radius_std_mm']:.4f} mm",
+        )
+    f.add_row("distortion (max radial)", f"{result['distortion_pct']:.4f} %")
+    used = sum(1 for v in result["views"] if v["used"])
+    f.add_row("views used", f"{used} of {len(result['views'])}")
+    outliers = sum(1 for d in result["dots"] if d["outlier"])
+    f.add_row("outlier dots", str(outliers))
+    console.print(f)
+
+    w = Table(title="views, worst first")
+    w.add_column("file")
+    w.add_column("used")
+    w.add_column("dots", justify="right")
+    w.add_column("RMS px", justify="right")
+    w.add_column("raw RMS px", justify="right")
+    views = sorted(result["views"], key=lambda v: -(v["rms_px"] or -1.0))
+    for v in views:
+        w.add_row(
+            Path(v["file"]).name,
+            "yes" if v["used"] else f"no: {v.get('reason')}",
+            str(v.get("dots", "")),
+            f"{v['rms_px']:.4f}" if v["rms_px"] is not None else "-",
+            f"{v['rms_raw_px']:.4f}" if v.get("rms_raw_px") is not None else "-",
+        )
+    console.print(w)
+    for note in result["notes"]:
+        console.print(f"[yellow]note:[/yellow] {note}")
+
+
+@click.command("calibrate")
+@click.option("--images", "images", multiple=True, required=True, help="Image files (or list them after).")
+@click.argument("more_images", nargs=-1, type=click.Path())
+@click.option("--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6")
+@click.option("--model", type=click.Choice(MODELS), default="opencv5", show_default=True)
+@click.option(
+    "--fix",
+    "fix_text",
+    default="skew",
+    show_default=True,
+    help="Comma list of parameters to hold: aspect, skew, principal, tangential, k3 (or none).",
+)
+@click.option("--no-bias-correction", is_flag=True, help="Take contour centres as the centres' images.")
+@click.option("--robust", type=click.Choice(["huber", "cauchy"]), help="Robust loss (1 px scale).")
+@click.option("--pixel-um", type=float, default=None, help="Pixel pitch, to report the focal length in mm.")
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), help="Write the JSON here.")
+@click.option("--json", "as_json", is_flag=True, help="Print the JSON result instead of tables.")
+def calibrate_command(
+    images: tuple[str, ...],
+    more_images: tuple[str, ...],
+    target: str,
+    model: str,
+    fix_text: str,
+    no_bias_correction: bool,
+    robust: str | None,
+    pixel_um: float | None,
+    out_file: str | None,
+    as_json: bool,
+) -> None:
+    """Calibrate a camera from photos of a dot board.
+
+    Detects the dots with the camera's own detector, solves with Zhang's
+    initialisation and Levenberg-Marquardt with the circle-centre bias
+    correction, and reports the intrinsics with their uncertainty.
+
+    Example: dotcal calibrate --images a.png b.png c.png --target dots:8x6:24:d9.6
+    """
+    from dotcal.images import ImageLoadError
+
+    fix = parse_fix(fix_text)
+    paths = list(images) + list(more_images)
+    try:
+        run = calibrate_images(paths, target, model, fix, not no_bias_correction, robust)
+    except (ValueError, ImageLoadError) as exc:
+        raise click.ClickException(str(exc)) from exc
+    result = run.result
+    if pixel_um:
+        cam = result["camera"]
+        result["focal_length_mm"] = {"x": cam["fx"] * pixel_um / 1000, "y": cam["fy"] * pixel_um / 1000}
+    text = json.dumps(result, indent=1)
+    if out_file:
+        Path(out_file).write_text(text + "\n")
+    if as_json:
+        click.echo(text)
+    else:
+        print_summary(Console(), result, pixel_um)

@@ -1,0 +1,235 @@
+#include "solver/calibrate.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+
+#include "solver/circle_bias.hpp"
+#include "solver/homography.hpp"
+#include "solver/lm.hpp"
+#include "solver/param_map.hpp"
+#include "solver/zhang.hpp"
+
+namespace dotcal::solver {
+namespace {
+
+// DOTCAL_SOLVER_PROFILE=1 prints each stage's time to stderr.
+struct StageClock {
+    bool on = std::getenv("DOTCAL_SOLVER_PROFILE") != nullptr;
+    std::chrono::steady_clock::time_point t = std::chrono::steady_clock::now();
+    void lap(const char *stage)
+    {
+        if (!on)
+            return;
+        const auto now = std::chrono::steady_clock::now();
+        std::fprintf(stderr, "solver %-12s %8.3f ms\n", stage, std::chrono::duration<double, std::milli>(now - t).count());
+        t = now;
+    }
+};
+
+// Dot radius of every dot in mm: the nominal one, except an enlarged marker
+// dot, whose size is taken relative to the others from the detected ellipses.
+std::vector<std::vector<double>> dot_radii(const CalibrationInput &in, const std::vector<int> &used, double radius)
+{
+    std::vector<std::vector<double>> out;
+    for (int v : used) {
+        const ViewObservations &o = in.views[size_t(v)];
+        std::vector<double> r(o.board.size(), radius);
+        if (in.has_marker && !o.major.empty()) {
+            std::vector<double> sizes;
+            double marker = 0.0;
+            for (size_t i = 0; i < o.board.size(); i++) {
+                const double s = std::sqrt(std::max(o.major[i] * o.minor[i], 0.0));
+                if (o.row[i] == 0 && o.col[i] == 0)
+                    marker = s;
+                else
+                    sizes.push_back(s);
+            }
+            if (marker > 0 && !sizes.empty()) {
+                std::nth_element(sizes.begin(), sizes.begin() + long(sizes.size() / 2), sizes.end());
+                const double typical = sizes[sizes.size() / 2];
+                for (size_t i = 0; i < o.board.size(); i++)
+                    if (o.row[i] == 0 && o.col[i] == 0 && typical > 0)
+                        r[i] = radius * marker / typical;
+            }
+        }
+        out.push_back(r);
+    }
+    return out;
+}
+
+// Diameter from the detected ellipses and the current model, when the target omits it.
+double estimate_diameter(const CalibrationInput &in, const std::vector<int> &used, const Intrinsics &k,
+                         const std::vector<Pose> &poses)
+{
+    std::vector<double> d;
+    for (size_t u = 0; u < used.size(); u++) {
+        const ViewObservations &o = in.views[size_t(used[u])];
+        if (o.major.empty())
+            continue;
+        for (size_t i = 0; i < o.board.size(); i++) {
+            if (in.has_marker && o.row[i] == 0 && o.col[i] == 0)
+                continue;
+            const Pose &p = poses[u];
+            const Eigen::Vector3d pc = p.rotation * Eigen::Vector3d(o.board[i].x(), o.board[i].y(), 0) + p.translation;
+            Eigen::Matrix<double, 2, 3> jx;
+            project(k, pc, nullptr, &jx);
+            const double det = std::fabs((jx * p.rotation.leftCols<2>()).determinant());
+            if (det > 0)
+                d.push_back(std::sqrt(o.major[i] * o.minor[i] / det));
+        }
+    }
+    if (d.empty())
+        return 0.0;
+    std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+    return d[d.size() / 2];
+}
+
+size_t count_dots(const std::vector<ViewObservations> &views)
+{
+    size_t n = 0;
+    for (const auto &v : views)
+        n += v.board.size();
+    return n;
+}
+
+} // namespace
+
+Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
+{
+    StageClock clock;
+    Calibration c;
+    c.model = opt.model;
+    c.width = in.width;
+    c.height = in.height;
+    check_input(in, &c.views);
+
+    std::vector<int> used;
+    std::vector<ViewObservations> views;
+    std::vector<Eigen::Matrix3d> hs;
+    for (size_t v = 0; v < in.views.size(); v++) {
+        if (!c.views[v].used)
+            continue;
+        Eigen::Matrix3d h;
+        if (!fit_homography(in.views[v].board, in.views[v].pixel, &h)) {
+            c.views[v].used = false;
+            c.views[v].reason = "no homography fits its dots";
+            continue;
+        }
+        used.push_back(int(v));
+        views.push_back(in.views[v]);
+        hs.push_back(h);
+    }
+    if (used.size() < 3) {
+        std::ostringstream m;
+        m << "fewer than 3 usable views (" << used.size() << " of " << in.views.size()
+          << " have dots a homography fits)";
+        throw std::invalid_argument(m.str());
+    }
+    clock.lap("homographies");
+    check_not_parallel(hs, in.width, in.height);
+
+    Intrinsics k = Intrinsics::Zero();
+    std::string err;
+    if (!zhang_intrinsics(hs, in.width, in.height, opt.fix, &k, &err))
+        throw std::invalid_argument(err);
+    std::vector<Pose> poses;
+    for (const auto &h : hs)
+        poses.push_back(pose_from_homography(k, h));
+    estimate_radial_distortion(views, poses, &k);
+    clock.lap("zhang");
+
+    const ParamMap map(opt.model, opt.fix);
+    std::vector<std::vector<Eigen::Vector2d>> offsets;
+    for (const auto &v : views)
+        offsets.emplace_back(v.board.size(), Eigen::Vector2d::Zero());
+    // Straight to the full model; if that fails, ease in through pinhole + k1 k2.
+    const Intrinsics k_init = k;
+    const std::vector<Pose> poses_init = poses;
+    SolveOptions coarse = opt;
+    coarse.relative_tolerance = 1e-4;
+    BundleStats st = bundle_adjust(views, &offsets, map, coarse, &k, &poses);
+    if (!st.converged || !k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0) ||
+        std::sqrt(st.squared_sum / std::max<double>(1, double(count_dots(views)))) > 5.0) {
+        k = k_init;
+        poses = poses_init;
+        const double k1 = k[K1];
+        k.segment<8>(K1).setZero();
+        k[K1] = k1;
+        FixOptions f = opt.fix;
+        f.tangential = f.k3 = true;
+        SolveOptions pinhole = opt;
+        pinhole.relative_tolerance = 1e-6;
+        pinhole.max_iterations = 30;
+        bundle_adjust(views, &offsets, ParamMap(Model::OpenCV5, f), pinhole, &k, &poses);
+        st = bundle_adjust(views, &offsets, map, coarse, &k, &poses);
+        c.notes.push_back("needed the pinhole start");
+    }
+    if (!k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0))
+        throw std::invalid_argument("the refinement diverged: the views do not determine the camera");
+    check_poses_not_parallel(poses);
+    c.iterations = st.iterations;
+    clock.lap("pinhole lm");
+
+    c.diameter_mm = in.diameter_mm > 0 ? in.diameter_mm : estimate_diameter(in, used, k, poses);
+    if (in.diameter_mm <= 0 && c.diameter_mm > 0)
+        c.notes.push_back("dot diameter estimated from the detected ellipses");
+    c.bias_corrected = opt.bias_correction && c.diameter_mm > 0;
+    if (opt.bias_correction && !c.bias_corrected)
+        c.notes.push_back("no bias correction: the dot diameter is unknown");
+    const RimSamples rim(opt.boundary_samples);
+    const auto radii = dot_radii(in, used, 0.5 * c.diameter_mm);
+    int rounds = 0;
+    const OffsetUpdate update = [&](const Intrinsics &kk, const std::vector<Pose> &pp,
+                                    std::vector<std::vector<Eigen::Vector2d>> *off) {
+        double change = 0.0;
+        for (size_t v = 0; v < views.size(); v++)
+            for (size_t i = 0; i < views[v].board.size(); i++) {
+                Eigen::Vector2d o;
+                if (!contour_centre_offset(kk, pp[v], views[v].board[i], radii[v][i], rim, &o))
+                    o.setZero();
+                change = std::max(change, (o - (*off)[v][i]).norm());
+                (*off)[v][i] = o;
+            }
+        rounds++;
+        return change;
+    };
+    st = bundle_adjust(views, &offsets, map, c.bias_corrected ? coarse : opt, &k, &poses);
+    c.iterations += st.iterations;
+    if (c.bias_corrected) { // from the converged centre model the offsets settle in a few steps
+        st = bundle_adjust(views, &offsets, map, opt, &k, &poses, update);
+        c.iterations += st.iterations;
+    }
+    c.bias_rounds = rounds;
+    c.converged = st.converged;
+    c.k = k;
+
+    // Uncertainty: sigma^2 (J^T J)^-1 over the free intrinsics, n - k degrees of freedom.
+    size_t n_obs = 0;
+    for (const auto &v : views)
+        n_obs += 2 * v.board.size();
+    c.dof = int(n_obs) - map.free_count() - 6 * int(views.size());
+    const double sigma2 = c.dof > 0 ? st.squared_sum / c.dof : NAN;
+    c.sigma_px = std::sqrt(sigma2);
+    c.free_names = map.names;
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(st.information);
+    if (lu.isInvertible()) {
+        c.covariance = sigma2 * lu.inverse();
+        const Eigen::MatrixXd full = map.p * c.covariance * map.p.transpose();
+        c.std = full.diagonal().cwiseMax(0.0).cwiseSqrt();
+    } else {
+        c.std.setConstant(NAN);
+        c.notes.push_back("the information matrix is singular: some parameters are not determined");
+    }
+    clock.lap("covariance");
+    fill_report(in, used, poses, offsets, opt, &c);
+    clock.lap("report");
+    return c;
+}
+
+} // namespace dotcal::solver

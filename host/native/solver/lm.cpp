@@ -1,0 +1,211 @@
+#include "solver/lm.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace dotcal::solver {
+namespace {
+
+using Mat66 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using MatC6 = Eigen::Matrix<double, kIntrinsicCount, 6>;
+using MatCC = Eigen::Matrix<double, kIntrinsicCount, kIntrinsicCount>;
+using VecC = Eigen::Matrix<double, kIntrinsicCount, 1>;
+
+double robust_loss(const SolveOptions &opt, double r2)
+{
+    const double c = opt.robust_px;
+    switch (opt.robust) {
+    case RobustLoss::Huber: {
+        const double r = std::sqrt(r2);
+        return r <= c ? r2 : 2.0 * c * r - c * c;
+    }
+    case RobustLoss::Cauchy:
+        return c * c * std::log1p(r2 / (c * c));
+    case RobustLoss::None:
+        break;
+    }
+    return r2;
+}
+
+Eigen::Matrix3d skew_matrix(const Eigen::Vector3d &v)
+{
+    Eigen::Matrix3d m;
+    m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+    return m;
+}
+
+struct Normals {
+    MatCC u;
+    VecC gc;
+    std::vector<Mat66> v;
+    std::vector<MatC6> w;
+    std::vector<Vec6> gp;
+    double cost = 0.0, squared = 0.0;
+    size_t residuals = 0;
+};
+
+double evaluate(const std::vector<ViewObservations> &views, const std::vector<std::vector<Eigen::Vector2d>> &off,
+                const SolveOptions &opt, const Intrinsics &k, const std::vector<Pose> &poses, double *squared)
+{
+    double cost = 0.0, sq = 0.0;
+    for (size_t vi = 0; vi < views.size(); vi++) {
+        const ViewObservations &view = views[vi];
+        for (size_t i = 0; i < view.board.size(); i++) {
+            const Eigen::Vector3d pc =
+                poses[vi].rotation * Eigen::Vector3d(view.board[i].x(), view.board[i].y(), 0.0) +
+                poses[vi].translation;
+            if (!(pc.z() > 0.0))
+                return INFINITY;
+            const double r2 = (view.pixel[i] - project(k, pc) - off[vi][i]).squaredNorm();
+            sq += r2;
+            cost += robust_loss(opt, r2);
+        }
+    }
+    if (squared)
+        *squared = sq;
+    return std::isfinite(cost) ? cost : INFINITY;
+}
+
+void linearise(const std::vector<ViewObservations> &views, const std::vector<std::vector<Eigen::Vector2d>> &off,
+               const SolveOptions &opt, const Intrinsics &k, const std::vector<Pose> &poses, Normals *n)
+{
+    n->u.setZero();
+    n->gc.setZero();
+    n->v.assign(views.size(), Mat66::Zero());
+    n->w.assign(views.size(), MatC6::Zero());
+    n->gp.assign(views.size(), Vec6::Zero());
+    n->cost = n->squared = 0.0;
+    n->residuals = 0;
+    JacIntrinsics jc;
+    Eigen::Matrix<double, 2, 3> jx;
+    Eigen::Matrix<double, 2, 6> jp;
+    for (size_t vi = 0; vi < views.size(); vi++) {
+        const ViewObservations &view = views[vi];
+        Mat66 &v = n->v[vi];
+        MatC6 &w = n->w[vi];
+        Vec6 &gp = n->gp[vi];
+        for (size_t i = 0; i < view.board.size(); i++) {
+            const Eigen::Vector3d rx = poses[vi].rotation * Eigen::Vector3d(view.board[i].x(), view.board[i].y(), 0.0);
+            const Eigen::Vector3d pc = rx + poses[vi].translation;
+            const Eigen::Vector2d r = view.pixel[i] - project(k, pc, &jc, &jx) - off[vi][i];
+            // Rotation is updated on the left, R <- exp([d]x) R, so d(pc)/d(d) = -[R X]x.
+            jp.leftCols<3>() = -jx * skew_matrix(rx);
+            jp.rightCols<3>() = jx;
+            const double r2 = r.squaredNorm();
+            const double wt = robust_weight(opt, std::sqrt(r2));
+            n->squared += r2;
+            n->residuals += 2;
+            n->cost += robust_loss(opt, r2);
+            n->u.noalias() += wt * jc.transpose() * jc;
+            n->gc.noalias() += wt * jc.transpose() * r;
+            v.noalias() += wt * jp.transpose() * jp;
+            w.noalias() += wt * jc.transpose() * jp;
+            gp.noalias() += wt * jp.transpose() * r;
+        }
+    }
+}
+
+void apply_pose_step(const Vec6 &d, Pose *p)
+{
+    const Eigen::Vector3d w = d.head<3>();
+    const double angle = w.norm();
+    if (angle > 0.0)
+        p->rotation = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() * p->rotation;
+    p->translation += d.tail<3>();
+}
+
+// Reduced camera system of the free intrinsics, damped by lambda.
+Eigen::MatrixXd reduced_system(const Normals &n, const ParamMap &map, double lambda, Eigen::VectorXd *rhs,
+                               std::vector<Mat66> *v_inv)
+{
+    const Eigen::MatrixXd &p = map.p;
+    Eigen::MatrixXd s = p.transpose() * n.u * p;
+    *rhs = p.transpose() * n.gc;
+    s.diagonal() += lambda * s.diagonal().cwiseMax(1e-12);
+    v_inv->resize(n.v.size());
+    for (size_t i = 0; i < n.v.size(); i++) {
+        Mat66 v = n.v[i];
+        v.diagonal() += lambda * v.diagonal().cwiseMax(1e-12);
+        (*v_inv)[i] = v.ldlt().solve(Mat66::Identity());
+        const Eigen::MatrixXd wf = p.transpose() * n.w[i];
+        const Eigen::MatrixXd wv = wf * (*v_inv)[i];
+        s.noalias() -= wv * wf.transpose();
+        rhs->noalias() -= wv * n.gp[i];
+    }
+    return s;
+}
+
+} // namespace
+
+double robust_weight(const SolveOptions &opt, double r)
+{
+    const double c = opt.robust_px;
+    switch (opt.robust) {
+    case RobustLoss::Huber:
+        return r <= c ? 1.0 : c / r;
+    case RobustLoss::Cauchy:
+        return 1.0 / (1.0 + r * r / (c * c));
+    case RobustLoss::None:
+        break;
+    }
+    return 1.0;
+}
+
+BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
+                          std::vector<std::vector<Eigen::Vector2d>> *offsets, const ParamMap &map,
+                          const SolveOptions &opt, Intrinsics *k, std::vector<Pose> *poses, const OffsetUpdate &update)
+{
+    BundleStats st;
+    Normals n;
+    double offset_change = update ? update(*k, *poses, offsets) : 0.0;
+    linearise(views, *offsets, opt, *k, *poses, &n);
+    double lambda = 1e-4;
+    std::vector<Mat66> v_inv;
+    Eigen::VectorXd rhs;
+    int it = 0;
+    for (; it < opt.max_iterations; it++) {
+        bool accepted = false, small = false;
+        for (int tries = 0; tries < 12 && !accepted; tries++) {
+            const Eigen::MatrixXd s = reduced_system(n, map, lambda, &rhs, &v_inv);
+            const Eigen::VectorXd dq = s.ldlt().solve(rhs);
+            if (!dq.allFinite()) {
+                lambda *= 10.0;
+                continue;
+            }
+            Intrinsics k_new = *k + map.p * dq;
+            std::vector<Pose> p_new = *poses;
+            const Eigen::MatrixXd &p = map.p;
+            for (size_t i = 0; i < views.size(); i++) {
+                const Vec6 dp = v_inv[i] * (n.gp[i] - n.w[i].transpose() * (p * dq));
+                apply_pose_step(dp, &p_new[i]);
+            }
+            const double cost = evaluate(views, *offsets, opt, k_new, p_new, nullptr);
+            if (cost < n.cost) {
+                // A decrease this small cannot move any projection by more than ~1e-7 px.
+                small = n.cost - cost <= std::max(opt.relative_tolerance * n.cost, 1e-14 * double(n.residuals));
+                *k = k_new;
+                *poses = p_new;
+                if (update)
+                    offset_change = update(*k, *poses, offsets);
+                linearise(views, *offsets, opt, *k, *poses, &n);
+                lambda = std::max(lambda * 0.2, 1e-12);
+                accepted = true;
+            } else {
+                lambda *= 8.0;
+            }
+        }
+        // No step lowers the cost: at the minimum to machine precision.
+        if ((!accepted || small) && offset_change < opt.offset_tolerance_px) {
+            st.converged = true;
+            break;
+        }
+    }
+    st.iterations = it + 1;
+    st.cost = n.cost;
+    st.squared_sum = n.squared;
+    st.information = reduced_system(n, map, 0.0, &rhs, &v_inv);
+    return st;
+}
+
+} // namespace dotcal::solver

@@ -1,0 +1,41 @@
+// Levenberg-Marquardt over the intrinsics and every view's pose. The normal
+// equations have one 6x6 block per view, coupled only through the
+// intrinsics, so each step solves the small reduced camera system
+// (Schur complement) and back-substitutes the poses.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <vector>
+
+#include "solver/param_map.hpp"
+#include "solver/types.hpp"
+
+namespace dotcal::solver {
+
+struct BundleStats {
+    int iterations = 0;
+    double cost = 0.0;          // sum of the (robust) loss at the end
+    double squared_sum = 0.0;   // sum of squared residuals at the end, px^2
+    bool converged = false;
+    Eigen::MatrixXd information; // undamped Schur complement over the free intrinsics
+};
+
+// Recomputes the offsets from the current model; returns the largest change, px.
+using OffsetUpdate = std::function<double(const Intrinsics &, const std::vector<Pose> &,
+                                          std::vector<std::vector<Eigen::Vector2d>> *)>;
+
+// Residual of dot i in view v: pixel - (project(centre) + offsets[v][i]).
+// With an update, the offsets follow the model: they are recomputed before
+// the first step and after every accepted one (their derivative is second
+// order small, so it is left out of the Jacobian), and the solve only ends
+// when they have settled too.
+BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
+                          std::vector<std::vector<Eigen::Vector2d>> *offsets, const ParamMap &map,
+                          const SolveOptions &opt, Intrinsics *k, std::vector<Pose> *poses,
+                          const OffsetUpdate &update = nullptr);
+
+// Robust weight of a residual of length r (1 for the plain least squares).
+double robust_weight(const SolveOptions &opt, double r);
+
+} // namespace dotcal::solver

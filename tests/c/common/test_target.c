@@ -1,0 +1,165 @@
+/* The target spec parser: the DESIGN.md examples, the board layouts, and
+ * error messages that name the bad part. */
+#include "tests/c/test_util.h"
+
+#include "common/target.h"
+
+static dc_target parse_ok(const char *spec)
+{
+    dc_target t;
+    char err[DC_TARGET_ERR_MAX];
+    int rc = dc_target_parse(spec, strlen(spec), &t, err, sizeof err);
+    if (rc != 0)
+        fail_msg("'%s' rejected: %s", spec, err);
+    assert_int_equal(dc_target_validate(&t), 0);
+    return t;
+}
+
+static void expect_error(const char *spec, const char *message)
+{
+    dc_target t;
+    char err[DC_TARGET_ERR_MAX];
+    memset(err, 'x', sizeof err);
+    assert_int_equal(dc_target_parse(spec, strlen(spec), &t, err, sizeof err), -1);
+    assert_non_null(memchr(err, '\0', sizeof err));
+    if (strstr(err, message) == NULL)
+        fail_msg("'%s': got \"%s\", want it to contain \"%s\"", spec, err, message);
+}
+
+static void test_design_examples(void **state)
+{
+    (void)state;
+    dc_target t = parse_ok("dots:8x6:24:d9.6");
+    assert_int_equal(t.kind, DC_GRID_SYMMETRIC);
+    assert_int_equal(t.cols, 8);
+    assert_int_equal(t.rows, 6);
+    assert_int_equal(t.pitch_um, 24000);
+    assert_int_equal(t.diameter_um, 9600);
+    assert_int_equal(t.has_marker, 0);
+    t = parse_ok("dots:10x10:25.4:marker");
+    assert_int_equal(t.pitch_um, 25400);
+    assert_int_equal(t.has_marker, 1);
+    assert_int_equal(t.diameter_um, 0);
+    t = parse_ok("adots:4x11:20");
+    assert_int_equal(t.kind, DC_GRID_ASYMMETRIC);
+    assert_int_equal(dc_target_dot_count(&t), 44);
+    t = parse_ok("dots:2x2:0.002:d0.001");
+    assert_int_equal(t.pitch_um, 2);
+    assert_int_equal(t.diameter_um, 1);
+    t = parse_ok("dots:5x4:30:d10:marker");
+    assert_true(t.has_marker && t.diameter_um == 10000);
+}
+
+static void test_object_points(void **state)
+{
+    (void)state;
+    int32_t x, y;
+    dc_target t = parse_ok("dots:8x6:24");
+    dc_target_object_point(&t, 2, 5, &x, &y);
+    assert_int_equal(x, 120000);
+    assert_int_equal(y, 48000);
+    /* OpenCV's asymmetric layout: ((2j + i % 2) * pitch, i * pitch) */
+    t = parse_ok("adots:4x11:20");
+    dc_target_object_point(&t, 0, 3, &x, &y);
+    assert_int_equal(x, 120000);
+    assert_int_equal(y, 0);
+    dc_target_object_point(&t, 1, 0, &x, &y);
+    assert_int_equal(x, 20000);
+    assert_int_equal(y, 20000);
+    dc_target_object_point(&t, 10, 3, &x, &y);
+    assert_int_equal(x, 120000);
+    assert_int_equal(y, 200000);
+}
+
+static void test_errors_name_the_bad_part(void **state)
+{
+    (void)state;
+    expect_error("dots:9x:30", "expected ROWS after 'x'");
+    expect_error("dot:9x6:30", "'dots:' or 'adots:'");
+    expect_error("dots:x6:30", "expected COLS");
+    expect_error("dots:9y6:30", "expected 'x' after COLS");
+    expect_error("dots:9x6", "expected ':' after ROWS");
+    expect_error("dots:9x6:", "expected PITCH");
+    expect_error("dots:1x6:30", "COLS must be at least 2");
+    expect_error("dots:101x6:30", "COLS is over the maximum");
+    expect_error("dots:100x100:30", "over the maximum of 2048 dots");
+    expect_error("dots:9x6:30.", "PITCH needs digits after the decimal point");
+    expect_error("dots:9x6:1.2345", "more than 3 decimals");
+    expect_error("dots:9x6:1001", "PITCH is over the maximum");
+    expect_error("dots:9x6:0", "PITCH must be greater than 0");
+    expect_error("dots:9x6:30:d30", "DIAMETER must be smaller than PITCH");
+    expect_error("dots:9x6:30:d5:d6", "diameter given twice");
+    expect_error("adots:4x11:20:marker", "'marker' is only for symmetric");
+    expect_error("dots:9x6:30:mark", "expected 'dDIAMETER' or 'marker'");
+    expect_error("dots:9x6:30:markers", "expected 'dDIAMETER' or 'marker'");
+    expect_error("dots:9x6:30:marker:d5", "expected 'dDIAMETER' or 'marker'"); /* grammar order */
+    expect_error("dots:9x6:30;d5", "expected ':' between options");
+    expect_error("dots:9x6:30:d", "expected DIAMETER in mm after 'd'");
+    expect_error("dots:9x6:30:d1:marker:extra:too:long:for:the:parser:to:accept:at:all", "longer than 64");
+}
+
+static void test_length_is_respected_and_err_is_bounded(void **state)
+{
+    (void)state;
+    dc_target t;
+    char err[8];
+    /* Only the first len bytes count: "dots:8x6:24" followed by garbage. */
+    const char *s = "dots:8x6:24GARBAGE";
+    assert_int_equal(dc_target_parse(s, 11, &t, err, sizeof err), 0);
+    assert_int_equal(dc_target_parse(s, strlen(s), &t, err, sizeof err), -1);
+    assert_int_equal(strlen(err), sizeof err - 1); /* truncated, still terminated */
+    assert_int_equal(dc_target_parse(s, 11, NULL, err, sizeof err), -1);
+    assert_int_equal(dc_target_parse(NULL, 0, &t, NULL, 0), -1);
+}
+
+static void test_format_round_trips(void **state)
+{
+    (void)state;
+    const char *specs[] = {"dots:8x6:24:d9.6", "dots:10x10:25.4:marker", "adots:4x11:20", "dots:3x2:0.125:d0.05",
+                           "adots:100x20:999.999:d999.998"};
+    for (size_t i = 0; i < sizeof specs / sizeof specs[0]; i++) {
+        dc_target t = parse_ok(specs[i]), back;
+        char buf[DC_TARGET_SPEC_MAX + 1];
+        int n = dc_target_format(&t, buf, sizeof buf);
+        assert_int_equal(n, (int)strlen(specs[i]));
+        assert_string_equal(buf, specs[i]);
+        assert_int_equal(dc_target_parse(buf, (size_t)n, &back, NULL, 0), 0);
+        assert_memory_equal(&back, &t, sizeof t);
+        assert_int_equal(dc_target_format(&t, buf, (size_t)n), -1); /* no room for the NUL */
+    }
+}
+
+static void test_validate_rejects_broken_structs(void **state)
+{
+    (void)state;
+    dc_target good = parse_ok("dots:8x6:24:d9.6"), t;
+    t = good;
+    t.kind = (dc_grid_kind)7;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = good;
+    t.cols = 1;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = good;
+    t.pitch_um = 0;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = good;
+    t.diameter_um = t.pitch_um;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = parse_ok("adots:4x11:20");
+    t.has_marker = 1;
+    assert_int_equal(dc_target_validate(&t), -1);
+    assert_int_equal(dc_target_validate(NULL), -1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_design_examples),
+        cmocka_unit_test(test_object_points),
+        cmocka_unit_test(test_errors_name_the_bad_part),
+        cmocka_unit_test(test_length_is_respected_and_err_is_bounded),
+        cmocka_unit_test(test_format_round_trips),
+        cmocka_unit_test(test_validate_rejects_broken_structs),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

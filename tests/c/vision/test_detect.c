@@ -1,0 +1,240 @@
+/* The whole detector on drawn frames: a clean board is found and ordered at
+ * the drawn centres, and every kind of bad frame gets a clear status and
+ * reason instead of a crash. */
+#include "tests/c/test_util.h"
+
+#include "firmware/vision/detect.h"
+
+#define W 640
+#define H 480
+#define BG 210
+#define FG 40
+
+static uint8_t frame[2 * W * H];
+static uint8_t arena_buf[8 << 20];
+
+static dc_target parse(const char *spec)
+{
+    dc_target t;
+    char err[DC_TARGET_ERR_MAX];
+    assert_int_equal(dc_target_parse(spec, strlen(spec), &t, err, sizeof err), 0);
+    return t;
+}
+
+/* Fills a w x h frame with a left-to-right light ramp (uneven light). */
+static void clear_frame(int32_t w, int32_t h)
+{
+    for (int32_t y = 0; y < h; y++)
+        for (int32_t x = 0; x < w; x++)
+            frame[y * w + x] = (uint8_t)(BG - 20 + (20 * x) / w);
+}
+
+/* A disk of radius r8 at (cx8, cy8), in 1/8 px, anti-aliased by 4x4
+ * supersampling; pixel centres are at integer coordinates. */
+static void draw_disk(int32_t w, int32_t h, int32_t cx8, int32_t cy8, int32_t r8)
+{
+    int32_t x0 = (cx8 - r8) / 8 - 1, x1 = (cx8 + r8) / 8 + 1, y0 = (cy8 - r8) / 8 - 1, y1 = (cy8 + r8) / 8 + 1;
+    for (int32_t y = y0 < 0 ? 0 : y0; y <= y1 && y < h; y++)
+        for (int32_t x = x0 < 0 ? 0 : x0; x <= x1 && x < w; x++) {
+            int32_t inside = 0;
+            for (int32_t i = 0; i < 4; i++)
+                for (int32_t j = 0; j < 4; j++) {
+                    int64_t dx = 8 * x + 2 * i - 3 - cx8, dy = 8 * y + 2 * j - 3 - cy8;
+                    inside += dx * dx + dy * dy <= (int64_t)r8 * r8;
+                }
+            uint8_t *p = &frame[y * w + x];
+            *p = (uint8_t)(*p - ((*p - FG) * inside) / 16);
+        }
+}
+
+/* Board dot (row, col) centre in 1/8 px: origin (96.5, 80.25), pitch 44 px,
+ * so centres are off the pixel grid. */
+static int32_t dot_x8(int32_t col) { return 8 * 96 + 4 + col * 8 * 44; }
+static int32_t dot_y8(int32_t row) { return 8 * 80 + 2 + row * 8 * 44; }
+
+static void draw_board(int32_t w, int32_t h, const dc_target *t, int32_t max_row)
+{
+    for (int32_t r = 0; r < t->rows && r <= max_row; r++)
+        for (int32_t c = 0; c < t->cols; c++) {
+            int32_t r8 = 8 * 14 + (t->has_marker && r == 0 && c == 0 ? 8 * 10 : 0);
+            draw_disk(w, h, dot_x8(c), dot_y8(r), r8);
+        }
+}
+
+static int run(int32_t w, int32_t h, const dc_target *t, int partial, size_t arena_bytes, dc_dot *dots,
+               dc_detect_result *res)
+{
+    dc_image img;
+    assert_int_equal(dc_image_init(&img, w, h, w, frame), 0);
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, arena_bytes);
+    dc_detect_params p = {DC_POLARITY_ANY, (uint8_t)partial};
+    int rc = dc_detect(&img, t, &p, &arena, dots, dc_target_dot_count(t), res);
+    assert_int_equal(arena.used, 0);
+    assert_true(res->arena_peak <= arena_bytes);
+    return rc;
+}
+
+static size_t need(int32_t w, int32_t h, const dc_target *t)
+{
+    size_t n = dc_detect_arena_bytes(w, h, t);
+    assert_true(n > 0 && n <= sizeof arena_buf);
+    return n;
+}
+
+static void test_drawn_board_is_found_at_the_drawn_centres(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10:marker");
+    clear_frame(W, H);
+    draw_board(W, H, &t, 99);
+    dc_dot dots[96];
+    dc_detect_result res;
+    assert_int_equal(run(W, H, &t, 0, need(W, H, &t), dots, &res), 0);
+    assert_int_equal(res.status, DC_DETECT_FOUND);
+    assert_int_equal(res.reason, DC_REASON_NONE);
+    assert_int_equal(res.dot_count, 96);
+    assert_true(res.candidate_count >= 96);
+    assert_true(res.arena_peak > 0);
+    int64_t worst = 0;
+    for (uint32_t i = 0; i < 96; i++) {
+        assert_int_equal(dots[i].row, (int)(i / 12));
+        assert_int_equal(dots[i].col, (int)(i % 12));
+        /* drawn centre in Q16.16: x8 * 2^13 */
+        int64_t du = (int64_t)dots[i].ellipse.u - (int64_t)dot_x8(dots[i].col) * 8192;
+        int64_t dv = (int64_t)dots[i].ellipse.v - (int64_t)dot_y8(dots[i].row) * 8192;
+        int64_t d = du < 0 ? -du : du;
+        d = d > (dv < 0 ? -dv : dv) ? d : (dv < 0 ? -dv : dv);
+        worst = d > worst ? d : worst;
+    }
+    assert_true(worst < DC_Q16_ONE / 10); /* within 0.1 px of the drawn centre */
+    /* the marker is the larger dot at the origin */
+    assert_true(dots[0].ellipse.major > dots[1].ellipse.major * 3 / 2);
+}
+
+static void test_frame_without_board(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10");
+    clear_frame(W, H);
+    /* a few scattered dots of assorted sizes: candidates, but no lattice */
+    draw_disk(W, H, 8 * 100, 8 * 100, 8 * 12);
+    draw_disk(W, H, 8 * 300, 8 * 140, 8 * 20);
+    draw_disk(W, H, 8 * 500, 8 * 400, 8 * 9);
+    draw_disk(W, H, 8 * 200, 8 * 380, 8 * 30);
+    dc_dot dots[96];
+    dc_detect_result res;
+    assert_int_equal(run(W, H, &t, 1, need(W, H, &t), dots, &res), -1);
+    assert_int_equal(res.status, DC_DETECT_NOT_FOUND);
+    assert_int_equal(res.reason, DC_REASON_NO_GRID);
+    assert_int_equal(res.dot_count, 0);
+    assert_true(res.candidate_count >= 3);
+}
+
+static void test_half_a_board(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10:marker");
+    clear_frame(W, H);
+    draw_board(W, H, &t, 3); /* rows 0..3 only */
+    dc_dot dots[96];
+    dc_detect_result res;
+    assert_int_equal(run(W, H, &t, 0, need(W, H, &t), dots, &res), -1);
+    assert_int_equal(res.status, DC_DETECT_NOT_FOUND);
+    assert_int_equal(res.reason, DC_REASON_NO_GRID);
+    /* asked for parts: the marker places the half on the board */
+    assert_int_equal(run(W, H, &t, 1, need(W, H, &t), dots, &res), 0);
+    assert_int_equal(res.status, DC_DETECT_PARTIAL);
+    assert_int_equal(res.dot_count, 48);
+    for (uint32_t i = 0; i < res.dot_count; i++) {
+        assert_int_equal(dots[i].row, (int)(i / 12));
+        assert_int_equal(dots[i].col, (int)(i % 12));
+    }
+    /* without a marker the half's place on the board is unknown */
+    dc_target plain = parse("dots:12x8:10");
+    clear_frame(W, H);
+    draw_board(W, H, &plain, 3);
+    assert_int_equal(run(W, H, &plain, 1, need(W, H, &plain), dots, &res), -1);
+    assert_int_equal(res.status, DC_DETECT_NOT_FOUND);
+    assert_int_equal(res.reason, DC_REASON_AMBIGUOUS);
+}
+
+static void test_blank_and_saturated_frames(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10");
+    dc_dot dots[96];
+    dc_detect_result res;
+    const uint8_t levels[] = {0, 128, 255};
+    for (size_t i = 0; i < sizeof levels; i++) {
+        memset(frame, levels[i], (size_t)W * H);
+        assert_int_equal(run(W, H, &t, 1, need(W, H, &t), dots, &res), -1);
+        assert_int_equal(res.status, DC_DETECT_NOT_FOUND);
+        assert_int_equal(res.reason, DC_REASON_NO_CONTRAST);
+        assert_string_equal(dc_detect_reason_text(res.reason), "no contrast: blank or saturated frame");
+    }
+}
+
+static void test_one_pixel_frame(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10");
+    dc_dot dots[96];
+    dc_detect_result res;
+    frame[0] = 7;
+    assert_int_equal(run(1, 1, &t, 0, need(W, H, &t), dots, &res), -1);
+    assert_int_equal(res.status, DC_DETECT_NOT_FOUND);
+    assert_int_equal(res.reason, DC_REASON_BAD_IMAGE);
+}
+
+static void test_frame_wider_than_the_arena(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10");
+    clear_frame(2 * W, H);
+    dc_dot dots[96];
+    dc_detect_result res;
+    /* arena sized at start-up for 640 x 480, then a 1280 x 480 frame arrives */
+    assert_int_equal(run(2 * W, H, &t, 0, need(W, H, &t), dots, &res), -1);
+    assert_int_equal(res.status, DC_DETECT_NOT_FOUND);
+    assert_int_equal(res.reason, DC_REASON_ARENA_TOO_SMALL);
+    assert_true(need(2 * W, H, &t) > need(W, H, &t));
+}
+
+static void test_invalid_arguments(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10");
+    dc_dot dots[96];
+    dc_detect_result res;
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
+    dc_image img = {W, H, W - 1, frame}; /* stride below width */
+    assert_int_equal(dc_detect(&img, &t, NULL, &arena, dots, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_IMAGE);
+    img.stride = W;
+    assert_int_equal(dc_detect(&img, &t, NULL, &arena, dots, 95, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_ARGUMENT);
+    dc_target bad = t;
+    bad.rows = 1;
+    assert_int_equal(dc_detect(&img, &bad, NULL, &arena, dots, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_TARGET);
+    assert_int_equal(dc_detect(NULL, &t, NULL, &arena, dots, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_IMAGE);
+    assert_int_equal(dc_detect_arena_bytes(0, 10, &t), 0);
+    assert_int_equal(arena.used, 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_drawn_board_is_found_at_the_drawn_centres),
+        cmocka_unit_test(test_frame_without_board),
+        cmocka_unit_test(test_half_a_board),
+        cmocka_unit_test(test_blank_and_saturated_frames),
+        cmocka_unit_test(test_one_pixel_frame),
+        cmocka_unit_test(test_frame_wider_than_the_arena),
+        cmocka_unit_test(test_invalid_arguments),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,520 @@
+/* Grid ordering on synthetic candidate lists: boards projected through a
+ * pinhole camera with tilt, in-plane rotation and barrel distortion, with
+ * missing dots and clutter. The projection is the ground truth: each
+ * candidate knows which board dot it came from. (Tests may use floating
+ * point; the library may not.) */
+#include "tests/c/test_util.h"
+
+#include "firmware/vision/grid.h"
+
+#define MAX_CAND 4096
+
+typedef struct {
+    double f, cx, cy, k1;        /* camera */
+    double tilt_deg, tilt_axis_deg, spin_deg, distance_mm; /* pose */
+    int mirrored;                /* board seen from behind (a mirror image) */
+} view;
+
+typedef struct {
+    dc_blob blobs[MAX_CAND];
+    int32_t truth[MAX_CAND]; /* board index k = row * cols + col, or -1 for clutter */
+    uint32_t count;
+} scene;
+
+static uint8_t arena_buf[4 << 20];
+static uint32_t rng_state = 12345;
+
+static double urand(void)
+{
+    rng_state = rng_state * 1664525u + 1013904223u;
+    return (double)(rng_state >> 8) / (double)(1u << 24);
+}
+
+/* The vision tests link without libm, so the few functions needed are here. */
+#define PI 3.14159265358979323846
+
+static double wrap_pi(double a)
+{
+    while (a > PI)
+        a -= 2 * PI;
+    while (a < -PI)
+        a += 2 * PI;
+    return a;
+}
+
+static double t_sin(double a)
+{
+    a = wrap_pi(a);
+    double term = a, sum = a;
+    for (int n = 1; n < 12; n++) {
+        term *= -a * a / ((2 * n) * (2 * n + 1));
+        sum += term;
+    }
+    return sum;
+}
+
+static double t_cos(double a) { return t_sin(a + PI / 2); }
+
+static dc_q16 q16(double v) { return (dc_q16)(v >= 0 ? v * 65536.0 + 0.5 : v * 65536.0 - 0.5); }
+
+static dc_target parse(const char *spec)
+{
+    dc_target t;
+    char err[DC_TARGET_ERR_MAX];
+    assert_int_equal(dc_target_parse(spec, strlen(spec), &t, err, sizeof err), 0);
+    return t;
+}
+
+/* Projects board point (x, y) mm; returns the pixel and the scale px/mm. */
+static void project(const view *vw, double x, double y, double *u, double *v, double *scale)
+{
+    double sp = vw->spin_deg * PI / 180, ta = vw->tilt_axis_deg * PI / 180, tl = vw->tilt_deg * PI / 180;
+    if (vw->mirrored)
+        x = -x;
+    double xs = x * t_cos(sp) - y * t_sin(sp), ys = x * t_sin(sp) + y * t_cos(sp);
+    /* tilt about an in-plane axis at angle ta through the board centre */
+    double a = xs * t_cos(ta) + ys * t_sin(ta), b = -xs * t_sin(ta) + ys * t_cos(ta);
+    double bz = b * t_sin(tl);
+    b = b * t_cos(tl);
+    double X = a * t_cos(ta) - b * t_sin(ta), Y = a * t_sin(ta) + b * t_cos(ta), Z = vw->distance_mm + bz;
+    double xn = X / Z, yn = Y / Z, r2 = xn * xn + yn * yn, d = 1 + vw->k1 * r2;
+    *u = vw->cx + vw->f * xn * d;
+    *v = vw->cy + vw->f * yn * d;
+    *scale = vw->f / Z * d;
+}
+
+static void add_blob(scene *sc, double u, double v, double diameter, uint16_t contrast, int32_t truth)
+{
+    if (sc->count >= MAX_CAND)
+        return;
+    dc_blob *b = &sc->blobs[sc->count];
+    memset(b, 0, sizeof *b);
+    b->u = q16(u);
+    b->v = q16(v);
+    b->major = q16(diameter * 1.05);
+    b->minor = q16(diameter * 0.95);
+    b->contrast = contrast;
+    b->edge_points = 60;
+    b->polarity = DC_POLARITY_DARK;
+    sc->truth[sc->count++] = truth;
+}
+
+/* Adds the board's dots (centred on the optical axis + offset), skipping
+ * those for which skip(row, col) is true. */
+static void add_board(scene *sc, const dc_target *t, const view *vw, double pitch, double off_u, double off_v,
+                      int (*omit)(int, int), int32_t truth_base)
+{
+    double w = 0, h = (t->rows - 1) * pitch;
+    for (int r = 0; r < t->rows; r++)
+        for (int c = 0; c < t->cols; c++) {
+            double x = (t->kind == DC_GRID_ASYMMETRIC ? 2 * c + (r % 2) : c) * pitch;
+            if (x > w)
+                w = x;
+        }
+    for (int r = 0; r < t->rows; r++)
+        for (int c = 0; c < t->cols; c++) {
+            if (omit && omit(r, c))
+                continue;
+            double x = (t->kind == DC_GRID_ASYMMETRIC ? 2 * c + (r % 2) : c) * pitch - w / 2;
+            double y = r * pitch - h / 2, u, v, s;
+            project(vw, x, y, &u, &v, &s);
+            double diameter = 0.4 * pitch * s * (t->has_marker && r == 0 && c == 0 ? 2.0 : 1.0);
+            add_blob(sc, u + off_u + (urand() - 0.5) * 0.1, v + off_v + (urand() - 0.5) * 0.1, diameter, 120,
+                     truth_base < 0 ? -1 : truth_base + r * t->cols + c);
+        }
+}
+
+static void shuffle(scene *sc)
+{
+    for (uint32_t i = sc->count; i > 1; i--) {
+        uint32_t j = (uint32_t)(urand() * i) % i;
+        dc_blob b = sc->blobs[i - 1];
+        int32_t tr = sc->truth[i - 1];
+        sc->blobs[i - 1] = sc->blobs[j];
+        sc->truth[i - 1] = sc->truth[j];
+        sc->blobs[j] = b;
+        sc->truth[j] = tr;
+    }
+}
+
+static dc_grid_status run(const scene *sc, const dc_target *t, int partial, int32_t *map, dc_grid_result *res)
+{
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
+    size_t need = dc_grid_arena_bytes(sc->count, t);
+    assert_true(need > 0 && need < sizeof arena_buf);
+    dc_grid_status st = dc_grid_order(sc->blobs, sc->count, t, partial, &arena, map, res);
+    assert_int_equal(arena.used, 0); /* all scratch released */
+    assert_true(arena.peak <= need);
+    return st;
+}
+
+/* Board dot of map entry k under the board's 180-degree (or, square, 90)
+ * symmetry r: returns the index the truth would have. */
+static int32_t symmetric_index(const dc_target *t, int32_t k, int rot)
+{
+    int32_t r = k / t->cols, c = k % t->cols;
+    if (rot & 2) {
+        r = t->rows - 1 - r;
+        c = t->cols - 1 - c;
+    }
+    if (rot & 1) { /* square boards only */
+        int32_t nr = c, nc = t->cols - 1 - r;
+        r = nr;
+        c = nc;
+    }
+    return r * t->cols + c;
+}
+
+/* The map is the truth, or the truth under one rotation symmetry of the
+ * board (never a mirror); returns that rotation in quarter turns, or -1. */
+static int match_truth(const scene *sc, const dc_target *t, const int32_t *map)
+{
+    uint32_t total = dc_target_dot_count(t);
+    for (int rot = 0; rot < 4; rot++) {
+        if ((rot & 1) && t->cols != t->rows)
+            continue;
+        int ok = 1;
+        for (uint32_t k = 0; k < total && ok; k++)
+            ok = map[k] >= 0 && sc->truth[map[k]] == symmetric_index(t, (int32_t)k, rot);
+        if (ok)
+            return rot;
+    }
+    return -1;
+}
+
+/* cross(+X, +Y) of the emitted ordering in the image, using the whole board. */
+static double handedness(const scene *sc, const dc_target *t, const int32_t *map)
+{
+    const dc_blob *o = &sc->blobs[map[0]], *x = &sc->blobs[map[t->cols - 1]],
+                  *y = &sc->blobs[map[(t->rows - 1) * t->cols]];
+    double xu = x->u - o->u, xv = x->v - o->v, yu = y->u - o->u, yv = y->v - o->v;
+    return xu * yv - xv * yu;
+}
+
+static const view upright = {1000, 640, 480, 0.0, 10, 0, 0, 600, 0};
+
+static void test_upright_symmetric_follows_convention(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x8:25");
+    scene *sc = calloc(1, sizeof *sc);
+    add_board(sc, &t, &upright, 25, 0, 0, NULL, 0);
+    shuffle(sc);
+    int32_t map[80];
+    dc_grid_result res;
+    assert_int_equal(run(sc, &t, 0, map, &res), DC_GRID_FOUND);
+    assert_int_equal(res.matched, 80);
+    /* upright board: exactly the truth (row 0 at the top, col 0 at the left) */
+    assert_int_equal(match_truth(sc, &t, map), 0);
+    free(sc);
+}
+
+static void test_upside_down_symmetric_is_reordered_upright(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x8:25");
+    scene *sc = calloc(1, sizeof *sc);
+    view vw = upright;
+    vw.spin_deg = 175;
+    add_board(sc, &t, &vw, 25, 0, 0, NULL, 0);
+    shuffle(sc);
+    int32_t map[80];
+    assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+    assert_int_equal(match_truth(sc, &t, map), 2);
+    assert_true(sc->blobs[map[0]].u < sc->blobs[map[9]].u);  /* col 0 on the left */
+    assert_true(sc->blobs[map[0]].v < sc->blobs[map[70]].v); /* row 0 on top */
+    free(sc);
+}
+
+static void test_strong_tilt_and_barrel_distortion(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x8:25:d15");
+    const double spins[] = {0, 30, 60, 100, 150, 200, 290};
+    const double axes[] = {0, 45, 90, 135};
+    for (size_t i = 0; i < sizeof spins / sizeof spins[0]; i++)
+        for (size_t j = 0; j < sizeof axes / sizeof axes[0]; j++) {
+            scene *sc = calloc(1, sizeof *sc);
+            view vw = {900, 640, 480, -0.3, 50, axes[j], spins[i], 420, 0};
+            add_board(sc, &t, &vw, 25, 0, 0, NULL, 0);
+            shuffle(sc);
+            int32_t map[80];
+            dc_grid_status st = run(sc, &t, 0, map, NULL);
+            if (st != DC_GRID_FOUND)
+                fail_msg("spin %g axis %g: status %d", spins[i], axes[j], st);
+            assert_true(match_truth(sc, &t, map) >= 0);
+            assert_true(handedness(sc, &t, map) > 0);
+            free(sc);
+        }
+}
+
+static void test_marker_fixes_orientation(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x10:25.4:marker");
+    for (int spin = 0; spin < 360; spin += 45) {
+        scene *sc = calloc(1, sizeof *sc);
+        view vw = {800, 320, 240, -0.1, 35, 20, spin, 900, 0};
+        add_board(sc, &t, &vw, 25.4, 0, 0, NULL, 0);
+        shuffle(sc);
+        int32_t map[100];
+        assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+        assert_int_equal(match_truth(sc, &t, map), 0); /* exactly the truth, marker at (0, 0) */
+        free(sc);
+    }
+}
+
+static void test_asymmetric_staggering_fixes_orientation(void **state)
+{
+    (void)state;
+    dc_target t = parse("adots:4x11:20");
+    for (int spin = 0; spin < 360; spin += 40) {
+        scene *sc = calloc(1, sizeof *sc);
+        view vw = {1000, 640, 480, -0.2, 40, 60, spin, 500, 0};
+        add_board(sc, &t, &vw, 20, 0, 0, NULL, 0);
+        shuffle(sc);
+        int32_t map[44];
+        assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+        assert_int_equal(match_truth(sc, &t, map), 0);
+        free(sc);
+    }
+}
+
+static void test_mirrored_asymmetric_board_is_not_ordered(void **state)
+{
+    (void)state;
+    /* Seen from behind, an even-row adots board has no right-handed
+     * ordering (its only symmetry is the half turn). */
+    dc_target t = parse("adots:4x10:20");
+    scene *sc = calloc(1, sizeof *sc);
+    view vw = {1000, 640, 480, 0, 20, 0, 30, 500, 1};
+    add_board(sc, &t, &vw, 20, 0, 0, NULL, 0);
+    int32_t map[40];
+    assert_int_not_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+    /* the same board seen from the front is found */
+    memset(sc, 0, sizeof *sc);
+    vw.mirrored = 0;
+    add_board(sc, &t, &vw, 20, 0, 0, NULL, 0);
+    assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+    assert_true(match_truth(sc, &t, map) >= 0);
+    /* an odd-row board is mirror-symmetric: its mirror image is ordered, right-handed */
+    dc_target odd = parse("adots:4x11:20");
+    memset(sc, 0, sizeof *sc);
+    vw.mirrored = 1;
+    add_board(sc, &odd, &vw, 20, 0, 0, NULL, 0);
+    int32_t map_odd[44];
+    assert_int_equal(run(sc, &odd, 0, map_odd, NULL), DC_GRID_FOUND);
+    assert_true(handedness(sc, &odd, map_odd) > 0);
+    assert_int_equal(match_truth(sc, &odd, map_odd), -1);
+    free(sc);
+}
+
+static void test_mirrored_marker_board_stays_right_handed(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x10:25.4:marker");
+    scene *sc = calloc(1, sizeof *sc);
+    view vw = {800, 320, 240, 0, 20, 0, 10, 900, 1};
+    add_board(sc, &t, &vw, 25.4, 0, 0, NULL, 0);
+    int32_t map[100];
+    assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+    assert_int_equal(sc->truth[map[0]], 0); /* the marker is still the origin */
+    assert_true(handedness(sc, &t, map) > 0);
+    assert_int_equal(match_truth(sc, &t, map), -1); /* so it cannot equal the mirrored truth */
+    free(sc);
+}
+
+/* Random blobs that do not overlap any blob already in the scene: real
+ * candidates come from disjoint edge contours. */
+static void add_clutter(scene *sc, int n, double min_d, double max_d)
+{
+    for (int i = 0; i < n; i++) {
+        double u = urand() * 1280, v = urand() * 960, d = min_d + urand() * (max_d - min_d);
+        int overlaps = 0;
+        for (uint32_t j = 0; j < sc->count && !overlaps; j++) {
+            double du = sc->blobs[j].u / 65536.0 - u, dv = sc->blobs[j].v / 65536.0 - v;
+            double reach = (sc->blobs[j].major / 65536.0 + d) / 2;
+            overlaps = du * du + dv * dv < reach * reach;
+        }
+        if (!overlaps)
+            add_blob(sc, u, v, d, (uint16_t)(40 + urand() * 150), -1);
+    }
+}
+
+static int skip_none(int r, int c)
+{
+    (void)r;
+    (void)c;
+    return 0;
+}
+
+static void test_clutter_and_second_board_are_rejected(void **state)
+{
+    (void)state;
+    /* Dense clutter (up to 400 random blobs of 2-60 px), printed text and a
+     * second, smaller board: a found grid must always be the right one, and
+     * nearly every scene must be found. */
+    dc_target t = parse("dots:10x8:25:d15");
+    int found = 0, trials = 40;
+    for (int trial = 0; trial < trials; trial++) {
+        rng_state = 1000u + (uint32_t)trial * 7919u;
+        scene *sc = calloc(1, sizeof *sc);
+        view vw = {1000, 640, 480, -0.25, 20 + urand() * 30, urand() * 180, urand() * 360, 700, 0};
+        add_board(sc, &t, &vw, 25, -150 + urand() * 100, urand() * 50, skip_none, 0);
+        dc_target other = parse("dots:6x5:10");
+        view vw2 = {1000, 1130, 600, 0, 10, 0, -10, 700, 0};
+        add_board(sc, &other, &vw2, 10, 0, 0, NULL, -1);
+        for (int i = 0; i < 30; i++)
+            add_blob(sc, 300 + i * 9.0, 900 + (i % 3), 5 + (i % 4), 150, -1);
+        add_clutter(sc, 400, 2, 60);
+        shuffle(sc);
+        int32_t map[80];
+        dc_grid_status st = run(sc, &t, 0, map, NULL);
+        if (st == DC_GRID_FOUND) {
+            found++;
+            if (match_truth(sc, &t, map) < 0)
+                fail_msg("trial %d: found a wrong grid", trial);
+        }
+        free(sc);
+    }
+    assert_true(found >= trials * 9 / 10);
+
+    /* Adversarial: thousands of dot-sized blobs everywhere, even on the
+     * board's dots. Not finding the board is allowed; a wrong grid is not. */
+    for (int trial = 0; trial < 5; trial++) {
+        rng_state = 77u + (uint32_t)trial;
+        scene *sc = calloc(1, sizeof *sc);
+        view vw = {1000, 640, 480, -0.25, 30, 30, 15 + trial * 40, 700, 0};
+        add_board(sc, &t, &vw, 25, 0, 0, NULL, 0);
+        for (int i = 0; i < 4000; i++)
+            add_blob(sc, urand() * 1280, urand() * 960, 3 + urand() * 10, 120, -1);
+        shuffle(sc);
+        int32_t map[80];
+        if (run(sc, &t, 0, map, NULL) == DC_GRID_FOUND && match_truth(sc, &t, map) < 0)
+            fail_msg("dense trial %d: found a wrong grid", trial);
+        free(sc);
+    }
+}
+
+static void test_two_identical_boards_give_one_whole_board(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:6x5:25");
+    scene *sc = calloc(1, sizeof *sc);
+    view vw = {1000, 640, 480, 0, 20, 0, 5, 900, 0};
+    add_board(sc, &t, &vw, 25, -220, 0, NULL, 0);   /* truth 0..29 */
+    add_board(sc, &t, &vw, 25, 220, 40, NULL, 100); /* truth 100..129 */
+    shuffle(sc);
+    int32_t map[30];
+    assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+    int base = sc->truth[map[0]] >= 100 ? 100 : 0;
+    for (int k = 0; k < 30; k++) /* all from one board, upright */
+        assert_int_equal(sc->truth[map[k]], base + k);
+    free(sc);
+}
+
+static int skip_one(int r, int c) { return r == 4 && c == 6; }
+static int skip_lower_half(int r, int c)
+{
+    (void)c;
+    return r >= 5;
+}
+static int skip_upper_half(int r, int c)
+{
+    (void)c;
+    return r < 5;
+}
+
+static void test_missing_dot_gives_partial_only_when_asked(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x10:25.4:marker");
+    scene *sc = calloc(1, sizeof *sc);
+    view vw = {800, 320, 240, 0, 25, 0, 100, 900, 0};
+    add_board(sc, &t, &vw, 25.4, 0, 0, skip_one, 0);
+    shuffle(sc);
+    int32_t map[100];
+    assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_NO_GRID);
+    dc_grid_result res;
+    assert_int_equal(run(sc, &t, 1, map, &res), DC_GRID_PARTIAL);
+    assert_int_equal(res.matched, 99);
+    for (int k = 0; k < 100; k++) {
+        if (k == 4 * 10 + 6)
+            assert_int_equal(map[k], -1);
+        else
+            assert_int_equal(sc->truth[map[k]], k);
+    }
+    free(sc);
+}
+
+static void test_half_board_needs_the_marker(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x10:25.4:marker");
+    dc_target plain = parse("dots:10x10:25.4");
+    scene *sc = calloc(1, sizeof *sc);
+    view vw = {800, 320, 240, 0, 25, 0, 200, 900, 0};
+    add_board(sc, &t, &vw, 25.4, 0, 0, skip_lower_half, 0);
+    shuffle(sc);
+    int32_t map[100];
+    dc_grid_result res;
+    assert_int_equal(run(sc, &t, 1, map, &res), DC_GRID_PARTIAL);
+    assert_int_equal(res.matched, 50);
+    for (int k = 0; k < 100; k++)
+        if (map[k] >= 0)
+            assert_int_equal(sc->truth[map[k]], k);
+    /* the same half on a plain board cannot be placed */
+    assert_int_equal(run(sc, &plain, 1, map, NULL), DC_GRID_AMBIGUOUS);
+    free(sc);
+
+    /* the half without the marker cannot be placed either */
+    sc = calloc(1, sizeof *sc);
+    add_board(sc, &t, &vw, 25.4, 0, 0, skip_upper_half, 0);
+    assert_int_not_equal(run(sc, &t, 1, map, NULL), DC_GRID_PARTIAL);
+    assert_int_not_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
+    free(sc);
+}
+
+static void test_bad_inputs(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:10x8:25");
+    scene *sc = calloc(1, sizeof *sc);
+    add_board(sc, &t, &upright, 25, 0, 0, NULL, 0);
+    int32_t map[80];
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, 256);
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, 0, &arena, map, NULL), DC_GRID_E_ARENA);
+    assert_int_equal(arena.used, 0);
+    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
+    assert_int_equal(dc_grid_order(NULL, 5, &t, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    assert_int_equal(dc_grid_order(sc->blobs, 0, &t, 0, &arena, map, NULL), DC_GRID_NO_GRID);
+    dc_target broken = t;
+    broken.cols = 0;
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &broken, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    /* a board larger than the lattice in view */
+    dc_target big = parse("dots:12x8:25");
+    int32_t map_big[96];
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &big, 0, &arena, map_big, NULL), DC_GRID_NO_GRID);
+    free(sc);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_upright_symmetric_follows_convention),
+        cmocka_unit_test(test_upside_down_symmetric_is_reordered_upright),
+        cmocka_unit_test(test_strong_tilt_and_barrel_distortion),
+        cmocka_unit_test(test_marker_fixes_orientation),
+        cmocka_unit_test(test_asymmetric_staggering_fixes_orientation),
+        cmocka_unit_test(test_mirrored_asymmetric_board_is_not_ordered),
+        cmocka_unit_test(test_mirrored_marker_board_stays_right_handed),
+        cmocka_unit_test(test_clutter_and_second_board_are_rejected),
+        cmocka_unit_test(test_two_identical_boards_give_one_whole_board),
+        cmocka_unit_test(test_missing_dot_gives_partial_only_when_asked),
+        cmocka_unit_test(test_half_board_needs_the_marker),
+        cmocka_unit_test(test_bad_inputs),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

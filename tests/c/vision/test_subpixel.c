@@ -1,0 +1,163 @@
+/* Subpixel edges: the log table, the parabola vertex, and edge positions on
+ * rendered straight edges at known subpixel offsets. */
+#include "tests/c/test_util.h"
+
+#include "firmware/vision/canny.h"
+#include "firmware/vision/subpixel.h"
+#include "tests/c/vision/blobs_synth.h"
+
+/* Test-side reference: log2 v = e + ln(m) / ln 2 with m in [1, 2), and
+ * ln m = 2 atanh((m - 1) / (m + 1)) by its series. */
+static double reference_log2(double v)
+{
+    int e = 0;
+    while (v >= 2) {
+        v /= 2;
+        e++;
+    }
+    double z = (v - 1) / (v + 1), term = z, sum = 0;
+    for (int k = 1; k < 60; k += 2) {
+        sum += term / k;
+        term *= z * z;
+    }
+    return e + 2 * sum / 0.69314718055994530942;
+}
+
+static void log2_matches_reference_within_a_q16_step(void **state)
+{
+    (void)state;
+    assert_int_equal(dc_subpixel_log2_q16(0), 0);
+    assert_int_equal(dc_subpixel_log2_q16(1), 0);
+    assert_int_equal(dc_subpixel_log2_q16(2), 65536);
+    assert_int_equal(dc_subpixel_log2_q16(1ull << 31), 31 * 65536);
+    assert_int_equal(dc_subpixel_log2_q16(1ull << 45), 45 * 65536);
+    uint64_t v = 3;
+    int32_t previous = -1;
+    for (int i = 0; i < 3000 && v < (1ull << 46); i++) {
+        double want = reference_log2((double)v) * 65536.0;
+        int32_t got = dc_subpixel_log2_q16(v);
+        assert_true(syn_abs(got - want) <= 1.5);
+        assert_true(got > previous);
+        previous = got;
+        v += 1 + v / 97; /* sweeps the range up to 2^46 */
+    }
+}
+
+static void vertex_of_a_gaussian_is_exact(void **state)
+{
+    (void)state;
+    assert_int_equal(dc_subpixel_offset(1000, 2000, 1000), 0);
+    assert_int_equal(dc_subpixel_offset(1000, 2000, 4000), 0);   /* log-linear: no vertex */
+    assert_int_equal(dc_subpixel_offset(3000, 2000, 1000), -65536); /* vertex beyond -1: clamped */
+    assert_int_equal(dc_subpixel_offset(0, 2000, 1000), 0);
+    /* A maximum half-way to the next sample. */
+    assert_true(syn_abs(dc_subpixel_offset(1000, 4000, 4000) / 65536.0 - 0.5) < 1e-4);
+    for (double t0 = -0.96; t0 < 0.97; t0 += 0.04) {
+        for (double sigma = 0.9; sigma < 3.0; sigma += 0.5) {
+            uint64_t m[3];
+            for (int k = 0; k < 3; k++) {
+                double d = (k - 1) - t0;
+                double mag = 3e6 * syn_exp(-d * d / (2 * sigma * sigma)); /* 9-tap kernel scale */
+                m[k] = (uint64_t)(mag * mag + 0.5);
+            }
+            double got = dc_subpixel_offset(m[0], m[1], m[2]) / 65536.0;
+            assert_true(syn_abs(got - t0) < 2e-4);
+        }
+    }
+}
+
+/* A blurred straight edge through (x0, y0) with unit normal (nx, ny);
+ * every edge pixel's point must lie on that line. */
+static double worst_line_distance(double x0, double y0, double angle, double noise, int *count)
+{
+    enum { W = 64, H = 64 };
+    static uint8_t px[W * H], edges[W * H], active[2 * H];
+    static uint8_t arena_buf[1 << 16];
+    /* A huge ellipse renders a straight edge well enough over 64 px. */
+    double nx = syn_cos(angle), ny = syn_sin(angle);
+    syn_ellipse e = {x0 - nx * 5000, y0 - ny * 5000, 5000, 5000, 0};
+    syn_scene sc = {220, 40, 1.0, noise, 0, 5};
+    syn_render(px, W, H, &e, 1, &sc);
+    dc_image img;
+    dc_image_init(&img, W, H, W, px);
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
+    dc_canny_thresholds th;
+    dc_canny_thresholds_estimate(&img, &arena, &th);
+    dc_canny_edges(&img, &th, &arena, edges, active);
+    double worst = 0;
+    *count = 0;
+    for (int y = 8; y < H - 8; y++)
+        for (int x = 8; x < W - 8; x++) {
+            uint8_t v = edges[y * W + x];
+            if (!v)
+                continue;
+            dc_edge_point p;
+            dc_subpixel_edge(&img, x, y, (v & DC_EDGE_XMAJOR) != 0, &p);
+            /* the true edge is the circle of radius 5000: distance to it */
+            double dx = p.x / 65536.0 - e.cx, dy = p.y / 65536.0 - e.cy;
+            double d = syn_abs(syn_sqrt(dx * dx + dy * dy) - 5000);
+            worst = d > worst ? d : worst;
+            (*count)++;
+            /* the gradient points from dark (inside) to light (outside) */
+            assert_true(p.gx * dx + p.gy * dy > 0);
+            assert_int_equal(p.mag2, (uint32_t)(p.gx * p.gx + p.gy * p.gy));
+            /* the point moved along the sampled axis only, by at most one pixel */
+            if (v & DC_EDGE_XMAJOR)
+                assert_true(p.y == y * 65536 && p.x >= (x - 1) * 65536 && p.x <= (x + 1) * 65536);
+            else
+                assert_true(p.x == x * 65536 && p.y >= (y - 1) * 65536 && p.y <= (y + 1) * 65536);
+        }
+    return worst;
+}
+
+static void straight_edges_are_located_to_a_few_hundredths(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 12; k++) {
+        double angle = k * (SYN_PI / 12) + 0.05;
+        double offset = 0.1 * k;
+        int count;
+        double worst = worst_line_distance(31.0 + offset, 32.0 - offset / 2, angle, 0, &count);
+        assert_true(count > 30);
+        assert_true(worst < 0.03);
+    }
+    int count;
+    double worst = worst_line_distance(30.37, 31.81, 0.3, 2.0, &count); /* with noise sigma 2 */
+    assert_true(count > 30);
+    assert_true(worst < 0.12);
+}
+
+static void gradient_kernels_have_the_documented_gain(void **state)
+{
+    (void)state;
+    enum { W = 24, H = 24 };
+    static uint8_t px[W * H];
+    dc_image img;
+    dc_image_init(&img, W, H, W, px);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++)
+            px[y * W + x] = (uint8_t)(5 * x + 2 * y);
+    int32_t gx, gy;
+    dc_subpixel_gradient(&img, 12, 11, &gx, &gy);
+    /* A ramp of slope 1 gives sum(k * deriv9[k]) = 128 times the smoothing gain. */
+    assert_int_equal(gx, 5 * 128 * 256);
+    assert_int_equal(gy, 2 * 128 * 256);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++)
+            px[y * W + x] = x >= 12 ? 255 : 0;
+    dc_subpixel_gradient(&img, 12, 11, &gx, &gy);
+    assert_int_equal(gx, 255 * 35 * 256); /* the documented maximum */
+    assert_int_equal(gy, 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(log2_matches_reference_within_a_q16_step),
+        cmocka_unit_test(vertex_of_a_gaussian_is_exact),
+        cmocka_unit_test(straight_edges_are_located_to_a_few_hundredths),
+        cmocka_unit_test(gradient_kernels_have_the_documented_gain),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
