@@ -21,19 +21,22 @@ CFLAGS_ALL := $(BASE_CFLAGS) $(VARIANT_FLAGS)
 COMMON_SRC := $(wildcard common/*.c)
 VISION_SRC := $(wildcard firmware/vision/*.c)
 RENDER_SRC := $(wildcard firmware/hal/emu/render/*.c)
+APP_SRC := $(wildcard firmware/app/*.c) $(wildcard firmware/hal/store_ab.c)
 
 obj = $(patsubst %.c,$(OUT)/obj/%.o,$(1))
 
 COMMON_LIB := $(OUT)/lib/libdc_common.a
 VISION_LIB := $(OUT)/lib/libdc_vision.a
 RENDER_LIB := $(OUT)/lib/libdc_render.a
+APP_LIB := $(OUT)/lib/libdc_app.a
 
 COMMON_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/common/test_*.c))
 VISION_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/vision/test_*.c))
 EMU_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/emu/test_*.c))
+APP_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/app/test_*.c))
 
-TESTS := $(COMMON_TESTS) $(VISION_TESTS)
-LIBS := $(COMMON_LIB) $(VISION_LIB)
+TESTS := $(COMMON_TESTS) $(VISION_TESTS) $(APP_TESTS)
+LIBS := $(COMMON_LIB) $(VISION_LIB) $(APP_LIB)
 ifeq ($(WITH_EMU),1)
 TESTS += $(EMU_TESTS)
 LIBS += $(RENDER_LIB)
@@ -52,6 +55,16 @@ $(OUT)/obj/firmware/vision/%.o: firmware/vision/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(LIB_FLAGS) -MMD -MP -c $< -o $@
 
+# The camera program and its store: integer only like the libraries, POSIX
+# through firmware/hal/*.h only.
+$(OUT)/obj/firmware/app/%.o: firmware/app/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LIB_FLAGS) -MMD -MP -c $< -o $@
+
+$(OUT)/obj/firmware/hal/store_ab.o: firmware/hal/store_ab.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LIB_FLAGS) -MMD -MP -c $< -o $@
+
 $(OUT)/obj/firmware/hal/emu/render/%.o: firmware/hal/emu/render/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
@@ -61,6 +74,10 @@ $(COMMON_LIB): $(call obj,$(COMMON_SRC))
 	rm -f $@ && ar rcs $@ $^
 
 $(VISION_LIB): $(call obj,$(VISION_SRC))
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(APP_LIB): $(call obj,$(APP_SRC))
 	@mkdir -p $(dir $@)
 	rm -f $@ && ar rcs $@ $^
 
@@ -76,6 +93,10 @@ $(OUT)/tests/common/%: tests/c/common/%.c tests/c/test_util.h $(COMMON_LIB)
 $(OUT)/tests/vision/%: tests/c/vision/%.c tests/c/test_util.h $(VISION_LIB) $(COMMON_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS)
+
+$(OUT)/tests/app/%: tests/c/app/%.c tests/c/test_util.h $(APP_LIB) $(VISION_LIB) $(COMMON_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(APP_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS)
 
 $(OUT)/tests/emu/%: tests/c/emu/%.c tests/c/test_util.h $(RENDER_LIB) $(VISION_LIB) $(COMMON_LIB)
 	@mkdir -p $(dir $@)

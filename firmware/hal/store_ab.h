@@ -40,7 +40,7 @@ typedef struct {
     uint32_t steps;     /* steps done by every save so far */
     uint32_t cut_after; /* 0: never */
     int dead;           /* the simulated power is off */
-    char err[160];
+    char err[DC_STORE_AB_PATH_MAX + 128];
 } dc_store_ab;
 
 /* Opens (creating it when missing) the store directory. Returns 0 or -1

@@ -5,6 +5,7 @@
 #include "firmware/vision/sobel.h"
 
 #define HIST_BINS 128
+#define LOW_HIGH_RATIO2 9 /* (high / low)^2 at most */
 #define SAMPLE_ROWS 64 /* rows sampled, at most one in SAMPLE_ROW_STEP_MAX */
 #define SAMPLE_ROW_STEP_MAX 32
 #define SAMPLE_COL_STEP 2
@@ -124,6 +125,10 @@ int dc_canny_thresholds_estimate(const dc_image *img, dc_arena *arena, dc_canny_
         strong2 = low2 * 36;
     if (strong2 > high2)
         high2 = strong2;
+    /* Keep low within 3x of high, as Canny advised: below that, texture and
+     * JPEG ringing only add weak chains for hysteresis to walk. */
+    if (low2 < high2 / LOW_HIGH_RATIO2)
+        low2 = high2 / LOW_HIGH_RATIO2;
     out->noise2 = (uint32_t)noise2;
     out->low2 = (uint32_t)low2;
     out->high2 = (uint32_t)high2;

@@ -61,10 +61,11 @@ typedef struct {
 } dc_canny_thresholds;
 
 /* Thresholds from a histogram of squared gradient magnitudes of about 64
- * rows (every other pixel): low sits 4 noise sigmas above the noise level (estimated from the
- * median, as most pixels of a board image are flat), never under the
- * gradient of a 6-grey-level step; high is twice low, raised towards a third
- * of the 99th percentile when the image has strong edges.
+ * rows (every other pixel). low sits 4 noise sigmas above the noise level
+ * (estimated from the median, as most pixels of a board image are flat),
+ * never under the gradient of a 6-grey-level step; high is twice low,
+ * raised towards a third of the 99th percentile magnitude when the image
+ * has strong edges (at most 6x low), and low then follows to high / 3.
  * Returns 0, or -1 when the arena is too small. */
 int dc_canny_thresholds_estimate(const dc_image *img, dc_arena *arena, dc_canny_thresholds *out);
 

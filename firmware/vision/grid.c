@@ -1,6 +1,7 @@
 #include "firmware/vision/grid.h"
 
 #include "common/fixed.h"
+#include "common/image.h"
 #include "firmware/vision/grid_lattice.h"
 #include "firmware/vision/grid_place.h"
 
@@ -11,6 +12,7 @@
 #define MARKER_AREA_NUM 8  /* marker: area >= 1.6x the mean of its neighbours */
 #define MARKER_AREA_DEN 5
 #define PARTIAL_MIN_NODES 6
+#define RETRY_SEEDS 3
 
 static int64_t blob_area(const dc_blob *b) { return (int64_t)b->major * b->minor; }
 
@@ -57,9 +59,8 @@ static void board_axes(const dc_grid_lattice *lat, const dc_target *tg, const dc
         }
 }
 
-/* Cosine (Q16.16) of the angle between (u, v) and the unit axis picked by
- * take_v (0: +u, 1: +v). */
-static int64_t axis_cosine(int64_t u, int64_t v, int take_v)
+/* (u, v) . (du, dv) / |(u, v)| in Q16.16, for a small direction (du, dv). */
+static int64_t axis_cosine(int64_t u, int64_t v, int32_t du, int32_t dv)
 {
     while (u > (1 << 29) || u < -(1 << 29) || v > (1 << 29) || v < -(1 << 29)) {
         u /= 2;
@@ -67,16 +68,27 @@ static int64_t axis_cosine(int64_t u, int64_t v, int take_v)
     }
     int64_t len = (int64_t)dc_isqrt64((uint64_t)(u * u + v * v));
     if (len == 0)
-        return -DC_Q16_ONE;
-    return dc_q16_ratio(take_v ? v : u, len);
+        return -2 * DC_Q16_ONE;
+    return dc_q16_ratio(u * du + v * dv, len);
 }
 
-/* Convention for symmetric boards: +X most along +u plus +Y most along +v. */
+/* Convention for boards whose symmetry leaves the orientation open: the
+ * placement whose +X points most along the preferred direction, +Y (its
+ * right-handed partner) along that direction turned by 90 degrees. A square
+ * board (four choices) prefers +X along +u: the tie falls at 45 degrees of
+ * roll. A rectangular board (two choices, a half turn apart) prefers +X
+ * along the (+u, +v) diagonal: upright views come out with row 0 on top and
+ * col 0 on the left, and the tie falls at -45 / 135 degrees of roll rather
+ * than at the common portrait pose (90 degrees, which comes out with +X
+ * down the image). */
 static int64_t upright_score(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {
     int64_t ax[4];
     board_axes(lat, tg, p, ax);
-    return axis_cosine(ax[0], ax[1], 0) + axis_cosine(ax[2], ax[3], 1);
+    int square = tg->kind == DC_GRID_SYMMETRIC && tg->cols == tg->rows;
+    if (square)
+        return axis_cosine(ax[0], ax[1], 1, 0) + axis_cosine(ax[2], ax[3], 0, 1);
+    return axis_cosine(ax[0], ax[1], 1, 1) + axis_cosine(ax[2], ax[3], -1, 1);
 }
 
 /* Right-handed in the image (u right, v down): never emit a mirror. */
@@ -141,6 +153,20 @@ size_t dc_grid_arena_bytes(uint32_t count, const dc_target *target)
     return dc_grid_lattice_bytes(count, (int32_t)target->cols + target->rows + 2);
 }
 
+/* Candidates inside the largest frame with positive sizes: the lattice's
+ * int64 arithmetic relies on coordinates below 2^29 in Q16.16. */
+static int blobs_valid(const dc_blob *blobs, uint32_t count)
+{
+    const int32_t lim = (int32_t)DC_IMAGE_MAX_WIDTH << DC_Q16_SHIFT;
+    for (uint32_t i = 0; i < count; i++) {
+        const dc_blob *b = &blobs[i];
+        if (b->u < -lim || b->u > lim || b->v < -lim || b->v > lim || b->major <= 0 || b->minor <= 0 ||
+            b->major > lim || b->minor > lim)
+            return 0;
+    }
+    return 1;
+}
+
 static dc_grid_status finish(dc_grid_result *res, dc_grid_status st)
 {
     res->status = st;
@@ -155,7 +181,7 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
         res = &dummy;
     res->matched = res->lattices = res->largest_lattice = 0;
     if (target == NULL || arena == NULL || board_to_blob == NULL || (blobs == NULL && count > 0) ||
-        dc_target_validate(target) != 0)
+        dc_target_validate(target) != 0 || (count > 0 && !blobs_valid(blobs, count)))
         return finish(res, DC_GRID_E_INPUT);
     uint32_t total = dc_target_dot_count(target);
     for (uint32_t k = 0; k < total; k++)
@@ -178,13 +204,26 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
     dc_grid_status st = DC_GRID_NO_GRID;
     int32_t largest_seed = -1;
     dc_q16 largest_basis[4] = {0, 0, 0, 0};
-    /* Blobs already in a lattice do not seed again: each board is grown once. */
+    /* Blobs already in a lattice do not seed again, so each board is grown
+     * once; except that a lattice as large as the board that could not be
+     * placed is regrown from up to RETRY_SEEDS of its own nodes far from its
+     * seed, since growth order decides which of two close candidates wins. */
     int32_t *used = lat.stamp;
+    int32_t retry[RETRY_SEEDS];
+    int retries = 0, retried = 0;
     uint64_t work = 0, budget = (uint64_t)WORK_PER_DOT * total + 1024;
-    for (uint32_t pos = 0; pos < count && res->lattices < MAX_LATTICES && work < budget; pos++) {
-        int32_t seed = lat.order[pos];
+    for (uint32_t pos = 0; pos < count && res->lattices < MAX_LATTICES && work < budget;) {
+        int32_t seed;
+        int is_retry = retries > 0;
+        if (is_retry) {
+            seed = retry[--retries];
+        } else {
+            seed = lat.order[pos++];
+            if (used[seed] != 0)
+                continue;
+        }
         dc_q16 basis[4];
-        if (used[seed] != 0 || !dc_grid_seed_basis(&lat, seed, basis))
+        if (!dc_grid_seed_basis(&lat, seed, basis))
             continue;
         uint32_t nodes = dc_grid_lattice_grow(&lat, seed, basis);
         res->lattices++;
@@ -199,8 +238,14 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
             continue;
         dc_grid_placement pl[MAX_PLACEMENTS];
         uint32_t n = dc_grid_find_full_placements(&lat, target, pl, MAX_PLACEMENTS);
-        if (n == 0)
+        if (n == 0) {
+            if (!is_retry && !retried) {
+                retried = 1;
+                for (int k = 0; k < RETRY_SEEDS; k++)
+                    retry[retries++] = lat.nodes[(uint64_t)nodes * (uint32_t)(k + 1) / (RETRY_SEEDS + 1)].blob;
+            }
             continue;
+        }
         int pick = choose_placement(&lat, target, pl, n);
         if (pick < 0 || !right_handed(&lat, target, &pl[pick])) {
             st = DC_GRID_AMBIGUOUS;

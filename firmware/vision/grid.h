@@ -15,18 +15,21 @@
  * rotations (each also after a unit shear, for strongly foreshortened
  * views) and a translation; a placement whose rows and columns are not
  * smooth (second differences above 30 % of the step) is refused, so clutter
- * standing in for a dot gives NO_GRID rather than a wrong grid. The seed's basis is made right-handed in the
- * image (cross(e_s, e_t) > 0 with u right and v down), and only rotations are
- * tried, so a mirrored ordering cannot come out.
+ * standing in for a dot gives NO_GRID rather than a wrong grid. The seed's
+ * basis is made right-handed in the image (cross(e_s, e_t) > 0 with u right
+ * and v down) and every placement matrix has determinant +1, so a mirrored
+ * ordering cannot come out.
  *
  * Orientation: a `marker` board puts the corner whose dot is clearly larger
  * (area >= 1.6x its two neighbours') at row 0, col 0. An `adots` board with an
- * odd row count is fixed by its staggering. Otherwise (plain symmetric boards,
- * adots with even rows) the board's symmetry is broken by a convention: of the
- * placements that fit, the one whose +X (along a row) points most along +u
- * and whose +Y (down the rows) points most along +v, i.e. row 0 at the top and
- * col 0 at the left for an upright board; for square boards this picks the
- * rotation nearest to upright.
+ * odd row count is fixed by its staggering. Otherwise (plain symmetric
+ * boards, adots with even rows) the board's symmetry is broken by a
+ * convention on the image directions of +X (along a row) and +Y (down the
+ * rows): a rectangular board takes the one of its two placements whose +X
+ * points more along the (+u, +v) diagonal, so an upright board has row 0 at
+ * the top and col 0 at the left and a portrait (90-degree) board has +X down
+ * the image; a square board takes the one of its four whose +X points most
+ * along +u. The ties fall at 45-degree rolls, away from the common poses.
  *
  * Lattice coordinates: symmetric dot (row, col) sits at (s, t) = (col, row);
  * adots dot (row i, col j), board point (x, y) = (2j + i%2, i) in pitch units,

@@ -2,8 +2,18 @@
 
 #include "firmware/vision/blur.h"
 
+/* The row kernels are plain loops that the compiler vectorises. On x86-64
+ * GCC also builds an AVX2 copy, picked at load time when the CPU has it
+ * (twice the lanes of the SSE2 baseline); elsewhere, e.g. on the camera's
+ * aarch64, the default build is the only one. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define DC_WIDE_VECTORS __attribute__((target_clones("avx2", "default")))
+#else
+#define DC_WIDE_VECTORS
+#endif
+
 /* Both vertical passes in one sweep over the five source rows. */
-static void vertical_passes(const uint8_t *const rows[5], int32_t n, int16_t *restrict smooth,
+static inline void vertical_passes(const uint8_t *const rows[5], int32_t n, int16_t *restrict smooth,
                             int16_t *restrict deriv)
 {
     const uint8_t *restrict r0 = rows[0], *restrict r1 = rows[1], *restrict r2 = rows[2];
@@ -15,7 +25,7 @@ static void vertical_passes(const uint8_t *const rows[5], int32_t n, int16_t *re
     }
 }
 
-void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel_scratch *scratch, int16_t *gx_out,
+DC_WIDE_VECTORS void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel_scratch *scratch, int16_t *gx_out,
                   int16_t *gy_out, uint32_t *mag2_out)
 {
     int32_t w = img->width;

@@ -7,6 +7,11 @@ import click
 from dotcal import __version__
 from dotcal.cmd_calibrate import calibrate_command
 from dotcal.cmd_detect import detect_command
+from dotcal.cmd_export import export_command
+from dotcal.cmd_history import history_command
+from dotcal.cmd_info import info_command
+from dotcal.cmd_read import read_command
+from dotcal.cmd_report import report_command
 from dotcal.cmd_target import target_command
 
 
@@ -23,3 +28,8 @@ def main() -> None:
 main.add_command(target_command)
 main.add_command(detect_command)
 main.add_command(calibrate_command)
+main.add_command(export_command)
+main.add_command(report_command)
+main.add_command(history_command)
+main.add_command(info_command)
+main.add_command(read_command)

@@ -86,7 +86,7 @@ class ModelDifference:
     rms_rotation_compensated_px: float
     max_rotation_compensated_px: float
     rotation_deg: float  # size of the removed rotation
-    samples: int
+    samples: int  # pixels compared (those where the reference model is invertible)
 
     def as_dict(self) -> dict[str, float]:
         return {
@@ -123,6 +123,12 @@ def model_difference(reference: Camera, estimate: Camera, step: int = 16) -> Mod
     rays = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
     ok = np.isfinite(rays).all(axis=1)
     pixels, rays = pixels[ok], rays[ok]
+    # Keep the pixels whose ray the reference model maps back onto them: where
+    # its distortion folds over (beyond its valid field), no ray is defined.
+    roundtrip = np.linalg.norm(project(reference, rays) - pixels, axis=1)
+    pixels, rays = pixels[roundtrip < 1e-6], rays[roundtrip < 1e-6]
+    if len(pixels) == 0:
+        raise ValueError("the reference model maps no pixel of its image back onto itself")
     plain = np.linalg.norm(project(estimate, rays) - pixels, axis=1)
 
     # Gauss-Newton over a rotation of the rays (numeric Jacobian; 3 unknowns).

@@ -203,7 +203,12 @@ def bench_images(images: list[tuple[np.ndarray, str, dict | None]]) -> dict[str,
 
 
 def print_table(
-    console: Console, title: str, stats: dict[str, Stats], width: int, height: int
+    console: Console,
+    title: str,
+    stats: dict[str, Stats],
+    width: int,
+    height: int,
+    has_truth: bool = True,
 ) -> None:
     table = Table(title=title, title_justify="left")
     for col in (
@@ -238,7 +243,11 @@ def print_table(
     )
     console.print(
         f"  speed-up: {fc / base:.1f}x over findCirclesGrid, {ce / base:.1f}x over Canny+fitEllipse; "
-        f"found 'Canny+fitEllipse' = every true dot has an ellipse within 2 px (no grid ordering)\n"
+        + (
+            "Canny+fitEllipse 'found' = every true dot has an ellipse within 2 px (it orders nothing)\n"
+            if has_truth
+            else "Canny+fitEllipse 'found' = at least as many ellipses as board dots (it orders nothing)\n"
+        )
     )
 
 
@@ -268,6 +277,21 @@ def main() -> None:
             "radius 8-40 px, tilt <= 50 deg, k1 -0.3; precision vs ideal contour centres"
         )
         print_table(console, title, stats, width, height)
+    # the lead's shared detector rig (mild distortion, tilts to 45 deg), for cross-reference
+    try:
+        from dotcal import sim
+    except ImportError:
+        sim = None
+    if sim is not None and hasattr(sim, "detector_rig"):
+        for width, height in ((1280, 960), (2592, 1944)):
+            rig = sim.detector_rig(width, height, n_views=10, seed=3)
+            images = []
+            for i, pose in enumerate(rig.poses):
+                view = sim.render_view(rig.camera, rig.target, pose, seed=i + 1)
+                images.append((view.image, rig.target, view.truth))
+            stats = bench_images(images)
+            title = f"dotcal.sim.detector_rig {width}x{height}: {len(images)} views of {rig.target}"
+            print_table(console, title, stats, width, height)
     for folder, pattern, spec in REAL_SETS:
         files = sorted((REAL / folder).glob(pattern))
         if not files:
@@ -282,6 +306,7 @@ def main() -> None:
             stats,
             w,
             h,
+            has_truth=False,
         )
 
 

@@ -175,3 +175,17 @@ def board_symmetries(cols: int, rows: int, kind: str) -> list:
     if cols == rows:
         syms += [lambda r, c: (c, cols - 1 - r), lambda r, c: (rows - 1 - c, r)]
     return syms
+
+
+def convention_score(x: np.ndarray, y: np.ndarray, square: bool) -> float:
+    """The documented orientation convention of grid.h for boards whose
+    symmetry leaves it open: +X (image vector along a row) and +Y (down the
+    rows) should point along (+u) and (+v) for square boards, along the
+    (+u, +v) diagonal and its right-handed partner (-u, +v) otherwise.
+    The detector's choice maximises this."""
+    dx, dy = (
+        (np.array([1.0, 0.0]), np.array([0.0, 1.0]))
+        if square
+        else (np.array([1.0, 1.0]), np.array([-1.0, 1.0]))
+    )
+    return float(x @ dx / np.linalg.norm(x) + y @ dy / np.linalg.norm(y))

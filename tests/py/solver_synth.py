@@ -80,6 +80,14 @@ def project(
 ) -> np.ndarray:
     k, d = camera_matrix(cam)
     obj = np.concatenate([pts_xy, np.zeros((len(pts_xy), 1))], axis=1)
+    if (
+        cam.get("skew", 0.0) != 0.0
+    ):  # cv2.projectPoints ignores K[0, 1]; the renderer's projection does not
+        from dotcal import _native
+
+        return _native.project_points(
+            cam, np.asarray(rvec, float), np.asarray(tvec, float), obj
+        )
     uv, _ = cv2.projectPoints(obj, rvec, tvec, k, d)
     return uv.reshape(-1, 2)
 

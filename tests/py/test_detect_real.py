@@ -141,11 +141,16 @@ def test_boofcv_board_with_clutter_found_and_ordered(path: Path) -> None:
             patch = grid[r : r + 3, c : c + 3].reshape(-1, 2)
             worst = max(worst, homography_residuals(local, patch).max())
     assert worst < 1.0
-    # symmetric board: the upright convention, +X towards +u and +Y towards +v
-    x = grid[:, -1] - grid[:, 0]
-    y = grid[-1, :] - grid[0, :]
-    score = np.mean(x[:, 0] / np.hypot(*x.T)) + np.mean(y[:, 1] / np.hypot(*y.T))
-    assert score > 0
+    # symmetric rectangular board: the orientation convention of grid.h, +X
+    # along the (+u, +v) diagonal rather than against it (the half-turned
+    # ordering would score the negative)
+    x = (grid[:, -1] - grid[:, 0]).mean(axis=0)
+    y = (grid[-1, :] - grid[0, :]).mean(axis=0)
+    assert (
+        x @ np.array([1, 1]) / np.linalg.norm(x)
+        + y @ np.array([-1, 1]) / np.linalg.norm(y)
+        > 0
+    )
 
 
 def test_real_photos_are_present() -> None:

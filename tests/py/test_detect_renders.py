@@ -7,7 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from detect_views import board_symmetries, make_views, match_to_truth, render
+from detect_views import (
+    board_symmetries,
+    convention_score,
+    make_views,
+    match_to_truth,
+    render,
+)
 from dotcal import _native
 
 VIEWS_1280 = make_views(1280, 960, 20, seed=2024)
@@ -44,19 +50,19 @@ def _check_view(view) -> None:
             "orientation is decidable here and must be exact"
         )
     else:
-        # upright convention: of the symmetric orderings, +X most along +u and +Y most along +v
+        # the orientation convention (grid.h): of the symmetric orderings, the best score
         grid = {(d["row"], d["col"]): np.array([d["u"], d["v"]]) for d in dots}
-        x = grid[0, cols - 1] - grid[0, 0]
-        y = grid[rows - 1, 0] - grid[0, 0]
-        score = x[0] / np.linalg.norm(x) + y[1] / np.linalg.norm(y)
-        for s in symmetries:
-            # the score any other symmetric ordering would have had
-            alt = {s(r, c): p for (r, c), p in grid.items()}
-            ax = alt[0, cols - 1] - alt[0, 0]
-            ay = alt[rows - 1, 0] - alt[0, 0]
-            assert (
-                score >= ax[0] / np.linalg.norm(ax) + ay[1] / np.linalg.norm(ay) - 0.05
+        square = board["kind"] == "dots" and cols == rows
+
+        def score_of(g: dict) -> float:
+            return convention_score(
+                g[0, cols - 1] - g[0, 0], g[rows - 1, 0] - g[0, 0], square
             )
+
+        score = score_of(grid)
+        for s in symmetries:
+            # the score another symmetric ordering would have had
+            assert score >= score_of({s(r, c): p for (r, c), p in grid.items()}) - 0.05
     # sanity of the centres against the truth (precision itself: bench_detect)
     du = [d["u"] - truth["u_contour"][j] for d, j in zip(dots, idx, strict=True)]
     dv = [d["v"] - truth["v_contour"][j] for d, j in zip(dots, idx, strict=True)]

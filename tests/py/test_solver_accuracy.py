@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import pytest
 import solver_synth as ss
-
 from dotcal import _native
 from dotcal.calibrate import detection_to_view
 from dotcal.modeldiff import model_difference
@@ -25,7 +24,9 @@ def solved(request):
     views = [detection_to_view(d) for d in dets]
     out = {}
     for bias in (True, False):
-        r = _native.calibrate(views, rig.target, cam["width"], cam["height"], bias_correction=bias)
+        r = _native.calibrate(
+            views, rig.target, cam["width"], cam["height"], bias_correction=bias
+        )
         out[bias] = (r, model_difference(cam, r["camera"]))
     return request.param, out
 
@@ -42,7 +43,9 @@ def test_bias_correction_improves_the_model(solved) -> None:
     _, out = solved
     with_bias, without = out[True][1], out[False][1]
     assert with_bias.rms_px < without.rms_px
-    assert with_bias.rms_rotation_compensated_px * 3 < without.rms_rotation_compensated_px
+    assert (
+        with_bias.rms_rotation_compensated_px * 3 < without.rms_rotation_compensated_px
+    )
 
 
 def test_corrected_residuals_are_at_the_detector_noise(solved) -> None:

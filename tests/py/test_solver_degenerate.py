@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import solver_synth as ss
-
 from dotcal import _native
 
 SPEC = ss.WIDE_ANGLE_TARGET
@@ -14,7 +13,9 @@ W, H = ss.WIDE_ANGLE["width"], ss.WIDE_ANGLE["height"]
 
 @pytest.fixture(scope="module")
 def views() -> list[dict[str, np.ndarray]]:
-    return ss.as_solver_views(ss.make_views(ss.WIDE_ANGLE, SPEC, 6, 45, seed=2, samples=32), "centre")
+    return ss.as_solver_views(
+        ss.make_views(ss.WIDE_ANGLE, SPEC, 6, 45, seed=2, samples=32), "centre"
+    )
 
 
 def solve(views, **kw):
@@ -38,7 +39,7 @@ def test_views_with_too_few_dots_do_not_count(views) -> None:
 
 def test_all_views_parallel() -> None:
     # One board orientation, moved and spun about its normal only: parallel planes.
-    row, col, board, radius = ss.board_points(SPEC)
+    row, col, board, _ = ss.board_points(SPEC)
     out = []
     for k, (dx, spin) in enumerate([(-60, 0.0), (0, 0.3), (60, -0.2), (20, 0.5)]):
         rvec = np.array([0.35, 0.2, 0.0])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import solver_synth as ss
-
 from dotcal import _native
 from dotcal.calibrate import detection_to_view, to_json
 from dotcal.modeldiff import distort, pixel_grid, unproject
@@ -15,7 +14,9 @@ from dotcal.modeldiff import distort, pixel_grid, unproject
 def seed_result():
     rig, _, dets = ss.rendered_detections("seed")
     cam = rig.camera.to_dict()
-    r = _native.calibrate([detection_to_view(d) for d in dets], rig.target, cam["width"], cam["height"])
+    r = _native.calibrate(
+        [detection_to_view(d) for d in dets], rig.target, cam["width"], cam["height"]
+    )
     return rig, r
 
 
@@ -29,14 +30,32 @@ def true_distortion_pct(cam) -> float:
 
 
 def test_report_has_the_papers_figures(seed_result) -> None:
-    rig, r = seed_result
+    _, r = seed_result
     files = [f"view{i}.png" for i in range(len(r["views"]))]
     j = to_json(r, files)
-    for key in ("physical_error_mm", "radius_std_px", "radius_std_mm", "distortion_pct", "dots", "views", "std"):
+    for key in (
+        "physical_error_mm",
+        "radius_std_px",
+        "radius_std_mm",
+        "distortion_pct",
+        "dots",
+        "views",
+        "std",
+    ):
         assert key in j
     assert {"mean", "rms", "max"} <= set(j["physical_error_mm"])
     dot = j["dots"][0]
-    for key in ("view", "row", "col", "u", "v", "u_corrected", "v_corrected", "radius_px", "radius_mm"):
+    for key in (
+        "view",
+        "row",
+        "col",
+        "u",
+        "v",
+        "u_corrected",
+        "v_corrected",
+        "radius_px",
+        "radius_mm",
+    ):
         assert key in dot
     for key in ("x_mm", "y_mm", "residual_px"):
         assert key in dot
@@ -52,10 +71,14 @@ def test_radius_matches_the_printed_dots(seed_result) -> None:
     assert r["radius_std_px"] > 0.3
 
 
-def test_physical_error_is_small_and_measured_against_the_nominal_board(seed_result) -> None:
+def test_physical_error_is_small_and_measured_against_the_nominal_board(
+    seed_result,
+) -> None:
     _, r = seed_result
     dots = r["dots"]
-    err = np.hypot(dots["x_mm"] - dots["x_nominal_mm"], dots["y_mm"] - dots["y_nominal_mm"])
+    err = np.hypot(
+        dots["x_mm"] - dots["x_nominal_mm"], dots["y_mm"] - dots["y_nominal_mm"]
+    )
     assert r["physical_error_mm"]["mean"] == pytest.approx(err.mean(), rel=1e-9)
     assert r["physical_error_mm"]["max"] == pytest.approx(err.max(), rel=1e-9)
     # detector noise of a few thousandths of a px at ~0.13 mm/px
@@ -70,7 +93,10 @@ def test_distortion_percent_matches_the_true_camera(seed_result) -> None:
 
 def test_worst_views_are_named() -> None:
     cam = ss.WIDE_ANGLE
-    views = ss.as_solver_views(ss.make_views(cam, ss.WIDE_ANGLE_TARGET, 8, 45, seed=5, samples=64), noise_px=0.02)
+    views = ss.as_solver_views(
+        ss.make_views(cam, ss.WIDE_ANGLE_TARGET, 8, 45, seed=5, samples=64),
+        noise_px=0.02,
+    )
     rng = np.random.default_rng(3)
     views[4]["u"] = views[4]["u"] + rng.normal(0, 0.3, len(views[4]["u"]))
     r = _native.calibrate(views, ss.WIDE_ANGLE_TARGET, cam["width"], cam["height"])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import solver_synth as ss
-
 from dotcal import _native
 from dotcal.modeldiff import model_difference
 
@@ -18,7 +17,13 @@ def test_std_matches_monte_carlo_spread() -> None:
     estimates, predicted, sigmas = [], [], []
     for trial in range(40):
         obs = ss.as_solver_views(views, "centre", noise_px=NOISE, seed=100 + trial)
-        r = _native.calibrate(obs, ss.WIDE_ANGLE_TARGET, cam["width"], cam["height"], bias_correction=False)
+        r = _native.calibrate(
+            obs,
+            ss.WIDE_ANGLE_TARGET,
+            cam["width"],
+            cam["height"],
+            bias_correction=False,
+        )
         estimates.append([r["camera"][k] for k in keys] + r["camera"]["dist"][:2])
         predicted.append([r["std"][k] for k in keys] + r["std"]["dist"][:2])
         sigmas.append(r["sigma_px"])
@@ -32,16 +37,30 @@ def test_std_matches_monte_carlo_spread() -> None:
 
 def test_robust_loss_reports_and_resists_outliers() -> None:
     cam = ss.WIDE_ANGLE
-    views = ss.as_solver_views(ss.make_views(cam, ss.WIDE_ANGLE_TARGET, 8, 45, seed=7, samples=16), "centre", 0.02)
+    views = ss.as_solver_views(
+        ss.make_views(cam, ss.WIDE_ANGLE_TARGET, 8, 45, seed=7, samples=16),
+        "centre",
+        0.02,
+    )
     bad = [(1, 5), (3, 20), (3, 40), (6, 11)]
     for v, i in bad:
         views[v]["u"] = views[v]["u"].copy()
         views[v]["u"][i] += 6.0
     spec, w, h = ss.WIDE_ANGLE_TARGET, cam["width"], cam["height"]
     plain = _native.calibrate(views, spec, w, h, bias_correction=False)
-    robust = _native.calibrate(views, spec, w, h, bias_correction=False, robust="huber", robust_px=0.1)
-    flagged = {(int(a), int(b)) for a, b, o in zip(robust["dots"]["view"], robust["dots"]["row"] * 9 +
-                                                     robust["dots"]["col"], robust["dots"]["outlier"], strict=True) if o}
+    robust = _native.calibrate(
+        views, spec, w, h, bias_correction=False, robust="huber", robust_px=0.1
+    )
+    flagged = {
+        (int(a), int(b))
+        for a, b, o in zip(
+            robust["dots"]["view"],
+            robust["dots"]["row"] * 9 + robust["dots"]["col"],
+            robust["dots"]["outlier"],
+            strict=True,
+        )
+        if o
+    }
     truth = {(v, int(views[v]["row"][i] * 9 + views[v]["col"][i])) for v, i in bad}
     assert flagged == truth
     err_plain = model_difference(cam, plain["camera"]).rms_px

@@ -98,6 +98,44 @@ size_t count_dots(const std::vector<ViewObservations> &views)
     return n;
 }
 
+// When the closed form fails (near-frontal views through a distorting lens
+// bend the homographies too much), try focal lengths over a wide range with
+// the principal point at the centre, each refined briefly as pinhole + k1.
+bool sweep_focal_length(const std::vector<ViewObservations> &views, const std::vector<Eigen::Matrix3d> &hs,
+                        int width, int height, const SolveOptions &opt, Intrinsics *k_best,
+                        std::vector<Pose> *poses_best)
+{
+    FixOptions f;
+    f.aspect = f.principal = f.skew = f.tangential = f.k3 = true;
+    const ParamMap map(Model::OpenCV5, f);
+    SolveOptions quick = opt;
+    quick.max_iterations = 6;
+    quick.relative_tolerance = 1e-3;
+    std::vector<std::vector<Eigen::Vector2d>> zero;
+    for (const auto &v : views)
+        zero.emplace_back(v.board.size(), Eigen::Vector2d::Zero());
+    double best = INFINITY;
+    const double side = std::max(width, height);
+    for (int i = 0; i <= 16; i++) {
+        Intrinsics k = Intrinsics::Zero();
+        k[FX] = k[FY] = side * 0.25 * std::pow(2.0, i / 4.0); // 0.25 .. 4 x the image side
+        k[CX] = 0.5 * (width - 1);
+        k[CY] = 0.5 * (height - 1);
+        std::vector<Pose> poses;
+        for (const auto &h : hs)
+            poses.push_back(pose_from_homography(k, h));
+        const BundleStats st = bundle_adjust(views, &zero, map, quick, &k, &poses);
+        if (std::isfinite(st.squared_sum) && st.squared_sum < best && k.allFinite() && k[FX] > 0) {
+            best = st.squared_sum;
+            *k_best = k;
+            *poses_best = poses;
+        }
+    }
+    if (opt.fix.skew)
+        (*k_best)[SKEW] = 0.0;
+    return std::isfinite(best);
+}
+
 } // namespace
 
 Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
@@ -136,12 +174,16 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
 
     Intrinsics k = Intrinsics::Zero();
     std::string err;
-    if (!zhang_intrinsics(hs, in.width, in.height, opt.fix, &k, &err))
-        throw std::invalid_argument(err);
     std::vector<Pose> poses;
-    for (const auto &h : hs)
-        poses.push_back(pose_from_homography(k, h));
-    estimate_radial_distortion(views, poses, &k);
+    if (zhang_intrinsics(hs, in.width, in.height, opt.fix, &k, &err)) {
+        for (const auto &h : hs)
+            poses.push_back(pose_from_homography(k, h));
+        estimate_radial_distortion(views, poses, &k);
+    } else if (!sweep_focal_length(views, hs, in.width, in.height, opt, &k, &poses)) {
+        throw std::invalid_argument(err);
+    } else {
+        c.notes.push_back("Zhang's closed form failed (views of similar tilt); started from a focal-length sweep");
+    }
     clock.lap("zhang");
 
     const ParamMap map(opt.model, opt.fix);
@@ -155,7 +197,8 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     coarse.relative_tolerance = 1e-4;
     BundleStats st = bundle_adjust(views, &offsets, map, coarse, &k, &poses);
     if (!st.converged || !k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0) ||
-        std::sqrt(st.squared_sum / std::max<double>(1, double(count_dots(views)))) > 5.0) {
+        std::sqrt(st.squared_sum / std::max<double>(1, double(count_dots(views)))) > 5.0 ||
+        widest_normal_angle_deg(poses) < 2.0) {
         k = k_init;
         poses = poses_init;
         const double k1 = k[K1];

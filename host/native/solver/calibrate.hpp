@@ -67,6 +67,8 @@ void check_input(const CalibrationInput &in, std::vector<ViewReport> *views);
 void check_not_parallel(const std::vector<Eigen::Matrix3d> &homographies, int width, int height);
 // checks.cpp: the same on the refined poses.
 void check_poses_not_parallel(const std::vector<Pose> &poses);
+// checks.cpp: the largest angle between two boards' normals, degrees.
+double widest_normal_angle_deg(const std::vector<Pose> &poses);
 
 // report.cpp: fills per-view and per-dot figures and the seed paper's figures.
 void fill_report(const CalibrationInput &in, const std::vector<int> &used, const std::vector<Pose> &poses,

@@ -133,6 +133,17 @@ void check_not_parallel(const std::vector<Eigen::Matrix3d> &homographies, int wi
     throw_if_parallel(normals, 1.0);
 }
 
+double widest_normal_angle_deg(const std::vector<Pose> &poses)
+{
+    double widest = 0.0;
+    for (size_t i = 0; i < poses.size(); i++)
+        for (size_t j = i + 1; j < poses.size(); j++) {
+            const double c = std::fabs(poses[i].rotation.col(2).dot(poses[j].rotation.col(2)));
+            widest = std::max(widest, std::acos(std::min(1.0, c)));
+        }
+    return widest * 180.0 / M_PI;
+}
+
 void check_poses_not_parallel(const std::vector<Pose> &poses)
 {
     // Lens distortion bends the homographies enough to hide parallel boards

@@ -70,7 +70,12 @@ bool solve_b(const Eigen::MatrixXd &v, bool skew_free, bool principal_free, bool
     const double gamma = -b12 * alpha * alpha * beta / lambda;
     const double u0 = gamma * v0 / beta - b13 * alpha * alpha / lambda;
     *k_out << alpha, gamma, u0, 0, beta, v0, 0, 0, 1;
-    return k_out->allFinite();
+    // In these coordinates the image spans about [-0.5, 0.5]: a principal
+    // point far outside, very unequal focal lengths or a large skew mean the
+    // views did not determine the camera, so the caller falls back.
+    const bool plausible = std::fabs(u0) < 1.0 && std::fabs(v0) < 1.0 && alpha < 2.0 * beta &&
+                           beta < 2.0 * alpha && std::fabs(gamma) < 0.1 * alpha;
+    return plausible && k_out->allFinite();
 }
 
 } // namespace
@@ -95,6 +100,8 @@ bool zhang_intrinsics(const std::vector<Eigen::Matrix3d> &homographies, int widt
     bool ok = solve_b(v, !fix.skew, !fix.principal, fix.aspect, &kn);
     if (!ok) // as OpenCV does: principal point at the centre, focal lengths only
         ok = solve_b(v, false, false, fix.aspect, &kn);
+    if (!ok) // one focal length: the least the views must determine
+        ok = solve_b(v, false, false, true, &kn);
     if (!ok) {
         *err = "Zhang's closed form found no camera that fits the views (the board must be seen at "
                "different tilts)";

@@ -225,6 +225,30 @@ static void test_invalid_arguments(void **state)
     assert_int_equal(arena.used, 0);
 }
 
+/* Random small frames of every kind of content: a status, never a crash. */
+static void test_random_frames_get_a_status(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:4x3:10");
+    uint32_t rng = 99;
+    dc_dot dots[12];
+    for (int trial = 0; trial < 60; trial++) {
+        rng = rng * 1664525u + 1013904223u;
+        int32_t w = 1 + (int32_t)((rng >> 8) % 96), h = 1 + (int32_t)((rng >> 20) % 96);
+        for (int32_t i = 0; i < w * h; i++) {
+            rng = rng * 1664525u + 1013904223u;
+            uint32_t noise = rng >> 24, stripes = (uint32_t)((i / w) * 37 % 256), binary = (rng >> 31) * 255u;
+            frame[i] = (uint8_t)(trial % 3 == 0 ? noise : (trial % 3 == 1 ? stripes : binary));
+        }
+        dc_detect_result res;
+        int rc = run(w, h, &t, trial & 1, need(96, 96, &t), dots, &res);
+        assert_true(rc == 0 || rc == -1);
+        assert_true(rc == 0 ? res.status != DC_DETECT_NOT_FOUND : res.status == DC_DETECT_NOT_FOUND);
+        assert_true(res.dot_count <= 12);
+        assert_true(strlen(dc_detect_reason_text(res.reason)) > 3);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -235,6 +259,7 @@ int main(void)
         cmocka_unit_test(test_one_pixel_frame),
         cmocka_unit_test(test_frame_wider_than_the_arena),
         cmocka_unit_test(test_invalid_arguments),
+        cmocka_unit_test(test_random_frames_get_a_status),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

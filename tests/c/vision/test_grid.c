@@ -227,6 +227,39 @@ static void test_upside_down_symmetric_is_reordered_upright(void **state)
     free(sc);
 }
 
+static void test_portrait_and_rolled_boards_keep_one_convention(void **state)
+{
+    (void)state;
+    /* Rectangular board near the portrait pose: always +X down the image
+     * (no flip between 85 and 95 degrees of roll). Square board near any
+     * quarter turn: +X along +u. */
+    dc_target rect = parse("dots:10x8:25");
+    dc_target square = parse("dots:7x7:25");
+    for (int spin = 80; spin <= 100; spin += 5) {
+        scene *sc = calloc(1, sizeof *sc);
+        view vw = upright;
+        vw.spin_deg = spin;
+        add_board(sc, &rect, &vw, 25, 0, 0, NULL, 0);
+        int32_t map[80];
+        assert_int_equal(run(sc, &rect, 0, map, NULL), DC_GRID_FOUND);
+        assert_true(match_truth(sc, &rect, map) >= 0);
+        assert_true(sc->blobs[map[9]].v > sc->blobs[map[0]].v + 100 * DC_Q16_ONE); /* row 0 runs down */
+        free(sc);
+        for (int quarter = 0; quarter < 4; quarter++) {
+            sc = calloc(1, sizeof *sc);
+            vw.spin_deg = spin - 90 + 90 * quarter;
+            add_board(sc, &square, &vw, 25, 0, 0, NULL, 0);
+            int32_t map_sq[49];
+            assert_int_equal(run(sc, &square, 0, map_sq, NULL), DC_GRID_FOUND);
+            assert_true(match_truth(sc, &square, map_sq) >= 0);
+            dc_q16 du = sc->blobs[map_sq[6]].u - sc->blobs[map_sq[0]].u;
+            dc_q16 dv = sc->blobs[map_sq[6]].v - sc->blobs[map_sq[0]].v;
+            assert_true(du > 0 && du > (dv < 0 ? -dv : dv)); /* +X within 45 degrees of +u */
+            free(sc);
+        }
+    }
+}
+
 static void test_strong_tilt_and_barrel_distortion(void **state)
 {
     (void)state;
@@ -493,10 +526,45 @@ static void test_bad_inputs(void **state)
     dc_target broken = t;
     broken.cols = 0;
     assert_int_equal(dc_grid_order(sc->blobs, sc->count, &broken, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    /* candidates no frame can hold, or without size */
+    dc_blob saved = sc->blobs[3];
+    sc->blobs[3].u = INT32_MAX;
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    sc->blobs[3] = saved;
+    sc->blobs[5].minor = 0;
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    sc->blobs[5] = sc->blobs[6];
     /* a board larger than the lattice in view */
     dc_target big = parse("dots:12x8:25");
     int32_t map_big[96];
     assert_int_equal(dc_grid_order(sc->blobs, sc->count, &big, 0, &arena, map_big, NULL), DC_GRID_NO_GRID);
+    free(sc);
+}
+
+/* Random candidate lists, including degenerate ones (duplicates, collinear
+ * rows, tiny and huge blobs): never a crash, never scratch left behind. */
+static void test_random_candidates_are_safe(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:5x4:10");
+    scene *sc = calloc(1, sizeof *sc);
+    int32_t map[20];
+    for (int trial = 0; trial < 200; trial++) {
+        sc->count = 0;
+        uint32_t n = (uint32_t)(urand() * 300);
+        for (uint32_t i = 0; i < n; i++) {
+            double u = urand() * 200, v = (trial % 3 == 0) ? 50.0 : urand() * 200; /* some all on one line */
+            if (i > 0 && urand() < 0.2) { /* duplicates */
+                u = sc->blobs[i - 1].u / 65536.0;
+                v = sc->blobs[i - 1].v / 65536.0;
+            }
+            add_blob(sc, u, v, 0.01 + urand() * 40, (uint16_t)(urand() * 300), -1);
+        }
+        dc_grid_result res;
+        dc_grid_status st = run(sc, &t, trial & 1, map, &res);
+        assert_true(st <= DC_GRID_AMBIGUOUS);
+        assert_true(res.matched <= 20);
+    }
     free(sc);
 }
 
@@ -505,6 +573,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_upright_symmetric_follows_convention),
         cmocka_unit_test(test_upside_down_symmetric_is_reordered_upright),
+        cmocka_unit_test(test_portrait_and_rolled_boards_keep_one_convention),
         cmocka_unit_test(test_strong_tilt_and_barrel_distortion),
         cmocka_unit_test(test_marker_fixes_orientation),
         cmocka_unit_test(test_asymmetric_staggering_fixes_orientation),
@@ -515,6 +584,7 @@ int main(void)
         cmocka_unit_test(test_missing_dot_gives_partial_only_when_asked),
         cmocka_unit_test(test_half_board_needs_the_marker),
         cmocka_unit_test(test_bad_inputs),
+        cmocka_unit_test(test_random_candidates_are_safe),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,33 @@
+# Builds the camera programs into build/bin: dotcam-emu (the emulator, host
+# only). Called by the top-level Makefile's `firmware` target; reuses the
+# libraries mk/c.mk builds in build/native (libdc_app.a: firmware/app and
+# the A/B store).
+#   make -f firmware/firmware.mk            build/bin/dotcam-emu
+SHELL := /bin/bash
+CC ?= cc
+OUT := build/native
+BIN := build/bin
+FW_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L -O2 -g
+
+EMU_SRC := $(wildcard firmware/hal/emu/*.c)
+LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
+FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
+
+.PHONY: all libs
+all: $(BIN)/dotcam-emu
+
+# The libraries are mk/c.mk's; always let it bring them up to date.
+libs:
+	@$(MAKE) --no-print-directory -f mk/c.mk OUT=$(OUT) libs
+
+$(LIBS): libs
+
+$(OUT)/obj/firmware/hal/emu/%.o: firmware/hal/emu/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
+
+$(BIN)/dotcam-emu: $(FW_OBJ) libs
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) $(FW_OBJ) $(LIBS) -lm -o $@
+
+-include $(wildcard $(OUT)/obj/firmware/hal/emu/*.d)

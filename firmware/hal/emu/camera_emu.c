@@ -1,0 +1,112 @@
+#include <stdlib.h>
+#include <string.h>
+
+#include "firmware/hal/emu/emu.h"
+#include "firmware/hal/emu/render/truth.h"
+
+int dc_emu_cam_create(dc_emu_cam *c, const dc_emu_scenario *s, dc_clock clock, const char *truth_path, char *err,
+                      size_t err_cap)
+{
+    memset(c, 0, sizeof *c);
+    c->scenario = s;
+    c->clock = clock;
+    if (dc_emu_board_init(&c->board, &s->target) != 0) {
+        snprintf(err, err_cap, "target: the board cannot be drawn");
+        return -1;
+    }
+    if (dc_emu_motion_create(&c->motion, s, &c->board, err, err_cap) != 0)
+        return -1;
+    c->renderer = dc_renderer_create(&s->camera, err, err_cap);
+    c->pixels = malloc((size_t)s->camera.width * (size_t)s->camera.height);
+    if (c->renderer == NULL || c->pixels == NULL) {
+        if (c->pixels == NULL)
+            snprintf(err, err_cap, "out of memory for the frame");
+        dc_emu_cam_destroy(c);
+        return -1;
+    }
+    if (truth_path != NULL) {
+        c->truth = fopen(truth_path, "w");
+        if (c->truth == NULL) {
+            snprintf(err, err_cap, "cannot write %s", truth_path);
+            dc_emu_cam_destroy(c);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void dc_emu_cam_destroy(dc_emu_cam *c)
+{
+    dc_emu_motion_destroy(&c->motion);
+    dc_renderer_destroy(c->renderer);
+    free(c->pixels);
+    if (c->truth)
+        fclose(c->truth);
+    c->renderer = NULL;
+    c->pixels = NULL;
+    c->truth = NULL;
+}
+
+static void get_info(void *ctx, dc_camera_info *info)
+{
+    const dc_emu_cam *c = ctx;
+    memset(info, 0, sizeof *info);
+    info->width = c->scenario->camera.width;
+    info->height = c->scenario->camera.height;
+    info->max_rate_mfps = (uint32_t)(c->scenario->fps * 1000.0 + 0.5);
+    snprintf(info->sensor, sizeof info->sensor, "%s", c->scenario->sensor);
+}
+
+/* One JSON line per frame: the pose and every dot's truth, so tests can
+ * compare what the camera reports with what was drawn. */
+static void write_truth(dc_emu_cam *c, uint32_t frame_id, uint32_t view, int still, const dc_emu_pose *pose)
+{
+    dc_dot_truth dots[DC_TARGET_MAX_DOTS];
+    int n = dc_truth_board(&c->scenario->camera, &c->board, pose, dots, DC_TARGET_MAX_DOTS);
+    fprintf(c->truth, "{\"frame_id\": %u, \"view\": %u, \"still\": %s, \"R\": [", frame_id, view,
+            still ? "true" : "false");
+    for (int k = 0; k < 9; k++)
+        fprintf(c->truth, "%s%.17g", k ? ", " : "", pose->R[k]);
+    fprintf(c->truth, "], \"t\": [%.17g, %.17g, %.17g], \"dots\": [", pose->t[0], pose->t[1], pose->t[2]);
+    for (int k = 0; k < n; k++) {
+        const dc_dot_truth *d = &dots[k];
+        int ok = d->visible && d->u_contour == d->u_contour; /* NaN is not JSON */
+        fprintf(c->truth, "%s[%d, %d, %.10g, %.10g, %.10g, %.10g, %.10g, %.10g, %d]", k ? ", " : "", (int)d->row,
+                (int)d->col, ok ? d->u_contour : -1.0, ok ? d->v_contour : -1.0, ok ? d->major : 0.0,
+                ok ? d->minor : 0.0, d->x_mm, d->y_mm, ok);
+    }
+    fprintf(c->truth, "]}\n");
+    fflush(c->truth);
+}
+
+static int capture(void *ctx, dc_camera_frame *frame)
+{
+    dc_emu_cam *c = ctx;
+    const dc_emu_scenario *s = c->scenario;
+    dc_emu_pose pose;
+    uint32_t view = 0;
+    int still = 0;
+    dc_emu_motion_pose(&c->motion, c->frames, &pose, &view, &still);
+    dc_render_params p = s->render;
+    p.seed = s->render.seed + c->frames * 0x9E3779B9ull; /* fresh noise in every frame */
+    uint64_t t = c->clock.now_us(c->clock.ctx);
+    char err[160];
+    int rc = dc_render_board(c->renderer, &c->board, &pose, &p, c->pixels, s->camera.width, err, sizeof err);
+    c->frames++;
+    if (rc != 0)
+        return -1;
+    uint32_t id = (uint32_t)c->frames;
+    if (c->truth != NULL)
+        write_truth(c, id, view, still, &pose);
+    if (dc_image_init(&frame->image, s->camera.width, s->camera.height, s->camera.width, c->pixels) != 0)
+        return -1;
+    frame->timestamp_us = t;
+    frame->sequence = id;
+    return 0;
+}
+
+dc_camera dc_emu_cam_hal(dc_emu_cam *c)
+{
+    dc_camera h = {c, get_info, capture};
+    return h;
+}

@@ -1,0 +1,202 @@
+#include "firmware/hal/emu/motion.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+#define MARGIN_PX 10.0
+#define OUTLINE_POINTS 16
+#define MAX_TRIES 2000
+
+static uint64_t splitmix(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+static double uniform(uint64_t *s) { return (double)(splitmix(s) >> 11) * (1.0 / 9007199254740992.0); }
+
+static void quat_axis_angle(const double axis[3], double angle, double q[4])
+{
+    double s = sin(angle / 2);
+    q[0] = cos(angle / 2);
+    q[1] = axis[0] * s;
+    q[2] = axis[1] * s;
+    q[3] = axis[2] * s;
+}
+
+static void quat_mul(const double a[4], const double b[4], double out[4])
+{
+    double r[4] = {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                   a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                   a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                   a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
+    memcpy(out, r, sizeof r);
+}
+
+static void quat_to_matrix(const double q[4], double R[9])
+{
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    double n = w * w + x * x + y * y + z * z;
+    double s = n > 0 ? 2.0 / n : 0;
+    R[0] = 1 - s * (y * y + z * z);
+    R[1] = s * (x * y - w * z);
+    R[2] = s * (x * z + w * y);
+    R[3] = s * (x * y + w * z);
+    R[4] = 1 - s * (x * x + z * z);
+    R[5] = s * (y * z - w * x);
+    R[6] = s * (x * z - w * y);
+    R[7] = s * (y * z + w * x);
+    R[8] = 1 - s * (x * x + y * y);
+}
+
+/* Largest normalised radius the image corners reach: beyond it a strongly
+ * distorted model may fold points back into the image. */
+static double field_radius(const dc_emu_camera *cam)
+{
+    double corners[4][2] = {{-0.5, -0.5}, {cam->width - 0.5, -0.5}, {-0.5, cam->height - 0.5},
+                            {cam->width - 0.5, cam->height - 0.5}};
+    double r = 0;
+    for (int k = 0; k < 4; k++) {
+        double x, y;
+        if (dc_emu_camera_undistort(cam, corners[k][0], corners[k][1], &x, &y) < 0)
+            continue;
+        double rk = sqrt(x * x + y * y);
+        if (rk > r)
+            r = rk;
+    }
+    return r > 0 ? r : 1e9;
+}
+
+/* Whether every dot's outline projects inside the image with a margin. */
+static int board_in_view(const dc_emu_camera *cam, const dc_emu_board *b, const dc_emu_pose *pose, double max_r)
+{
+    for (int32_t row = 0; row < b->target.rows; row++)
+        for (int32_t col = 0; col < b->target.cols; col++) {
+            double cx, cy, rad = dc_emu_board_dot_radius(b, row, col);
+            dc_emu_board_dot_centre(b, row, col, &cx, &cy);
+            for (int k = 0; k < OUTLINE_POINTS; k++) {
+                double a = 2 * PI * k / OUTLINE_POINTS, x = cx + rad * cos(a), y = cy + rad * sin(a);
+                double p[3];
+                for (int i = 0; i < 3; i++)
+                    p[i] = pose->R[3 * i] * x + pose->R[3 * i + 1] * y + pose->t[i];
+                if (p[2] <= 0 || sqrt(p[0] * p[0] + p[1] * p[1]) / p[2] > max_r)
+                    return 0;
+                double u, v;
+                if (dc_emu_camera_project(cam, p, &u, &v) != 0 || u < MARGIN_PX || v < MARGIN_PX ||
+                    u > cam->width - 1 - MARGIN_PX || v > cam->height - 1 - MARGIN_PX)
+                    return 0;
+            }
+        }
+    return 1;
+}
+
+int dc_emu_motion_create(dc_emu_motion *m, const dc_emu_scenario *s, const dc_emu_board *board, char *err,
+                         size_t err_cap)
+{
+    memset(m, 0, sizeof *m);
+    m->keys = calloc(s->views, sizeof *m->keys);
+    if (m->keys == NULL) {
+        snprintf(err, err_cap, "out of memory");
+        return -1;
+    }
+    m->count = s->views;
+    m->hold_frames = s->hold_frames;
+    m->move_frames = s->move_frames;
+    const dc_emu_camera *cam = &s->camera;
+    double max_r = field_radius(cam);
+    double mid[3] = {0};
+    dc_emu_board_dot_centre(board, 0, 0, &mid[0], &mid[1]);
+    double x1, y1;
+    dc_emu_board_dot_centre(board, board->target.rows - 1, board->target.cols - 1, &x1, &y1);
+    mid[0] = (mid[0] + x1) / 2;
+    mid[1] = (mid[1] + y1) / 2;
+    uint64_t rng = s->render.seed * 0x2545F4914F6CDD1Dull + 0x5EED;
+    double lo = s->distance_mm[0], hi = s->distance_mm[1];
+    for (uint32_t k = 0; k < s->views; k++) {
+        /* Tilt and depth are stratified so every run has frontal and steep,
+         * near and far views; depths visit the strata in a shuffled order. */
+        double tilt_goal = s->tilt_deg * (k + uniform(&rng)) / s->views;
+        uint32_t depth_slot = (uint32_t)(((uint64_t)k * 7919u) % s->views);
+        double depth_goal = lo + (hi - lo) * (depth_slot + uniform(&rng)) / s->views;
+        uint32_t cell = (k * 4u) % 9u;
+        int placed = 0;
+        for (int attempt = 0; attempt < MAX_TRIES && !placed; attempt++) {
+            double ease = attempt / (0.5 * MAX_TRIES);
+            if (ease > 1)
+                ease = 1;
+            double tilt = (tilt_goal * (1 - 0.5 * ease)) * PI / 180;
+            double axis_angle = 2 * PI * uniform(&rng);
+            double axis[3] = {cos(axis_angle), sin(axis_angle), 0};
+            double z[3] = {0, 0, 1};
+            double roll = (2 * uniform(&rng) - 1) * s->roll_deg * PI / 180;
+            double qt[4], qr[4], q[4];
+            quat_axis_angle(axis, tilt, qt);
+            quat_axis_angle(z, roll, qr);
+            quat_mul(qt, qr, q);
+            double fu = ((cell % 3) + uniform(&rng)) / 3, fv = ((cell / 3) + uniform(&rng)) / 3;
+            fu = 0.5 + (fu - 0.5) * (1 - ease);
+            fv = 0.5 + (fv - 0.5) * (1 - ease);
+            double depth = depth_goal + (hi - depth_goal) * ease * uniform(&rng);
+            double rx, ry;
+            if (dc_emu_camera_undistort(cam, -0.5 + fu * cam->width, -0.5 + fv * cam->height, &rx, &ry) < 0)
+                continue;
+            dc_emu_pose pose;
+            quat_to_matrix(q, pose.R);
+            double ray[3] = {rx, ry, 1};
+            for (int i = 0; i < 3; i++)
+                pose.t[i] = depth * ray[i] - (pose.R[3 * i] * mid[0] + pose.R[3 * i + 1] * mid[1]);
+            if (pose.t[2] > 0 && board_in_view(cam, board, &pose, max_r)) {
+                memcpy(m->keys[k].q, q, sizeof q);
+                memcpy(m->keys[k].t, pose.t, sizeof pose.t);
+                placed = 1;
+            }
+        }
+        if (!placed) {
+            snprintf(err, err_cap, "motion: cannot place the whole board in view for view %u at %.0f..%.0f mm", k, lo,
+                     hi);
+            dc_emu_motion_destroy(m);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void dc_emu_motion_destroy(dc_emu_motion *m)
+{
+    free(m->keys);
+    m->keys = NULL;
+    m->count = 0;
+}
+
+void dc_emu_motion_pose(const dc_emu_motion *m, uint64_t f, dc_emu_pose *pose, uint32_t *view, int *still)
+{
+    uint64_t cycle = (uint64_t)m->hold_frames + m->move_frames;
+    uint64_t seg = f / cycle, in = f % cycle;
+    uint32_t k = (uint32_t)(seg % m->count);
+    const dc_emu_key_pose *a = &m->keys[k];
+    *view = k;
+    if (in < m->hold_frames) {
+        quat_to_matrix(a->q, pose->R);
+        memcpy(pose->t, a->t, sizeof a->t);
+        *still = 1;
+        return;
+    }
+    /* Moving to the next pose: normalised lerp of the rotation along the
+     * shorter arc, smoothstep in time like a hand that speeds up and slows. */
+    const dc_emu_key_pose *b = &m->keys[(k + 1) % m->count];
+    double s = (double)(in - m->hold_frames + 1) / (m->move_frames + 1);
+    s = s * s * (3 - 2 * s);
+    double dot = a->q[0] * b->q[0] + a->q[1] * b->q[1] + a->q[2] * b->q[2] + a->q[3] * b->q[3];
+    double sign = dot < 0 ? -1 : 1, q[4];
+    for (int i = 0; i < 4; i++)
+        q[i] = (1 - s) * a->q[i] + s * sign * b->q[i];
+    quat_to_matrix(q, pose->R);
+    for (int i = 0; i < 3; i++)
+        pose->t[i] = (1 - s) * a->t[i] + s * b->t[i];
+    *still = 0;
+}

@@ -1,0 +1,269 @@
+"""`make bench-solve`: dotcal's solver against cv2.calibrateCamera on the same points.
+
+For the two rigs of the acceptance (sim.wide_angle_rig: 1280x960, k1 -0.3,
+tilts to 50 deg, 20 views x 63 dots; sim.seed_rig: the seed paper's 2592x1944
+camera, 12 views) it renders noisy views, detects the dots with dotcal's
+detector and prints:
+
+- solve time, median of repeats, single thread (cv2.setNumThreads(1)): dotcal
+  (bias correction and uncertainty included) and cv2.calibrateCamera with the
+  same 5-coefficient model on the same points, and their ratio;
+- accuracy against the renderer's camera (dotcal.modeldiff; plain, and with the
+  best-fitting rotation removed) for dotcal with and without bias correction,
+  cv2.calibrateCamera on dotcal's points, OpenCV's own pipeline
+  (findCirclesGrid + calibrateCamera), and the solver floor on perfect
+  observations;
+- the seed paper's report figures on the seed replica.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import cv2
+import numpy as np
+from dotcal import _native, sim
+from dotcal.calibrate import detection_to_view
+from dotcal.modeldiff import model_difference
+from rich.console import Console
+from rich.table import Table
+
+REPEATS = 7
+
+
+def cv_camera(k: np.ndarray, d: np.ndarray, cam: dict) -> dict:
+    return {
+        "width": cam["width"],
+        "height": cam["height"],
+        "fx": float(k[0, 0]),
+        "fy": float(k[1, 1]),
+        "cx": float(k[0, 2]),
+        "cy": float(k[1, 2]),
+        "skew": float(k[0, 1]),
+        "dist": [float(x) for x in np.ravel(d)[:5]],
+    }
+
+
+def object_points(target: str, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    pts = {
+        (int(r), int(c)): (x, y) for r, c, x, y in _native.target_object_points(target)
+    }
+    return np.array(
+        [[*pts[(int(r), int(c))], 0.0] for r, c in zip(rows, cols, strict=True)],
+        np.float32,
+    )
+
+
+def opencv_pipeline(rig, renders) -> tuple[dict | None, int]:
+    """findCirclesGrid + calibrateCamera, as a stock OpenCV user would run it."""
+    spec = _native.parse_target(rig.target)
+    params = cv2.SimpleBlobDetector_Params()
+    params.maxArea = 1e6
+    params.minArea = 10
+    detector = cv2.SimpleBlobDetector_create(params)
+    grid = np.array(
+        [
+            [c * spec["pitch_mm"], r * spec["pitch_mm"], 0.0]
+            for r in range(spec["rows"])
+            for c in range(spec["cols"])
+        ],
+        np.float32,
+    )
+    obj, img = [], []
+    for view in renders:
+        ok, centres = cv2.findCirclesGrid(
+            view.image,
+            (spec["cols"], spec["rows"]),
+            flags=cv2.CALIB_CB_SYMMETRIC_GRID,
+            blobDetector=detector,
+        )
+        if ok:
+            obj.append(grid)
+            img.append(centres.reshape(-1, 2).astype(np.float32))
+    if len(obj) < 3:
+        return None, len(obj)
+    cam = rig.camera.to_dict()
+    _, k, d, _, _ = cv2.calibrateCamera(
+        obj, img, (cam["width"], cam["height"]), None, None
+    )
+    return cv_camera(k, d, cam), len(obj)
+
+
+def timed(fn, repeats: int = REPEATS) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times), out
+
+
+def perfect_views(rig, which: str) -> list[dict]:
+    cam = rig.camera.to_dict()
+    out = []
+    for pose in rig.poses:
+        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        ok = t["visible"] > 0
+        out.append(
+            {
+                "row": t["row"][ok],
+                "col": t["col"][ok],
+                "u": t[f"u_{which}"][ok],
+                "v": t[f"v_{which}"][ok],
+            }
+        )
+    return out
+
+
+def main() -> None:
+    cv2.setNumThreads(1)
+    console = Console()
+    speed = Table(
+        title=f"solve time on the same points (median of {REPEATS}, single thread)"
+    )
+    for col in (
+        "rig",
+        "views x dots",
+        "dotcal ms",
+        "cv2.calibrateCamera ms",
+        "ratio dotcal/cv2",
+    ):
+        speed.add_column(col, justify="right")
+    acc = Table(
+        title="model error against the renderer's camera, px (plain RMS / max | rotation-compensated)"
+    )
+    for col in (
+        "rig",
+        "pipeline",
+        "views",
+        "RMS",
+        "max",
+        "rot-comp RMS",
+        "rot-comp max",
+        "fx",
+    ):
+        acc.add_column(col, justify="right")
+    report = Table(title="the seed paper's figures (dotcal, bias-corrected)")
+    for col in (
+        "rig",
+        "mean phys. error mm",
+        "RMS / max mm",
+        "radius px (sigma)",
+        "radius mm (sigma)",
+        "distortion %",
+        "RMS px raw / corrected",
+    ):
+        report.add_column(col, justify="right")
+
+    for name, make in (
+        ("wide-angle", sim.wide_angle_rig),
+        ("seed replica", sim.seed_rig),
+    ):
+        rig = make()
+        cam = rig.camera.to_dict()
+        renders = sim.render_rig(rig)
+        dets = [_native.detect(v.image, rig.target) for v in renders]
+        views = [detection_to_view(d) for d in dets if d["found"]]
+        n_dots = sum(len(v["u"]) for v in views)
+        w, h = cam["width"], cam["height"]
+
+        def dotcal_solve(bias: bool = True, views=views, rig=rig, w=w, h=h):
+            return _native.calibrate(views, rig.target, w, h, bias_correction=bias)
+
+        obj = [object_points(rig.target, v["row"], v["col"]) for v in views]
+        img = [np.stack([v["u"], v["v"]], 1).astype(np.float32) for v in views]
+
+        def cv_solve(obj=obj, img=img, w=w, h=h):
+            return cv2.calibrateCamera(obj, img, (w, h), None, None)
+
+        dotcal_ms, r_bias = timed(dotcal_solve)
+        cv_ms, cv_out = timed(cv_solve)
+        speed.add_row(
+            name,
+            f"{len(views)} x {n_dots // max(1, len(views))}",
+            f"{dotcal_ms:.2f}",
+            f"{cv_ms:.2f}",
+            f"{dotcal_ms / cv_ms:.3f}",
+        )
+
+        rows = []
+        r_raw = dotcal_solve(False)
+        rows.append(
+            ("dotcal detector + dotcal, bias-corrected", len(views), r_bias["camera"])
+        )
+        rows.append(
+            (
+                "dotcal detector + dotcal, no bias correction",
+                len(views),
+                r_raw["camera"],
+            )
+        )
+        rows.append(
+            (
+                "dotcal detector + cv2.calibrateCamera",
+                len(views),
+                cv_camera(cv_out[1], cv_out[2], cam),
+            )
+        )
+        ocv_cam, ocv_views = opencv_pipeline(rig, renders)
+        rows.append(("cv2.findCirclesGrid + cv2.calibrateCamera", ocv_views, ocv_cam))
+        floor_c = _native.calibrate(perfect_views(rig, "contour"), rig.target, w, h)
+        floor_p = _native.calibrate(
+            perfect_views(rig, "centre"), rig.target, w, h, bias_correction=False
+        )
+        rows.append(
+            (
+                "floor: ideal contour centres, bias-corrected",
+                len(rig.poses),
+                floor_c["camera"],
+            )
+        )
+        rows.append(
+            (
+                "floor: centre projections, no correction",
+                len(rig.poses),
+                floor_p["camera"],
+            )
+        )
+        for label, nv, est in rows:
+            if est is None:
+                acc.add_row(name, label, str(nv), "-", "-", "-", "-", "-")
+                continue
+            d = model_difference(cam, est)
+            fmt = "{:.2e}" if label.startswith("floor") else "{:.4f}"
+            acc.add_row(
+                name,
+                label,
+                str(nv),
+                fmt.format(d.rms_px),
+                fmt.format(d.max_px),
+                fmt.format(d.rms_rotation_compensated_px),
+                fmt.format(d.max_rotation_compensated_px),
+                f"{est['fx']:.3f}",
+            )
+        phys = r_bias["physical_error_mm"]
+        report.add_row(
+            name,
+            f"{phys['mean']:.5f}",
+            f"{phys['rms']:.5f} / {phys['max']:.5f}",
+            f"{r_bias['radius_mean_px']:.3f} ({r_bias['radius_std_px']:.4f})",
+            f"{r_bias['radius_mean_mm']:.4f} ({r_bias['radius_std_mm']:.5f})",
+            f"{r_bias['distortion_pct']:.4f}",
+            f"{r_bias['rms_raw_px']:.4f} / {r_bias['rms_px']:.4f}",
+        )
+        console.print(
+            f"[dim]{name}: true fx {cam['fx']}, {len(views)} of {len(renders)} views detected[/dim]"
+        )
+
+    console.print(speed)
+    console.print(acc)
+    console.print(report)
+    console.print(
+        "Acceptance uses the plain figures (same camera frame); rotation-compensated removes the best "
+        "small rotation between the frames first, as mrcal does."
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,171 @@
+"""Exports load in the tools people use: cv2.FileStorage, a YAML reader (ROS), mrcal's format."""
+
+from __future__ import annotations
+
+import ast
+import json
+
+import cv2
+import numpy as np
+import pytest
+import result_synth as rs
+import yaml
+from click.testing import CliRunner
+from dotcal import _native
+from dotcal.cli import main
+from dotcal.export import ExportError, export_text
+
+
+@pytest.fixture(scope="module", params=["opencv5", "rational8"])
+def result(request):
+    return rs.make_result(request.param, n_views=3)
+
+
+def _k(cam):
+    return np.array([[cam["fx"], cam["skew"], cam["cx"]], [0.0, cam["fy"], cam["cy"]], [0.0, 0.0, 1.0]])
+
+
+def _write(tmp_path, result, name="cal.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(result))
+    return path
+
+
+def test_opencv_export_reads_back_in_cv2_filestorage(result, tmp_path) -> None:
+    cal = _write(tmp_path, result)
+    out = tmp_path / "camera.yml"
+    res = CliRunner().invoke(main, ["export", str(cal), "--format", "opencv", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    fs = cv2.FileStorage(str(out), cv2.FILE_STORAGE_READ)
+    assert fs.isOpened()
+    cam = result["camera"]
+    k = fs.getNode("camera_matrix").mat()
+    dist = fs.getNode("distortion_coefficients").mat()
+    # Exactly the same doubles: the export must lose nothing.
+    assert np.array_equal(k, _k(cam))
+    assert dist.shape == (1, len(cam["dist"]))
+    assert np.array_equal(dist.ravel(), np.array(cam["dist"]))
+    assert int(fs.getNode("image_width").real()) == cam["width"]
+    assert int(fs.getNode("image_height").real()) == cam["height"]
+    fs.release()
+
+
+def test_ros_export_has_the_keys_ros_expects(result) -> None:
+    cam = result["camera"]
+    info = yaml.safe_load(export_text(result, "ros"))
+    expected = {
+        "image_width",
+        "image_height",
+        "camera_name",
+        "camera_matrix",
+        "distortion_model",
+        "distortion_coefficients",
+        "rectification_matrix",
+        "projection_matrix",
+    }
+    assert set(info) == expected
+    assert info["image_width"] == cam["width"] and info["image_height"] == cam["height"]
+    assert info["distortion_model"] == {"opencv5": "plumb_bob", "rational8": "rational_polynomial"}[cam["model"]]
+    for key, shape in (
+        ("camera_matrix", (3, 3)),
+        ("distortion_coefficients", (1, len(cam["dist"]))),
+        ("rectification_matrix", (3, 3)),
+        ("projection_matrix", (3, 4)),
+    ):
+        block = info[key]
+        assert (block["rows"], block["cols"]) == shape
+        assert len(block["data"]) == shape[0] * shape[1]
+    assert np.array_equal(np.reshape(info["camera_matrix"]["data"], (3, 3)), _k(cam))
+    assert info["distortion_coefficients"]["data"] == cam["dist"]
+    assert np.array_equal(np.reshape(info["rectification_matrix"]["data"], (3, 3)), np.eye(3))
+    p = np.reshape(info["projection_matrix"]["data"], (3, 4))
+    assert np.array_equal(p[:, :3], _k(cam)) and not p[:, 3].any()
+    assert info["camera_name"] == "CAM_0001"  # the serial, made a valid ROS name
+
+
+def test_mrcal_export_follows_the_documented_format(result) -> None:
+    """mrcal reads a .cameramodel with ast.literal_eval; check it field by field, then that its
+    intrinsics, read in mrcal's order (fx fy cx cy, then OpenCV's distortion), project as the camera does."""
+    cam = result["camera"]
+    model = ast.literal_eval(export_text(result, "mrcal"))
+    assert set(model) >= {"lensmodel", "intrinsics", "extrinsics", "imagersize"}
+    n = len(cam["dist"])
+    assert model["lensmodel"] == {5: "LENSMODEL_OPENCV5", 8: "LENSMODEL_OPENCV8"}[n]
+    intr = model["intrinsics"]
+    assert len(intr) == 4 + n and all(isinstance(x, float) for x in intr)
+    assert model["extrinsics"] == [0.0] * 6
+    assert model["imagersize"] == [cam["width"], cam["height"]]
+    assert all(isinstance(x, int) for x in model["imagersize"])
+
+    k = np.array([[intr[0], 0.0, intr[2]], [0.0, intr[1], intr[3]], [0.0, 0.0, 1.0]])
+    view = result["views"][0]
+    board = np.array([[x, y, 0.0] for _, _, x, y in _native.target_object_points("dots:9x7:30:d16")])
+    truth = _native.project_points(cam, np.array(view["rvec"]), np.array(view["tvec"]), board)
+    uv, _ = cv2.projectPoints(board, np.array(view["rvec"]), np.array(view["tvec"]), k, np.array(intr[4:]))
+    assert np.abs(uv.reshape(-1, 2) - truth).max() < 1e-6
+
+
+def test_mrcal_refuses_a_skewed_camera() -> None:
+    result = rs.make_result(n_views=3)
+    result["camera"]["skew"] = 0.4
+    with pytest.raises(ExportError, match="skew"):
+        export_text(result, "mrcal")
+
+
+def test_json_export_and_stdout_match_out_file(tmp_path) -> None:
+    result = rs.make_result(n_views=3)
+    cal = _write(tmp_path, result)
+    runner = CliRunner()
+    printed = runner.invoke(main, ["export", str(cal), "--format", "json"])
+    assert printed.exit_code == 0, printed.output
+    out = tmp_path / "cam.json"
+    assert runner.invoke(main, ["export", str(cal), "--format", "json", "--out", str(out)]).exit_code == 0
+    assert out.read_text() == printed.output
+    data = json.loads(printed.output)
+    assert data["camera"] == result["camera"]
+    assert data["camera_matrix"] == _k(result["camera"]).tolist()
+    assert "dots" not in data
+
+
+def _broken(edit):
+    result = rs.make_result(n_views=3)
+    edit(result)
+    return result
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda r: r["camera"].pop("fx"), "camera.fx: missing"),
+        (lambda r: r["camera"].__setitem__("fy", "big"), "camera.fy: expected a number"),
+        (lambda r: r["camera"].__setitem__("fx", -800.0), "camera.fx: must be greater than 0"),
+        (lambda r: r["camera"].__setitem__("dist", [0.1, 0.2, 0.0]), "camera.dist: model opencv5 has 5"),
+        (lambda r: r["camera"].__setitem__("model", "fisheye"), "camera.model: unknown model"),
+        (lambda r: r["camera"].__setitem__("width", 0), "camera.width: must be at least 1"),
+        (lambda r: r["dots"][5].__setitem__("u", "x"), "dots[5].u: expected a number"),
+        (lambda r: r["std"].__setitem__("fx", -1.0), "std.fx: a standard deviation cannot be negative"),
+        (lambda r: r.pop("camera"), "camera: missing"),
+    ],
+)
+def test_hand_edited_nonsense_is_rejected_naming_the_field(tmp_path, edit, field) -> None:
+    cal = _write(tmp_path, _broken(edit))
+    res = CliRunner().invoke(main, ["export", str(cal), "--format", "opencv"])
+    assert res.exit_code == 1
+    assert field in res.output
+    assert "Traceback" not in res.output
+
+
+def test_nan_and_broken_json_are_rejected(tmp_path) -> None:
+    good = json.dumps(rs.make_result(n_views=3))
+    text = good.replace('"cx": 652.3', '"cx": NaN', 1)
+    assert "NaN" in text
+    bad = tmp_path / "nan.json"
+    bad.write_text(text)
+    res = CliRunner().invoke(main, ["export", str(bad), "--format", "ros"])
+    assert res.exit_code == 1 and "camera.cx: expected a finite number, got nan" in res.output
+    cut = tmp_path / "cut.json"
+    cut.write_text(good[:200])
+    res = CliRunner().invoke(main, ["export", str(cut), "--format", "ros"])
+    assert res.exit_code == 1 and "not valid JSON (line 1" in res.output
+    res = CliRunner().invoke(main, ["export", str(tmp_path / "none.json"), "--format", "ros"])
+    assert res.exit_code == 1 and "cannot read" in res.output

@@ -1,0 +1,64 @@
+"""Real photographs (no truth; published reference intrinsics, see data/real/README.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from dotcal.calibrate import detect_images, solve_detections
+
+REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
+if not REAL.is_dir():
+    REAL = Path("/work/shared/data/real")
+
+BOOFCV = REAL / "boofcv-hx5v-dots-10x8"
+RCT = REAL / "rct-modified-grid-10x10"
+pytestmark = pytest.mark.skipif(
+    not BOOFCV.is_dir() or not RCT.is_dir(), reason="real photos not available"
+)
+
+
+@pytest.fixture(scope="module")
+def boofcv():
+    dets = detect_images(sorted(BOOFCV.glob("*.jpg")), "dots:10x8:25:d15")
+    return dets, solve_detections(dets, "dots:10x8:25:d15")
+
+
+def test_boofcv_uses_every_view(boofcv) -> None:
+    _, r = boofcv
+    assert len(r["views"]) == 6
+    assert all(v["used"] for v in r["views"])
+
+
+def test_boofcv_agrees_with_opencv_on_the_same_points(boofcv) -> None:
+    dets, r = boofcv
+    obj = [
+        np.stack([d.view["col"] * 25, d.view["row"] * 25, 0 * d.view["row"]], 1).astype(
+            np.float32
+        )
+        for d in dets
+    ]
+    img = [np.stack([d.view["u"], d.view["v"]], 1).astype(np.float32) for d in dets]
+    _, k, _, _, _ = cv2.calibrateCamera(obj, img, (640, 480), None, None)
+    assert r["camera"]["fx"] == pytest.approx(k[0, 0], rel=0.01)
+    assert r["camera"]["fy"] == pytest.approx(k[1, 1], rel=0.01)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="these dot photos fit fx ~456 (OpenCV on the same points too); the camera's other boards give "
+    "~702, and with their intrinsics held the dots' residual is 6 px RMS - probably another zoom setting",
+)
+def test_boofcv_focal_length_matches_the_other_boards(boofcv) -> None:
+    _, r = boofcv
+    assert r["camera"]["fx"] == pytest.approx(702.0, rel=0.01)
+
+
+def test_rct_matches_the_published_intrinsics() -> None:
+    dets = detect_images(sorted(RCT.glob("*.png")), "dots:10x10:25.4:marker")
+    r = solve_detections(dets, "dots:10x10:25.4:marker")
+    assert r["camera"]["fx"] == pytest.approx(542.324, rel=0.005)
+    assert r["camera"]["fy"] == pytest.approx(543.515, rel=0.005)
+    assert sum(v["used"] for v in r["views"]) >= 9
