@@ -13,20 +13,17 @@ EMU_SRC := $(wildcard firmware/hal/emu/*.c)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
 
-.PHONY: all libs
-all: $(BIN)/dotcam-emu
-
-# The libraries are mk/c.mk's; always let it bring them up to date.
-libs:
+.PHONY: all
+# The libraries are mk/c.mk's: bring them up to date first, then link.
+all:
 	@$(MAKE) --no-print-directory -f mk/c.mk OUT=$(OUT) libs
-
-$(LIBS): libs
+	@$(MAKE) --no-print-directory -f firmware/firmware.mk $(BIN)/dotcam-emu
 
 $(OUT)/obj/firmware/hal/emu/%.o: firmware/hal/emu/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
 
-$(BIN)/dotcam-emu: $(FW_OBJ) libs
+$(BIN)/dotcam-emu: $(FW_OBJ) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) $(FW_OBJ) $(LIBS) -lm -o $@
 

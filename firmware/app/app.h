@@ -99,6 +99,9 @@ int dc_app_init(dc_app *app, const dc_app_config *cfg, void *mem, size_t mem_byt
 /* One pass of the main loop; sleeps at most until the next frame is due. */
 void dc_app_step(dc_app *app);
 
+/* The counters a STATS answer carries. */
+void dc_app_fill_stats(const dc_app *app, dc_msg_stats *s);
+
 /* Handles one received frame (exposed for tests). */
 void dc_app_handle_frame(dc_app *app, const dc_frame *f);
 

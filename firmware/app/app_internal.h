@@ -11,7 +11,6 @@ void dc_app_send_nak(dc_app *app, uint8_t type, uint16_t seq, uint16_t code, con
 void dc_app_send_log(dc_app *app, uint8_t level, const char *text);
 
 uint64_t dc_app_now_us(const dc_app *app);
-void dc_app_fill_stats(const dc_app *app, dc_msg_stats *s);
 
 /* The store's record, or NULL when none. */
 static inline const uint8_t *dc_app_calib(const dc_app *app) { return app->calib_len ? app->calib : NULL; }

@@ -16,11 +16,14 @@
 #define HYSTERESIS_STACK 65536u
 #define CONTOUR_MIN_CAP 4096u
 #define CONTOUR_MAX_CAP 32768u
-#define DEFAULT_MIN_RADIUS 3
+#define DEFAULT_MIN_RADIUS 2 /* px: rct's 7-px dots measure 2.9 px */
 #define MIN_AXIS_RATIO_Q16 (DC_Q16_ONE * 15 / 100) /* about 81 deg of tilt */
 #define POLARITY_AGREEMENT_PERCENT 90
 #define MIN_CONTRAST 4 /* grey levels */
 #define ALL_SECTORS 0xFFFFu
+#define SMALL_CONTOUR_POINTS 48
+#define CLIPPED_MIN_SECTORS 10 /* of 16 (5 of the 8 pairs for small contours) */
+#define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
 
 static size_t round16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
@@ -135,6 +138,21 @@ typedef struct {
     dc_blob_stats *stats;
 } blob_context;
 
+static int touches_margin(const blob_context *ctx, const dc_contour *ct)
+{
+    const int32_t m = DC_CANNY_MARGIN;
+    return ct->min_x <= m || ct->min_y <= m || ct->max_x >= ctx->img->width - 1 - m ||
+           ct->max_y >= ctx->img->height - 1 - m;
+}
+
+static int popcount16(uint32_t v)
+{
+    int n = 0;
+    for (v &= 0xFFFFu; v; v &= v - 1)
+        n++;
+    return n;
+}
+
 static int reject_shape(blob_context *ctx)
 {
     ctx->stats->rejected_shape++;
@@ -163,10 +181,11 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         return reject_shape(ctx);
 
     size_t w = (size_t)ctx->img->width;
+    int wide = narrow >= WIDE_KERNEL_MIN_PX;
     for (uint32_t i = 0; i < ct->count; i++) {
         int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
         int along_x = (ctx->edges[(size_t)y * w + (size_t)x] & DC_EDGE_XMAJOR) != 0;
-        dc_subpixel_edge(ctx->img, x, y, along_x, &pts[i]);
+        dc_subpixel_edge(ctx->img, x, y, along_x, wide, &pts[i]);
     }
     dc_ellipse e;
     if (dc_ellipse_fit(pts, ct->count, &e) != 0)
@@ -189,8 +208,19 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         sectors |= 1u << sector16(dx, dy);
         outward += dx * pts[i].gx + dy * pts[i].gy > 0;
     }
-    if (sectors != ALL_SECTORS)
-        return reject_shape(ctx);
+    /* A small contour has too few points for 16 sectors: pairs of them will do.
+     * A dot cut by the frame's edge (no edges within DC_CANNY_MARGIN of it)
+     * keeps the candidate if most of its outline is there: a board's corner
+     * dot, often the marker, is worth a less precise centre. */
+    uint8_t clipped = 0;
+    if (ct->count < SMALL_CONTOUR_POINTS)
+        sectors = (sectors | (sectors >> 1)) & 0x5555u;
+    if (sectors != (ct->count < SMALL_CONTOUR_POINTS ? 0x5555u : ALL_SECTORS)) {
+        int needed = ct->count < SMALL_CONTOUR_POINTS ? CLIPPED_MIN_SECTORS / 2 : CLIPPED_MIN_SECTORS;
+        if (!touches_margin(ctx, ct) || popcount16(sectors) < needed)
+            return reject_shape(ctx);
+        clipped = 1;
+    }
     uint32_t inward = ct->count - outward;
     uint8_t polarity;
     if (outward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
@@ -216,6 +246,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     out->contrast = (uint16_t)(contrast > 65535 ? 65535 : contrast);
     out->edge_points = (uint16_t)(e.used > 65535 ? 65535 : e.used);
     out->polarity = polarity;
+    out->clipped = clipped;
     return 1;
 }
 

@@ -26,11 +26,12 @@ typedef struct {
     uint16_t contrast;    /* grey-level difference between inside and outside */
     uint16_t edge_points; /* subpixel edge points used by the fit */
     uint8_t polarity;     /* DC_POLARITY_DARK or DC_POLARITY_LIGHT */
+    uint8_t clipped;      /* 1: the frame's edge cuts the dot; fitted to the visible arc only */
 } dc_blob;
 
 typedef struct {
     dc_polarity polarity; /* which dots to look for */
-    int32_t min_radius_px; /* 0: default 3 px */
+    int32_t min_radius_px; /* 0: default 2 px */
     int32_t max_radius_px; /* 0: no limit but the frame */
 } dc_blob_params;
 

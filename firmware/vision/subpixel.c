@@ -142,18 +142,71 @@ static void gradients_along_y(const dc_image *img, int32_t x, int32_t y, uint64_
     }
 }
 
-void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, dc_edge_point *out)
+/* The 5-tap (blur + Sobel, sobel.h) counterparts, for dots too small for
+ * the 9-tap support: column sums of a 7x5 window along x ... */
+static void narrow_along_x(const dc_image *img, int32_t x, int32_t y, uint64_t mag2[3], int32_t *gx, int32_t *gy)
+{
+    int32_t s[7], d[7];
+    const uint8_t *r0 = dc_image_row(img, y - 2) + x - 3, *r1 = dc_image_row(img, y - 1) + x - 3;
+    const uint8_t *r2 = dc_image_row(img, y) + x - 3, *r3 = dc_image_row(img, y + 1) + x - 3;
+    const uint8_t *r4 = dc_image_row(img, y + 2) + x - 3;
+    for (int32_t i = 0; i < 7; i++) {
+        s[i] = r0[i] + r4[i] + 4 * (r1[i] + r3[i]) + 6 * r2[i];
+        d[i] = 2 * (r3[i] - r1[i]) + (r4[i] - r0[i]);
+    }
+    for (int32_t c = 0; c < 3; c++) {
+        const int32_t *sc = s + c, *dc = d + c;
+        int32_t hx = 2 * (sc[3] - sc[1]) + (sc[4] - sc[0]);
+        int32_t hy = dc[0] + dc[4] + 4 * (dc[1] + dc[3]) + 6 * dc[2];
+        mag2[c] = mag2_of(hx, hy);
+        if (c == 1) {
+            *gx = hx;
+            *gy = hy;
+        }
+    }
+}
+
+/* ... and row sums of a 5x7 window along y. */
+static void narrow_along_y(const dc_image *img, int32_t x, int32_t y, uint64_t mag2[3], int32_t *gx, int32_t *gy)
+{
+    int32_t s[7], d[7];
+    for (int32_t j = 0; j < 7; j++) {
+        const uint8_t *r = dc_image_row(img, y - 3 + j) + x - 2;
+        s[j] = r[0] + r[4] + 4 * (r[1] + r[3]) + 6 * r[2];
+        d[j] = 2 * (r[3] - r[1]) + (r[4] - r[0]);
+    }
+    for (int32_t c = 0; c < 3; c++) {
+        const int32_t *sc = s + c, *dc = d + c;
+        int32_t hy = 2 * (sc[3] - sc[1]) + (sc[4] - sc[0]);
+        int32_t hx = dc[0] + dc[4] + 4 * (dc[1] + dc[3]) + 6 * dc[2];
+        mag2[c] = mag2_of(hx, hy);
+        if (c == 1) {
+            *gx = hx;
+            *gy = hy;
+        }
+    }
+}
+
+void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, int wide, dc_edge_point *out)
 {
     int32_t gx = 0, gy = 0;
     uint64_t m[3];
-    if (along_x)
-        gradients_along_x(img, x, y, m, &gx, &gy);
-    else
-        gradients_along_y(img, x, y, m, &gx, &gy);
+    if (wide) {
+        if (along_x)
+            gradients_along_x(img, x, y, m, &gx, &gy);
+        else
+            gradients_along_y(img, x, y, m, &gx, &gy);
+        gx = (int32_t)dc_shr_round(gx, 8); /* to the 5-tap range */
+        gy = (int32_t)dc_shr_round(gy, 8);
+    } else if (along_x) {
+        narrow_along_x(img, x, y, m, &gx, &gy);
+    } else {
+        narrow_along_y(img, x, y, m, &gx, &gy);
+    }
     dc_q16 t = dc_subpixel_offset(m[0], m[1], m[2]);
     out->x = dc_q16_from_int(x) + (along_x ? t : 0);
     out->y = dc_q16_from_int(y) + (along_x ? 0 : t);
-    out->gx = (int16_t)dc_shr_round(gx, 8);
-    out->gy = (int16_t)dc_shr_round(gy, 8);
-    out->mag2 = (uint32_t)((int32_t)out->gx * out->gx + (int32_t)out->gy * out->gy);
+    out->gx = (int16_t)gx;
+    out->gy = (int16_t)gy;
+    out->mag2 = (uint32_t)(gx * gx + gy * gy);
 }

@@ -10,11 +10,13 @@
  *   straight edge |g| is close to a Gaussian, whose logarithm is exactly a
  *   parabola, so the vertex barely depends on the subpixel phase (|g| itself
  *   leaves a phase bias of ~0.02 px). log2 comes from a 257-entry table.
- * - The gradient here is recomputed from the source pixels with wider 9-tap
- *   binomial kernels (smoothing sigma^2 = 2) than the streaming canny pass
- *   uses: edges are sparse, and the wider support averages more of the
- *   noise (on the issue's renders the centre RMS drops by ~12%). The vertex
- *   may then lie up to one pixel from the canny pixel. */
+ * - The gradient here is recomputed from the source pixels, and for dots
+ *   large enough with wider 9-tap binomial kernels (smoothing sigma^2 = 2)
+ *   than the streaming canny pass uses: edges are sparse, and the wider
+ *   support averages more of the noise (on the issue's renders the centre
+ *   RMS drops by ~10%). The vertex may then lie up to one pixel from the
+ *   canny pixel. Dots narrower than ~10 px would feel their opposite edge
+ *   through 9 taps, so they keep the 5-tap kernels of sobel.h. */
 #ifndef DC_VISION_SUBPIXEL_H
 #define DC_VISION_SUBPIXEL_H
 
@@ -29,7 +31,7 @@
 
 typedef struct {
     dc_q16 x, y;    /* subpixel position, px (centre of pixel (0, 0) = (0, 0)) */
-    int16_t gx, gy; /* 9-tap gradient at the pixel over its smoothing gain 256 (|g| <= 8925) */
+    int16_t gx, gy; /* gradient at the pixel in sobel.h units (9-tap: over its extra gain 256) */
     uint32_t mag2;  /* gx^2 + gy^2 */
 } dc_edge_point;
 
@@ -46,8 +48,9 @@ dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag
 void dc_subpixel_gradient(const dc_image *img, int32_t x, int32_t y, int32_t *gx, int32_t *gy);
 
 /* The subpixel point of edge pixel (x, y), interpolated along x when
- * along_x is non-zero (canny's DC_EDGE_XMAJOR), else along y; (x, y) must
- * lie DC_SUBPIXEL_MARGIN inside the frame. */
-void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, dc_edge_point *out);
+ * along_x is non-zero (canny's DC_EDGE_XMAJOR), else along y, with the
+ * 9-tap kernels when wide is non-zero, else the 5-tap ones; (x, y) must lie
+ * DC_SUBPIXEL_MARGIN inside the frame. */
+void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, int wide, dc_edge_point *out);
 
 #endif

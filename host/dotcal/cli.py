@@ -8,7 +8,7 @@ from dotcal import __version__
 from dotcal.cmd_calibrate import calibrate_command
 from dotcal.cmd_detect import detect_command
 from dotcal.cmd_export import export_command
-from dotcal.cmd_history import history_command
+from dotcal.cmd_history import history_command, station_command
 from dotcal.cmd_info import info_command
 from dotcal.cmd_read import read_command
 from dotcal.cmd_report import report_command
@@ -33,3 +33,4 @@ main.add_command(report_command)
 main.add_command(history_command)
 main.add_command(info_command)
 main.add_command(read_command)
+main.add_command(station_command)

@@ -36,6 +36,8 @@ def export_command(calib_file: str, fmt: str, out_file: str | None, camera_name:
 
     Example: dotcal export cal.json --format ros --out camera.yaml
     """
+    if out_file and Path(out_file).resolve() == Path(calib_file).resolve():
+        raise click.BadParameter("would overwrite the calibration file it reads", param_hint="--out")
     try:
         result = load_result(calib_file)
         text = export_text(result, fmt, camera_name)

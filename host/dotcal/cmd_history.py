@@ -54,7 +54,7 @@ def records_table(records: list[dict[str, Any]], title: str) -> Table:
         ("firmware", "left"),
         ("thresholds / failures", "left"),
     ):
-        t.add_column(name, justify=justify)  # type: ignore[arg-type]
+        t.add_column(name, justify=justify, no_wrap=name in ("time (UTC)", "serial", "result"))  # type: ignore[arg-type]
     for r in records:
         std = r["std"]
         colour = "green" if r["result"] == "PASS" else "red"
@@ -99,6 +99,11 @@ def history_command(
     """
     if db_path is not None and not Path(db_path).exists():
         raise click.ClickException(f"{db_path}: no such station database (check --db)")
+    if db_path is None and not default_db_path().exists():
+        # Listing must not create the log; the first calibration does.
+        raise click.ClickException(
+            f"no station database at {default_db_path()} yet (or choose one with --db)"
+        )
     try:
         with station_db(db_path) as db:
             records = db.records(serial, station)
@@ -111,6 +116,8 @@ def history_command(
         text = records_csv(records)
     else:
         console = Console(file=io.StringIO(), width=200, record=True) if out_file else Console()
+        if not console.is_terminal:
+            console.width = 200  # piped or written: no reason to wrap at 80 columns
         which = f" of {serial}" if serial else ""
         if not records:
             console.print(f"no calibrations{which} in {where}")
@@ -126,3 +133,49 @@ def history_command(
             raise click.ClickException(f"{out_file}: cannot write: {exc.strerror or exc}") from exc
     else:
         click.echo(text, nl=False)
+
+
+@click.command("station")
+@click.argument("station_id", required=False)
+@click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None, help=DB_HELP)
+@click.option(
+    "--accept",
+    "accept_text",
+    default=None,
+    help="Store these as the station's default thresholds, e.g. 'rms<0.1,fx_std<0.5' "
+    "(rms and *_std in px, physical_error_* in mm, views and dots as counts).",
+)
+def station_command(station_id: str | None, db_path: str | None, accept_text: str | None) -> None:
+    """Show or set the default acceptance thresholds of a station (all stations without STATION_ID).
+
+    A calibration at the station is judged by these unless it is given --accept.
+
+    Example: dotcal station line1-st3 --accept 'rms<0.1,fx_std<0.5,views>=12'
+    """
+    from dotcal.accept import AcceptError, known_metrics_text
+
+    if accept_text is not None and not station_id:
+        raise click.UsageError("--accept needs the STATION_ID it is for")
+    try:
+        with station_db(db_path) as db:
+            if accept_text is not None:
+                text = db.set_station_thresholds(station_id or "", accept_text)
+                click.echo(f"{station_id}: {text or '(no thresholds)'}")
+                return
+            stations = db.stations()
+    except AcceptError as exc:
+        raise click.ClickException(str(exc)) from exc
+    except StationError as exc:
+        raise click.ClickException(str(exc)) from exc
+    if station_id:
+        if station_id not in stations:
+            raise click.ClickException(
+                f"station {station_id!r} has no thresholds; set them with "
+                f"dotcal station {station_id} --accept '...' (metrics: {known_metrics_text()})"
+            )
+        click.echo(f"{station_id}: {stations[station_id] or '(no thresholds)'}")
+        return
+    if not stations:
+        click.echo("no station thresholds stored")
+    for name, text in sorted(stations.items()):
+        click.echo(f"{name}: {text or '(no thresholds)'}")

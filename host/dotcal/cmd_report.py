@@ -24,7 +24,13 @@ from dotcal.result_file import ResultFileError, load_result
     help="Thresholds to judge the result by, e.g. 'rms<0.1,fx_std<0.5' (px, mm or counts per metric); "
     "the report then shows PASS or FAIL.",
 )
-def report_command(calib_file: str, out_dir: str, accept_text: str | None) -> None:
+@click.option(
+    "--pixel-um",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=None,
+    help="Pixel pitch of the sensor in micrometres, to state the focal length in mm.",
+)
+def report_command(calib_file: str, out_dir: str, accept_text: str | None, pixel_um: float | None) -> None:
     """Write the calibration report (HTML and plots) of a result file from `dotcal calibrate --out`.
 
     Example: dotcal report cal.json --out report/
@@ -39,7 +45,7 @@ def report_command(calib_file: str, out_dir: str, accept_text: str | None) -> No
     except (ResultFileError, AcceptError) as exc:
         raise click.ClickException(str(exc)) from exc
     try:
-        path = write_report(result, Path(out_dir), verdict=verdict)
+        path = write_report(result, Path(out_dir), verdict=verdict, pixel_um=pixel_um)
     except OSError as exc:
         raise click.ClickException(f"{out_dir}: cannot write the report: {exc.strerror or exc}") from exc
     click.echo(str(path))

@@ -14,7 +14,7 @@ import contextlib
 import errno
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Self
 
 import serial
 
@@ -93,7 +93,7 @@ class Session:
         self.logs: list[Message] = []
         self.bytes_received = 0
 
-    def __enter__(self) -> Session:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

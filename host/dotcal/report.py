@@ -173,25 +173,34 @@ def _image_axes(fig: Figure, cam: dict[str, Any], title: str) -> Any:
     return ax
 
 
+def coverage_grid(
+    cam: dict[str, Any], u: np.ndarray, v: np.ndarray, cells_x: int = 16
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Dots per image cell: counts (rows x cols, row 0 at the top) and the cell edges in u and v (px).
+
+    Cells are about square; dots outside the image or not finite are not counted.
+    """
+    cells_y = max(2, round(cells_x * cam["height"] / cam["width"]))
+    ok = np.isfinite(u) & np.isfinite(v)
+    counts, u_edges, v_edges = np.histogram2d(
+        u[ok],
+        v[ok],
+        bins=(cells_x, cells_y),
+        range=((-0.5, cam["width"] - 0.5), (-0.5, cam["height"] - 0.5)),
+    )
+    return counts.T.astype(int), u_edges, v_edges
+
+
 def plot_coverage(path: Path, cam: dict[str, Any], dots: DotArrays) -> None:
     fig = _figure()
     ax = _image_axes(fig, cam, "Image coverage: dots used per cell")
-    keep = ~dots.outlier & np.isfinite(dots.u) & np.isfinite(dots.v)
-    nx = 16
-    ny = max(2, round(nx * cam["height"] / cam["width"]))
-    counts, xe, ye = np.histogram2d(
-        dots.u[keep],
-        dots.v[keep],
-        bins=(nx, ny),
-        range=((-0.5, cam["width"] - 0.5), (-0.5, cam["height"] - 0.5)),
-    )
-    mesh = ax.pcolormesh(xe, ye, counts.T, cmap="viridis", shading="flat")
+    counts, u_edges, v_edges = coverage_grid(cam, dots.u[~dots.outlier], dots.v[~dots.outlier])
+    mesh = ax.pcolormesh(u_edges, v_edges, counts, cmap="viridis", shading="flat")
     fig.colorbar(mesh, ax=ax, label="dots per cell")
-    empty = int((counts == 0).sum())
     ax.text(
         0.01,
         0.01,
-        f"{int(keep.sum())} dots; {empty} of {nx * ny} cells empty",
+        f"{int(counts.sum())} dots; {int((counts == 0).sum())} of {counts.size} cells empty",
         transform=ax.transAxes,
         color="white",
         fontsize=9,
@@ -486,7 +495,8 @@ def _summary_html(result: dict[str, Any], table: DotTableSummary, verdict: Verdi
         rows.append([name, _pm(value, s, 6)])
     focal = result.get("focal_length_mm")
     if isinstance(focal, dict):
-        rows.append(["focal length (mm)", f"{_num(focal.get('x'))} (x), {_num(focal.get('y'))} (y)"])
+        pitch = f" at {result['pixel_um']:g} um pixels" if result.get("pixel_um") else ""
+        rows.append([f"focal length (mm){pitch}", f"{_num(focal.get('x'))} (x), {_num(focal.get('y'))} (y)"])
     parts.append("<h2>Camera</h2>")
     parts.append(
         f"<p>Model {html.escape(str(cam['model']))}, {cam['width']} x {cam['height']} px. "
@@ -583,10 +593,25 @@ def _dot_table_html(result: dict[str, Any], dots: DotArrays, table: DotTableSumm
 
 
 def write_report(
-    result: dict[str, Any], out_dir: Path, *, verdict: Verdict | None = None, title: str | None = None
+    result: dict[str, Any],
+    out_dir: Path,
+    *,
+    verdict: Verdict | None = None,
+    title: str | None = None,
+    pixel_um: float | None = None,
 ) -> Path:
-    """Writes report.html and its PNGs into out_dir (created if needed); returns the HTML's path."""
+    """Writes report.html and its PNGs into out_dir (created if needed); returns the HTML's path.
+
+    verdict: the acceptance decision to show; pixel_um: the pixel pitch (micrometres), to state
+    the effective focal length in mm (as the seed paper does) when the result does not already.
+    """
     result = validate_result(result)
+    if pixel_um is not None:
+        if not (math.isfinite(pixel_um) and pixel_um > 0):
+            raise ValueError(f"pixel pitch must be a positive number of micrometres, got {pixel_um}")
+        cam = result["camera"]
+        focal = {"x": cam["fx"] * pixel_um / 1000.0, "y": cam["fy"] * pixel_um / 1000.0}
+        result = result | {"focal_length_mm": focal, "pixel_um": pixel_um}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cam = result["camera"]

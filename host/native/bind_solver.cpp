@@ -280,7 +280,7 @@ void dotcal::bind_solver(py::module_ &m)
     m.def("calibrate", &calibrate_py, py::arg("views"), py::arg("target_spec"), py::arg("width"), py::arg("height"),
           py::arg("model") = "opencv5", py::arg("fix") = std::vector<std::string>{"skew"},
           py::arg("bias_correction") = true, py::arg("robust") = py::none(), py::arg("robust_px") = 1.0,
-          py::arg("boundary_samples") = 16,
+          py::arg("boundary_samples") = 12,
           "Calibrate from detected dots. views: list of dicts of 1-D arrays row, col, u, v (optionally "
           "major, minor: ellipse diameters in px). Returns a dict (camera, std, rms_px, rms_raw_px, views, "
           "physical_error_mm, radius_*, distortion_pct, dots: dict of arrays). Raises ValueError naming the "

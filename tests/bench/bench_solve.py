@@ -29,7 +29,7 @@ from dotcal.modeldiff import model_difference
 from rich.console import Console
 from rich.table import Table
 
-REPEATS = 7
+REPEATS = 11
 
 
 def cv_camera(k: np.ndarray, d: np.ndarray, cam: dict) -> dict:
@@ -90,13 +90,20 @@ def opencv_pipeline(rig, renders) -> tuple[dict | None, int]:
     return cv_camera(k, d, cam), len(obj)
 
 
-def timed(fn, repeats: int = REPEATS) -> tuple[float, object]:
-    times, out = [], None
+def timed_pair(
+    fn_a, fn_b, repeats: int = REPEATS
+) -> tuple[float, object, float, object]:
+    """Median wall times of two solvers, run alternately so both see the same machine load."""
+    times_a, times_b, out_a, out_b = [], [], None, None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        out = fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times), out
+        out_a = fn_a()
+        t1 = time.perf_counter()
+        out_b = fn_b()
+        t2 = time.perf_counter()
+        times_a.append((t1 - t0) * 1e3)
+        times_b.append((t2 - t1) * 1e3)
+    return statistics.median(times_a), out_a, statistics.median(times_b), out_b
 
 
 def perfect_views(rig, which: str) -> list[dict]:
@@ -118,7 +125,7 @@ def perfect_views(rig, which: str) -> list[dict]:
 
 def main() -> None:
     cv2.setNumThreads(1)
-    console = Console()
+    console = Console(width=170)
     speed = Table(
         title=f"solve time on the same points (median of {REPEATS}, single thread)"
     )
@@ -128,6 +135,7 @@ def main() -> None:
         "dotcal ms",
         "cv2.calibrateCamera ms",
         "ratio dotcal/cv2",
+        "reprojection RMS px dotcal (raw) / cv2",
     ):
         speed.add_column(col, justify="right")
     acc = Table(
@@ -177,14 +185,14 @@ def main() -> None:
         def cv_solve(obj=obj, img=img, w=w, h=h):
             return cv2.calibrateCamera(obj, img, (w, h), None, None)
 
-        dotcal_ms, r_bias = timed(dotcal_solve)
-        cv_ms, cv_out = timed(cv_solve)
+        dotcal_ms, r_bias, cv_ms, cv_out = timed_pair(dotcal_solve, cv_solve)
         speed.add_row(
             name,
             f"{len(views)} x {n_dots // max(1, len(views))}",
             f"{dotcal_ms:.2f}",
             f"{cv_ms:.2f}",
             f"{dotcal_ms / cv_ms:.3f}",
+            f"{r_bias['rms_px']:.4f} ({r_bias['rms_raw_px']:.4f}) / {cv_out[0]:.4f}",
         )
 
         rows = []
@@ -204,6 +212,25 @@ def main() -> None:
                 "dotcal detector + cv2.calibrateCamera",
                 len(views),
                 cv_camera(cv_out[1], cv_out[2], cam),
+            )
+        )
+        guess = r_raw["camera"]
+        k0 = np.array(
+            [[guess["fx"], 0, guess["cx"]], [0, guess["fy"], guess["cy"]], [0, 0, 1.0]]
+        )
+        _, k_g, d_g, _, _ = cv2.calibrateCamera(
+            obj,
+            img,
+            (w, h),
+            k0,
+            np.array(guess["dist"]),
+            flags=cv2.CALIB_USE_INTRINSIC_GUESS,
+        )
+        rows.append(
+            (
+                "dotcal detector + cv2.calibrateCamera from dotcal's guess",
+                len(views),
+                cv_camera(k_g, d_g, cam),
             )
         )
         ocv_cam, ocv_views = opencv_pipeline(rig, renders)

@@ -101,7 +101,14 @@ def make_result(
     n_dist = len(cam["dist"])
     return {
         "camera": {"model": model, **cam},
-        "std": {"fx": 0.31, "fy": 0.29, "cx": 0.22, "cy": 0.2, "skew": None, "dist": [1e-4] * n_dist},
+        "std": {
+            "fx": 0.31,
+            "fy": 0.29,
+            "cx": 0.22,
+            "cy": 0.2,
+            "skew": None,
+            "dist": [1e-4] * n_dist,
+        },
         "rms_px": math.sqrt(sum2 / count),
         "rms_raw_px": math.sqrt(sum2_raw / count),
         "sigma_px": noise_px,

@@ -12,7 +12,14 @@ import result_synth as rs
 from click.testing import CliRunner
 from dotcal import _native
 from dotcal.cli import main
-from dotcal.report import PLOT_FILES, distortion_field, dot_arrays, has_marker, write_report
+from dotcal.report import (
+    PLOT_FILES,
+    coverage_grid,
+    distortion_field,
+    dot_arrays,
+    has_marker,
+    write_report,
+)
 from PIL import Image
 
 
@@ -49,9 +56,15 @@ def test_pngs_exist_are_images_and_are_referenced(report) -> None:
 
 def test_per_dot_table_mean_error_and_spreads_equal_the_json(result, report) -> None:
     page = report.read_text()
-    assert _span(page, "mean-error-mm") == pytest.approx(result["physical_error_mm"]["mean"], abs=1e-6)
-    assert _span(page, "radius-std-px") == pytest.approx(result["radius_std_px"], abs=1e-6)
-    assert _span(page, "radius-std-mm") == pytest.approx(result["radius_std_mm"], abs=1e-6)
+    assert _span(page, "mean-error-mm") == pytest.approx(
+        result["physical_error_mm"]["mean"], abs=1e-6
+    )
+    assert _span(page, "radius-std-px") == pytest.approx(
+        result["radius_std_px"], abs=1e-6
+    )
+    assert _span(page, "radius-std-mm") == pytest.approx(
+        result["radius_std_mm"], abs=1e-6
+    )
     table = page[page.index('<table class="dots">') :]
     assert table.count("<tr>") == len(result["dots"]) + 1  # + the header row
     assert "the table's rows give" not in page  # no disagreement note
@@ -72,7 +85,12 @@ def test_residual_vectors_by_projection_match_the_truth(result) -> None:
     for d in stripped["dots"]:
         for key in ("residual_u", "residual_v", "offset_u", "offset_v"):
             d.pop(key)
-    truth = np.array([[d["residual_u"] + d["offset_u"], d["residual_v"] + d["offset_v"]] for d in result["dots"]])
+    truth = np.array(
+        [
+            [d["residual_u"] + d["offset_u"], d["residual_v"] + d["offset_v"]]
+            for d in result["dots"]
+        ]
+    )
     arrays = dot_arrays(stripped)
     assert np.abs(arrays.raw - truth).max() < 1e-6
     corrected = np.array([[d["residual_u"], d["residual_v"]] for d in result["dots"]])
@@ -84,7 +102,10 @@ def test_distortion_field_agrees_with_the_native_undistortion(model) -> None:
     cam = rs.make_result(model, n_views=1)["camera"]
     u, v, mag = distortion_field(cam, step_px=160.0)
     pixels = np.column_stack([u.ravel(), v.ravel()])
-    x, y = (pixels[:, 0] - cam["cx"]) / cam["fx"], (pixels[:, 1] - cam["cy"]) / cam["fy"]
+    x, y = (
+        (pixels[:, 0] - cam["cx"]) / cam["fx"],
+        (pixels[:, 1] - cam["cy"]) / cam["fy"],
+    )
     # Go to the distorted position the field claims (|d| along the radial+tangential move), then undo it.
     from dotcal.report import distort_normalised, to_pixels
 
@@ -93,7 +114,9 @@ def test_distortion_field_agrees_with_the_native_undistortion(model) -> None:
     assert np.abs(back[:, 0] - x).max() < 1e-6 and np.abs(back[:, 1] - y).max() < 1e-6
     assert np.allclose(mag.ravel(), np.hypot(ud - pixels[:, 0], vd - pixels[:, 1]))
     centre = np.argmin(np.hypot(pixels[:, 0] - cam["cx"], pixels[:, 1] - cam["cy"]))
-    assert mag.ravel()[centre] < 1.0 < mag.max()  # barrel lens: small near the centre, large in corners
+    assert (
+        mag.ravel()[centre] < 1.0 < mag.max()
+    )  # barrel lens: small near the centre, large in corners
 
 
 def test_marker_is_found_from_the_dot_sizes(result) -> None:
@@ -110,7 +133,14 @@ def test_report_command_with_acceptance_and_minimal_result(tmp_path) -> None:
     result = rs.make_result("rational8", n_views=3)
     # The minimal shape of the issue: no per-dot vectors, no poses, no optional figures.
     for d in result["dots"]:
-        for key in ("residual_u", "residual_v", "offset_u", "offset_v", "x_nominal_mm", "y_nominal_mm"):
+        for key in (
+            "residual_u",
+            "residual_v",
+            "offset_u",
+            "offset_v",
+            "x_nominal_mm",
+            "y_nominal_mm",
+        ):
             d.pop(key)
     for v in result["views"]:
         v["rvec"] = v["tvec"] = None
@@ -119,7 +149,9 @@ def test_report_command_with_acceptance_and_minimal_result(tmp_path) -> None:
     cal = tmp_path / "cal.json"
     cal.write_text(json.dumps(result))
     out = tmp_path / "rep"
-    res = CliRunner().invoke(main, ["report", str(cal), "--out", str(out), "--accept", "rms<0.01,views>=3"])
+    res = CliRunner().invoke(
+        main, ["report", str(cal), "--out", str(out), "--accept", "rms<0.01,views>=3"]
+    )
     assert res.exit_code == 0, res.output
     assert "FAIL" in res.output and "rms<0.01: measured" in res.output
     page = (out / "report.html").read_text()
@@ -135,3 +167,25 @@ def test_report_command_names_a_bad_file(tmp_path) -> None:
     res = CliRunner().invoke(main, ["report", str(cal), "--out", str(tmp_path / "r")])
     assert res.exit_code == 1 and "camera.dist" in res.output
     assert not (tmp_path / "r").exists()
+
+
+def test_focal_length_in_mm_from_the_pixel_pitch(result, tmp_path) -> None:
+    page = write_report(result, tmp_path, pixel_um=2.2).read_text()
+    fx_mm = result["camera"]["fx"] * 2.2 / 1000
+    assert "focal length (mm) at 2.2 um pixels" in page
+    assert f"{fx_mm:.4f} (x)" in page
+    res = CliRunner().invoke(
+        main, ["report", "x.json", "--out", str(tmp_path), "--pixel-um", "-1"]
+    )
+    assert res.exit_code == 2 and "--pixel-um" in res.output
+
+
+def test_coverage_grid_counts_dots_in_their_cells() -> None:
+    cam = {"width": 1280, "height": 960}
+    # Three dots in the top-left cell, one in the bottom-right, one outside, one NaN.
+    u = np.array([0.0, 10.0, 79.0, 1279.0, 1500.0, np.nan])
+    v = np.array([0.0, 50.0, 79.0, 959.0, 10.0, 5.0])
+    counts, u_edges, v_edges = coverage_grid(cam, u, v)
+    assert counts.shape == (12, 16)  # square 80 px cells
+    assert u_edges[0] == -0.5 and v_edges[-1] == 959.5
+    assert counts[0, 0] == 3 and counts[-1, -1] == 1 and counts.sum() == 4

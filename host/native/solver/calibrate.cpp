@@ -242,12 +242,9 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
         rounds++;
         return change;
     };
-    st = bundle_adjust(views, &offsets, map, c.bias_corrected ? coarse : opt, &k, &poses);
+    // From the centre model the offsets settle in a few steps.
+    st = bundle_adjust(views, &offsets, map, opt, &k, &poses, c.bias_corrected ? update : nullptr);
     c.iterations += st.iterations;
-    if (c.bias_corrected) { // from the converged centre model the offsets settle in a few steps
-        st = bundle_adjust(views, &offsets, map, opt, &k, &poses, update);
-        c.iterations += st.iterations;
-    }
     c.bias_rounds = rounds;
     c.converged = st.converged;
     c.k = k;

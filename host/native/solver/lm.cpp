@@ -67,8 +67,12 @@ double evaluate(const std::vector<ViewObservations> &views, const std::vector<st
     return std::isfinite(cost) ? cost : INFINITY;
 }
 
-void linearise(const std::vector<ViewObservations> &views, const std::vector<std::vector<Eigen::Vector2d>> &off,
-               const SolveOptions &opt, const Intrinsics &k, const std::vector<Pose> &poses, Normals *n)
+// NC: how many leading intrinsics can be free (10 for OpenCV's 5-coefficient
+// model, whose k4..k6 never move): the per-dot outer products are the cost
+// of a step, so they are only formed over those.
+template <int NC>
+void linearise_n(const std::vector<ViewObservations> &views, const std::vector<std::vector<Eigen::Vector2d>> &off,
+                 const SolveOptions &opt, const Intrinsics &k, const std::vector<Pose> &poses, Normals *n)
 {
     n->u.setZero();
     n->gc.setZero();
@@ -77,18 +81,21 @@ void linearise(const std::vector<ViewObservations> &views, const std::vector<std
     n->gp.assign(views.size(), Vec6::Zero());
     n->cost = n->squared = 0.0;
     n->residuals = 0;
-    JacIntrinsics jc;
+    JacIntrinsics jc_full;
     Eigen::Matrix<double, 2, 3> jx;
     Eigen::Matrix<double, 2, 6> jp;
+    Eigen::Matrix<double, NC, NC> u = Eigen::Matrix<double, NC, NC>::Zero();
+    Eigen::Matrix<double, NC, 1> gc = Eigen::Matrix<double, NC, 1>::Zero();
     for (size_t vi = 0; vi < views.size(); vi++) {
         const ViewObservations &view = views[vi];
-        Mat66 &v = n->v[vi];
-        MatC6 &w = n->w[vi];
-        Vec6 &gp = n->gp[vi];
+        Mat66 v = Mat66::Zero();
+        Eigen::Matrix<double, NC, 6> w = Eigen::Matrix<double, NC, 6>::Zero();
+        Vec6 gp = Vec6::Zero();
         for (size_t i = 0; i < view.board.size(); i++) {
             const Eigen::Vector3d rx = poses[vi].rotation * Eigen::Vector3d(view.board[i].x(), view.board[i].y(), 0.0);
             const Eigen::Vector3d pc = rx + poses[vi].translation;
-            const Eigen::Vector2d r = view.pixel[i] - project(k, pc, &jc, &jx) - off[vi][i];
+            const Eigen::Vector2d r = view.pixel[i] - project(k, pc, &jc_full, &jx) - off[vi][i];
+            const Eigen::Matrix<double, 2, NC> jc = jc_full.template leftCols<NC>();
             // Rotation is updated on the left, R <- exp([d]x) R, so d(pc)/d(d) = -[R X]x.
             jp.leftCols<3>() = -jx * skew_matrix(rx);
             jp.rightCols<3>() = jx;
@@ -97,13 +104,29 @@ void linearise(const std::vector<ViewObservations> &views, const std::vector<std
             n->squared += r2;
             n->residuals += 2;
             n->cost += robust_loss(opt, r2);
-            n->u.noalias() += wt * jc.transpose() * jc;
-            n->gc.noalias() += wt * jc.transpose() * r;
-            v.noalias() += wt * jp.transpose() * jp;
-            w.noalias() += wt * jc.transpose() * jp;
-            gp.noalias() += wt * jp.transpose() * r;
+            const Eigen::Matrix<double, 2, NC> wjc = wt * jc;
+            const Eigen::Matrix<double, 2, 6> wjp = wt * jp;
+            u.noalias() += wjc.transpose() * jc;
+            gc.noalias() += wjc.transpose() * r;
+            v.noalias() += wjp.transpose() * jp;
+            w.noalias() += wjc.transpose() * jp;
+            gp.noalias() += wjp.transpose() * r;
         }
+        n->v[vi] = v;
+        n->w[vi].template topRows<NC>() = w;
+        n->gp[vi] = gp;
     }
+    n->u.template topLeftCorner<NC, NC>() = u;
+    n->gc.template head<NC>() = gc;
+}
+
+void linearise(const std::vector<ViewObservations> &views, const std::vector<std::vector<Eigen::Vector2d>> &off,
+               const SolveOptions &opt, const Intrinsics &k, const std::vector<Pose> &poses, Normals *n)
+{
+    if (opt.model == Model::OpenCV5)
+        linearise_n<K3 + 1>(views, off, opt, k, poses, n);
+    else
+        linearise_n<kIntrinsicCount>(views, off, opt, k, poses, n);
 }
 
 void apply_pose_step(const Vec6 &d, Pose *p)

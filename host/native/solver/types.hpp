@@ -32,7 +32,7 @@ struct SolveOptions {
     bool bias_correction = true;
     RobustLoss robust = RobustLoss::None;
     double robust_px = 1.0;         // scale of the robust loss
-    int boundary_samples = 16;      // points on each dot's rim for the bias prediction
+    int boundary_samples = 12;      // points on each dot's rim for the bias prediction
     int max_iterations = 200;
     double relative_tolerance = 1e-10; // stop when a step lowers the cost by less than this share
     double offset_tolerance_px = 1e-6; // ... and the bias offsets moved less than this

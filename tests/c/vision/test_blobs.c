@@ -114,6 +114,7 @@ static void every_dot_is_found_to_a_few_hundredths(void **state)
         assert_true(d < 0.06);
         const dc_blob *b = &blobs[i];
         assert_int_equal(b->polarity, DC_POLARITY_DARK);
+        assert_int_equal(b->clipped, 0);
         /* Axes: the gradient maximum of a blurred dot sits inside its edge, by
          * about sigma^2 / r (0.4 px at r = 4, 0.05 px at r = 40). */
         assert_true(syn_abs(b->major / 65536.0 - 2 * e[k].a) < 0.3 + 4.0 / e[k].a);
@@ -200,12 +201,23 @@ static void bad_frames_get_a_clear_answer(void **state)
     syn_scene noise = {120, 120, 0, 10, 0, 4}; /* no board, only noise */
     assert_int_equal(syn_render(f.pixels, 160, 120, NULL, 0, &noise), 0);
     assert_int_equal(dc_find_blobs(&f.img, NULL, &f.arena, blobs, MAX_BLOBS), 0);
-    /* Half a board: dots cut by the frame's edge are not closed contours. */
-    syn_ellipse half[4] = {{-3, 60, 15, 15, 0}, {60.2, 60.6, 15, 15, 0}, {163, 40, 12, 12, 0}, {100.7, 125, 14, 10, 0.3}};
+    /* Half a board: dots more than half outside the frame are dropped; one
+     * that just touches the edge is kept, marked clipped. */
+    syn_ellipse half[5] = {{-3, 60, 15, 15, 0},
+                           {60.2, 60.6, 15, 15, 0},
+                           {163, 40, 12, 12, 0},
+                           {100.7, 125, 14, 10, 0.3},
+                           {150.4, 95.3, 12, 11, 0.5}};
     syn_scene sc = {200, 50, 0.8, 2, 0, 8};
-    assert_int_equal(syn_render(f.pixels, 160, 120, half, 4, &sc), 0);
-    assert_int_equal(dc_find_blobs(&f.img, NULL, &f.arena, blobs, MAX_BLOBS), 1);
-    assert_true(syn_abs(blobs[0].u / 65536.0 - 60.2) < 0.05);
+    assert_int_equal(syn_render(f.pixels, 160, 120, half, 5, &sc), 0);
+    assert_int_equal(dc_find_blobs(&f.img, NULL, &f.arena, blobs, MAX_BLOBS), 2);
+    double d;
+    int whole = nearest(blobs, 2, 60.2, 60.6, &d);
+    assert_true(whole >= 0 && d < 0.05);
+    assert_int_equal(blobs[whole].clipped, 0);
+    int cut = nearest(blobs, 2, 150.4, 95.3, &d);
+    assert_true(cut >= 0 && cut != whole && d < 0.3);
+    assert_int_equal(blobs[cut].clipped, 1);
     /* Too little arena for the frame. */
     dc_arena small;
     dc_arena_init(&small, f.arena_mem, f.arena_bytes / 2);

@@ -68,7 +68,7 @@ static void vertex_of_a_gaussian_is_exact(void **state)
 
 /* A blurred straight edge through (x0, y0) with unit normal (nx, ny);
  * every edge pixel's point must lie on that line. */
-static double worst_line_distance(double x0, double y0, double angle, double noise, int *count)
+static double worst_line_distance(double x0, double y0, double angle, double noise, int wide, int *count)
 {
     enum { W = 64, H = 64 };
     static uint8_t px[W * H], edges[W * H], active[2 * H];
@@ -93,7 +93,7 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
             if (!v)
                 continue;
             dc_edge_point p;
-            dc_subpixel_edge(&img, x, y, (v & DC_EDGE_XMAJOR) != 0, &p);
+            dc_subpixel_edge(&img, x, y, (v & DC_EDGE_XMAJOR) != 0, wide, &p);
             /* the true edge is the circle of radius 5000: distance to it */
             double dx = p.x / 65536.0 - e.cx, dy = p.y / 65536.0 - e.cy;
             double d = syn_abs(syn_sqrt(dx * dx + dy * dy) - 5000);
@@ -114,18 +114,20 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
 static void straight_edges_are_located_to_a_few_hundredths(void **state)
 {
     (void)state;
-    for (int k = 0; k < 12; k++) {
-        double angle = k * (SYN_PI / 12) + 0.05;
-        double offset = 0.1 * k;
+    for (int wide = 0; wide <= 1; wide++) {
+        for (int k = 0; k < 12; k++) {
+            double angle = k * (SYN_PI / 12) + 0.05;
+            double offset = 0.1 * k;
+            int count;
+            double worst = worst_line_distance(31.0 + offset, 32.0 - offset / 2, angle, 0, wide, &count);
+            assert_true(count > 30);
+            assert_true(worst < (wide ? 0.015 : 0.03)); /* the 9-tap kernels are closer to Gaussian */
+        }
         int count;
-        double worst = worst_line_distance(31.0 + offset, 32.0 - offset / 2, angle, 0, &count);
+        double worst = worst_line_distance(30.37, 31.81, 0.3, 2.0, wide, &count); /* with noise sigma 2 */
         assert_true(count > 30);
-        assert_true(worst < 0.03);
+        assert_true(worst < (wide ? 0.05 : 0.07));
     }
-    int count;
-    double worst = worst_line_distance(30.37, 31.81, 0.3, 2.0, &count); /* with noise sigma 2 */
-    assert_true(count > 30);
-    assert_true(worst < 0.12);
 }
 
 static void gradient_kernels_have_the_documented_gain(void **state)

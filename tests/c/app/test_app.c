@@ -1,0 +1,561 @@
+/* The camera's state machine over fake HAL parts: every command's answer,
+ * and the link troubles it must survive (garbage, a host that never reads,
+ * a host that goes away and comes back) while detection goes on. */
+#include "tests/c/test_util.h"
+
+#include "common/calib.h"
+#include "common/frame.h"
+#include "common/wire.h"
+#include "firmware/app/app.h"
+
+#define CAM_W 160
+#define CAM_H 120
+#define OUT_CAP (1u << 20)
+
+/* ---- fake HAL ------------------------------------------------------------------ */
+typedef struct {
+    uint8_t in[1u << 19];
+    size_t in_len, in_pos;
+    uint8_t out[OUT_CAP];
+    size_t out_len;
+    size_t accept; /* bytes the host takes between two waits of the app; 0 = not reading */
+    size_t budget;
+    int fail_writes;
+    uint64_t now;
+    uint8_t pixels[CAM_W * CAM_H];
+    uint32_t seq;
+    uint8_t stored[DC_CALIB_MAX_SIZE];
+    size_t stored_len;
+    int wp;
+    uint32_t edges;
+} fake;
+
+static fake F;
+
+static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
+{
+    (void)ctx;
+    size_t n = F.in_len - F.in_pos;
+    if (n > cap)
+        n = cap;
+    memcpy(buf, F.in + F.in_pos, n);
+    F.in_pos += n;
+    return (int32_t)n;
+}
+
+static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)
+{
+    (void)ctx;
+    if (F.fail_writes)
+        return -1;
+    size_t n = len < F.budget ? len : F.budget;
+    F.budget -= n;
+    if (F.out_len + n > OUT_CAP)
+        n = OUT_CAP - F.out_len;
+    memcpy(F.out + F.out_len, buf, n);
+    F.out_len += n;
+    return (int32_t)n;
+}
+
+static void link_wait(void *ctx, uint32_t timeout_us, int want_write)
+{
+    (void)ctx;
+    (void)want_write;
+    F.now += timeout_us; /* time passes while the app sleeps, and the host reads */
+    F.budget = F.accept;
+}
+
+static void cam_info(void *ctx, dc_camera_info *info)
+{
+    (void)ctx;
+    memset(info, 0, sizeof *info);
+    info->width = CAM_W;
+    info->height = CAM_H;
+    info->max_rate_mfps = 10000;
+    strcpy(info->sensor, "fake-sensor");
+}
+
+static int cam_capture(void *ctx, dc_camera_frame *frame)
+{
+    (void)ctx;
+    F.now += 1000;
+    dc_image_init(&frame->image, CAM_W, CAM_H, CAM_W, F.pixels);
+    frame->timestamp_us = F.now;
+    frame->sequence = ++F.seq;
+    return 0;
+}
+
+static dc_store_status store_load(void *ctx, uint8_t *buf, size_t cap, size_t *len, uint8_t *slot)
+{
+    (void)ctx;
+    if (F.stored_len == 0)
+        return DC_STORE_EMPTY;
+    if (F.stored_len > cap)
+        return DC_STORE_E_SPACE;
+    memcpy(buf, F.stored, F.stored_len);
+    *len = F.stored_len;
+    *slot = 1;
+    return DC_STORE_OK;
+}
+
+static dc_store_status store_save(void *ctx, const uint8_t *rec, size_t len, uint8_t *slot)
+{
+    (void)ctx;
+    memcpy(F.stored, rec, len);
+    F.stored_len = len;
+    *slot = 1;
+    return DC_STORE_OK;
+}
+
+static const char *store_error(void *ctx)
+{
+    (void)ctx;
+    return "fake";
+}
+
+static uint64_t clock_now(void *ctx)
+{
+    (void)ctx;
+    return F.now;
+}
+
+static uint32_t gpio_edges(void *ctx)
+{
+    (void)ctx;
+    return F.edges;
+}
+
+static int gpio_wp(void *ctx)
+{
+    (void)ctx;
+    return F.wp;
+}
+
+static dc_app APP;
+static uint8_t *MEM;
+
+static void start_app(void)
+{
+    dc_app_config cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.camera = (dc_camera){NULL, cam_info, cam_capture};
+    cfg.link = (dc_link){NULL, link_read, link_write, link_wait};
+    cfg.gpio = (dc_gpio){NULL, gpio_edges, gpio_wp};
+    cfg.store = (dc_store){NULL, store_load, store_save, store_error};
+    cfg.clock = (dc_clock){NULL, clock_now};
+    cfg.serial = "TEST-7";
+    cfg.board = "bench";
+    size_t n = dc_app_memory_bytes(CAM_W, CAM_H);
+    free(MEM);
+    MEM = malloc(n);
+    assert_non_null(MEM);
+    char err[128];
+    assert_int_equal(dc_app_init(&APP, &cfg, MEM, n, err, sizeof err), 0);
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    memset(&F, 0, sizeof F);
+    memset(F.pixels, 128, sizeof F.pixels);
+    F.accept = F.budget = 1u << 20;
+    start_app();
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    free(MEM);
+    MEM = NULL;
+    return 0;
+}
+
+/* ---- host side -------------------------------------------------------------------- */
+static uint16_t host_seq;
+
+static uint16_t host_send(const dc_msg *m)
+{
+    static uint8_t payload[4 + DC_CALIB_MAX_SIZE + 80];
+    size_t n = 0;
+    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
+    size_t w = 0;
+    host_seq++;
+    assert_int_equal(dc_frame_encode(m->type, host_seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
+                     DC_FRAME_OK);
+    F.in_len += w;
+    return host_seq;
+}
+
+static uint16_t host_send_empty(uint8_t type)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = type;
+    return host_send(&m);
+}
+
+typedef struct {
+    int count;
+    int dots;
+    uint32_t last_frame_id;
+    dc_msg last;         /* last non-DOTS answer */
+    uint16_t last_seq;
+    uint8_t calib[DC_CALIB_MAX_SIZE];
+    size_t calib_len;
+} answers;
+
+/* Decodes everything the app wrote since the last call. */
+static void host_read(answers *a)
+{
+    static uint8_t buf[DC_FRAME_DECODED_SIZE(DC_FRAME_MAX_PAYLOAD)];
+    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
+    dc_frame_decoder d;
+    dc_frame_decoder_init(&d, buf, sizeof buf);
+    memset(a, 0, sizeof *a);
+    size_t off = 0;
+    while (off < F.out_len) {
+        dc_frame f;
+        int got = 0;
+        off += dc_frame_decoder_feed(&d, F.out + off, F.out_len - off, &f, &got);
+        if (!got)
+            continue;
+        dc_msg m;
+        memset(&m, 0, sizeof m);
+        m.u.dots.dots = dots;
+        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
+        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
+        a->count++;
+        if (f.type == DC_MSG_DOTS) {
+            assert_true(m.u.dots.frame_id > a->last_frame_id); /* rising, gaps allowed */
+            a->last_frame_id = m.u.dots.frame_id;
+            a->dots++;
+        } else {
+            a->last = m;
+            a->last_seq = f.seq;
+            if (f.type == DC_MSG_CALIB) {
+                memcpy(a->calib, m.u.calib.record, m.u.calib.record_len);
+                a->calib_len = m.u.calib.record_len;
+            }
+        }
+    }
+    F.out_len = 0;
+}
+
+static void run(int steps)
+{
+    for (int k = 0; k < steps; k++)
+        dc_app_step(&APP);
+}
+
+static void expect_nak(uint8_t type, uint16_t code)
+{
+    answers a;
+    run(2);
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_NAK);
+    assert_int_equal(a.last.u.nak.acked_type, type);
+    assert_int_equal(a.last.u.nak.code, code);
+    assert_true(a.last.u.nak.text.len > 0);
+}
+
+static void set_target(const char *spec)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_SET_TARGET;
+    m.u.set_target.spec_len = (uint8_t)strlen(spec);
+    strcpy(m.u.set_target.spec, spec);
+    host_send(&m);
+}
+
+static void start_stream(uint8_t mode, uint32_t max_rate)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_START_STREAM;
+    m.u.start_stream.mode = mode;
+    m.u.start_stream.max_rate_mfps = max_rate;
+    host_send(&m);
+}
+
+static size_t make_record(uint8_t *out, uint32_t sequence, const char *serial, uint16_t w, uint16_t h)
+{
+    dc_calib c;
+    memset(&c, 0, sizeof c);
+    c.sequence = sequence;
+    strcpy(c.serial, serial);
+    c.width = w;
+    c.height = h;
+    c.model = DC_CALIB_MODEL_OPENCV5;
+    c.fx = (int64_t)200 << 32;
+    c.fy = (int64_t)201 << 32;
+    c.cx = (int64_t)80 << 32;
+    c.cy = (int64_t)60 << 32;
+    c.dist[0] = -((int64_t)1 << 44) * (int64_t)sequence; /* differs per sequence */
+    size_t n = 0;
+    assert_int_equal(dc_calib_encode(&c, out, DC_CALIB_MAX_SIZE, &n), DC_CALIB_OK);
+    return n;
+}
+
+static uint16_t write_calib(const uint8_t *rec, size_t n)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_WRITE_CALIB;
+    m.u.calib.record = rec;
+    m.u.calib.record_len = (uint32_t)n;
+    return host_send(&m);
+}
+
+/* ---- tests --------------------------------------------------------------------------- */
+static void test_hello_answers_info(void **state)
+{
+    (void)state;
+    uint16_t seq = host_send_empty(DC_MSG_HELLO);
+    (void)seq;
+    answers a;
+    run(1);
+    host_read(&a);
+    /* HELLO needs a host_version string; the empty one is still valid. */
+    assert_int_equal(a.last.type, DC_MSG_INFO);
+    assert_int_equal(a.last_seq, host_seq);
+    assert_string_equal(a.last.u.info.serial.text, "TEST-7");
+    assert_string_equal(a.last.u.info.sensor.text, "fake-sensor");
+    assert_int_equal(a.last.u.info.width, CAM_W);
+    assert_int_equal(a.last.u.info.height, CAM_H);
+    assert_int_equal(a.last.u.info.calib_present, 0);
+    assert_int_equal(a.last.u.info.max_rate_mfps, 10000);
+}
+
+static void test_stream_needs_target_and_valid_spec(void **state)
+{
+    (void)state;
+    start_stream(DC_STREAM_FREE_RUN, 0);
+    expect_nak(DC_MSG_START_STREAM, DC_NAK_NO_TARGET);
+    /* A spec the wire decoder refuses: the NAK carries the parser's text. */
+    uint8_t payload[] = {8, 'd', 'o', 't', 's', ':', '9', 'x', ':'};
+    size_t w = 0;
+    assert_int_equal(dc_frame_encode(DC_MSG_SET_TARGET, 77, payload, sizeof payload, F.in + F.in_len,
+                                     sizeof F.in - F.in_len, &w),
+                     DC_FRAME_OK);
+    F.in_len += w;
+    expect_nak(DC_MSG_SET_TARGET, DC_NAK_BAD_TARGET);
+    /* Camera-to-host messages are not commands. */
+    host_send_empty(DC_MSG_GET_STATS);
+    run(1);
+    answers a;
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_STATS);
+    assert_int_equal(a.last.u.stats.frames, 0);
+}
+
+static void test_free_run_streams_dots(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_FREE_RUN, 5000); /* 5 fps: a frame every 200 ms */
+    uint64_t t0 = F.now;
+    run(400);
+    answers a;
+    host_read(&a);
+    assert_true(a.dots >= 5);
+    uint64_t elapsed = F.now - t0;
+    /* The rate limit holds: no more frames than the elapsed time allows. */
+    assert_true((uint64_t)a.dots <= elapsed / 200000u + 1u);
+    host_send_empty(DC_MSG_STOP_STREAM);
+    run(2);
+    host_read(&a);
+    uint32_t frames = APP.n.frames;
+    run(50);
+    assert_int_equal(APP.n.frames, frames); /* stopped */
+}
+
+static void test_host_never_reads(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_FREE_RUN, 0);
+    run(3);
+    answers a;
+    host_read(&a);
+    F.accept = 0; /* the host stops reading; the link takes nothing */
+    uint32_t before = APP.n.frames;
+    run(300);
+    assert_true(APP.n.frames > before + 20); /* detection went on */
+    dc_msg_stats s;
+    dc_app_fill_stats(&APP, &s);
+    assert_true(s.dropped >= APP.n.frames - before - 2); /* all but the queued ones dropped */
+    /* The host comes back: it gets whole frames and its STATS answer. */
+    F.accept = 1u << 20;
+    host_send_empty(DC_MSG_GET_STATS);
+    run(3);
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_STATS);
+    assert_true(a.last.u.stats.frames > before + 20);
+    assert_true(a.last.u.stats.dropped > 0);
+}
+
+static void test_slow_host_gets_whole_frames(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_FREE_RUN, 0);
+    F.accept = 7; /* a trickle: frames must still arrive whole and in order */
+    run(400);
+    F.accept = 1u << 20;
+    run(5);
+    answers a;
+    host_read(&a); /* asserts every frame decodes */
+    assert_true(a.dots >= 2);
+    dc_msg_stats s;
+    dc_app_fill_stats(&APP, &s);
+    assert_true(s.dropped > 0);
+    assert_true(s.link.crc_errors == 0);
+}
+
+static void test_garbage_and_reconnect(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_FREE_RUN, 0);
+    run(5);
+    /* Line noise, a cut frame, and a frame with a bad CRC. */
+    const uint8_t noise[] = {0x13, 0x37, 0x00, 0xff, 0xfe, 0x01, 0x02, 0x00, 0x05, 0x01, 0x04, 0x11, 0x22};
+    memcpy(F.in + F.in_len, noise, sizeof noise);
+    F.in_len += sizeof noise;
+    size_t w = 0;
+    assert_int_equal(dc_frame_encode(DC_MSG_GET_STATS, 5, NULL, 0, F.in + F.in_len, sizeof F.in - F.in_len, &w), 0);
+    F.in[F.in_len + 3] ^= 0x40; /* corrupt inside the frame */
+    F.in_len += w;
+    uint32_t before = APP.n.frames;
+    run(100);
+    /* The host goes away mid-stream: writes fail for a while. */
+    F.fail_writes = 1;
+    run(100);
+    F.fail_writes = 0;
+    answers a;
+    host_read(&a);
+    host_send_empty(DC_MSG_HELLO);
+    host_send_empty(DC_MSG_GET_STATS);
+    run(20);
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_STATS);
+    const dc_frame_stats *l = &a.last.u.stats.link;
+    assert_true(l->cobs_errors + l->crc_errors + l->too_short + l->bad_length >= 2);
+    assert_true(a.last.u.stats.frames > before + 20); /* 10 fps over 200 passes of >= 20 ms */
+    assert_true(a.dots >= 1); /* DOTS flow again after the reconnect */
+}
+
+static void test_trigger_and_single_modes(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_TRIGGER, 0);
+    run(20);
+    assert_int_equal(APP.n.frames, 0); /* no edge, no frame */
+    F.edges += 3;
+    run(20);
+    assert_int_equal(APP.n.frames, 1); /* one detection; the two extra edges were missed */
+    dc_msg_stats s;
+    dc_app_fill_stats(&APP, &s);
+    assert_int_equal(s.dropped, 2);
+    host_send_empty(DC_MSG_CAPTURE);
+    expect_nak(DC_MSG_CAPTURE, DC_NAK_BAD_STATE);
+    start_stream(DC_STREAM_SINGLE, 0);
+    run(10);
+    assert_int_equal(APP.n.frames, 1);
+    host_send_empty(DC_MSG_CAPTURE);
+    host_send_empty(DC_MSG_CAPTURE);
+    run(10);
+    assert_int_equal(APP.n.frames, 3);
+}
+
+static void test_write_and_read_calibration(void **state)
+{
+    (void)state;
+    static uint8_t rec[DC_CALIB_MAX_SIZE];
+    answers a;
+    host_send_empty(DC_MSG_READ_CALIB);
+    expect_nak(DC_MSG_READ_CALIB, DC_NAK_NO_CALIB);
+
+    size_t n = make_record(rec, 5, "TEST-7", CAM_W + 1, CAM_H);
+    write_calib(rec, n);
+    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_CALIB_MISMATCH);
+    n = make_record(rec, 5, "OTHER", CAM_W, CAM_H);
+    write_calib(rec, n);
+    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_CALIB_MISMATCH);
+
+    n = make_record(rec, 5, "TEST-7", CAM_W, CAM_H);
+    F.wp = 1;
+    write_calib(rec, n);
+    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_BAD_STATE);
+    assert_int_equal(F.stored_len, 0); /* store untouched */
+    F.wp = 0;
+
+    /* A record with a broken CRC (built by hand: the encoder would refuse
+     * it) is refused by the decoder's validation. */
+    static uint8_t bad[4 + DC_CALIB_MAX_SIZE + 1];
+    bad[0] = (uint8_t)n;
+    bad[1] = (uint8_t)(n >> 8);
+    bad[2] = (uint8_t)(n >> 16);
+    bad[3] = 0;
+    memcpy(bad + 4, rec, n);
+    bad[4 + 20] ^= 1;
+    bad[4 + n] = 0; /* no tag */
+    size_t w = 0;
+    assert_int_equal(dc_frame_encode(DC_MSG_WRITE_CALIB, 99, bad, n + 5, F.in + F.in_len, sizeof F.in - F.in_len, &w),
+                     DC_FRAME_OK);
+    F.in_len += w;
+    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_CALIB_INVALID);
+
+    write_calib(rec, n);
+    run(2);
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_ACK);
+    assert_int_equal(a.last.u.ack.value, dc_calib_stored_crc(rec, n));
+    assert_int_equal(F.stored_len, n);
+    assert_memory_equal(F.stored, rec, n);
+
+    host_send_empty(DC_MSG_READ_CALIB);
+    run(2);
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_CALIB);
+    assert_int_equal(a.calib_len, n);
+    assert_memory_equal(a.calib, rec, n);
+
+    /* Rollback refused; a newer sequence accepted. */
+    static uint8_t older[DC_CALIB_MAX_SIZE];
+    size_t n_old = make_record(older, 4, "TEST-7", CAM_W, CAM_H);
+    write_calib(older, n_old);
+    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_BAD_STATE);
+    size_t n_new = make_record(older, 6, "TEST-7", CAM_W, CAM_H);
+    write_calib(older, n_new);
+    run(2);
+    host_read(&a);
+    assert_int_equal(a.last.type, DC_MSG_ACK);
+
+    /* After a restart the stored record is announced by INFO. */
+    start_app();
+    host_send_empty(DC_MSG_HELLO);
+    run(1);
+    host_read(&a);
+    assert_int_equal(a.last.u.info.calib_present, 1);
+    assert_int_equal(a.last.u.info.calib_sequence, 6);
+    assert_int_equal(a.last.u.info.calib_crc, dc_calib_stored_crc(older, n_new));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_hello_answers_info, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_stream_needs_target_and_valid_spec, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_free_run_streams_dots, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_host_never_reads, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_slow_host_gets_whole_frames, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_garbage_and_reconnect, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_trigger_and_single_modes, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_write_and_read_calibration, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
