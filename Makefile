@@ -15,11 +15,12 @@ ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-s
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
 
 .PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-render clean
+        firmware demo bench-detect bench-solve bench-render clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
 	@echo "make test          run every test (C native + ASan/UBSan, Python, lint)"
+	@echo "make fuzz          run each fuzz target FUZZ_SECONDS (default 60) s, merge the corpus"
 	@echo "make test-arm64    cross-build common/ and firmware/vision/ for aarch64"
 	@echo "                   (-mgeneral-regs-only) and run their tests under qemu"
 	@echo "make build         build the C libraries, the firmware and the host tool"
@@ -81,9 +82,19 @@ lint: deps
 test: deps
 	@$(MAKE) --no-print-directory c-test
 	@$(MAKE) --no-print-directory c-test-asan
+	@$(MAKE) --no-print-directory fuzz-replay
 	@$(MAKE) --no-print-directory native
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory py-test
+
+# Fuzzing (tests/fuzz/fuzz.mk): `make fuzz FUZZ_SECONDS=N` runs every
+# libFuzzer target for N seconds (default 60); `make fuzz-replay` replays
+# the committed corpus and regressions under gcc ASan/UBSan.
+fuzz: build/.deps-host
+	$(MAKE) --no-print-directory -f tests/fuzz/fuzz.mk fuzz
+
+fuzz-replay: build/.deps-host
+	$(MAKE) --no-print-directory -f tests/fuzz/fuzz.mk replay
 
 test-arm64: deps-arm64
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/arm64 CC=aarch64-linux-gnu-gcc \

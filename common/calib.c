@@ -323,6 +323,13 @@ static int log2_u32(uint32_t v)
     return n;
 }
 
+/* Extrapolation reaches this many cells beyond the table's border; a point
+ * further out is taken as this far out. Far enough for any pixel near the
+ * image, and it bounds the bilinear weights so that the Q32 products in
+ * dc_calib_undistort cannot overflow, whatever the point and the offsets
+ * (found by tests/fuzz/fuzz_calib.c: a point at -32768 px, 4 px cells). */
+#define EXTRAPOLATE_CELLS 64
+
 /* Cell index along one axis and the Q16 position inside it; outside the
  * table the border cell is extrapolated. */
 static void locate(dc_q16 p, int shift, uint32_t nodes, uint32_t *cell, int64_t *frac_q16)
@@ -333,7 +340,9 @@ static void locate(dc_q16 p, int shift, uint32_t nodes, uint32_t *cell, int64_t 
     if (i > (int64_t)nodes - 2)
         i = (int64_t)nodes - 2;
     *cell = (uint32_t)i;
-    *frac_q16 = ((int64_t)p - (i << (DC_Q16_SHIFT + shift))) >> shift;
+    int64_t frac = ((int64_t)p - (i << (DC_Q16_SHIFT + shift))) >> shift;
+    const int64_t reach = (int64_t)EXTRAPOLATE_CELLS * DC_Q16_ONE;
+    *frac_q16 = frac < -reach ? -reach : (frac > DC_Q16_ONE + reach ? DC_Q16_ONE + reach : frac);
 }
 
 int dc_calib_undistort(const dc_calib *c, dc_q16 u, dc_q16 v, dc_q16 *u_out, dc_q16 *v_out)
@@ -354,7 +363,8 @@ int dc_calib_undistort(const dc_calib *c, dc_q16 u, dc_q16 v, dc_q16 *u_out, dc_
     dc_calib_table_node(c, ix + 1, iy + 1, &d[3][0], &d[3][1]);
     int64_t out[2];
     for (int k = 0; k < 2; k++) {
-        /* Q16 offsets times Q16 weights: Q32 sums, at most 2^29 * 2^17 * 4. */
+        /* Q16 offsets times Q16 weights (|w| <= 2^22.1, see locate): Q32 sums
+         * of at most 2^31 * 2^22.1 * 2, then 2^38.1 * 2^22.1 * 2 < 2^62. */
         int64_t top = (int64_t)d[0][k] * (DC_Q16_ONE - tx) + (int64_t)d[1][k] * tx;
         int64_t bottom = (int64_t)d[2][k] * (DC_Q16_ONE - tx) + (int64_t)d[3][k] * tx;
         int64_t mixed = dc_shr_round(top, DC_Q16_SHIFT) * (DC_Q16_ONE - ty) +

@@ -104,7 +104,9 @@ void dc_calib_table_node(const dc_calib *c, uint32_t ix, uint32_t iy, dc_q16 *du
 
 /* Undistorts a pixel (Q16.16) by bilinear interpolation in the table, as
  * the camera does in measure mode; points outside the table are clamped to
- * its border cells. Returns -1 when c has no table. */
+ * its border cells, whose bilinear form is extrapolated up to 64 cells out
+ * (a point further out is taken as 64 cells out, so nothing can overflow).
+ * Returns -1 when c has no table. */
 int dc_calib_undistort(const dc_calib *c, dc_q16 u, dc_q16 v, dc_q16 *u_out, dc_q16 *v_out);
 
 const char *dc_calib_status_text(dc_calib_status s);

@@ -86,6 +86,9 @@ static int parse_length_um(cursor *c, const char *name, const char *context, int
             scale /= 10;
         }
     }
+    /* The integer part alone may be exactly 1000 mm; decimals can still tip it over. */
+    if (um > DC_TARGET_MAX_PITCH_UM)
+        return fail(c, name, "is over the maximum of 1000 mm");
     if (um <= 0)
         return fail(c, name, "must be greater than 0");
     *out = (int32_t)um;

@@ -96,7 +96,7 @@ $(OUT)/tests/vision/%: tests/c/vision/%.c tests/c/test_util.h $(VISION_LIB) $(CO
 
 $(OUT)/tests/app/%: tests/c/app/%.c tests/c/test_util.h $(APP_LIB) $(VISION_LIB) $(COMMON_LIB)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(APP_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS)
+	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(APP_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS) -lm
 
 $(OUT)/tests/emu/%: tests/c/emu/%.c tests/c/test_util.h $(RENDER_LIB) $(VISION_LIB) $(COMMON_LIB)
 	@mkdir -p $(dir $@)

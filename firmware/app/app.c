@@ -3,6 +3,7 @@
 
 #include "common/calib.h"
 #include "firmware/app/app_internal.h"
+#include "firmware/app/measure.h"
 
 #define APP_RX_CAP DC_FRAME_DECODED_SIZE(4u + DC_CALIB_MAX_SIZE + 1u + DC_WIRE_AUTH_TAG_MAX)
 #define APP_PAYLOAD_CAP (1u + 4u + DC_CALIB_MAX_SIZE)
@@ -190,7 +191,7 @@ static void note_rate(dc_app *app, uint64_t t_us)
         app->n.rate_mfps = (uint32_t)((uint64_t)(k - 1) * 1000000000ull / (t_us - first));
 }
 
-static void fill_wire_dot(dc_wire_dot *w, const dc_dot *d)
+static void fill_wire_dot(dc_wire_dot *w, const dc_dot *d, const dc_calib *measure)
 {
     memset(w, 0, sizeof *w);
     w->row = d->row;
@@ -203,6 +204,10 @@ static void fill_wire_dot(dc_wire_dot *w, const dc_dot *d)
     w->residual = d->ellipse.residual;
     w->contrast = d->ellipse.contrast;
     w->edge_points = d->ellipse.edge_points;
+    if (measure != NULL && dc_measure_dot(measure, &d->ellipse, &w->x_mm, &w->y_mm, &w->radius_mm) != 0) {
+        /* The dot's ray misses the plane: nothing sensible to report. */
+        w->x_mm = w->y_mm = w->radius_mm = 0;
+    }
 }
 
 static void capture_and_detect(dc_app *app)
@@ -243,8 +248,10 @@ static void capture_and_detect(dc_app *app)
     if (rc == 0 && (res.status == DC_DETECT_FOUND || res.status == DC_DETECT_PARTIAL)) {
         d->status = (uint8_t)res.status;
         uint32_t count = res.dot_count < DC_TARGET_MAX_DOTS ? res.dot_count : DC_TARGET_MAX_DOTS;
+        const dc_calib *measure = (app->flags & DC_STREAM_FLAG_MEASURE) ? &app->measure_calib : NULL;
         for (uint32_t k = 0; k < count; k++)
-            fill_wire_dot(&app->wire_dots[k], &app->dots[k]);
+            fill_wire_dot(&app->wire_dots[k], &app->dots[k], measure);
+        d->flags = measure != NULL ? DC_DOTS_FLAG_MEASURED : 0;
         d->dot_count = (uint16_t)count;
     } else {
         d->status = DC_DETECT_NOT_FOUND;
@@ -276,10 +283,11 @@ static int frame_due(dc_app *app, uint64_t now, uint32_t *wait_us)
     }
     if (app->mode == DC_STREAM_FREE_RUN) {
         if (now >= app->next_due_us) {
-            /* Keep the cadence, but never try to catch up on missed frames. */
+            /* Keep the cadence; a camera that fell behind runs flat out but
+             * never bursts to catch up on missed frames. */
             app->next_due_us += app->period_us;
-            if (app->next_due_us <= now)
-                app->next_due_us = now + app->period_us;
+            if (app->next_due_us < now)
+                app->next_due_us = now;
             return 1;
         }
         uint64_t left = app->next_due_us - now;

@@ -82,6 +82,7 @@ typedef struct {
     size_t calib_len;
     uint8_t calib_slot;
     uint8_t *calib_scratch; /* read-back */
+    dc_calib measure_calib;  /* decoded record while measuring; table borrowed from calib */
 
     /* statistics */
     dc_app_counters n;

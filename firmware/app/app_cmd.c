@@ -5,9 +5,21 @@
 #include "common/bytes.h"
 #include "common/calib.h"
 #include "firmware/app/app_internal.h"
+#include "firmware/app/measure.h"
 
 /* The record's sequence field (offset 12, PROTOCOL.md section 4). */
 static uint32_t record_sequence(const uint8_t *rec) { return dc_get_u32le(rec + 12); }
+
+/* The measure tables borrow from the record: decode them again after the
+ * record changed, or stop measuring when the new one cannot. */
+static void calib_changed(dc_app *app)
+{
+    if (!(app->flags & DC_STREAM_FLAG_MEASURE))
+        return;
+    if (dc_calib_decode(app->calib, app->calib_len, &app->measure_calib) != DC_CALIB_OK ||
+        !dc_measure_ready(&app->measure_calib))
+        app->flags &= (uint8_t)~DC_STREAM_FLAG_MEASURE;
+}
 
 /* After a failed save the RAM copy follows whatever the store now holds. */
 static void reload_from_store(dc_app *app)
@@ -19,6 +31,7 @@ static void reload_from_store(dc_app *app)
         memcpy(app->calib, app->calib_scratch, len);
         app->calib_len = len;
         app->calib_slot = slot;
+        calib_changed(app);
     }
 }
 
@@ -42,7 +55,7 @@ static void answer_hello(dc_app *app, uint16_t seq)
         i->calib_crc = dc_calib_stored_crc(rec, app->calib_len);
     }
     i->max_rate_mfps = app->cam.max_rate_mfps;
-    i->capabilities = DC_INFO_CAP_TRIGGER;
+    i->capabilities = DC_INFO_CAP_TRIGGER | DC_INFO_CAP_MEASURE;
     dc_app_send_reply(app, &m, seq);
 }
 
@@ -81,11 +94,17 @@ static void answer_start_stream(dc_app *app, const dc_frame *f, const dc_msg_sta
         return;
     }
     if (s->flags & DC_STREAM_FLAG_MEASURE) {
-        if (dc_app_calib(app) == NULL)
+        const uint8_t *rec = dc_app_calib(app);
+        if (rec == NULL) {
             dc_app_send_nak(app, f->type, f->seq, DC_NAK_NO_CALIB, "measure mode needs a stored calibration");
-        else
-            dc_app_send_nak(app, f->type, f->seq, DC_NAK_BAD_STATE, "measure mode is not in this firmware yet");
-        return;
+            return;
+        }
+        if (dc_calib_decode(rec, app->calib_len, &app->measure_calib) != DC_CALIB_OK ||
+            !dc_measure_ready(&app->measure_calib)) {
+            dc_app_send_nak(app, f->type, f->seq, DC_NAK_NO_CALIB,
+                            "the stored calibration has no work-plane pose and undistortion table");
+            return;
+        }
     }
     uint32_t rate = app->cam.max_rate_mfps;
     if (s->max_rate_mfps != 0 && s->max_rate_mfps < rate)
@@ -178,6 +197,7 @@ static void answer_write_calib(dc_app *app, const dc_frame *f, const dc_msg *m, 
     memcpy(app->calib, app->calib_scratch, len);
     app->calib_len = len;
     app->calib_slot = got_slot;
+    calib_changed(app);
     dc_app_send_ack(app, f->type, f->seq, crc);
 }
 

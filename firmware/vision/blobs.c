@@ -24,6 +24,12 @@
 #define SMALL_CONTOUR_POINTS 48
 #define CLIPPED_MIN_SECTORS 10 /* of 16 (5 of the 8 pairs for small contours) */
 #define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
+/* Mean bend per px^2 above which (flatter peaks: a magnitude profile wider
+ * than sigma ~1.9 px, i.e. image blur over ~1.15 px) two-step samples
+ * locate the edge better: the crossover measured on the issue's renders
+ * with blur 0.5 to 3 px (mean bends -1.16 at 0.5 px, -0.99 at 0.8, -0.80
+ * at 1.15, -0.44 at 2). */
+#define BLURRED_BEND_Q16 (-4 * 65536 / 5)
 
 static size_t round16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
@@ -105,8 +111,8 @@ static void sample_ellipse(const dc_image *img, const dc_ellipse *e, dc_q30 c, d
     acc->count++;
 }
 
-/* Mean grey inside (centre and half-way out) minus mean grey in a ring
- * just outside the blur of the edge; > 0 for a dark dot. */
+/* Mean grey in a ring just outside the edge's blur minus the mean grey
+ * inside (the centre and half-way out); > 0 for a dark dot. */
 static int32_t ellipse_contrast(const dc_image *img, const dc_ellipse *e)
 {
     dc_q30 c, s;
@@ -153,6 +159,23 @@ static int popcount16(uint32_t v)
     return n;
 }
 
+/* Whether a contour goes all round a centre, given the sectors (sector16)
+ * its points fall in: 0 closed, 1 closed but for the frame's edge, -1 open.
+ * A small contour has too few points for 16 sectors: pairs of them will do.
+ * A dot cut by the frame's edge (no edges within DC_CANNY_MARGIN of it)
+ * stays a candidate if most of its outline is there: a board's corner dot,
+ * often the marker, is worth a less precise centre. */
+static int closure(const blob_context *ctx, const dc_contour *ct, uint32_t sectors)
+{
+    int small = ct->count < SMALL_CONTOUR_POINTS;
+    if (small)
+        sectors = (sectors | (sectors >> 1)) & 0x5555u;
+    if (sectors == (small ? 0x5555u : ALL_SECTORS))
+        return 0;
+    int needed = small ? CLIPPED_MIN_SECTORS / 2 : CLIPPED_MIN_SECTORS;
+    return touches_margin(ctx, ct) && popcount16(sectors) >= needed ? 1 : -1;
+}
+
 static int reject_shape(blob_context *ctx)
 {
     ctx->stats->rejected_shape++;
@@ -163,6 +186,27 @@ static int reject_polarity(blob_context *ctx)
 {
     ctx->stats->rejected_polarity++;
     return 0;
+}
+
+/* The subpixel points of a contour; returns the mean bend of the magnitude
+ * peaks per px^2 (Q16, dc_edge_point.bend), which measures the edge's blur. */
+static int32_t subpixel_points(const blob_context *ctx, const dc_contour *ct, const uint32_t *pixels,
+                               dc_subpixel_scale scale, dc_edge_point *pts)
+{
+    size_t w = (size_t)ctx->img->width;
+    int64_t bend = 0;
+    uint32_t bent = 0;
+    for (uint32_t i = 0; i < ct->count; i++) {
+        int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+        uint32_t dir = (ctx->edges[(size_t)y * w + (size_t)x] & DC_EDGE_DIR_MASK) >> DC_EDGE_DIR_SHIFT;
+        dc_subpixel_edge(ctx->img, x, y, dir, scale, &pts[i]);
+        if (pts[i].bend < 0) {
+            /* diagonal steps are sqrt(2) px: twice the bend of an axis step */
+            bend += dir == DC_DIR_DIAG || dir == DC_DIR_ANTI ? pts[i].bend / 2 : pts[i].bend;
+            bent++;
+        }
+    }
+    return bent ? (int32_t)(bend / bent) : 0;
 }
 
 /* Turns one contour into a candidate. Returns 1 and fills *out if it is one. */
@@ -180,13 +224,20 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     if (narrow * 100 < span * 10 || ct->count * 10 < (uint32_t)span * 12 || ct->count > 2u * (uint32_t)(bw + bh) + 8u)
         return reject_shape(ctx);
 
-    size_t w = (size_t)ctx->img->width;
-    int wide = narrow >= WIDE_KERNEL_MIN_PX;
+    /* Closure on whole pixels around the box's centre, before the costly
+     * subpixel work; the fitted centre checks it again below. */
+    uint32_t box_sectors = 0;
     for (uint32_t i = 0; i < ct->count; i++) {
-        int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
-        int along_x = (ctx->edges[(size_t)y * w + (size_t)x] & DC_EDGE_XMAJOR) != 0;
-        dc_subpixel_edge(ctx->img, x, y, along_x, wide, &pts[i]);
+        int64_t dx = 2 * dc_contour_x(pixels[i]) - (ct->min_x + ct->max_x);
+        int64_t dy = 2 * dc_contour_y(pixels[i]) - (ct->min_y + ct->max_y);
+        box_sectors |= 1u << sector16(dx, dy);
     }
+    if (closure(ctx, ct, box_sectors) < 0)
+        return reject_shape(ctx);
+
+    dc_subpixel_scale scale = narrow >= WIDE_KERNEL_MIN_PX ? DC_SUBPIXEL_WIDE : DC_SUBPIXEL_NARROW;
+    if (subpixel_points(ctx, ct, pixels, scale, pts) > BLURRED_BEND_Q16 && scale == DC_SUBPIXEL_WIDE)
+        subpixel_points(ctx, ct, pixels, DC_SUBPIXEL_FAR, pts);
     dc_ellipse e;
     if (dc_ellipse_fit(pts, ct->count, &e) != 0)
         return reject_shape(ctx);
@@ -208,19 +259,9 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         sectors |= 1u << sector16(dx, dy);
         outward += dx * pts[i].gx + dy * pts[i].gy > 0;
     }
-    /* A small contour has too few points for 16 sectors: pairs of them will do.
-     * A dot cut by the frame's edge (no edges within DC_CANNY_MARGIN of it)
-     * keeps the candidate if most of its outline is there: a board's corner
-     * dot, often the marker, is worth a less precise centre. */
-    uint8_t clipped = 0;
-    if (ct->count < SMALL_CONTOUR_POINTS)
-        sectors = (sectors | (sectors >> 1)) & 0x5555u;
-    if (sectors != (ct->count < SMALL_CONTOUR_POINTS ? 0x5555u : ALL_SECTORS)) {
-        int needed = ct->count < SMALL_CONTOUR_POINTS ? CLIPPED_MIN_SECTORS / 2 : CLIPPED_MIN_SECTORS;
-        if (!touches_margin(ctx, ct) || popcount16(sectors) < needed)
-            return reject_shape(ctx);
-        clipped = 1;
-    }
+    int clipped = closure(ctx, ct, sectors);
+    if (clipped < 0)
+        return reject_shape(ctx);
     uint32_t inward = ct->count - outward;
     uint8_t polarity;
     if (outward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
@@ -246,7 +287,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     out->contrast = (uint16_t)(contrast > 65535 ? 65535 : contrast);
     out->edge_points = (uint16_t)(e.used > 65535 ? 65535 : e.used);
     out->polarity = polarity;
-    out->clipped = clipped;
+    out->clipped = (uint8_t)clipped;
     return 1;
 }
 

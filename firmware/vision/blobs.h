@@ -39,8 +39,11 @@ typedef struct {
  * max_blobs candidates. */
 size_t dc_find_blobs_arena_bytes(int32_t width, int32_t height, uint32_t max_blobs);
 
-/* Finds up to blobs_cap candidates. Returns the number found (>= 0), or a
- * negative DC_BLOBS_E* code. Releases all its scratch before returning. */
+/* Finds up to blobs_cap candidates, in raster order of their contours'
+ * first pixel (further ones are counted in dc_blob_stats.dropped_cap).
+ * Returns the number found (>= 0; 0 for a blank, saturated or tiny frame),
+ * or a negative DC_BLOBS_E* code. Needs dc_find_blobs_arena_bytes of arena
+ * (about 1.1 bytes per pixel) and releases all of it before returning. */
 int32_t dc_find_blobs(const dc_image *img, const dc_blob_params *params, dc_arena *arena, dc_blob *blobs,
                       uint32_t blobs_cap);
 

@@ -135,7 +135,7 @@ int dc_canny_thresholds_estimate(const dc_image *img, dc_arena *arena, dc_canny_
     return 0;
 }
 
-#define NMS_BLOCK 16
+#define NMS_BLOCK 32
 
 /* NMS of pixels [x0, x1) of one row; returns the OR of the classes written.
  * (A branch-free version that gcc vectorises is slower: edge candidates are
@@ -172,8 +172,7 @@ static uint32_t nms_span(const int32_t *up, const int32_t *mid, const int32_t *d
         /* Strict on one side only, so a two-pixel plateau keeps one pixel. */
         if (v > before && v >= after) {
             uint32_t cls = v > high2 ? DC_EDGE_STRONG : DC_EDGE_WEAK;
-            uint32_t xmajor = (gx < 0 ? -gx : gx) >= (gy < 0 ? -gy : gy) ? DC_EDGE_XMAJOR : 0;
-            out[x] = (uint8_t)(cls | (dir << DC_EDGE_DIR_SHIFT) | xmajor);
+            out[x] = (uint8_t)(cls | (dir << DC_EDGE_DIR_SHIFT));
             seen |= cls;
         }
     }
@@ -182,7 +181,7 @@ static uint32_t nms_span(const int32_t *up, const int32_t *mid, const int32_t *d
 
 /* NMS of one row: m holds three mag2 rows (above, this, below). Most of a
  * frame is flat, so blocks of NMS_BLOCK pixels are first tested for any
- * magnitude above low2 with branch-free (vectorisable) arithmetic. */
+ * magnitude above low2 by a (vectorised) maximum. */
 static void nms_row(const uint32_t *const m[3], const int16_t *gx, const int16_t *gy, int32_t w,
                     const dc_canny_thresholds *th, uint8_t *out, uint8_t *active)
 {
@@ -193,10 +192,12 @@ static void nms_row(const uint32_t *const m[3], const int16_t *gx, const int16_t
     memset(active, 0, (size_t)dc_canny_active_stride(w));
     int32_t x0 = DC_CANNY_MARGIN, end = w - DC_CANNY_MARGIN;
     for (; x0 + NMS_BLOCK <= end; x0 += NMS_BLOCK) {
-        int32_t any = 0; /* sign bit set iff some magnitude exceeds low2 */
-        for (int32_t i = 0; i < NMS_BLOCK; i++)
-            any |= low2 - mid[x0 + i];
-        if (any >= 0)
+        int32_t peak = 0; /* a max reduction: gcc vectorises it */
+        for (int32_t i = 0; i < NMS_BLOCK; i++) {
+            int32_t v = mid[x0 + i];
+            peak = v > peak ? v : peak;
+        }
+        if (peak <= low2)
             continue;
         uint32_t seen = nms_span(up, mid, dn, gx, gy, x0, x0 + NMS_BLOCK, low2, high2, out);
         /* A block may straddle two activity blocks (DC_CANNY_BLOCK >= NMS_BLOCK). */

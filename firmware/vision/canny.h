@@ -7,8 +7,7 @@
  * hysteresis promotes weak pixels connected to strong ones.
  *
  * Edge map byte: bits 0-1 class (DC_EDGE_WEAK / DC_EDGE_STRONG), bits 2-3 the
- * gradient direction bucket, bit 4 free for later stages (contour marks),
- * bit 5 set when |gx| >= |gy| (the axis the subpixel stage samples along).
+ * gradient direction bucket, bit 4 free for later stages (contour marks).
  * Alongside it, an activity map holds one byte per DC_CANNY_BLOCK pixels of
  * a row, the OR of the classes in the block (DC_EDGE_STRONG set when it may
  * hold a strong pixel, DC_EDGE_WEAK a weak one): later passes over the
@@ -28,7 +27,6 @@
 #define DC_EDGE_DIR_SHIFT 2
 #define DC_EDGE_DIR_MASK (3u << DC_EDGE_DIR_SHIFT)
 #define DC_EDGE_MARK 0x10u
-#define DC_EDGE_XMAJOR 0x20u
 
 /* Direction buckets: the step (dx, dy) along the gradient that NMS and the
  * subpixel stage compare with. */

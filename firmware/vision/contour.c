@@ -58,6 +58,7 @@ int dc_contour_next(dc_contour_scan *scan, uint32_t *pixels, uint32_t cap, dc_co
     const int32_t w = scan->width;
     static const int8_t nbx[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
     static const int8_t nby[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
+    const ptrdiff_t nb[8] = {-(ptrdiff_t)w - 1, -(ptrdiff_t)w, -(ptrdiff_t)w + 1, -1, 1, w - 1, w, w + 1};
     uint8_t *edges = scan->edges;
     uint32_t n = 0, head = 0;
     pixels[n++] = dc_contour_pack(sx, sy);
@@ -72,7 +73,7 @@ int dc_contour_next(dc_contour_scan *scan, uint32_t *pixels, uint32_t cap, dc_co
         max_y = qy > max_y ? qy : max_y;
         uint8_t *centre = edges + (size_t)qy * (size_t)w + (size_t)qx;
         for (int k = 0; k < 8; k++) {
-            uint8_t *e = centre + (ptrdiff_t)nby[k] * w + nbx[k];
+            uint8_t *e = centre + nb[k];
             if (!is_free_strong(*e))
                 continue;
             if (n == cap) {

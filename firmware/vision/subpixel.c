@@ -1,5 +1,7 @@
 #include "firmware/vision/subpixel.h"
 
+#include "firmware/vision/canny.h"
+#include "firmware/vision/sobel.h"
 
 /* log2(1 + i / 256) in Q16, i = 0 .. 256. */
 static const int32_t log2_table[257] = {
@@ -51,7 +53,7 @@ dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag
     /* log of mag2 is twice log |g|: the factor cancels in the ratio. */
     int64_t lb = dc_subpixel_log2_q16(mag2_before), lh = dc_subpixel_log2_q16(mag2_here);
     int64_t la = dc_subpixel_log2_q16(mag2_after);
-    int64_t curvature = lb - 2 * lh + la; /* < 0 at a maximum */
+    int64_t curvature = lb - 2 * lh + la; /* < 0 at a maximum, as dc_subpixel_bend */
     if (curvature >= 0 || mag2_before == 0 || mag2_after == 0)
         return 0;
     dc_q16 t = dc_q16_ratio(lb - la, 2 * curvature);
@@ -83,17 +85,25 @@ static inline int32_t deriv9(int32_t a0, int32_t a1, int32_t a2, int32_t a3, int
 
 static uint64_t mag2_of(int32_t gx, int32_t gy) { return (uint64_t)((int64_t)gx * gx + (int64_t)gy * gy); }
 
-/* Smoothing and derivative sums across 9 rows, for n consecutive columns. */
-static void column_sums(const dc_image *img, int32_t x0, int32_t y0, int32_t n, int32_t *s, int32_t *d)
+/* Smoothing and derivative sums across 9 rows, for n consecutive columns;
+ * inlined with a constant n, so gcc vectorises it. The smoothing sum fits
+ * uint16 (<= 255 * 256) and the derivative int16 (|d| <= 255 * 35). */
+static inline void column_sums(const dc_image *img, int32_t x0, int32_t y0, int32_t n, int32_t *s, int32_t *d)
 {
     const uint8_t *r[9];
     for (int32_t j = 0; j < 9; j++)
         r[j] = dc_image_row(img, y0 + j) + x0;
+    uint16_t s16[11];
+    int16_t d16[11];
     for (int32_t i = 0; i < n; i++) {
-        int32_t a0 = r[0][i], a1 = r[1][i], a2 = r[2][i], a3 = r[3][i], a4 = r[4][i];
-        int32_t a5 = r[5][i], a6 = r[6][i], a7 = r[7][i], a8 = r[8][i];
-        s[i] = smooth9(a0, a1, a2, a3, a4, a5, a6, a7, a8);
-        d[i] = deriv9(a0, a1, a2, a3, a5, a6, a7, a8);
+        uint16_t a0 = r[0][i], a1 = r[1][i], a2 = r[2][i], a3 = r[3][i], a4 = r[4][i];
+        uint16_t a5 = r[5][i], a6 = r[6][i], a7 = r[7][i], a8 = r[8][i];
+        s16[i] = (uint16_t)((a0 + a8) + 8 * (a1 + a7) + 28 * (a2 + a6) + 56 * (a3 + a5) + 70 * a4);
+        d16[i] = (int16_t)((a8 - a0) + 6 * (a7 - a1) + 14 * ((a6 - a2) + (a5 - a3)));
+    }
+    for (int32_t i = 0; i < n; i++) {
+        s[i] = s16[i];
+        d[i] = d16[i];
     }
 }
 
@@ -187,25 +197,56 @@ static void narrow_along_y(const dc_image *img, int32_t x, int32_t y, uint64_t m
     }
 }
 
-void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, int wide, dc_edge_point *out)
+static uint64_t mag2_at(const dc_image *img, int32_t x, int32_t y, int wide, int32_t *gx, int32_t *gy)
 {
-    int32_t gx = 0, gy = 0;
+    if (wide)
+        dc_subpixel_gradient(img, x, y, gx, gy);
+    else
+        dc_sobel_at(img, x, y, gx, gy);
+    return mag2_of(*gx, *gy);
+}
+
+int32_t dc_subpixel_bend(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag2_after)
+{
+    return dc_subpixel_log2_q16(mag2_before) - 2 * dc_subpixel_log2_q16(mag2_here) +
+           dc_subpixel_log2_q16(mag2_after);
+}
+
+void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, uint32_t dir, dc_subpixel_scale scale,
+                      dc_edge_point *out)
+{
+    int32_t dx, dy, gx = 0, gy = 0;
     uint64_t m[3];
-    if (wide) {
-        if (along_x)
+    dc_canny_step(dir, &dx, &dy);
+    int wide = scale != DC_SUBPIXEL_NARROW;
+    int32_t reach = 1;
+    if (scale == DC_SUBPIXEL_FAR && x > DC_SUBPIXEL_MARGIN && y > DC_SUBPIXEL_MARGIN &&
+        x < img->width - 1 - DC_SUBPIXEL_MARGIN && y < img->height - 1 - DC_SUBPIXEL_MARGIN)
+        reach = 2;
+    if (reach == 1 && dir == DC_DIR_X) {
+        if (wide)
             gradients_along_x(img, x, y, m, &gx, &gy);
         else
+            narrow_along_x(img, x, y, m, &gx, &gy);
+    } else if (reach == 1 && dir == DC_DIR_Y) {
+        if (wide)
             gradients_along_y(img, x, y, m, &gx, &gy);
-        gx = (int32_t)dc_shr_round(gx, 8); /* to the 5-tap range */
-        gy = (int32_t)dc_shr_round(gy, 8);
-    } else if (along_x) {
-        narrow_along_x(img, x, y, m, &gx, &gy);
-    } else {
-        narrow_along_y(img, x, y, m, &gx, &gy);
+        else
+            narrow_along_y(img, x, y, m, &gx, &gy);
+    } else { /* diagonal or two-step samples share no kernel sums */
+        int32_t ux, uy;
+        m[0] = mag2_at(img, x - reach * dx, y - reach * dy, wide, &ux, &uy);
+        m[2] = mag2_at(img, x + reach * dx, y + reach * dy, wide, &ux, &uy);
+        m[1] = mag2_at(img, x, y, wide, &gx, &gy);
     }
-    dc_q16 t = dc_subpixel_offset(m[0], m[1], m[2]);
-    out->x = dc_q16_from_int(x) + (along_x ? t : 0);
-    out->y = dc_q16_from_int(y) + (along_x ? 0 : t);
+    dc_q16 t = dc_subpixel_offset(m[0], m[1], m[2]) * reach;
+    out->x = dc_q16_from_int(x) + t * dx;
+    out->y = dc_q16_from_int(y) + t * dy;
+    out->bend = m[0] && m[2] ? dc_subpixel_bend(m[0], m[1], m[2]) : 0;
+    if (wide) { /* to the 5-tap range */
+        gx = (int32_t)dc_shr_round(gx, 8);
+        gy = (int32_t)dc_shr_round(gy, 8);
+    }
     out->gx = (int16_t)gx;
     out->gy = (int16_t)gy;
     out->mag2 = (uint32_t)(gx * gx + gy * gy);

@@ -1,9 +1,11 @@
 /* Subpixel edge localisation, after Devernay: at a pixel that survived
  * non-maximum suppression, fit a parabola through the gradient magnitude of
- * the pixel and its two neighbours along x (when |gx| >= |gy|) or along y,
- * and move the point to the parabola's vertex on that line. The point lies
- * on the edge curve whichever line crosses it, and axis-aligned lines share
- * their kernel sums, so no diagonal sampling is needed.
+ * the pixel and its two neighbours along canny's direction bucket (a step
+ * of (1, 0), (0, 1), (1, 1) or (-1, 1)), and move the point to the
+ * parabola's vertex along that step. The point lies on the edge curve
+ * whichever line crosses it; sampling along the diagonals (rather than
+ * Devernay's x or y only) keeps the samples near the edge's normal, which
+ * measured 4% lower centre RMS on the issue's renders.
  *
  * Two choices differ from the textbook version, both measured on renders:
  * - The parabola is fitted to log |g| rather than |g|: across a blurred
@@ -16,7 +18,9 @@
  *   support averages more of the noise (on the issue's renders the centre
  *   RMS drops by ~10%). The vertex may then lie up to one pixel from the
  *   canny pixel. Dots narrower than ~10 px would feel their opposite edge
- *   through 9 taps, so they keep the 5-tap kernels of sobel.h. */
+ *   through 9 taps, so they keep the 5-tap kernels of sobel.h; edges
+ *   blurred wider than sigma ~1.2 px sample their neighbours two steps out
+ *   (measured on renders: blur 2 px, centre RMS 0.022 -> 0.016 px). */
 #ifndef DC_VISION_SUBPIXEL_H
 #define DC_VISION_SUBPIXEL_H
 
@@ -26,13 +30,24 @@
 #include "common/image.h"
 
 /* Distance from the border a pixel needs for dc_subpixel_edge: 4 for the
- * kernels plus 1 for the neighbours. */
+ * kernels plus 1 for the neighbours (2 for DC_SUBPIXEL_FAR, which falls
+ * back to one step nearer the border). */
 #define DC_SUBPIXEL_MARGIN 5
+
+/* Kernel support and sample spacing of dc_subpixel_edge. */
+typedef enum {
+    DC_SUBPIXEL_NARROW = 0, /* 5-tap kernels, neighbours 1 step away: dots under ~10 px */
+    DC_SUBPIXEL_WIDE = 1,   /* 9-tap kernels, neighbours 1 step away: the usual case */
+    DC_SUBPIXEL_FAR = 2,    /* 9-tap kernels, neighbours 2 steps away: blurred edges, whose
+                             * flat magnitude peak makes 1-step samples too alike */
+} dc_subpixel_scale;
 
 typedef struct {
     dc_q16 x, y;    /* subpixel position, px (centre of pixel (0, 0) = (0, 0)) */
     int16_t gx, gy; /* gradient at the pixel in sobel.h units (9-tap: over its extra gain 256) */
     uint32_t mag2;  /* gx^2 + gy^2 */
+    int32_t bend;   /* second difference of log2 |g|^2 over the samples, Q16, < 0 at a peak:
+                     * about -2 / (sigma^2 ln 2) per step^2 for an edge profile of sigma px */
 } dc_edge_point;
 
 /* log2(v) in Q16.16 for v >= 1 (0 for v == 0); error below 2^-16. */
@@ -47,10 +62,14 @@ dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag
  * |gx|, |gy| <= 255 * 35 * 256. (x, y) must lie 4 px inside the frame. */
 void dc_subpixel_gradient(const dc_image *img, int32_t x, int32_t y, int32_t *gx, int32_t *gy);
 
-/* The subpixel point of edge pixel (x, y), interpolated along x when
- * along_x is non-zero (canny's DC_EDGE_XMAJOR), else along y, with the
- * 9-tap kernels when wide is non-zero, else the 5-tap ones; (x, y) must lie
- * DC_SUBPIXEL_MARGIN inside the frame. */
-void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, int along_x, int wide, dc_edge_point *out);
+/* The subpixel point of edge pixel (x, y) with canny direction bucket dir,
+ * at the given scale; (x, y) must lie DC_SUBPIXEL_MARGIN inside the frame
+ * (DC_SUBPIXEL_FAR falls back to DC_SUBPIXEL_WIDE closer than one more px). */
+void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, uint32_t dir, dc_subpixel_scale scale,
+                      dc_edge_point *out);
+
+/* Second difference of log2 of three squared magnitudes, Q16 (the bend
+ * dc_subpixel_offset fits its parabola to). */
+int32_t dc_subpixel_bend(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag2_after);
 
 #endif

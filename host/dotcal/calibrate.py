@@ -17,7 +17,7 @@ The JSON shape (stable; add keys, never rename):
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -100,8 +100,8 @@ def worst_views(result: dict[str, Any], files: Sequence[str], count: int = 3) ->
     return sorted(used, key=lambda t: -t[1])[:count]
 
 
-def to_json(result: dict[str, Any], files: Sequence[str], extra_views: Iterable[dict[str, Any]] = ()) -> dict:
-    """The issue's JSON shape from the native result; views that were not solved keep their place."""
+def to_json(result: dict[str, Any], files: Sequence[str]) -> dict:
+    """The issue's JSON shape from the native result; files name the solver's views in order."""
     views = []
     for name, view in zip(files, result["views"], strict=True):
         views.append(
@@ -112,16 +112,18 @@ def to_json(result: dict[str, Any], files: Sequence[str], extra_views: Iterable[
                 "rms_raw_px": view["rms_raw_px"],
                 "rvec": view["rvec"] if view["used"] else None,
                 "tvec": view["tvec"] if view["used"] else None,
+                "rotation_std_deg": [_finite(x) for x in view["rotation_std_deg"]] if view["used"] else None,
+                "tvec_std_mm": [_finite(x) for x in view["tvec_std_mm"]] if view["used"] else None,
                 "dots": view["dots"],
                 "reason": view["reason"] or None,
             }
         )
-    views.extend(extra_views)
     cam = result["camera"]
     std = result["std"]
     out = {
         "camera": {k: cam[k] for k in ("model", "width", "height", "fx", "fy", "cx", "cy", "skew", "dist")},
-        "std": {k: _finite(std[k]) for k in ("fx", "fy", "cx", "cy", "skew")} | {"dist": std["dist"]},
+        "std": {k: _finite(std[k]) for k in ("fx", "fy", "cx", "cy", "skew")}
+        | {"dist": [_finite(x) for x in std["dist"]]},
         "rms_px": result["rms_px"],
         "rms_raw_px": result["rms_raw_px"],
         "sigma_px": _finite(result["sigma_px"]),
@@ -152,6 +154,7 @@ def solve_detections(
     fix: Sequence[str] = ("skew",),
     bias_correction: bool = True,
     robust: str | None = None,
+    robust_px: float = 1.0,
 ) -> dict[str, Any]:
     """Solve from the views where the board was found; returns the issue's JSON shape."""
     found = [d for d in detections if d.found and d.view is not None]
@@ -176,13 +179,34 @@ def solve_detections(
         fix=list(fix),
         bias_correction=bias_correction,
         robust=robust,
+        robust_px=robust_px,
     )
-    not_found = [
-        {"file": d.file, "used": False, "rms_px": None, "rvec": None, "tvec": None, "reason": d.reason}
-        for d in detections
-        if not d.found
-    ]
-    return to_json(result, [d.file for d in found], not_found)
+    out = to_json(result, [d.file for d in found])
+    # Back to the order of the images given; dots name their image's index.
+    solved = iter(out["views"])
+    original = [i for i, d in enumerate(detections) if d.found and d.view is not None]
+    views = []
+    for d in detections:
+        if d.found and d.view is not None:
+            views.append(next(solved))
+        else:
+            reason = f"board not found: {d.reason}"
+            views.append(
+                {
+                    "file": d.file,
+                    "used": False,
+                    "rms_px": None,
+                    "rms_raw_px": None,
+                    "rvec": None,
+                    "tvec": None,
+                    "dots": 0,
+                    "reason": reason,
+                }
+            )
+    out["views"] = views
+    for dot in out["dots"]:
+        dot["view"] = original[dot["view"]]
+    return out
 
 
 def calibrate_images(
@@ -192,7 +216,8 @@ def calibrate_images(
     fix: Sequence[str] = ("skew",),
     bias_correction: bool = True,
     robust: str | None = None,
+    robust_px: float = 1.0,
 ) -> CalibrationRun:
     detections = detect_images(paths, target)
-    result = solve_detections(detections, target, model, fix, bias_correction, robust)
+    result = solve_detections(detections, target, model, fix, bias_correction, robust, robust_px)
     return CalibrationRun(detections, result)

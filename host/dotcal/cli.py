@@ -10,6 +10,7 @@ from dotcal.cmd_detect import detect_command
 from dotcal.cmd_export import export_command
 from dotcal.cmd_history import history_command, station_command
 from dotcal.cmd_info import info_command
+from dotcal.cmd_measure import measure_command
 from dotcal.cmd_read import read_command
 from dotcal.cmd_report import report_command
 from dotcal.cmd_target import target_command
@@ -34,3 +35,4 @@ main.add_command(history_command)
 main.add_command(info_command)
 main.add_command(read_command)
 main.add_command(station_command)
+main.add_command(measure_command)

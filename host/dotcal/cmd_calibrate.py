@@ -13,6 +13,8 @@ from rich.table import Table
 
 from dotcal.calibrate import FIX_CHOICES, MODELS, calibrate_images
 
+DOT_COLUMNS = ("file", "row", "col", "radius px", "radius mm", "u px", "v px", "X mm", "Y mm", "residual px")
+
 
 def parse_fix(text: str) -> list[str]:
     """'aspect,k3' -> ['aspect', 'k3']; 'none' -> []."""
@@ -86,8 +88,39 @@ def print_summary(console: Console, result: dict[str, Any], pixel_um: float | No
             f"{v['rms_raw_px']:.4f}" if v.get("rms_raw_px") is not None else "-",
         )
     console.print(w)
+    outliers = sorted((d for d in result["dots"] if d["outlier"]), key=lambda d: -d["residual_px"])
+    for d in outliers[:5]:
+        console.print(
+            f"[yellow]outlier:[/yellow] {Path(d['file']).name} row {d['row']} col {d['col']}: "
+            f"{d['residual_px']:.3f} px"
+        )
     for note in result["notes"]:
         console.print(f"[yellow]note:[/yellow] {note}")
+
+
+def print_dots(console: Console, result: dict[str, Any]) -> None:
+    """The seed paper's per-dot table (its table 5-1), with the residuals."""
+    t = Table(title="dots")
+    for col in DOT_COLUMNS:
+        t.add_column(col, justify="right")
+
+    def num(x: float | None, digits: int) -> str:
+        return "-" if x is None else f"{x:.{digits}f}"
+
+    for d in result["dots"]:
+        t.add_row(
+            Path(d["file"]).name,
+            str(d["row"]),
+            str(d["col"]),
+            num(d["radius_px"], 3),
+            num(d["radius_mm"], 4),
+            num(d["u"], 3),
+            num(d["v"], 3),
+            num(d["x_mm"], 4),
+            num(d["y_mm"], 4),
+            num(d["residual_px"], 4),
+        )
+    console.print(t)
 
 
 @click.command("calibrate")
@@ -98,26 +131,32 @@ def print_summary(console: Console, result: dict[str, Any], pixel_um: float | No
 @click.option(
     "--fix",
     "fix_text",
-    default="skew",
-    show_default=True,
-    help="Comma list of parameters to hold: aspect, skew, principal, tangential, k3 (or none).",
+    default="",
+    help="Comma list of parameters to hold: aspect (fy = fx), skew, principal (image centre), "
+    "tangential (p1 = p2 = 0), k3. Skew is held at 0, as in OpenCV, unless --free-skew.",
 )
+@click.option("--free-skew", is_flag=True, help="Estimate the skew too.")
 @click.option("--no-bias-correction", is_flag=True, help="Take contour centres as the centres' images.")
-@click.option("--robust", type=click.Choice(["huber", "cauchy"]), help="Robust loss (1 px scale).")
+@click.option("--robust", type=click.Choice(["huber", "cauchy"]), help="Robust loss; outliers are reported.")
+@click.option("--robust-px", type=float, default=1.0, show_default=True, help="Scale of the robust loss, px.")
 @click.option("--pixel-um", type=float, default=None, help="Pixel pitch, to report the focal length in mm.")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), help="Write the JSON here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON result instead of tables.")
+@click.option("--dots", "show_dots", is_flag=True, help="Also print the per-dot table.")
 def calibrate_command(
     images: tuple[str, ...],
     more_images: tuple[str, ...],
     target: str,
     model: str,
     fix_text: str,
+    free_skew: bool,
     no_bias_correction: bool,
     robust: str | None,
+    robust_px: float,
     pixel_um: float | None,
     out_file: str | None,
     as_json: bool,
+    show_dots: bool,
 ) -> None:
     """Calibrate a camera from photos of a dot board.
 
@@ -130,9 +169,13 @@ def calibrate_command(
     from dotcal.images import ImageLoadError
 
     fix = parse_fix(fix_text)
+    if free_skew and "skew" in fix:
+        raise click.BadParameter("--free-skew contradicts --fix skew")
+    if not free_skew and "skew" not in fix:
+        fix.append("skew")
     paths = list(images) + list(more_images)
     try:
-        run = calibrate_images(paths, target, model, fix, not no_bias_correction, robust)
+        run = calibrate_images(paths, target, model, fix, not no_bias_correction, robust, robust_px)
     except (ValueError, ImageLoadError) as exc:
         raise click.ClickException(str(exc)) from exc
     result = run.result
@@ -145,4 +188,7 @@ def calibrate_command(
     if as_json:
         click.echo(text)
     else:
-        print_summary(Console(), result, pixel_um)
+        console = Console()
+        if show_dots:
+            print_dots(console, result)
+        print_summary(console, result, pixel_um)

@@ -18,6 +18,13 @@ from typing import Any, Self
 
 import serial
 
+try:  # a pty whose other end vanished fails tcdrain with termios.error
+    import termios
+
+    _IO_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError, termios.error)
+except ImportError:  # not POSIX
+    _IO_ERRORS = (serial.SerialException, OSError)
+
 from dotcal import protocol
 from dotcal.protocol import Message, MessageType, NakCode
 
@@ -84,7 +91,7 @@ class Session:
         self.timeout = timeout
         self._ser = _open_serial(port)
         # Whatever a previous host left unread is stale.
-        with contextlib.suppress(serial.SerialException, OSError):
+        with contextlib.suppress(*_IO_ERRORS):
             self._ser.reset_input_buffer()
         self._decoder = protocol.FrameDecoder()
         self._seq = 0
@@ -100,7 +107,8 @@ class Session:
         self.close()
 
     def close(self) -> None:
-        self._ser.close()
+        with contextlib.suppress(*_IO_ERRORS):
+            self._ser.close()
 
     # ---- raw I/O ---------------------------------------------------------------
     def send(self, t: MessageType, fields: Mapping[str, Any] | None = None) -> int:
@@ -110,23 +118,29 @@ class Session:
         try:
             self._ser.write(frame)
             self._ser.flush()
-        except (serial.SerialException, OSError) as exc:
+        except _IO_ERRORS as exc:
             raise LinkError(f"{self.port}: write failed: {exc}") from None
         return self._seq
 
     def send_raw(self, data: bytes) -> None:
         """Writes bytes as they are (tests: line noise)."""
-        self._ser.write(data)
-        self._ser.flush()
+        try:
+            self._ser.write(data)
+            self._ser.flush()
+        except _IO_ERRORS as exc:
+            raise LinkError(f"{self.port}: write failed: {exc}") from None
 
     def _poll(self, wait: float) -> None:
         """Reads what has arrived (waiting up to `wait` s for the first byte)."""
-        self._ser.timeout = max(0.0, wait)
         try:
+            # Each change reconfigures the port (tcsetattr): only when needed.
+            wait = round(max(0.0, wait), 2)
+            if self._ser.timeout != wait:
+                self._ser.timeout = wait
             data = self._ser.read(max(1, self._ser.in_waiting))
             if data and self._ser.in_waiting:
                 data += self._ser.read(self._ser.in_waiting)
-        except (serial.SerialException, OSError) as exc:
+        except _IO_ERRORS as exc:
             raise LinkError(f"{self.port}: read failed: {exc}") from None
         if not data:
             return

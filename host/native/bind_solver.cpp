@@ -160,6 +160,8 @@ py::dict result_dict(const Calibration &c, double solve_ms)
         d["rms_raw_px"] = v.used ? py::object(py::float_(v.rms_raw_px)) : py::object(py::none());
         d["rvec"] = std::vector<double>(v.rvec.data(), v.rvec.data() + 3);
         d["tvec"] = std::vector<double>(v.tvec.data(), v.tvec.data() + 3);
+        d["rotation_std_deg"] = std::vector<double>(v.rotation_std_deg.data(), v.rotation_std_deg.data() + 3);
+        d["tvec_std_mm"] = std::vector<double>(v.tvec_std_mm.data(), v.tvec_std_mm.data() + 3);
         views.append(d);
     }
     r["views"] = views;

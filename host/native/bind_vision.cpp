@@ -98,6 +98,7 @@ py::dict ellipse_dict(const dc_blob &b)
     d["edge_points"] = static_cast<int>(b.edge_points);
     d["residual"] = q16_to_double(b.residual);
     d["polarity"] = polarity_name(b.polarity);
+    d["clipped"] = b.clipped != 0;
     return d;
 }
 

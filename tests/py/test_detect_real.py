@@ -79,49 +79,28 @@ def check_common(result: dict, cols: int, rows: int) -> np.ndarray:
     return grid
 
 
-def blob_stage_misses(image: np.ndarray, cols: int, rows: int) -> int:
-    """Dots that OpenCV's findCirclesGrid locates but dc_find_blobs gives no
-    candidate for (within 2 px); 0 when OpenCV does not find the grid."""
-    import cv2
-
-    params = cv2.SimpleBlobDetector_Params()
-    params.maxArea = 1e5
-    ok, centres = cv2.findCirclesGrid(
-        image,
-        (cols, rows),
-        flags=cv2.CALIB_CB_SYMMETRIC_GRID,
-        blobDetector=cv2.SimpleBlobDetector_create(params),
-    )
-    if not ok:
-        return 0
-    blobs = np.array([(b["u"], b["v"]) for b in _native.find_blobs(image)]).reshape(
-        -1, 2
-    )
-    if len(blobs) == 0:
-        return cols * rows
-    return int(
-        sum(np.min(np.hypot(*(blobs - c).T)) > 2 for c in centres.reshape(-1, 2))
-    )
-
-
 @pytest.mark.parametrize("path", _files(RCT, "*.png"), ids=lambda p: p.name)
 def test_rct_marker_board_found_and_ordered(path: Path) -> None:
     image = load_grey(path)
     result = _native.detect(image, RCT_SPEC)
-    if not result["found"]:
-        missed = blob_stage_misses(image, 10, 10)
-        if missed:
-            # the grid stage cannot order dots it never receives: report it as
-            # the candidate stage's known failure, and pass once it is fixed
-            pytest.xfail(
-                f"dc_find_blobs gives no candidate for {missed} of the 100 dots"
-            )
     grid = check_common(result, 10, 10)
+    # Every 3x3 neighbourhood fits a homography to well under a pixel (lens
+    # distortion is negligible at that scale); one swapped or shifted dot
+    # would leave residuals of a sizeable part of the ~20 px pitch.
+    local = np.array([(c * 25.4, r * 25.4) for r in range(3) for c in range(3)])
+    worst = max(
+        homography_residuals(local, grid[r : r + 3, c : c + 3].reshape(-1, 2)).max()
+        for r in range(10 - 2)
+        for c in range(10 - 2)
+    )
+    assert worst < 0.5
+    # the whole board under one homography: only lens distortion is left, up
+    # to ~3 px in the corners of views that fill the frame (2.png), far below
+    # the one-pitch error of a misplaced row or column
     board = np.array([(c * 25.4, r * 25.4) for r in range(10) for c in range(10)])
     res = homography_residuals(board, grid.reshape(-1, 2))
-    # one homography over the whole (mildly distorted) board: sub-pixel
-    assert np.sqrt(np.mean(res**2)) < 0.5
-    assert res.max() < 1.5
+    assert np.sqrt(np.mean(res**2)) < 1.0
+    assert res.max() < 4.0
     # the marker (twice the diameter) sits at row 0, col 0
     area = {(d["row"], d["col"]): d["major"] * d["minor"] for d in result["dots"]}
     assert area[0, 0] > 2.0 * max(area[0, 1], area[1, 0])

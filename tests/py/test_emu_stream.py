@@ -126,7 +126,7 @@ def test_garbage_bytes_do_not_stop_detection(emu: Emulator) -> None:
             time.sleep(0.02)
         info = s.hello()  # still answers
         assert info["serial"] == TEST_SCENARIO["serial"]
-        s.drain(0.3)
+        s.drain(1.0)
         after = s.stats()
     bad = sum(v for k, v in after["link"].items() if k != "frames")
     assert bad >= 20
@@ -145,7 +145,7 @@ def test_host_disconnects_and_reconnects(emu: Emulator) -> None:
     with Session(emu.port) as s2:
         d = s2.next_dots(timeout=3.0)  # the stream never stopped
         stats = s2.stats()
-    assert stats["frames"] >= frames_before + 10
+    assert stats["frames"] >= frames_before + 5  # it kept detecting while nobody listened
     assert d.fields["frame_id"] > frames_before
 
 

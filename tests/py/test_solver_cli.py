@@ -74,6 +74,7 @@ def test_calibrate_table_names_the_figures(image_files) -> None:
             "k3",
             "--pixel-um",
             "2.2",
+            "--dots",
         ],
     )
     assert res.exit_code == 0, res.output
@@ -103,3 +104,14 @@ def test_calibrate_rejects_unknown_fix(image_files) -> None:
     )
     assert res.exit_code != 0
     assert "unknown item" in res.output
+
+
+def test_skew_stays_fixed_with_other_fix_items_unless_freed(image_files) -> None:
+    rig, paths = image_files
+    base = ["calibrate", "--images", *paths, "--target", rig.target, "--json"]
+    held = json.loads(CliRunner().invoke(main, [*base, "--fix", "k3"]).output)
+    assert held["camera"]["skew"] == 0.0 and held["camera"]["dist"][4] == 0.0
+    assert "skew" not in held["free_parameters"]
+    freed = json.loads(CliRunner().invoke(main, [*base, "--free-skew"]).output)
+    assert "skew" in freed["free_parameters"]
+    assert abs(freed["camera"]["skew"]) < 0.05  # the renderer's camera has none

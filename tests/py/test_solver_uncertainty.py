@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import solver_synth as ss
 from dotcal import _native
@@ -15,6 +16,8 @@ def test_std_matches_monte_carlo_spread() -> None:
     views = ss.make_views(cam, ss.WIDE_ANGLE_TARGET, 8, 45, seed=6, samples=16)
     keys = ("fx", "fy", "cx", "cy")
     estimates, predicted, sigmas = [], [], []
+    pose_err, pose_std = [], []
+    r_true = cv2.Rodrigues(views[2].rvec)[0]
     for trial in range(40):
         obs = ss.as_solver_views(views, "centre", noise_px=NOISE, seed=100 + trial)
         r = _native.calibrate(
@@ -27,10 +30,19 @@ def test_std_matches_monte_carlo_spread() -> None:
         estimates.append([r["camera"][k] for k in keys] + r["camera"]["dist"][:2])
         predicted.append([r["std"][k] for k in keys] + r["std"]["dist"][:2])
         sigmas.append(r["sigma_px"])
+        v = r["views"][2]
+        # rotation error about the camera axes (the solver's left perturbation), and translation
+        d_rot = cv2.Rodrigues(cv2.Rodrigues(np.array(v["rvec"]))[0] @ r_true.T)[
+            0
+        ].ravel()
+        pose_err.append(np.r_[np.degrees(d_rot), v["tvec"]])
+        pose_std.append(np.r_[v["rotation_std_deg"], v["tvec_std_mm"]])
     spread = np.std(estimates, axis=0, ddof=1)
     ratio = spread / np.mean(predicted, axis=0)
     # 40 trials pin a standard deviation down to about +-22 % (2 sigma)
     assert np.all(ratio > 0.65) and np.all(ratio < 1.5), ratio
+    pose_ratio = np.std(pose_err, axis=0, ddof=1) / np.mean(pose_std, axis=0)
+    assert np.all(pose_ratio > 0.65) and np.all(pose_ratio < 1.5), pose_ratio
     # n - k degrees of freedom: the residual variance estimates the noise without bias
     assert abs(np.mean(sigmas) / NOISE - 1) < 0.02
 

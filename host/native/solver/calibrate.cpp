@@ -195,6 +195,7 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     const std::vector<Pose> poses_init = poses;
     SolveOptions coarse = opt;
     coarse.relative_tolerance = 1e-4;
+    coarse.initial_lambda = 1e-6; // Zhang's start is close enough for nearly Gauss-Newton steps
     BundleStats st = bundle_adjust(views, &offsets, map, coarse, &k, &poses);
     if (!st.converged || !k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0) ||
         std::sqrt(st.squared_sum / std::max<double>(1, double(count_dots(views)))) > 5.0 ||
@@ -217,7 +218,7 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
         throw std::invalid_argument("the refinement diverged: the views do not determine the camera");
     check_poses_not_parallel(poses);
     c.iterations = st.iterations;
-    clock.lap("pinhole lm");
+    clock.lap("first lm");
 
     c.diameter_mm = in.diameter_mm > 0 ? in.diameter_mm : estimate_diameter(in, used, k, poses);
     if (in.diameter_mm <= 0 && c.diameter_mm > 0)
@@ -242,8 +243,12 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
         rounds++;
         return change;
     };
-    // From the centre model the offsets settle in a few steps.
-    st = bundle_adjust(views, &offsets, map, opt, &k, &poses, c.bias_corrected ? update : nullptr);
+    // From the centre model the offsets settle in a few steps; near the
+    // minimum, little damping lets the ill-conditioned directions of a narrow
+    // lens converge too.
+    SolveOptions fine = opt;
+    fine.initial_lambda = 1e-8;
+    st = bundle_adjust(views, &offsets, map, fine, &k, &poses, c.bias_corrected ? update : nullptr);
     c.iterations += st.iterations;
     c.bias_rounds = rounds;
     c.converged = st.converged;
@@ -266,7 +271,12 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
         c.std.setConstant(NAN);
         c.notes.push_back("the information matrix is singular: some parameters are not determined");
     }
-    clock.lap("covariance");
+    for (size_t u = 0; u < used.size() && u < st.pose_inverse.size(); u++) {
+        const Eigen::Matrix<double, 6, 1> sd = (sigma2 * st.pose_inverse[u].diagonal()).cwiseMax(0.0).cwiseSqrt();
+        c.views[size_t(used[u])].rotation_std_deg = sd.head<3>() * (180.0 / M_PI);
+        c.views[size_t(used[u])].tvec_std_mm = sd.tail<3>();
+    }
+    clock.lap("bias lm, cov");
     fill_report(in, used, poses, offsets, opt, &c);
     clock.lap("report");
     return c;

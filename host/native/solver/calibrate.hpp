@@ -35,6 +35,8 @@ struct ViewReport {
     int dots = 0;
     double rms_px = NAN, rms_raw_px = NAN;
     Eigen::Vector3d rvec = Eigen::Vector3d::Zero(), tvec = Eigen::Vector3d::Zero();
+    // standard deviations: rotation about the camera axes (deg), translation (mm)
+    Eigen::Vector3d rotation_std_deg = Eigen::Vector3d::Constant(NAN), tvec_std_mm = Eigen::Vector3d::Constant(NAN);
 };
 
 struct Calibration {

@@ -37,7 +37,8 @@ void refine(const std::vector<Eigen::Vector2d> &board, const std::vector<Eigen::
     for (size_t i = 0; i < board.size(); i++)
         cost += (apply(cur, board[i]) - image[i]).squaredNorm();
     double lambda = 1e-6;
-    for (int it = 0; it < 20; it++) {
+    // The normalised DLT starts close: a few steps reach the minimum.
+    for (int it = 0; it < 6; it++) {
         Eigen::Matrix<double, 8, 8> a = Eigen::Matrix<double, 8, 8>::Zero();
         Eigen::Matrix<double, 8, 1> g = Eigen::Matrix<double, 8, 1>::Zero();
         for (size_t i = 0; i < board.size(); i++) {
@@ -63,7 +64,7 @@ void refine(const std::vector<Eigen::Vector2d> &board, const std::vector<Eigen::
         for (size_t i = 0; i < board.size(); i++)
             next_cost += (apply(next, board[i]) - image[i]).squaredNorm();
         if (std::isfinite(next_cost) && next_cost <= cost) {
-            const bool done = cost - next_cost <= 1e-12 * (cost + 1e-30);
+            const bool done = cost - next_cost <= 1e-8 * (cost + 1e-30);
             cur = next, cost = next_cost, lambda *= 0.1;
             if (done)
                 break;

@@ -183,7 +183,7 @@ BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
     Normals n;
     double offset_change = update ? update(*k, *poses, offsets) : 0.0;
     linearise(views, *offsets, opt, *k, *poses, &n);
-    double lambda = 1e-4;
+    double lambda = opt.initial_lambda;
     std::vector<Mat66> v_inv;
     Eigen::VectorXd rhs;
     int it = 0;
@@ -228,6 +228,14 @@ BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
     st.cost = n.cost;
     st.squared_sum = n.squared;
     st.information = reduced_system(n, map, 0.0, &rhs, &v_inv);
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(st.information);
+    if (lu.isInvertible()) {
+        const Eigen::MatrixXd s_inv = lu.inverse();
+        for (size_t i = 0; i < views.size(); i++) {
+            const Eigen::MatrixXd wv = map.p.transpose() * n.w[i] * v_inv[i]; // m x 6
+            st.pose_inverse.push_back(v_inv[i] + wv.transpose() * s_inv * wv);
+        }
+    }
     return st;
 }
 

@@ -19,6 +19,10 @@ struct BundleStats {
     double squared_sum = 0.0;   // sum of squared residuals at the end, px^2
     bool converged = false;
     Eigen::MatrixXd information; // undamped Schur complement over the free intrinsics
+    // Per view, the pose block of (J^T J)^-1 (rotation about the camera axes in
+    // rad, then translation in mm), exact for the arrow-shaped normal matrix:
+    // V^-1 + V^-1 W^T S^-1 W V^-1. Multiply by sigma^2 for the covariance.
+    std::vector<Eigen::Matrix<double, 6, 6>> pose_inverse;
 };
 
 // Recomputes the offsets from the current model; returns the largest change, px.

@@ -31,7 +31,7 @@ bool back_project(const Intrinsics &k, const Pose &p, const Eigen::Vector2d &uv,
 double max_radial_distortion_pct(const Intrinsics &k, int width, int height)
 {
     double worst = 0.0;
-    const int steps = 40;
+    const int steps = 24; // the largest displacement is at the border, which the grid includes
     for (int j = 0; j <= steps; j++)
         for (int i = 0; i <= steps; i++) {
             const Eigen::Vector2d uv((width - 1) * double(i) / steps, (height - 1) * double(j) / steps);

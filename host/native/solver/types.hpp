@@ -36,6 +36,7 @@ struct SolveOptions {
     int max_iterations = 200;
     double relative_tolerance = 1e-10; // stop when a step lowers the cost by less than this share
     double offset_tolerance_px = 1e-6; // ... and the bias offsets moved less than this
+    double initial_lambda = 1e-4;      // Levenberg-Marquardt damping of the first step
 };
 
 // One view's dots; all vectors have the same length.

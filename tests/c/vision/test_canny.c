@@ -84,13 +84,14 @@ static void disc_edges_are_thin_and_on_the_circle(void **state)
             }
             if (v == 0)
                 continue;
-            assert_int_equal(v & ~(DC_EDGE_CLASS_MASK | DC_EDGE_DIR_MASK | DC_EDGE_XMAJOR), 0);
-            /* The gradient is radial: x-major where the radius is mostly horizontal. */
+            assert_int_equal(v & ~(DC_EDGE_CLASS_MASK | DC_EDGE_DIR_MASK), 0);
+            /* The gradient is radial: the bucket follows the radius's direction. */
             double rx = syn_abs(x - e.cx), ry = syn_abs(y - e.cy);
-            if (rx > 2 * ry)
-                assert_true(v & DC_EDGE_XMAJOR);
-            if (ry > 2 * rx)
-                assert_false(v & DC_EDGE_XMAJOR);
+            uint32_t dir = (v & DC_EDGE_DIR_MASK) >> DC_EDGE_DIR_SHIFT;
+            if (rx > 3 * ry)
+                assert_int_equal(dir, DC_DIR_X);
+            if (ry > 3 * rx)
+                assert_int_equal(dir, DC_DIR_Y);
             double r = syn_sqrt((x - e.cx) * (x - e.cx) + (y - e.cy) * (y - e.cy));
             assert_true(r > 19.0 && r < 21.0);
             edge_count++;

@@ -62,13 +62,17 @@ static void vertex_of_a_gaussian_is_exact(void **state)
             }
             double got = dc_subpixel_offset(m[0], m[1], m[2]) / 65536.0;
             assert_true(syn_abs(got - t0) < 2e-4);
+            /* log2 |g|^2 of a Gaussian bends by -2 / (sigma^2 ln 2) per step^2 */
+            double bend = dc_subpixel_bend(m[0], m[1], m[2]) / 65536.0;
+            assert_true(syn_abs(bend + 2 / (sigma * sigma * 0.69314718)) < 1e-3);
         }
     }
 }
 
 /* A blurred straight edge through (x0, y0) with unit normal (nx, ny);
  * every edge pixel's point must lie on that line. */
-static double worst_line_distance(double x0, double y0, double angle, double noise, int wide, int *count)
+static double worst_line_distance(double x0, double y0, double angle, double noise, dc_subpixel_scale scale,
+                                  int *count)
 {
     enum { W = 64, H = 64 };
     static uint8_t px[W * H], edges[W * H], active[2 * H];
@@ -93,7 +97,8 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
             if (!v)
                 continue;
             dc_edge_point p;
-            dc_subpixel_edge(&img, x, y, (v & DC_EDGE_XMAJOR) != 0, wide, &p);
+            uint32_t dir = (v & DC_EDGE_DIR_MASK) >> DC_EDGE_DIR_SHIFT;
+            dc_subpixel_edge(&img, x, y, dir, scale, &p);
             /* the true edge is the circle of radius 5000: distance to it */
             double dx = p.x / 65536.0 - e.cx, dy = p.y / 65536.0 - e.cy;
             double d = syn_abs(syn_sqrt(dx * dx + dy * dy) - 5000);
@@ -102,11 +107,14 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
             /* the gradient points from dark (inside) to light (outside) */
             assert_true(p.gx * dx + p.gy * dy > 0);
             assert_int_equal(p.mag2, (uint32_t)(p.gx * p.gx + p.gy * p.gy));
-            /* the point moved along the sampled axis only, by at most one pixel */
-            if (v & DC_EDGE_XMAJOR)
-                assert_true(p.y == y * 65536 && p.x >= (x - 1) * 65536 && p.x <= (x + 1) * 65536);
-            else
-                assert_true(p.x == x * 65536 && p.y >= (y - 1) * 65536 && p.y <= (y + 1) * 65536);
+            /* the point moved along the bucket's step only, by at most one step */
+            int32_t sx, sy;
+            dc_canny_step(dir, &sx, &sy);
+            int64_t mx = p.x - (int64_t)x * 65536, my = p.y - (int64_t)y * 65536;
+            assert_true(mx * sy == my * sx);
+            int64_t reach = scale == DC_SUBPIXEL_FAR ? 2 * 65536 : 65536;
+            assert_true(mx <= reach && mx >= -reach && my <= reach && my >= -reach);
+            assert_true(p.bend < 0);
         }
     return worst;
 }
@@ -114,19 +122,22 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
 static void straight_edges_are_located_to_a_few_hundredths(void **state)
 {
     (void)state;
-    for (int wide = 0; wide <= 1; wide++) {
+    /* worst error without and with noise sigma 2, per scale */
+    static const double clean[3] = {0.03, 0.015, 0.015}, noisy[3] = {0.07, 0.05, 0.06};
+    for (int scale = DC_SUBPIXEL_NARROW; scale <= DC_SUBPIXEL_FAR; scale++) {
         for (int k = 0; k < 12; k++) {
             double angle = k * (SYN_PI / 12) + 0.05;
             double offset = 0.1 * k;
             int count;
-            double worst = worst_line_distance(31.0 + offset, 32.0 - offset / 2, angle, 0, wide, &count);
+            double worst =
+                worst_line_distance(31.0 + offset, 32.0 - offset / 2, angle, 0, (dc_subpixel_scale)scale, &count);
             assert_true(count > 30);
-            assert_true(worst < (wide ? 0.015 : 0.03)); /* the 9-tap kernels are closer to Gaussian */
+            assert_true(worst < clean[scale]);
         }
         int count;
-        double worst = worst_line_distance(30.37, 31.81, 0.3, 2.0, wide, &count); /* with noise sigma 2 */
+        double worst = worst_line_distance(30.37, 31.81, 0.3, 2.0, (dc_subpixel_scale)scale, &count);
         assert_true(count > 30);
-        assert_true(worst < (wide ? 0.05 : 0.07));
+        assert_true(worst < noisy[scale]);
     }
 }
 

@@ -1,0 +1,175 @@
+"""Live view collection from a streaming camera, for `dotcal calibrate --port`.
+
+The camera streams DOTS frames while an operator moves the board. A view is
+captured automatically when the whole board has been found in consecutive
+frames that agree to within `still_px` (the board is still, so there is no
+motion blur and no rolling-shutter skew) and its pose is new: a view whose
+four corner dots all lie within `duplicate_frac` of the image diagonal of an
+already captured view's corners is a near-duplicate and is rejected.
+
+Coverage follows ROS camera_calibration's bars: X and Y (where the board's
+centre has been, across the image), size (how large it has looked) and skew
+(how tilted); each is the fraction of its useful range the views span.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dotcal import _native
+from dotcal.link import LinkError, Session
+from dotcal.protocol import DetectStatus, Message
+
+VIEW_KEYS = ("row", "col", "u", "v", "major", "minor")
+
+
+@dataclass
+class LiveView:
+    """One captured view: the DOTS frame's dots as the solver's arrays."""
+
+    frame_id: int
+    timestamp_us: int
+    dots: dict[str, np.ndarray]
+    corners: np.ndarray  # 4 x 2: dots (0,0), (0,last), (last,last), (last,0)
+
+
+@dataclass
+class Coverage:
+    x: float
+    y: float
+    size: float
+    skew: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {"x": self.x, "y": self.y, "size": self.size, "skew": self.skew}
+
+    def sufficient(self, level: float = 0.7) -> bool:
+        return min(self.x, self.y, self.size, self.skew) >= level
+
+
+@dataclass
+class AutoCapture:
+    """Decides, frame by frame, which views to keep."""
+
+    target: str
+    width: int
+    height: int
+    still_px: float = 0.5
+    still_frames: int = 2
+    duplicate_frac: float = 0.05
+    views: list[LiveView] = field(default_factory=list)
+    rejected_duplicates: int = 0
+    _previous: dict[str, np.ndarray] | None = None
+    _still_run: int = 0
+
+    def __post_init__(self) -> None:
+        t = _native.parse_target(self.target)
+        self.cols, self.rows = int(t["cols"]), int(t["rows"])
+        self.count = self.cols * self.rows
+
+    def offer(self, msg: Message) -> LiveView | None:
+        """Feeds one DOTS frame; returns the view when it was captured."""
+        f = msg.fields
+        if f.get("status") != DetectStatus.FOUND or len(f["dots"]) != self.count:
+            self._previous, self._still_run = None, 0
+            return None
+        dots = {k: np.array([d[k] for d in f["dots"]], dtype=float) for k in VIEW_KEYS}
+        prev, self._previous = self._previous, dots
+        if prev is None:
+            self._still_run = 1
+            return None
+        moved = float(np.max(np.hypot(dots["u"] - prev["u"], dots["v"] - prev["v"])))
+        self._still_run = self._still_run + 1 if moved <= self.still_px else 1
+        if self._still_run != self.still_frames:
+            return None  # moving, or this still spell was already considered
+        corners = self._corners(dots)
+        diag = math.hypot(self.width, self.height)
+        for v in self.views:
+            if float(np.max(np.linalg.norm(v.corners - corners, axis=1))) < self.duplicate_frac * diag:
+                self.rejected_duplicates += 1
+                return None
+        view = LiveView(int(f["frame_id"]), int(f["timestamp_us"]), dots, corners)
+        self.views.append(view)
+        return view
+
+    def _corners(self, dots: dict[str, np.ndarray]) -> np.ndarray:
+        last_r, last_c = self.rows - 1, self.cols - 1
+        out = []
+        for r, c in ((0, 0), (0, last_c), (last_r, last_c), (last_r, 0)):
+            k = int(np.flatnonzero((dots["row"] == r) & (dots["col"] == c))[0])
+            out.append((dots["u"][k], dots["v"][k]))
+        return np.array(out)
+
+    def coverage(self) -> Coverage:
+        if not self.views:
+            return Coverage(0.0, 0.0, 0.0, 0.0)
+        xs, ys, sizes, skews = [], [], [], []
+        diag = math.hypot(self.width, self.height)
+        for v in self.views:
+            c = v.corners
+            xs.append(float(c[:, 0].mean()) / self.width)
+            ys.append(float(c[:, 1].mean()) / self.height)
+            area = 0.5 * abs(float(np.cross(c[2] - c[0], c[3] - c[1])))
+            sizes.append(math.sqrt(area) / diag)
+            # Tilt shows as unequal opposite sides of the corner quadrilateral.
+            top, bottom = np.linalg.norm(c[1] - c[0]), np.linalg.norm(c[2] - c[3])
+            left, right = np.linalg.norm(c[3] - c[0]), np.linalg.norm(c[2] - c[1])
+            skews.append(max(abs(top - bottom) / max(top, bottom), abs(left - right) / max(left, right)))
+
+        def span(values: list[float], lo: float, hi: float) -> float:
+            return float(min(1.0, (max(values) - min(values)) / (hi - lo)))
+
+        # Useful ranges: centres over the middle 60 % of the image, sizes from
+        # a quarter to a half of the diagonal, skew up to 0.3 (about 35 deg).
+        return Coverage(
+            span(xs, 0.2, 0.8), span(ys, 0.2, 0.8), span(sizes, 0.15, 0.45), min(1.0, max(skews) / 0.3)
+        )
+
+
+Progress = Callable[[AutoCapture, Message], None]
+
+
+def collect_views(
+    session: Session,
+    target: str,
+    views: int,
+    *,
+    width: int,
+    height: int,
+    timeout_s: float = 120.0,
+    stop_on_coverage: bool = False,
+    min_views: int = 10,
+    on_progress: Progress | None = None,
+) -> AutoCapture:
+    """Streams until `views` views are captured (or coverage is sufficient with
+    at least `min_views`); raises LinkError when the camera stops sending."""
+    auto = AutoCapture(target, width, height)
+    session.set_target(target)
+    session.start_stream("free_run")
+    deadline = time.monotonic() + timeout_s
+    try:
+        while len(auto.views) < views:
+            if stop_on_coverage and len(auto.views) >= min_views and auto.coverage().sufficient():
+                break
+            if time.monotonic() > deadline:
+                raise LinkError(
+                    f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "
+                    "(is the board in view and held still between moves?)"
+                )
+            msg = session.next_dots(timeout=5.0)
+            auto.offer(msg)
+            if on_progress is not None:
+                on_progress(auto, msg)
+    finally:
+        session.stop_stream()
+    return auto
+
+
+def views_for_solver(auto: AutoCapture) -> list[dict[str, Any]]:
+    return [v.dots for v in auto.views]
