@@ -138,6 +138,11 @@ int dc_ellipse_fit(const dc_edge_point *pts, uint32_t n, dc_ellipse *out)
         return -1;
 
     const int64_t one = (int64_t)1 << 28;
+    /* An ellipse under A + C = 2 has A, C in (0, 2), so |A - 1| < 1, and
+     * B^2 < 4 A C <= 4, so |B| < 2. Rejecting the rest (hyperbolas) first
+     * also keeps the Q28 products below from overflowing int64. */
+    if (abs64(p[0]) >= (uint64_t)one || abs64(p[1]) >= 2 * (uint64_t)one)
+        return -1;
     int64_t A = one + p[0], B = p[1], C = one - p[0], D = p[2], E = p[3], F = p[4];
     int64_t det = (4 * A * C - B * B) >> 28; /* Q28, > 0 for an ellipse */
     if (det <= 0)

@@ -123,9 +123,7 @@ def _print(console: Console, r: dict[str, Any]) -> None:
 @click.command("measure")
 @click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
 @click.option("--target", default=None, help="Board spec, when the camera has none set yet.")
-@click.option(
-    "--tries", default=3, show_default=True, type=click.IntRange(1, 100), help="Captures until the board is found."
-)
+@click.option("--tries", default=3, show_default=True, type=click.IntRange(1, 100), help="Captures to try.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")
 def measure_command(port: str, target: str | None, tries: int, as_json: bool, timeout: float) -> None:

@@ -115,7 +115,8 @@ class AutoCapture:
             c = v.corners
             xs.append(float(c[:, 0].mean()) / self.width)
             ys.append(float(c[:, 1].mean()) / self.height)
-            area = 0.5 * abs(float(np.cross(c[2] - c[0], c[3] - c[1])))
+            d1, d2 = c[2] - c[0], c[3] - c[1]
+            area = 0.5 * abs(float(d1[0] * d2[1] - d1[1] * d2[0]))
             sizes.append(math.sqrt(area) / diag)
             # Tilt shows as unequal opposite sides of the corner quadrilateral.
             top, bottom = np.linalg.norm(c[1] - c[0]), np.linalg.norm(c[2] - c[3])

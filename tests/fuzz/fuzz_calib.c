@@ -91,6 +91,13 @@ static void check_valid(const uint8_t *rec, size_t len, const uint8_t *points, s
     }
 }
 
+/* Q16 px per cell of build_record's affine field: within the offset limit
+ * at the far node. */
+static int64_t affine_slope(uint8_t byte, uint32_t nodes, int64_t limit)
+{
+    return (int64_t)(byte - 128) * limit / (128 * (int64_t)(nodes - 1));
+}
+
 /* A valid record with an undistortion table of input-chosen geometry and
  * offsets (random, alternating or at the limit), which byte mutation of a
  * record alone seldom reaches: 12 bytes of parameters. Returns its length. */
@@ -131,9 +138,9 @@ static size_t build_record(const uint8_t *p, uint8_t *out, size_t cap)
             du = limit * (p[10] - 128) / 128;
             dv = limit * (p[11] - 128) / 128;
             break;
-        default: /* an affine field, which the interpolation reproduces exactly */
-            du = (int64_t)(i % nx) * (p[10] - 128) * 64;
-            dv = (int64_t)(i / nx) * (p[11] - 128) * 64;
+        default: /* an affine field, which the interpolation reproduces */
+            du = (int64_t)(i % nx) * affine_slope(p[10], nx, limit);
+            dv = (int64_t)(i / nx) * affine_slope(p[11], ny, limit);
             break;
         }
         dc_put_u32le(table + 8 * i, (uint32_t)(int32_t)du);
@@ -150,21 +157,26 @@ static size_t build_record(const uint8_t *p, uint8_t *out, size_t cap)
 }
 
 /* For the affine field of build_record: inside the image the interpolation
- * must give the field itself, to the truncation of the cell position. */
+ * gives the field itself, up to rounding and the truncation of the position
+ * to 1/65536 cell (|slope| / 65536 LSB). */
 static void check_affine(const uint8_t *p, const uint8_t *rec, size_t len, const uint8_t *points, size_t points_len)
 {
     dc_calib c;
     FUZZ_CHECK(dc_calib_decode(rec, len, &c) == DC_CALIB_OK);
-    int64_t ax = (int64_t)(p[10] - 128) * 64, ay = (int64_t)(p[11] - 128) * 64; /* Q16 px per cell */
+    int64_t limit = (int64_t)(c.width > c.height ? c.width : c.height) * DC_Q16_ONE;
+    int64_t ax = affine_slope(p[10], c.table_nodes_x, limit), ay = affine_slope(p[11], c.table_nodes_y, limit);
+    int64_t tol_u = 2 + (ax < 0 ? -ax : ax) / DC_Q16_ONE, tol_v = 2 + (ay < 0 ? -ay : ay) / DC_Q16_ONE;
+    int64_t cell = (int64_t)c.table_step_px << 16;
     for (size_t at = 0; at + 8 <= points_len; at += 8) {
         int64_t u = (int64_t)(dc_get_u32le(points + at) % ((uint32_t)c.width << 16));
         int64_t v = (int64_t)(dc_get_u32le(points + at + 4) % ((uint32_t)c.height << 16));
         dc_q16 uo, vo;
         FUZZ_CHECK(dc_calib_undistort(&c, (dc_q16)u, (dc_q16)v, &uo, &vo) == 0);
-        int64_t want_du = u * ax / ((int64_t)c.table_step_px << 16);
-        int64_t want_dv = v * ay / ((int64_t)c.table_step_px << 16);
+        /* slope * (u / cell), split so the product stays in range */
+        int64_t want_du = (u / cell) * ax + (u % cell) * ax / cell;
+        int64_t want_dv = (v / cell) * ay + (v % cell) * ay / cell;
         int64_t err_u = uo - u - want_du, err_v = vo - v - want_dv;
-        FUZZ_CHECK(err_u >= -2 && err_u <= 2 && err_v >= -2 && err_v <= 2);
+        FUZZ_CHECK(err_u >= -tol_u && err_u <= tol_u && err_v >= -tol_v && err_v <= tol_v);
     }
 }
 

@@ -128,3 +128,30 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
     )
     assert len(e) == (hold - 1) * 48
     assert e.mean() <= 0.005
+
+
+def test_calibrate_over_port_with_flash(tmp_path: Path) -> None:
+    from dotcal.live_calibrate import calibrate_over_port
+
+    asked: list[str] = []
+    with Emulator(tmp_path / "a", tmp_path / "store") as emu:
+        result = calibrate_over_port(
+            emu.port,
+            TEST_SCENARIO["target"],
+            12,
+            flash=True,
+            confirm=lambda q: asked.append(q) or True,
+        )
+        assert asked and TEST_SCENARIO["serial"] in asked[0]
+        assert result["flash"]["verified"] and result["flash"]["sequence"] == 1
+        diff = model_difference(true_camera(TEST_SCENARIO), result["camera"])
+        assert diff.rms_px <= 0.02
+        assert len(result["views"]) >= 10 and all(
+            v["file"].startswith("frame ") for v in result["views"]
+        )
+        with Session(emu.port) as s:
+            info = s.hello()
+        assert (
+            info["calib_present"]
+            and f"{info['calib_crc']:08x}" == result["flash"]["crc"]
+        )

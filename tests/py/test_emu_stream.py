@@ -145,7 +145,9 @@ def test_host_disconnects_and_reconnects(emu: Emulator) -> None:
     with Session(emu.port) as s2:
         d = s2.next_dots(timeout=3.0)  # the stream never stopped
         stats = s2.stats()
-    assert stats["frames"] >= frames_before + 5  # it kept detecting while nobody listened
+    assert (
+        stats["frames"] >= frames_before + 5
+    )  # it kept detecting while nobody listened
     assert d.fields["frame_id"] > frames_before
 
 

@@ -117,6 +117,15 @@ static void degenerate_input_is_rejected(void **state)
         pts[i].y = q16(100 + 5 * sh);
     }
     assert_int_equal(dc_ellipse_fit(pts, 60, &e), -1);
+    /* A steep hyperbola, 8 x^2 - 6 y^2 = 8 (so A - 1 = 7 under the trace
+     * constraint): its conic terms near the int64 limit must not overflow. */
+    for (int i = 0; i < 160; i++) {
+        double t = -1.0 + 2.0 * (i % 40) / 39;
+        double ch = (syn_exp(t) + syn_exp(-t)) / 2, sh = (syn_exp(t) - syn_exp(-t)) / 2;
+        pts[i].x = q16(500 + ((i / 40) & 1 ? -100 : 100) * ch / syn_sqrt(8));
+        pts[i].y = q16(400 + ((i / 40) & 2 ? -100 : 100) * sh / syn_sqrt(6));
+    }
+    assert_int_equal(dc_ellipse_fit(pts, 160, &e), -1);
 }
 
 static void solver_handles_pivoting_and_singularity(void **state)
