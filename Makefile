@@ -15,7 +15,7 @@ ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-s
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
 
 .PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-render clean fuzz fuzz-replay
+        firmware demo bench-detect bench-solve bench-render bench-emu clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -27,6 +27,7 @@ help:
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
+	@echo "make bench-emu     emulator frame rate, rendering included"
 	@echo "make deps          install missing system and Python packages"
 
 # ---- set-up ---------------------------------------------------------------
@@ -72,7 +73,7 @@ c-test: build/.deps-host
 c-test-asan: build/.deps-host
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/asan VARIANT_FLAGS="$(ASAN_FLAGS)" run-tests
 
-py-test: deps native
+py-test: deps native firmware
 	$(VPY) -m pytest -q tests/py
 
 lint: deps
@@ -116,6 +117,9 @@ bench-solve: build
 
 bench-render: build
 	$(VPY) tests/bench/bench_render.py
+
+bench-emu: build
+	$(VPY) tests/bench/bench_emu.py
 
 clean:
 	rm -rf build $(VENV)

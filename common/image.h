@@ -20,6 +20,10 @@ typedef struct {
  * a size is not positive or over the maximum, or stride < width. */
 int dc_image_init(dc_image *img, int32_t width, int32_t height, int32_t stride, const uint8_t *data);
 
+/* 1 when img is a view dc_image_init would accept (a caller may fill the
+ * struct by hand), else 0; NULL is not valid. */
+int dc_image_valid(const dc_image *img);
+
 static inline const uint8_t *dc_image_row(const dc_image *img, int32_t y)
 {
     return img->data + (size_t)y * (size_t)img->stride;

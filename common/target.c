@@ -103,6 +103,16 @@ static int expect_colon(cursor *c, const char *context)
     return 0;
 }
 
+/* Names the character that stands where an option's ':' should be. */
+static int fail_unexpected(cursor *c, const char *context)
+{
+    char what[] = "unexpected '?'";
+    char ch = peek(c);
+    if (ch >= ' ' && ch <= '~')
+        what[12] = ch;
+    return fail(c, what, context);
+}
+
 int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, size_t err_cap)
 {
     cursor c = {spec, len, 0, err, err_cap};
@@ -134,16 +144,22 @@ int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, siz
         return -1;
     if (parse_length_um(&c, "PITCH", "after ROWS", &t.pitch_um) != 0)
         return -1;
+    const char *after = "after PITCH";
     while (!at_end(&c)) {
-        if (expect_colon(&c, "between options") != 0)
-            return -1;
+        if (peek(&c) != ':')
+            return fail_unexpected(&c, after);
+        c.pos++;
+        int marker = len - c.pos >= 6 && memcmp(spec + c.pos, "marker", 6) == 0;
         if (peek(&c) == 'd') {
             if (t.diameter_um != 0)
                 return fail(&c, "diameter given twice", NULL);
             c.pos++;
             if (parse_length_um(&c, "DIAMETER", "after 'd'", &t.diameter_um) != 0)
                 return -1;
-        } else if (len - c.pos == 6 && memcmp(spec + c.pos, "marker", 6) == 0) {
+            after = "after DIAMETER";
+        } else if (marker && len - c.pos > 6 && spec[c.pos + 6] == ':') {
+            return fail(&c, "'marker' must be the last option", NULL);
+        } else if (marker && len - c.pos == 6) {
             if (t.kind != DC_GRID_SYMMETRIC)
                 return fail(&c, "'marker' is only for symmetric 'dots:' grids", NULL);
             t.has_marker = 1;

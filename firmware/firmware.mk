@@ -1,5 +1,6 @@
 # Builds the camera programs into build/bin: dotcam-emu (the emulator, host
-# only) and dotcamd (Linux boards; this build: PGM-file camera, termios link). Called by the top-level Makefile's `firmware` target; reuses the
+# only) and dotcamd (Linux boards; this build: PGM-file camera, termios
+# link). Called by the top-level Makefile's `firmware` target; reuses the
 # libraries mk/c.mk builds in build/native (libdc_app.a: firmware/app and
 # the A/B store).
 #   make -f firmware/firmware.mk            build/bin/dotcam-emu, build/bin/dotcamd

@@ -62,12 +62,6 @@ size_t dc_find_blobs_arena_bytes(int32_t width, int32_t height, uint32_t max_blo
     return map + stage;
 }
 
-static int image_valid(const dc_image *img)
-{
-    return img != NULL && img->data != NULL && img->width > 0 && img->height > 0 &&
-           img->width <= DC_IMAGE_MAX_WIDTH && img->height <= DC_IMAGE_MAX_HEIGHT && img->stride >= img->width;
-}
-
 /* cos(k * 22.5 deg) in Q15, k = 0 .. 15. */
 static const int32_t cos16_q15[16] = {32768,  30274,  23170,  12540,  0,     -12540, -23170, -30274,
                                       -32768, -30274, -23170, -12540, 0,     12540,  23170,  30274};
@@ -304,7 +298,7 @@ int32_t dc_find_blobs_ex(const dc_image *img, const dc_blob_params *params, dc_a
     if (stats == NULL)
         stats = &local;
     memset(stats, 0, sizeof *stats);
-    if (!image_valid(img) || (blobs == NULL && blobs_cap > 0))
+    if (!dc_image_valid(img) || (blobs == NULL && blobs_cap > 0))
         return DC_BLOBS_E_IMAGE;
     if (arena == NULL)
         return DC_BLOBS_E_ARENA;

@@ -57,12 +57,6 @@ size_t dc_detect_arena_bytes(int32_t width, int32_t height, const dc_target *tar
            stage + 64;
 }
 
-static int image_valid(const dc_image *img)
-{
-    return img != NULL && img->data != NULL && img->width > 0 && img->height > 0 &&
-           img->width <= DC_IMAGE_MAX_WIDTH && img->height <= DC_IMAGE_MAX_HEIGHT && img->stride >= img->width;
-}
-
 /* Grey range over a sparse grid of samples: a blank or saturated frame has
  * (almost) none, and costs nothing more to reject. */
 static int frame_has_contrast(const dc_image *img)
@@ -123,7 +117,7 @@ static int grid_rank(dc_grid_status st)
 static int run_detect(const dc_image *img, const dc_target *target, const dc_detect_params *params,
                       dc_arena *arena, dc_dot *dots, uint32_t dots_cap, dc_detect_result *res)
 {
-    if (!image_valid(img))
+    if (!dc_image_valid(img))
         return fail(res, DC_REASON_BAD_IMAGE);
     if (dc_target_validate(target) != 0)
         return fail(res, DC_REASON_BAD_TARGET);

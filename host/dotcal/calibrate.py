@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from dotcal import _native
+from dotcal.uncertainty import model_uncertainty
 
 FIX_CHOICES = ("aspect", "skew", "principal", "tangential", "k3")
 MODELS = ("opencv5", "rational8")
@@ -55,6 +56,23 @@ def detection_to_view(detection: dict[str, Any]) -> dict[str, np.ndarray]:
         key: np.array([d[key] for d in dots], dtype=float)
         for key in ("row", "col", "u", "v", "major", "minor")
     }
+
+
+def detection_weights(detection: dict[str, Any]) -> np.ndarray:
+    """Relative inverse variance of each detected dot's centre, from the detection's own quantities.
+
+    A fitted ellipse's centre error shrinks with the edge points it rests on and
+    with the edge contrast (an edge point's noise is image noise / gradient), so
+    sigma^2 ~ 1 / (edge_points * contrast^2). On the two acceptance rigs this
+    model matches the detector's error against the renderer's truth within
+    +-10 % over its quintiles (sigma 0.0075 to 0.0035 px on the wide rig). Passing
+    these as the views' "weight" lowers the predicted model error by ~25 %, but
+    the actual error over 12 seeds did not change measurably (the detector's errors
+    share a per-view part that weights cannot average out), so it is opt-in.
+    """
+    edge = np.array([d["edge_points"] for d in detection["dots"]], dtype=float)
+    contrast = np.array([d["contrast"] for d in detection["dots"]], dtype=float)
+    return np.maximum(edge, 1.0) * np.maximum(contrast, 1.0) ** 2
 
 
 def load_image(path: str | Path) -> np.ndarray:
@@ -138,6 +156,11 @@ def to_json(result: dict[str, Any], files: Sequence[str]) -> dict:
         "radius_mean_mm": _finite(result["radius_mean_mm"]),
         "radius_std_mm": _finite(result["radius_std_mm"]),
         "distortion_pct": result["distortion_pct"],
+        # expected model error over the image, from the covariance (dotcal.uncertainty)
+        "model_uncertainty_px": {
+            k: _finite(v)
+            for k, v in model_uncertainty(cam, result["free_parameters"], result["covariance"]).items()
+        },
         "notes": result["notes"],
         "solve_ms": result["solve_ms"],
         "dots": dots_table(result["dots"]),

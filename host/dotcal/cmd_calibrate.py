@@ -66,6 +66,13 @@ def print_summary(console: Console, result: dict[str, Any], pixel_um: float | No
             f"{result['radius_mean_mm']:.4f} ± {result['radius_std_mm']:.4f} mm",
         )
     f.add_row("distortion (max radial)", f"{result['distortion_pct']:.4f} %")
+    unc = result.get("model_uncertainty_px")
+    if unc and unc["rms"] is not None:
+        f.add_row(
+            "expected model error over the image (RMS / max, rot-comp)",
+            f"{unc['rms']:.4f} / {unc['max']:.4f} px ({unc['rms_rotation_compensated']:.4f} / "
+            f"{unc['max_rotation_compensated']:.4f})",
+        )
     used = sum(1 for v in result["views"] if v["used"])
     f.add_row("views used", f"{used} of {len(result['views'])}")
     outliers = sum(1 for d in result["dots"] if d["outlier"])
@@ -124,10 +131,30 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
 
 
 @click.command("calibrate")
-@click.option("--images", "images", multiple=True, required=True, help="Image files (or list them after).")
+@click.option(
+    "--images", "images", multiple=True, help="Image files (PNG/JPEG/PGM); more may follow as arguments."
+)
 @click.argument("more_images", nargs=-1, type=click.Path())
-@click.option("--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6")
-@click.option("--model", type=click.Choice(MODELS), default="opencv5", show_default=True)
+@click.option(
+    "--port",
+    "ports",
+    multiple=True,
+    help="Calibrate live over this camera's serial port (a device path or a pyserial URL) instead of images.",
+)
+@click.option("--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6 (lengths in mm).")
+@click.option(
+    "--views",
+    type=click.IntRange(3, 500),
+    default=20,
+    show_default=True,
+    help="With --port: views to collect.",
+)
+@click.option(
+    "--flash", is_flag=True, help="With --port: write the calibration into the camera and verify it."
+)
+@click.option("--yes", is_flag=True, help="With --flash: do not ask before writing.")
+@click.option("--force", is_flag=True, help="With --flash: write even a calibration that FAILs --accept.")
+@click.option("--model", type=click.Choice(MODELS), default="opencv5", show_default=True, help="Lens model.")
 @click.option(
     "--fix",
     "fix_text",
@@ -139,14 +166,36 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
 @click.option("--no-bias-correction", is_flag=True, help="Take contour centres as the centres' images.")
 @click.option("--robust", type=click.Choice(["huber", "cauchy"]), help="Robust loss; outliers are reported.")
 @click.option("--robust-px", type=float, default=1.0, show_default=True, help="Scale of the robust loss, px.")
-@click.option("--pixel-um", type=float, default=None, help="Pixel pitch, to report the focal length in mm.")
-@click.option("--out", "out_file", type=click.Path(dir_okay=False), help="Write the JSON here.")
+@click.option(
+    "--pixel-um", type=float, default=None, help="Pixel pitch in micrometres, for the focal length in mm."
+)
+@click.option(
+    "--accept",
+    "accept_text",
+    default=None,
+    help="PASS/FAIL thresholds, e.g. 'rms<0.1,fx_std<0.5' (px); default: the station's own. "
+    "`dotcal station --help` lists the metrics and units.",
+)
+@click.option("--station", default="default", show_default=True, help="Station id for the station log.")
+@click.option(
+    "--serial", default=None, help="Camera serial for the station log (with --images; --port reads it)."
+)
+@click.option("--db", "db_path", type=click.Path(dir_okay=False), help="Station database (SQLite).")
+@click.option(
+    "--report", "report_dir", type=click.Path(file_okay=False), help="Write report.html and plots here."
+)
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), help="Write the JSON result here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON result instead of tables.")
 @click.option("--dots", "show_dots", is_flag=True, help="Also print the per-dot table.")
 def calibrate_command(
     images: tuple[str, ...],
     more_images: tuple[str, ...],
+    ports: tuple[str, ...],
     target: str,
+    views: int,
+    flash: bool,
+    yes: bool,
+    force: bool,
     model: str,
     fix_text: str,
     free_skew: bool,
@@ -154,19 +203,32 @@ def calibrate_command(
     robust: str | None,
     robust_px: float,
     pixel_um: float | None,
+    accept_text: str | None,
+    station: str,
+    serial: str | None,
+    db_path: str | None,
+    report_dir: str | None,
     out_file: str | None,
     as_json: bool,
     show_dots: bool,
 ) -> None:
-    """Calibrate a camera from photos of a dot board.
+    """Calibrate a camera from photos of a dot board, or live over its serial port.
 
     Detects the dots with the camera's own detector, solves with Zhang's
     initialisation and Levenberg-Marquardt with the circle-centre bias
-    correction, and reports the intrinsics with their uncertainty.
+    correction, and reports the intrinsics with their uncertainty. Every
+    calibration is logged in the station database and judged PASS or FAIL
+    by --accept; only a PASS is flashed, unless --force.
 
-    Example: dotcal calibrate --images a.png b.png c.png --target dots:8x6:24:d9.6
+    \b
+    Examples:
+      dotcal calibrate --images a.png b.png c.png --target dots:8x6:24:d9.6
+      dotcal calibrate --port /dev/ttyACM0 --target dots:8x6:24:d9.6 --flash
     """
+    from dotcal.accept import AcceptError, parse_accept
     from dotcal.images import ImageLoadError
+    from dotcal.link import LinkError
+    from dotcal.station import log_calibration
 
     fix = parse_fix(fix_text)
     if free_skew and "skew" in fix:
@@ -174,21 +236,112 @@ def calibrate_command(
     if not free_skew and "skew" not in fix:
         fix.append("skew")
     paths = list(images) + list(more_images)
+    if bool(paths) == bool(ports):
+        raise click.UsageError("give either image files (--images) or a camera (--port), not both or neither")
+    if len(ports) > 1:
+        raise click.UsageError("several cameras at once are not supported yet: give one --port")
+    if (flash or yes or force) and not ports:
+        raise click.UsageError("--flash, --yes and --force need a camera (--port)")
+    if accept_text is not None:
+        try:
+            parse_accept(accept_text)
+        except AcceptError as exc:
+            raise click.BadParameter(str(exc), param_hint="--accept") from exc
+    bias = not no_bias_correction
+    verdicts: list[Any] = []
+
+    def judge(result: dict[str, Any], camera_serial: str, firmware: str | None) -> Any:
+        _, verdict, thresholds = log_calibration(
+            result,
+            serial=camera_serial,
+            station=station,
+            accept=accept_text,
+            db_path=db_path,
+            firmware=firmware,
+        )
+        result["acceptance"] = {
+            "passed": verdict.passed,
+            "thresholds": thresholds,
+            "failures": list(verdict.failures),
+        }
+        verdicts.append(verdict)
+        return verdict
+
     try:
-        run = calibrate_images(paths, target, model, fix, not no_bias_correction, robust, robust_px)
-    except (ValueError, ImageLoadError) as exc:
+        if ports:
+            result = _calibrate_live(ports[0], target, views, flash, yes, force, model, fix, bias, judge)
+        else:
+            result = calibrate_images(paths, target, model, fix, bias, robust, robust_px).result
+            result["target"] = target
+            judge(result, serial or "unknown", None)
+    except (ValueError, ImageLoadError, LinkError, OSError) as exc:
         raise click.ClickException(str(exc)) from exc
-    result = run.result
     if pixel_um:
         cam = result["camera"]
         result["focal_length_mm"] = {"x": cam["fx"] * pixel_um / 1000, "y": cam["fy"] * pixel_um / 1000}
     text = json.dumps(result, indent=1)
     if out_file:
         Path(out_file).write_text(text + "\n")
+    if report_dir:
+        from dotcal.report import write_report
+
+        write_report(result, Path(report_dir), verdict=verdicts[-1] if verdicts else None, pixel_um=pixel_um)
     if as_json:
         click.echo(text)
-    else:
-        console = Console()
-        if show_dots:
-            print_dots(console, result)
-        print_summary(console, result, pixel_um)
+        return
+    console = Console()
+    if show_dots:
+        print_dots(console, result)
+    print_summary(console, result, pixel_um)
+    _print_outcome(console, result, report_dir)
+
+
+def _calibrate_live(
+    port: str,
+    target: str,
+    views: int,
+    flash: bool,
+    yes: bool,
+    force: bool,
+    model: str,
+    fix: list[str],
+    bias: bool,
+    judge: Any,
+) -> dict[str, Any]:
+    from dotcal.live_calibrate import calibrate_over_port
+
+    def decide(question: str, result: dict[str, Any]) -> bool:
+        verdict = judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
+        if not verdict.passed and not force:
+            result["flash"] = {"written": False, "reason": "FAIL: " + "; ".join(verdict.failures)}
+            return False
+        return yes or click.confirm(question, default=False, err=True)
+
+    result = calibrate_over_port(
+        port, target, views, flash=flash, confirm=decide, model=model, fix=fix, bias_correction=bias
+    )
+    result["target"] = target
+    if "acceptance" not in result:  # not flashing: judge and log all the same
+        judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
+    return result
+
+
+def _print_outcome(console: Console, result: dict[str, Any], report_dir: str | None) -> None:
+    acceptance = result.get("acceptance")
+    if acceptance:
+        if acceptance["passed"]:
+            console.print(f"[green]PASS[/green] ({acceptance['thresholds'] or 'no thresholds set'})")
+        else:
+            console.print("[red]FAIL[/red]: " + "; ".join(acceptance["failures"]))
+    flashed = result.get("flash")
+    if flashed:
+        if flashed.get("written"):
+            console.print(
+                f"flashed and read back identical: sequence {flashed['sequence']}, CRC {flashed['crc']}"
+            )
+        else:
+            console.print(
+                f"[yellow]not flashed[/yellow]{': ' + flashed['reason'] if 'reason' in flashed else ''}"
+            )
+    if report_dir:
+        console.print(f"report: {Path(report_dir) / 'report.html'}")

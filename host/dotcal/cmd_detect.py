@@ -33,7 +33,11 @@ def detect_file(path: str, target: str, polarity: str) -> dict[str, Any]:
         record["error"] = str(exc)
         return record
     record["height"], record["width"] = (int(n) for n in grey.shape)
-    result = _native.detect(grey, target, polarity=polarity)
+    try:
+        result = _native.detect(grey, target, polarity=polarity)
+    except ValueError as exc:  # e.g. a frame over the detector's size limit
+        record["error"] = f"{path}: {exc}"
+        return record
     record["found"] = bool(result["found"])
     record["detect_ms"] = round(float(result["detect_ms"]), 3)
     if result["found"]:
@@ -55,7 +59,9 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
     if record["width"] is None:
         console.print(f"[bold]{record['file']}[/bold]: [red]{record['error']}[/red]")
         return
-    head = f"{record['file']}  {record['width']}x{record['height']}  detect {record['detect_ms']:.2f} ms"
+    head = f"{record['file']}  {record['width']}x{record['height']}"
+    if record["detect_ms"] is not None:
+        head += f"  detect {record['detect_ms']:.2f} ms"
     if not record["found"]:
         console.print(f"[bold]{head}[/bold]: [yellow]{record['error']}[/yellow]")
         return
@@ -83,8 +89,20 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
 
 
 @click.command("detect")
-@click.option("--target", "target", required=True, help="Target spec, e.g. dots:10x8:25:d15.")
-@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@click.option(
+    "--target",
+    "target",
+    required=True,
+    help="The board: dots:COLSxROWS:PITCH[:dDIAMETER][:marker] or adots:COLSxROWS:PITCH[:dDIAMETER], "
+    "PITCH and DIAMETER in mm, e.g. dots:10x8:25:d15.",
+)
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    help='Print one JSON document {"images": [...]} instead of tables: per image the file, size, '
+    "found, detect_ms and the dots (u, v, major, minor in px, angle_deg in degrees), or the error.",
+)
 @click.option(
     "--polarity",
     type=click.Choice(["any", "dark", "light"]),
@@ -94,8 +112,9 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
 )
 @click.argument("images", nargs=-1, required=True, type=click.Path(dir_okay=False))
 def detect_command(target: str, as_json: bool, polarity: str, images: tuple[str, ...]) -> None:
-    """Find and order the board's dots in each IMAGE (PNG, JPEG or PGM).
+    """Find and order the board's dots in PNG, JPEG or PGM images.
 
+    Colour images are converted to grey (BT.601 luma), 16-bit ones to 8 bits.
     (u, v) is the fitted ellipse centre in pixels, the centre of the top-left
     pixel being (0, 0), with no bias correction. Exits with status 1 when an
     image cannot be read or its board is not found.

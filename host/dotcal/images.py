@@ -46,9 +46,11 @@ def load_grey(path: str | Path) -> np.ndarray:
     try:
         with Image.open(p) as im:
             im.load()  # decodes now, so truncation is detected here
-            if im.mode.startswith("I"):  # 16/32-bit grey, e.g. 16-bit PGM or PNG
-                arr = np.asarray(im, dtype=np.float64)
-                arr = arr / 257.0 if arr.max(initial=0) > 255 else arr
+            if im.mode.startswith("I"):
+                # 16-bit grey: PNG ("I;16"), or PGM with maxval > 255, which
+                # Pillow scales to 0..65535 ("I"). Always full 16-bit range,
+                # so the grey levels do not depend on the image's content.
+                arr = np.asarray(im, dtype=np.float64) / 257.0
             elif im.mode == "L":
                 arr = np.asarray(im)
             else:

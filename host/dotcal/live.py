@@ -146,25 +146,36 @@ def collect_views(
     timeout_s: float = 120.0,
     stop_on_coverage: bool = False,
     min_views: int = 10,
+    idle_stop_s: float = 20.0,
     on_progress: Progress | None = None,
 ) -> AutoCapture:
-    """Streams until `views` views are captured (or coverage is sufficient with
-    at least `min_views`); raises LinkError when the camera stops sending."""
+    """Streams until `views` views are captured, or coverage is sufficient
+    with at least `min_views` (when stop_on_coverage), or no new pose has come
+    for `idle_stop_s` seconds with at least `min_views` (the operator has shown
+    all the poses there are); raises LinkError when the camera stops sending
+    or `timeout_s` passes with too few views."""
     auto = AutoCapture(target, width, height)
     session.set_target(target)
     session.start_stream("free_run")
     deadline = time.monotonic() + timeout_s
+    last_new = time.monotonic()
     try:
         while len(auto.views) < views:
-            if stop_on_coverage and len(auto.views) >= min_views and auto.coverage().sufficient():
+            enough = len(auto.views) >= min(min_views, views)
+            if enough and stop_on_coverage and auto.coverage().sufficient():
+                break
+            if enough and time.monotonic() - last_new > idle_stop_s:
                 break
             if time.monotonic() > deadline:
+                if enough:
+                    break
                 raise LinkError(
                     f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "
                     "(is the board in view and held still between moves?)"
                 )
             msg = session.next_dots(timeout=5.0)
-            auto.offer(msg)
+            if auto.offer(msg) is not None:
+                last_new = time.monotonic()
             if on_progress is not None:
                 on_progress(auto, msg)
     finally:

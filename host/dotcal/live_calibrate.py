@@ -52,7 +52,7 @@ def calibrate_over_port(
     views: int = 20,
     *,
     flash: bool = False,
-    confirm: Callable[[str], bool] | None = None,
+    confirm: Callable[[str, dict[str, Any]], bool] | None = None,
     model: str = "opencv5",
     fix: Sequence[str] = ("skew",),
     bias_correction: bool = True,
@@ -94,12 +94,14 @@ def calibrate_over_port(
         result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
         result["port"] = port
         result["camera_serial"] = info["serial"]
+        result["firmware"] = info.get("firmware_version")
         result["coverage"] = auto.coverage().as_dict()
         if flash:
-            if confirm is not None and not confirm(
-                f"write this calibration into camera {info['serial']} on {port}?"
-            ):
-                result["flash"] = {"written": False}
+            # confirm sees the solved result, so the caller can judge it
+            # (acceptance thresholds) as well as ask the operator
+            question = f"write this calibration into camera {info['serial']} on {port}?"
+            if confirm is not None and not confirm(question, result):
+                result.setdefault("flash", {"written": False})
                 return result
             pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
             record = calibration_record(raw["camera"], info["serial"], info["calib_sequence"] + 1, pose=pose)

@@ -231,11 +231,25 @@ def wide_angle_rig(n_views: int = 20, seed: int = 7) -> Rig:
     return Rig(camera, target, poses)
 
 
-def seed_rig(n_views: int = 12, seed: int = 11) -> Rig:
+def seed_rig(
+    n_views: int = 12,
+    seed: int = 11,
+    max_tilt_deg: float = 50.0,
+    distance_mm: tuple[float, float] = (400.0, 700.0),
+) -> Rig:
     """Replica of the seed paper's camera (2.2 um pixels, f = 11.49 mm) and 8x6 board, 24 mm pitch.
 
     Radial k1 gives about 0.1 % distortion in the image corners, as the paper reports;
     at 650 mm a dot's radius is about 38 px, as in the paper's table 5-1.
+
+    The poses are what an operator told "fill the frame, tilt the board up to about
+    45-50 degrees about varied axes, vary the distance" would hold: at 400 mm the
+    frontal board spans ~90 % of the image width, at 700 mm about half. This narrow
+    lens (28 deg field) pins its principal point only through perspective, so boards
+    far away (the former 560-950 mm, tilts to 40 deg) left the model ~2x less
+    certain. Over 12 pose/noise seeds, bias-corrected, model error RMS plain /
+    rotation-compensated: 0.089 / 0.0071 px before, 0.041 / 0.0035 px now (tilts of
+    30, 40, 45, 55 deg at 400-700 mm gave 0.035-0.057 / 0.004-0.012 px on 6 seeds).
     """
     camera = Camera(
         width=2592,
@@ -251,8 +265,8 @@ def seed_rig(n_views: int = 12, seed: int = 11) -> Rig:
         camera,
         target,
         n_views,
-        distance_mm=(560.0, 950.0),
-        max_tilt_deg=40.0,
+        distance_mm=distance_mm,
+        max_tilt_deg=max_tilt_deg,
         rng=np.random.default_rng(seed),
     )
     return Rig(camera, target, poses)

@@ -71,6 +71,12 @@ ViewObservations view_from_dict(const py::dict &d, size_t v, const dc_target &t)
     }
     o.major = major;
     o.minor = minor;
+    if (d.contains("weight") && !d["weight"].is_none()) {
+        o.weight = column(d, "weight", v);
+        if (o.weight.size() != n)
+            throw py::value_error("view " + std::to_string(v) + ": mismatched counts (row " + std::to_string(n) +
+                                  ", weight " + std::to_string(o.weight.size()) + ")");
+    }
     return o;
 }
 
@@ -284,7 +290,8 @@ void dotcal::bind_solver(py::module_ &m)
           py::arg("bias_correction") = true, py::arg("robust") = py::none(), py::arg("robust_px") = 1.0,
           py::arg("boundary_samples") = 12,
           "Calibrate from detected dots. views: list of dicts of 1-D arrays row, col, u, v (optionally "
-          "major, minor: ellipse diameters in px). Returns a dict (camera, std, rms_px, rms_raw_px, views, "
+          "major, minor: ellipse diameters in px; weight: relative inverse variance of each dot's centre, "
+          "scaled to a mean of 1). Returns a dict (camera, std, rms_px, rms_raw_px, views, "
           "physical_error_mm, radius_*, distortion_pct, dots: dict of arrays). Raises ValueError naming the "
           "cause for degenerate input.");
     m.def("contour_centre_offsets", &contour_offsets_py, py::arg("camera"), py::arg("rvec"), py::arg("tvec"),

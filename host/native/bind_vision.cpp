@@ -69,8 +69,11 @@ grey_view view_of(const py::array &arr)
     if (!v.keep)
         throw py::value_error("image cannot be viewed as uint8 rows");
     const auto h = v.keep.shape(0), w = v.keep.shape(1);
-    if (h <= 0 || w <= 0 || w > DC_IMAGE_MAX_WIDTH || h > DC_IMAGE_MAX_HEIGHT)
-        throw py::value_error("image size " + std::to_string(w) + "x" + std::to_string(h) + " is not supported");
+    if (h <= 0 || w <= 0)
+        throw py::value_error("image is empty (" + std::to_string(w) + "x" + std::to_string(h) + ")");
+    if (w > DC_IMAGE_MAX_WIDTH || h > DC_IMAGE_MAX_HEIGHT)
+        throw py::value_error("image size " + std::to_string(w) + "x" + std::to_string(h) + " is over the limit of " +
+                              std::to_string(DC_IMAGE_MAX_WIDTH) + "x" + std::to_string(DC_IMAGE_MAX_HEIGHT));
     dc_image_init(&v.img, static_cast<int32_t>(w), static_cast<int32_t>(h), static_cast<int32_t>(v.keep.strides(0)),
                   v.keep.data());
     return v;

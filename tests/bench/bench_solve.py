@@ -13,19 +13,27 @@ detector and prints:
   cv2.calibrateCamera on dotcal's points, OpenCV's own pipeline
   (findCirclesGrid + calibrateCamera), and the solver floor on perfect
   observations;
-- the seed paper's report figures on the seed replica.
+- the seed paper's report figures on the seed replica;
+- the same accuracy over several pose/noise seeds of each rig (mean +- sd and
+  worst), next to the error the solver's covariance predicts
+  (dotcal.uncertainty), for dotcal plain, dotcal with per-dot weights
+  (calibrate.detection_weights) and cv2.calibrateCamera on the same points.
+
+`python tests/bench/bench_solve.py --seeds N` sets the number of seeds (default 6; 0 skips).
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 
 import cv2
 import numpy as np
 from dotcal import _native, sim
-from dotcal.calibrate import detection_to_view
+from dotcal.calibrate import detection_to_view, detection_weights
 from dotcal.modeldiff import model_difference
+from dotcal.uncertainty import model_uncertainty
 from rich.console import Console
 from rich.table import Table
 
@@ -124,6 +132,11 @@ def perfect_views(rig, which: str) -> list[dict]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--seeds", type=int, default=6, help="pose/noise seeds per rig (0: skip)"
+    )
+    seeds = min(parser.parse_args().seeds, len(SEEDS))
     cv2.setNumThreads(1)
     console = Console(width=170)
     speed = Table(
@@ -200,6 +213,18 @@ def main() -> None:
         rows.append(
             ("dotcal detector + dotcal, bias-corrected", len(views), r_bias["camera"])
         )
+        found = [d for d in dets if d["found"]]
+        weighted = [
+            v | {"weight": detection_weights(d)}
+            for v, d in zip(views, found, strict=True)
+        ]
+        rows.append(
+            (
+                "dotcal detector + dotcal, bias-corrected, per-dot weights",
+                len(views),
+                _native.calibrate(weighted, rig.target, w, h)["camera"],
+            )
+        )
         rows.append(
             (
                 "dotcal detector + dotcal, no bias correction",
@@ -253,6 +278,19 @@ def main() -> None:
                 floor_p["camera"],
             )
         )
+        expected = model_uncertainty(
+            r_bias["camera"], r_bias["free_parameters"], r_bias["covariance"]
+        )
+        acc.add_row(
+            name,
+            "expected (dotcal's covariance, bias-corrected solve)",
+            str(len(views)),
+            f"{expected['rms']:.4f}",
+            f"{expected['max']:.4f}",
+            f"{expected['rms_rotation_compensated']:.4f}",
+            f"{expected['max_rotation_compensated']:.4f}",
+            "-",
+        )
         for label, nv, est in rows:
             if est is None:
                 acc.add_row(name, label, str(nv), "-", "-", "-", "-", "-")
@@ -288,8 +326,83 @@ def main() -> None:
     console.print(report)
     console.print(
         "Acceptance uses the plain figures (same camera frame); rotation-compensated removes the best "
-        "small rotation between the frames first, as mrcal does."
+        "small rotation between the frames first, as mrcal does. 'expected' is the first-order "
+        "prediction from the solve's covariance: RMS over the image, and the worst pixel's RMS."
     )
+    if seeds > 0:
+        console.print(seed_table(seeds))
+
+
+SEEDS = (7, 101, 202, 303, 404, 505, 606, 707, 808, 909, 1010, 1111)
+
+
+def seed_table(count: int) -> Table:
+    """Model error over pose/noise seeds: mean +- sd (worst), next to the prediction."""
+    table = Table(
+        title=f"model error over {count} pose/noise seeds, px: mean +- sd (worst)"
+    )
+    for col in ("rig", "pipeline", "RMS", "max", "rot-comp RMS", "rot-comp max"):
+        table.add_column(col, justify="right")
+    for name, make in (
+        ("wide-angle", sim.wide_angle_rig),
+        ("seed replica", sim.seed_rig),
+    ):
+        figures: dict[str, list[tuple[float, ...]]] = {}
+        for s in SEEDS[:count]:
+            rig = make(seed=s)
+            cam = rig.camera.to_dict()
+            w, h = cam["width"], cam["height"]
+            dets = [
+                _native.detect(v.image, rig.target)
+                for v in sim.render_rig(rig, seed=1000 * s + 1)
+            ]
+            dets = [d for d in dets if d["found"]]
+            views = [detection_to_view(d) for d in dets]
+            r = _native.calibrate(views, rig.target, w, h)
+            e = model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])
+            weighted = [
+                v | {"weight": detection_weights(d)}
+                for v, d in zip(views, dets, strict=True)
+            ]
+            obj = [object_points(rig.target, v["row"], v["col"]) for v in views]
+            img = [np.stack([v["u"], v["v"]], 1).astype(np.float32) for v in views]
+            _, k, d, _, _ = cv2.calibrateCamera(obj, img, (w, h), None, None)
+            cams = {
+                "dotcal, bias-corrected": r["camera"],
+                "dotcal, bias-corrected, per-dot weights": _native.calibrate(
+                    weighted, rig.target, w, h
+                )["camera"],
+                "dotcal, no bias correction": _native.calibrate(
+                    views, rig.target, w, h, bias_correction=False
+                )["camera"],
+                "cv2.calibrateCamera on dotcal's points": cv_camera(k, d, cam),
+            }
+            for label, est in cams.items():
+                m = model_difference(cam, est)
+                figures.setdefault(label, []).append(
+                    (
+                        m.rms_px,
+                        m.max_px,
+                        m.rms_rotation_compensated_px,
+                        m.max_rotation_compensated_px,
+                    )
+                )
+            figures.setdefault("expected (dotcal's covariance)", []).append(
+                (
+                    e["rms"],
+                    e["max"],
+                    e["rms_rotation_compensated"],
+                    e["max_rotation_compensated"],
+                )
+            )
+        for label, values in figures.items():
+            a = np.array(values)
+            cells = [
+                f"{a[:, i].mean():.4f} +- {a[:, i].std(ddof=1) if len(a) > 1 else 0.0:.4f} ({a[:, i].max():.4f})"
+                for i in range(4)
+            ]
+            table.add_row(name, label, *cells)
+    return table
 
 
 if __name__ == "__main__":

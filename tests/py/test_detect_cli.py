@@ -104,6 +104,36 @@ def test_bt601_weights() -> None:
     assert to_grey(np.array([[0, 65535]], np.uint16)).tolist() == [[0, 255]]
 
 
+def test_16_bit_files_use_the_full_16_bit_range(tmp_path: Path) -> None:
+    board16 = tmp_path / "board16.png"
+    Image.fromarray(IMAGE.astype(np.uint16) * 257).save(board16)
+    assert np.array_equal(load_grey(board16), IMAGE)
+    # a dark 16-bit frame stays dark: the scale does not depend on the content
+    dark = tmp_path / "dark16.png"
+    Image.fromarray(np.full((8, 8), 200 * 257 // 255, np.uint16)).save(dark)
+    assert Image.open(dark).mode.startswith("I")
+    assert load_grey(dark).max() == 1
+    pgm = tmp_path / "twelve_bit.pgm"
+    pgm.write_bytes(b"P5 2 1 4095\n" + np.array([0, 4095], ">u2").tobytes())
+    assert load_grey(pgm).tolist() == [[0, 255]]
+
+
+def test_frame_over_the_size_limit_is_an_error_not_a_crash(tmp_path: Path) -> None:
+    wide = tmp_path / "wide.png"
+    Image.fromarray(np.zeros((16, 8193), np.uint8)).save(wide)
+    code, out = run("--target", VIEW.target, "--json", str(wide))
+    assert code == 1
+    rec = json.loads(out)["images"][0]
+    assert rec["found"] is False and rec["dots"] == []
+    assert (
+        str(wide) in rec["error"]
+        and "8193x16" in rec["error"]
+        and "limit" in rec["error"]
+    )
+    code, out = run("--target", VIEW.target, str(wide))  # the table form too
+    assert code == 1 and "limit" in out
+
+
 def test_bad_files_get_clear_errors(tmp_path: Path, board_png: Path) -> None:
     missing = tmp_path / "missing.png"
     corrupt = tmp_path / "corrupt.png"

@@ -140,7 +140,7 @@ def test_calibrate_over_port_with_flash(tmp_path: Path) -> None:
             TEST_SCENARIO["target"],
             12,
             flash=True,
-            confirm=lambda q: asked.append(q) or True,
+            confirm=lambda q, _result: asked.append(q) or True,
         )
         assert asked and TEST_SCENARIO["serial"] in asked[0]
         assert result["flash"]["verified"] and result["flash"]["sequence"] == 1

@@ -75,6 +75,10 @@ def test_dots_match_renderer_truth(emu: Emulator) -> None:
             errors.append(float(np.hypot(dot["u"] - r[2], dot["v"] - r[3])))
     assert found >= 6
     errors_a = np.array(errors)
+    print(
+        f"\nDOTS vs renderer truth, {len(errors_a)} dots on {found} still frames: "
+        f"median {np.median(errors_a):.4f} px, RMS {np.sqrt(np.mean(errors_a**2)):.4f}, max {errors_a.max():.4f}"
+    )
     # The detector's centres against the renderer's contour ellipses.
     assert np.median(errors_a) < 0.05, np.median(errors_a)
     assert errors_a.max() < 0.3, errors_a.max()

@@ -26,7 +26,9 @@ int dc_emu_cam_create(dc_emu_cam *c, const dc_emu_scenario *s, dc_clock clock, c
     }
     if (truth_path != NULL) {
         c->truth = fopen(truth_path, "w");
-        if (c->truth == NULL) {
+        c->truth_dots = malloc(sizeof(dc_dot_truth) * DC_TARGET_MAX_DOTS);
+        c->truth_count = -1;
+        if (c->truth == NULL || c->truth_dots == NULL) {
             snprintf(err, err_cap, "cannot write %s", truth_path);
             dc_emu_cam_destroy(c);
             return -1;
@@ -42,6 +44,8 @@ void dc_emu_cam_destroy(dc_emu_cam *c)
     free(c->pixels);
     if (c->truth)
         fclose(c->truth);
+    free(c->truth_dots);
+    c->truth_dots = NULL;
     c->renderer = NULL;
     c->pixels = NULL;
     c->truth = NULL;
@@ -61,8 +65,12 @@ static void get_info(void *ctx, dc_camera_info *info)
  * compare what the camera reports with what was drawn. */
 static void write_truth(dc_emu_cam *c, uint32_t frame_id, uint32_t view, int still, const dc_emu_pose *pose)
 {
-    dc_dot_truth dots[DC_TARGET_MAX_DOTS];
-    int n = dc_truth_board(&c->scenario->camera, &c->board, pose, dots, DC_TARGET_MAX_DOTS);
+    if (c->truth_count < 0 || memcmp(&c->truth_pose, pose, sizeof *pose) != 0) {
+        c->truth_count = dc_truth_board(&c->scenario->camera, &c->board, pose, c->truth_dots, DC_TARGET_MAX_DOTS);
+        c->truth_pose = *pose;
+    }
+    const dc_dot_truth *dots = c->truth_dots;
+    int n = c->truth_count;
     fprintf(c->truth, "{\"frame_id\": %u, \"view\": %u, \"still\": %s, \"R\": [", frame_id, view,
             still ? "true" : "false");
     for (int k = 0; k < 9; k++)

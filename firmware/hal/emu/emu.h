@@ -11,6 +11,7 @@
 #include "firmware/hal/emu/motion.h"
 #include "firmware/hal/emu/render/board.h"
 #include "firmware/hal/emu/render/render.h"
+#include "firmware/hal/emu/render/truth.h"
 #include "firmware/hal/emu/scenario.h"
 #include "firmware/hal/gpio.h"
 #include "firmware/hal/link.h"
@@ -28,6 +29,9 @@ typedef struct {
     uint64_t frames; /* rendered so far; the next frame's index */
     dc_clock clock;
     FILE *truth; /* one JSON line per frame when not NULL */
+    dc_dot_truth *truth_dots; /* the last pose's truth, reused while the board is held */
+    int truth_count;
+    dc_emu_pose truth_pose;
 } dc_emu_cam;
 
 int dc_emu_cam_create(dc_emu_cam *c, const dc_emu_scenario *s, dc_clock clock, const char *truth_path, char *err,

@@ -90,6 +90,26 @@ double estimate_diameter(const CalibrationInput &in, const std::vector<int> &use
     return d[d.size() / 2];
 }
 
+// Weights are relative: scaled to a mean of 1 over the views that are used, so
+// sigma_px stays the error of an average dot. Given for some views only, the
+// others count as average dots.
+void normalise_weights(std::vector<ViewObservations> *views)
+{
+    double sum = 0.0;
+    size_t count = 0;
+    for (const auto &v : *views) {
+        for (double w : v.weight)
+            sum += w;
+        count += v.weight.size();
+    }
+    if (count == 0)
+        return;
+    const double mean = sum / double(count);
+    for (auto &v : *views)
+        for (double &w : v.weight)
+            w /= mean;
+}
+
 size_t count_dots(const std::vector<ViewObservations> &views)
 {
     size_t n = 0;
@@ -171,6 +191,7 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     }
     clock.lap("homographies");
     check_not_parallel(hs, in.width, in.height);
+    normalise_weights(&views);
 
     Intrinsics k = Intrinsics::Zero();
     std::string err;

@@ -45,7 +45,8 @@ void check_input(const CalibrationInput &in, std::vector<ViewReport> *views)
         const ViewObservations &o = in.views[v];
         const size_t n = o.board.size();
         if (o.row.size() != n || o.col.size() != n || o.pixel.size() != n ||
-            (!o.major.empty() && o.major.size() != n) || (!o.minor.empty() && o.minor.size() != n)) {
+            (!o.major.empty() && o.major.size() != n) || (!o.minor.empty() && o.minor.size() != n) ||
+            (!o.weight.empty() && o.weight.size() != n)) {
             std::ostringstream m;
             m << "view " << v << ": mismatched counts (row " << o.row.size() << ", col " << o.col.size() << ", u/v "
               << o.pixel.size() << ", board " << n << ")";
@@ -58,6 +59,12 @@ void check_input(const CalibrationInput &in, std::vector<ViewReport> *views)
                 std::ostringstream m;
                 m << "view " << v << ": dot " << i << " (row " << o.row[i] << ", col " << o.col[i]
                   << ") has a NaN or infinite coordinate";
+                throw std::invalid_argument(m.str());
+            }
+            if (!o.weight.empty() && !(std::isfinite(o.weight[i]) && o.weight[i] > 0.0)) {
+                std::ostringstream m;
+                m << "view " << v << ": dot " << i << " (row " << o.row[i] << ", col " << o.col[i]
+                  << ") has a weight that is not positive and finite";
                 throw std::invalid_argument(m.str());
             }
             if (!seen.insert({o.row[i], o.col[i]}).second) {

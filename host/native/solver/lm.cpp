@@ -35,6 +35,11 @@ Eigen::Matrix3d skew_matrix(const Eigen::Vector3d &v)
     return m;
 }
 
+double dot_weight(const ViewObservations &view, size_t i)
+{
+    return view.weight.empty() ? 1.0 : view.weight[i];
+}
+
 struct Normals {
     MatCC u;
     VecC gc;
@@ -57,7 +62,7 @@ double evaluate(const std::vector<ViewObservations> &views, const std::vector<st
                 poses[vi].translation;
             if (!(pc.z() > 0.0))
                 return INFINITY;
-            const double r2 = (view.pixel[i] - project(k, pc) - off[vi][i]).squaredNorm();
+            const double r2 = dot_weight(view, i) * (view.pixel[i] - project(k, pc) - off[vi][i]).squaredNorm();
             sq += r2;
             cost += robust_loss(opt, r2);
         }
@@ -99,8 +104,9 @@ void linearise_n(const std::vector<ViewObservations> &views, const std::vector<s
             // Rotation is updated on the left, R <- exp([d]x) R, so d(pc)/d(d) = -[R X]x.
             jp.leftCols<3>() = -jx * skew_matrix(rx);
             jp.rightCols<3>() = jx;
-            const double r2 = r.squaredNorm();
-            const double wt = robust_weight(opt, std::sqrt(r2));
+            const double r2 = dot_weight(view, i) * r.squaredNorm();
+            // IRLS weight of rho(w |r|^2): the robust scale applies to the whitened residual.
+            const double wt = dot_weight(view, i) * robust_weight(opt, std::sqrt(r2));
             n->squared += r2;
             n->residuals += 2;
             n->cost += robust_loss(opt, r2);

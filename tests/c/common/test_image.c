@@ -19,6 +19,21 @@ static void test_init_rejects_bad_views(void **state)
     assert_int_equal(dc_image_init(&img, DC_IMAGE_MAX_WIDTH, DC_IMAGE_MAX_HEIGHT, DC_IMAGE_MAX_WIDTH, px), 0);
 }
 
+static void test_valid_checks_hand_made_views(void **state)
+{
+    (void)state;
+    static uint8_t px[64];
+    dc_image good = {8, 8, 8, px};
+    assert_int_equal(dc_image_valid(&good), 1);
+    assert_int_equal(dc_image_valid(NULL), 0);
+    const dc_image bad[] = {
+        {8, 8, 8, NULL}, {0, 8, 8, px}, {8, 0, 8, px}, {8, 8, 7, px}, {-8, 8, 8, px},
+        {DC_IMAGE_MAX_WIDTH + 1, 1, DC_IMAGE_MAX_WIDTH + 1, px}, {1, DC_IMAGE_MAX_HEIGHT + 1, 1, px},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        assert_int_equal(dc_image_valid(&bad[i]), 0);
+}
+
 static void test_stride_addressing(void **state)
 {
     (void)state;
@@ -38,6 +53,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_init_rejects_bad_views),
+        cmocka_unit_test(test_valid_checks_hand_made_views),
         cmocka_unit_test(test_stride_addressing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -92,8 +92,13 @@ static void test_errors_name_the_bad_part(void **state)
     expect_error("adots:4x11:20:marker", "'marker' is only for symmetric");
     expect_error("dots:9x6:30:mark", "expected 'dDIAMETER' or 'marker'");
     expect_error("dots:9x6:30:markers", "expected 'dDIAMETER' or 'marker'");
-    expect_error("dots:9x6:30:marker:d5", "expected 'dDIAMETER' or 'marker'"); /* grammar order */
-    expect_error("dots:9x6:30;d5", "expected ':' between options");
+    expect_error("dots:9x6:30:marker:d5", "'marker' must be the last option"); /* grammar order */
+    expect_error("dots:9x6:30:d5:marker:marker", "'marker' must be the last option");
+    expect_error("dots:9x6:30;d5", "unexpected ';' after PITCH");
+    expect_error("dots:9x6:30 ", "unexpected ' ' after PITCH");
+    expect_error("dots:9x6:30.5.5", "unexpected '.' after PITCH");
+    expect_error("dots:9x6:30:d5x", "unexpected 'x' after DIAMETER");
+    expect_error("dots:9x6:30\t", "unexpected '?' after PITCH");
     expect_error("dots:9x6:30:d", "expected DIAMETER in mm after 'd'");
     expect_error("dots:9x6:30:d1:marker:extra:too:long:for:the:parser:to:accept:at:all", "longer than 64");
 }

@@ -1,0 +1,103 @@
+"""The expected model error (dotcal.uncertainty, from the solver's covariance) matches the
+actual model error against the truth over repeated noisy solves of the two acceptance rigs.
+
+Observations: the ideal contour centres of sim's rigs plus Gaussian noise at the
+detector's measured level. Measured when written (30 draws): wide plain 0.022
+predicted vs 0.022 actual, rot-comp 0.0072 vs 0.0068; seed plain 0.110 vs 0.110,
+rot-comp 0.015 vs 0.018 px.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from dotcal import _native, sim
+from dotcal.calibrate import Detection, solve_detections
+from dotcal.modeldiff import model_difference
+from dotcal.uncertainty import model_uncertainty
+
+DRAWS = 30
+
+
+def _ideal(rig: sim.Rig) -> list[dict]:
+    cam = rig.camera.to_dict()
+    return [
+        _native.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec)
+        for p in rig.poses
+    ]
+
+
+def _noisy(ideal: list[dict], sigma: float, rng: np.random.Generator) -> list[dict]:
+    return [
+        {
+            "row": t["row"],
+            "col": t["col"],
+            "u": t["u_contour"] + rng.normal(0.0, sigma, len(t["row"])),
+            "v": t["v_contour"] + rng.normal(0.0, sigma, len(t["row"])),
+        }
+        for t in ideal
+    ]
+
+
+@pytest.mark.parametrize(
+    "make, sigma", [(sim.wide_angle_rig, 0.0055), (sim.seed_rig, 0.0033)]
+)
+def test_predicted_model_error_matches_the_spread_of_noisy_solves(make, sigma) -> None:
+    rig = make()
+    cam = rig.camera.to_dict()
+    ideal = _ideal(rig)
+    rng = np.random.default_rng(42)
+    actual, predicted = [], []
+    for _ in range(DRAWS):
+        r = _native.calibrate(
+            _noisy(ideal, sigma, rng), rig.target, cam["width"], cam["height"]
+        )
+        d = model_difference(cam, r["camera"])
+        u = model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])
+        actual.append((d.rms_px**2, d.rms_rotation_compensated_px**2))
+        predicted.append((u["rms"] ** 2, u["rms_rotation_compensated"] ** 2))
+    # RMS over draws of the actual error vs the predicted RMS: 30 draws pin the
+    # ratio to about +-15 %; a covariance off by 2x in variance falls outside.
+    ratio = np.sqrt(np.mean(predicted, axis=0) / np.mean(actual, axis=0))
+    assert 0.72 < ratio[0] < 1.38, ratio
+    assert 0.72 < ratio[1] < 1.38, ratio
+    # and the rotation-compensated figure is the smaller one
+    assert np.mean(predicted, axis=0)[1] < np.mean(predicted, axis=0)[0]
+
+
+def test_prediction_scales_with_the_noise() -> None:
+    rig = sim.wide_angle_rig(n_views=8)
+    cam = rig.camera.to_dict()
+    ideal = _ideal(rig)
+    rng = np.random.default_rng(3)
+    figures = []
+    for sigma in (0.005, 0.05):
+        r = _native.calibrate(
+            _noisy(ideal, sigma, rng), rig.target, cam["width"], cam["height"]
+        )
+        figures.append(
+            model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])["rms"]
+        )
+    assert 7 < figures[1] / figures[0] < 14
+
+
+def test_calibrate_json_states_the_expected_model_error() -> None:
+    rig = sim.wide_angle_rig(n_views=6)
+    cam = rig.camera.to_dict()
+    views = _noisy(_ideal(rig), 0.02, np.random.default_rng(5))
+    dets = [
+        Detection(f"v{i}.png", cam["width"], cam["height"], True, None, v)
+        for i, v in enumerate(views)
+    ]
+    out = solve_detections(dets, rig.target)
+    unc = out["model_uncertainty_px"]
+    assert set(unc) == {
+        "rms",
+        "max",
+        "rms_rotation_compensated",
+        "max_rotation_compensated",
+    }
+    assert 0 < unc["rms_rotation_compensated"] <= unc["rms"] <= unc["max"]
+    # an honest figure: the truth's actual error is within a few times the expectation
+    d = model_difference(cam, out["camera"])
+    assert d.rms_px < 4 * unc["rms"]
