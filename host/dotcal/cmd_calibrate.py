@@ -130,7 +130,7 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
     console.print(t)
 
 
-@click.command("calibrate")
+@click.command("calibrate", short_help="Calibrate from images or live over a port; flash the result.")
 @click.option(
     "--images", "images", multiple=True, help="Image files (PNG/JPEG/PGM); more may follow as arguments."
 )

@@ -88,7 +88,7 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
     console.print(table)
 
 
-@click.command("detect")
+@click.command("detect", short_help="Find and order a board's dots in image files.")
 @click.option(
     "--target",
     "target",

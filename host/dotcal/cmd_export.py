@@ -10,7 +10,7 @@ from dotcal.export import FORMATS, ExportError, export_text
 from dotcal.result_file import ResultFileError, load_result
 
 
-@click.command("export")
+@click.command("export", short_help="Export a result as OpenCV, ROS, mrcal or JSON.")
 @click.argument("calib_file", metavar="CALIB.json", type=click.Path(dir_okay=False))
 @click.option(
     "--format",

@@ -75,7 +75,7 @@ def records_table(records: list[dict[str, Any]], title: str) -> Table:
     return t
 
 
-@click.command("history")
+@click.command("history", short_help="List the station log's calibrations (table, CSV, JSON).")
 @click.argument("serial", required=False)
 @click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None, help=DB_HELP)
 @click.option("--station", default=None, help="Only the records of this station id.")
@@ -135,7 +135,7 @@ def history_command(
         click.echo(text, nl=False)
 
 
-@click.command("station")
+@click.command("station", short_help="Show or set a station's acceptance thresholds.")
 @click.argument("station_id", required=False)
 @click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None, help=DB_HELP)
 @click.option(

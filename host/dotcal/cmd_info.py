@@ -70,7 +70,7 @@ def _print(console: Console, r: dict[str, Any]) -> None:
     console.print(t)
 
 
-@click.command("info")
+@click.command("info", short_help="Show a camera's identity, calibration and frame rate.")
 @click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")

@@ -120,7 +120,7 @@ def _print(console: Console, r: dict[str, Any]) -> None:
     console.print(f"radius standard deviation {r['radius_std_px']:.4f} px, {r['radius_std_mm']:.4f} mm")
 
 
-@click.command("measure")
+@click.command("measure", short_help="Measure dots in mm on the camera's work plane.")
 @click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
 @click.option("--target", default=None, help="Board spec, when the camera has none set yet.")
 @click.option("--tries", default=3, show_default=True, type=click.IntRange(1, 100), help="Captures to try.")

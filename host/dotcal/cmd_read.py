@@ -55,7 +55,7 @@ def _print(console: Console, port: str, c: dict[str, Any]) -> None:
     console.print(t)
 
 
-@click.command("read")
+@click.command("read", short_help="Print the calibration stored in a camera.")
 @click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")

@@ -8,7 +8,7 @@ from dotcal.accept import AcceptError, evaluate, parse_accept
 from dotcal.result_file import ResultFileError, load_result
 
 
-@click.command("report")
+@click.command("report", short_help="Write the HTML report of a saved result.")
 @click.argument("calib_file", metavar="CALIB.json", type=click.Path(dir_okay=False))
 @click.option(
     "--out",

@@ -11,7 +11,7 @@ from rich.table import Table
 from dotcal import _native
 
 
-@click.command("target")
+@click.command("target", short_help="Check a target spec and show its board.")
 @click.argument("spec")
 @click.option("--json", "as_json", is_flag=True, help="Print the board and its dot positions (mm) as JSON.")
 def target_command(spec: str, as_json: bool) -> None:
