@@ -42,7 +42,7 @@ for t in "$@"; do
     [ "$crashes" != 0 ] && found=1
     rows+=("$(printf '%-8s %8s %12s %8s %8s %8s' "$t" "$took" "${execs:-?}" "$files" "${kbytes}K" "$crashes")")
 done
-printf '\n%-8s %8s %12s %8s %8s %8s\n' target seconds executions corpus size crashes
+printf '\n%-8s %8s %12s %8s %8s %8s\n' fuzzer seconds executions corpus size crashes
 printf '%s\n' "${rows[@]}"
 if [ "$found" -ne 0 ]; then
     echo "fuzz: findings are in build/fuzz/artifacts/<target>/ (see build/fuzz/logs/<target>.log)"
