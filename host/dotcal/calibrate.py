@@ -10,6 +10,7 @@ The JSON shape (stable; add keys, never rename):
      "views": [{"file", "used", "rms_px", "rvec", "tvec", ...}],
      "physical_error_mm": {"mean", "rms", "max"},
      "radius_std_px", "radius_std_mm", "distortion_pct",
+     "model_uncertainty_px": {"rms", "max", "rms_rotation_compensated", "max_rotation_compensated"},
      "dots": [{"view", "row", "col", "u", "v", "u_corrected", "v_corrected", "radius_px",
                "radius_mm", "x_mm", "y_mm", "residual_px", ...}]}
 """

@@ -139,6 +139,14 @@ def main() -> None:
         f"{diff.rms_px:.4f} px RMS over the image ({diff.max_px:.4f} max); "
         f"{diff.rms_rotation_compensated_px:.4f} px with the frame rotation removed",
     )
+    expected = result.get("model_uncertainty_px")
+    if expected and expected.get("rms") is not None:
+        # the solver's own covariance: what the error should be at this noise
+        t.add_row(
+            "expected error",
+            f"{expected['rms']:.4f} px RMS ({expected['rms_rotation_compensated']:.4f} rotation removed), "
+            "from the solver's covariance",
+        )
     t.add_row(
         "flash", f"sequence {stored['sequence']}, CRC {stored['crc']}, read back identical: {readback_ok}"
     )

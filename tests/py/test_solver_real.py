@@ -48,8 +48,10 @@ def test_boofcv_agrees_with_opencv_on_the_same_points(boofcv) -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="these dot photos fit fx ~456 (OpenCV on the same points too); the camera's other boards give "
-    "~702, and with their intrinsics held the dots' residual is 6 px RMS - probably another zoom setting",
+    reason="these dot photos fit fx ~456 (OpenCV on the same points too; leave-one-view-out 455-460) and "
+    "k1 ~ -0.005; the camera's other boards give ~702 and k1 ~ -0.25. fx held at 702: 3.5 px RMS against "
+    "0.47; a bowed sheet does not rescue it (2.8 px), and releasing every board point (calibrateCameraRO) "
+    "finds a 1.3 mm non-flat, 1.2 mm warped sheet (0.04 px RMS) but still fx 453: another zoom setting",
 )
 def test_boofcv_focal_length_matches_the_other_boards(boofcv) -> None:
     _, r = boofcv
