@@ -15,7 +15,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 from rich.console import Console
 from rich.live import Live
@@ -24,26 +24,65 @@ from rich.table import Table
 from dotcal import _native
 from dotcal.calibrate import to_json
 from dotcal.flash import calibration_record, flash_and_verify, plane_pose
+from dotcal.guidance import Guidance, bar, block_map, guidance_for, progress_line
 from dotcal.link import LinkError, Session
 from dotcal.live import AutoCapture, collect_views, views_for_solver
-from dotcal.protocol import DetectStatus, Message
+from dotcal.protocol import Message
 
 
-def _bar(fraction: float, width: int = 20) -> str:
-    n = int(round(max(0.0, min(1.0, fraction)) * width))
-    return "#" * n + "-" * (width - n)
+class Display(Protocol):
+    """Where one camera's progress goes (a rich Live, plain lines, or a
+    several-camera table)."""
+
+    def frame(self, port: str, guidance: Guidance, captured: bool) -> None: ...
+
+    def state(self, port: str, text: str) -> None: ...
 
 
-def _progress_table(auto: AutoCapture, msg: Message, target_views: int) -> Table:
+def guidance_panel(port: str, g: Guidance) -> Table:
+    """The single-camera live display: bars, block map, sharpness, hint."""
     t = Table.grid(padding=(0, 1))
-    f = msg.fields
-    state = "board found" if f["status"] == DetectStatus.FOUND else "no board"
-    t.add_row("views", f"{len(auto.views)} / {target_views}", f"(frame {f['frame_id']}, {state})")
-    cov = auto.coverage()
-    for name, value in cov.as_dict().items():
-        t.add_row(name, _bar(value), f"{value:.0%}")
-    t.add_row("duplicates", str(auto.rejected_duplicates), "rejected")
+    state = "board found" if g.found else "no board"
+    t.add_row("camera", port, "")
+    t.add_row("views", f"{g.views} / {g.target_views}", state)
+    for name, value in g.coverage.as_dict().items():
+        t.add_row(name, bar(value), f"{value:.0%}")
+    s = g.sharpness
+    t.add_row("sharpness", f"contrast {s.contrast:.0f}, fit residual {s.residual_px:.3f} px", s.quality)
+    for i, line in enumerate(block_map(g.grid)):
+        t.add_row("image" if i == 0 else "", line, "dots seen per region" if i == 0 else "")
+    t.add_row("next", f"[bold]{g.hint}[/bold]", "")
     return t
+
+
+class SingleDisplay:
+    """One camera: a rich Live panel on a terminal, else one plain line per
+    captured view (and per state change)."""
+
+    def __init__(self, console: Console) -> None:
+        self.console = console
+        self.live: Live | None = None
+        if console.is_terminal:
+            self.live = Live(console=console, transient=True, refresh_per_second=8)
+
+    def __enter__(self) -> SingleDisplay:
+        if self.live is not None:
+            self.live.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.live is not None:
+            self.live.stop()
+
+    def frame(self, port: str, guidance: Guidance, captured: bool) -> None:
+        if self.live is not None:
+            self.live.update(guidance_panel(port, guidance))
+        elif captured:
+            self.console.print(progress_line(port, guidance), highlight=False, soft_wrap=True)
+
+    def state(self, port: str, text: str) -> None:
+        if self.live is None:
+            self.console.print(f"{port}: {text}", highlight=False, soft_wrap=True)
 
 
 def calibrate_over_port(
@@ -59,29 +98,52 @@ def calibrate_over_port(
     plane_view: bool = True,
     timeout_s: float = 300.0,
     console: Console | None = None,
+    display: Display | None = None,
 ) -> dict[str, Any]:
-    """Collects, solves and (optionally) flashes; returns the JSON dict."""
-    console = console or Console(stderr=True)
+    """Collects, solves and (optionally) flashes; returns the JSON dict.
+
+    Progress goes to `display` when given (several cameras share one),
+    else to a SingleDisplay on `console` (stderr by default)."""
+    if display is None:
+        with SingleDisplay(console or Console(stderr=True)) as own:
+            return calibrate_over_port(
+                port,
+                target,
+                views,
+                flash=flash,
+                confirm=confirm,
+                model=model,
+                fix=fix,
+                bias_correction=bias_correction,
+                plane_view=plane_view,
+                timeout_s=timeout_s,
+                display=own,
+            )
+    display.state(port, "connecting")
     with Session(port) as s:
         info = s.hello()
         width, height = info["width"], info["height"]
-        with Live(console=console, transient=True, refresh_per_second=8) as live:
+        display.state(port, f"camera {info['serial']}: collecting {views} views")
+        captured = [0]
 
-            def show(auto: AutoCapture, msg: Message) -> None:
-                live.update(_progress_table(auto, msg, views))
+        def show(auto: AutoCapture, msg: Message) -> None:
+            new = len(auto.views) != captured[0]
+            captured[0] = len(auto.views)
+            display.frame(port, guidance_for(auto, msg.fields, views), new)
 
-            auto = collect_views(
-                s,
-                target,
-                views,
-                width=width,
-                height=height,
-                timeout_s=timeout_s,
-                stop_on_coverage=True,
-                on_progress=show,
-            )
+        auto = collect_views(
+            s,
+            target,
+            views,
+            width=width,
+            height=height,
+            timeout_s=timeout_s,
+            stop_on_coverage=True,
+            on_progress=show,
+        )
         if len(auto.views) < 3:
             raise LinkError(f"{port}: only {len(auto.views)} views captured")
+        display.state(port, f"solving with {len(auto.views)} views")
         raw = _native.calibrate(
             views_for_solver(auto),
             target,
@@ -103,6 +165,7 @@ def calibrate_over_port(
             if confirm is not None and not confirm(question, result):
                 result.setdefault("flash", {"written": False})
                 return result
+            display.state(port, "flashing")
             pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
             record = calibration_record(raw["camera"], info["serial"], info["calib_sequence"] + 1, pose=pose)
             stored = flash_and_verify(s, record)
