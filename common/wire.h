@@ -28,10 +28,11 @@ typedef enum {
     DC_MSG_LOG = 0x0D,          /* camera -> host */
     DC_MSG_GET_STATS = 0x0E,    /* host -> camera */
     DC_MSG_STATS = 0x0F,        /* camera -> host, answers GET_STATS */
+    DC_MSG_PROVISION_KEY = 0x10, /* host -> camera: set the station key */
 } dc_msg_type;
 
 #define DC_MSG_TYPE_FIRST DC_MSG_HELLO
-#define DC_MSG_TYPE_LAST DC_MSG_STATS
+#define DC_MSG_TYPE_LAST DC_MSG_PROVISION_KEY
 
 typedef enum {
     DC_WIRE_OK = 0,
@@ -52,6 +53,9 @@ typedef enum {
 #define DC_WIRE_NAME_MAX 32
 #define DC_WIRE_TEXT_MAX 255
 #define DC_WIRE_AUTH_TAG_MAX 64
+/* Station key bytes (HMAC-SHA-256 key), PROTOCOL.md "Station key". */
+#define DC_WIRE_KEY_MIN 16
+#define DC_WIRE_KEY_MAX 64
 
 typedef struct {
     uint8_t len;
@@ -69,7 +73,8 @@ typedef struct {
 
 #define DC_INFO_CAP_TRIGGER 0x01u /* has a hardware trigger input */
 #define DC_INFO_CAP_MEASURE 0x02u /* can report millimetres on the work plane */
-#define DC_INFO_CAP_ALL 0x03u
+#define DC_INFO_CAP_STATION_KEY 0x04u /* a station key is provisioned: WRITE_CALIB needs its tag */
+#define DC_INFO_CAP_ALL 0x07u
 
 typedef struct {
     dc_wire_name serial;
@@ -153,6 +158,15 @@ typedef struct {
     uint8_t slot;                            /* CALIB only: store slot it was read from (0 = A, 1 = B) */
 } dc_msg_calib;
 
+/* PROVISION_KEY: the new key, and a tag by the current key when one is
+ * already set (empty otherwise). */
+typedef struct {
+    uint8_t key_len; /* DC_WIRE_KEY_MIN..DC_WIRE_KEY_MAX */
+    uint8_t key[DC_WIRE_KEY_MAX];
+    uint8_t auth_tag_len; /* <= DC_WIRE_AUTH_TAG_MAX */
+    uint8_t auth_tag[DC_WIRE_AUTH_TAG_MAX];
+} dc_msg_provision_key;
+
 typedef struct {
     uint8_t acked_type;
     uint16_t acked_seq;
@@ -172,9 +186,10 @@ typedef enum {
     DC_NAK_AUTH_FAILED = 10,   /* WRITE_CALIB tag refused */
     DC_NAK_BUSY = 11,          /* try again later */
     DC_NAK_INTERNAL = 12,      /* anything else; see the text */
+    DC_NAK_WRITE_PROTECTED = 13, /* the board's write-protect line is asserted */
 } dc_nak_code;
 
-#define DC_NAK_CODE_MAX 12
+#define DC_NAK_CODE_MAX 13
 
 typedef struct {
     uint8_t acked_type;
@@ -214,6 +229,7 @@ typedef struct {
         dc_msg_nak nak;
         dc_msg_log log;
         dc_msg_stats stats;
+        dc_msg_provision_key provision_key;
     } u;
     /* When a decode fails with DC_WIRE_E_CALIB: the record's own status. */
     dc_calib_status calib_status;

@@ -8,5 +8,7 @@
 
 dc_wire_status dc_wire_dots_encode(const dc_msg_dots *m, dc_writer *w);
 dc_wire_status dc_wire_dots_decode(dc_msg_dots *m, dc_reader *r);
+dc_wire_status dc_wire_provision_key_encode(const dc_msg_provision_key *m, dc_writer *w);
+dc_wire_status dc_wire_provision_key_decode(dc_msg_provision_key *m, dc_reader *r);
 
 #endif

@@ -1,34 +1,74 @@
-# Builds the camera programs into build/bin: dotcam-emu (the emulator, host
-# only) and dotcamd (Linux boards; this build: PGM-file camera, termios
-# link). Called by the top-level Makefile's `firmware` target; reuses the
-# libraries mk/c.mk builds in build/native (libdc_app.a: firmware/app and
-# the A/B store).
-#   make -f firmware/firmware.mk            build/bin/dotcam-emu, build/bin/dotcamd
+# Builds the camera programs: dotcam-emu (the emulator, host only) and
+# dotcamd (Linux boards: libcamera or PGM-file camera, libgpiod lines,
+# termios link). Called by the top-level Makefile's `firmware` target; reuses
+# the libraries mk/c.mk builds (libdc_app.a: firmware/app and the A/B store).
+#   make -f firmware/firmware.mk               build/bin/dotcam-emu, build/bin/dotcamd
+#   make -f firmware/firmware.mk ARCH=arm64    build/arm64/bin/dotcamd (aarch64, Debian multiarch
+#                                              libcamera-dev:arm64 and libgpiod-dev:arm64)
+#   make -f firmware/firmware.mk linux-tests   the hal/linux unit tests (tests/c/linux), also ARCH=arm64
+# Only dotcamd needs libcamera and libgpiod; the emulator builds without them.
 SHELL := /bin/bash
+ARCH ?= native
+ifeq ($(ARCH),arm64)
+CC := aarch64-linux-gnu-gcc
+CXX := aarch64-linux-gnu-g++
+OUT := build/arm64
+BIN := build/arm64/bin
+PKG_CONFIG := PKG_CONFIG_LIBDIR=/usr/lib/aarch64-linux-gnu/pkgconfig pkg-config
+LIB_VARIANT := CC=$(CC) LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0
+PROGRAMS := $(BIN)/dotcamd
+else
 CC ?= cc
+CXX ?= c++
 OUT := build/native
 BIN := build/bin
+PKG_CONFIG := pkg-config
+LIB_VARIANT :=
+PROGRAMS := $(BIN)/dotcam-emu $(BIN)/dotcamd
+endif
 FW_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L -O2 -g
+FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
+CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)
+BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 
 EMU_SRC := $(wildcard firmware/hal/emu/*.c)
 LINUX_SRC := $(wildcard firmware/hal/linux/*.c)
+LINUX_CXX_SRC := $(wildcard firmware/hal/linux/*.cpp)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
-LINUX_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC))
+LINUX_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)) $(patsubst %.cpp,$(OUT)/obj/%.o,$(LINUX_CXX_SRC))
+# The unit tests take the C parts without the program and libgpiod: a fake
+# chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
+LINUX_TEST_OBJ := $(filter-out %/dotcamd.o %.cpp,$(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)))
+LINUX_TESTS := $(patsubst tests/c/linux/%.c,$(OUT)/tests/linux/%,$(wildcard tests/c/linux/test_*.c))
 
-.PHONY: all
+.PHONY: all linux-tests
 # The libraries are mk/c.mk's: bring them up to date first, then link.
 all:
-	@$(MAKE) --no-print-directory -f mk/c.mk OUT=$(OUT) libs
-	@$(MAKE) --no-print-directory -f firmware/firmware.mk $(BIN)/dotcam-emu $(BIN)/dotcamd
+	@$(MAKE) --no-print-directory -f mk/c.mk OUT=$(OUT) $(LIB_VARIANT) libs
+	@$(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=$(ARCH) $(PROGRAMS) $(LINUX_TESTS)
+
+linux-tests: $(LINUX_TESTS)
 
 $(OUT)/obj/firmware/hal/linux/%.o: firmware/hal/linux/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
 
+$(OUT)/obj/firmware/hal/linux/%.o: firmware/hal/linux/%.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(FW_CXXFLAGS) $(CAMERA_CFLAGS) -MMD -MP -c $< -o $@
+
+# Linked by the C++ driver: the libcamera object needs libstdc++.
 $(BIN)/dotcamd: $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 	@mkdir -p $(dir $@)
-	$(CC) $(FW_CFLAGS) $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a -o $@
+	$(CXX) -g $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a \
+	  $(BOARD_LIBS) -o $@
+
+$(OUT)/tests/linux/%: tests/c/linux/%.c tests/c/linux/fake_gpiod.c tests/c/test_util.h $(LINUX_TEST_OBJ) \
+  $(OUT)/lib/libdc_common.a
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< tests/c/linux/fake_gpiod.c $(LINUX_TEST_OBJ) \
+	  $(OUT)/lib/libdc_common.a -lcmocka -o $@
 
 $(OUT)/obj/firmware/hal/emu/%.o: firmware/hal/emu/%.c
 	@mkdir -p $(dir $@)
@@ -38,4 +78,4 @@ $(BIN)/dotcam-emu: $(FW_OBJ) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) $(FW_OBJ) $(LIBS) -lm -o $@
 
--include $(wildcard $(OUT)/obj/firmware/hal/emu/*.d $(OUT)/obj/firmware/hal/linux/*.d)
+-include $(wildcard $(OUT)/obj/firmware/hal/emu/*.d $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)

@@ -107,6 +107,7 @@ int dc_app_init(dc_app *app, const dc_app_config *cfg, void *mem, size_t mem_byt
     dc_outbox_init(&app->out, reply, APP_REPLY_CAP, d0, d1, APP_DOTS_FRAME_CAP);
     app->start_us = dc_app_now_us(app);
     load_calibration(app);
+    dc_app_load_station_key(app);
     return 0;
 }
 

@@ -28,6 +28,9 @@ typedef struct {
     dc_link link;
     dc_gpio gpio;
     dc_store store;
+    /* Optional (load == NULL: no station key support): a second power-safe
+     * store that holds only the station key (firmware/app/station_key.c). */
+    dc_store key_store;
     dc_clock clock;
     const char *serial; /* <= 32 bytes UTF-8 */
     const char *board;  /* <= 32 bytes UTF-8 */
@@ -83,6 +86,10 @@ typedef struct {
     uint8_t calib_slot;
     uint8_t *calib_scratch; /* read-back */
     dc_calib measure_calib;  /* decoded record while measuring; table borrowed from calib */
+
+    /* station key (HMAC-SHA-256); never sent anywhere, see PROTOCOL.md */
+    uint8_t station_key[DC_WIRE_KEY_MAX];
+    uint8_t station_key_len; /* 0: none provisioned, writes need no tag */
 
     /* statistics */
     dc_app_counters n;

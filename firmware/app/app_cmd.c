@@ -56,6 +56,8 @@ static void answer_hello(dc_app *app, uint16_t seq)
     }
     i->max_rate_mfps = app->cam.max_rate_mfps;
     i->capabilities = DC_INFO_CAP_TRIGGER | DC_INFO_CAP_MEASURE;
+    if (app->station_key_len != 0)
+        i->capabilities |= DC_INFO_CAP_STATION_KEY;
     dc_app_send_reply(app, &m, seq);
 }
 
@@ -150,7 +152,13 @@ static void answer_write_calib(dc_app *app, const dc_frame *f, const dc_msg *m, 
     }
     const dc_msg_calib *c = &m->u.calib;
     if (app->cfg.gpio.write_protected(app->cfg.gpio.ctx)) {
-        dc_app_send_nak(app, f->type, f->seq, DC_NAK_BAD_STATE, "write-protect asserted; store unchanged");
+        dc_app_send_nak(app, f->type, f->seq, DC_NAK_WRITE_PROTECTED, "write-protect asserted; store unchanged");
+        return;
+    }
+    if (!dc_app_write_authorised(app, c)) {
+        dc_app_send_nak(app, f->type, f->seq, DC_NAK_AUTH_FAILED,
+                        c->auth_tag_len == 0 ? "a station key is set: WRITE_CALIB needs its tag; store unchanged"
+                                             : "tag does not match the station key; store unchanged");
         return;
     }
     if (c->calib.width != app->cam.width || c->calib.height != app->cam.height) {
@@ -256,6 +264,7 @@ void dc_app_handle_frame(dc_app *app, const dc_frame *f)
     case DC_MSG_WRITE_CALIB: answer_write_calib(app, f, &m, ws); break;
     case DC_MSG_READ_CALIB: answer_read_calib(app, f); break;
     case DC_MSG_GET_STATS: answer_stats(app, f); break;
+    case DC_MSG_PROVISION_KEY: dc_app_answer_provision_key(app, f, &m.u.provision_key); break;
     default:
         /* Messages a camera sends, never receives. */
         dc_app_send_nak(app, f->type, f->seq, DC_NAK_UNKNOWN_TYPE, "not a command the camera handles");

@@ -12,6 +12,12 @@ void dc_app_send_log(dc_app *app, uint8_t level, const char *text);
 
 uint64_t dc_app_now_us(const dc_app *app);
 
+/* Station key (station_key.c). Loads the key from cfg.key_store at start-up. */
+void dc_app_load_station_key(dc_app *app);
+/* 1 when no key is set, or when the tag is HMAC(key, "DCAL-WRITE-CALIB-v1" || record). */
+int dc_app_write_authorised(const dc_app *app, const dc_msg_calib *c);
+void dc_app_answer_provision_key(dc_app *app, const dc_frame *f, const dc_msg_provision_key *k);
+
 /* The store's record, or NULL when none. */
 static inline const uint8_t *dc_app_calib(const dc_app *app) { return app->calib_len ? app->calib : NULL; }
 

@@ -102,6 +102,11 @@ def _metrics() -> dict[str, Metric]:
         Metric("views", "count", "views used in the solve", _views_used),
         Metric("dots", "count", "dots used (outliers excluded)", _dots_used),
         Metric("outliers", "count", "dots flagged as outliers", _outliers),
+        # `dotcal verify`: the stored model against a fresh view of the board
+        Metric("verify_rms", "px", "verify: RMS reprojection error of the fresh view", _get("verify_rms_px")),
+        Metric("verify_max_px", "px", "verify: largest reprojection error", _get("verify_max_px")),
+        Metric("verify_mean_mm", "mm", "verify: mean error on the board plane", _get("verify_mean_mm")),
+        Metric("verify_max_mm", "mm", "verify: largest error on the board", _get("verify_max_mm")),
     ]
     return {m.name: m for m in items}
 
@@ -185,7 +190,10 @@ def metric_value(result: dict[str, Any], name: str) -> float | None:
 def evaluate(thresholds: Iterable[Threshold], result: dict[str, Any]) -> Verdict:
     """PASS when every term holds; each failing term is named with the measured value."""
     verdict = Verdict(passed=True)
+    is_verify = "verify_rms_px" in result
     for t in thresholds:
+        if t.metric.startswith("verify_") and not is_verify:
+            continue  # a station's drift-check terms are judged by `dotcal verify`, not by calibrate
         unit = METRICS[t.metric].unit
         value = metric_value(result, t.metric)
         verdict.values[t.metric] = value

@@ -186,7 +186,11 @@ def solve_detections(
         raise ValueError("no images given")
     sizes = {(d.width, d.height) for d in detections}
     if len(sizes) != 1:
-        raise ValueError(f"images of different sizes: {sorted(sizes)}")
+        first = {}
+        for d in detections:
+            first.setdefault((d.width, d.height), Path(d.file).name)
+        listed = ", ".join(f"{w}x{h} ({name})" for (w, h), name in sorted(first.items()))
+        raise ValueError(f"images of different sizes: {listed}; one calibration set needs one camera mode")
     width, height = sizes.pop()
     if len(found) < 3:
         missing = "; ".join(f"{Path(d.file).name}: {d.reason}" for d in detections if not d.found)

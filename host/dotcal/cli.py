@@ -11,9 +11,11 @@ from dotcal.cmd_export import export_command
 from dotcal.cmd_history import history_command, station_command
 from dotcal.cmd_info import info_command
 from dotcal.cmd_measure import measure_command
+from dotcal.cmd_provision import provision_command
 from dotcal.cmd_read import read_command
 from dotcal.cmd_report import report_command
 from dotcal.cmd_target import target_command
+from dotcal.cmd_verify import verify_command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -36,3 +38,5 @@ main.add_command(info_command)
 main.add_command(read_command)
 main.add_command(station_command)
 main.add_command(measure_command)
+main.add_command(verify_command)
+main.add_command(provision_command)

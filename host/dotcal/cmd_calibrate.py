@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from dotcal.calibrate import FIX_CHOICES, MODELS, calibrate_images
+from dotcal.live_calibrate import DEFAULT_USB_ID, MultiDisplay, calibrate_over_port, discover_ports
 
 DOT_COLUMNS = ("file", "row", "col", "radius px", "radius mm", "u px", "v px", "X mm", "Y mm", "residual px")
 
@@ -139,7 +142,21 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
     "--port",
     "ports",
     multiple=True,
-    help="Calibrate live over this camera's serial port (a device path or a pyserial URL) instead of images.",
+    help="Calibrate live over this camera's serial port (a device path or a pyserial URL) instead of images. "
+    "Repeat for several cameras at once (concurrent; each judged, logged and flashed on its own).",
+)
+@click.option(
+    "--all",
+    "all_ports",
+    is_flag=True,
+    help="Calibrate every attached dotcal camera: the serial ports whose USB VID:PID is --usb-id.",
+)
+@click.option(
+    "--usb-id",
+    envvar="DOTCAL_USB_ID",
+    default=DEFAULT_USB_ID,
+    show_default=True,
+    help="USB VID:PID (hex) that --all looks for; also read from $DOTCAL_USB_ID.",
 )
 @click.option("--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6 (lengths in mm).")
 @click.option(
@@ -191,6 +208,8 @@ def calibrate_command(
     images: tuple[str, ...],
     more_images: tuple[str, ...],
     ports: tuple[str, ...],
+    all_ports: bool,
+    usb_id: str,
     target: str,
     views: int,
     flash: bool,
@@ -224,6 +243,16 @@ def calibrate_command(
     Examples:
       dotcal calibrate --images a.png b.png c.png --target dots:8x6:24:d9.6
       dotcal calibrate --port /dev/ttyACM0 --target dots:8x6:24:d9.6 --flash
+      dotcal calibrate --port /dev/ttyACM0 --port /dev/ttyACM1 --target dots:8x6:24:d9.6 --flash --yes
+      dotcal calibrate --all --target dots:8x6:24:d9.6 --flash --yes
+
+    Live, a terminal shows coverage bars (X, Y, size, skew), a map of the
+    image regions that have had dots, the last frame's sharpness and a hint
+    on where to move or tilt the board next; piped, one line per view.
+    Several cameras run concurrently, one row each; the exit status is 1 if
+    any of them does not PASS, and --json prints a list, one result per port.
+    --all finds cameras by USB VID:PID (default 1d6b:0104, the Linux USB
+    composite gadget the boards present; see --usb-id).
     """
     from dotcal.accept import AcceptError, parse_accept
     from dotcal.images import ImageLoadError
@@ -236,10 +265,24 @@ def calibrate_command(
     if not free_skew and "skew" not in fix:
         fix.append("skew")
     paths = list(images) + list(more_images)
+    if all_ports:
+        if ports:
+            raise click.UsageError("give --port or --all, not both")
+        try:
+            ports = tuple(discover_ports(usb_id))
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--usb-id") from exc
+        if not ports:
+            raise click.ClickException(
+                f"--all: no serial port with USB id {usb_id} is attached; plug the cameras in, check "
+                "`python -m serial.tools.list_ports -v`, or give --usb-id / --port"
+            )
     if bool(paths) == bool(ports):
         raise click.UsageError("give either image files (--images) or a camera (--port), not both or neither")
-    if len(ports) > 1:
-        raise click.UsageError("several cameras at once are not supported yet: give one --port")
+    if len(set(ports)) != len(ports):
+        raise click.UsageError("the same --port is given twice")
+    if len(ports) > 1 and flash and not yes:
+        raise click.UsageError("with several cameras, --flash needs --yes (there is no prompt per camera)")
     if (flash or yes or force) and not ports:
         raise click.UsageError("--flash, --yes and --force need a camera (--port)")
     if accept_text is not None:
@@ -249,16 +292,18 @@ def calibrate_command(
             raise click.BadParameter(str(exc), param_hint="--accept") from exc
     bias = not no_bias_correction
     verdicts: list[Any] = []
+    db_lock = threading.Lock()  # the camera threads share one station database
 
     def judge(result: dict[str, Any], camera_serial: str, firmware: str | None) -> Any:
-        _, verdict, thresholds = log_calibration(
-            result,
-            serial=camera_serial,
-            station=station,
-            accept=accept_text,
-            db_path=db_path,
-            firmware=firmware,
-        )
+        with db_lock:
+            _, verdict, thresholds = log_calibration(
+                result,
+                serial=camera_serial,
+                station=station,
+                accept=accept_text,
+                db_path=db_path,
+                firmware=firmware,
+            )
         result["acceptance"] = {
             "passed": verdict.passed,
             "thresholds": thresholds,
@@ -267,6 +312,10 @@ def calibrate_command(
         verdicts.append(verdict)
         return verdict
 
+    if len(ports) > 1:
+        args = (target, views, flash, yes, force, model, fix, bias, judge)
+        _calibrate_several(list(ports), args, as_json, out_file)
+        return
     try:
         if ports:
             result = _calibrate_live(ports[0], target, views, flash, yes, force, model, fix, bias, judge)
@@ -307,8 +356,8 @@ def _calibrate_live(
     fix: list[str],
     bias: bool,
     judge: Any,
+    display: Any = None,
 ) -> dict[str, Any]:
-    from dotcal.live_calibrate import calibrate_over_port
 
     def decide(question: str, result: dict[str, Any]) -> bool:
         verdict = judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
@@ -318,7 +367,15 @@ def _calibrate_live(
         return yes or click.confirm(question, default=False, err=True)
 
     result = calibrate_over_port(
-        port, target, views, flash=flash, confirm=decide, model=model, fix=fix, bias_correction=bias
+        port,
+        target,
+        views,
+        flash=flash,
+        confirm=decide,
+        model=model,
+        fix=fix,
+        bias_correction=bias,
+        display=display,
     )
     result["target"] = target
     if "acceptance" not in result:  # not flashing: judge and log all the same
@@ -345,3 +402,60 @@ def _print_outcome(console: Console, result: dict[str, Any], report_dir: str | N
             )
     if report_dir:
         console.print(f"report: {Path(report_dir) / 'report.html'}")
+
+
+def _calibrate_several(ports: list[str], args: tuple[Any, ...], as_json: bool, out_file: str | None) -> None:
+    """One thread and one Session per camera; each is judged, logged and
+    flashed on its own. Exits non-zero when any camera fails or errs."""
+    from dotcal.link import LinkError
+
+    def one(port: str, display: MultiDisplay) -> dict[str, Any]:
+        try:
+            result = _calibrate_live(port, *args, display=display)
+        except (ValueError, LinkError, OSError) as exc:
+            display.state(port, f"error: {exc}")
+            return {"port": port, "error": str(exc), "acceptance": None}
+        except Exception as exc:  # one camera's fault must not lose the others' results
+            text = f"{port}: {type(exc).__name__}: {exc}"
+            display.state(port, f"error: {text}")
+            return {"port": port, "error": text, "acceptance": None}
+        passed = result["acceptance"]["passed"]
+        display.state(port, "PASS" if passed else "FAIL")
+        return result
+
+    with MultiDisplay(Console(stderr=True), ports) as display, ThreadPoolExecutor(len(ports)) as pool:
+        results = list(pool.map(lambda p: one(p, display), ports))
+    text = json.dumps(results, indent=1)
+    if out_file:
+        Path(out_file).write_text(text + "\n")
+    if as_json:
+        click.echo(text)
+    else:
+        _print_several(Console(), results)
+    failed = [r["port"] for r in results if not (r.get("acceptance") or {}).get("passed")]
+    if failed:
+        raise click.ClickException(
+            f"{len(failed)} of {len(results)} cameras did not PASS: {', '.join(failed)}"
+        )
+
+
+def _print_several(console: Console, results: list[dict[str, Any]]) -> None:
+    t = Table(title="cameras")
+    for col in ("port", "serial", "result", "RMS px", "fx", "fy", "flashed", "why"):
+        t.add_column(col)
+    for r in results:
+        if "error" in r:
+            t.add_row(r["port"], "-", "[red]ERROR[/red]", "-", "-", "-", "no", r["error"])
+            continue
+        acc, cam, fl = r["acceptance"], r["camera"], r.get("flash") or {}
+        t.add_row(
+            r["port"],
+            str(r.get("camera_serial")),
+            "[green]PASS[/green]" if acc["passed"] else "[red]FAIL[/red]",
+            f"{r['rms_px']:.4f}",
+            f"{cam['fx']:.2f}",
+            f"{cam['fy']:.2f}",
+            "yes" if fl.get("written") else "no",
+            "; ".join(acc["failures"]) or fl.get("reason", ""),
+        )
+    console.print(t)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from dotcal import _native, protocol
+from dotcal import _native, protocol, station_key
 from dotcal.link import LinkError, Session
 
 TABLE_MAX_NODES = 16384
@@ -159,10 +159,14 @@ def calibration_record(
     )
 
 
-def flash_and_verify(session: Session, record: bytes) -> dict[str, Any]:
+def flash_and_verify(session: Session, record: bytes, key: bytes | None = None) -> dict[str, Any]:
     """WRITE_CALIB, then READ_CALIB: the CRC the camera acknowledged and the
-    record it returns must both be the ones sent. Returns the decoded record."""
-    crc = session.write_calib(record)
+    record it returns must both be the ones sent. Returns the decoded record.
+    The write is signed with `key`, or with the key file named by
+    DOTCAL_STATION_KEY_FILE, when either is given (station_key.py)."""
+    key = key if key is not None else station_key.key_from_env()
+    tag = station_key.sign_record(key, record) if key else b""
+    crc = session.write_calib(record, auth_tag=tag)
     expected = int.from_bytes(record[-4:], "little")
     if crc != expected:
         raise LinkError(f"{session.port}: the camera stored CRC {crc:08x}, expected {expected:08x}")

@@ -131,11 +131,18 @@ def next_hint(
     rows, cols = grid.shape
     empty = [(r, c) for r in range(rows) for c in range(cols) if grid[r, c] == 0]
     if empty:
-        # Corners first: they hold the distortion; then edges, then the centre.
-        def rank(rc: tuple[int, int]) -> tuple[int, int, int]:
+        # Corners first: they hold the distortion; then edges, then the
+        # centre; among equals the one farthest from where the dots have been.
+        ys, xs = np.nonzero(grid)
+        weights = grid[ys, xs]
+        mean_r, mean_c = (rows - 1) / 2.0, (cols - 1) / 2.0
+        if weights.sum() > 0:
+            mean_r, mean_c = float(np.average(ys, weights=weights)), float(np.average(xs, weights=weights))
+
+        def rank(rc: tuple[int, int]) -> tuple[int, float, int, int]:
             r, c = rc
             border = int(r in (0, rows - 1)) + int(c in (0, cols - 1))
-            return (-border, r, c)
+            return (-border, -round(np.hypot(r - mean_r, c - mean_c), 6), r, c)
 
         r, c = sorted(empty, key=rank)[0]
         return f"move the board towards the {cell_name(r, c, rows, cols)} of the image (no dots there yet)"

@@ -39,6 +39,7 @@ _ANSWERS: dict[MessageType, tuple[MessageType, ...]] = {
     MessageType.WRITE_CALIB: (MessageType.ACK,),
     MessageType.READ_CALIB: (MessageType.CALIB,),
     MessageType.GET_STATS: (MessageType.STATS,),
+    MessageType.PROVISION_KEY: (MessageType.ACK,),
 }
 
 
@@ -71,9 +72,15 @@ def _open_serial(port: str) -> serial.SerialBase:
         err = getattr(exc, "errno", None)
         text = str(exc)
         if err == errno.ENOENT or "No such file" in text:
-            raise LinkError(f"{port}: no such port (camera unplugged or emulator not running?)") from None
+            raise LinkError(
+                f"{port}: no such port (camera unplugged or emulator not running?); plug the camera in "
+                "and list the ports with `python -m serial.tools.list_ports -v`"
+            ) from None
         if err in (errno.EBUSY, errno.EAGAIN) or "lock" in text.lower() or "busy" in text.lower():
-            raise LinkError(f"{port}: the port is busy (another program has it open)") from None
+            raise LinkError(
+                f"{port}: the port is busy (another program has it open); close that program "
+                "(another dotcal, a serial terminal, ModemManager) and try again"
+            ) from None
         if err == errno.ENOTTY or "Inappropriate ioctl" in text:
             raise LinkError(f"{port}: not a serial port") from None
         if err == errno.EACCES or "Permission" in text:
@@ -178,7 +185,8 @@ class Session:
         if self.bytes_received and not stats["frames"]:
             raise LinkError(
                 f"{self.port}: the device does not speak the dotcal protocol "
-                f"({self.bytes_received} bytes received, no valid frame; {noise} framing errors)"
+                f"({self.bytes_received} bytes received, no valid frame; {noise} framing errors); "
+                "check that this is the camera's port and that it runs dotcal firmware (dotcamd)"
             )
         waited = self.timeout if timeout is None else timeout
         raise LinkError(f"{self.port}: no answer to {t.name} within {waited:.1f} s")
@@ -210,7 +218,8 @@ class Session:
                 raise
             raise LinkError(
                 f"{self.port}: no INFO answer to HELLO within {self.timeout:.0f} s; "
-                "the device does not speak the dotcal protocol (or is not running)"
+                "the device does not speak the dotcal protocol (or is not running): check that this is "
+                "the camera's port and that dotcamd runs on it"
             ) from None
 
     def stats(self) -> dict[str, Any]:
@@ -237,7 +246,12 @@ class Session:
         """{record: bytes, slot: int}; NakError (NO_CALIB) when none is stored."""
         return self.request(MessageType.READ_CALIB).fields
 
-    def write_calib(self, record: bytes, timeout: float = 10.0) -> int:
-        """Stores a calibration record; returns the CRC the camera stored."""
-        fields = {"record": record, "auth_tag": b""}
+    def write_calib(self, record: bytes, timeout: float = 10.0, auth_tag: bytes = b"") -> int:
+        """Stores a calibration record; returns the CRC the camera stored.
+        auth_tag: the station key's tag (station_key.sign_record), if one is set."""
+        fields = {"record": record, "auth_tag": auth_tag}
         return int(self.request(MessageType.WRITE_CALIB, fields, timeout).fields["value"])
+
+    def provision_key(self, key: bytes, auth_tag: bytes = b"") -> None:
+        """Sets the station key; auth_tag signs it with the current key, if any."""
+        self.request(MessageType.PROVISION_KEY, {"key": key, "auth_tag": auth_tag}, timeout=10.0)

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -183,3 +184,89 @@ def calibrate_over_port(
                 "work_plane": "last view" if pose is not None else None,
             }
     return result
+
+
+#: USB VID:PID of dotcal cameras: the Linux Foundation's "Multifunction
+#: Composite Gadget" (1d6b:0104), which a board's libcomposite gadget setup
+#: presents unless it is given its own ID. Override with --usb-id or the
+#: DOTCAL_USB_ID environment variable.
+DEFAULT_USB_ID = "1d6b:0104"
+
+
+def parse_usb_id(text: str) -> tuple[int, int]:
+    """'1d6b:0104' -> (0x1d6b, 0x0104); ValueError names the bad text."""
+    parts = text.strip().lower().split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        vid, pid = (int(p, 16) for p in parts)
+        if not (0 <= vid <= 0xFFFF and 0 <= pid <= 0xFFFF):
+            raise ValueError
+    except ValueError:
+        raise ValueError(f"USB id {text!r}: write VID:PID in hex, e.g. {DEFAULT_USB_ID}") from None
+    return vid, pid
+
+
+def discover_ports(usb_id: str = DEFAULT_USB_ID) -> list[str]:
+    """Serial ports of attached USB devices with this VID:PID, sorted."""
+    from serial.tools import list_ports
+
+    vid, pid = parse_usb_id(usb_id)
+    return sorted(p.device for p in list_ports.comports() if p.vid == vid and p.pid == pid)
+
+
+class MultiDisplay:
+    """Several cameras: a rich table with one row per port on a terminal,
+    else plain lines prefixed with the port. Threads call frame/state."""
+
+    def __init__(self, console: Console, ports: Sequence[str]) -> None:
+        self.console = console
+        self.rows: dict[str, dict[str, str]] = {p: {"state": "waiting"} for p in ports}
+        self.lock = threading.Lock()
+        self.live: Live | None = None
+        if console.is_terminal:
+            self.live = Live(self._table(), console=console, transient=True, refresh_per_second=4)
+
+    def __enter__(self) -> MultiDisplay:
+        if self.live is not None:
+            self.live.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.live is not None:
+            self.live.stop()
+
+    def _table(self) -> Table:
+        t = Table(title="cameras")
+        for col in ("port", "state", "views", "X", "Y", "size", "skew", "contrast", "next"):
+            t.add_column(col, no_wrap=True, overflow="ellipsis")
+        for port, row in self.rows.items():
+            t.add_row(
+                port, *(row.get(k, "") for k in ("state", "views", "x", "y", "size", "skew", "sharp", "hint"))
+            )
+        return t
+
+    def frame(self, port: str, guidance: Guidance, captured: bool) -> None:
+        c, s = guidance.coverage, guidance.sharpness
+        with self.lock:
+            self.rows[port].update(
+                views=f"{guidance.views}/{guidance.target_views}",
+                x=f"{c.x:.0%}",
+                y=f"{c.y:.0%}",
+                size=f"{c.size:.0%}",
+                skew=f"{c.skew:.0%}",
+                sharp=f"{s.contrast:.0f}",
+                hint=guidance.hint,
+            )
+            if self.live is not None:
+                self.live.update(self._table())
+            elif captured:
+                self.console.print(progress_line(port, guidance), highlight=False, soft_wrap=True)
+
+    def state(self, port: str, text: str) -> None:
+        with self.lock:
+            self.rows[port]["state"] = text
+            if self.live is not None:
+                self.live.update(self._table())
+            else:
+                self.console.print(f"{port}: {text}", highlight=False, soft_wrap=True)

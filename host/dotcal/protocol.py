@@ -40,6 +40,8 @@ STATS          frames, dropped, detect_mean_us, detect_max_us, rate_mfps,
                uptime_ms: int; link: dict of the camera's receive counters
                (frames, cobs_errors, crc_errors, oversize, too_short,
                bad_version, bad_length)
+PROVISION_KEY  key: bytes (16..64); auth_tag: bytes (<= 64; HMAC by the
+               current key when one is set, else empty)
 =============  ================================================================
 
 Calibration record dict (``encode_calib`` / ``decode_calib``): sequence: int;
@@ -81,6 +83,7 @@ class MessageType(enum.IntEnum):
     LOG = 0x0D
     GET_STATS = 0x0E
     STATS = 0x0F
+    PROVISION_KEY = 0x10
 
 
 class NakCode(enum.IntEnum):
@@ -96,6 +99,7 @@ class NakCode(enum.IntEnum):
     AUTH_FAILED = 10
     BUSY = 11
     INTERNAL = 12
+    WRITE_PROTECTED = 13
 
 
 class LogLevel(enum.IntEnum):
@@ -130,6 +134,7 @@ class DetectReason(enum.IntEnum):
 class Capability(enum.IntFlag):
     TRIGGER = 0x01
     MEASURE = 0x02
+    STATION_KEY = 0x04
 
 
 TypeLike = MessageType | int | str

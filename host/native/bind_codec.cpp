@@ -537,6 +537,16 @@ void message_from_dict(uint8_t type, const py::dict &d, MessageInput &in)
         }
         break;
     }
+    case DC_MSG_PROVISION_KEY: {
+        std::string key = f.raw("key"), tag = f.raw("auth_tag");
+        if (key.size() > DC_WIRE_KEY_MAX || tag.size() > DC_WIRE_AUTH_TAG_MAX)
+            throw_wire(type, DC_WIRE_E_RANGE);
+        m.u.provision_key.key_len = static_cast<uint8_t>(key.size());
+        std::memcpy(m.u.provision_key.key, key.data(), key.size());
+        m.u.provision_key.auth_tag_len = static_cast<uint8_t>(tag.size());
+        std::memcpy(m.u.provision_key.auth_tag, tag.data(), tag.size());
+        break;
+    }
     case DC_MSG_ACK:
         m.u.ack.acked_type = static_cast<uint8_t>(f.integer("acked_type", 0, 255));
         m.u.ack.acked_seq = static_cast<uint16_t>(f.integer("acked_seq", 0, UINT16_MAX));
@@ -673,6 +683,12 @@ py::dict decode_message(const py::object &type_obj, const py::bytes &payload)
         else
             d["slot"] = m.u.calib.slot;
         break;
+    case DC_MSG_PROVISION_KEY: {
+        const dc_msg_provision_key &k = m.u.provision_key;
+        d["key"] = py::bytes(reinterpret_cast<const char *>(k.key), k.key_len);
+        d["auth_tag"] = py::bytes(reinterpret_cast<const char *>(k.auth_tag), k.auth_tag_len);
+        break;
+    }
     case DC_MSG_ACK:
         d["acked_type"] = m.u.ack.acked_type;
         d["acked_seq"] = m.u.ack.acked_seq;

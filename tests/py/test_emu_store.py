@@ -104,7 +104,9 @@ def test_refused_records_leave_the_store_alone(tmp_path: Path) -> None:
         emu.set_write_protect(True)
         with pytest.raises(NakError) as e:
             s.write_calib(record(4))
-        assert e.value.code == NakCode.BAD_STATE and "write-protect" in e.value.text
+        assert (
+            e.value.code == NakCode.WRITE_PROTECTED and "write-protect" in e.value.text
+        )
         assert slot_files(store) == files
         assert bytes(s.read_calib()["record"]) == old
         emu.set_write_protect(False)

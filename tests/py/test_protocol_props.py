@@ -229,7 +229,7 @@ MESSAGES: dict[T, st.SearchStrategy[dict[str, Any]]] = {
         {
             "acked_type": st.integers(0, 255),
             "acked_seq": u16,
-            "code": st.integers(1, 12),
+            "code": st.integers(1, max(protocol.NakCode)),
             "text": utf8_text(255),
         }
     ),
@@ -277,6 +277,9 @@ def record_messages(t: T) -> st.SearchStrategy[dict[str, Any]]:
 
 MESSAGES[T.WRITE_CALIB] = record_messages(T.WRITE_CALIB)
 MESSAGES[T.CALIB] = record_messages(T.CALIB)
+MESSAGES[T.PROVISION_KEY] = st.fixed_dictionaries(
+    {"key": st.binary(min_size=16, max_size=64), "auth_tag": st.binary(max_size=64)}
+)
 
 
 def test_every_type_has_a_strategy() -> None:

@@ -206,6 +206,12 @@ def golden_messages() -> list[tuple[str, T, int, dict[str, Any]]]:
             },
         ),
         ("hello_utf8.bin", T.HELLO, 0xFFFF, {"host_version": "dötcal ✓"}),
+        (
+            "provision_key.bin",
+            T.PROVISION_KEY,
+            10,
+            {"key": bytes(range(32)), "auth_tag": b"\xa5" * 32},
+        ),
     ]
 
 

@@ -107,6 +107,14 @@ int main(int argc, char **argv)
     }
     if (power_cut > 0)
         dc_store_ab_cut_power_after(&store_ab, (uint32_t)power_cut);
+    /* The station key has its own power-safe A/B store in DIR/key. */
+    static dc_store_ab key_store_ab;
+    char key_dir[DC_STORE_AB_PATH_MAX];
+    if (snprintf(key_dir, sizeof key_dir, "%s/key", store_dir) >= (int)sizeof key_dir ||
+        dc_store_ab_open(&key_store_ab, key_dir) != 0) {
+        fprintf(stderr, "dotcam-emu: key store: %s\n", key_store_ab.err);
+        return 2;
+    }
 
     dc_clock clock = dc_emu_clock();
     static dc_emu_cam cam;
@@ -129,6 +137,7 @@ int main(int argc, char **argv)
     cfg.gpio = dc_emu_gpio_hal(&gpio);
     cfg.store = dc_store_ab_hal(&store_ab);
     cfg.store.save = save_or_die;
+    cfg.key_store = dc_store_ab_hal(&key_store_ab);
     cfg.clock = clock;
     cfg.serial = scenario.serial;
     cfg.board = scenario.board;

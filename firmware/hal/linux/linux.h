@@ -1,7 +1,8 @@
 /* HAL parts for a Linux camera board that need nothing beyond POSIX:
  * frames from image files, a termios serial link, GPIO levels read from
  * value files (sysfs or a test's file), and the monotonic clock. The
- * libcamera camera and libgpiod lines are further files beside these. */
+ * libcamera camera (camera_libcamera.h), libgpiod lines (gpio_gpiod.h) and
+ * board.conf (board_conf.h) have headers of their own. */
 #ifndef DC_HAL_LINUX_H
 #define DC_HAL_LINUX_H
 
@@ -38,6 +39,9 @@ dc_camera dc_linux_files_cam_hal(dc_linux_files_cam *c);
 
 /* Reads the header of a binary PGM; 0 or -1. *data_offset is where pixels start. */
 int dc_linux_pgm_header(const uint8_t *buf, size_t len, int32_t *w, int32_t *h, size_t *data_offset);
+/* The same, and on -1 *why says what is wrong. */
+int dc_linux_pgm_parse(const uint8_t *buf, size_t len, int32_t *w, int32_t *h, size_t *data_offset,
+                       const char **why);
 
 /* ---- link: a serial device in raw mode, non-blocking; reopened after a
  * hang-up (a USB gadget port whose host went away). ---- */
@@ -52,6 +56,8 @@ typedef struct {
 int dc_linux_serial_open(dc_linux_serial *s, const char *path, uint32_t baud, dc_clock clock, char *err,
                          size_t err_cap);
 dc_link dc_linux_serial_hal(dc_linux_serial *s);
+/* Sets a rate that has no Bxxx constant (termios2, BOTHER); 0 or -1. */
+int dc_linux_serial_set_any_baud(int fd, uint32_t baud);
 
 /* ---- gpio: levels from value files ("0"/"1"), edges on SIGUSR1. ---- */
 typedef struct {

@@ -489,7 +489,7 @@ static void test_write_and_read_calibration(void **state)
     n = make_record(rec, 5, "TEST-7", CAM_W, CAM_H);
     F.wp = 1;
     write_calib(rec, n);
-    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_BAD_STATE);
+    expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_WRITE_PROTECTED);
     assert_int_equal(F.stored_len, 0); /* store untouched */
     F.wp = 0;
 

@@ -80,7 +80,7 @@ typedef struct {
     dc_msg msg;
 } golden_case;
 
-#define GOLDEN_COUNT 17
+#define GOLDEN_COUNT 18
 
 /* Fills cases[GOLDEN_COUNT]; call golden_build_record first. */
 static inline void golden_messages(golden_case *cases)
@@ -259,6 +259,17 @@ static inline void golden_messages(golden_case *cases)
     g->seq = 0xFFFF;
     g->msg.type = DC_MSG_HELLO;
     dc_wire_name_set(&g->msg.u.hello.host_version, "d\xC3\xB6tcal \xE2\x9C\x93");
+
+    /* Re-keying: a 32-byte key 00..1F with a 32-byte tag of 0xA5 bytes. */
+    g = &cases[n++];
+    g->file = "provision_key.bin";
+    g->seq = 10;
+    g->msg.type = DC_MSG_PROVISION_KEY;
+    g->msg.u.provision_key.key_len = 32;
+    for (int i = 0; i < 32; i++)
+        g->msg.u.provision_key.key[i] = (uint8_t)i;
+    g->msg.u.provision_key.auth_tag_len = 32;
+    memset(g->msg.u.provision_key.auth_tag, 0xA5, 32);
 }
 
 #endif

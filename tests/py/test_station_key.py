@@ -1,0 +1,173 @@
+"""The station key end to end against dotcam-emu: PROVISION_KEY through
+`dotcal provision-key`, signed and unsigned WRITE_CALIB, re-keying, the key
+surviving a restart, and the C HMAC against Python's standard library."""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from dotcal import flash, station_key
+from dotcal.cli import main
+from dotcal.link import NakError, Session
+from dotcal.protocol import Capability, MessageType, NakCode
+from emu_util import Emulator, requires_emu
+from test_emu_store import record, stored_crc
+
+pytestmark = requires_emu
+KEY = bytes(range(1, 33))
+OTHER = bytes(range(101, 133))
+
+
+def provision(port: str, key_file: Path, *extra: str) -> tuple[int, str]:
+    r = CliRunner().invoke(
+        main, ["provision-key", "--port", port, "--key-file", str(key_file), *extra]
+    )
+    return r.exit_code, r.output
+
+
+def key_file(tmp: Path, name: str, key: bytes) -> Path:
+    p = tmp / name
+    p.write_text(key.hex() + "\n")
+    return p
+
+
+def stored(port: str) -> bytes:
+    with Session(port) as s:
+        return bytes(s.read_calib()["record"])
+
+
+def test_tag_matches_the_rfc_construction() -> None:
+    rec = record(1)
+    want = hmac.new(KEY, b"DCAL-WRITE-CALIB-v1" + rec, hashlib.sha256).digest()
+    assert station_key.sign_record(KEY, rec) == want and len(want) == 32
+
+
+def test_without_a_key_writes_work_as_before(tmp_path: Path) -> None:
+    with Emulator(tmp_path / "emu", tmp_path / "store") as emu, Session(emu.port) as s:
+        assert not Capability(s.hello()["capabilities"]) & Capability.STATION_KEY
+        assert s.write_calib(record(1)) == stored_crc(record(1))
+
+
+def test_provisioned_key_gates_writes_and_survives_restart(tmp_path: Path) -> None:
+    store = tmp_path / "store"
+    right = key_file(tmp_path, "right.key", KEY)
+    wrong = key_file(tmp_path, "wrong.key", OTHER)
+    old = record(1)
+    with Emulator(tmp_path / "a", store) as emu:
+        with Session(emu.port) as s:
+            s.write_calib(old)
+        code, out = provision(emu.port, right)
+        assert code == 0, out
+        with Session(emu.port) as s:
+            info = s.hello()
+            assert Capability(info["capabilities"]) & Capability.STATION_KEY
+            new = record(2)
+            for tag, why in (
+                (b"", "needs its tag"),
+                (station_key.sign_record(OTHER, new), "does not match"),
+            ):
+                with pytest.raises(NakError) as e:
+                    s.write_calib(new, auth_tag=tag)
+                assert e.value.code == NakCode.AUTH_FAILED and why in e.value.text
+            # A tag for another record does not carry over.
+            with pytest.raises(NakError) as e:
+                s.write_calib(new, auth_tag=station_key.sign_record(KEY, record(3)))
+            assert e.value.code == NakCode.AUTH_FAILED
+        assert stored(emu.port) == old
+        with Session(emu.port) as s:
+            back = flash.flash_and_verify(s, new, key=KEY)
+        assert back["sequence"] == 2 and stored(emu.port) == new
+        # Replaying the older signed record is refused by the sequence rule.
+        with Session(emu.port) as s, pytest.raises(NakError) as e:
+            s.write_calib(old, auth_tag=station_key.sign_record(KEY, old))
+        assert "sequence" in e.value.text
+        # No message carries the key: not INFO, not STATS, not CALIB.
+        with Session(emu.port) as s:
+            seen: list[bytes] = []
+            feed = s._decoder.feed
+            s._decoder.feed = lambda data: seen.append(bytes(data)) or feed(data)  # type: ignore[method-assign]
+            s.hello()
+            s.stats()
+            s.read_calib()
+            with pytest.raises(NakError):
+                s.request(MessageType.PROVISION_KEY, {"key": OTHER, "auth_tag": b""})
+        received = b"".join(seen)
+        assert len(received) > 200 and KEY[:8] not in received
+        emu.kill()
+    # The key lives in its own power-safe store, not in the calibration slots.
+    key_slots = list((store / "key").glob("slot_*.bin"))
+    assert key_slots and any(KEY in p.read_bytes() for p in key_slots)
+    assert not any(KEY in p.read_bytes() for p in store.glob("slot_*.bin"))
+    with Emulator(tmp_path / "b", store) as emu:
+        with Session(emu.port) as s, pytest.raises(NakError) as e:
+            s.write_calib(record(3))
+        assert e.value.code == NakCode.AUTH_FAILED
+        # Re-keying: refused unsigned or signed by a wrong key, taken when signed by the current key.
+        code, out = provision(emu.port, wrong)
+        assert code != 0 and "AUTH_FAILED" in out and "--current-key-file" in out
+        code, out = provision(emu.port, wrong, "--current-key-file", str(wrong))
+        assert code != 0 and "AUTH_FAILED" in out
+        code, out = provision(emu.port, wrong, "--current-key-file", str(right))
+        assert code == 0, out
+        with Session(emu.port) as s:
+            with pytest.raises(NakError):
+                s.write_calib(
+                    record(3), auth_tag=station_key.sign_record(KEY, record(3))
+                )
+            s.write_calib(record(3), auth_tag=station_key.sign_record(OTHER, record(3)))
+        assert stored(emu.port) == record(3)
+
+
+def test_calibrate_flash_signs_with_the_env_key_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    right = key_file(tmp_path, "right.key", KEY)
+    with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
+        assert provision(emu.port, right)[0] == 0
+        monkeypatch.setenv(station_key.ENV_KEY_FILE, str(right))
+        with Session(emu.port) as s:
+            flash.flash_and_verify(s, record(7))
+        assert stored(emu.port) == record(7)
+
+
+def test_provisioning_is_refused_under_write_protect(tmp_path: Path) -> None:
+    with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
+        emu.set_write_protect(True)
+        code, out = provision(emu.port, key_file(tmp_path, "k", KEY))
+        assert code != 0 and "WRITE_PROTECTED" in out
+        with Session(emu.port) as s:
+            assert not Capability(s.hello()["capabilities"]) & Capability.STATION_KEY
+
+
+@pytest.mark.parametrize(
+    ("text", "why"),
+    [
+        ("zz" * 32, "hex digits"),
+        ("ab" * 8 + "a", "hex digits"),
+        ("ab" * 15, "15 bytes"),
+        ("ab" * 65, "65 bytes"),
+    ],
+)
+def test_bad_key_files_are_refused_before_the_link(
+    tmp_path: Path, text: str, why: str
+) -> None:
+    p = tmp_path / "bad.key"
+    p.write_text(text)
+    code, out = provision("/nonexistent/port", p)
+    assert code != 0 and why in out
+
+
+def test_generate_never_overwrites(tmp_path: Path) -> None:
+    p = key_file(tmp_path, "k", KEY)
+    code, out = provision("/nonexistent/port", p, "--generate")
+    assert (
+        code != 0 and "never overwrites" in out and p.read_text().strip() == KEY.hex()
+    )
+
+
+def test_provision_key_is_a_message_type() -> None:
+    assert int(MessageType.PROVISION_KEY) == 0x10
