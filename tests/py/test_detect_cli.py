@@ -32,7 +32,8 @@ IMAGE_KEYS = {"file", "width", "height", "found", "detect_ms", "dots", "error"}
 
 
 def run(*args: str) -> tuple[int, str]:
-    result = CliRunner().invoke(main, ["detect", *args])
+    # wide enough that rich never wraps a title holding a long temp path
+    result = CliRunner().invoke(main, ["detect", *args], env={"COLUMNS": "300"})
     return result.exit_code, result.output
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import json
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,7 @@ from dotcal import flash, station_key
 from dotcal.cli import main
 from dotcal.link import NakError, Session
 from dotcal.protocol import Capability, MessageType, NakCode
-from emu_util import Emulator, requires_emu
+from emu_util import TEST_SCENARIO, Emulator, requires_emu
 from test_emu_store import record, stored_crc
 
 pytestmark = requires_emu
@@ -62,6 +63,11 @@ def test_provisioned_key_gates_writes_and_survives_restart(tmp_path: Path) -> No
             s.write_calib(old)
         code, out = provision(emu.port, right)
         assert code == 0, out
+        r = CliRunner().invoke(main, ["info", "--port", emu.port, "--json"])
+        assert (
+            r.exit_code == 0 and "station_key" in json.loads(r.output)["capabilities"]
+        )
+        assert KEY.hex() not in r.output
         with Session(emu.port) as s:
             info = s.hello()
             assert Capability(info["capabilities"]) & Capability.STATION_KEY
@@ -171,3 +177,37 @@ def test_generate_never_overwrites(tmp_path: Path) -> None:
 
 def test_provision_key_is_a_message_type() -> None:
     assert int(MessageType.PROVISION_KEY) == 0x10
+
+
+def test_calibrate_cli_flash_with_and_without_the_key(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`dotcal calibrate --port --flash --yes`: refused clearly without the key,
+    stored when DOTCAL_STATION_KEY_FILE names the right one."""
+
+    right = key_file(tmp_path, "right.key", KEY)
+    args = [
+        "calibrate",
+        "--port",
+        "",
+        "--target",
+        TEST_SCENARIO["target"],
+        "--views",
+        "12",
+    ]
+    with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
+        args[2] = emu.port
+        assert provision(emu.port, right)[0] == 0
+        db = ["--db", str(tmp_path / "db"), "--flash", "--yes"]
+        monkeypatch.delenv(station_key.ENV_KEY_FILE, raising=False)
+        r = CliRunner().invoke(main, [*args, *db])
+        assert r.exit_code != 0 and "AUTH_FAILED" in r.output, r.output
+        with Session(emu.port) as s:
+            assert not s.hello()["calib_present"]
+        monkeypatch.setenv(station_key.ENV_KEY_FILE, str(right))
+        r = CliRunner().invoke(main, [*args, *db, "--json"])
+        assert r.exit_code == 0, r.output
+        crc = json.loads(r.output[r.output.index("{") :])["flash"]["crc"]
+        with Session(emu.port) as s:
+            info = s.hello()
+        assert info["calib_present"] and f"{info['calib_crc']:08x}" == crc

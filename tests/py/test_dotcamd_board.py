@@ -1,0 +1,123 @@
+"""dotcamd on a board file (issue 6): with the libcamera runtime but no camera,
+a missing serial device or a missing GPIO chip it stops at once with a message
+that names the device and what to check; and the hal/linux unit tests
+(board.conf, PGM, termios on a pty, libgpiod against a fake chip) pass."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from emu_util import ROOT
+
+DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
+UNIT_TESTS = sorted((ROOT / "build" / "native" / "tests" / "linux").glob("test_*[a-z]"))
+pytestmark = pytest.mark.skipif(
+    not DOTCAMD.exists(), reason=f"{DOTCAMD} is not built (run `make firmware`)"
+)
+
+
+def run_dotcamd(*args: str) -> subprocess.CompletedProcess[str]:
+    # A hang is a failure too: the timeout raises.
+    return subprocess.run(
+        [str(DOTCAMD), *args],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=10,
+        cwd=ROOT,
+    )
+
+
+def board_file(tmp_path: Path, **changes: str) -> Path:
+    """boards/rpi5-imx708/board.conf with some keys replaced."""
+    lines = []
+    for line in (ROOT / "boards/rpi5-imx708/board.conf").read_text().splitlines():
+        key = line.split("=")[0].strip()
+        lines.append(f"{key} = {changes.pop(key)}" if key in changes else line)
+    lines += [f"{k} = {v}" for k, v in changes.items()]
+    path = tmp_path / "board.conf"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def pgm_folder(tmp_path: Path) -> Path:
+    images = tmp_path / "images"
+    images.mkdir()
+    img = np.full((48, 64), 128, np.uint8)
+    (images / "f0.pgm").write_bytes(b"P5\n64 48\n255\n" + img.tobytes())
+    return images
+
+
+@pytest.mark.parametrize("board", ["rpi5-imx708", "rpi4-imx477"])
+def test_shipped_board_without_camera_names_the_camera(board: str) -> None:
+    r = run_dotcamd("--board", f"boards/{board}/board.conf")
+    assert r.returncode != 0
+    assert "dotcamd: camera: no camera found by libcamera" in r.stderr
+    assert "ribbon cable" in r.stderr and "--list-cameras" in r.stderr
+
+
+def test_camera_id_not_found_names_it(tmp_path: Path) -> None:
+    r = run_dotcamd("--board", str(board_file(tmp_path, camera_id="imx999")))
+    assert r.returncode != 0 and "imx999" in r.stderr
+
+
+def test_missing_serial_device_is_named(tmp_path: Path) -> None:
+    conf = board_file(
+        tmp_path,
+        camera="files",
+        images=str(pgm_folder(tmp_path)),
+        serial_device="/dev/ttyGS7",
+        serial="T-1",
+    )
+    r = run_dotcamd("--board", str(conf))
+    assert r.returncode != 0
+    assert "serial device /dev/ttyGS7 cannot be opened" in r.stderr
+    assert "usb-gadget.sh" in r.stderr
+
+
+def test_missing_gpio_chip_is_named(tmp_path: Path) -> None:
+    conf = board_file(
+        tmp_path,
+        camera="files",
+        images=str(pgm_folder(tmp_path)),
+        serial_device="/dev/ptmx",  # always there: the next check is the chip
+        gpio_chip="pinctrl-nosuch",
+        serial="T-1",
+        store=str(tmp_path / "store"),
+    )
+    r = run_dotcamd("--board", str(conf))
+    assert r.returncode != 0
+    assert "dotcamd: gpio: GPIO chip 'pinctrl-nosuch' not found" in r.stderr
+    assert "gpiodetect" in r.stderr
+    assert not (tmp_path / "store").exists()  # stopped before touching the store
+
+
+def test_bad_board_file_names_line_and_key(tmp_path: Path) -> None:
+    r = run_dotcamd("--board", str(board_file(tmp_path, baud="fast")))
+    assert r.returncode == 2
+    assert "board.conf:" in r.stderr and "key 'baud'" in r.stderr
+    r = run_dotcamd("--board", str(tmp_path / "none.conf"))
+    assert r.returncode == 2 and "cannot open board file" in r.stderr
+
+
+def test_hal_linux_unit_tests_pass() -> None:
+    names = {p.name for p in UNIT_TESTS}
+    assert {
+        "test_board_conf",
+        "test_camera_file",
+        "test_gpiod",
+        "test_link_termios",
+    } <= names
+    for prog in UNIT_TESTS:
+        r = subprocess.run(
+            [str(prog)],
+            check=False,
+            capture_output=True,
+            text=True,
+            timeout=30,
+            cwd=ROOT,
+        )
+        assert r.returncode == 0, f"{prog.name}:\n{r.stdout}\n{r.stderr}"
