@@ -22,7 +22,9 @@ help:
 	@echo "make test          run every test (C native + ASan/UBSan, Python, lint)"
 	@echo "make fuzz          run each fuzz target FUZZ_SECONDS (default 60) s, merge the corpus"
 	@echo "make test-arm64    cross-build common/ and firmware/vision/ for aarch64"
-	@echo "                   (-mgeneral-regs-only) and run their tests under qemu"
+	@echo "                   (-mgeneral-regs-only) and run their tests under qemu, with"
+	@echo "                   the app/store and hal/linux tests; builds build/arm64/bin/dotcamd"
+	@echo "make ARCH=arm64 firmware  build/arm64/bin/dotcamd for aarch64 boards (make deps-arm64 first)"
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera"
@@ -100,6 +102,9 @@ fuzz-replay: build/.deps-host
 test-arm64: deps-arm64
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/arm64 CC=aarch64-linux-gnu-gcc \
 	  LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0 RUNNER="$(ARM64_RUNNER)" run-tests
+	$(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=arm64
+	@for t in build/arm64/tests/linux/test_*; do case $$t in *.d) continue;; esac; \
+	  echo "== $$t"; $(ARM64_RUNNER) $$t || exit 1; done
 
 # ---- the main job -------------------------------------------------------------
 demo: build

@@ -26,6 +26,12 @@ PKG_CONFIG := pkg-config
 LIB_VARIANT :=
 PROGRAMS := $(BIN)/dotcam-emu $(BIN)/dotcamd
 endif
+# Without libcamera/libgpiod development files the emulator still builds.
+HAVE_BOARD_LIBS := $(shell $(PKG_CONFIG) --exists libcamera libgpiod && echo 1)
+ifneq ($(HAVE_BOARD_LIBS),1)
+PROGRAMS := $(filter-out %/dotcamd,$(PROGRAMS))
+$(info firmware: libcamera-dev or libgpiod-dev missing for $(ARCH) (scripts/deps.sh); dotcamd not built)
+endif
 FW_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L -O2 -g
 FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
 CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)

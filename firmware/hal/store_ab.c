@@ -46,6 +46,19 @@ int dc_store_ab_open(dc_store_ab *s, const char *dir)
     return 0;
 }
 
+int dc_store_ab_open_in(dc_store_ab *s, const char *parent, const char *name)
+{
+    char dir[DC_STORE_AB_PATH_MAX];
+    if (s == NULL || parent == NULL || name == NULL)
+        return -1;
+    if (snprintf(dir, sizeof dir, "%s/%s", parent, name) >= (int)sizeof dir) {
+        memset(s, 0, sizeof *s);
+        snprintf(s->err, sizeof s->err, "store path is too long");
+        return -1;
+    }
+    return dc_store_ab_open(s, dir);
+}
+
 void dc_store_ab_cut_power_after(dc_store_ab *s, uint32_t n) { s->cut_after = n; }
 
 static int read_full(int fd, uint8_t *buf, size_t len)

@@ -46,6 +46,9 @@ typedef struct {
 /* Opens (creating it when missing) the store directory. Returns 0 or -1
  * with the reason in s->err. */
 int dc_store_ab_open(dc_store_ab *s, const char *dir);
+/* dc_store_ab_open on PARENT/NAME, e.g. the station key's own store beside
+ * the calibration's. */
+int dc_store_ab_open_in(dc_store_ab *s, const char *parent, const char *name);
 void dc_store_ab_cut_power_after(dc_store_ab *s, uint32_t n);
 
 dc_store_status dc_store_ab_load(dc_store_ab *s, uint8_t *buf, size_t cap, size_t *len, uint8_t *slot);

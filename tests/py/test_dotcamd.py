@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dotcal import _native, protocol
-from dotcal.protocol import Message, MessageType
+from dotcal.protocol import Message, MessageType, NakCode
+from dotcal.station_key import sign_record
 from emu_util import ROOT
 
 DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
@@ -151,6 +152,23 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
         back = link.request(MessageType.READ_CALIB)
         assert back.fields["record"] == rec
         assert len(list((tmp_path / "store").glob("slot_*.bin"))) == 1
+        # a station key gates writes on the Linux build too, and survives in
+        # its own store beside the calibration's
+        key = bytes(range(32))
+        ok = link.request(MessageType.PROVISION_KEY, {"key": key, "auth_tag": b""})
+        assert ok.type == MessageType.ACK, ok.fields
+        rec2 = protocol.encode_calib({**protocol.decode_calib(rec), "sequence": 2})
+        refused = link.request(
+            MessageType.WRITE_CALIB, {"record": rec2, "auth_tag": b""}
+        )
+        assert refused.type == MessageType.NAK
+        assert refused.fields["code"] == NakCode.AUTH_FAILED
+        signed = link.request(
+            MessageType.WRITE_CALIB,
+            {"record": rec2, "auth_tag": sign_record(key, rec2)},
+        )
+        assert signed.type == MessageType.ACK
+        assert list((tmp_path / "store" / "key").glob("slot_*.bin"))
     finally:
         proc.terminate()
         proc.wait(timeout=5)

@@ -5,15 +5,24 @@ that names the device and what to check; and the hal/linux unit tests
 
 from __future__ import annotations
 
+import os
+import select
 import subprocess
+import tty
 from pathlib import Path
 
 import numpy as np
 import pytest
+from dotcal.protocol import MessageType
 from emu_util import ROOT
+from test_dotcamd import MasterLink
 
 DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
-UNIT_TESTS = sorted((ROOT / "build" / "native" / "tests" / "linux").glob("test_*[a-z]"))
+UNIT_TESTS = sorted(
+    p
+    for p in (ROOT / "build" / "native" / "tests" / "linux").glob("test_*")
+    if p.suffix == ""
+)
 pytestmark = pytest.mark.skipif(
     not DOTCAMD.exists(), reason=f"{DOTCAMD} is not built (run `make firmware`)"
 )
@@ -121,3 +130,42 @@ def test_hal_linux_unit_tests_pass() -> None:
             cwd=ROOT,
         )
         assert r.returncode == 0, f"{prog.name}:\n{r.stdout}\n{r.stderr}"
+
+
+def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
+    """A board file with the file camera and a pty as its serial device: the
+    host sees the board's name, the mode of the images and the serial."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    conf = board_file(
+        tmp_path,
+        camera="files",
+        images=str(pgm_folder(tmp_path)),
+        serial_device=os.ttyname(slave),
+        serial="PI-42",
+        gpio_chip="",
+        trigger_line="",
+        strobe_line="",
+        write_protect_line="",
+        store=str(tmp_path / "store"),
+        baud="1000000",
+    )
+    proc = subprocess.Popen(
+        [str(DOTCAMD), "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT
+    )
+    try:
+        assert proc.stderr is not None
+        assert select.select([proc.stderr], [], [], 10.0)[0]
+        assert b"dotcamd: PI-42 on /dev/pts/" in proc.stderr.readline()
+        info = MasterLink(master).request(MessageType.HELLO, {"host_version": "t"})
+        assert info.fields["board"] == "rpi5-imx708"
+        assert info.fields["serial"] == "PI-42"
+        assert (info.fields["width"], info.fields["height"]) == (64, 48)
+        assert (tmp_path / "store").is_dir()
+    finally:
+        proc.terminate()
+        assert proc.wait(timeout=5) == 0  # SIGTERM: a clean exit
+        if proc.stderr is not None:
+            proc.stderr.close()
+        os.close(master)
+        os.close(slave)

@@ -109,9 +109,7 @@ int main(int argc, char **argv)
         dc_store_ab_cut_power_after(&store_ab, (uint32_t)power_cut);
     /* The station key has its own power-safe A/B store in DIR/key. */
     static dc_store_ab key_store_ab;
-    char key_dir[DC_STORE_AB_PATH_MAX];
-    if (snprintf(key_dir, sizeof key_dir, "%s/key", store_dir) >= (int)sizeof key_dir ||
-        dc_store_ab_open(&key_store_ab, key_dir) != 0) {
+    if (dc_store_ab_open_in(&key_store_ab, store_dir, "key") != 0) {
         fprintf(stderr, "dotcam-emu: key store: %s\n", key_store_ab.err);
         return 2;
     }

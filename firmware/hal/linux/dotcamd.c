@@ -31,7 +31,7 @@ static void usage(FILE *f)
                "  --images DIR    8-bit binary PGM frames, used in name order, round and round\n"
                "  --serial S      this camera's serial number (1..32 characters)\n"
                "  --write-protect-file PATH  a GPIO value file; '1' protects the store\n"
-               "SIGUSR1 is one trigger edge (besides a GPIO trigger line). Runs until SIGTERM.\n");
+               "SIGUSR1 is one trigger edge when the board has no GPIO chip. Runs until SIGTERM.\n");
 }
 
 /* The SoC's serial number (Raspberry Pi: the device tree's), for serial = auto. */
@@ -207,6 +207,14 @@ int main(int argc, char **argv)
         return 2;
     }
 
+    /* The station key has its own power-safe A/B store in STORE/key. */
+    static dc_store_ab key_store;
+    if (dc_store_ab_open_in(&key_store, conf.store, "key") != 0) {
+        fprintf(stderr, "dotcamd: key store: %s (check 'store' in the board file)\n", key_store.err);
+        dc_libcamera_close(libcam);
+        return 2;
+    }
+
     if (strcmp(conf.serial, "auto") == 0 && serial_from_device_tree(conf.serial, sizeof conf.serial) != 0) {
         fprintf(stderr, "dotcamd: serial = auto, but this board has no device-tree serial number; "
                         "set 'serial' in the board file or pass --serial\n");
@@ -222,6 +230,7 @@ int main(int argc, char **argv)
     cfg.link = dc_linux_serial_hal(&link);
     cfg.gpio = gpio;
     cfg.store = dc_store_ab_hal(&store);
+    cfg.key_store = dc_store_ab_hal(&key_store);
     cfg.clock = clock;
     cfg.serial = conf.serial;
     cfg.board = conf.name;
