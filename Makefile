@@ -64,7 +64,7 @@ c-build: build/.deps-host
 
 build: deps c-build native firmware
 
-firmware: build/.deps-host
+firmware: build/.deps-host $(if $(filter arm64,$(ARCH)),build/.deps-arm64)
 	@if [ -f firmware/firmware.mk ]; then $(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=$(ARCH); \
 	 else echo "firmware: dotcamd and dotcam-emu are not built yet (issue: the camera program and emulator)"; fi
 
