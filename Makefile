@@ -14,7 +14,14 @@ HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES)
 ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
 
-.PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test lint test test-arm64 \
+# The hal/linux tests that firmware/firmware.mk builds: $(1) build folder, $(2) runner.
+define run_linux_tests
+	@n=0; for t in $(1)/tests/linux/test_*; do case $$t in *.d) continue;; esac; \
+	  echo "== $$t"; $(2) $$t || exit 1; n=$$((n+1)); done; \
+	echo "C tests in $(1)/tests/linux: 0 of $$n programs failed"
+endef
+
+.PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
         firmware demo bench-detect bench-solve bench-render bench-emu clean fuzz fuzz-replay
 
 help:
@@ -75,6 +82,9 @@ c-test: build/.deps-host
 c-test-asan: build/.deps-host
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/asan VARIANT_FLAGS="$(ASAN_FLAGS)" run-tests
 
+linux-test: firmware
+	$(call run_linux_tests,build/native,)
+
 py-test: deps native firmware
 	$(VPY) -m pytest -q tests/py
 
@@ -86,6 +96,7 @@ test: deps
 	@$(MAKE) --no-print-directory c-test
 	@$(MAKE) --no-print-directory c-test-asan
 	@$(MAKE) --no-print-directory fuzz-replay
+	@$(MAKE) --no-print-directory linux-test
 	@$(MAKE) --no-print-directory native
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory py-test
@@ -103,8 +114,7 @@ test-arm64: deps-arm64
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/arm64 CC=aarch64-linux-gnu-gcc \
 	  LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0 RUNNER="$(ARM64_RUNNER)" run-tests
 	$(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=arm64
-	@for t in build/arm64/tests/linux/test_*; do case $$t in *.d) continue;; esac; \
-	  echo "== $$t"; $(ARM64_RUNNER) $$t || exit 1; done
+	$(call run_linux_tests,build/arm64,$(ARM64_RUNNER))
 
 # ---- the main job -------------------------------------------------------------
 demo: build

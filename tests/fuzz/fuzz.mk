@@ -10,7 +10,10 @@
 # A crash found by `make fuzz` is left in build/fuzz/artifacts/<target>/;
 # copy it into tests/fuzz/regressions/<target>/ together with the fix.
 
-FUZZ_TARGETS ?= frame wire calib target detect
+FUZZ_TARGETS ?= frame wire calib target detect pgm board_conf
+# Targets whose parser lives outside common/ and firmware/vision/ compile it in.
+FUZZ_EXTRA_pgm := firmware/hal/linux/camera_file.c
+FUZZ_EXTRA_board_conf := firmware/hal/linux/board_conf.c
 FUZZ_SECONDS ?= 60
 FUZZ_CC ?= clang
 REPLAY_CC ?= gcc
@@ -49,10 +52,10 @@ $(REPLAY_DIR)/libdc_replay.a: $(REPLAY_LIB_OBJ)
 	rm -f $@ && ar rcs $@ $^
 
 $(FUZZ_DIR)/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_DIR)/libdc_fuzz.a
-	$(FUZZ_CC) $(FUZZ_EXE_FLAGS) -MMD -MP $< -o $@ $(FUZZ_DIR)/libdc_fuzz.a
+	$(FUZZ_CC) $(FUZZ_EXE_FLAGS) -MMD -MP $< $(FUZZ_EXTRA_$*) -o $@ $(FUZZ_DIR)/libdc_fuzz.a
 
 $(REPLAY_DIR)/replay_%: tests/fuzz/fuzz_%.c $(REPLAY_DIR)/obj/tests/fuzz/replay_main.o $(REPLAY_DIR)/libdc_replay.a
-	$(REPLAY_CC) $(REPLAY_FLAGS) -MMD -MP $< $(REPLAY_DIR)/obj/tests/fuzz/replay_main.o -o $@ \
+	$(REPLAY_CC) $(REPLAY_FLAGS) -MMD -MP $< $(FUZZ_EXTRA_$*) $(REPLAY_DIR)/obj/tests/fuzz/replay_main.o -o $@ \
 	  $(REPLAY_DIR)/libdc_replay.a
 
 fuzz: $(FUZZ_EXES)

@@ -167,11 +167,27 @@ def seed_detect() -> None:
     write("detect", "blank", bytes([15, 15, 0, 0, 0, 0]) + bytes(256))
 
 
+def seed_pgm() -> None:
+    write("pgm", "small", b"P5\n4 3\n255\n" + bytes(range(12)))
+    write("pgm", "comments", b"P5 # a comment\n# another\n16\t2 255\n" + bytes(32))
+    write("pgm", "ascii", b"P2\n2 2\n255\n0 1 2 3\n")
+    write("pgm", "16bit", b"P5\n2 2\n65535\n" + bytes(8))
+    write("pgm", "header-only", b"P5\n8192 8192\n255\n")
+
+
+def seed_board_conf() -> None:
+    for conf in sorted((ROOT / "boards").glob("*/board.conf")):
+        write("board_conf", conf.parent.name, b"\x3f" + conf.read_bytes())
+    write("board_conf", "tiny-err", b"\x05width = 0\n")
+
+
 def main() -> None:
     seed_protocol()
     seed_calib()
     seed_target()
     seed_detect()
+    seed_pgm()
+    seed_board_conf()
     for folder in sorted(CORPUS.iterdir()):
         files = list(folder.iterdir())
         print(
