@@ -169,3 +169,20 @@ def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
             proc.stderr.close()
         os.close(master)
         os.close(slave)
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "says"),
+    [
+        ("--fps", "fast", "0.1 to 1000"),
+        ("--fps", "0", "0.1 to 1000"),
+        ("--baud", "12x", "50 to 20000000"),
+        ("--baud", "-9600", "50 to 20000000"),
+    ],
+)
+def test_bad_numbers_on_the_command_line_are_refused(
+    option: str, value: str, says: str
+) -> None:
+    r = run_dotcamd(option, value, "--port", "/dev/null")
+    assert r.returncode == 2
+    assert f"{option} '{value}'" in r.stderr and says in r.stderr

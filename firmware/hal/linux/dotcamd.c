@@ -106,10 +106,21 @@ int main(int argc, char **argv)
             board = v;
         else if (strcmp(a, "--write-protect-file") == 0)
             wp = v;
-        else if (strcmp(a, "--fps") == 0)
-            fps = strtod(v, NULL);
-        else if (strcmp(a, "--baud") == 0)
-            baud = strtol(v, NULL, 10);
+        else if (strcmp(a, "--fps") == 0) {
+            char *end = NULL;
+            fps = strtod(v, &end);
+            if (*v == '\0' || *end != '\0' || !(fps >= 0.1 && fps <= 1000)) {
+                fprintf(stderr, "dotcamd: --fps '%s': give frames per second from 0.1 to 1000\n", v);
+                return 2;
+            }
+        } else if (strcmp(a, "--baud") == 0) {
+            char *end = NULL;
+            baud = strtol(v, &end, 10);
+            if (*v == '\0' || *end != '\0' || baud < 50 || baud > 20000000) {
+                fprintf(stderr, "dotcamd: --baud '%s': give a rate in bit/s from 50 to 20000000\n", v);
+                return 2;
+            }
+        }
         else {
             fprintf(stderr, "dotcamd: unknown option '%s'\n", a);
             usage(stderr);
@@ -144,7 +155,7 @@ int main(int argc, char **argv)
         snprintf(conf.store, sizeof conf.store, "%s", store_dir);
     if (serial != NULL && strlen(serial) < sizeof conf.serial)
         strcpy(conf.serial, serial);
-    if (fps >= 0.1 && fps <= 1000)
+    if (fps > 0)
         conf.fps_milli = (uint32_t)(fps * 1000 + 0.5);
     if (baud > 0)
         conf.baud = (uint32_t)baud;
