@@ -23,7 +23,8 @@ from rich.table import Table
 
 from dotcal import _native, protocol
 from dotcal.accept import AcceptError, evaluate, parse_accept
-from dotcal.flash import _log_rotation, plane_pose
+from dotcal.flash import plane_pose
+from dotcal.geometry import rotation_vector
 from dotcal.link import LinkError, NakError, Session
 from dotcal.live import AutoCapture, LiveView
 from dotcal.modeldiff import project, unproject
@@ -44,7 +45,7 @@ def view_errors(camera: dict[str, Any], target: str, dots: dict[str, np.ndarray]
     obj = np.array([pts[(int(r), int(c))] for r, c in zip(dots["row"], dots["col"], strict=True)])
     uv = np.stack([dots["u"], dots["v"]], axis=1).astype(float)
     # the detected contour centre is not the projected centre under perspective
-    shift = _native.contour_centre_offsets(camera, _log_rotation(rot), t, obj, radius)
+    shift = _native.contour_centre_offsets(camera, rotation_vector(rot), t, obj, radius)
     centres = uv - shift
     obj3 = np.concatenate([obj, np.zeros((len(obj), 1))], axis=1)
     px = np.linalg.norm(centres - project(camera, obj3 @ rot.T + t), axis=1)

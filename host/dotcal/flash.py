@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from dotcal import _native, protocol, station_key
+from dotcal.geometry import rotation_matrix, rotation_vector
 from dotcal.link import LinkError, Session
 
 TABLE_MAX_NODES = 16384
@@ -46,30 +47,6 @@ def undistortion_table(camera: Mapping[str, Any], step: int | None = None) -> di
     return {"step_px": step, "nodes_x": nx, "nodes_y": ny, "offsets": offsets}
 
 
-def _rodrigues(w: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(w))
-    if angle < 1e-15:
-        return np.eye(3)
-    k = w / angle
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
-
-
-def _log_rotation(rot: np.ndarray) -> np.ndarray:
-    """Rotation matrix -> Rodrigues vector."""
-    c = max(-1.0, min(1.0, (float(np.trace(rot)) - 1.0) / 2.0))
-    angle = math.acos(c)
-    w = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
-    if angle < 1e-12:
-        return w / 2.0
-    if math.pi - angle < 1e-6:
-        # Near a half turn: the axis from the symmetric part.
-        k = int(np.argmax(np.diag(rot)))
-        axis = (rot[:, k] + np.eye(3)[:, k]) / math.sqrt(2.0 * (1.0 + rot[k, k]))
-        return axis * angle
-    return w * (angle / (2.0 * math.sin(angle)))
-
-
 def _refine_pose(obj3: np.ndarray, xy: np.ndarray, rot: np.ndarray, t: np.ndarray) -> Pose:
     """Gauss-Newton on the reprojection error in normalised coordinates."""
     for _ in range(15):
@@ -80,10 +57,10 @@ def _refine_pose(obj3: np.ndarray, xy: np.ndarray, rot: np.ndarray, t: np.ndarra
         for i in range(6):
             d = np.zeros(6)
             d[i] = eps
-            p_i = obj3 @ (_rodrigues(d[:3]) @ rot).T + t + d[3:]
+            p_i = obj3 @ (rotation_matrix(d[:3]) @ rot).T + t + d[3:]
             jac[:, i] = ((p_i[:, :2] / p_i[:, 2:3] - xy).ravel() - res) / eps
         step = np.linalg.lstsq(jac, -res, rcond=None)[0]
-        rot = _rodrigues(step[:3]) @ rot
+        rot = rotation_matrix(step[:3]) @ rot
         t = t + step[3:]
         if np.linalg.norm(step) < 1e-12:
             break
@@ -121,7 +98,7 @@ def plane_pose(camera: Mapping[str, Any], target: str, dots: Mapping[str, np.nda
     obj3 = np.concatenate([obj, np.zeros((len(obj), 1))], axis=1)
     rot, t = _refine_pose(obj3, xy, rot, t)
     for _ in range(2):
-        shift = _native.contour_centre_offsets(cam, _log_rotation(rot), t, obj, radius)
+        shift = _native.contour_centre_offsets(cam, rotation_vector(rot), t, obj, radius)
         rot, t = _refine_pose(obj3, _native.undistort_points(cam, uv - shift), rot, t)
     return rot, t
 

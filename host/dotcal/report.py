@@ -32,6 +32,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from dotcal.accept import Verdict
+from dotcal.geometry import rotation_matrix
 from dotcal.result_file import DIST_NAMES, validate_result
 
 WORST_VIEWS = 3
@@ -68,21 +69,13 @@ def from_pixels(cam: dict[str, Any], u: np.ndarray, v: np.ndarray) -> tuple[np.n
     return (u - cam["cx"] - cam.get("skew", 0.0) * y) / cam["fx"], y
 
 
-def rodrigues(rvec: Sequence[float]) -> np.ndarray:
-    r = np.asarray(rvec, dtype=float)
-    theta = float(np.linalg.norm(r))
-    if theta < 1e-12:
-        return np.eye(3)
-    k = r / theta
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(theta) * kx + (1.0 - math.cos(theta)) * (kx @ kx)
-
-
 def project_board(
     cam: dict[str, Any], rvec: Sequence[float], tvec: Sequence[float], xy_mm: np.ndarray
 ) -> np.ndarray:
     """Board points (N x 2, mm, z = 0) -> pixels (N x 2) through the result's camera."""
-    pts = np.column_stack([xy_mm, np.zeros(len(xy_mm))]) @ rodrigues(rvec).T + np.asarray(tvec, dtype=float)
+    pts = np.column_stack([xy_mm, np.zeros(len(xy_mm))]) @ rotation_matrix(rvec).T + np.asarray(
+        tvec, dtype=float
+    )
     xd, yd = distort_normalised(cam, pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2])
     u, v = to_pixels(cam, xd, yd)
     return np.column_stack([u, v])
