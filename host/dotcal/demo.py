@@ -11,7 +11,9 @@ summary compares with.
 from __future__ import annotations
 
 import json
+import math
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -37,9 +39,8 @@ ROOT = Path(__file__).resolve().parents[2]
 def _start_emulator(workdir: Path, scenario: Path) -> tuple[subprocess.Popen[bytes], str]:
     emu = ROOT / "build" / "bin" / "dotcam-emu"
     store = workdir / "store"
-    if store.exists():
-        for f in store.iterdir():
-            f.unlink()
+    # every demo starts from an empty camera: no calibration, no station key
+    shutil.rmtree(store, ignore_errors=True)
     args = [str(emu), "--scenario", str(scenario), "--store", str(store), "--link", str(workdir / "port")]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE)
     assert proc.stdout is not None
@@ -73,6 +74,20 @@ def _work_plane_view(port: str, target: str, tries: int = 60) -> dict[str, np.nd
     raise SystemExit("demo: the board never held still")
 
 
+def _same_place(plane_dots: dict[str, np.ndarray], measured: dict[str, Any], tol_px: float = 0.5) -> bool:
+    """Whether the measured frame shows the board where the work-plane view did."""
+    at = {
+        (int(r), int(c)): (u, v)
+        for r, c, u, v in zip(*(plane_dots[k] for k in ("row", "col", "u", "v")), strict=True)
+    }
+    moved = [
+        math.hypot(d["u_px"] - at[d["row"], d["col"]][0], d["v_px"] - at[d["row"], d["col"]][1])
+        for d in measured["dots"]
+        if (d["row"], d["col"]) in at
+    ]
+    return len(moved) == len(at) and max(moved) < tol_px
+
+
 def _model_text(c: dict[str, Any]) -> str:
     return f"fx {c['fx']:.2f} fy {c['fy']:.2f} cx {c['cx']:.2f} cy {c['cy']:.2f} k1 {c['dist'][0]:.5f}"
 
@@ -101,13 +116,22 @@ def main() -> None:
         assert stored is not None
         readback_ok = stored["crc"] == result["flash"]["crc"]
 
-        # The work plane: a fresh still view of the board, then measure mode.
-        plane_dots = _work_plane_view(port, target)
-        pose = plane_pose(result["camera"], target, plane_dots)
-        with Session(port) as s:
-            seq = s.hello()["calib_sequence"] + 1
-            flash_and_verify(s, calibration_record(result["camera"], result["camera_serial"], seq, pose=pose))
-        measured = measure(port, target, 3, 3.0)
+        # The work plane: a fresh still view of the board, then measure mode
+        # on the board lying where it was. The simulated operator keeps
+        # moving on the emulator's clock, so on a slow machine the board may
+        # have moved before the measurement: then lay it down again.
+        for _ in range(5):
+            plane_dots = _work_plane_view(port, target)
+            pose = plane_pose(result["camera"], target, plane_dots)
+            with Session(port) as s:
+                seq = s.hello()["calib_sequence"] + 1
+                record = calibration_record(result["camera"], result["camera_serial"], seq, pose=pose)
+                flash_and_verify(s, record)
+            measured = measure(port, target, 3, 3.0)
+            if _same_place(plane_dots, measured):
+                break
+        else:
+            raise SystemExit("demo: the board moved between the work-plane view and the measurement, 5 times")
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)
