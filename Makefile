@@ -60,8 +60,9 @@ $(VENV)/.deps: host/pyproject.toml scripts/venv.sh | build/.deps-host
 # from treading on each other.
 $(VENV)/.native: $(HOST_BUILD_INPUTS) $(VENV)/.deps
 	@mkdir -p build
+	@touch $@.start  # stamped with the build's start: a source saved meanwhile rebuilds next time
 	flock build/.native.lock $(VPY) -m pip install --quiet --no-build-isolation --no-deps -e host
-	@touch $@
+	@mv $@.start $@
 
 native: $(VENV)/.native
 

@@ -57,11 +57,8 @@ size_t dc_detect_arena_bytes(int32_t width, int32_t height, const dc_target *tar
            stage + 64;
 }
 
-/* Grey range over a sparse grid of samples: a blank or saturated frame has
- * (almost) none, and costs nothing more to reject. */
-static int frame_has_contrast(const dc_image *img)
+static int grey_range(const dc_image *img, int32_t step_x, int32_t step_y)
 {
-    int32_t step_x = img->width / CONTRAST_SAMPLES + 1, step_y = img->height / CONTRAST_SAMPLES + 1;
     uint8_t lo = 255, hi = 0;
     for (int32_t y = 0; y < img->height; y += step_y) {
         const uint8_t *row = dc_image_row(img, y);
@@ -70,7 +67,17 @@ static int frame_has_contrast(const dc_image *img)
             hi = row[x] > hi ? row[x] : hi;
         }
     }
-    return hi - lo >= MIN_CONTRAST;
+    return hi - lo;
+}
+
+/* A blank or saturated frame has (almost) no grey range. A sparse grid of
+ * samples accepts nearly every other frame at no cost; only when it sees
+ * none is every pixel looked at, because a small board of small dots on a
+ * clean background can fall between the samples. */
+static int frame_has_contrast(const dc_image *img)
+{
+    int32_t step_x = img->width / CONTRAST_SAMPLES + 1, step_y = img->height / CONTRAST_SAMPLES + 1;
+    return grey_range(img, step_x, step_y) >= MIN_CONTRAST || grey_range(img, 1, 1) >= MIN_CONTRAST;
 }
 
 /* Moves the candidates of polarity pol to the front; returns their count. */

@@ -10,7 +10,7 @@
 #define BG 210
 #define FG 40
 
-static uint8_t frame[2 * W * H];
+static uint8_t frame[2048 * 1536]; /* the largest frame below */
 static uint8_t arena_buf[8 << 20];
 
 static dc_target parse(const char *spec)
@@ -175,6 +175,28 @@ static void test_blank_and_saturated_frames(void **state)
     }
 }
 
+/* A small board of small dots on a clean background, every dot between the
+ * points of the detector's sparse blank-frame check (one sample every
+ * 2048 / 256 + 1 = 9 px across, 1536 / 256 + 1 = 7 px down): not "blank". */
+static void test_small_board_between_the_blank_check_samples(void **state)
+{
+    (void)state;
+    enum { BW = 2048, BH = 1536 };
+    dc_target t = parse("dots:4x3:10");
+    memset(frame, BG, (size_t)BW * BH);
+    for (int32_t r = 0; r < 3; r++)
+        for (int32_t c = 0; c < 4; c++) /* centres at (9 i + 4.5, 7 j + 3.5) px, pitch 63 px, radius 2.5 px */
+            draw_disk(BW, BH, 4 + 8 * 9 * (100 + 7 * c) + 32, 4 + 8 * 7 * (100 + 9 * r) + 24, 20);
+    for (int32_t y = 0; y < BH; y += 7)
+        for (int32_t x = 0; x < BW; x += 9)
+            assert_int_equal(frame[y * BW + x], BG); /* the samples see a blank frame */
+    dc_dot dots[12];
+    dc_detect_result res;
+    assert_int_equal(run(BW, BH, &t, 0, need(BW, BH, &t), dots, &res), 0);
+    assert_int_equal(res.status, DC_DETECT_FOUND);
+    assert_int_equal(res.dot_count, 12);
+}
+
 static void test_one_pixel_frame(void **state)
 {
     (void)state;
@@ -256,6 +278,7 @@ int main(void)
         cmocka_unit_test(test_frame_without_board),
         cmocka_unit_test(test_half_a_board),
         cmocka_unit_test(test_blank_and_saturated_frames),
+        cmocka_unit_test(test_small_board_between_the_blank_check_samples),
         cmocka_unit_test(test_one_pixel_frame),
         cmocka_unit_test(test_frame_wider_than_the_arena),
         cmocka_unit_test(test_invalid_arguments),
