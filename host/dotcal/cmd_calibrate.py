@@ -314,7 +314,7 @@ def calibrate_command(
 
     if len(ports) > 1:
         args = (target, views, flash, yes, force, model, fix, bias, judge)
-        _calibrate_several(list(ports), args, as_json, out_file)
+        _calibrate_several(list(ports), args, as_json, out_file, report_dir, pixel_um)
         return
     try:
         if ports:
@@ -404,10 +404,20 @@ def _print_outcome(console: Console, result: dict[str, Any], report_dir: str | N
         console.print(f"report: {Path(report_dir) / 'report.html'}")
 
 
-def _calibrate_several(ports: list[str], args: tuple[Any, ...], as_json: bool, out_file: str | None) -> None:
+def _calibrate_several(
+    ports: list[str],
+    args: tuple[Any, ...],
+    as_json: bool,
+    out_file: str | None,
+    report_dir: str | None,
+    pixel_um: float | None,
+) -> None:
     """One thread and one Session per camera; each is judged, logged and
-    flashed on its own. Exits non-zero when any camera fails or errs."""
+    flashed on its own, and with report_dir gets its own report folder
+    (named by its serial). Exits non-zero when any camera fails or errs."""
+    from dotcal.accept import Verdict
     from dotcal.link import LinkError
+    from dotcal.report import write_report
 
     def one(port: str, display: MultiDisplay) -> dict[str, Any]:
         try:
@@ -425,6 +435,14 @@ def _calibrate_several(ports: list[str], args: tuple[Any, ...], as_json: bool, o
 
     with MultiDisplay(Console(stderr=True), ports) as display, ThreadPoolExecutor(len(ports)) as pool:
         results = list(pool.map(lambda p: one(p, display), ports))
+    for r in results:
+        if report_dir and r.get("acceptance") is not None:
+            acc = r["acceptance"]
+            name = "".join(
+                ch if ch.isalnum() or ch in "-_." else "_" for ch in r.get("camera_serial", r["port"])
+            )
+            verdict = Verdict(passed=acc["passed"], failures=list(acc["failures"]))
+            r["report"] = str(write_report(r, Path(report_dir) / name, verdict=verdict, pixel_um=pixel_um))
     text = json.dumps(results, indent=1)
     if out_file:
         Path(out_file).write_text(text + "\n")

@@ -65,6 +65,8 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
             "rms<0.05",
             "--db",
             str(db),
+            "--report",
+            str(tmp_path / "reports"),
             "--json",
         ]
         result = CliRunner().invoke(main, args)
@@ -75,6 +77,9 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
             assert r["camera_serial"] == sc["serial"]
             assert r["acceptance"]["passed"], r["acceptance"]
             assert r["flash"]["written"] and r["flash"]["verified"]
+            # one report folder per camera, named by its serial
+            report = tmp_path / "reports" / sc["serial"] / "report.html"
+            assert r["report"] == str(report) and "PASS" in report.read_text()
             diff = model_difference(_camera(sc), r["camera"])
             # within the solver's own predicted model error (covariance), and small
             predicted = r["model_uncertainty_px"]["rms"]
