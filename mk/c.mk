@@ -94,7 +94,7 @@ $(OUT)/tests/vision/%: tests/c/vision/%.c tests/c/test_util.h $(VISION_LIB) $(CO
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS)
 
-$(OUT)/tests/app/%: tests/c/app/%.c tests/c/test_util.h $(APP_LIB) $(VISION_LIB) $(COMMON_LIB)
+$(OUT)/tests/app/%: tests/c/app/%.c tests/c/test_util.h tests/c/app/fake_hal.h $(APP_LIB) $(VISION_LIB) $(COMMON_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(APP_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS) -lm
 

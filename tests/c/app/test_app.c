@@ -10,147 +10,12 @@
 
 #define CAM_W 160
 #define CAM_H 120
-#define OUT_CAP (1u << 20)
 
-/* ---- fake HAL ------------------------------------------------------------------ */
-typedef struct {
-    uint8_t in[1u << 19];
-    size_t in_len, in_pos;
-    uint8_t out[OUT_CAP];
-    size_t out_len;
-    size_t accept; /* bytes the host takes between two waits of the app; 0 = not reading */
-    size_t budget;
-    int fail_writes;
-    uint64_t now;
-    uint8_t pixels[CAM_W * CAM_H];
-    uint32_t seq;
-    uint8_t stored[DC_CALIB_MAX_SIZE];
-    size_t stored_len;
-    int wp;
-    uint32_t edges;
-} fake;
-
-static fake F;
-
-static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
-{
-    (void)ctx;
-    size_t n = F.in_len - F.in_pos;
-    if (n > cap)
-        n = cap;
-    memcpy(buf, F.in + F.in_pos, n);
-    F.in_pos += n;
-    return (int32_t)n;
-}
-
-static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)
-{
-    (void)ctx;
-    if (F.fail_writes)
-        return -1;
-    size_t n = len < F.budget ? len : F.budget;
-    F.budget -= n;
-    if (F.out_len + n > OUT_CAP)
-        n = OUT_CAP - F.out_len;
-    memcpy(F.out + F.out_len, buf, n);
-    F.out_len += n;
-    return (int32_t)n;
-}
-
-static void link_wait(void *ctx, uint32_t timeout_us, int want_write)
-{
-    (void)ctx;
-    (void)want_write;
-    F.now += timeout_us; /* time passes while the app sleeps, and the host reads */
-    F.budget = F.accept;
-}
-
-static void cam_info(void *ctx, dc_camera_info *info)
-{
-    (void)ctx;
-    memset(info, 0, sizeof *info);
-    info->width = CAM_W;
-    info->height = CAM_H;
-    info->max_rate_mfps = 10000;
-    strcpy(info->sensor, "fake-sensor");
-}
-
-static int cam_capture(void *ctx, dc_camera_frame *frame)
-{
-    (void)ctx;
-    F.now += 1000;
-    dc_image_init(&frame->image, CAM_W, CAM_H, CAM_W, F.pixels);
-    frame->timestamp_us = F.now;
-    frame->sequence = ++F.seq;
-    return 0;
-}
-
-static dc_store_status store_load(void *ctx, uint8_t *buf, size_t cap, size_t *len, uint8_t *slot)
-{
-    (void)ctx;
-    if (F.stored_len == 0)
-        return DC_STORE_EMPTY;
-    if (F.stored_len > cap)
-        return DC_STORE_E_SPACE;
-    memcpy(buf, F.stored, F.stored_len);
-    *len = F.stored_len;
-    *slot = 1;
-    return DC_STORE_OK;
-}
-
-static dc_store_status store_save(void *ctx, const uint8_t *rec, size_t len, uint8_t *slot)
-{
-    (void)ctx;
-    memcpy(F.stored, rec, len);
-    F.stored_len = len;
-    *slot = 1;
-    return DC_STORE_OK;
-}
-
-static const char *store_error(void *ctx)
-{
-    (void)ctx;
-    return "fake";
-}
-
-static uint64_t clock_now(void *ctx)
-{
-    (void)ctx;
-    return F.now;
-}
-
-static uint32_t gpio_edges(void *ctx)
-{
-    (void)ctx;
-    return F.edges;
-}
-
-static int gpio_wp(void *ctx)
-{
-    (void)ctx;
-    return F.wp;
-}
-
-static dc_app APP;
-static uint8_t *MEM;
+#include "tests/c/app/fake_hal.h"
 
 static void start_app(void)
 {
-    dc_app_config cfg;
-    memset(&cfg, 0, sizeof cfg);
-    cfg.camera = (dc_camera){NULL, cam_info, cam_capture};
-    cfg.link = (dc_link){NULL, link_read, link_write, link_wait};
-    cfg.gpio = (dc_gpio){NULL, gpio_edges, gpio_wp};
-    cfg.store = (dc_store){NULL, store_load, store_save, store_error};
-    cfg.clock = (dc_clock){NULL, clock_now};
-    cfg.serial = "TEST-7";
-    cfg.board = "bench";
-    size_t n = dc_app_memory_bytes(CAM_W, CAM_H);
-    free(MEM);
-    MEM = malloc(n);
-    assert_non_null(MEM);
-    char err[128];
-    assert_int_equal(dc_app_init(&APP, &cfg, MEM, n, err, sizeof err), 0);
+    fake_start_app("TEST-7", 0);
 }
 
 static int setup(void **state)
@@ -159,15 +24,8 @@ static int setup(void **state)
     memset(&F, 0, sizeof F);
     memset(F.pixels, 128, sizeof F.pixels);
     F.accept = F.budget = 1u << 20;
+    F.calib.slot = 1;
     start_app();
-    return 0;
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    free(MEM);
-    MEM = NULL;
     return 0;
 }
 
@@ -490,7 +348,7 @@ static void test_write_and_read_calibration(void **state)
     F.wp = 1;
     write_calib(rec, n);
     expect_nak(DC_MSG_WRITE_CALIB, DC_NAK_WRITE_PROTECTED);
-    assert_int_equal(F.stored_len, 0); /* store untouched */
+    assert_int_equal(F.calib.len, 0); /* store untouched */
     F.wp = 0;
 
     /* A record with a broken CRC (built by hand: the encoder would refuse
@@ -514,8 +372,8 @@ static void test_write_and_read_calibration(void **state)
     host_read(&a);
     assert_int_equal(a.last.type, DC_MSG_ACK);
     assert_int_equal(a.last.u.ack.value, dc_calib_stored_crc(rec, n));
-    assert_int_equal(F.stored_len, n);
-    assert_memory_equal(F.stored, rec, n);
+    assert_int_equal(F.calib.len, n);
+    assert_memory_equal(F.calib.data, rec, n);
 
     host_send_empty(DC_MSG_READ_CALIB);
     run(2);

@@ -13,152 +13,19 @@
 #define CAM_W 64
 #define CAM_H 48
 
-typedef struct {
-    uint8_t data[DC_CALIB_MAX_SIZE];
-    size_t len;
-    int fail_saves;
-    int saves;
-} blob_store;
-
-static struct {
-    uint8_t out[1u << 16];
-    size_t out_len;
-    uint8_t pixels[CAM_W * CAM_H];
-    uint64_t now;
-    int wp;
-    blob_store calib, key;
-} F;
-
-static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
-{
-    (void)ctx;
-    (void)buf;
-    (void)cap;
-    return 0;
-}
-
-static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)
-{
-    (void)ctx;
-    if (F.out_len + len > sizeof F.out)
-        len = sizeof F.out - F.out_len;
-    memcpy(F.out + F.out_len, buf, len);
-    F.out_len += len;
-    return (int32_t)len;
-}
-
-static void link_wait(void *ctx, uint32_t timeout_us, int want_write)
-{
-    (void)ctx;
-    (void)want_write;
-    F.now += timeout_us;
-}
-
-static void cam_info(void *ctx, dc_camera_info *info)
-{
-    (void)ctx;
-    memset(info, 0, sizeof *info);
-    info->width = CAM_W;
-    info->height = CAM_H;
-    info->max_rate_mfps = 10000;
-    strcpy(info->sensor, "fake");
-}
-
-static int cam_capture(void *ctx, dc_camera_frame *frame)
-{
-    (void)ctx;
-    dc_image_init(&frame->image, CAM_W, CAM_H, CAM_W, F.pixels);
-    frame->timestamp_us = F.now;
-    frame->sequence = 1;
-    return 0;
-}
-
-static dc_store_status store_load(void *ctx, uint8_t *buf, size_t cap, size_t *len, uint8_t *slot)
-{
-    blob_store *s = ctx;
-    if (s->len == 0)
-        return DC_STORE_EMPTY;
-    if (s->len > cap)
-        return DC_STORE_E_SPACE;
-    memcpy(buf, s->data, s->len);
-    *len = s->len;
-    *slot = 0;
-    return DC_STORE_OK;
-}
-
-static dc_store_status store_save(void *ctx, const uint8_t *rec, size_t len, uint8_t *slot)
-{
-    blob_store *s = ctx;
-    s->saves++;
-    if (s->fail_saves)
-        return DC_STORE_E_IO;
-    memcpy(s->data, rec, len);
-    s->len = len;
-    *slot = 0;
-    return DC_STORE_OK;
-}
-
-static const char *store_error(void *ctx)
-{
-    (void)ctx;
-    return "fake store failure";
-}
-
-static uint64_t clock_now(void *ctx)
-{
-    (void)ctx;
-    return F.now;
-}
-
-static uint32_t gpio_edges(void *ctx)
-{
-    (void)ctx;
-    return 0;
-}
-
-static int gpio_wp(void *ctx)
-{
-    (void)ctx;
-    return F.wp;
-}
-
-static dc_app APP;
-static uint8_t *MEM;
+#include "tests/c/app/fake_hal.h"
 
 static void start_app(int with_key_store)
 {
-    dc_app_config cfg;
-    memset(&cfg, 0, sizeof cfg);
-    cfg.camera = (dc_camera){NULL, cam_info, cam_capture};
-    cfg.link = (dc_link){NULL, link_read, link_write, link_wait};
-    cfg.gpio = (dc_gpio){NULL, gpio_edges, gpio_wp};
-    cfg.store = (dc_store){&F.calib, store_load, store_save, store_error};
-    if (with_key_store)
-        cfg.key_store = (dc_store){&F.key, store_load, store_save, store_error};
-    cfg.clock = (dc_clock){NULL, clock_now};
-    cfg.serial = "KEY-1";
-    cfg.board = "bench";
-    size_t n = dc_app_memory_bytes(CAM_W, CAM_H);
-    free(MEM);
-    MEM = malloc(n);
-    assert_non_null(MEM);
-    char err[128];
-    assert_int_equal(dc_app_init(&APP, &cfg, MEM, n, err, sizeof err), 0);
+    fake_start_app("KEY-1", with_key_store);
 }
 
 static int setup(void **state)
 {
     (void)state;
     memset(&F, 0, sizeof F);
+    F.accept = F.budget = SIZE_MAX; /* a host that takes every byte at once */
     start_app(1);
-    return 0;
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    free(MEM);
-    MEM = NULL;
     return 0;
 }
 
