@@ -10,6 +10,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from dotcal.cli_options import answer_timeout_option, json_table_option, port_option
 from dotcal.link import LinkError, Session
 from dotcal.protocol import Capability
 
@@ -71,9 +72,9 @@ def _print(console: Console, r: dict[str, Any]) -> None:
 
 
 @click.command("info", short_help="Show a camera's identity, calibration and frame rate.")
-@click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
-@click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")
+@port_option
+@json_table_option
+@answer_timeout_option
 def info_command(port: str, as_json: bool, timeout: float) -> None:
     """Show a camera's identity, stored calibration and frame rate."""
     try:

@@ -20,6 +20,7 @@ from rich.console import Console
 from rich.table import Table
 
 from dotcal import _native, protocol
+from dotcal.cli_options import answer_timeout_option, json_table_option, port_option
 from dotcal.link import LinkError, NakError, Session
 from dotcal.protocol import DetectStatus, NakCode
 
@@ -121,11 +122,11 @@ def _print(console: Console, r: dict[str, Any]) -> None:
 
 
 @click.command("measure", short_help="Measure dots in mm on the camera's work plane.")
-@click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
+@port_option
 @click.option("--target", default=None, help="Board spec, when the camera has none set yet.")
 @click.option("--tries", default=3, show_default=True, type=click.IntRange(1, 100), help="Captures to try.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
-@click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")
+@json_table_option
+@answer_timeout_option
 def measure_command(port: str, target: str | None, tries: int, as_json: bool, timeout: float) -> None:
     """Measure the board on the camera's work plane (the seed paper's Table 5-1)."""
     try:

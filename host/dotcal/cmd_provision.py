@@ -7,13 +7,14 @@ from pathlib import Path
 
 import click
 
+from dotcal.cli_options import answer_timeout_option, port_option
 from dotcal.link import LinkError, NakError, Session
 from dotcal.protocol import Capability, NakCode
 from dotcal.station_key import KeyFileError, read_key_file, sign_new_key, write_new_key_file
 
 
 @click.command("provision-key", short_help="Set the station key that must sign every calibration write.")
-@click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
+@port_option
 @click.option(
     "--key-file",
     required=True,
@@ -26,7 +27,7 @@ from dotcal.station_key import KeyFileError, read_key_file, sign_new_key, write_
     type=click.Path(dir_okay=False, exists=True, path_type=Path),
     help="Re-keying: the key the camera holds now, which must sign the new one.",
 )
-@click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")
+@answer_timeout_option
 def provision_command(
     port: str, key_file: Path, generate: bool, current_key_file: Path | None, timeout: float
 ) -> None:

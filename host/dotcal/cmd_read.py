@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from dotcal import protocol
+from dotcal.cli_options import answer_timeout_option, json_table_option, port_option
 from dotcal.link import LinkError, NakError, Session
 from dotcal.protocol import NakCode
 
@@ -56,9 +57,9 @@ def _print(console: Console, port: str, c: dict[str, Any]) -> None:
 
 
 @click.command("read", short_help="Print the calibration stored in a camera.")
-@click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
-@click.option("--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer.")
+@port_option
+@json_table_option
+@answer_timeout_option
 def read_command(port: str, as_json: bool, timeout: float) -> None:
     """Print the calibration stored in a camera."""
     try:

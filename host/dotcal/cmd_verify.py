@@ -23,6 +23,7 @@ from rich.table import Table
 
 from dotcal import _native, protocol
 from dotcal.accept import AcceptError, evaluate, parse_accept
+from dotcal.cli_options import port_option
 from dotcal.flash import plane_pose
 from dotcal.geometry import rotation_vector
 from dotcal.link import LinkError, NakError, Session
@@ -140,7 +141,7 @@ def verify_thresholds(accept: str | None, station: str, db_path: str | None) -> 
 
 
 @click.command("verify", short_help="Check a camera's stored calibration against a fresh view of the board.")
-@click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
+@port_option
 @click.option("--target", required=True, help="Target spec of the board in view, e.g. dots:8x6:24:d9.6 (mm).")
 @click.option(
     "--views",
