@@ -167,6 +167,15 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
     help="With --port: views to collect.",
 )
 @click.option(
+    "--average",
+    "average_frames",
+    type=click.IntRange(1, 100),
+    default=8,
+    show_default=True,
+    help="With --port: still frames averaged into each view (the board held still); "
+    "N frames have 1/sqrt(N) of one frame's detector noise. 1 takes single frames.",
+)
+@click.option(
     "--flash", is_flag=True, help="With --port: write the calibration into the camera and verify it."
 )
 @click.option("--yes", is_flag=True, help="With --flash: do not ask before writing.")
@@ -212,6 +221,7 @@ def calibrate_command(
     usb_id: str,
     target: str,
     views: int,
+    average_frames: int,
     flash: bool,
     yes: bool,
     force: bool,
@@ -313,12 +323,14 @@ def calibrate_command(
         return verdict
 
     if len(ports) > 1:
-        args = (target, views, flash, yes, force, model, fix, bias, judge)
+        args = (target, views, average_frames, flash, yes, force, model, fix, bias, judge)
         _calibrate_several(list(ports), args, as_json, out_file, report_dir, pixel_um)
         return
     try:
         if ports:
-            result = _calibrate_live(ports[0], target, views, flash, yes, force, model, fix, bias, judge)
+            result = _calibrate_live(
+                ports[0], target, views, average_frames, flash, yes, force, model, fix, bias, judge
+            )
         else:
             result = calibrate_images(paths, target, model, fix, bias, robust, robust_px).result
             result["target"] = target
@@ -349,6 +361,7 @@ def _calibrate_live(
     port: str,
     target: str,
     views: int,
+    average_frames: int,
     flash: bool,
     yes: bool,
     force: bool,
@@ -375,6 +388,7 @@ def _calibrate_live(
         model=model,
         fix=fix,
         bias_correction=bias,
+        average_frames=average_frames,
         display=display,
     )
     result["target"] = target

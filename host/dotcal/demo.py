@@ -152,9 +152,11 @@ def main() -> None:
     t.add_column("what", style="bold")
     t.add_column("result")
     c = result["camera"]
+    frames = [v.get("frames_averaged", 1) for v in result["views"]]
     t.add_row(
         "views",
-        f"{len(result['views'])} captured live (no duplicates), reprojection {result['rms_px']:.4f} px",
+        f"{len(result['views'])} captured live (no duplicates), each the mean of "
+        f"{min(frames)}-{max(frames)} still frames; reprojection {result['rms_px']:.4f} px",
     )
     t.add_row("recovered", _model_text(c))
     t.add_row("scenario", _model_text(truth))

@@ -7,6 +7,12 @@ motion blur and no rolling-shutter skew) and its pose is new: a view whose
 four corner dots all lie within `duplicate_frac` of the image diagonal of an
 already captured view's corners is a near-duplicate and is rejected.
 
+A captured view keeps averaging the frames of its still spell (up to
+`average_frames`, all within `still_px` of the spell's first frame): the
+board has not moved, so the mean of N detections has 1/sqrt(N) of one
+frame's noise. A board that drifts slowly ends the spell rather than being
+smeared into the mean.
+
 Coverage follows ROS camera_calibration's bars: X and Y (where the board's
 centre has been, across the image), size (how large it has looked) and skew
 (how tilted); each is the fraction of its useful range the views span.
@@ -37,6 +43,7 @@ class LiveView:
     timestamp_us: int
     dots: dict[str, np.ndarray]
     corners: np.ndarray  # 4 x 2: dots (0,0), (0,last), (last,last), (last,0)
+    frames: int = 1  # still frames averaged into dots
 
 
 @dataclass
@@ -63,31 +70,50 @@ class AutoCapture:
     still_px: float = 0.5
     still_frames: int = 2
     duplicate_frac: float = 0.05
+    average_frames: int = 8
     views: list[LiveView] = field(default_factory=list)
     rejected_duplicates: int = 0
     _previous: dict[str, np.ndarray] | None = None
     _still_run: int = 0
+    _spell: list[dict[str, np.ndarray]] = field(default_factory=list)
+    _open: LiveView | None = None  # the captured view still taking frames
 
     def __post_init__(self) -> None:
         t = _native.parse_target(self.target)
         self.cols, self.rows = int(t["cols"]), int(t["rows"])
         self.count = self.cols * self.rows
 
+    @property
+    def settling(self) -> bool:
+        """True while the newest view is still averaging its still spell."""
+        return self._open is not None
+
     def offer(self, msg: Message) -> LiveView | None:
         """Feeds one DOTS frame; returns the view when it was captured."""
         f = msg.fields
         if f.get("status") != DetectStatus.FOUND or len(f["dots"]) != self.count:
-            self._previous, self._still_run = None, 0
+            self._end_spell()
+            self._previous = None
             return None
         dots = {k: np.array([d[k] for d in f["dots"]], dtype=float) for k in VIEW_KEYS}
         prev, self._previous = self._previous, dots
-        if prev is None:
+        if prev is None or not self._same_dots(prev, dots) or self._moved(prev, dots) > self.still_px:
+            self._end_spell()
+            self._spell = [dots]
             self._still_run = 1
             return None
-        moved = float(np.max(np.hypot(dots["u"] - prev["u"], dots["v"] - prev["v"])))
-        self._still_run = self._still_run + 1 if moved <= self.still_px else 1
+        if self._moved(self._spell[0], dots) > self.still_px:  # a slow drift
+            self._end_spell()
+            self._spell = [prev, dots]
+            self._still_run = 2
+        else:
+            self._spell.append(dots)
+            self._still_run += 1
+        if self._open is not None:
+            self._absorb()
+            return None
         if self._still_run != self.still_frames:
-            return None  # moving, or this still spell was already considered
+            return None
         corners = self._corners(dots)
         diag = math.hypot(self.width, self.height)
         for v in self.views:
@@ -96,7 +122,32 @@ class AutoCapture:
                 return None
         view = LiveView(int(f["frame_id"]), int(f["timestamp_us"]), dots, corners)
         self.views.append(view)
+        self._open = view
+        self._absorb()
         return view
+
+    def _absorb(self) -> None:
+        """Averages the spell into the open view; closes it when full."""
+        view = self._open
+        if view is None:
+            return
+        spell = self._spell[: self.average_frames]
+        view.dots = {k: np.mean([d[k] for d in spell], axis=0) for k in VIEW_KEYS}
+        view.frames = len(spell)
+        view.corners = self._corners(view.dots)
+        if len(spell) >= self.average_frames:
+            self._open = None
+
+    def _end_spell(self) -> None:
+        self._open, self._spell, self._still_run = None, [], 0
+
+    @staticmethod
+    def _same_dots(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+        return bool(np.array_equal(a["row"], b["row"]) and np.array_equal(a["col"], b["col"]))
+
+    @staticmethod
+    def _moved(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
+        return float(np.max(np.hypot(b["u"] - a["u"], b["v"] - a["v"])))
 
     def _corners(self, dots: dict[str, np.ndarray]) -> np.ndarray:
         last_r, last_c = self.rows - 1, self.cols - 1
@@ -147,6 +198,7 @@ def collect_views(
     stop_on_coverage: bool = False,
     min_views: int = 10,
     idle_stop_s: float = 20.0,
+    average_frames: int = 8,
     on_progress: Progress | None = None,
 ) -> AutoCapture:
     """Streams until `views` views are captured, or coverage is sufficient
@@ -154,20 +206,21 @@ def collect_views(
     for `idle_stop_s` seconds with at least `min_views` (the operator has shown
     all the poses there are); raises LinkError when the camera stops sending
     or `timeout_s` passes with too few views."""
-    auto = AutoCapture(target, width, height)
+    auto = AutoCapture(target, width, height, average_frames=average_frames)
     session.set_target(target)
     session.start_stream("free_run")
     deadline = time.monotonic() + timeout_s
     last_new = time.monotonic()
     try:
-        while len(auto.views) < views:
-            enough = len(auto.views) >= min(min_views, views)
+        while len(auto.views) < views or auto.settling:
+            have = len(auto.views) >= min(min_views, views)
+            enough = have and not auto.settling
             if enough and stop_on_coverage and auto.coverage().sufficient():
                 break
             if enough and time.monotonic() - last_new > idle_stop_s:
                 break
             if time.monotonic() > deadline:
-                if enough:
+                if have:
                     break
                 raise LinkError(
                     f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "

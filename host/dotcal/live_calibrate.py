@@ -98,6 +98,7 @@ def calibrate_over_port(
     bias_correction: bool = True,
     plane_view: bool = True,
     timeout_s: float = 300.0,
+    average_frames: int = 8,
     console: Console | None = None,
     display: Display | None = None,
 ) -> dict[str, Any]:
@@ -118,6 +119,7 @@ def calibrate_over_port(
                 bias_correction=bias_correction,
                 plane_view=plane_view,
                 timeout_s=timeout_s,
+                average_frames=average_frames,
                 display=own,
             )
     display.state(port, "connecting")
@@ -140,6 +142,7 @@ def calibrate_over_port(
             height=height,
             timeout_s=timeout_s,
             stop_on_coverage=True,
+            average_frames=average_frames,
             on_progress=show,
         )
         if len(auto.views) < 3:
@@ -155,6 +158,8 @@ def calibrate_over_port(
             bias_correction=bias_correction,
         )
         result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
+        for entry, v in zip(result["views"], auto.views, strict=True):
+            entry["frames_averaged"] = v.frames
         result["port"] = port
         result["camera_serial"] = info["serial"]
         result["firmware"] = info.get("firmware_version")

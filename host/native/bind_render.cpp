@@ -197,12 +197,13 @@ void dotcal::bind_render(py::module_ &m)
         "render_board",
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
            double noise, double blur, double light, uint64_t seed, int supersample, double dark, double bright,
-           bool light_dots, double background, double texture) {
+           bool light_dots, double background, double texture, uint64_t noise_seed) {
             dc_emu_camera cam = camera_from_dict(camera);
             dc_emu_board board = board_from_spec(target);
             dc_emu_pose pose = pose_from(rvec, tvec);
             dc_render_params p =
                 params_from(noise, blur, light, seed, supersample, dark, bright, light_dots, background, texture);
+            p.noise_seed = noise_seed;
             dc_renderer *r = renderer_for(cam);
             py::array_t<uint8_t> image({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
             char err[160];
@@ -213,12 +214,13 @@ void dotcal::bind_render(py::module_ &m)
         py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"), py::kw_only(),
         py::arg("noise") = 2.0, py::arg("blur") = 0.8, py::arg("light") = 0.3, py::arg("seed") = 1,
         py::arg("supersample") = 8, py::arg("dark") = 40.0, py::arg("bright") = 210.0, py::arg("light_dots") = false,
-        py::arg("background") = 90.0, py::arg("texture") = 0.0,
+        py::arg("background") = 90.0, py::arg("texture") = 0.0, py::arg("noise_seed") = 0,
         "Render a dot board (target spec) seen by camera (dict: width, height, fx, fy, cx, cy, skew, dist) at pose "
         "rvec, tvec (board -> camera, mm). Returns (uint8 image HxW, truth dict of 1-D arrays: row, col, "
         "u_centre, v_centre, u_contour, v_contour, major, minor, angle_deg, x_mm, y_mm, radius_mm, visible). "
         "noise: Gaussian sigma in grey levels; blur: Gaussian sigma in px; light: 0..1 uneven illumination; "
-        "background: grey level around the board; texture: amplitude of its smooth texture.");
+        "background: grey level around the board; texture: amplitude of its smooth texture; noise_seed: when not 0, "
+        "seeds the noise alone (seed then sets the light and texture), as a camera's successive frames.");
     m.def(
         "render_radiance",
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,

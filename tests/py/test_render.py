@@ -176,6 +176,31 @@ def test_same_seed_same_image_and_seeds_differ() -> None:
     assert np.mean(a != c) > 0.3
 
 
+def test_noise_seed_changes_the_noise_and_keeps_the_lighting() -> None:
+    # A camera's frames: one scene lighting (seed), fresh noise each frame.
+    args = (WIDE5, "dots:9x7:30:d16", [0.2, -0.3, 0.1], [-100.0, -60.0, 500.0])
+    a, _ = _native.render_board(*args, seed=3, noise_seed=11, light=0.6)
+    b, _ = _native.render_board(*args, seed=3, noise_seed=12, light=0.6)
+    other_light, _ = _native.render_board(*args, seed=4, noise_seed=11, light=0.6)
+    clean_a, _ = _native.render_board(
+        *args, seed=3, noise_seed=11, light=0.6, noise=0.0
+    )
+    clean_b, _ = _native.render_board(
+        *args, seed=3, noise_seed=12, light=0.6, noise=0.0
+    )
+    assert np.array_equal(clean_a, clean_b)
+    diff = a.astype(float) - b.astype(float)
+    assert np.mean(a != b) > 0.3
+    assert abs(diff.mean()) < 0.05  # the same lighting under both
+    assert (
+        abs(diff.std() / (2.0 * math.sqrt(2.0)) - 1.0) < 0.1
+    )  # two independent draws of sigma 2
+    # another seed moves the light: far more than noise apart on average
+    assert np.mean(np.abs(other_light.astype(float) - a.astype(float))) > 3 * np.mean(
+        np.abs(diff)
+    )
+
+
 def test_noise_sigma_on_a_flat_region() -> None:
     # The camera sees only the middle of a large board: a flat field.
     target = "dots:3x3:200:d10"

@@ -96,7 +96,8 @@ static int capture(void *ctx, dc_camera_frame *frame)
     int still = 0;
     dc_emu_motion_pose(&c->motion, c->frames, &pose, &view, &still);
     dc_render_params p = s->render;
-    p.seed = s->render.seed + c->frames * 0x9E3779B9ull; /* fresh noise in every frame */
+    /* The scene's lighting stays (seed); every frame has fresh noise. */
+    p.noise_seed = (s->render.seed + c->frames * 0x9E3779B9ull) | 1u;
     uint64_t t = c->clock.now_us(c->clock.ctx);
     char err[160];
     int rc = dc_render_board(c->renderer, &c->board, &pose, &p, c->pixels, s->camera.width, err, sizeof err);

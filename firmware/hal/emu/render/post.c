@@ -171,7 +171,7 @@ void dc_render_finish(const dc_renderer *r, const dc_render_params *p, uint8_t *
     const float *ct = r->col_tables, *rt = r->row_tables;
     const float *nt = r->noise_table;
     float sigma = (float)p->noise_sigma;
-    uint64_t st = p->seed * 0xD1B54A32D192ED03ull + 0x8CB92BA72F3D8DD7ull;
+    uint64_t st = (p->noise_seed != 0 ? p->noise_seed : p->seed) * 0xD1B54A32D192ED03ull + 0x8CB92BA72F3D8DD7ull;
     float noise[DC_EMU_CAMERA_MAX_SIDE + 4];
     for (int32_t j = 0; j < h; j++) {
         const float *src = r->scene + (size_t)j * w;

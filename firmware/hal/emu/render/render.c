@@ -25,6 +25,7 @@ void dc_render_params_default(dc_render_params *p)
     p->blur_sigma = 0.8;
     p->noise_sigma = 2.0;
     p->seed = 1;
+    p->noise_seed = 0;
 }
 
 static int level_ok(double v) { return isfinite(v) && v >= 0.0 && v <= 255.0; }

@@ -37,10 +37,12 @@ typedef struct {
     double blur_sigma;   /* Gaussian blur, px; 0 = none */
     double noise_sigma;  /* additive Gaussian noise, grey levels; 0 = none */
     uint64_t seed;       /* noise, light direction and texture are functions of the seed */
+    uint64_t noise_seed; /* when not 0, the noise's seed instead: a camera's frames share one
+                          * scene lighting (seed) and differ in noise only */
 } dc_render_params;
 
 /* supersample 8, dots 40 on board 210, background 90, no texture, light 0.3,
- * blur 0.8 px, noise 2.0, seed 1. */
+ * blur 0.8 px, noise 2.0, seed 1, noise_seed 0. */
 void dc_render_params_default(dc_render_params *p);
 int dc_render_params_validate(const dc_render_params *p, char *err, size_t err_cap);
 
