@@ -17,16 +17,24 @@ detector and prints:
 - the same accuracy over several pose/noise seeds of each rig (mean +- sd and
   worst), next to the error the solver's covariance predicts
   (dotcal.uncertainty), for dotcal plain, dotcal with per-dot weights
-  (calibrate.detection_weights) and cv2.calibrateCamera on the same points.
+  (calibrate.detection_weights) and cv2.calibrateCamera on the same points;
+- the information limit of the renders (tests/bench/crb.py): the Cramér-Rao
+  bound on each dot's centre from the noise-free render itself, next to the
+  detector's error, and the model error the solver reaches when fed the truth
+  centres plus noise drawn from each dot's bound (the best any unbiased
+  detector could do on these images), on the default views and in the seed table.
 
-`python tests/bench/bench_solve.py --seeds N` sets the number of seeds (default 6; 0 skips).
+`python tests/bench/bench_solve.py --seeds N` sets the number of seeds (default 6; 0 skips),
+`--crb-draws N` the noise draws at the bound on the default views (default 32; 0 skips the bound).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -36,6 +44,10 @@ from dotcal.modeldiff import model_difference
 from dotcal.uncertainty import model_uncertainty
 from rich.console import Console
 from rich.table import Table
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import crb
 
 REPEATS = 11
 
@@ -136,7 +148,15 @@ def main() -> None:
     parser.add_argument(
         "--seeds", type=int, default=6, help="pose/noise seeds per rig (0: skip)"
     )
-    seeds = min(parser.parse_args().seeds, len(SEEDS))
+    parser.add_argument(
+        "--crb-draws",
+        type=int,
+        default=32,
+        help="noise draws at the Cramér-Rao bound (0: skip the bound)",
+    )
+    args = parser.parse_args()
+    seeds = min(args.seeds, len(SEEDS))
+    kept: dict[str, tuple] = {}
     cv2.setNumThreads(1)
     console = Console(width=170)
     speed = Table(
@@ -320,6 +340,7 @@ def main() -> None:
         console.print(
             f"[dim]{name}: true fx {cam['fx']}, {len(views)} of {len(renders)} views detected[/dim]"
         )
+        kept[name] = (rig, dets, model_difference(cam, r_bias["camera"]))
 
     console.print(speed)
     console.print(acc)
@@ -329,15 +350,106 @@ def main() -> None:
         "small rotation between the frames first, as mrcal does. 'expected' is the first-order "
         "prediction from the solve's covariance: RMS over the image, and the worst pixel's RMS."
     )
+    if args.crb_draws > 0:
+        for table in crb_tables(kept, args.crb_draws):
+            console.print(table)
+        console.print(
+            "CRB: F = sum over a dot's pixels of g g^T / sigma^2, g the noise-free render's derivative "
+            "for a shift of the dot (principal-point shifts of +-0.05 px; blur and light included, "
+            "radius, contrast and blur known, 8-bit rounding ignored: a lower bound for any unbiased "
+            "detector). Centre errors are RMS over dots of the 2-D distance, against sqrt(trace(F^-1)). "
+            "'noise part': noisy minus noise-free detection of the same dot; 'noise-free': the "
+            "detector's error on the noise-free render (its bias). Model error at the bound: the "
+            "truth contour centres and ellipses plus N(0, F^-1) per dot, bias-corrected solve; "
+            "'predicted' is dotcal.uncertainty on those solves."
+        )
     if seeds > 0:
-        console.print(seed_table(seeds))
+        console.print(seed_table(seeds, with_crb=args.crb_draws > 0))
 
 
 SEEDS = (7, 101, 202, 303, 404, 505, 606, 707, 808, 909, 1010, 1111)
 
 
-def seed_table(count: int) -> Table:
-    """Model error over pose/noise seeds: mean +- sd (worst), next to the prediction."""
+def crb_tables(kept: dict[str, tuple], draws: int) -> list[Table]:
+    """Centre precision against the Cramér-Rao bound, and the model error at the bound."""
+    centres = Table(
+        title="dot centres against the Cramér-Rao bound of the renders (noise 2, blur 0.8), px"
+    )
+    for col in (
+        "rig",
+        "dots",
+        "CRB sqrt(tr F^-1): RMS (min - max)",
+        "dotcal detector RMS",
+        "noise part",
+        "noise-free (bias)",
+        "detector / CRB",
+        "noise part / CRB",
+    ):
+        centres.add_column(col, justify="right")
+    models = Table(
+        title=f"model error at the Cramér-Rao bound ({draws} noise draws), px: mean +- sd (worst)"
+    )
+    for col in (
+        "rig",
+        "observations",
+        "plain RMS",
+        "rot-comp RMS",
+        "predicted plain RMS",
+        "draws with plain RMS <= 0.01",
+    ):
+        models.add_column(col, justify="right")
+    for name, (rig, dets, dotcal_diff) in kept.items():
+        bound = crb.rig_crb(rig)
+        sd = crb.crb_sd(bound)
+        clean = [
+            _native.detect(
+                sim.render_view(
+                    rig.camera, rig.target, pose, noise=0.0, seed=k + 1
+                ).image,
+                rig.target,
+            )
+            for k, pose in enumerate(rig.poses)
+        ]
+        total = crb.rms(crb.detector_errors(rig, dets))
+        noise_part = crb.rms(crb.detector_noise_errors(rig, dets, clean))
+        centres.add_row(
+            name,
+            str(len(sd)),
+            f"{crb.rms(sd):.4f} ({sd.min():.4f} - {sd.max():.4f})",
+            f"{total:.4f}",
+            f"{noise_part:.4f}",
+            f"{crb.rms(crb.detector_errors(rig, clean)):.4f}",
+            f"{total / crb.rms(sd):.2f}",
+            f"{noise_part / crb.rms(sd):.2f}",
+        )
+        for label, weighted in (
+            ("truth + CRB noise", False),
+            ("truth + CRB noise, weights 1/tr(F^-1)", True),
+        ):
+            a = crb.model_error_at_crb(rig, bound, draws, weighted=weighted)
+            sd_of = [a[:, i].std(ddof=1) if len(a) > 1 else 0.0 for i in range(3)]
+            models.add_row(
+                name,
+                label,
+                f"{a[:, 0].mean():.4f} +- {sd_of[0]:.4f} ({a[:, 0].max():.4f})",
+                f"{a[:, 1].mean():.4f} +- {sd_of[1]:.4f} ({a[:, 1].max():.4f})",
+                f"{a[:, 2].mean():.4f}",
+                f"{int((a[:, 0] <= 0.01).sum())} of {len(a)}",
+            )
+        models.add_row(
+            name,
+            "dotcal detector (this render)",
+            f"{dotcal_diff.rms_px:.4f}",
+            f"{dotcal_diff.rms_rotation_compensated_px:.4f}",
+            "-",
+            "-",
+        )
+    return [centres, models]
+
+
+def seed_table(count: int, with_crb: bool = False) -> Table:
+    """Model error over pose/noise seeds: mean +- sd (worst), next to the prediction;
+    with_crb adds the solve on the truth plus one draw of noise at each seed's Cramér-Rao bound."""
     table = Table(
         title=f"model error over {count} pose/noise seeds, px: mean +- sd (worst)"
     )
@@ -352,9 +464,10 @@ def seed_table(count: int) -> Table:
             rig = make(seed=s)
             cam = rig.camera.to_dict()
             w, h = cam["width"], cam["height"]
+            render_seed = 1000 * s + 1
             dets = [
                 _native.detect(v.image, rig.target)
-                for v in sim.render_rig(rig, seed=1000 * s + 1)
+                for v in sim.render_rig(rig, seed=render_seed)
             ]
             dets = [d for d in dets if d["found"]]
             views = [detection_to_view(d) for d in dets]
@@ -377,6 +490,18 @@ def seed_table(count: int) -> Table:
                 )["camera"],
                 "cv2.calibrateCamera on dotcal's points": cv_camera(k, d, cam),
             }
+            if with_crb:
+                bound = crb.rig_crb(
+                    rig, seeds=[render_seed + j for j in range(len(rig.poses))]
+                )
+                cams["truth + noise at the Cramér-Rao bound (1 draw)"] = (
+                    _native.calibrate(
+                        crb.crb_views(bound, np.random.default_rng(s)),
+                        rig.target,
+                        w,
+                        h,
+                    )["camera"]
+                )
             for label, est in cams.items():
                 m = model_difference(cam, est)
                 figures.setdefault(label, []).append(
