@@ -34,7 +34,7 @@ help:
 	@echo "make ARCH=arm64 firmware  build/arm64/bin/dotcamd for aarch64 boards (make deps-arm64 first)"
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
-	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera"
+	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera, and the information limit (Cramér-Rao bound)"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make bench-emu     emulator frame rate, rendering included"
 	@echo "make deps          install missing system and Python packages"

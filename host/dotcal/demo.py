@@ -152,11 +152,12 @@ def main() -> None:
     t.add_column("what", style="bold")
     t.add_column("result")
     c = result["camera"]
-    frames = [v.get("frames_averaged", 1) for v in result["views"]]
+    frames = sorted({v.get("frames_averaged", 1) for v in result["views"]})
+    spread = f"{frames[0]}" if len(frames) == 1 else f"{frames[0]}-{frames[-1]}"
     t.add_row(
         "views",
         f"{len(result['views'])} captured live (no duplicates), each the mean of "
-        f"{min(frames)}-{max(frames)} still frames; reprojection {result['rms_px']:.4f} px",
+        f"{spread} still frames; reprojection {result['rms_px']:.4f} px",
     )
     t.add_row("recovered", _model_text(c))
     t.add_row("scenario", _model_text(truth))
