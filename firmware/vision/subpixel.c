@@ -48,13 +48,11 @@ int32_t dc_subpixel_log2_q16(uint64_t v)
     return e * 65536 + mant;
 }
 
-dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag2_after)
+/* The vertex offset from the three logs (dc_subpixel_offset). */
+static dc_q16 offset_from_logs(int64_t lb, int64_t lh, int64_t la)
 {
-    /* log of mag2 is twice log |g|: the factor cancels in the ratio. */
-    int64_t lb = dc_subpixel_log2_q16(mag2_before), lh = dc_subpixel_log2_q16(mag2_here);
-    int64_t la = dc_subpixel_log2_q16(mag2_after);
     int64_t curvature = lb - 2 * lh + la; /* < 0 at a maximum, as dc_subpixel_bend */
-    if (curvature >= 0 || mag2_before == 0 || mag2_after == 0)
+    if (curvature >= 0)
         return 0;
     dc_q16 t = dc_q16_ratio(lb - la, 2 * curvature);
     if (t > DC_Q16_ONE)
@@ -62,6 +60,15 @@ dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag
     if (t < -DC_Q16_ONE)
         t = -DC_Q16_ONE;
     return t;
+}
+
+dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag2_after)
+{
+    /* log of mag2 is twice log |g|: the factor cancels in the ratio. */
+    if (mag2_before == 0 || mag2_after == 0)
+        return 0;
+    return offset_from_logs(dc_subpixel_log2_q16(mag2_before), dc_subpixel_log2_q16(mag2_here),
+                            dc_subpixel_log2_q16(mag2_after));
 }
 
 /* Binomial smoothing [1 8 28 56 70 56 28 8 1] (sum 256) and its derivative
@@ -239,10 +246,20 @@ void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, uint32_t dir, d
         m[2] = mag2_at(img, x + reach * dx, y + reach * dy, wide, &ux, &uy);
         m[1] = mag2_at(img, x, y, wide, &gx, &gy);
     }
-    dc_q16 t = dc_subpixel_offset(m[0], m[1], m[2]) * reach;
+    dc_q16 t = 0;
+    int32_t bend = 0;
+    if (m[0] && m[2]) {
+        int64_t lb = dc_subpixel_log2_q16(m[0]), lh = dc_subpixel_log2_q16(m[1]);
+        int64_t la = dc_subpixel_log2_q16(m[2]);
+        bend = (int32_t)(lb - 2 * lh + la);
+        t = dc_subpixel_unlock(offset_from_logs(lb, lh, la), bend,
+                               reach == 2 ? DC_SUBPIXEL_FAR : wide ? DC_SUBPIXEL_WIDE : DC_SUBPIXEL_NARROW,
+                               dir == DC_DIR_DIAG || dir == DC_DIR_ANTI);
+    }
+    t *= reach;
     out->x = dc_q16_from_int(x) + t * dx;
     out->y = dc_q16_from_int(y) + t * dy;
-    out->bend = m[0] && m[2] ? dc_subpixel_bend(m[0], m[1], m[2]) : 0;
+    out->bend = bend;
     if (wide) { /* to the 5-tap range */
         gx = (int32_t)dc_shr_round(gx, 8);
         gy = (int32_t)dc_shr_round(gy, 8);

@@ -12,6 +12,15 @@
  *   straight edge |g| is close to a Gaussian, whose logarithm is exactly a
  *   parabola, so the vertex barely depends on the subpixel phase (|g| itself
  *   leaves a phase bias of ~0.02 px). log2 comes from a 257-entry table.
+ *   What remains (pixel locking: the vertex off the edge by an odd,
+ *   periodic function of the edge's subpixel phase, up to 0.022 step on
+ *   sharp axis-aligned edges, 0.001 at blur 0.8 px) is taken off by
+ *   dc_subpixel_unlock, from tables of (vertex, bend) derived offline from
+ *   a model of the edge (tests/bench/gen_subpixel_bias.py). On sharp
+ *   renders (blur 0) it cut the board-mean centre error's swing with the
+ *   phase from 0.0020 to 0.0007 px and the rigs' noise-free centre RMS by
+ *   38-49%. At blur 0.8 px (optical, before the pixel's area) the bias
+ *   it removes is only ~0.001 step.
  * - The gradient here is recomputed from the source pixels, and for dots
  *   large enough with wider 9-tap binomial kernels (smoothing sigma^2 = 2)
  *   than the streaming canny pass uses: edges are sparse, and the wider
@@ -57,6 +66,14 @@ int32_t dc_subpixel_log2_q16(uint64_t v);
  * through (-1, log m_before), (0, log m_here), (1, log m_after); 0 when the
  * three do not bend down (no maximum). */
 dc_q16 dc_subpixel_offset(uint64_t mag2_before, uint64_t mag2_here, uint64_t mag2_after);
+
+/* The vertex offset t (Q16 steps) of dc_subpixel_offset corrected for pixel
+ * locking: the log-parabola's bias against the true offset of a blurred
+ * straight edge along a pixel axis (diagonal = 0) or at 45 deg (diagonal = 1),
+ * given the samples' bend (dc_subpixel_bend) and the scale whose kernels
+ * and spacing made them; tables from tests/bench/gen_subpixel_bias.py.
+ * Unchanged for |t| >= 1/2 or bend >= 0. */
+dc_q16 dc_subpixel_unlock(dc_q16 t, int32_t bend, dc_subpixel_scale scale, int diagonal);
 
 /* Gradient at (x, y) with the 9-tap kernels, unscaled (smoothing gain 256):
  * |gx|, |gy| <= 255 * 35 * 256. (x, y) must lie 4 px inside the frame. */

@@ -164,6 +164,97 @@ static void gradient_kernels_have_the_documented_gain(void **state)
     assert_int_equal(gy, 0);
 }
 
+/* The 9-tap derivative kernel along a line of pixels, and for a 45 deg edge
+ * (pixel values depending on x + y only) the derivative convolved with the
+ * smoothing kernel along x + y. */
+static const double deriv9[9] = {-1, -6, -14, -14, 0, 14, 14, 6, 1};
+static const double smooth9[9] = {1, 8, 28, 56, 70, 56, 28, 8, 1};
+
+/* A sharp straight edge (no blur: only the pixel's area blurs it), contrast
+ * 200, at lattice position c: the pixel values along its normal. Axis: a
+ * pixel centred n px from the edge is covered over a ramp of 1 px. Diagonal:
+ * the index is k = x + y and the edge the line x + y = c, which a pixel cuts
+ * in a quadratic ramp over k - c in [-1, 1]. */
+static double sharp_edge_value(double k, double c, int diagonal)
+{
+    double q = k - c;
+    if (!diagonal)
+        return 200 * (q < -0.5 ? 0 : q > 0.5 ? 1 : q + 0.5);
+    if (q <= -1)
+        return 0;
+    if (q >= 1)
+        return 200;
+    return 200 * (q < 0 ? (1 + q) * (1 + q) / 2 : 1 - (1 - q) * (1 - q) / 2);
+}
+
+/* Squared 9-tap gradient magnitude at lattice index k of that edge. */
+static uint64_t sharp_edge_mag2(int k, double c, int diagonal)
+{
+    double kernel[17] = {0};
+    int taps = diagonal ? 17 : 9;
+    if (diagonal) {
+        for (int a = 0; a < 9; a++)
+            for (int b = 0; b < 9; b++)
+                kernel[a + b] += deriv9[a] * smooth9[b];
+    } else {
+        for (int a = 0; a < 9; a++)
+            kernel[a] = deriv9[a] * 256; /* the smoothing across sums a constant */
+    }
+    double g = 0;
+    for (int j = 0; j < taps; j++)
+        g += kernel[j] * sharp_edge_value(k + j - taps / 2, c, diagonal);
+    return (uint64_t)(g * g + 0.5);
+}
+
+/* On a sharp edge the log-parabola's vertex lies beyond the edge (away from
+ * the centre sample) by up to 0.022 step along an axis and 0.0033 along a diagonal;
+ * dc_subpixel_unlock takes most of that off, as the model behind its tables
+ * (tests/bench/gen_subpixel_bias.py) predicts. */
+static void unlock_removes_the_pixel_locking_of_sharp_edges(void **state)
+{
+    (void)state;
+    for (int diagonal = 0; diagonal <= 1; diagonal++) {
+        int m = diagonal ? 2 : 1; /* lattice indices per step */
+        double worst_raw = 0, worst = 0;
+        for (double p = -0.5; p <= 0.5; p += 1.0 / 64) {
+            double c = 40 + p * m; /* the edge, p steps from the sample at index 40 */
+            uint64_t mb = sharp_edge_mag2(40 - m, c, diagonal), mh = sharp_edge_mag2(40, c, diagonal);
+            uint64_t ma = sharp_edge_mag2(40 + m, c, diagonal);
+            dc_q16 t = dc_subpixel_offset(mb, mh, ma);
+            int32_t bend = dc_subpixel_bend(mb, mh, ma);
+            dc_q16 u = dc_subpixel_unlock(t, bend, DC_SUBPIXEL_WIDE, diagonal);
+            double raw = syn_abs(t / 65536.0 - p), fixed = syn_abs(u / 65536.0 - p);
+            worst_raw = raw > worst_raw ? raw : worst_raw;
+            worst = fixed > worst ? fixed : worst;
+        }
+        assert_true(worst_raw > (diagonal ? 0.003 : 0.02));
+        assert_true(worst < (diagonal ? 0.0008 : 0.0015));
+    }
+}
+
+static void unlock_leaves_what_it_does_not_model(void **state)
+{
+    (void)state;
+    /* no peak, or a vertex beyond half a step: unchanged */
+    assert_int_equal(dc_subpixel_unlock(20000, 0, DC_SUBPIXEL_WIDE, 0), 20000);
+    assert_int_equal(dc_subpixel_unlock(20000, 5000, DC_SUBPIXEL_WIDE, 1), 20000);
+    assert_int_equal(dc_subpixel_unlock(40000, -80000, DC_SUBPIXEL_WIDE, 0), 40000);
+    assert_int_equal(dc_subpixel_unlock(-40000, -80000, DC_SUBPIXEL_NARROW, 0), -40000);
+    for (int scale = DC_SUBPIXEL_NARROW; scale <= DC_SUBPIXEL_FAR; scale++)
+        for (int diagonal = 0; diagonal <= 1; diagonal++)
+            for (int32_t bend = -400000; bend < 0; bend += 7919)
+                for (dc_q16 t = 0; t < 32768; t += 1013) {
+                    dc_q16 u = dc_subpixel_unlock(t, bend, (dc_subpixel_scale)scale, diagonal);
+                    /* odd in t, zero at t = 0, and a correction of at most 0.05 step */
+                    assert_int_equal(dc_subpixel_unlock(-t, bend, (dc_subpixel_scale)scale, diagonal), -u);
+                    assert_true(u - t <= 3277 && t - u <= 3277);
+                    if (t == 0)
+                        assert_int_equal(u, 0);
+                }
+    /* a wide Gaussian edge (sigma 1.6 px: bend -0.56) is left within 0.0005 step */
+    assert_true(syn_abs(dc_subpixel_unlock(16384, -36900, DC_SUBPIXEL_WIDE, 0) - 16384) < 33);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -171,6 +262,8 @@ int main(void)
         cmocka_unit_test(vertex_of_a_gaussian_is_exact),
         cmocka_unit_test(straight_edges_are_located_to_a_few_hundredths),
         cmocka_unit_test(gradient_kernels_have_the_documented_gain),
+        cmocka_unit_test(unlock_removes_the_pixel_locking_of_sharp_edges),
+        cmocka_unit_test(unlock_leaves_what_it_does_not_model),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
