@@ -5,8 +5,23 @@ from __future__ import annotations
 
 import click
 
+from dotcal.station import default_db_path
+
 port_option = click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
 answer_timeout_option = click.option(
     "--timeout", default=3.0, show_default=True, help="Seconds to wait for each answer."
 )
 json_table_option = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+
+DB_HELP = f"Station database (SQLite file). Default: {default_db_path()}."
+
+#: The station log file: calibrate and verify write to it, history and station read it.
+db_option = click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None, help=DB_HELP)
+
+#: The station a camera command runs at: its stored thresholds apply and the run is logged under it.
+station_option = click.option(
+    "--station",
+    default="default",
+    show_default=True,
+    help="Station id: its stored thresholds apply (unless --accept) and the run is logged under it.",
+)

@@ -5,16 +5,26 @@ from __future__ import annotations
 import json
 import math
 import threading
-from concurrent.futures import ThreadPoolExecutor
+import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 from rich.console import Console
 from rich.table import Table
 
 from dotcal.calibrate import FIX_CHOICES, MODELS, calibrate_images
-from dotcal.live_calibrate import DEFAULT_USB_ID, MultiDisplay, calibrate_over_port, discover_ports
+from dotcal.cli_options import db_option, station_option
+from dotcal.live import Interrupted
+from dotcal.live_calibrate import DEFAULT_USB_ID, CtrlC, MultiDisplay, calibrate_over_port, discover_ports
+
+#: Exit status after Ctrl-C (128 + SIGINT, as a shell reports a process killed by it).
+EXIT_INTERRUPTED = 130
+#: After Ctrl-C, how long to wait for a camera that is not flashing to stop (it
+#: looks at the cancel event at least every dotcal.live.CANCEL_POLL_S), and for
+#: one that is flashing to finish its write and read-back.
+STOP_GRACE_S = 2.0
+FLASH_GRACE_S = 20.0
 
 DOT_COLUMNS = ("file", "row", "col", "radius px", "radius mm", "u px", "v px", "X mm", "Y mm", "residual px")
 
@@ -202,11 +212,11 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
     help="PASS/FAIL thresholds, e.g. 'rms<0.1,fx_std<0.5' (px); default: the station's own. "
     "`dotcal station --help` lists the metrics and units.",
 )
-@click.option("--station", default="default", show_default=True, help="Station id for the station log.")
+@station_option
 @click.option(
     "--serial", default=None, help="Camera serial for the station log (with --images; --port reads it)."
 )
-@click.option("--db", "db_path", type=click.Path(dir_okay=False), help="Station database (SQLite).")
+@db_option
 @click.option(
     "--report", "report_dir", type=click.Path(file_okay=False), help="Write report.html and plots here."
 )
@@ -322,21 +332,39 @@ def calibrate_command(
         verdicts.append(verdict)
         return verdict
 
-    if len(ports) > 1:
-        args = (target, views, average_frames, flash, yes, force, model, fix, bias, judge)
-        _calibrate_several(list(ports), args, as_json, out_file, report_dir, pixel_um)
-        return
+    ctrl_c = CtrlC()
     try:
+        if len(ports) > 1:
+            args = (target, views, average_frames, flash, yes, force, model, fix, bias, judge)
+            with ctrl_c:
+                _calibrate_several(list(ports), args, as_json, out_file, report_dir, pixel_um, ctrl_c.event)
+            return
         if ports:
-            result = _calibrate_live(
-                ports[0], target, views, average_frames, flash, yes, force, model, fix, bias, judge
-            )
+            with ctrl_c:
+                result = _calibrate_live(
+                    ports[0],
+                    target,
+                    views,
+                    average_frames,
+                    flash,
+                    yes,
+                    force,
+                    model,
+                    fix,
+                    bias,
+                    judge,
+                    ctrl_c=ctrl_c,
+                )
         else:
             result = calibrate_images(paths, target, model, fix, bias, robust, robust_px).result
             result["target"] = target
             judge(result, serial or "unknown", None)
     except (ValueError, ImageLoadError, LinkError, OSError) as exc:
         raise click.ClickException(str(exc)) from exc
+    except Interrupted as exc:
+        _exit_interrupted(f"{exc}; nothing flashed")
+    except KeyboardInterrupt:
+        _exit_interrupted("Ctrl-C again, not waiting for the cameras" if ports else "stopped")
     if pixel_um:
         cam = result["camera"]
         result["focal_length_mm"] = {"x": cam["fx"] * pixel_um / 1000, "y": cam["fy"] * pixel_um / 1000}
@@ -355,6 +383,15 @@ def calibrate_command(
         print_dots(console, result)
     print_summary(console, result, pixel_um)
     _print_outcome(console, result, report_dir)
+    if ctrl_c.event.is_set():  # pressed while the flash was under way: it was let finish
+        flashed = (result.get("flash") or {}).get("written")
+        _exit_interrupted(f"{ports[0]} had finished{' (flashed)' if flashed else ''} before it could stop")
+
+
+def _exit_interrupted(text: str) -> NoReturn:
+    """One line on stderr, exit status 130."""
+    click.echo(f"interrupted (Ctrl-C): {text}", err=True)
+    raise SystemExit(EXIT_INTERRUPTED)
 
 
 def _calibrate_live(
@@ -370,14 +407,29 @@ def _calibrate_live(
     bias: bool,
     judge: Any,
     display: Any = None,
+    ctrl_c: CtrlC | None = None,
+    cancel: threading.Event | None = None,
 ) -> dict[str, Any]:
+    """One camera; Ctrl-C (the `cancel` event, or ctrl_c's) raises Interrupted."""
+    if ctrl_c is not None:
+        cancel = ctrl_c.event
 
     def decide(question: str, result: dict[str, Any]) -> bool:
         verdict = judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
         if not verdict.passed and not force:
             result["flash"] = {"written": False, "reason": "FAIL: " + "; ".join(verdict.failures)}
             return False
-        return yes or click.confirm(question, default=False, err=True)
+        if yes:
+            return True
+        if ctrl_c is None:
+            return click.confirm(question, default=False, err=True)
+        try:
+            with ctrl_c.raising():
+                return click.confirm(question, default=False, err=True)
+        except click.Abort:
+            if ctrl_c.event.is_set():
+                raise Interrupted(f"{port}: stopped at the flash prompt") from None
+            raise
 
     result = calibrate_over_port(
         port,
@@ -390,6 +442,7 @@ def _calibrate_live(
         bias_correction=bias,
         average_frames=average_frames,
         display=display,
+        cancel=cancel,
     )
     result["target"] = target
     if "acceptance" not in result:  # not flashing: judge and log all the same
@@ -418,6 +471,22 @@ def _print_outcome(console: Console, result: dict[str, Any], report_dir: str | N
         console.print(f"report: {Path(report_dir) / 'report.html'}")
 
 
+class _Tracked:
+    """Forwards to the shared display and remembers each camera's last state,
+    so that after Ctrl-C the cameras that are flashing can be waited for."""
+
+    def __init__(self, display: MultiDisplay) -> None:
+        self.display = display
+        self.states: dict[str, str] = {}
+
+    def frame(self, port: str, guidance: Any, captured: bool) -> None:
+        self.display.frame(port, guidance, captured)
+
+    def state(self, port: str, text: str) -> None:
+        self.states[port] = text
+        self.display.state(port, text)
+
+
 def _calibrate_several(
     ports: list[str],
     args: tuple[Any, ...],
@@ -425,50 +494,123 @@ def _calibrate_several(
     out_file: str | None,
     report_dir: str | None,
     pixel_um: float | None,
+    cancel: threading.Event,
 ) -> None:
     """One thread and one Session per camera; each is judged, logged and
     flashed on its own, and with report_dir gets its own report folder
-    (named by its serial). Exits non-zero when any camera fails or errs."""
+    (named by its serial). Exits non-zero when any camera fails or errs.
+
+    Ctrl-C sets `cancel`: every camera still collecting stops its stream and
+    closes its port at its next frame, none is flashed after that, one already
+    flashing finishes; then the cameras that had finished and those that were
+    interrupted are named and the exit status is 130."""
     from dotcal.accept import Verdict
     from dotcal.link import LinkError
     from dotcal.report import write_report
 
-    def one(port: str, display: MultiDisplay) -> dict[str, Any]:
+    results: dict[str, dict[str, Any]] = {}
+
+    def one(port: str, display: _Tracked) -> None:
         try:
-            result = _calibrate_live(port, *args, display=display)
+            result = _calibrate_live(port, *args, display=display, cancel=cancel)
+        except Interrupted as exc:
+            display.state(port, "interrupted")
+            results[port] = {"port": port, "interrupted": _without_port(port, str(exc)), "acceptance": None}
+            return
         except (ValueError, LinkError, OSError) as exc:
             display.state(port, f"error: {exc}")
-            return {"port": port, "error": str(exc), "acceptance": None}
+            results[port] = {"port": port, "error": str(exc), "acceptance": None}
+            return
         except Exception as exc:  # one camera's fault must not lose the others' results
             text = f"{port}: {type(exc).__name__}: {exc}"
             display.state(port, f"error: {text}")
-            return {"port": port, "error": text, "acceptance": None}
+            results[port] = {"port": port, "error": text, "acceptance": None}
+            return
         passed = result["acceptance"]["passed"]
         display.state(port, "PASS" if passed else "FAIL")
-        return result
+        results[port] = result
 
-    with MultiDisplay(Console(stderr=True), ports) as display, ThreadPoolExecutor(len(ports)) as pool:
-        results = list(pool.map(lambda p: one(p, display), ports))
-    for r in results:
-        if report_dir and r.get("acceptance") is not None:
+    with MultiDisplay(Console(stderr=True), ports) as shared:
+        display = _Tracked(shared)
+        # daemon threads: after Ctrl-C, one stuck in a camera's timeout must not hold the exit
+        threads = [threading.Thread(target=one, args=(p, display), daemon=True, name=p) for p in ports]
+        for t in threads:
+            t.start()
+        _join(threads, cancel, display)
+    interrupted = cancel.is_set()
+    for p in ports:
+        if p not in results:  # did not stop within the grace time
+            results[p] = {
+                "port": p,
+                "interrupted": f"still {display.states.get(p, 'busy')}",
+                "acceptance": None,
+            }
+    ordered = [results[p] for p in ports]
+    for r in ordered:
+        if report_dir and r.get("acceptance") is not None and not interrupted:
             acc = r["acceptance"]
             name = "".join(
                 ch if ch.isalnum() or ch in "-_." else "_" for ch in r.get("camera_serial", r["port"])
             )
             verdict = Verdict(passed=acc["passed"], failures=list(acc["failures"]))
             r["report"] = str(write_report(r, Path(report_dir) / name, verdict=verdict, pixel_um=pixel_um))
-    text = json.dumps(results, indent=1)
+    text = json.dumps(ordered, indent=1)
     if out_file:
         Path(out_file).write_text(text + "\n")
     if as_json:
         click.echo(text)
     else:
-        _print_several(Console(), results)
-    failed = [r["port"] for r in results if not (r.get("acceptance") or {}).get("passed")]
+        _print_several(Console(), ordered)
+    if interrupted:
+        _exit_interrupted(_interrupt_summary(ordered, bool(report_dir)))
+    failed = [r["port"] for r in ordered if not (r.get("acceptance") or {}).get("passed")]
     if failed:
         raise click.ClickException(
-            f"{len(failed)} of {len(results)} cameras did not PASS: {', '.join(failed)}"
+            f"{len(failed)} of {len(ordered)} cameras did not PASS: {', '.join(failed)}"
         )
+
+
+def _join(threads: list[threading.Thread], cancel: threading.Event, display: _Tracked) -> None:
+    """Waits for the camera threads; once cancelled, only so long (STOP_GRACE_S, or
+    FLASH_GRACE_S for a camera that is flashing)."""
+    stop_by: float | None = None
+    while any(t.is_alive() for t in threads):
+        if cancel.is_set() and stop_by is None:
+            stop_by = time.monotonic() + STOP_GRACE_S
+        if stop_by is not None:
+            busy = [t for t in threads if t.is_alive()]
+            flashing = [t for t in busy if display.states.get(t.name) == "flashing"]
+            limit = stop_by + (FLASH_GRACE_S - STOP_GRACE_S if flashing else 0.0)
+            if time.monotonic() > limit:
+                return
+        for t in threads:
+            t.join(0.05)
+
+
+def _without_port(port: str, text: str) -> str:
+    return text.removeprefix(f"{port}: ")
+
+
+def _interrupt_summary(results: list[dict[str, Any]], had_reports: bool) -> str:
+    """Which cameras had finished (and how) and which were interrupted, on one line."""
+    finished, stopped = [], []
+    for r in results:
+        if "interrupted" in r:
+            stopped.append(f"{r['port']} ({r['interrupted']})")
+        elif "error" in r:
+            finished.append(f"{r['port']} (error)")
+        else:
+            verdict = "PASS" if r["acceptance"]["passed"] else "FAIL"
+            flashed = ", flashed" if (r.get("flash") or {}).get("written") else ""
+            finished.append(f"{r['port']} ({verdict}{flashed})")
+    parts = [
+        "finished: " + (", ".join(finished) or "none"),
+        "interrupted: " + (", ".join(stopped) or "none"),
+        "nothing flashed after the interrupt",
+    ]
+    if had_reports:
+        parts.append("no reports written")
+    return "; ".join(parts)
 
 
 def _print_several(console: Console, results: list[dict[str, Any]]) -> None:
@@ -478,6 +620,9 @@ def _print_several(console: Console, results: list[dict[str, Any]]) -> None:
     for r in results:
         if "error" in r:
             t.add_row(r["port"], "-", "[red]ERROR[/red]", "-", "-", "-", "no", r["error"])
+            continue
+        if "interrupted" in r:
+            t.add_row(r["port"], "-", "[yellow]INTERRUPTED[/yellow]", "-", "-", "-", "no", r["interrupted"])
             continue
         acc, cam, fl = r["acceptance"], r["camera"], r.get("flash") or {}
         t.add_row(

@@ -23,13 +23,14 @@ from rich.table import Table
 
 from dotcal import _native, protocol
 from dotcal.accept import AcceptError, evaluate, parse_accept
-from dotcal.cli_options import port_option
+from dotcal.cli_options import db_option, port_option, station_option
 from dotcal.flash import plane_pose
 from dotcal.geometry import rotation_vector
 from dotcal.link import LinkError, NakError, Session
 from dotcal.live import AutoCapture, LiveView
 from dotcal.modeldiff import project, unproject
 from dotcal.protocol import NakCode
+from dotcal.station import StationError, log_verification, station_db
 
 #: Applied when neither --accept nor the station gives verify_* thresholds.
 #: The detector's noise on a sharp board is a few hundredths of a pixel; a
@@ -119,7 +120,12 @@ def verify_port(port: str, target: str, views: int, timeout_s: float) -> dict[st
         "camera_serial": info["serial"],
         "firmware": info.get("firmware_version"),
         "target": target,
-        "calibration": {"sequence": calib["sequence"], "crc": f"{calib['crc']:08x}", **camera},
+        "calibration": {
+            "sequence": calib["sequence"],
+            "crc": f"{calib['crc']:08x}",
+            "model": calib.get("model"),
+            **camera,
+        },
         "views": per_view,
         "verify_rms_px": rms,
         "verify_max_px": max(v["max_px"] for v in per_view),
@@ -132,8 +138,6 @@ def verify_thresholds(accept: str | None, station: str, db_path: str | None) -> 
     """--accept, else the station's verify_* thresholds, else the default."""
     if accept is not None and accept.strip():
         return accept
-    from dotcal.station import station_db
-
     with station_db(db_path) as db:
         stored = parse_accept(db.resolve_thresholds(station, None))
     terms = [str(t) for t in stored if t.metric.startswith("verify_")]
@@ -157,8 +161,8 @@ def verify_thresholds(accept: str | None, station: str, db_path: str | None) -> 
     help="PASS/FAIL thresholds, e.g. 'verify_rms<0.15,verify_mean_mm<0.05' (px, mm); default: the "
     f"station's verify_* thresholds, else {DEFAULT_VERIFY_ACCEPT}.",
 )
-@click.option("--station", default="default", show_default=True, help="Station whose thresholds apply.")
-@click.option("--db", "db_path", type=click.Path(dir_okay=False), help="Station database (SQLite).")
+@station_option
+@db_option
 @click.option("--timeout", default=60.0, show_default=True, help="Seconds to wait for a still board.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON result instead of a table.")
 def verify_command(
@@ -176,18 +180,31 @@ def verify_command(
     The board's pose is estimated from one still view with the stored model;
     the error that remains, in px on the image and in mm on the board plane,
     is judged PASS or FAIL by the thresholds. Exits with status 1 on FAIL.
+    Every run that reaches a verdict is logged in the station database
+    (`dotcal history --kind verify` lists them).
     """
     try:
         thresholds = verify_thresholds(accept_text, station, db_path)
         parsed = parse_accept(thresholds)
     except AcceptError as exc:
         raise click.BadParameter(str(exc), param_hint="--accept") from exc
+    except StationError as exc:
+        raise click.ClickException(str(exc)) from exc
     try:
         result = verify_port(port, target, views, timeout)
     except (ValueError, LinkError, OSError) as exc:
         raise click.ClickException(str(exc)) from exc
     verdict = evaluate(parsed, result)
     result["acceptance"] = {"passed": verdict.passed, "thresholds": thresholds, "failures": verdict.failures}
+    try:
+        record = log_verification(
+            result, station=station, thresholds=thresholds, verdict=verdict, db_path=db_path
+        )
+    except StationError as exc:
+        raise click.ClickException(
+            f"{exc} (the verify result was {'PASS' if verdict.passed else 'FAIL'})"
+        ) from exc
+    result["station_log"] = {"station": station, "record": record}
     if as_json:
         click.echo(json.dumps(result, indent=1))
     else:

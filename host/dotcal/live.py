@@ -21,6 +21,7 @@ centre has been, across the image), size (how large it has looked) and skew
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -186,6 +187,28 @@ class AutoCapture:
 
 Progress = Callable[[AutoCapture, Message], None]
 
+#: How often a cancellable collection looks at its cancel event while it waits
+#: for a frame (each look reads what has arrived: a frame waits no longer).
+CANCEL_POLL_S = 0.02
+
+
+class Interrupted(Exception):  # noqa: N818 (not an error: the operator asked to stop)
+    """The collection was cancelled (Ctrl-C); the stream has been stopped."""
+
+
+def _next_dots(session: Session, timeout_s: float, cancel: threading.Event | None) -> Message:
+    """session.next_dots(timeout_s), but giving up within CANCEL_POLL_S once `cancel` is set."""
+    if cancel is None:
+        return session.next_dots(timeout=timeout_s)
+    end = time.monotonic() + timeout_s
+    while True:
+        if cancel.is_set():  # looked at for every frame, even with frames queued
+            raise Interrupted(f"{session.port}: stopped while streaming")
+        left = end - time.monotonic()
+        if session.dots or left <= 0:
+            return session.next_dots(timeout=0.0)  # the frame, or the usual "no DOTS frame" error
+        session.drain(min(CANCEL_POLL_S, left))
+
 
 def collect_views(
     session: Session,
@@ -200,12 +223,15 @@ def collect_views(
     idle_stop_s: float = 20.0,
     average_frames: int = 8,
     on_progress: Progress | None = None,
+    cancel: threading.Event | None = None,
 ) -> AutoCapture:
     """Streams until `views` views are captured, or coverage is sufficient
     with at least `min_views` (when stop_on_coverage), or no new pose has come
     for `idle_stop_s` seconds with at least `min_views` (the operator has shown
     all the poses there are); raises LinkError when the camera stops sending
-    or `timeout_s` passes with too few views."""
+    or `timeout_s` passes with too few views. Once `cancel` is set (Ctrl-C),
+    raises Interrupted within about CANCEL_POLL_S; the stream is stopped
+    either way."""
     auto = AutoCapture(target, width, height, average_frames=average_frames)
     session.set_target(target)
     session.start_stream("free_run")
@@ -226,7 +252,7 @@ def collect_views(
                     f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "
                     "(is the board in view and held still between moves?)"
                 )
-            msg = session.next_dots(timeout=5.0)
+            msg = _next_dots(session, 5.0, cancel)
             if auto.offer(msg) is not None:
                 last_new = time.monotonic()
             if on_progress is not None:

@@ -10,12 +10,21 @@
 5. With flash: writes the calibration (with the undistortion table for
    measure mode; the work plane from the last view when plane_view is set),
    reads it back and compares the CRC and the values.
+
+A `cancel` event (set on Ctrl-C) ends the run early with dotcal.live.Interrupted:
+within a frame's wait while collecting (the stream is stopped), after the
+solve, and before flashing; a flash already under way is finished (the
+camera's store is power-safe, but a verified write is better than a
+question).
 """
 
 from __future__ import annotations
 
+import signal
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from types import FrameType
 from typing import Any, Protocol
 
 from rich.console import Console
@@ -27,7 +36,7 @@ from dotcal.calibrate import to_json
 from dotcal.flash import calibration_record, flash_and_verify, plane_pose
 from dotcal.guidance import Guidance, bar, block_map, guidance_for, progress_line
 from dotcal.link import LinkError, Session
-from dotcal.live import AutoCapture, collect_views, views_for_solver
+from dotcal.live import AutoCapture, Interrupted, collect_views, views_for_solver
 from dotcal.protocol import Message
 
 
@@ -38,6 +47,48 @@ class Display(Protocol):
     def frame(self, port: str, guidance: Guidance, captured: bool) -> None: ...
 
     def state(self, port: str, text: str) -> None: ...
+
+
+class CtrlC:
+    """While active (in the main thread), Ctrl-C sets `event` instead of raising
+    KeyboardInterrupt wherever the main thread happens to be: the cameras see
+    the event at their next check, stop their streams and close their ports, and
+    a flash under way is never cut short. A second Ctrl-C raises KeyboardInterrupt
+    as usual (the operator insists); so does one inside `raising()` (a prompt,
+    which waits for the keyboard and checks no event)."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self._previous: Any = None
+        self._installed = False
+        self._raise = False
+
+    def __enter__(self) -> CtrlC:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._installed = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._installed:
+            previous = self._previous if self._previous is not None else signal.SIG_DFL
+            signal.signal(signal.SIGINT, previous)
+            self._installed = False
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        again = self.event.is_set()
+        self.event.set()
+        if again or self._raise:
+            raise KeyboardInterrupt
+
+    @contextmanager
+    def raising(self) -> Iterator[None]:
+        """Ctrl-C raises KeyboardInterrupt here (and sets the event too)."""
+        self._raise = True
+        try:
+            yield
+        finally:
+            self._raise = False
 
 
 def guidance_panel(port: str, g: Guidance) -> Table:
@@ -101,11 +152,13 @@ def calibrate_over_port(
     average_frames: int = 8,
     console: Console | None = None,
     display: Display | None = None,
+    cancel: threading.Event | None = None,
 ) -> dict[str, Any]:
     """Collects, solves and (optionally) flashes; returns the JSON dict.
 
     Progress goes to `display` when given (several cameras share one),
-    else to a SingleDisplay on `console` (stderr by default)."""
+    else to a SingleDisplay on `console` (stderr by default). Raises
+    Interrupted once `cancel` is set, unless the flash has begun."""
     if display is None:
         with SingleDisplay(console or Console(stderr=True)) as own:
             return calibrate_over_port(
@@ -121,10 +174,17 @@ def calibrate_over_port(
                 timeout_s=timeout_s,
                 average_frames=average_frames,
                 display=own,
+                cancel=cancel,
             )
+
+    def check(stage: str) -> None:
+        if cancel is not None and cancel.is_set():
+            raise Interrupted(f"{port}: stopped {stage}")
+
     display.state(port, "connecting")
     with Session(port) as s:
         info = s.hello()
+        check("after connecting")
         width, height = info["width"], info["height"]
         display.state(port, f"camera {info['serial']}: collecting {views} views")
         captured = [0]
@@ -134,17 +194,24 @@ def calibrate_over_port(
             captured[0] = len(auto.views)
             display.frame(port, guidance_for(auto, msg.fields, views), new)
 
-        auto = collect_views(
-            s,
-            target,
-            views,
-            width=width,
-            height=height,
-            timeout_s=timeout_s,
-            stop_on_coverage=True,
-            average_frames=average_frames,
-            on_progress=show,
-        )
+        try:
+            auto = collect_views(
+                s,
+                target,
+                views,
+                width=width,
+                height=height,
+                timeout_s=timeout_s,
+                stop_on_coverage=True,
+                average_frames=average_frames,
+                on_progress=show,
+                cancel=cancel,
+            )
+        except Interrupted:
+            raise Interrupted(
+                f"{port}: stopped while collecting views ({captured[0]} of {views}), stream stopped"
+            ) from None
+        check(f"after collecting {len(auto.views)} views")
         if len(auto.views) < 3:
             raise LinkError(f"{port}: only {len(auto.views)} views captured")
         display.state(port, f"solving with {len(auto.views)} views")
@@ -157,6 +224,7 @@ def calibrate_over_port(
             fix=list(fix),
             bias_correction=bias_correction,
         )
+        check("after solving")
         result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
         for entry, v in zip(result["views"], auto.views, strict=True):
             entry["frames_averaged"] = v.frames
@@ -171,6 +239,7 @@ def calibrate_over_port(
             if confirm is not None and not confirm(question, result):
                 result.setdefault("flash", {"written": False})
                 return result
+            check("before flashing")
             display.state(port, "flashing")
             pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
             record = calibration_record(raw["camera"], info["serial"], info["calib_sequence"] + 1, pose=pose)

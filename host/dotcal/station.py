@@ -1,11 +1,20 @@
-"""The station log: every calibration of a line station, in one SQLite file.
+"""The station log: every calibration and every verification of a line
+station, in one SQLite file.
 
-Two tables:
+Three tables:
 - `calibrations`: one row per calibration (camera serial, UTC time, station id,
   the parameters with their standard deviations, RMS, PASS/FAIL with the
   failing terms, firmware version, and the thresholds that decided it);
+- `verifications`: one row per `dotcal verify` run (camera serial, UTC time,
+  station id, the sequence and CRC of the stored calibration it checked with
+  that calibration's parameters, PASS/FAIL with the failing terms, the verify
+  figures in px and mm, and the thresholds that decided it);
 - `stations`: the default acceptance thresholds of each station, so that an
   operator does not retype them and every camera of a station is judged alike.
+
+`PRAGMA user_version` holds the schema version. A file written by an older
+dotcal is migrated in place when it is opened (schema 1 had no
+`verifications`); its rows are kept as they are.
 
 The default file is $XDG_DATA_HOME/dotcal/station.db, i.e.
 ~/.local/share/dotcal/station.db; every command takes `--db` to choose another.
@@ -25,9 +34,38 @@ from typing import Any
 
 from dotcal.accept import Verdict, evaluate, format_accept, parse_accept
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
-_SCHEMA = """
+_VERIFICATIONS = """
+CREATE TABLE IF NOT EXISTS verifications (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    serial TEXT NOT NULL,
+    time_utc TEXT NOT NULL,
+    station TEXT NOT NULL,
+    target TEXT NOT NULL,
+    calib_sequence INTEGER NOT NULL,
+    calib_crc TEXT NOT NULL,
+    model TEXT,
+    width INTEGER NOT NULL,
+    height INTEGER NOT NULL,
+    fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, skew REAL NOT NULL,
+    dist TEXT NOT NULL,
+    views INTEGER NOT NULL,
+    verify_rms_px REAL NOT NULL,
+    verify_max_px REAL NOT NULL,
+    verify_mean_mm REAL NOT NULL,
+    verify_max_mm REAL NOT NULL,
+    passed INTEGER NOT NULL,
+    failures TEXT NOT NULL,
+    firmware TEXT,
+    thresholds TEXT NOT NULL,
+    source TEXT
+);
+CREATE INDEX IF NOT EXISTS verifications_serial ON verifications (serial, time_utc);
+"""
+
+#: Schema 1: calibrations and station thresholds.
+_SCHEMA_1 = """
 CREATE TABLE IF NOT EXISTS calibrations (
     id INTEGER PRIMARY KEY AUTOINCREMENT,
     serial TEXT NOT NULL,
@@ -57,6 +95,17 @@ CREATE TABLE IF NOT EXISTS stations (
 );
 """
 
+#: The whole schema, for a new file.
+_SCHEMA = _SCHEMA_1 + _VERIFICATIONS
+
+#: What takes a file from schema version N-1 to N (run in one transaction).
+_MIGRATIONS: dict[int, str] = {
+    2: _VERIFICATIONS,  # 1 -> 2: `dotcal verify` runs are logged
+}
+
+#: What a record is: a calibration (`dotcal calibrate`) or a verification (`dotcal verify`).
+KINDS = ("calibrate", "verify")
+
 #: Columns of a record as `records` returns them, in this order (CSV header too).
 RECORD_FIELDS = (
     "id",
@@ -82,6 +131,15 @@ RECORD_FIELDS = (
     "firmware",
     "thresholds",
     "source",
+    # since schema 2; for a calibrate record these are empty
+    "kind",
+    "target",
+    "calib_sequence",
+    "calib_crc",
+    "verify_rms_px",
+    "verify_max_px",
+    "verify_mean_mm",
+    "verify_max_mm",
 )
 
 
@@ -154,17 +212,81 @@ class StationDB:
             format_accept(parse_accept(thresholds)),
             source,
         )
+        return self._insert(
+            "calibrations",
+            "serial, time_utc, station, model, width, height, fx, fy, cx, cy, skew, dist, std, rms_px,"
+            " rms_raw_px, physical_error_mean_mm, views, passed, failures, firmware, thresholds, source",
+            row,
+        )
+
+    def add_verification(
+        self,
+        result: dict[str, Any],
+        *,
+        station: str,
+        verdict: Verdict,
+        thresholds: str = "",
+        time_utc: str | None = None,
+        source: str | None = None,
+    ) -> int:
+        """Stores one `dotcal verify` run (its result dict); returns the record id."""
+        serial = result.get("camera_serial") or ""
+        if not serial:
+            raise StationError("a verification record needs the camera serial")
+        if not station:
+            raise StationError("a verification record needs the station id")
+        calib = result["calibration"]
+        row = (
+            serial,
+            time_utc or utc_now(),
+            station,
+            result["target"],
+            int(calib["sequence"]),
+            str(calib["crc"]),
+            calib.get("model"),
+            int(calib["width"]),
+            int(calib["height"]),
+            float(calib["fx"]),
+            float(calib["fy"]),
+            float(calib["cx"]),
+            float(calib["cy"]),
+            float(calib.get("skew", 0.0)),
+            json.dumps(list(calib["dist"])),
+            len(result["views"]),
+            float(result["verify_rms_px"]),
+            float(result["verify_max_px"]),
+            float(result["verify_mean_mm"]),
+            float(result["verify_max_mm"]),
+            1 if verdict.passed else 0,
+            json.dumps(verdict.failures),
+            result.get("firmware"),
+            format_accept(parse_accept(thresholds)),
+            source,
+        )
+        return self._insert(
+            "verifications",
+            "serial, time_utc, station, target, calib_sequence, calib_crc, model, width, height, fx, fy,"
+            " cx, cy, skew, dist, views, verify_rms_px, verify_max_px, verify_mean_mm, verify_max_mm,"
+            " passed, failures, firmware, thresholds, source",
+            row,
+        )
+
+    def _insert(self, table: str, columns: str, row: tuple[Any, ...]) -> int:
+        """One row into a log table (names from this module only); returns its id."""
         with self.connection:
             cur = self.connection.execute(
-                "INSERT INTO calibrations (serial, time_utc, station, model, width, height, fx, fy, cx, cy,"
-                " skew, dist, std, rms_px, rms_raw_px, physical_error_mean_mm, views, passed, failures,"
-                " firmware, thresholds, source) VALUES (" + ",".join("?" * len(row)) + ")",
-                row,
+                f"INSERT INTO {table} ({columns}) VALUES (" + ",".join("?" * len(row)) + ")", row
             )
         return int(cur.lastrowid or 0)
 
-    def records(self, serial: str | None = None, station: str | None = None) -> list[dict[str, Any]]:
-        """Calibration records, oldest first, optionally of one camera serial and/or one station."""
+    def records(
+        self, serial: str | None = None, station: str | None = None, kind: str | None = None
+    ) -> list[dict[str, Any]]:
+        """Records, oldest first, optionally of one camera serial, one station and/or one kind
+        ("calibrate" or "verify"; both when None). Every record has every RECORD_FIELDS key;
+        those its kind does not have are None."""
+        if kind is not None and kind not in KINDS:
+            raise StationError(f"unknown record kind {kind!r}; choose from {', '.join(KINDS)}")
         where, args = [], []
         if serial is not None:
             where.append("serial = ?")
@@ -172,19 +294,21 @@ class StationDB:
         if station is not None:
             where.append("station = ?")
             args.append(station)
-        sql = "SELECT * FROM calibrations"
-        if where:
-            sql += " WHERE " + " AND ".join(where)
-        sql += " ORDER BY time_utc, id"
-        out = []
-        for row in self.connection.execute(sql, args):
-            rec = dict(row)
-            rec["result"] = "PASS" if rec.pop("passed") else "FAIL"
-            rec["dist"] = json.loads(rec["dist"])
-            rec["std"] = json.loads(rec["std"])
-            rec["failures"] = json.loads(rec["failures"])
-            out.append({k: rec[k] for k in RECORD_FIELDS})
-        return out
+        clause = (" WHERE " + " AND ".join(where)) if where else ""
+        out: list[tuple[tuple[str, int, int], dict[str, Any]]] = []
+        for rank, (name, table) in enumerate((("calibrate", "calibrations"), ("verify", "verifications"))):
+            if kind is not None and kind != name:
+                continue
+            for row in self.connection.execute(f"SELECT * FROM {table}{clause}", args):
+                rec = {k: None for k in RECORD_FIELDS} | dict(row)
+                rec["kind"] = name
+                rec["result"] = "PASS" if rec.pop("passed") else "FAIL"
+                rec["dist"] = json.loads(rec["dist"])
+                rec["std"] = json.loads(rec["std"]) if rec["std"] is not None else {}
+                rec["failures"] = json.loads(rec["failures"])
+                out.append(((rec["time_utc"], rank, rec["id"]), {k: rec[k] for k in RECORD_FIELDS}))
+        out.sort(key=lambda item: item[0])
+        return [rec for _, rec in out]
 
     # -- stations -------------------------------------------------------------------------------
 
@@ -218,8 +342,25 @@ class StationDB:
         return self.station_thresholds(station) or ""
 
 
+def _migrate(connection: sqlite3.Connection, version: int) -> None:
+    """Brings the file to SCHEMA_VERSION: a new file gets the whole schema, an older one the
+    steps it lacks. Each step and its version stamp commit together, so a file is never left
+    half-migrated; a concurrent dotcal doing the same waits for the lock (the steps are
+    idempotent)."""
+    new_file = version == 0
+    steps = [_SCHEMA] if new_file else [_MIGRATIONS[v] for v in range(version + 1, SCHEMA_VERSION + 1)]
+    try:
+        for step in steps:
+            stamp = f"PRAGMA user_version = {SCHEMA_VERSION};"
+            connection.executescript(f"BEGIN IMMEDIATE;\n{step}\n{stamp}\nCOMMIT;")
+    except sqlite3.Error:
+        connection.close()  # rolls back the unfinished step
+        raise
+
+
 def open_db(path: str | Path | None = None) -> StationDB:
-    """Opens (creating if needed) the station database at path, or at the default place."""
+    """Opens (creating if needed) the station database at path, or at the default place;
+    a file of an older schema is migrated in place."""
     db_path = Path(path) if path is not None else default_db_path()
     try:
         db_path.parent.mkdir(parents=True, exist_ok=True)
@@ -233,9 +374,8 @@ def open_db(path: str | Path | None = None) -> StationDB:
                 f"{db_path}: written by a newer dotcal (schema {version}, this one knows {SCHEMA_VERSION});"
                 " upgrade dotcal or choose another file with --db"
             )
-        with connection:
-            connection.executescript(_SCHEMA)
-            connection.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+        if version < SCHEMA_VERSION:
+            _migrate(connection, version)
     except (OSError, sqlite3.Error) as exc:
         raise StationError(f"{db_path}: cannot open the station database: {exc}") from exc
     return StationDB(db_path, connection)
@@ -278,3 +418,19 @@ def log_calibration(
             source=source,
         )
     return record, verdict, thresholds
+
+
+def log_verification(
+    result: dict[str, Any],
+    *,
+    station: str,
+    thresholds: str,
+    verdict: Verdict,
+    db_path: str | Path | None = None,
+    source: str | None = None,
+) -> int:
+    """Logs one judged `dotcal verify` run; returns the record id."""
+    with station_db(db_path) as db:
+        return db.add_verification(
+            result, station=station, verdict=verdict, thresholds=thresholds, source=source
+        )

@@ -1,0 +1,211 @@
+"""Ctrl-C during `dotcal calibrate --port ...`: the CLI runs as a subprocess
+against emulated cameras and gets SIGINT once their streams are flowing. It
+must exit with status 130 promptly, say which cameras had finished and which
+were interrupted, flash nothing, and leave the cameras idle (stream stopped,
+port closed) so that a fresh `dotcal info` gets its answer at once."""
+
+from __future__ import annotations
+
+import copy
+import json
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from click.testing import CliRunner
+from dotcal.cli import main
+from emu_util import TEST_SCENARIO, Emulator, requires_emu, wait_for
+
+DOTCAL = Path(sys.executable).with_name("dotcal")
+TARGET = TEST_SCENARIO["target"]
+
+
+class _Run:
+    """`dotcal ARGS` as a subprocess; its stderr lines are collected as they come."""
+
+    def __init__(self, args: list[str]) -> None:
+        self.proc = subprocess.Popen(
+            [str(DOTCAL), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            self.lines.append(line.rstrip("\n"))
+
+    def saw(self, text: str) -> bool:
+        return any(text in line for line in self.lines)
+
+    def interrupt(self, timeout: float) -> tuple[int | None, float, str]:
+        """SIGINT; (exit status or None if still running after timeout, seconds, stdout)."""
+        start = time.monotonic()
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            code: int | None = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            code = None
+        elapsed = time.monotonic() - start
+        if code is None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+        self._reader.join(timeout=5)
+        assert self.proc.stdout is not None
+        out = self.proc.stdout.read()
+        self.proc.stdout.close()
+        return code, elapsed, out
+
+
+def _second_scenario() -> dict[str, Any]:
+    sc = copy.deepcopy(TEST_SCENARIO)
+    sc["camera"].update(fx=760.0, fy=758.0, cx=396.0, cy=305.5)
+    sc["render"]["seed"] = 11
+    sc["serial"] = "EMU-TEST-43"
+    return sc
+
+
+def _calibrate_args(ports: list[str], db: Path) -> list[str]:
+    # far more views than the emulator's poses: the run would collect until
+    # its idle stop (20 s), so the interrupt lands while streaming
+    args = ["calibrate"]
+    for p in ports:
+        args += ["--port", p]
+    return [
+        *args,
+        "--target",
+        TARGET,
+        "--views",
+        "200",
+        "--flash",
+        "--yes",
+        "--db",
+        str(db),
+    ]
+
+
+def _info(port: str) -> dict[str, Any]:
+    res = CliRunner().invoke(main, ["info", "--port", port, "--json", "--timeout", "2"])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.output)
+
+
+def _assert_idle(port: str, serial: str) -> None:
+    """The camera answers INFO, holds no calibration (nothing was flashed) and
+    does not stream: its frame count stands still between two looks."""
+    first = _info(port)
+    assert first["serial"] == serial
+    assert first["stats"]["frames"] > 0  # it had streamed for the calibration
+    assert not first["calibration"]["present"]
+    time.sleep(0.5)  # the emulator renders several frames in this time when streaming
+    second = _info(port)
+    assert second["stats"]["frames"] == first["stats"]["frames"], (
+        first["stats"],
+        second["stats"],
+    )
+
+
+@requires_emu
+def test_ctrl_c_stops_two_cameras_promptly(tmp_path: Path) -> None:
+    db = tmp_path / "station.db"
+    with (
+        Emulator(tmp_path / "a", tmp_path / "store_a") as a,
+        Emulator(tmp_path / "b", tmp_path / "store_b", _second_scenario()) as b,
+    ):
+        run = _Run(_calibrate_args([a.port, b.port], db))
+        # both cameras are streaming, and views are being captured
+        started = wait_for(
+            lambda: run.saw(f"{a.port}: view 1/") and run.saw(f"{b.port}: view 1/"),
+            timeout=30,
+        )
+        assert started, "\n".join(run.lines)
+        code, elapsed, _ = run.interrupt(timeout=5.0)
+        stderr = "\n".join(run.lines)
+        assert code == 130, (code, elapsed, stderr)
+        assert "Traceback" not in stderr
+        summary = [
+            line for line in run.lines if line.startswith("interrupted (Ctrl-C):")
+        ]
+        assert len(summary) == 1, stderr
+        # neither camera had finished: both named as interrupted while collecting
+        assert "finished: none" in summary[0]
+        assert f"{a.port} (stopped while collecting views" in summary[0]
+        assert f"{b.port} (stopped while collecting views" in summary[0]
+        assert "nothing flashed after the interrupt" in summary[0]
+        _assert_idle(a.port, "EMU-TEST-42")
+        _assert_idle(b.port, "EMU-TEST-43")
+    # nothing was solved, so nothing was judged or logged
+    if db.exists():
+        assert sqlite3.connect(db).execute(
+            "SELECT COUNT(*) FROM calibrations"
+        ).fetchone() == (0,)
+    print(f"two cameras: exit 130 {elapsed:.2f} s after SIGINT")
+
+
+@requires_emu
+def test_ctrl_c_stops_one_camera_cleanly(tmp_path: Path) -> None:
+    with Emulator(tmp_path / "a", tmp_path / "store_a") as a:
+        run = _Run(_calibrate_args([a.port], tmp_path / "station.db"))
+        assert wait_for(lambda: run.saw(f"{a.port}: view 1/"), timeout=30), "\n".join(
+            run.lines
+        )
+        code, elapsed, out = run.interrupt(timeout=5.0)
+        stderr = "\n".join(run.lines)
+        assert code == 130, (code, elapsed, stderr)
+        assert "Traceback" not in stderr and "Aborted" not in stderr
+        # one line says so, and it is the last; nothing on stdout (no result)
+        assert [line for line in run.lines if "interrupted" in line] == [run.lines[-1]]
+        assert run.lines[-1].startswith(
+            f"interrupted (Ctrl-C): {a.port}: stopped while collecting views"
+        )
+        assert run.lines[-1].endswith("nothing flashed")
+        assert out == ""
+        _assert_idle(a.port, "EMU-TEST-42")
+    print(f"one camera: exit 130 {elapsed:.2f} s after SIGINT")
+
+
+@requires_emu
+def test_ctrl_c_during_a_flash_lets_it_finish_and_flashes_no_other(
+    tmp_path: Path,
+) -> None:
+    """SIGINT as soon as one camera starts flashing: that camera's write and
+    read-back complete (it is reported finished and holds the calibration);
+    a camera named interrupted holds none."""
+    with (
+        Emulator(tmp_path / "a", tmp_path / "store_a") as a,
+        Emulator(tmp_path / "b", tmp_path / "store_b", _second_scenario()) as b,
+    ):
+        args = _calibrate_args([a.port, b.port], tmp_path / "station.db")
+        args[args.index("--views") + 1] = (
+            "12"  # the emulator's poses: both cameras solve
+        )
+        run = _Run([*args, "--accept", "rms<0.05"])
+        assert wait_for(lambda: run.saw(": flashing"), timeout=90, step=0.005), (
+            "\n".join(run.lines)
+        )
+        flashing = {p for p in (a.port, b.port) if run.saw(f"{p}: flashing")}
+        code, elapsed, _ = run.interrupt(timeout=25.0)
+        stderr = "\n".join(run.lines)
+        assert code == 130, (code, elapsed, stderr)
+        summary = next(
+            line for line in run.lines if line.startswith("interrupted (Ctrl-C):")
+        )
+        finished, interrupted = summary.split("; interrupted: ")
+        for port, serial in ((a.port, "EMU-TEST-42"), (b.port, "EMU-TEST-43")):
+            stored = _info(port)["calibration"]["present"]
+            if port in flashing:  # the flash under way was let finish
+                assert f"{port} (PASS, flashed)" in finished and stored, (port, summary)
+            if port in interrupted:
+                assert not stored, (port, summary)
+            else:
+                assert port in finished, (port, summary)
+    print(f"flash under way: exit 130 {elapsed:.2f} s after SIGINT")
