@@ -2,7 +2,9 @@
 
 - `opencv`: OpenCV FileStorage YAML (camera_matrix, distortion_coefficients,
   image_width, image_height), for cv2.FileStorage / cv::FileStorage;
-- `ros`: a ROS camera_info YAML as camera_calibration_parsers reads it;
+- `ros`: a ROS camera_info YAML as camera_calibration_parsers reads it; its
+  projection matrix is the rectified camera in which every pixel has a source
+  pixel (as ROS camera_calibration writes for a single camera);
 - `mrcal`: a mrcal `.cameramodel` (a Python dict literal, LENSMODEL_OPENCV5/8);
 - `json`: the camera alone (no per-dot data), in dotcal's own field names.
 
@@ -20,6 +22,10 @@ import json
 import re
 from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
+
+from dotcal.modeldiff import unproject
 
 FORMATS = ("opencv", "ros", "mrcal", "json")
 
@@ -77,11 +83,33 @@ def to_opencv(result: dict[str, Any]) -> str:
     return text
 
 
+def rectified_camera_matrix(cam: dict[str, Any], samples_per_side: int = 64) -> list[float]:
+    """The 3x3 camera matrix (row-major) of the undistorted image that shows
+    no invalid pixels: the largest axis-aligned rectangle inside the image
+    border's undistorted outline, scaled to the image size (OpenCV's
+    getOptimalNewCameraMatrix with alpha 0, from a denser border sampling)."""
+    w, h = int(cam["width"]), int(cam["height"])
+    t = np.linspace(0.0, 1.0, samples_per_side)
+    left = unproject(cam, np.stack([np.zeros_like(t), t * (h - 1)], axis=1))
+    right = unproject(cam, np.stack([np.full_like(t, w - 1.0), t * (h - 1)], axis=1))
+    top = unproject(cam, np.stack([t * (w - 1), np.zeros_like(t)], axis=1))
+    bottom = unproject(cam, np.stack([t * (w - 1), np.full_like(t, h - 1.0)], axis=1))
+    x0, x1 = float(np.max(left[:, 0])), float(np.min(right[:, 0]))
+    y0, y1 = float(np.max(top[:, 1])), float(np.min(bottom[:, 1]))
+    if not (np.isfinite([x0, x1, y0, y1]).all() and x1 > x0 and y1 > y0):
+        raise ExportError("the distortion folds the image border over: no rectified camera exists")
+    fx, fy = (w - 1) / (x1 - x0), (h - 1) / (y1 - y0)
+    return [fx, 0.0, -fx * x0, 0.0, fy, -fy * y0, 0.0, 0.0, 1.0]
+
+
 def to_ros(result: dict[str, Any], name: str | None = None) -> str:
-    """camera_info YAML. A single camera is not rectified: R = I and P = [K | 0]."""
+    """camera_info YAML. A single camera: R = I, and P = [K' | 0] with K' the
+    rectified camera (rectified_camera_matrix), which image_proc's rectify
+    uses for its output image."""
     cam = result["camera"]
     k = camera_matrix(cam)
-    p = [k[0], k[1], k[2], 0.0, k[3], k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0]
+    r = rectified_camera_matrix(cam)
+    p = [r[0], r[1], r[2], 0.0, r[3], r[4], r[5], 0.0, 0.0, 0.0, 1.0, 0.0]
 
     def block(key: str, rows: int, cols: int, data: Sequence[float]) -> str:
         return f"{key}:\n  rows: {rows}\n  cols: {cols}\n  data: {_list(data)}\n"

@@ -92,8 +92,54 @@ def test_ros_export_has_the_keys_ros_expects(result) -> None:
         np.reshape(info["rectification_matrix"]["data"], (3, 3)), np.eye(3)
     )
     p = np.reshape(info["projection_matrix"]["data"], (3, 4))
-    assert np.array_equal(p[:, :3], _k(cam)) and not p[:, 3].any()
+    assert not p[:, 3].any() and p[0, 1] == 0.0 and np.array_equal(p[2, :3], [0, 0, 1])
     assert info["camera_name"] == "CAM_0001"  # the serial, made a valid ROS name
+
+
+def _source_pixels(cam: dict, new_k: np.ndarray) -> np.ndarray:
+    """Where each pixel of the image rectified to new_k comes from (cv2 as the referee)."""
+    w, h = cam["width"], cam["height"]
+    mx, my = cv2.initUndistortRectifyMap(
+        _k(cam), np.array(cam["dist"]), np.eye(3), new_k, (w, h), cv2.CV_32FC1
+    )
+    return np.stack([mx, my], axis=-1)
+
+
+@pytest.mark.parametrize("k1", [-0.3, -0.1, 0.15])
+def test_ros_projection_is_the_rectified_camera_without_invalid_pixels(
+    k1: float,
+) -> None:
+    cam = {
+        "model": "opencv5",
+        "width": 1280,
+        "height": 960,
+        "fx": 1050.0,
+        "fy": 1048.0,
+        "cx": 652.3,
+        "cy": 487.9,
+        "skew": 0.0,
+        "dist": [k1, 0.05, 0.0008, -0.0005, 0.0],
+    }
+    info = yaml.safe_load(export_text({"camera": cam, "serial": "X"}, "ros"))
+    p = np.reshape(info["projection_matrix"]["data"], (3, 4))[:, :3]
+    src = _source_pixels(cam, p)
+    w, h = cam["width"], cam["height"]
+    inside = (src[..., 0] >= -0.01) & (src[..., 0] <= w - 0.99) & (src[..., 1] >= -0.01)
+    inside &= src[..., 1] <= h - 0.99
+    assert inside.all()  # every rectified pixel has a source pixel
+    # and the rectangle is tight: 1 % more field of view shows invalid pixels
+    wider = p.copy()
+    wider[0, 0] *= 0.99
+    wider[1, 1] *= 0.99
+    wider[0, 2] = (p[0, 2] - (w - 1) / 2) * 0.99 + (w - 1) / 2
+    wider[1, 2] = (p[1, 2] - (h - 1) / 2) * 0.99 + (h - 1) / 2
+    loose = _source_pixels(cam, wider)
+    assert ((loose[..., 0] < -0.5) | (loose[..., 0] > w - 0.5)).any() or (
+        (loose[..., 1] < -0.5) | (loose[..., 1] > h - 0.5)
+    ).any()
+    # OpenCV's alpha-0 matrix, from a sparser border sampling, agrees closely
+    cv_k, _ = cv2.getOptimalNewCameraMatrix(_k(cam), np.array(cam["dist"]), (w, h), 0.0)
+    assert np.allclose(p, cv_k, rtol=0.01, atol=2.0)
 
 
 def test_mrcal_export_follows_the_documented_format(result) -> None:
