@@ -498,7 +498,7 @@ static const bias_table bias_tables[3][2] = {
 
 dc_q16 dc_subpixel_unlock(dc_q16 t, int32_t bend, dc_subpixel_scale scale, int diagonal)
 {
-    uint32_t a = (uint32_t)(t < 0 ? -t : t);
+    uint32_t a = t < 0 ? 0u - (uint32_t)t : (uint32_t)t; /* |t|, also for INT32_MIN */
     if (bend >= 0 || a >= DC_Q16_ONE / 2)
         return t; /* no peak, or a vertex outside the modelled half step */
     const bias_table *tab = &bias_tables[scale == DC_SUBPIXEL_NARROW ? 2 : scale == DC_SUBPIXEL_FAR ? 1 : 0]

@@ -425,8 +425,10 @@ def _calibrate_live(
             return click.confirm(question, default=False, err=True)
         try:
             with ctrl_c.raising():
+                if ctrl_c.event.is_set():  # pressed since the last check: do not wait for a key
+                    raise click.Abort
                 return click.confirm(question, default=False, err=True)
-        except click.Abort:
+        except (click.Abort, KeyboardInterrupt):  # KeyboardInterrupt: Ctrl-C just before the prompt
             if ctrl_c.event.is_set():
                 raise Interrupted(f"{port}: stopped at the flash prompt") from None
             raise

@@ -70,19 +70,29 @@ def view_errors(camera: dict[str, Any], target: str, dots: dict[str, np.ndarray]
 def capture_views(
     session: Session, target: str, width: int, height: int, count: int, timeout_s: float
 ) -> list[LiveView]:
-    """The first `count` distinct still views of the stream."""
+    """The first `count` distinct still views of the stream, each the mean of its still
+    spell (AutoCapture.average_frames) as a calibration's views are."""
     auto = AutoCapture(target, width, height)
     session.set_target(target)
     session.start_stream("free_run")
     deadline = time.monotonic() + timeout_s
     try:
-        while len(auto.views) < count:
+        while len(auto.views) < count or auto.settling:
             if time.monotonic() > deadline:
+                if len(auto.views) >= count:
+                    break  # only the last view's averaging was left
                 raise LinkError(
                     f"{session.port}: no still view of the whole board {target} within {timeout_s:.0f} s "
                     "(is the board in view, the right target given, and held still?)"
                 )
-            auto.offer(session.next_dots(timeout=5.0))
+            try:
+                msg = session.next_dots(timeout=5.0)
+            except LinkError:
+                if len(auto.views) < count:
+                    raise
+                break  # the camera went quiet while the last view averaged: keep what it has
+            auto.offer(msg)
+        auto.close()
     finally:
         session.stop_stream()
     return auto.views

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from dotcal.modeldiff import unproject
+from dotcal.modeldiff import distort, unproject
 
 FORMATS = ("opencv", "ros", "mrcal", "json")
 
@@ -90,16 +90,42 @@ def rectified_camera_matrix(cam: dict[str, Any], samples_per_side: int = 64) -> 
     getOptimalNewCameraMatrix with alpha 0, from a denser border sampling)."""
     w, h = int(cam["width"]), int(cam["height"])
     t = np.linspace(0.0, 1.0, samples_per_side)
-    left = unproject(cam, np.stack([np.zeros_like(t), t * (h - 1)], axis=1))
-    right = unproject(cam, np.stack([np.full_like(t, w - 1.0), t * (h - 1)], axis=1))
-    top = unproject(cam, np.stack([t * (w - 1), np.zeros_like(t)], axis=1))
-    bottom = unproject(cam, np.stack([t * (w - 1), np.full_like(t, h - 1.0)], axis=1))
+    sides = [
+        np.stack([np.zeros_like(t), t * (h - 1)], axis=1),  # left
+        np.stack([np.full_like(t, w - 1.0), t * (h - 1)], axis=1),  # right
+        np.stack([t * (w - 1), np.zeros_like(t)], axis=1),  # top
+        np.stack([t * (w - 1), np.full_like(t, h - 1.0)], axis=1),  # bottom
+    ]
+    left, right, top, bottom = (_border_rays(cam, px) for px in sides)
     x0, x1 = float(np.max(left[:, 0])), float(np.min(right[:, 0]))
     y0, y1 = float(np.max(top[:, 1])), float(np.min(bottom[:, 1]))
-    if not (np.isfinite([x0, x1, y0, y1]).all() and x1 > x0 and y1 > y0):
+    if not (x1 > x0 and y1 > y0):
         raise ExportError("the distortion folds the image border over: no rectified camera exists")
     fx, fy = (w - 1) / (x1 - x0), (h - 1) / (y1 - y0)
     return [fx, 0.0, -fx * x0, 0.0, fy, -fy * y0, 0.0, 0.0, 1.0]
+
+
+def _border_rays(cam: dict[str, Any], pixels: np.ndarray) -> np.ndarray:
+    """The undistorted rays (x, y) of image border pixels, checked: each must map back onto
+    its pixel (unproject's Newton iteration has no convergence test of its own) on the
+    unfolded side of the distortion (its Jacobian keeps its orientation)."""
+    xy = unproject(cam, pixels)
+    back = distort(cam, xy)
+    yd = (pixels[:, 1] - cam["cy"]) / cam["fy"]
+    xd = (pixels[:, 0] - cam["cx"] - cam.get("skew", 0.0) * yd) / cam["fx"]
+    miss_px = np.hypot((back[:, 0] - xd) * cam["fx"], (back[:, 1] - yd) * cam["fy"])
+    e = 1e-6
+    jx = (distort(cam, xy + [e, 0.0]) - distort(cam, xy - [e, 0.0])) / (2 * e)
+    jy = (distort(cam, xy + [0.0, e]) - distort(cam, xy - [0.0, e])) / (2 * e)
+    det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+    ok = np.isfinite(xy).all(axis=1) & (miss_px < 1e-3) & (det > 0)
+    if not ok.all():
+        bad = pixels[int(np.argmin(ok))]
+        raise ExportError(
+            f"the distortion cannot be undone at the image border (pixel {bad[0]:.0f}, {bad[1]:.0f}):"
+            " it folds there, or is too strong to invert; no rectified camera for the ROS export"
+        )
+    return xy
 
 
 def to_ros(result: dict[str, Any], name: str | None = None) -> str:

@@ -102,8 +102,7 @@ class AutoCapture:
             self._end_spell()
             self._spell = [dots]
             self._still_run = 1
-            return None
-        if self._moved(self._spell[0], dots) > self.still_px:  # a slow drift
+        elif self._moved(self._spell[0], dots) > self.still_px:  # a slow drift
             self._end_spell()
             self._spell = [prev, dots]
             self._still_run = 2
@@ -126,6 +125,11 @@ class AutoCapture:
         self._open = view
         self._absorb()
         return view
+
+    def close(self) -> None:
+        """Ends the still spell: the open view keeps the frames it has averaged."""
+        self._end_spell()
+        self._previous = None
 
     def _absorb(self) -> None:
         """Averages the spell into the open view; closes it when full."""
@@ -229,7 +233,9 @@ def collect_views(
     with at least `min_views` (when stop_on_coverage), or no new pose has come
     for `idle_stop_s` seconds with at least `min_views` (the operator has shown
     all the poses there are); raises LinkError when the camera stops sending
-    or `timeout_s` passes with too few views. Once `cancel` is set (Ctrl-C),
+    or `timeout_s` passes with too few views (once all `views` are in, the
+    camera going quiet while the last one averages its still spell only ends
+    that spell). Once `cancel` is set (Ctrl-C),
     raises Interrupted within about CANCEL_POLL_S; the stream is stopped
     either way."""
     auto = AutoCapture(target, width, height, average_frames=average_frames)
@@ -252,11 +258,17 @@ def collect_views(
                     f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "
                     "(is the board in view and held still between moves?)"
                 )
-            msg = _next_dots(session, 5.0, cancel)
+            try:
+                msg = _next_dots(session, 5.0, cancel)
+            except LinkError:
+                if len(auto.views) < views:
+                    raise
+                break  # only the last view's averaging was left: it keeps what it has
             if auto.offer(msg) is not None:
                 last_new = time.monotonic()
             if on_progress is not None:
                 on_progress(auto, msg)
+        auto.close()  # a view still averaging (stopped by time or coverage) keeps what it has
     finally:
         session.stop_stream()
     return auto

@@ -342,20 +342,52 @@ class StationDB:
         return self.station_thresholds(station) or ""
 
 
+def _statements(script: str) -> list[str]:
+    """The SQL statements of a script, one by one (sqlite3.complete_statement decides)."""
+    out, buf = [], ""
+    for line in script.splitlines(keepends=True):
+        buf += line
+        if sqlite3.complete_statement(buf):
+            out.append(buf.strip())
+            buf = ""
+    if buf.strip():
+        out.append(buf.strip())
+    return out
+
+
 def _migrate(connection: sqlite3.Connection, version: int) -> None:
-    """Brings the file to SCHEMA_VERSION: a new file gets the whole schema, an older one the
-    steps it lacks. Each step and its version stamp commit together, so a file is never left
-    half-migrated; a concurrent dotcal doing the same waits for the lock (the steps are
-    idempotent)."""
-    new_file = version == 0
-    steps = [_SCHEMA] if new_file else [_MIGRATIONS[v] for v in range(version + 1, SCHEMA_VERSION + 1)]
+    """Brings the file from `version` (as read when it was opened) to SCHEMA_VERSION: a new
+    file gets the whole schema, an older one the steps it lacks. Each step runs in its own
+    write transaction together with the stamp of the version it reaches, so a file is never
+    left half-migrated nor stamped past what it has. Inside that transaction the version is
+    read again: a concurrent dotcal that migrated the file first (while this one waited for
+    the lock) is seen, and its steps are not run twice."""
+    targets = [SCHEMA_VERSION] if version == 0 else list(range(version + 1, SCHEMA_VERSION + 1))
+    saved = connection.isolation_level
+    connection.isolation_level = None  # the transactions below are explicit
     try:
-        for step in steps:
-            stamp = f"PRAGMA user_version = {SCHEMA_VERSION};"
-            connection.executescript(f"BEGIN IMMEDIATE;\n{step}\n{stamp}\nCOMMIT;")
-    except sqlite3.Error:
-        connection.close()  # rolls back the unfinished step
+        for target in targets:
+            connection.execute("BEGIN IMMEDIATE")
+            now = int(connection.execute("PRAGMA user_version").fetchone()[0])
+            if now > SCHEMA_VERSION:
+                raise StationError(
+                    f"migrated meanwhile by a newer dotcal (schema {now}, this one knows {SCHEMA_VERSION})"
+                )
+            if now < target:
+                step = _SCHEMA if now == 0 else _MIGRATIONS[now + 1]
+                stamp = SCHEMA_VERSION if now == 0 else now + 1
+                for statement in _statements(step):
+                    connection.execute(statement)
+                connection.execute(f"PRAGMA user_version = {stamp}")
+            connection.execute("COMMIT")
+    except (sqlite3.Error, StationError):
+        try:
+            if connection.in_transaction:
+                connection.execute("ROLLBACK")  # the unfinished step leaves no trace
+        finally:
+            connection.close()
         raise
+    connection.isolation_level = saved
 
 
 def open_db(path: str | Path | None = None) -> StationDB:
@@ -375,7 +407,12 @@ def open_db(path: str | Path | None = None) -> StationDB:
                 " upgrade dotcal or choose another file with --db"
             )
         if version < SCHEMA_VERSION:
-            _migrate(connection, version)
+            try:
+                _migrate(connection, version)
+            except StationError as exc:
+                raise StationError(
+                    f"{db_path}: {exc}; upgrade dotcal or choose another file with --db"
+                ) from None
     except (OSError, sqlite3.Error) as exc:
         raise StationError(f"{db_path}: cannot open the station database: {exc}") from exc
     return StationDB(db_path, connection)

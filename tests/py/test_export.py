@@ -274,3 +274,48 @@ def test_export_never_overwrites_its_input(tmp_path) -> None:
     )
     assert res.exit_code == 2 and "would overwrite" in res.output
     assert cal.read_text() == before
+
+
+def _camera(dist: list[float], f: float = 1000.0) -> dict:
+    return {
+        "model": "opencv5",
+        "width": 1280,
+        "height": 960,
+        "fx": f,
+        "fy": f,
+        "cx": 640.0,
+        "cy": 480.0,
+        "skew": 0.0,
+        "dist": dist,
+    }
+
+
+@pytest.mark.parametrize(
+    ("dist", "f"),
+    [
+        # folds inside the image: r (1 + k1 r^2) peaks at r_d = 0.54 (corners at 0.8)
+        ([-0.45, 0.0, 0.0, 0.0, 0.0], 1000.0),
+        # folds just inside the corners (r_d peaks at 0.858, the corners are at
+        # 0.873): unproject's unconverged corner rays gave a plausible matrix
+        # (fx 982, fy 985) that was exported without a word
+        ([0.29, -0.12, -0.002, 0.004, -0.383], 916.0),
+        # folds at r_d 0.41, well inside the image: the matrix had cy = -129
+        ([-0.64, -0.946, 0.009, -0.005, 0.726], 509.0),
+    ],
+)
+def test_ros_export_refuses_a_border_it_cannot_undistort(
+    dist: list[float], f: float
+) -> None:
+    with pytest.raises(ExportError, match="image border"):
+        export_text({"camera": _camera(dist, f), "serial": "X"}, "ros")
+
+
+def test_ros_export_of_strong_but_invertible_barrel_distortion() -> None:
+    # close to the limit (dr_d/dr falls to 0.25 at the corners) but invertible:
+    # still exported, and cv2 agrees every rectified pixel has a source pixel
+    cam = _camera([-0.25, 0.0, 0.0, 0.0, 0.0], 1050.0)
+    info = yaml.safe_load(export_text({"camera": cam, "serial": "X"}, "ros"))
+    p = np.reshape(info["projection_matrix"]["data"], (3, 4))[:, :3]
+    src = _source_pixels(cam, p)
+    assert (src[..., 0] >= -0.05).all() and (src[..., 0] <= 1280 - 0.95).all()
+    assert (src[..., 1] >= -0.05).all() and (src[..., 1] <= 960 - 0.95).all()

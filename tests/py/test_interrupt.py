@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import pytest
 from click.testing import CliRunner
 from dotcal.cli import main
 from emu_util import TEST_SCENARIO, Emulator, requires_emu, wait_for
@@ -209,3 +210,56 @@ def test_ctrl_c_during_a_flash_lets_it_finish_and_flashes_no_other(
             else:
                 assert port in finished, (port, summary)
     print(f"flash under way: exit 130 {elapsed:.2f} s after SIGINT")
+
+
+@pytest.mark.parametrize("when", ["before the prompt", "entering the prompt"])
+def test_ctrl_c_at_the_flash_prompt_is_an_interrupt_not_a_question(
+    when: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C after the solve's check but before the prompt (event set, nothing
+    raised) must not leave the prompt waiting for a key; one that lands as the
+    prompt is entered (KeyboardInterrupt before click turns it into Abort) is
+    the same interrupt. Either way: Interrupted, nothing flashed."""
+    from dotcal import cmd_calibrate
+    from dotcal.accept import Verdict
+    from dotcal.live import Interrupted
+    from dotcal.live_calibrate import CtrlC
+
+    ctrl_c = CtrlC()
+    asked: list[str] = []
+
+    def fake_over_port(
+        port: str, *args: Any, confirm: Any, **kw: Any
+    ) -> dict[str, Any]:
+        if when == "before the prompt":
+            ctrl_c.event.set()  # the operator's Ctrl-C lands here
+        result: dict[str, Any] = {"camera_serial": "X", "firmware": "f"}
+        if not confirm("write this calibration?", result):
+            result["flash"] = {"written": False}
+        return result
+
+    def fake_confirm(*args: Any, **kw: Any) -> bool:
+        asked.append(str(args[0]))
+        if when == "entering the prompt":
+            ctrl_c.event.set()  # what CtrlC's handler does, then it raises
+            raise KeyboardInterrupt
+        return True
+
+    monkeypatch.setattr(cmd_calibrate, "calibrate_over_port", fake_over_port)
+    monkeypatch.setattr(cmd_calibrate.click, "confirm", fake_confirm)
+    with pytest.raises(Interrupted, match="flash prompt"):
+        cmd_calibrate._calibrate_live(
+            "P",
+            TARGET,
+            12,
+            8,
+            True,  # flash
+            False,  # yes: ask
+            False,
+            "opencv5",
+            (),
+            True,
+            lambda *a: Verdict(passed=True, failures=[]),
+            ctrl_c=ctrl_c,
+        )
+    assert asked == ([] if when == "before the prompt" else ["write this calibration?"])

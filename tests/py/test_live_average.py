@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dotcal.live import AutoCapture
+from dotcal.link import LinkError
+from dotcal.live import AutoCapture, collect_views
 from dotcal.protocol import DetectStatus, Message, MessageType
 
 W, H = 1280, 960
@@ -29,11 +30,16 @@ def board_at(
 
 
 def frame(
-    dots: dict[str, np.ndarray], frame_id: int, noise: float = 0.0, rng=None
+    dots: dict[str, np.ndarray],
+    frame_id: int,
+    noise: float = 0.0,
+    rng: np.random.Generator | None = None,
 ) -> Message:
     n = dots["u"].size
-    du = rng.normal(0.0, noise, n) if noise else np.zeros(n)
-    dv = rng.normal(0.0, noise, n) if noise else np.zeros(n)
+    if noise and rng is None:
+        raise ValueError("noise needs an rng")
+    du = rng.normal(0.0, noise, n) if noise and rng is not None else np.zeros(n)
+    dv = rng.normal(0.0, noise, n) if noise and rng is not None else np.zeros(n)
     fields = {
         "status": DetectStatus.FOUND,
         "frame_id": frame_id,
@@ -121,3 +127,81 @@ def test_a_lost_board_ends_the_spell() -> None:
     lost = Message(MessageType.DOTS, 3, {"status": DetectStatus.NOT_FOUND, "dots": []})
     auto.offer(lost)
     assert not auto.settling and auto.views[0].frames == 3
+
+
+class _Stream:
+    """A Session stand-in for collect_views: plays `frames`, then the camera
+    goes quiet (next_dots raises LinkError, as a real Session's timeout)."""
+
+    port = "fake"
+
+    def __init__(self, frames: list[Message]) -> None:
+        self.frames = list(frames)
+        self.dots: list[Message] = []
+        self.stopped = False
+
+    def set_target(self, spec: str) -> None:
+        pass
+
+    def start_stream(self, mode: str = "free_run") -> int:
+        return 15000
+
+    def stop_stream(self) -> None:
+        self.stopped = True
+
+    def drain(self, seconds: float = 0.0) -> None:
+        pass
+
+    def next_dots(self, timeout: float | None = None) -> Message:
+        if not self.frames:
+            raise LinkError(f"{self.port}: no DOTS frame within the timeout")
+        return self.frames.pop(0)
+
+
+def test_the_last_view_is_kept_when_the_stream_stops_while_it_settles() -> None:
+    # two poses, each held for 3 frames (fewer than --average 8), then the
+    # camera stops sending: the run has its views and must not fail for the
+    # last one's unfinished averaging
+    frames = [frame(board_at(0.0), k) for k in range(3)]
+    frames += [frame(board_at(200.0, 150.0), 3 + k) for k in range(3)]
+    stream = _Stream(frames)
+    auto = collect_views(stream, TARGET, 2, width=W, height=H, average_frames=8)  # type: ignore[arg-type]
+    assert len(auto.views) == 2 and not auto.settling
+    assert [v.frames for v in auto.views] == [3, 3]
+    assert auto.views[1].dots["u"] == pytest.approx(board_at(200.0, 150.0)["u"])
+    assert stream.stopped
+
+
+def test_a_stream_that_stops_before_the_views_are_in_still_fails() -> None:
+    stream = _Stream([frame(board_at(0.0), k) for k in range(3)])
+    with pytest.raises(LinkError, match="no DOTS frame"):
+        collect_views(stream, TARGET, 2, width=W, height=H, min_views=2)  # type: ignore[arg-type]
+    assert stream.stopped
+
+
+def test_with_still_frames_1_the_first_frame_of_a_spell_is_a_view() -> None:
+    # a spell of one frame is still enough when the operator asks for it
+    auto = AutoCapture(TARGET, W, H, still_frames=1, average_frames=4)
+    auto.offer(frame(board_at(0.0), 0))
+    assert len(auto.views) == 1 and auto.views[0].frames == 1 and auto.settling
+    for k in range(1, 6):
+        auto.offer(frame(board_at(0.0), k))
+    assert len(auto.views) == 1 and auto.views[0].frames == 4 and not auto.settling
+    auto.offer(frame(board_at(200.0, 150.0), 6))
+    assert len(auto.views) == 2 and auto.views[1].frames == 1
+
+
+def test_verify_views_finish_their_averaging_like_calibrate_views() -> None:
+    # dotcal verify captures its views with the same AutoCapture: its last view
+    # must average its still spell as the others do, not stop at the 2 frames
+    # that captured it (and the camera going quiet then keeps what it has)
+    from dotcal.cmd_verify import capture_views
+
+    frames = [frame(board_at(0.0), k) for k in range(5)]
+    frames += [frame(board_at(200.0, 150.0), 5 + k) for k in range(12)]
+    got = capture_views(_Stream(frames), TARGET, W, H, 2, timeout_s=10.0)  # type: ignore[arg-type]
+    assert [v.frames for v in got] == [5, 8]
+    quiet = [frame(board_at(0.0), k) for k in range(5)]
+    quiet += [frame(board_at(200.0, 150.0), 5 + k) for k in range(4)]
+    got = capture_views(_Stream(quiet), TARGET, W, H, 2, timeout_s=10.0)  # type: ignore[arg-type]
+    assert [v.frames for v in got] == [5, 4]

@@ -297,3 +297,82 @@ def test_verify_runs_are_logged_with_their_verdicts(tmp_path: Path) -> None:
     assert bad["calib_sequence"] == good["calib_sequence"] + 1
     # no calibration was run: the calibrate filter lists nothing
     assert _history(db, "--kind", "calibrate") == []
+
+
+def _tables(path: Path) -> set[str]:
+    with sqlite3.connect(path) as c:
+        return {
+            r[0]
+            for r in c.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+        }
+
+
+def _user_version(path: Path) -> int:
+    with sqlite3.connect(path) as c:
+        return int(c.execute("PRAGMA user_version").fetchone()[0])
+
+
+def test_each_migration_step_stamps_its_own_version(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a future schema 3 whose step fails: the file must be left at schema 2
+    # (step 2 done and stamped 2), not stamped 3 without step 3
+    from dotcal import station
+
+    monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
+    monkeypatch.setitem(
+        station._MIGRATIONS,
+        3,
+        "CREATE TABLE later (x INTEGER);\nINSERT INTO nowhere VALUES (1);",
+    )
+    path = _old_db(tmp_path / "old.db")
+    with pytest.raises(StationError, match="nowhere"):
+        open_db(path)
+    assert _user_version(path) == 2
+    assert "verifications" in _tables(path) and "later" not in _tables(path)
+    # once step 3 is right, opening takes the file on from 2
+    monkeypatch.setitem(station._MIGRATIONS, 3, "CREATE TABLE later (x INTEGER);")
+    with station_db(path) as db:
+        assert db.connection.execute("PRAGMA user_version").fetchone()[0] == 3
+    assert "later" in _tables(path)
+
+
+def test_a_migration_another_dotcal_finished_first_is_not_run_again(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # two dotcal processes open the same schema-1 file: both read version 1,
+    # one migrates; the other, once it has the lock, must see that and not run
+    # the steps again (a step need not be idempotent: ALTER TABLE is not)
+    from dotcal import station
+
+    monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
+    monkeypatch.setitem(
+        station._MIGRATIONS, 3, "ALTER TABLE calibrations ADD COLUMN note TEXT;"
+    )
+    path = _old_db(tmp_path / "old.db")
+    late = sqlite3.connect(path, timeout=10.0)
+    assert late.execute("PRAGMA user_version").fetchone()[0] == 1  # what it read
+    with station_db(path):  # the other process migrates
+        pass
+    assert _user_version(path) == 3
+    station._migrate(late, 1)  # the late one, with its stale version
+    late.close()
+    assert _user_version(path) == 3
+    with sqlite3.connect(path) as c:
+        cols = [r[1] for r in c.execute("PRAGMA table_info(calibrations)")]
+    assert cols.count("note") == 1
+
+
+def test_a_file_a_newer_dotcal_migrated_meanwhile_is_refused_not_downgraded(
+    tmp_path: Path,
+) -> None:
+    path = _old_db(tmp_path / "old.db")
+    with sqlite3.connect(path) as c:  # a newer dotcal got the lock first
+        c.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    from dotcal import station
+
+    late = sqlite3.connect(path, timeout=10.0)
+    with pytest.raises(StationError, match="newer dotcal"):
+        station._migrate(late, 1)  # it had read version 1 before
+    assert _user_version(path) == SCHEMA_VERSION + 1
+    assert "verifications" not in _tables(path)

@@ -255,6 +255,44 @@ static void unlock_leaves_what_it_does_not_model(void **state)
     assert_true(syn_abs(dc_subpixel_unlock(16384, -36900, DC_SUBPIXEL_WIDE, 0) - 16384) < 33);
 }
 
+/* Any (t, bend) a caller can pass, down to the int32 extremes: no overflow
+ * (run under UBSan by make c-test-asan), no table index out of range (ASan),
+ * unchanged outside the modelled half step or without a peak, and inside it
+ * a correction of at most 0.05 step, odd in t, that keeps the sign of t. */
+static void unlock_is_defined_over_the_whole_int32_range(void **state)
+{
+    (void)state;
+    static const int32_t edge_t[] = {INT32_MIN, INT32_MIN + 1, -65536 * 2, -65537, -65536, -32769, -32768,
+                                     -32767, -1, 0, 1, 32767, 32768, 32769, 65536, 65537, INT32_MAX - 1,
+                                     INT32_MAX};
+    static const int32_t edge_bend[] = {INT32_MIN, INT32_MIN + 1, -(1 << 30), -(1 << 24), -(1 << 20),
+                                        -400000, -65536, -4096, -2, -1, 0, 1, 65536, INT32_MAX};
+    const int n_t = (int)(sizeof edge_t / sizeof edge_t[0]), n_b = (int)(sizeof edge_bend / sizeof edge_bend[0]);
+    for (int scale = DC_SUBPIXEL_NARROW; scale <= DC_SUBPIXEL_FAR; scale++)
+        for (int diagonal = 0; diagonal <= 1; diagonal++) {
+            /* the extremes, and a sweep of both over their full range */
+            for (int64_t i = -(n_t + 4096); i < n_t + 4096; i++) {
+                int32_t t = i < -n_t      ? (int32_t)((i + n_t) * 1048573 + 2048 * 1048573)
+                            : i < 0       ? edge_t[-i - 1]
+                            : i < n_t     ? edge_t[i]
+                                          : (int32_t)(i - n_t - 2048) * 16;
+                for (int64_t j = 0; j < n_b + 257; j++) {
+                    int32_t bend = j < n_b ? edge_bend[j] : (int32_t)((j - n_b) * -8388607);
+                    dc_q16 u = dc_subpixel_unlock(t, bend, (dc_subpixel_scale)scale, diagonal);
+                    int64_t a = t < 0 ? -(int64_t)t : t;
+                    if (bend >= 0 || a >= DC_Q16_ONE / 2) {
+                        assert_int_equal(u, t);
+                        continue;
+                    }
+                    assert_true((int64_t)u - t <= 3277 && (int64_t)t - u <= 3277);
+                    assert_int_equal(dc_subpixel_unlock(-t, bend, (dc_subpixel_scale)scale, diagonal), -u);
+                    /* never across the centre sample */
+                    assert_true(t >= 0 ? u >= 0 : u <= 0);
+                }
+            }
+        }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -264,6 +302,7 @@ int main(void)
         cmocka_unit_test(gradient_kernels_have_the_documented_gain),
         cmocka_unit_test(unlock_removes_the_pixel_locking_of_sharp_edges),
         cmocka_unit_test(unlock_leaves_what_it_does_not_model),
+        cmocka_unit_test(unlock_is_defined_over_the_whole_int32_range),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
