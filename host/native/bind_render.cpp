@@ -222,6 +222,29 @@ void dotcal::bind_render(py::module_ &m)
         "background: grey level around the board; texture: amplitude of its smooth texture; noise_seed: when not 0, "
         "seeds the noise alone (seed then sets the light and texture), as a camera's successive frames.");
     m.def(
+        "render_board_float",
+        [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
+           double blur, double light, uint64_t seed, int supersample, double dark, double bright, bool light_dots,
+           double background, double texture) {
+            dc_emu_camera cam = camera_from_dict(camera);
+            dc_emu_board board = board_from_spec(target);
+            dc_emu_pose pose = pose_from(rvec, tvec);
+            dc_render_params p =
+                params_from(0.0, blur, light, seed, supersample, dark, bright, light_dots, background, texture);
+            dc_renderer *r = renderer_for(cam);
+            py::array_t<float> image({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+            char err[160];
+            if (dc_render_board_float(r, &board, &pose, &p, image.mutable_data(), err, sizeof err) != 0)
+                throw py::value_error(err);
+            return image;
+        },
+        py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"), py::kw_only(), py::arg("blur") = 0.8,
+        py::arg("light") = 0.3, py::arg("seed") = 1, py::arg("supersample") = 8, py::arg("dark") = 40.0,
+        py::arg("bright") = 210.0, py::arg("light_dots") = false, py::arg("background") = 90.0,
+        py::arg("texture") = 0.0,
+        "render_board's image before noise and rounding (float32 HxW, grey levels): the expectation of its "
+        "pixels, e.g. for Cramer-Rao bounds.");
+    m.def(
         "render_radiance",
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
            int supersample, double dark, double bright, bool light_dots, double background) {

@@ -1,17 +1,18 @@
 """Cramér-Rao lower bound on each dot's image-centre position, from the renderer's own images.
 
-The renderer's noise-free image of a view is I = L * (K * S): S the radiance
-(pixel-footprint integrals of the board, `_native.render_radiance`), K the blur
-kernel (exact variance sigma^2, as firmware/hal/emu/render/post.c builds it) and
-L the smooth illumination field of the view's seed (also post.c); the noise is
-additive Gaussian, sigma grey levels. Translating one dot's image content by
+The renderer's noise-free image of a view, I, is what render_board draws
+before noise and rounding (`_native.render_board_float`: the board's radiance
+blurred by the optics, integrated over each pixel, times the view's smooth
+illumination); the noise is additive Gaussian, sigma grey levels. Translating
+one dot's image content by
 (du, dv) changes the expected pixels by g = (dI/du, dI/dv), so the Fisher
 information of its centre is F = sum over its pixels of g g^T / sigma^2, and
 any unbiased estimator of the centre has covariance >= F^-1.
 
-dI/du comes from rendering the radiance with the camera's cx (cy) shifted by
-+-h: a principal-point shift is a pure translation of the whole image, so
-(S(cx + h) - S(cx - h)) / 2h, blurred and lit, is dI/du for every dot at once.
+dI/du comes from rendering with the camera's cx (cy) shifted by +-h: a
+principal-point shift translates the whole board image (the light stays put,
+as it does when a dot moves), so (I(cx + h) - I(cx - h)) / 2h is dI/du for
+every dot at once.
 Pixels are attributed to the dot whose truth contour centre is nearest, inside
 its truth ellipse grown by half its semi-minor axis (at least 5 px, i.e. ~6 blur
 sigmas beyond the rim; neighbours and the board edge are further away).
@@ -37,69 +38,6 @@ from dotcal import _native, sim
 from dotcal.modeldiff import model_difference
 from dotcal.uncertainty import model_uncertainty
 
-MASK64 = (1 << 64) - 1
-
-
-def _splitmix64(state: int) -> tuple[int, int]:
-    state = (state + 0x9E3779B97F4A7C15) & MASK64
-    z = state
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
-    return state, z ^ (z >> 31)
-
-
-def light_field(
-    width: int,
-    height: int,
-    light: float,
-    seed: int,
-    window: tuple[int, int, int, int] | None = None,
-) -> np.ndarray:
-    """The renderer's multiplicative illumination (gradient x vignetting) of a frame rendered with seed,
-    over the whole image or a window (u0, u1, v0, v1) of it."""
-    st = seed ^ 0x5DEECE66D
-    for _ in range(16):  # the texture's wavelengths and phases come first
-        st, _z = _splitmix64(st)
-    st, z = _splitmix64(st)
-    direction = 2.0 * math.pi * ((z >> 11) / 9007199254740992.0)
-    half = 0.5 * max(width, height)
-    gx = 0.5 * light * math.cos(direction) / half
-    gy = 0.5 * light * math.sin(direction) / half
-    cu, cv = 0.5 * (width - 1), 0.5 * (height - 1)
-    corner2 = cu * cu + cv * cv
-    vig = 0.5 * light / (corner2 if corner2 > 0 else 1.0)
-    u0, u1, v0, v1 = window if window is not None else (0, width, 0, height)
-    i = np.arange(u0, u1, dtype=float) - cu
-    j = np.arange(v0, v1, dtype=float) - cv
-    gradient = 1.0 + gx * i[None, :] + gy * j[:, None]
-    vignetting = 1.0 - vig * i[None, :] ** 2 - vig * j[:, None] ** 2
-    return gradient * vignetting
-
-
-def blur_kernel(sigma: float) -> np.ndarray:
-    """Taps of the renderer's blur: a sampled Gaussian whose discrete variance is exactly sigma^2."""
-    radius = min(64, max(1, math.ceil(4.0 * sigma)))
-    n = np.arange(-radius, radius + 1, dtype=float)
-    lo, hi = 0.01, 4.0 * sigma + 1.0
-    for _ in range(100):
-        s = 0.5 * (lo + hi)
-        taps = np.exp(-(n * n) / (2.0 * s * s))
-        if (n * n * taps).sum() / taps.sum() < sigma * sigma:
-            lo = s
-        else:
-            hi = s
-    s = 0.5 * (lo + hi)
-    taps = np.exp(-(n * n) / (2.0 * s * s))
-    return taps / taps.sum()
-
-
-def blur(image: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Separable convolution with zero padding (callers crop with a margin of the kernel's radius)."""
-    r = len(kernel) // 2
-    padded = np.pad(image, r)
-    rows = sum(k * padded[d : d + image.shape[0], :] for d, k in enumerate(kernel))
-    return sum(k * rows[:, d : d + image.shape[1]] for d, k in enumerate(kernel))
-
 
 def noise_free_image(
     cam: dict[str, Any],
@@ -111,15 +49,20 @@ def noise_free_image(
     seed: int = 1,
     supersample: int = 8,
 ) -> np.ndarray:
-    """L * (K * S) as floats: what render_board draws before noise and rounding (for checks)."""
-    scene, _ = _native.render_radiance(
-        cam, target, pose.rvec, pose.tvec, supersample=supersample
+    """What render_board draws before noise and rounding, as floats."""
+    return np.asarray(
+        _native.render_board_float(
+            cam,
+            target,
+            pose.rvec,
+            pose.tvec,
+            blur=blur_sigma,
+            light=light,
+            seed=seed,
+            supersample=supersample,
+        ),
+        dtype=float,
     )
-    k = blur_kernel(blur_sigma) if blur_sigma > 0 else np.ones(1)
-    r = len(k) // 2
-    edged = np.pad(scene.astype(float), r, mode="edge")
-    blurred = blur(edged, k)[r:-r, r:-r] if r else edged
-    return blurred * light_field(cam["width"], cam["height"], light, seed)
 
 
 @dataclass
@@ -148,8 +91,7 @@ def rig_crb(
     cam = rig.camera.to_dict()
     w, h = cam["width"], cam["height"]
     seeds = seeds if seeds is not None else [k + 1 for k in range(len(rig.poses))]
-    kernel = blur_kernel(blur_sigma) if blur_sigma > 0 else np.ones(1)
-    kr = len(kernel) // 2
+    kr = math.ceil(4.0 * blur_sigma) + 1  # the blur's reach beyond the rim, px
     truths, windows, masks = [], [], []
     for pose in rig.poses:
         t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
@@ -186,29 +128,34 @@ def rig_crb(
         truths.append(truth)
         windows.append(view_windows)
         masks.append(view_masks)
-    # dS/du and dS/dv by central differences of principal-point shifts, kept per dot window. The
+    # dI/du and dI/dv by central differences of principal-point shifts, kept per dot window. The
     # loop over the shifted cameras is outermost: the native renderer caches three cameras.
     grads: list[list[dict[str, np.ndarray]]] = [[{} for _ in v] for v in windows]
     for key in ("cx", "cy"):
         for sign in (1.0, -1.0):
             shifted = cam | {key: cam[key] + sign * step}
             for k, pose in enumerate(rig.poses):
-                scene, _ = _native.render_radiance(
-                    shifted, rig.target, pose.rvec, pose.tvec, supersample=supersample
+                image = noise_free_image(
+                    shifted,
+                    rig.target,
+                    pose,
+                    blur_sigma=blur_sigma,
+                    light=light,
+                    seed=seeds[k],
+                    supersample=supersample,
                 )
                 for d, (u0, u1, v0, v1) in enumerate(windows[k]):
-                    part = scene[v0:v1, u0:u1].astype(float) * (sign / (2.0 * step))
+                    part = image[v0:v1, u0:u1] * (sign / (2.0 * step))
                     grads[k][d][key] = grads[k][d].get(key, 0.0) + part
     out = []
     for k in range(len(rig.poses)):
         n = len(windows[k])
         fisher = np.zeros((n, 2, 2))
         pixels = np.zeros(n, dtype=int)
-        for d, win in enumerate(windows[k]):
-            lit = light_field(w, h, light, seeds[k], win)
+        for d in range(n):
             mask = masks[k][d]
-            gu = (blur(grads[k][d]["cx"], kernel) * lit)[mask]
-            gv = (blur(grads[k][d]["cy"], kernel) * lit)[mask]
+            gu = grads[k][d]["cx"][mask]
+            gv = grads[k][d]["cy"][mask]
             fisher[d] = np.array([[gu @ gu, gu @ gv], [gu @ gv, gv @ gv]]) / noise**2
             pixels[d] = int(mask.sum())
         out.append(ViewCrb(truths[k], fisher, np.linalg.inv(fisher), pixels))

@@ -221,18 +221,29 @@ def test_noise_sigma_on_a_flat_region() -> None:
         assert abs(measured / sigma - 1.0) < 0.05
 
 
-@pytest.mark.parametrize("sigma", [0.8, 1.5])
-def test_blur_step_edge_width_matches_sigma(sigma: float) -> None:
-    # The board's right edge, vertical in a distortion-free fronto-parallel view, over
-    # a black background. Pixel integration of a step at fractional position f adds
-    # f (1 - f) to the variance of the edge's derivative profile.
-    target = "dots:2x2:40:d10"
-    tvec = [-100.0, -20.0, 500.0]
-    edge_u = 399.5 + 1000.0 * (80.0 - 100.0) / 500.0 + 0.3  # board x_max = 40 + 40 mm
-    tvec[0] += 0.3 * 500.0 / 1000.0
+def _psi(z: np.ndarray) -> np.ndarray:
+    """Antiderivative of the standard normal cdf: z Phi(z) + phi(z)."""
+    phi = np.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+    cdf = 0.5 * np.vectorize(math.erfc)(-z / math.sqrt(2.0))
+    return z * cdf + phi
+
+
+def _edge_profile(cols: np.ndarray, edge: float, sigma: float) -> np.ndarray:
+    """255 x the integral over pixel c of Phi((edge - x) / sigma): a step (255 left of
+    edge, 0 right) blurred by continuous optics, then integrated by the pixel."""
+    a = (edge - (cols - 0.5)) / sigma
+    b = (edge - (cols + 0.5)) / sigma
+    return 255.0 * sigma * (_psi(a) - _psi(b))
+
+
+def _render_right_edge(sigma: float, shift: float) -> tuple[np.ndarray, float]:
+    """The board's right edge, vertical in a distortion-free fronto-parallel view,
+    over a black background; returns the image and the edge's u."""
+    tvec = [-100.0 + shift * 0.5, -20.0, 500.0]
+    edge_u = 399.5 + 1000.0 * (80.0 - 100.0) / 500.0 + shift  # board x_max = 40 + 40 mm
     image, _ = _native.render_board(
         FLAT,
-        target,
+        "dots:2x2:40:d10",
         [0, 0, 0],
         tvec,
         noise=0.0,
@@ -242,15 +253,60 @@ def test_blur_step_edge_width_matches_sigma(sigma: float) -> None:
         bright=255,
         background=0,
     )
-    profile = image[300:400, :].astype(np.float64).mean(axis=0)
+    return image, edge_u
+
+
+@pytest.mark.parametrize("sigma", [0.8, 1.5])
+def test_blur_step_edge_width_matches_sigma(sigma: float) -> None:
+    # The optics blur the irradiance, then each pixel integrates its area, so a step
+    # reaches the image through box (*) G_sigma, and the differences of neighbouring
+    # pixels sample box (*) box (*) G_sigma at the edge: variance sigma^2 + 1/6 whatever
+    # the edge's phase (the old order, a discrete Gaussian after the pixel integral,
+    # gave sigma^2 + f (1 - f) for a step at fractional position f).
+    image, edge_u = _render_right_edge(sigma, 0.3)
     cols = np.arange(int(edge_u) - 15, int(edge_u) + 16)
-    deriv = profile[cols] - profile[cols + 1]  # falls from board to background
-    pos = cols + 0.5
-    mean = (deriv * pos).sum() / deriv.sum()
-    var = (deriv * (pos - mean) ** 2).sum() / deriv.sum()
-    f = edge_u + 0.5 - math.floor(edge_u + 0.5)
-    assert abs(mean - edge_u) < 0.02
-    assert abs(math.sqrt(var - f * (1.0 - f)) / sigma - 1.0) < 0.05
+
+    def moments(profile: np.ndarray) -> tuple[float, float]:
+        deriv = profile[:-1] - profile[1:]  # falls from board to background
+        pos = cols[:-1] + 0.5
+        mean = (deriv * pos).sum() / deriv.sum()
+        return mean, (deriv * (pos - mean) ** 2).sum() / deriv.sum()
+
+    mean, var = moments(image[300:400, cols].astype(np.float64).mean(axis=0))
+    assert abs(mean - edge_u) < 0.005
+    # Rounding the faint tails to 0 takes about 1 % off the width.
+    assert abs(math.sqrt(var - 1.0 / 6.0) / sigma - 1.0) < 0.02
+    # Against the rounded analytic profile the variance agrees far more closely
+    # (the old order was 0.043 off at this phase).
+    _, var_want = moments(
+        np.round(_edge_profile(cols.astype(np.float64), edge_u, sigma))
+    )
+    assert abs(var - var_want) < 0.002
+
+
+@pytest.mark.parametrize("sigma", [0.5, 0.8])
+def test_blur_straight_edge_matches_continuous_optics(sigma: float) -> None:
+    # At nine subpixel phases, every pixel near the edge is 255 x the integral over
+    # the pixel of Phi((edge - x) / sigma) to within the uint8 rounding (the old
+    # order was up to 18 grey levels off at blur 0.5 and 7 at 0.8), and the edge
+    # fitted to the profile by least squares is at its truth to within what the
+    # rounding leaves (the float radiance is checked to 2e-4 px in
+    # tests/c/emu/test_blur.c).
+    for n in range(9):
+        image, edge_u = _render_right_edge(sigma, n / 9.0 + 0.037)
+        cols = np.arange(int(edge_u) - 8, int(edge_u) + 9).astype(np.float64)
+        rows = image[250:350, cols.astype(int)].astype(np.float64)
+        want = _edge_profile(cols, edge_u, sigma)
+        assert np.abs(rows - want).max() < 0.52
+        profile = rows.mean(axis=0)
+        edge = edge_u
+        for _ in range(4):  # Gauss-Newton on the edge position alone
+            resid = profile - _edge_profile(cols, edge, sigma)
+            a = (edge - cols + 0.5) / (sigma * math.sqrt(2.0))
+            b = (edge - cols - 0.5) / (sigma * math.sqrt(2.0))
+            slope = 127.5 * (np.vectorize(math.erfc)(-a) - np.vectorize(math.erfc)(-b))
+            edge += (resid * slope).sum() / (slope * slope).sum()
+        assert abs(edge - edge_u) < 0.006
 
 
 def test_uneven_light_is_smooth_and_as_strong_as_asked() -> None:

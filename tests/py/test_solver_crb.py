@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 import crb
 
 
-def test_the_bounds_image_model_is_the_renderers() -> None:
+def test_the_bounds_image_is_the_renders_before_rounding() -> None:
     rig = sim.wide_angle_rig(n_views=3)
     cam = rig.camera.to_dict()
     for k, pose in enumerate(rig.poses):
@@ -37,7 +37,7 @@ def test_the_bounds_image_model_is_the_renderers() -> None:
         ).image
         model = crb.noise_free_image(cam, rig.target, pose, seed=k + 5)
         diff = image.astype(float) - model
-        # only the rounding to 8 bit separates them (the light field of another seed
+        # only the rounding to 8 bit separates render_board_float from render_board (the light of another seed
         # is off by several grey levels)
         assert np.abs(diff).max() <= 0.5 + 1e-3
         assert np.sqrt(np.mean(diff**2)) == pytest.approx(np.sqrt(1.0 / 12.0), rel=0.05)

@@ -184,10 +184,45 @@ static inline double cell_cut(double a, double b, double t)
     return t > 0.0 ? 1.0 - corner : corner;
 }
 
-/* Fraction of a cell inside the half-plane d > 0 of one board edge, where
- * d (mm) has image gradient (gu, gv) mm per px. */
-static inline double edge_fraction(double d, double gu, double gv, double band, double cell)
+/* First moments (integrals of x and y) of the part n.x <= t of the square
+ * cell [-1/2, 1/2]^2, n a unit vector of any signs: the cell clipped by the
+ * half-plane (at most 5 vertices) and the polygon's moments. */
+static void cell_cut_moments(double nx, double ny, double t, double m[2])
 {
+    static const double SX[4] = {-0.5, 0.5, 0.5, -0.5}, SY[4] = {-0.5, -0.5, 0.5, 0.5};
+    double px[6], py[6];
+    int n = 0;
+    for (int k = 0; k < 4; k++) {
+        int l = (k + 1) & 3;
+        double fk = nx * SX[k] + ny * SY[k] - t, fl = nx * SX[l] + ny * SY[l] - t;
+        if (fk <= 0.0) {
+            px[n] = SX[k];
+            py[n++] = SY[k];
+        }
+        if ((fk <= 0.0) != (fl <= 0.0)) {
+            double q = fk / (fk - fl);
+            px[n] = SX[k] + q * (SX[l] - SX[k]);
+            py[n++] = SY[k] + q * (SY[l] - SY[k]);
+        }
+    }
+    double mx = 0.0, my = 0.0;
+    for (int k = 0; k < n; k++) {
+        int l = k + 1 == n ? 0 : k + 1;
+        double cr = px[k] * py[l] - px[l] * py[k];
+        mx += (px[k] + px[l]) * cr;
+        my += (py[k] + py[l]) * cr;
+    }
+    m[0] = mx / 6.0;
+    m[1] = my / 6.0;
+}
+
+/* Fraction of a cell inside the half-plane d > 0 of one board edge, where
+ * d (mm) has image gradient (gu, gv) mm per px; into m (when not NULL) the
+ * part's first moments about the cell centre (cell units). */
+static inline double edge_fraction(double d, double gu, double gv, double band, double cell, double *m)
+{
+    if (m != NULL)
+        m[0] = m[1] = 0.0;
     if (d >= band)
         return 1.0;
     if (d <= -band)
@@ -195,23 +230,46 @@ static inline double edge_fraction(double d, double gu, double gv, double band, 
     double gl = sqrt(gu * gu + gv * gv);
     if (!(gl > 0.0))
         return d > 0.0 ? 1.0 : 0.0;
-    return cell_cut(fabs(gu) / gl, fabs(gv) / gl, d / (gl * cell));
+    double t = d / (gl * cell), f = cell_cut(fabs(gu) / gl, fabs(gv) / gl, t);
+    if (m != NULL && f > 0.0 && f < 1.0)
+        cell_cut_moments(-gu / gl, -gv / gl, t, m);
+    return f;
 }
 
-/* Mean radiance of a pixel whose footprint may touch the candidate dots
+/* Product rule for the board's four edges: fraction f = f1 f2 f3 f4 and
+ * moment M = sum_k M_k prod_{l != k} f_l (exact for one cut edge, and for
+ * two when they are along the axes). */
+static inline void board_edge(double d, double gu, double gv, double band, double cell, double *f, double *m,
+                              int want)
+{
+    double mk[2];
+    double fk = edge_fraction(d, gu, gv, band, cell, want ? mk : NULL);
+    if (want) {
+        m[0] = m[0] * fk + *f * mk[0];
+        m[1] = m[1] * fk + *f * mk[1];
+    }
+    *f *= fk;
+}
+
+/* Mean radiance (into *mean) and the radiance of each cell (into cells, row
+ * by row) of a pixel whose footprint may touch the candidate dots
  * (cx, cy, radius, then two scratch slots) or the board edge. The pixel is split into ss x ss
  * cells; a cell crossed by a dot's edge gets the exact area of the cell cut
  * by the edge's tangent line (signed distance from the board-plane circle,
  * scaled by the pixel's Jacobian), so the integral is exact for straight
  * edges and only curvature within a cell is left over. The board's outer
  * edges are treated the same way (a cell at a board corner takes the
- * product of the two edges' fractions). */
-static float pixel_supersample(const dc_renderer *r, const dc_emu_ray_to_board *h, const scene_levels *lv, int32_t i,
-                               int32_t j, double *cand, int32_t n_cand, int check_rect, float bg)
+ * product of the two edges' fractions). Returns -1 (and the background)
+ * where the pixel does not see the plane. */
+static int pixel_supersample(dc_renderer *r, const dc_emu_ray_to_board *h, const scene_levels *lv, int32_t i,
+                             int32_t j, double *cand, int32_t n_cand, int check_rect, float bg, int moments,
+                             float *mean)
 {
     patch pt;
-    if (pixel_patch(r, h, i, j, &pt) != 0)
-        return bg;
+    if (pixel_patch(r, h, i, j, &pt) != 0) {
+        *mean = bg;
+        return -1;
+    }
     const dc_emu_board *bd = lv->board;
     int32_t ss = lv->ss;
     double cell = 1.0 / ss; /* px */
@@ -220,6 +278,7 @@ static float pixel_supersample(const dc_renderer *r, const dc_emu_ray_to_board *
     double jvx = 2.0 * pt.ex[0][1], jvy = 2.0 * pt.ey[0][1];
     double band = 0.5 * cell * (sqrt(jux * jux + juy * juy) + sqrt(jvx * jvx + jvy * jvy)) * 1.01;
     double contrast = lv->dot_level - lv->board_level;
+    float *cells = r->cells, *cmu = r->cells_mu, *cmv = r->cells_mv;
     for (int32_t c = 0; c < n_cand; c++) {
         double *cd = cand + 5 * c;
         double outer = cd[2] + band, inner = cd[2] - band;
@@ -234,14 +293,17 @@ static float pixel_supersample(const dc_renderer *r, const dc_emu_ray_to_board *
             double s = lv->offsets[a];
             double x = cx[0] + s * (cx[1] + s * cx[2]);
             double y = cy[0] + s * (cy[1] + s * cy[2]);
-            double on_board = 1.0;
+            int32_t n = b * ss + a;
+            double on_board = 1.0, mb[2] = {0.0, 0.0}, md[2] = {0.0, 0.0};
             if (check_rect) {
-                on_board = edge_fraction(x - bd->x_min, jux, jvx, band, cell) *
-                           edge_fraction(bd->x_max - x, jux, jvx, band, cell) *
-                           edge_fraction(y - bd->y_min, juy, jvy, band, cell) *
-                           edge_fraction(bd->y_max - y, juy, jvy, band, cell);
+                board_edge(x - bd->x_min, jux, jvx, band, cell, &on_board, mb, moments);
+                board_edge(bd->x_max - x, -jux, -jvx, band, cell, &on_board, mb, moments);
+                board_edge(y - bd->y_min, juy, jvy, band, cell, &on_board, mb, moments);
+                board_edge(bd->y_max - y, -juy, -jvy, band, cell, &on_board, mb, moments);
                 if (on_board == 0.0) {
                     sum += bg;
+                    cells[n] = bg;
+                    cmu[n] = cmv[n] = 0.0f;
                     continue;
                 }
             }
@@ -270,13 +332,26 @@ static float pixel_supersample(const dc_renderer *r, const dc_emu_ray_to_board *
                 }
                 /* Inside is g = dist - rad < 0: the cell-unit offset of the
                  * tangent line is -g / (gl * cell). */
-                frac = cell_cut(fabs(gu) / gl, fabs(gv) / gl, (rad - dist) / (gl * cell));
+                double t = (rad - dist) / (gl * cell);
+                frac = cell_cut(fabs(gu) / gl, fabs(gv) / gl, t);
+                if (moments && frac > 0.0 && frac < 1.0)
+                    cell_cut_moments(gu / gl, gv / gl, t, md);
                 break;
             }
-            sum += (1.0 - on_board) * bg + on_board * (lv->board_level + frac * contrast);
+            double v = (1.0 - on_board) * bg + on_board * (lv->board_level + frac * contrast);
+            sum += v;
+            cells[n] = (float)v;
+            if (moments) {
+                /* Radiance bg + (board - bg) I_board + contrast I_board I_dot:
+                 * its first moments, cell units to px. */
+                double kb = lv->board_level - bg + frac * contrast, kd = contrast * on_board;
+                cmu[n] = (float)(cell * (kb * mb[0] + kd * md[0]));
+                cmv[n] = (float)(cell * (kb * mb[1] + kd * md[1]));
+            }
         }
     }
-    return (float)(sum / (ss * ss));
+    *mean = (float)(sum / (ss * ss));
+    return 0;
 }
 
 /* Dots whose discs may reach the box [x0, x1] x [y0, y1], as (x, y, radius)
@@ -412,7 +487,9 @@ static int render_mixed_tile(dc_renderer *r, const dc_emu_ray_to_board *h, const
                 *out = lv->board_level;
             else {
                 float bg = dc_emu_background_at(r, lv->background, i, j);
-                *out = pixel_supersample(r, h, lv, i, j, cand, n, !inside_rect, bg);
+                int blur = r->blur_radius > 0;
+                if (pixel_supersample(r, h, lv, i, j, cand, n, !inside_rect, bg, blur, out) == 0 && blur)
+                    dc_render_splat(r, i, j, *out);
                 r->supersampled++;
             }
         }
@@ -442,10 +519,13 @@ int dc_render_coverage(dc_renderer *r, const dc_emu_board *board, const dc_emu_p
                                         : TILE_BACKGROUND;
             size_t t = (size_t)ty * r->rays.ptx + tx;
             if (kind == TILE_MIXED) {
+                int64_t before = r->supersampled;
                 if (render_mixed_tile(r, &h, &lv, x0, y0, x1, y1) != 0)
                     return -1;
                 float v0 = r->scene[(size_t)y0 * w + x0];
-                int same = 1;
+                /* A supersampled pixel may splat a blur correction (see
+                 * dc_render_blur): its tile is never skipped by the blur. */
+                int same = r->supersampled == before;
                 for (int32_t j = y0; j < y1 && same; j++)
                     for (int32_t i = x0; i < x1; i++)
                         if (r->scene[(size_t)j * w + i] != v0) {

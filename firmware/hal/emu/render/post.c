@@ -5,7 +5,6 @@
 #include "firmware/hal/emu/render/render_internal.h"
 
 #define DC_PI 3.14159265358979323846
-#define MAX_RADIUS 64
 
 static uint64_t splitmix64(uint64_t *state)
 {
@@ -17,35 +16,195 @@ static uint64_t splitmix64(uint64_t *state)
 
 static double uniform01(uint64_t *state) { return (double)(splitmix64(state) >> 11) * (1.0 / 9007199254740992.0); }
 
-/* Kernel of 2 radius + 1 taps whose discrete variance is exactly sigma^2:
- * the width of the sampled Gaussian is found by bisection, because for
- * small sigma a plainly sampled Gaussian is much narrower than asked. */
-static int32_t blur_kernel(double sigma, float *k)
+/* Antiderivative of the standard normal cdf: Psi(z) = z Phi(z) + phi(z). */
+static double psi(double z)
 {
-    int32_t radius = (int32_t)ceil(4.0 * sigma);
-    if (radius < 1)
-        radius = 1;
-    if (radius > MAX_RADIUS)
-        radius = MAX_RADIUS;
-    double lo = 0.01, hi = 4.0 * sigma + 1.0, taps[2 * MAX_RADIUS + 1];
-    for (int it = 0; it < 100; it++) {
-        double s = 0.5 * (lo + hi), sum = 0.0, var = 0.0;
-        for (int32_t n = -radius; n <= radius; n++) {
-            taps[n + radius] = exp(-(double)n * n / (2.0 * s * s));
-            sum += taps[n + radius];
-            var += (double)n * n * taps[n + radius];
+    static const double INV_SQRT2 = 0.70710678118654752440, INV_SQRT2PI = 0.39894228040143267794;
+    return z * 0.5 * erfc(-z * INV_SQRT2) + INV_SQRT2PI * exp(-0.5 * z * z);
+}
+
+/* The pixel box blurred by G_sigma, B(x) = Phi((x + 1/2)/s) - Phi((x - 1/2)/s),
+ * averaged over [x - h/2, x + h/2]. */
+static double box_blur_cell(double x, double h, double sigma)
+{
+    double a = (x + 0.5 + 0.5 * h) / sigma, b = (x + 0.5 - 0.5 * h) / sigma;
+    double c = (x - 0.5 + 0.5 * h) / sigma, d = (x - 0.5 - 0.5 * h) / sigma;
+    return sigma / h * ((psi(a) - psi(b)) - (psi(c) - psi(d)));
+}
+
+void dc_render_blur_prepare(dc_renderer *r, double sigma, int32_t ss)
+{
+    r->blur_radius = 0;
+    r->blur_ss = ss;
+    if (!(sigma > 0.0))
+        return;
+    int32_t rad = (int32_t)ceil(4.0 * sigma) + 1;
+    if (rad > DC_BLUR_MAX_RADIUS)
+        rad = DC_BLUR_MAX_RADIUS;
+    double h = 1.0 / ss, pix[DC_BLUR_TAPS];
+    for (int32_t d = 0; d <= 2 * rad; d++)
+        pix[d] = 0.0;
+    for (int32_t a = 0; a < ss; a++) {
+        double x = -0.5 + (a + 0.5) * h, col[DC_BLUR_TAPS], sum = 0.0;
+        for (int32_t d = -rad; d <= rad; d++) {
+            double v = box_blur_cell(d - x, h, sigma);
+            sum += (col[d + rad] = v > 0.0 ? v : 0.0); /* rounding in the far tails */
         }
-        if (var / sum < sigma * sigma)
-            lo = s;
-        else
-            hi = s;
+        /* The tails beyond 4 sigma (< 3.2e-5) are cut; renormalise so a
+         * cell's light is kept exactly. */
+        float *o = r->blur_cell + (size_t)a * DC_BLUR_TAPS;
+        for (int32_t d = 0; d <= 2 * rad; d++) {
+            o[d] = (float)(col[d] / sum);
+            pix[d] += col[d] / sum / ss;
+        }
+        for (int32_t d = 2 * rad + 1; d < DC_BLUR_TAPS; d++)
+            o[d] = 0.0f;
     }
-    double s = 0.5 * (lo + hi), sum = 0.0;
-    for (int32_t n = -radius; n <= radius; n++)
-        sum += (taps[n + radius] = exp(-(double)n * n / (2.0 * s * s)));
-    for (int32_t n = 0; n <= 2 * radius; n++)
-        k[n] = (float)(taps[n] / sum);
-    return radius;
+    for (int32_t d = 0; d < DC_BLUR_TAPS; d++) {
+        double t = 0.0;
+        for (int32_t a = ss - 1; a >= 0; a--) {
+            t += r->blur_cell[(size_t)a * DC_BLUR_TAPS + d];
+            r->blur_tail[(size_t)a * DC_BLUR_TAPS + d] = (float)t;
+        }
+    }
+    /* Symmetric by construction up to rounding; make it exact. */
+    for (int32_t d = 0; d <= rad; d++) {
+        double m = 0.5 * (pix[d] + pix[2 * rad - d]);
+        r->blur_pixel[d] = r->blur_pixel[2 * rad - d] = (float)m;
+    }
+    r->blur_radius = rad;
+}
+
+/* Adds to line[0..ss) (stride st) the point masses that stand for a first
+ * moment m at position k: m g'(x_k) = sum of weights times g at neighbouring
+ * cells, by central differences (one-sided second order at the ends), so
+ * the separable splat needs no derivative kernel. */
+static inline void moment_to_masses(float *line, int32_t st, int32_t k, int32_t ss, float m)
+{
+    float q = m * (float)ss * 0.5f; /* m / (2 h) */
+    if (ss == 2) {
+        line[st] += 2.0f * q;
+        line[0] -= 2.0f * q;
+    } else if (k == 0) {
+        line[0] -= 3.0f * q;
+        line[st] += 4.0f * q;
+        line[2 * st] -= q;
+    } else if (k == ss - 1) {
+        line[(size_t)k * st] += 3.0f * q;
+        line[(size_t)(k - 1) * st] -= 4.0f * q;
+        line[(size_t)(k - 2) * st] += q;
+    } else {
+        line[(size_t)(k + 1) * st] += q;
+        line[(size_t)(k - 1) * st] -= q;
+    }
+}
+
+/* o[0..n) += w k[0..n), n a multiple of 4 (written so that it vectorises). */
+static inline void axpy4(float *restrict o, float w, const float *restrict k, int32_t n)
+{
+    for (int32_t d = 0; d < n; d += 4) {
+        o[d] += w * k[d];
+        o[d + 1] += w * k[d + 1];
+        o[d + 2] += w * k[d + 2];
+        o[d + 3] += w * k[d + 3];
+    }
+}
+
+void dc_render_splat(dc_renderer *r, int32_t i, int32_t j, float mean)
+{
+    int32_t rad = r->blur_radius, ss = r->blur_ss, taps = 2 * rad + 1, np = (taps + 3) & ~3;
+    int32_t w = r->cam.width, h = r->cam.height;
+    if (rad == 0 || ss < 2)
+        return; /* one cell: it is the pixel's mean, and its moment is left out */
+    const float *cell = r->blur_cell;
+    const float *cells = r->cells, *mu = r->cells_mu, *mv = r->cells_mv;
+    /* Light of each cell relative to the pixel's mean, with the cut cells'
+     * first moments turned into masses on their neighbours:
+     * (mu g)' along u is the difference of the cells beside it. */
+    float *delta = r->blur_delta;
+    int32_t nc = ss * ss;
+    for (int32_t n = 0; n < nc; n++)
+        delta[n] = cells[n] - mean;
+    for (int32_t b = 0; b < ss; b++)
+        for (int32_t a = 0; a < ss; a++) {
+            int32_t n = b * ss + a;
+            if (mu[n] != 0.0f)
+                moment_to_masses(delta + (size_t)b * ss, 1, a, ss, mu[n]);
+            if (mv[n] != 0.0f)
+                moment_to_masses(delta + a, ss, b, ss, mv[n]);
+        }
+    /* First pass, along whichever axis delta changes less often, summed by
+     * parts: sum_a delta_a C(a) = sum_a (delta_a - delta_{a-1}) S(a) with
+     * the suffix sums S(a) = sum_{a' >= a} C(a') (blur_tail), so runs of
+     * equal cells cost nothing. */
+    int32_t steps_u = 0, steps_v = 0;
+    for (int32_t b = 0; b < ss; b++)
+        for (int32_t a = 1; a < ss; a++) {
+            steps_u += delta[b * ss + a] != delta[b * ss + a - 1];
+            steps_v += delta[a * ss + b] != delta[(a - 1) * ss + b];
+        }
+    int along_u = steps_u <= steps_v;
+    int32_t su = along_u ? 1 : ss, sl = along_u ? ss : 1; /* strides along the pass, between lines */
+    const float *tail = r->blur_tail;
+    float *s0 = r->blur_rows, *out = r->blur_out;
+    for (int32_t l = 0; l < ss; l++) {
+        float *o = s0 + (size_t)l * DC_BLUR_TAPS;
+        const float *dl = delta + (size_t)l * sl;
+        for (int32_t d = 0; d < np; d++)
+            o[d] = 0.0f;
+        float prev = 0.0f;
+        for (int32_t a = 0; a < ss; a++) {
+            float v = dl[(size_t)a * su];
+            if (v != prev)
+                axpy4(o, v - prev, tail + (size_t)a * DC_BLUR_TAPS, np);
+            prev = v;
+        }
+    }
+    /* Second pass: corr[e][d] += sum_l C(e, l) s[l][d] / ss^2 when the first
+     * ran along u (s[l] is row l's profile across columns d), else
+     * corr[e][d] += sum_l C(d, l) s[l][e] / ss^2 (s[l] is column l's profile
+     * down the rows e). */
+    float norm = 1.0f / (float)(ss * ss);
+    int32_t x0 = i - rad, y0 = j - rad;
+    if (x0 >= 0 && x0 + np <= w && y0 >= 0 && j + rad < h) {
+        /* Inside the image: straight into the correction rows (the padding
+         * columns add zeros). */
+        float *o = r->corr + (size_t)y0 * w + x0;
+        for (int32_t l = 0; l < ss; l++) {
+            const float *k = cell + (size_t)l * DC_BLUR_TAPS, *src = s0 + (size_t)l * DC_BLUR_TAPS;
+            if (along_u)
+                for (int32_t e = 0; e < taps; e++)
+                    axpy4(o + (size_t)e * w, norm * k[e], src, np);
+            else
+                for (int32_t e = 0; e < taps; e++)
+                    axpy4(o + (size_t)e * w, norm * src[e], k, np);
+        }
+        return;
+    }
+    for (int32_t e = 0; e < taps; e++)
+        for (int32_t d = 0; d < np; d++)
+            out[(size_t)e * DC_BLUR_TAPS + d] = 0.0f;
+    for (int32_t l = 0; l < ss; l++) {
+        const float *k = cell + (size_t)l * DC_BLUR_TAPS, *src = s0 + (size_t)l * DC_BLUR_TAPS;
+        if (along_u)
+            for (int32_t e = 0; e < taps; e++)
+                axpy4(out + (size_t)e * DC_BLUR_TAPS, norm * k[e], src, np);
+        else
+            for (int32_t e = 0; e < taps; e++)
+                axpy4(out + (size_t)e * DC_BLUR_TAPS, norm * src[e], k, np);
+    }
+    /* Near the border, clipped: corrections beyond it are lost, as the blur
+     * itself repeats the border pixels there. */
+    int32_t d0 = x0 < 0 ? -x0 : 0, d1 = x0 + taps > w ? w - x0 : taps;
+    for (int32_t e = 0; e < taps; e++) {
+        int32_t y = y0 + e;
+        if (y < 0 || y >= h)
+            continue;
+        float *o = r->corr + (size_t)y * w;
+        const float *src = out + (size_t)e * DC_BLUR_TAPS;
+        for (int32_t d = d0; d < d1; d++)
+            o[x0 + d] += src[d];
+    }
 }
 
 static inline int32_t clampi(int32_t v, int32_t lo, int32_t hi) { return v < lo ? lo : v > hi ? hi : v; }
@@ -68,14 +227,36 @@ static int tile_needs_blur(const dc_renderer *r, int32_t tx, int32_t ty, int32_t
     return 0;
 }
 
-void dc_render_blur(dc_renderer *r, double sigma)
+/* o[0..n) += w k[0..n), four at a time so that it vectorises. */
+static inline void axpy_n(float *restrict o, float w, const float *restrict k, int32_t n)
 {
-    if (!(sigma > 0.0))
+    int32_t d = 0;
+    for (; d + 4 <= n; d += 4) {
+        o[d] += w * k[d];
+        o[d + 1] += w * k[d + 1];
+        o[d + 2] += w * k[d + 2];
+        o[d + 3] += w * k[d + 3];
+    }
+    for (; d < n; d++)
+        o[d] += w * k[d];
+}
+
+/* o = a + c and c = 0 over n values. */
+static void add_and_clear(float *restrict o, const float *restrict a, float *restrict c, int32_t n)
+{
+    for (int32_t x = 0; x < n; x++)
+        o[x] = a[x] + c[x];
+    memset(c, 0, sizeof(float) * (size_t)n);
+}
+
+void dc_render_blur(dc_renderer *r)
+{
+    int32_t rad = r->blur_radius;
+    if (rad == 0)
         return;
-    float k[2 * MAX_RADIUS + 1];
-    int32_t rad = blur_kernel(sigma, k);
+    const float *k = r->blur_pixel;
     int32_t w = r->cam.width, h = r->cam.height, ptx = r->rays.ptx, pty = r->rays.pty;
-    float *img = r->scene, *tmp = r->tmp;
+    float *img = r->scene, *tmp = r->tmp, *corr = r->corr;
     /* Vertical pass into tmp over each tile that needs it, widened by the
      * radius so the horizontal pass finds its inputs; borders repeat the
      * edge pixel. */
@@ -83,42 +264,49 @@ void dc_render_blur(dc_renderer *r, double sigma)
         for (int32_t tx = 0; tx < ptx; tx++) {
             if (!tile_needs_blur(r, tx, ty, rad))
                 continue;
-            int32_t x0 = clampi(tx * DC_RENDER_TILE - rad, 0, w), x1 = clampi((tx + 1) * DC_RENDER_TILE + rad, 0, w);
+            /* A run of neighbouring tiles at once. */
+            int32_t tx1 = tx + 1;
+            while (tx1 < ptx && tile_needs_blur(r, tx1, ty, rad))
+                tx1++;
+            int32_t x0 = clampi(tx * DC_RENDER_TILE - rad, 0, w), x1 = clampi(tx1 * DC_RENDER_TILE + rad, 0, w);
             int32_t y0 = ty * DC_RENDER_TILE, y1 = clampi(y0 + DC_RENDER_TILE, 0, h);
+            tx = tx1 - 1;
             for (int32_t y = y0; y < y1; y++) {
-                float *o = tmp + (size_t)y * w;
-                const float *src0 = img + (size_t)clampi(y - rad, 0, h - 1) * w;
-                for (int32_t x = x0; x < x1; x++)
-                    o[x] = k[0] * src0[x];
-                for (int32_t d = 1; d <= 2 * rad; d++) {
-                    const float *src = img + (size_t)clampi(y - rad + d, 0, h - 1) * w;
-                    float kd = k[d];
-                    for (int32_t x = x0; x < x1; x++)
-                        o[x] += kd * src[x];
-                }
+                float *o = tmp + (size_t)y * w + x0;
+                for (int32_t x = 0; x < x1 - x0; x++)
+                    o[x] = 0.0f;
+                for (int32_t d = 0; d <= 2 * rad; d++)
+                    axpy_n(o, k[d], img + (size_t)clampi(y - rad + d, 0, h - 1) * w + x0, x1 - x0);
             }
         }
-    /* Horizontal pass back into the scene. */
+    /* Horizontal pass back into the scene, plus the supersampled pixels'
+     * corrections (which only reach tiles that need the blur: a tile with a
+     * supersampled pixel is not uniform, and the radius is at most a tile or
+     * every tile is blurred). Runs of neighbouring tiles at once. */
+    float *line = r->blur_line, *acc = r->blur_line + w + 2 * DC_BLUR_MAX_RADIUS;
     for (int32_t ty = 0; ty < pty; ty++)
         for (int32_t tx = 0; tx < ptx; tx++) {
             if (!tile_needs_blur(r, tx, ty, rad))
                 continue;
-            int32_t x0 = tx * DC_RENDER_TILE, x1 = clampi(x0 + DC_RENDER_TILE, 0, w);
+            int32_t tx1 = tx + 1;
+            while (tx1 < ptx && tile_needs_blur(r, tx1, ty, rad))
+                tx1++;
+            int32_t x0 = tx * DC_RENDER_TILE, x1 = clampi(tx1 * DC_RENDER_TILE, 0, w), n = x1 - x0;
             int32_t y0 = ty * DC_RENDER_TILE, y1 = clampi(y0 + DC_RENDER_TILE, 0, h);
             int inner = x0 - rad >= 0 && x1 + rad <= w;
+            tx = tx1 - 1;
             for (int32_t y = y0; y < y1; y++) {
-                const float *src = tmp + (size_t)y * w;
-                float *o = img + (size_t)y * w;
-                for (int32_t x = x0; x < x1; x++) {
-                    float acc = 0.0f;
-                    if (inner)
-                        for (int32_t d = 0; d <= 2 * rad; d++)
-                            acc += k[d] * src[x - rad + d];
-                    else
-                        for (int32_t d = 0; d <= 2 * rad; d++)
-                            acc += k[d] * src[clampi(x - rad + d, 0, w - 1)];
-                    o[x] = acc;
+                const float *src = tmp + (size_t)y * w, *in = src + (inner ? x0 - rad : 0);
+                if (!inner) { /* the row around the run, borders repeated */
+                    for (int32_t x = 0; x < n + 2 * rad; x++)
+                        line[x] = src[clampi(x0 - rad + x, 0, w - 1)];
+                    in = line;
                 }
+                for (int32_t x = 0; x < n; x++)
+                    acc[x] = 0.0f;
+                for (int32_t d = 0; d <= 2 * rad; d++)
+                    axpy_n(acc, k[d], in + d, n);
+                add_and_clear(img + (size_t)y * w + x0, acc, corr + (size_t)y * w + x0, n);
             }
         }
 }
@@ -193,6 +381,19 @@ void dc_render_finish(const dc_renderer *r, const dc_render_params *p, uint8_t *
             v = v < 0.0f ? 0.0f : v > 255.0f ? 255.0f : v;
             o[i] = (uint8_t)(v + 0.5f);
         }
+    }
+}
+
+void dc_render_finish_float(const dc_renderer *r, float *out)
+{
+    int32_t w = r->cam.width, h = r->cam.height;
+    const float *ct = r->col_tables, *rt = r->row_tables;
+    for (int32_t j = 0; j < h; j++) {
+        const float *src = r->scene + (size_t)j * w;
+        float *o = out + (size_t)j * w;
+        float gj = rt[2 * h + j], vj = rt[3 * h + j];
+        for (int32_t i = 0; i < w; i++)
+            o[i] = src[i] * (ct[2 * w + i] + gj) * (ct[3 * w + i] + vj);
     }
 }
 

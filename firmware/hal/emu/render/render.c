@@ -3,6 +3,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "firmware/hal/emu/render/render_internal.h"
 
@@ -63,6 +64,12 @@ dc_renderer *dc_renderer_create(const dc_emu_camera *cam, char *err, size_t err_
     size_t side = (size_t)(DC_RENDER_TILE + 1) * (DC_RENDER_TILE + 1);
     r->scene = malloc(sizeof(float) * px);
     r->tmp = malloc(sizeof(float) * px);
+    r->corr = calloc(px, sizeof(float));
+    r->blur_cell = malloc(sizeof(float) * DC_RENDER_MAX_SUPERSAMPLE * DC_BLUR_TAPS);
+    r->blur_tail = malloc(sizeof(float) * DC_RENDER_MAX_SUPERSAMPLE * DC_BLUR_TAPS);
+    r->blur_rows = malloc(sizeof(float) * DC_RENDER_MAX_SUPERSAMPLE * DC_BLUR_TAPS);
+    r->blur_out = malloc(sizeof(float) * DC_BLUR_TAPS * DC_BLUR_TAPS);
+    r->blur_line = malloc(sizeof(float) * (2 * (size_t)cam->width + 2 * DC_BLUR_MAX_RADIUS));
     r->col_tables = malloc(sizeof(float) * 4 * (size_t)cam->width);
     r->row_tables = malloc(sizeof(float) * 4 * (size_t)cam->height);
     r->noise_table = malloc(sizeof(float) * DC_NOISE_TABLE_SIZE);
@@ -73,9 +80,10 @@ dc_renderer *dc_renderer_create(const dc_emu_camera *cam, char *err, size_t err_
                    (size_t)((cam->height + DC_RENDER_TILE - 1) / DC_RENDER_TILE);
     r->tile_uniform = malloc(tiles);
     r->tile_value = malloc(sizeof(float) * tiles);
-    if (r->scene == NULL || r->tmp == NULL || r->col_tables == NULL || r->row_tables == NULL ||
-        r->noise_table == NULL || r->tile_board == NULL || r->candidates == NULL || r->tile_dots == NULL ||
-        r->tile_uniform == NULL || r->tile_value == NULL) {
+    if (r->scene == NULL || r->tmp == NULL || r->corr == NULL || r->blur_cell == NULL || r->blur_tail == NULL ||
+        r->blur_rows == NULL || r->blur_out == NULL || r->blur_line == NULL || r->col_tables == NULL ||
+        r->row_tables == NULL || r->noise_table == NULL || r->tile_board == NULL || r->candidates == NULL ||
+        r->tile_dots == NULL || r->tile_uniform == NULL || r->tile_value == NULL) {
         dc_renderer_destroy(r);
         fail(err, err_cap, "out of memory");
         return NULL;
@@ -96,6 +104,12 @@ void dc_renderer_destroy(dc_renderer *r)
     dc_emu_raymap_free(&r->rays);
     free(r->scene);
     free(r->tmp);
+    free(r->corr);
+    free(r->blur_cell);
+    free(r->blur_tail);
+    free(r->blur_rows);
+    free(r->blur_out);
+    free(r->blur_line);
     free(r->col_tables);
     free(r->row_tables);
     free(r->noise_table);
@@ -122,6 +136,25 @@ static int pose_ok(const dc_emu_pose *pose)
     return 1;
 }
 
+/* Everything up to the light: coverage, then the optics blur. */
+static int render_lit_scene(dc_renderer *r, const dc_emu_board *board, const dc_emu_pose *pose,
+                            const dc_render_params *p, char *err, size_t err_cap)
+{
+    if (!pose_ok(pose))
+        return fail(err, err_cap, "pose must be finite");
+    if (dc_render_params_validate(p, err, err_cap) != 0)
+        return -1;
+    dc_render_fields(r, p);
+    dc_render_blur_prepare(r, p->blur_sigma, p->supersample);
+    if (dc_render_coverage(r, board, pose, p) != 0) {
+        /* Keep the correction image clear for the next frame. */
+        memset(r->corr, 0, sizeof(float) * (size_t)r->cam.width * (size_t)r->cam.height);
+        return fail(err, err_cap, "camera distortion cannot be inverted over the image");
+    }
+    dc_render_blur(r);
+    return 0;
+}
+
 int dc_render_board(dc_renderer *r, const dc_emu_board *board, const dc_emu_pose *pose, const dc_render_params *p,
                     uint8_t *out, int32_t stride, char *err, size_t err_cap)
 {
@@ -129,15 +162,20 @@ int dc_render_board(dc_renderer *r, const dc_emu_board *board, const dc_emu_pose
         return fail(err, err_cap, "render_board: missing argument");
     if (stride < r->cam.width)
         return fail(err, err_cap, "render_board: stride is smaller than the width");
-    if (!pose_ok(pose))
-        return fail(err, err_cap, "pose must be finite");
-    if (dc_render_params_validate(p, err, err_cap) != 0)
+    if (render_lit_scene(r, board, pose, p, err, err_cap) != 0)
         return -1;
-    dc_render_fields(r, p);
-    if (dc_render_coverage(r, board, pose, p) != 0)
-        return fail(err, err_cap, "camera distortion cannot be inverted over the image");
-    dc_render_blur(r, p->blur_sigma);
     dc_render_finish(r, p, out, stride);
+    return 0;
+}
+
+int dc_render_board_float(dc_renderer *r, const dc_emu_board *board, const dc_emu_pose *pose,
+                          const dc_render_params *p, float *out, char *err, size_t err_cap)
+{
+    if (r == NULL || board == NULL || pose == NULL || out == NULL)
+        return fail(err, err_cap, "render_board_float: missing argument");
+    if (render_lit_scene(r, board, pose, p, err, err_cap) != 0)
+        return -1;
+    dc_render_finish_float(r, out);
     return 0;
 }
 

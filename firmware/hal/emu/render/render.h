@@ -8,9 +8,11 @@
  * biquadratic patch on the board (error far below 1e-4 px, tested). Only
  * pixels whose footprint may cross a dot or board edge (a conservative test)
  * are supersampled; the others are exactly 0 or 1. Then, in this order:
- * Gaussian blur (kernel tuned to the exact variance sigma^2), a smooth
- * multiplicative illumination field, additive Gaussian noise, rounding and
- * clipping to uint8.
+ * Gaussian optics blur in the physical order (the irradiance is blurred, then
+ * each pixel integrates its area: the pixel sees the scene through the box
+ * convolved with G_sigma; supersampled pixels add their own cells' share, see
+ * render_internal.h), a smooth multiplicative illumination field, additive
+ * Gaussian noise, rounding and clipping to uint8.
  *
  * Pixels whose footprint reaches the board plane's horizon (ray parallel to
  * or away from the plane) show the background.
@@ -61,8 +63,15 @@ const dc_emu_camera *dc_renderer_camera(const dc_renderer *r);
 int dc_render_board(dc_renderer *r, const dc_emu_board *board, const dc_emu_pose *pose, const dc_render_params *p,
                     uint8_t *out, int32_t stride, char *err, size_t err_cap);
 
-/* The last frame's radiance before blur, light and noise (width x height
- * floats, grey levels) and how many pixels were supersampled. */
+/* The same image before noise and rounding: width x height floats, grey
+ * levels (the noise-free expectation of render_board's pixels, for
+ * information-limit computations). */
+int dc_render_board_float(dc_renderer *r, const dc_emu_board *board, const dc_emu_pose *pose,
+                          const dc_render_params *p, float *out, char *err, size_t err_cap);
+
+/* The last frame's radiance after the blur but before light and noise
+ * (width x height floats, grey levels; without blur, the pixel-integrated
+ * scene) and how many pixels were supersampled. */
 const float *dc_renderer_scene(const dc_renderer *r);
 int64_t dc_renderer_supersampled(const dc_renderer *r);
 
