@@ -2,21 +2,24 @@
 recovered model compared with the renderer's camera.
 
 The acceptance asks <= 0.01 px RMS and <= 0.03 px max (plain metric);
-`make bench-solve` prints those figures. Measured over 12 pose/noise seeds of each
-rig (bias-corrected; mean +- sd, worst):
+`make bench-solve` prints those figures. Measured over 6 pose/noise seeds of each
+rig (bias-corrected; mean +- sd, worst), with the renderer blurring before the
+pixels integrate:
 
 | rig | plain RMS | plain max | rot-comp RMS | rot-comp max | predicted plain RMS |
-| wide | 0.017 +- 0.008, 0.032 | 0.048, 0.094 | 0.0065 +- 0.0023, 0.0105 | 0.039, 0.093 | 0.025 |
-| seed | 0.041 +- 0.027, 0.107 | 0.050, 0.133 | 0.0035 +- 0.0024, 0.0077 | 0.0085, 0.024 | 0.052 |
+| wide | 0.018 +- 0.009, 0.031 | 0.042, 0.067 | 0.0059 +- 0.0024, 0.0093 | 0.030, 0.061 | 0.023 |
+| seed | 0.031 +- 0.021, 0.069 | 0.037, 0.075 | 0.0033 +- 0.0027, 0.0074 | 0.0062, 0.013 | 0.050 |
 
+An unbiased detector at the Cramér-Rao bound of these renders would leave
+0.010 +- 0.005 px (wide) and 0.040 +- 0.020 px (seed) plain (tests/bench/crb.py).
 The plain figure is at the statistical floor the solver's own covariance predicts
 (dotcal.uncertainty; the principal point of the narrow seed lens is ~0.05 px
 uncertain, a shift that is nearly a rotation): 20 (12) views at the detector's
 noise cannot reach 0.01 px plain. So the tests hold:
 - the seed replica's rotation-compensated difference to the acceptance level
-  (it holds on all 12 seeds);
+  (it held on every seed measured);
 - the wide rig's rotation-compensated difference to about 1.5x its worst RMS seed;
-  its max (0.06) holds for the default seed only (3 of 12 seeds exceed it: the
+  its max (0.06) holds for the default seed (the worst of 6 seeds reaches it: the
   corners beyond the boards, where k3 extrapolates);
 - the plain difference within 3x the predicted expectation and an absolute bound
   above the worst seed;
