@@ -488,3 +488,44 @@ def test_folding_distortion_is_refused() -> None:
             [0, 0, 0],
             [0, 0, 500],
         )
+
+
+def test_a_frame_does_not_depend_on_the_frames_before() -> None:
+    # The blur's per-frame state (kernel tables, the correction image, tile marks) is
+    # rebuilt or cleared by every frame: A, then frames differing in blur (radius
+    # beyond a tile, tiny, none), supersampling, texture, light dots, pose and camera,
+    # then A again gives the same floats and bytes.
+    args = (WIDE5, "dots:9x7:30:d16", [0.2, -0.3, 0.1], [-100.0, -60.0, 500.0])
+    first = _native.render_board_float(*args, blur=0.8, seed=3)
+    first_u8, _ = _native.render_board(*args, blur=0.8, seed=3)
+    others: list[dict[str, float | int | bool]] = [
+        {"blur": 5.0, "supersample": 3, "texture": 12.0, "light_dots": True},
+        {"blur": 0.05, "supersample": 32},
+        {"blur": 0.0},
+        {"blur": 2.0, "supersample": 1},
+    ]
+    for kw in others:
+        _native.render_board(
+            WIDE5, "dots:9x7:30:d16", [-0.3, 0.2, 0.4], [-60.0, -90.0, 380.0], **kw
+        )
+        _native.render_board(FLAT, "dots:5x4:30:d12", [0, 0, 0], [-60, -40, 400], **kw)
+        again = _native.render_board_float(*args, blur=0.8, seed=3)
+        assert np.array_equal(first, again)
+        again_u8, _ = _native.render_board(*args, blur=0.8, seed=3)
+        assert np.array_equal(first_u8, again_u8)
+
+
+def test_render_board_float_is_the_image_before_noise_and_rounding() -> None:
+    args = (WIDE5, "dots:9x7:30:d16", [0.2, -0.3, 0.1], [-100.0, -60.0, 500.0])
+    settings: list[dict[str, float]] = [
+        {"blur": 0.8, "light": 0.5, "texture": 10.0},
+        {"blur": 0.0, "light": 0.0},
+    ]
+    for kw in settings:
+        image, _ = _native.render_board(*args, noise=0.0, seed=5, **kw)
+        floats = _native.render_board_float(*args, seed=5, **kw)
+        assert floats.dtype == np.float32 and floats.shape == image.shape
+        want = np.floor(np.clip(floats, 0.0, 255.0) + np.float32(0.5)).astype(np.uint8)
+        assert np.array_equal(image, want)
+        # not a constant image: dots, board and background all present
+        assert floats.min() < 60.0 and floats.max() > 180.0

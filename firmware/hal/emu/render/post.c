@@ -110,6 +110,27 @@ static inline void axpy4(float *restrict o, float w, const float *restrict k, in
     }
 }
 
+/* A border pixel's correction profile v[0..2 rad] (stride st, v[rad] on the
+ * pixel) plus those of its copies beyond the image at distance k >= 1: on
+ * the low border (copies below it) v[d] gathers v[d + k], on the high one
+ * v[d - k], over the in-image side; on both (a one-pixel image) the pixel
+ * takes the whole profile. */
+static void fold_border(float *v, int32_t st, int32_t rad, int lo, int hi)
+{
+    if (lo && hi) {
+        float t = 0.0f;
+        for (int32_t d = 0; d <= 2 * rad; d++)
+            t += v[(size_t)d * st];
+        v[(size_t)rad * st] = t;
+    } else if (lo) {
+        for (int32_t d = 2 * rad - 1; d >= rad; d--)
+            v[(size_t)d * st] += v[(size_t)(d + 1) * st];
+    } else if (hi) {
+        for (int32_t d = 1; d <= rad; d++)
+            v[(size_t)d * st] += v[(size_t)(d - 1) * st];
+    }
+}
+
 void dc_render_splat(dc_renderer *r, int32_t i, int32_t j, float mean)
 {
     int32_t rad = r->blur_radius, ss = r->blur_ss, taps = 2 * rad + 1, np = (taps + 3) & ~3;
@@ -193,8 +214,17 @@ void dc_render_splat(dc_renderer *r, int32_t i, int32_t j, float mean)
             for (int32_t e = 0; e < taps; e++)
                 axpy4(out + (size_t)e * DC_BLUR_TAPS, norm * src[e], k, np);
     }
-    /* Near the border, clipped: corrections beyond it are lost, as the blur
-     * itself repeats the border pixels there. */
+    /* Near the border, clipped: corrections beyond it are lost. The blur
+     * repeats the border pixels beyond the image, so a pixel on the border
+     * has copies there, whose corrections reach into the image as well: the
+     * copies at offsets k >= 1 beyond it add out[.][d + k] (or d - k), which
+     * folds the profile into its suffix (prefix) sums across the border. */
+    if (i == 0 || i == w - 1)
+        for (int32_t e = 0; e < taps; e++)
+            fold_border(out + (size_t)e * DC_BLUR_TAPS, 1, rad, i == 0, i == w - 1);
+    if (j == 0 || j == h - 1)
+        for (int32_t d = 0; d < taps; d++)
+            fold_border(out + d, DC_BLUR_TAPS, rad, j == 0, j == h - 1);
     int32_t d0 = x0 < 0 ? -x0 : 0, d1 = x0 + taps > w ? w - x0 : taps;
     for (int32_t e = 0; e < taps; e++) {
         int32_t y = y0 + e;
