@@ -3,6 +3,8 @@
  * rendered straight edge against the analytic continuous expectation. */
 #include "tests/c/test_util.h"
 
+#include "tests/c/emu/render_fixture.h"
+
 #include <math.h>
 
 #include "firmware/hal/emu/render/render_internal.h"
@@ -84,12 +86,9 @@ static void test_straight_edge_matches_continuous_blur(void **state)
     (void)state;
     char err[160];
     static const dc_emu_camera flat = {800, 600, 1000.0, 1000.0, 399.5, 299.5, 0.0, {0.0}, 0};
-    dc_renderer *r = dc_renderer_create(&flat, err, sizeof err);
-    assert_non_null(r);
-    dc_target t;
-    assert_int_equal(dc_target_parse("dots:2x2:40:d10", 15, &t, err, sizeof err), 0);
+    dc_renderer *r = emu_test_renderer(&flat);
     dc_emu_board bd;
-    assert_int_equal(dc_emu_board_init(&bd, &t), 0);
+    emu_test_board("dots:2x2:40:d10", &bd);
     uint8_t *img = malloc((size_t)flat.width * flat.height);
     assert_non_null(img);
     const double sigmas[] = {0.5, 0.8, 1.5};
@@ -157,12 +156,9 @@ static void test_blur_keeps_light_and_centres_it(void **state)
     (void)state;
     char err[160];
     static const dc_emu_camera cam = {1280, 960, 1050.0, 1048.0, 652.3, 487.9, 0.0, {0.0}, 0};
-    dc_renderer *r = dc_renderer_create(&cam, err, sizeof err);
-    assert_non_null(r);
-    dc_target t;
-    assert_int_equal(dc_target_parse("dots:9x7:30:d8", 14, &t, err, sizeof err), 0);
+    dc_renderer *r = emu_test_renderer(&cam);
     dc_emu_board bd;
-    assert_int_equal(dc_emu_board_init(&bd, &t), 0);
+    emu_test_board("dots:9x7:30:d8", &bd);
     size_t px = (size_t)cam.width * cam.height;
     uint8_t *img = malloc(px);
     float *sharp = malloc(sizeof(float) * px);

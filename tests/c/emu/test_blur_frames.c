@@ -6,6 +6,8 @@
  * cells' corrections too). */
 #include "tests/c/test_util.h"
 
+#include "tests/c/emu/render_fixture.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -48,12 +50,9 @@ static void test_frame_depends_on_its_parameters_only(void **state)
     (void)state;
     char err[160];
     static const dc_emu_camera cam = {320, 240, 300.0, 301.0, 161.3, 118.7, 0.0, {-0.2, 0.05, 0.001, -0.001, 0.0}, 5};
-    dc_renderer *r = dc_renderer_create(&cam, err, sizeof err);
-    assert_non_null(r);
-    dc_target t;
-    assert_int_equal(dc_target_parse("dots:6x5:20:d9", 14, &t, err, sizeof err), 0);
+    dc_renderer *r = emu_test_renderer(&cam);
     dc_emu_board bd;
-    assert_int_equal(dc_emu_board_init(&bd, &t), 0);
+    emu_test_board("dots:6x5:20:d9", &bd);
     size_t px = (size_t)cam.width * cam.height;
     float *f0 = malloc(sizeof(float) * px), *f1 = malloc(sizeof(float) * px);
     uint8_t *u0 = malloc(px), *u1 = malloc(px);
@@ -115,12 +114,9 @@ static void test_edge_across_the_border_matches_the_inside(void **state)
     (void)state;
     char err[160];
     static const dc_emu_camera flat = {300, 500, 1000.0, 1000.0, 149.5, 249.5, 0.0, {0.0}, 0};
-    dc_renderer *r = dc_renderer_create(&flat, err, sizeof err);
-    assert_non_null(r);
-    dc_target t;
-    assert_int_equal(dc_target_parse("dots:2x2:40:d10", 15, &t, err, sizeof err), 0);
+    dc_renderer *r = emu_test_renderer(&flat);
     dc_emu_board bd;
-    assert_int_equal(dc_emu_board_init(&bd, &t), 0);
+    emu_test_board("dots:2x2:40:d10", &bd);
     uint8_t *img = malloc((size_t)flat.width * flat.height);
     assert_non_null(img);
     const double sigmas[] = {0.5, 0.8, 2.0};

@@ -2,6 +2,8 @@
  * Newton undistortion, and rendered coverage against brute force. */
 #include "tests/c/test_util.h"
 
+#include "tests/c/emu/render_fixture.h"
+
 #include <math.h>
 
 #include "firmware/hal/emu/render/render.h"
@@ -133,12 +135,9 @@ static void test_coverage_matches_brute_force(void **state)
 {
     (void)state;
     char err[160];
-    dc_renderer *r = dc_renderer_create(&WIDE, err, sizeof err);
-    assert_non_null(r);
-    dc_target t;
-    assert_int_equal(dc_target_parse("dots:9x7:30:d16:marker", 22, &t, err, sizeof err), 0);
+    dc_renderer *r = emu_test_renderer(&WIDE);
     dc_emu_board bd;
-    assert_int_equal(dc_emu_board_init(&bd, &t), 0);
+    emu_test_board("dots:9x7:30:d16:marker", &bd);
     dc_emu_pose pose = tilted_pose();
     dc_render_params p;
     dc_render_params_default(&p);
