@@ -131,6 +131,22 @@ static void fold_border(float *v, int32_t st, int32_t rad, int lo, int hi)
     }
 }
 
+/* dst rows e (stride apart) += norm * the cell kernel times each sample
+ * row's profile, summed over the ss sample rows (the splat's inner loop). */
+static void add_cell_rows(float *dst, size_t stride, const float *cell, const float *s0, int32_t ss, int32_t taps,
+                          int32_t np, float norm, int along_u)
+{
+    for (int32_t l = 0; l < ss; l++) {
+        const float *k = cell + (size_t)l * DC_BLUR_TAPS, *src = s0 + (size_t)l * DC_BLUR_TAPS;
+        if (along_u)
+            for (int32_t e = 0; e < taps; e++)
+                axpy4(dst + (size_t)e * stride, norm * k[e], src, np);
+        else
+            for (int32_t e = 0; e < taps; e++)
+                axpy4(dst + (size_t)e * stride, norm * src[e], k, np);
+    }
+}
+
 void dc_render_splat(dc_renderer *r, int32_t i, int32_t j, float mean)
 {
     int32_t rad = r->blur_radius, ss = r->blur_ss, taps = 2 * rad + 1, np = (taps + 3) & ~3;
@@ -190,30 +206,13 @@ void dc_render_splat(dc_renderer *r, int32_t i, int32_t j, float mean)
     if (x0 >= 0 && x0 + np <= w && y0 >= 0 && j + rad < h) {
         /* Inside the image: straight into the correction rows (the padding
          * columns add zeros). */
-        float *o = r->corr + (size_t)y0 * w + x0;
-        for (int32_t l = 0; l < ss; l++) {
-            const float *k = cell + (size_t)l * DC_BLUR_TAPS, *src = s0 + (size_t)l * DC_BLUR_TAPS;
-            if (along_u)
-                for (int32_t e = 0; e < taps; e++)
-                    axpy4(o + (size_t)e * w, norm * k[e], src, np);
-            else
-                for (int32_t e = 0; e < taps; e++)
-                    axpy4(o + (size_t)e * w, norm * src[e], k, np);
-        }
+        add_cell_rows(r->corr + (size_t)y0 * w + x0, (size_t)w, cell, s0, ss, taps, np, norm, along_u);
         return;
     }
     for (int32_t e = 0; e < taps; e++)
         for (int32_t d = 0; d < np; d++)
             out[(size_t)e * DC_BLUR_TAPS + d] = 0.0f;
-    for (int32_t l = 0; l < ss; l++) {
-        const float *k = cell + (size_t)l * DC_BLUR_TAPS, *src = s0 + (size_t)l * DC_BLUR_TAPS;
-        if (along_u)
-            for (int32_t e = 0; e < taps; e++)
-                axpy4(out + (size_t)e * DC_BLUR_TAPS, norm * k[e], src, np);
-        else
-            for (int32_t e = 0; e < taps; e++)
-                axpy4(out + (size_t)e * DC_BLUR_TAPS, norm * src[e], k, np);
-    }
+    add_cell_rows(out, DC_BLUR_TAPS, cell, s0, ss, taps, np, norm, along_u);
     /* Near the border, clipped: corrections beyond it are lost. The blur
      * repeats the border pixels beyond the image, so a pixel on the border
      * has copies there, whose corrections reach into the image as well: the
