@@ -25,7 +25,7 @@ import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from types import FrameType
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 from rich.console import Console
 from rich.live import Live
@@ -107,17 +107,15 @@ def guidance_panel(port: str, g: Guidance) -> Table:
     return t
 
 
-class SingleDisplay:
-    """One camera: a rich Live panel on a terminal, else one plain line per
-    captured view (and per state change)."""
+class _LiveDisplay:
+    """A rich Live region while on a terminal (None otherwise), started and
+    stopped with the display's `with` block."""
 
-    def __init__(self, console: Console) -> None:
+    def __init__(self, console: Console, live: Live | None) -> None:
         self.console = console
-        self.live: Live | None = None
-        if console.is_terminal:
-            self.live = Live(console=console, transient=True, refresh_per_second=8)
+        self.live = live if console.is_terminal else None
 
-    def __enter__(self) -> SingleDisplay:
+    def __enter__(self) -> Self:
         if self.live is not None:
             self.live.start()
         return self
@@ -125,6 +123,14 @@ class SingleDisplay:
     def __exit__(self, *exc: object) -> None:
         if self.live is not None:
             self.live.stop()
+
+
+class SingleDisplay(_LiveDisplay):
+    """One camera: a rich Live panel on a terminal, else one plain line per
+    captured view (and per state change)."""
+
+    def __init__(self, console: Console) -> None:
+        super().__init__(console, Live(console=console, transient=True, refresh_per_second=8))
 
     def frame(self, port: str, guidance: Guidance, captured: bool) -> None:
         if self.live is not None:
@@ -289,26 +295,15 @@ def discover_ports(usb_id: str = DEFAULT_USB_ID) -> list[str]:
     return sorted(p.device for p in list_ports.comports() if p.vid == vid and p.pid == pid)
 
 
-class MultiDisplay:
+class MultiDisplay(_LiveDisplay):
     """Several cameras: a rich table with one row per port on a terminal,
     else plain lines prefixed with the port. Threads call frame/state."""
 
     def __init__(self, console: Console, ports: Sequence[str]) -> None:
-        self.console = console
         self.rows: dict[str, dict[str, str]] = {p: {"state": "waiting"} for p in ports}
         self.lock = threading.Lock()
-        self.live: Live | None = None
-        if console.is_terminal:
-            self.live = Live(self._table(), console=console, transient=True, refresh_per_second=4)
-
-    def __enter__(self) -> MultiDisplay:
-        if self.live is not None:
-            self.live.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.live is not None:
-            self.live.stop()
+        live = Live(self._table(), console=console, transient=True, refresh_per_second=4)
+        super().__init__(console, live)
 
     def _table(self) -> Table:
         t = Table(title="cameras")
