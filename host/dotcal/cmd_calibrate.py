@@ -6,6 +6,7 @@ import json
 import math
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -334,27 +335,14 @@ def calibrate_command(
 
     ctrl_c = CtrlC()
     try:
+        job = LiveJob(target, views, average_frames, flash, yes, force, model, fix, bias, judge)
         if len(ports) > 1:
-            args = (target, views, average_frames, flash, yes, force, model, fix, bias, judge)
             with ctrl_c:
-                _calibrate_several(list(ports), args, as_json, out_file, report_dir, pixel_um, ctrl_c.event)
+                _calibrate_several(list(ports), job, as_json, out_file, report_dir, pixel_um, ctrl_c.event)
             return
         if ports:
             with ctrl_c:
-                result = _calibrate_live(
-                    ports[0],
-                    target,
-                    views,
-                    average_frames,
-                    flash,
-                    yes,
-                    force,
-                    model,
-                    fix,
-                    bias,
-                    judge,
-                    ctrl_c=ctrl_c,
-                )
+                result = _calibrate_live(ports[0], job, ctrl_c=ctrl_c)
         else:
             result = calibrate_images(paths, target, model, fix, bias, robust, robust_px).result
             result["target"] = target
@@ -394,18 +382,25 @@ def _exit_interrupted(text: str) -> NoReturn:
     raise SystemExit(EXIT_INTERRUPTED)
 
 
+@dataclass(frozen=True)
+class LiveJob:
+    """What every camera of one `calibrate --port` run is asked to do."""
+
+    target: str
+    views: int
+    average_frames: int
+    flash: bool
+    yes: bool
+    force: bool
+    model: str
+    fix: list[str]
+    bias: bool
+    judge: Any  # (result, serial, firmware) -> Verdict, logging it
+
+
 def _calibrate_live(
     port: str,
-    target: str,
-    views: int,
-    average_frames: int,
-    flash: bool,
-    yes: bool,
-    force: bool,
-    model: str,
-    fix: list[str],
-    bias: bool,
-    judge: Any,
+    job: LiveJob,
     display: Any = None,
     ctrl_c: CtrlC | None = None,
     cancel: threading.Event | None = None,
@@ -415,11 +410,11 @@ def _calibrate_live(
         cancel = ctrl_c.event
 
     def decide(question: str, result: dict[str, Any]) -> bool:
-        verdict = judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
-        if not verdict.passed and not force:
+        verdict = job.judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
+        if not verdict.passed and not job.force:
             result["flash"] = {"written": False, "reason": "FAIL: " + "; ".join(verdict.failures)}
             return False
-        if yes:
+        if job.yes:
             return True
         if ctrl_c is None:
             return click.confirm(question, default=False, err=True)
@@ -435,20 +430,20 @@ def _calibrate_live(
 
     result = calibrate_over_port(
         port,
-        target,
-        views,
-        flash=flash,
+        job.target,
+        job.views,
+        flash=job.flash,
         confirm=decide,
-        model=model,
-        fix=fix,
-        bias_correction=bias,
-        average_frames=average_frames,
+        model=job.model,
+        fix=job.fix,
+        bias_correction=job.bias,
+        average_frames=job.average_frames,
         display=display,
         cancel=cancel,
     )
-    result["target"] = target
+    result["target"] = job.target
     if "acceptance" not in result:  # not flashing: judge and log all the same
-        judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
+        job.judge(result, result.get("camera_serial", "unknown"), result.get("firmware"))
     return result
 
 
@@ -491,7 +486,7 @@ class _Tracked:
 
 def _calibrate_several(
     ports: list[str],
-    args: tuple[Any, ...],
+    job: LiveJob,
     as_json: bool,
     out_file: str | None,
     report_dir: str | None,
@@ -514,7 +509,7 @@ def _calibrate_several(
 
     def one(port: str, display: _Tracked) -> None:
         try:
-            result = _calibrate_live(port, *args, display=display, cancel=cancel)
+            result = _calibrate_live(port, job, display=display, cancel=cancel)
         except Interrupted as exc:
             display.state(port, "interrupted")
             results[port] = {"port": port, "interrupted": _without_port(port, str(exc)), "acceptance": None}

@@ -248,18 +248,17 @@ def test_ctrl_c_at_the_flash_prompt_is_an_interrupt_not_a_question(
     monkeypatch.setattr(cmd_calibrate, "calibrate_over_port", fake_over_port)
     monkeypatch.setattr(cmd_calibrate.click, "confirm", fake_confirm)
     with pytest.raises(Interrupted, match="flash prompt"):
-        cmd_calibrate._calibrate_live(
-            "P",
+        job = cmd_calibrate.LiveJob(
             TARGET,
             12,
             8,
-            True,  # flash
-            False,  # yes: ask
-            False,
-            "opencv5",
-            (),
-            True,
-            lambda *a: Verdict(passed=True, failures=[]),
-            ctrl_c=ctrl_c,
+            flash=True,
+            yes=False,  # ask
+            force=False,
+            model="opencv5",
+            fix=[],
+            bias=True,
+            judge=lambda *a: Verdict(passed=True, failures=[]),
         )
+        cmd_calibrate._calibrate_live("P", job, ctrl_c=ctrl_c)
     assert asked == ([] if when == "before the prompt" else ["write this calibration?"])
