@@ -37,8 +37,8 @@ FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
 CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)
 BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 
-EMU_SRC := $(wildcard firmware/hal/emu/*.c)
-LINUX_SRC := $(wildcard firmware/hal/linux/*.c)
+EMU_SRC := $(wildcard firmware/hal/emu/*.c) firmware/hal/cli_args.c
+LINUX_SRC := $(wildcard firmware/hal/linux/*.c) firmware/hal/cli_args.c
 LINUX_CXX_SRC := $(wildcard firmware/hal/linux/*.cpp)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
@@ -76,6 +76,10 @@ $(OUT)/tests/linux/%: tests/c/linux/%.c tests/c/linux/fake_gpiod.c tests/c/test_
 	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< tests/c/linux/fake_gpiod.c $(LINUX_TEST_OBJ) \
 	  $(OUT)/lib/libdc_common.a -lcmocka -o $@
 
+$(OUT)/obj/firmware/hal/cli_args.o: firmware/hal/cli_args.c
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
+
 $(OUT)/obj/firmware/hal/emu/%.o: firmware/hal/emu/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
@@ -84,4 +88,4 @@ $(BIN)/dotcam-emu: $(FW_OBJ) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) $(FW_OBJ) $(LIBS) -lm -o $@
 
--include $(wildcard $(OUT)/obj/firmware/hal/emu/*.d $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)
+-include $(wildcard $(OUT)/obj/firmware/hal/*.d $(OUT)/obj/firmware/hal/emu/*.d $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)

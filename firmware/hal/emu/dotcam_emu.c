@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "firmware/app/app.h"
+#include "firmware/hal/cli_args.h"
 #include "firmware/hal/emu/emu.h"
 #include "firmware/hal/store_ab.h"
 
@@ -51,19 +52,11 @@ int main(int argc, char **argv)
 {
     const char *scenario_path = NULL, *store_dir = NULL, *link_path = NULL, *gpio_path = NULL, *truth_path = NULL;
     long power_cut = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            usage(stdout);
-            return 0;
-        }
-        if (v == NULL) {
-            fprintf(stderr, "dotcam-emu: %s needs a value\n", a);
-            usage(stderr);
-            return 2;
-        }
-        i++;
+    dc_cli_args cli;
+    dc_cli_args_init(&cli, "dotcam-emu", usage, argc, argv);
+    const char *a, *v;
+    dc_cli_step step;
+    while ((step = dc_cli_next(&cli, &a, &v)) == DC_CLI_OPTION) {
         if (strcmp(a, "--scenario") == 0)
             scenario_path = v;
         else if (strcmp(a, "--store") == 0)
@@ -75,18 +68,17 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--truth") == 0)
             truth_path = v;
         else if (strcmp(a, "--power-cut-after") == 0) {
-            char *end = NULL;
-            power_cut = strtol(v, &end, 10);
-            if (*v == '\0' || *end != '\0' || power_cut < 1 || power_cut > 1000000) {
+            if (dc_cli_long(v, 1, 1000000, &power_cut) != 0) {
                 fprintf(stderr, "dotcam-emu: --power-cut-after needs a whole number 1..1000000, got '%s'\n", v);
                 return 2;
             }
         } else {
-            fprintf(stderr, "dotcam-emu: unknown option '%s'\n", a);
-            usage(stderr);
-            return 2;
+            step = dc_cli_unknown(&cli, a);
+            break;
         }
     }
+    if (step != DC_CLI_END)
+        return step == DC_CLI_HELP ? 0 : 2;
     if (store_dir == NULL) {
         fprintf(stderr, "dotcam-emu: --store DIR is required\n");
         usage(stderr);

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "firmware/app/app.h"
+#include "firmware/hal/cli_args.h"
 #include "firmware/hal/linux/board_conf.h"
 #include "firmware/hal/linux/camera_libcamera.h"
 #include "firmware/hal/linux/gpio_gpiod.h"
@@ -83,17 +84,11 @@ int main(int argc, char **argv)
     const char *port = NULL, *store_dir = NULL, *images = NULL, *serial = NULL, *board = NULL, *wp = NULL;
     double fps = 0;
     long baud = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            usage(stdout);
-            return 0;
-        }
-        if (v == NULL) {
-            fprintf(stderr, "dotcamd: %s needs a value\n", a);
-            return 2;
-        }
-        i++;
+    dc_cli_args cli;
+    dc_cli_args_init(&cli, "dotcamd", usage, argc, argv);
+    const char *a, *v;
+    dc_cli_step step;
+    while ((step = dc_cli_next(&cli, &a, &v)) == DC_CLI_OPTION) {
         if (strcmp(a, "--port") == 0)
             port = v;
         else if (strcmp(a, "--store") == 0)
@@ -114,19 +109,17 @@ int main(int argc, char **argv)
                 return 2;
             }
         } else if (strcmp(a, "--baud") == 0) {
-            char *end = NULL;
-            baud = strtol(v, &end, 10);
-            if (*v == '\0' || *end != '\0' || baud < 50 || baud > 20000000) {
+            if (dc_cli_long(v, 50, 20000000, &baud) != 0) {
                 fprintf(stderr, "dotcamd: --baud '%s': give a rate in bit/s from 50 to 20000000\n", v);
                 return 2;
             }
-        }
-        else {
-            fprintf(stderr, "dotcamd: unknown option '%s'\n", a);
-            usage(stderr);
-            return 2;
+        } else {
+            step = dc_cli_unknown(&cli, a);
+            break;
         }
     }
+    if (step != DC_CLI_END)
+        return step == DC_CLI_HELP ? 0 : 2;
     char err[700];
     static dc_board_conf conf;
     if (board != NULL) {

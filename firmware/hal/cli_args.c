@@ -1,0 +1,49 @@
+#include "firmware/hal/cli_args.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+void dc_cli_args_init(dc_cli_args *c, const char *prog, void (*usage)(FILE *out), int argc, char **argv)
+{
+    c->prog = prog;
+    c->usage = usage;
+    c->argc = argc;
+    c->argv = argv;
+    c->next = 1;
+}
+
+dc_cli_step dc_cli_next(dc_cli_args *c, const char **name, const char **value)
+{
+    if (c->next >= c->argc)
+        return DC_CLI_END;
+    const char *a = c->argv[c->next++];
+    if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+        c->usage(stdout);
+        return DC_CLI_HELP;
+    }
+    if (c->next >= c->argc) {
+        fprintf(stderr, "%s: %s needs a value\n", c->prog, a);
+        c->usage(stderr);
+        return DC_CLI_ERROR;
+    }
+    *name = a;
+    *value = c->argv[c->next++];
+    return DC_CLI_OPTION;
+}
+
+dc_cli_step dc_cli_unknown(const dc_cli_args *c, const char *name)
+{
+    fprintf(stderr, "%s: unknown option '%s'\n", c->prog, name);
+    c->usage(stderr);
+    return DC_CLI_ERROR;
+}
+
+int dc_cli_long(const char *value, long lo, long hi, long *out)
+{
+    char *end = NULL;
+    long v = strtol(value, &end, 10);
+    if (*value == '\0' || *end != '\0' || v < lo || v > hi)
+        return -1;
+    *out = v;
+    return 0;
+}
