@@ -37,8 +37,8 @@ FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
 CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)
 BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 
-EMU_SRC := $(wildcard firmware/hal/emu/*.c) firmware/hal/cli_args.c
-LINUX_SRC := $(wildcard firmware/hal/linux/*.c) firmware/hal/cli_args.c
+EMU_SRC := $(wildcard firmware/hal/emu/*.c) firmware/hal/cli_args.c firmware/hal/clock_monotonic.c
+LINUX_SRC := $(wildcard firmware/hal/linux/*.c) firmware/hal/cli_args.c firmware/hal/clock_monotonic.c
 LINUX_CXX_SRC := $(wildcard firmware/hal/linux/*.cpp)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
@@ -76,7 +76,7 @@ $(OUT)/tests/linux/%: tests/c/linux/%.c tests/c/linux/fake_gpiod.c tests/c/test_
 	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< tests/c/linux/fake_gpiod.c $(LINUX_TEST_OBJ) \
 	  $(OUT)/lib/libdc_common.a -lcmocka -o $@
 
-$(OUT)/obj/firmware/hal/cli_args.o: firmware/hal/cli_args.c
+$(OUT)/obj/firmware/hal/cli_args.o $(OUT)/obj/firmware/hal/clock_monotonic.o: $(OUT)/obj/firmware/hal/%.o: firmware/hal/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
 

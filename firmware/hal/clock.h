@@ -9,4 +9,7 @@ typedef struct {
     uint64_t (*now_us)(void *ctx); /* monotonic, from an arbitrary origin */
 } dc_clock;
 
+/* POSIX CLOCK_MONOTONIC (firmware/hal/clock_monotonic.c). */
+dc_clock dc_monotonic_clock(void);
+
 #endif

@@ -106,7 +106,7 @@ int main(int argc, char **argv)
         return 2;
     }
 
-    dc_clock clock = dc_emu_clock();
+    dc_clock clock = dc_monotonic_clock();
     static dc_emu_cam cam;
     if (dc_emu_cam_create(&cam, &scenario, clock, truth_path, err, sizeof err) != 0) {
         fprintf(stderr, "dotcam-emu: camera: %s\n", err);

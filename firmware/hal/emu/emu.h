@@ -16,9 +16,6 @@
 #include "firmware/hal/gpio.h"
 #include "firmware/hal/link.h"
 
-/* ---- clock: CLOCK_MONOTONIC ---------------------------------------------- */
-dc_clock dc_emu_clock(void);
-
 /* ---- camera: the scenario's board rendered along the operator's motion ---- */
 typedef struct {
     const dc_emu_scenario *scenario;

@@ -218,7 +218,7 @@ int camera_capture(void *ctx, dc_camera_frame *frame)
         return -1;
     if (dc_image_init(&frame->image, c->width, c->height, c->stride, c->y_plane[b]) != 0)
         return -1;
-    // V4L2 stamps buffers with CLOCK_MONOTONIC, the dc_linux_clock's base.
+    // V4L2 stamps buffers with CLOCK_MONOTONIC, dc_monotonic_clock's base.
     frame->timestamp_us = b->metadata().timestamp / 1000u;
     frame->sequence = b->metadata().sequence;
     return 0;

@@ -153,7 +153,7 @@ int main(int argc, char **argv)
     if (baud > 0)
         conf.baud = (uint32_t)baud;
 
-    dc_clock clock = dc_linux_clock();
+    dc_clock clock = dc_monotonic_clock();
     dc_camera camera;
     static dc_linux_files_cam files;
     dc_libcamera *libcam = NULL;

@@ -1,26 +1,10 @@
-/* The POSIX-only HAL parts that fit nowhere else: the monotonic clock and
- * GPIO levels from value files (for boards without a GPIO chip, and tests).
+/* The POSIX-only HAL parts that fit nowhere else: GPIO levels from value files (for boards without a GPIO chip, and tests).
  * Files: camera_file.c, link_termios.c, gpio_gpiod.c, camera_libcamera.cpp. */
 #include <signal.h>
 #include <stdio.h>
-#include <time.h>
 
 #include "firmware/hal/linux/linux.h"
 
-/* ---- clock ------------------------------------------------------------------ */
-static uint64_t clock_now_us(void *ctx)
-{
-    (void)ctx;
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
-}
-
-dc_clock dc_linux_clock(void)
-{
-    dc_clock c = {NULL, clock_now_us};
-    return c;
-}
 
 /* ---- gpio --------------------------------------------------------------------------- */
 static volatile sig_atomic_t trigger_count;

@@ -17,8 +17,6 @@
 #define DC_LINUX_MAX_FILES 4096
 #define DC_LINUX_PATH_MAX 512
 
-dc_clock dc_linux_clock(void);
-
 /* ---- camera: 8-bit binary PGM (P5) files of one size, taken in name order,
  * round and round; the pixel buffer is allocated once at open. ---- */
 typedef struct {

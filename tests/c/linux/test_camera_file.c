@@ -55,7 +55,7 @@ static void test_file_camera_replays_and_rejects(void **state)
     assert_non_null(mkdtemp(dir));
     dc_linux_files_cam cam;
     char err[700];
-    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_linux_clock(), err, sizeof err), -1);
+    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_monotonic_clock(), err, sizeof err), -1);
     assert_non_null(strstr(err, "no .pgm images"));
 
     uint8_t img[12 + 4 * 3];
@@ -65,7 +65,7 @@ static void test_file_camera_replays_and_rejects(void **state)
     write_file(dir, "b.pgm", img, 23);
     img[11] = 200;
     write_file(dir, "a.pgm", img, 23);
-    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_linux_clock(), err, sizeof err), 0);
+    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_monotonic_clock(), err, sizeof err), 0);
     dc_camera hal = dc_linux_files_cam_hal(&cam);
     dc_camera_frame f;
     assert_int_equal(hal.capture(hal.ctx, &f), 0); /* name order: a first */
@@ -82,12 +82,12 @@ static void test_file_camera_replays_and_rejects(void **state)
     dc_linux_files_cam_close(&cam);
 
     write_file(dir, "a.pgm", img, 20);
-    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_linux_clock(), err, sizeof err), -1);
+    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_monotonic_clock(), err, sizeof err), -1);
     assert_non_null(strstr(err, "a.pgm: pixel data shorter"));
     write_file(dir, "a.pgm", "P5\n4 3\n1023\n", 12);
-    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_linux_clock(), err, sizeof err), -1);
+    assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_monotonic_clock(), err, sizeof err), -1);
     assert_non_null(strstr(err, "a.pgm: not 8-bit"));
-    assert_int_equal(dc_linux_files_cam_open(&cam, "/nonexistent/frames", 10, dc_linux_clock(), err, sizeof err),
+    assert_int_equal(dc_linux_files_cam_open(&cam, "/nonexistent/frames", 10, dc_monotonic_clock(), err, sizeof err),
                      -1);
     assert_non_null(strstr(err, "/nonexistent/frames"));
     char path[600];

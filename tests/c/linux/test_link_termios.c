@@ -42,7 +42,7 @@ static void round_trip(uint32_t baud)
     open_pty(&master, path, sizeof path);
     dc_linux_serial s;
     char err[700];
-    assert_int_equal(dc_linux_serial_open(&s, path, baud, dc_linux_clock(), err, sizeof err), 0);
+    assert_int_equal(dc_linux_serial_open(&s, path, baud, dc_monotonic_clock(), err, sizeof err), 0);
     dc_link l = dc_linux_serial_hal(&s);
     /* Raw mode: CR, LF, ^C, ^S, ^D and 0xFF pass untouched. */
     const uint8_t msg[] = {0x00, '\r', '\n', 0x03, 0x13, 0x04, 0xFF, 0x7F, 'x'};
@@ -108,7 +108,7 @@ static void test_writes_never_block(void **state)
     open_pty(&master, path, sizeof path);
     dc_linux_serial s;
     char err[700];
-    assert_int_equal(dc_linux_serial_open(&s, path, 115200, dc_linux_clock(), err, sizeof err), 0);
+    assert_int_equal(dc_linux_serial_open(&s, path, 115200, dc_monotonic_clock(), err, sizeof err), 0);
     dc_link l = dc_linux_serial_hal(&s);
     static uint8_t chunk[4096];
     size_t total = 0;
@@ -130,11 +130,11 @@ static void test_missing_device_and_bad_rate_named(void **state)
     (void)state;
     dc_linux_serial s;
     char err[700];
-    assert_int_equal(dc_linux_serial_open(&s, "/dev/ttyNOPE9", 921600, dc_linux_clock(), err, sizeof err), -1);
+    assert_int_equal(dc_linux_serial_open(&s, "/dev/ttyNOPE9", 921600, dc_monotonic_clock(), err, sizeof err), -1);
     assert_non_null(strstr(err, "/dev/ttyNOPE9"));
     assert_non_null(strstr(err, "No such file"));
     assert_non_null(strstr(err, "usb-gadget.sh"));
-    assert_int_equal(dc_linux_serial_open(&s, "/dev/ptmx", 13, dc_linux_clock(), err, sizeof err), -1);
+    assert_int_equal(dc_linux_serial_open(&s, "/dev/ptmx", 13, dc_monotonic_clock(), err, sizeof err), -1);
     assert_non_null(strstr(err, "baud rate 13"));
 }
 
