@@ -3,6 +3,8 @@ defaults and help stay the same everywhere."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 
 from dotcal.station import default_db_path
@@ -25,3 +27,15 @@ station_option = click.option(
     show_default=True,
     help="Station id: its stored thresholds apply (unless --accept) and the run is logged under it.",
 )
+
+
+def write_or_echo(text: str, out_file: str | None) -> None:
+    """text into --out's file, or on stdout without one; a file that cannot be
+    written is a clean error naming it."""
+    if not out_file:
+        click.echo(text, nl=False)
+        return
+    try:
+        Path(out_file).write_text(text)
+    except OSError as exc:
+        raise click.ClickException(f"{out_file}: cannot write: {exc.strerror or exc}") from exc

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from dotcal.cli_options import write_or_echo
 from dotcal.export import FORMATS, ExportError, export_text
 from dotcal.result_file import ResultFileError, load_result
 
@@ -43,10 +44,4 @@ def export_command(calib_file: str, fmt: str, out_file: str | None, camera_name:
         text = export_text(result, fmt, camera_name)
     except (ResultFileError, ExportError) as exc:
         raise click.ClickException(str(exc)) from exc
-    if out_file:
-        try:
-            Path(out_file).write_text(text)
-        except OSError as exc:
-            raise click.ClickException(f"{out_file}: cannot write: {exc.strerror or exc}") from exc
-    else:
-        click.echo(text, nl=False)
+    write_or_echo(text, out_file)

@@ -12,7 +12,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from dotcal.cli_options import DB_HELP, db_option
+from dotcal.cli_options import DB_HELP, db_option, write_or_echo
 from dotcal.station import KINDS, RECORD_FIELDS, StationError, default_db_path, station_db
 
 __all__ = ["DB_HELP", "history_command", "records_csv", "records_table", "station_command"]
@@ -169,13 +169,7 @@ def history_command(
         if not out_file:
             return
         text = console.export_text()
-    if out_file:
-        try:
-            Path(out_file).write_text(text)
-        except OSError as exc:
-            raise click.ClickException(f"{out_file}: cannot write: {exc.strerror or exc}") from exc
-    else:
-        click.echo(text, nl=False)
+    write_or_echo(text, out_file)
 
 
 @click.command("station", short_help="Show or set a station's acceptance thresholds.")
