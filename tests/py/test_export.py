@@ -319,3 +319,19 @@ def test_ros_export_of_strong_but_invertible_barrel_distortion() -> None:
     src = _source_pixels(cam, p)
     assert (src[..., 0] >= -0.05).all() and (src[..., 0] <= 1280 - 0.95).all()
     assert (src[..., 1] >= -0.05).all() and (src[..., 1] <= 960 - 0.95).all()
+
+
+def test_an_unwritable_out_file_is_a_clean_error(result, tmp_path) -> None:
+    src = _write(tmp_path, result)
+    out = tmp_path / "no-such-folder" / "cam.yaml"
+    res = CliRunner().invoke(
+        main, ["export", str(src), "--format", "ros", "--out", str(out)]
+    )
+    assert res.exit_code != 0 and res.exception is not None
+    assert isinstance(res.exception, SystemExit)  # click's error exit, not a traceback
+    assert f"{out}: cannot write" in res.output
+    ok = tmp_path / "cam.yaml"
+    res = CliRunner().invoke(
+        main, ["export", str(src), "--format", "ros", "--out", str(ok)]
+    )
+    assert res.exit_code == 0 and ok.read_text().startswith("image_width:")
