@@ -23,7 +23,7 @@ from __future__ import annotations
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from types import FrameType
 from typing import Any, Protocol, Self
 
@@ -33,7 +33,7 @@ from rich.table import Table
 
 from dotcal import _native
 from dotcal.calibrate import to_json
-from dotcal.flash import calibration_record, flash_and_verify, plane_pose
+from dotcal.flash import Pose, calibration_record, flash_and_verify, plane_pose
 from dotcal.guidance import Guidance, bar, block_map, guidance_for, progress_line
 from dotcal.link import LinkError, Session
 from dotcal.live import AutoCapture, Interrupted, collect_views, views_for_solver
@@ -165,105 +165,98 @@ def calibrate_over_port(
     Progress goes to `display` when given (several cameras share one),
     else to a SingleDisplay on `console` (stderr by default). Raises
     Interrupted once `cancel` is set, unless the flash has begun."""
-    if display is None:
-        with SingleDisplay(console or Console(stderr=True)) as own:
-            return calibrate_over_port(
-                port,
+    opened = SingleDisplay(console or Console(stderr=True)) if display is None else nullcontext(display)
+    with opened as display:
+
+        def check(stage: str) -> None:
+            if cancel is not None and cancel.is_set():
+                raise Interrupted(f"{port}: stopped {stage}")
+
+        display.state(port, "connecting")
+        with Session(port) as s:
+            info = s.hello()
+            check("after connecting")
+            width, height = info["width"], info["height"]
+            display.state(port, f"camera {info['serial']}: collecting {views} views")
+            captured = [0]
+
+            def show(auto: AutoCapture, msg: Message) -> None:
+                new = len(auto.views) != captured[0]
+                captured[0] = len(auto.views)
+                display.frame(port, guidance_for(auto, msg.fields, views), new)
+
+            try:
+                auto = collect_views(
+                    s,
+                    target,
+                    views,
+                    width=width,
+                    height=height,
+                    timeout_s=timeout_s,
+                    stop_on_coverage=True,
+                    average_frames=average_frames,
+                    on_progress=show,
+                    cancel=cancel,
+                )
+            except Interrupted:
+                raise Interrupted(
+                    f"{port}: stopped while collecting views ({captured[0]} of {views}), stream stopped"
+                ) from None
+            check(f"after collecting {len(auto.views)} views")
+            if len(auto.views) < 3:
+                raise LinkError(f"{port}: only {len(auto.views)} views captured")
+            display.state(port, f"solving with {len(auto.views)} views")
+            raw = _native.calibrate(
+                views_for_solver(auto),
                 target,
-                views,
-                flash=flash,
-                confirm=confirm,
+                width,
+                height,
                 model=model,
-                fix=fix,
+                fix=list(fix),
                 bias_correction=bias_correction,
-                plane_view=plane_view,
-                timeout_s=timeout_s,
-                average_frames=average_frames,
-                display=own,
-                cancel=cancel,
             )
+            check("after solving")
+            result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
+            for entry, v in zip(result["views"], auto.views, strict=True):
+                entry["frames_averaged"] = v.frames
+            result["port"] = port
+            result["camera_serial"] = info["serial"]
+            result["firmware"] = info.get("firmware_version")
+            result["coverage"] = auto.coverage().as_dict()
+            if flash:
+                # confirm sees the solved result, so the caller can judge it
+                # (acceptance thresholds) as well as ask the operator
+                question = f"write this calibration into camera {info['serial']} on {port}?"
+                if confirm is not None and not confirm(question, result):
+                    result.setdefault("flash", {"written": False})
+                    return result
+                check("before flashing")
+                display.state(port, "flashing")
+                pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
+                result["flash"] = _write_and_verify(s, raw["camera"], info, pose)
+        return result
 
-    def check(stage: str) -> None:
-        if cancel is not None and cancel.is_set():
-            raise Interrupted(f"{port}: stopped {stage}")
 
-    display.state(port, "connecting")
-    with Session(port) as s:
-        info = s.hello()
-        check("after connecting")
-        width, height = info["width"], info["height"]
-        display.state(port, f"camera {info['serial']}: collecting {views} views")
-        captured = [0]
-
-        def show(auto: AutoCapture, msg: Message) -> None:
-            new = len(auto.views) != captured[0]
-            captured[0] = len(auto.views)
-            display.frame(port, guidance_for(auto, msg.fields, views), new)
-
-        try:
-            auto = collect_views(
-                s,
-                target,
-                views,
-                width=width,
-                height=height,
-                timeout_s=timeout_s,
-                stop_on_coverage=True,
-                average_frames=average_frames,
-                on_progress=show,
-                cancel=cancel,
-            )
-        except Interrupted:
-            raise Interrupted(
-                f"{port}: stopped while collecting views ({captured[0]} of {views}), stream stopped"
-            ) from None
-        check(f"after collecting {len(auto.views)} views")
-        if len(auto.views) < 3:
-            raise LinkError(f"{port}: only {len(auto.views)} views captured")
-        display.state(port, f"solving with {len(auto.views)} views")
-        raw = _native.calibrate(
-            views_for_solver(auto),
-            target,
-            width,
-            height,
-            model=model,
-            fix=list(fix),
-            bias_correction=bias_correction,
-        )
-        check("after solving")
-        result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
-        for entry, v in zip(result["views"], auto.views, strict=True):
-            entry["frames_averaged"] = v.frames
-        result["port"] = port
-        result["camera_serial"] = info["serial"]
-        result["firmware"] = info.get("firmware_version")
-        result["coverage"] = auto.coverage().as_dict()
-        if flash:
-            # confirm sees the solved result, so the caller can judge it
-            # (acceptance thresholds) as well as ask the operator
-            question = f"write this calibration into camera {info['serial']} on {port}?"
-            if confirm is not None and not confirm(question, result):
-                result.setdefault("flash", {"written": False})
-                return result
-            check("before flashing")
-            display.state(port, "flashing")
-            pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
-            record = calibration_record(raw["camera"], info["serial"], info["calib_sequence"] + 1, pose=pose)
-            stored = flash_and_verify(s, record)
-            same = all(abs(stored[k] - raw["camera"][k]) < 1e-6 for k in ("fx", "fy", "cx", "cy")) and all(
-                abs(a - b) < 1e-9 for a, b in zip(stored["dist"], raw["camera"]["dist"], strict=False)
-            )
-            if not same:
-                raise LinkError(f"{port}: the values read back differ from the calibration written")
-            result["flash"] = {
-                "written": True,
-                "verified": True,
-                "sequence": stored["sequence"],
-                "crc": f"{stored['crc']:08x}",
-                "record_bytes": len(record),
-                "work_plane": "last view" if pose is not None else None,
-            }
-    return result
+def _write_and_verify(
+    s: Session, camera: dict[str, Any], info: dict[str, Any], pose: Pose | None
+) -> dict[str, Any]:
+    """Writes the calibration (with the work plane's pose, if any) as the
+    camera's next sequence, reads it back and compares; the "flash" entry."""
+    record = calibration_record(camera, info["serial"], info["calib_sequence"] + 1, pose=pose)
+    stored = flash_and_verify(s, record)
+    same = all(abs(stored[k] - camera[k]) < 1e-6 for k in ("fx", "fy", "cx", "cy")) and all(
+        abs(a - b) < 1e-9 for a, b in zip(stored["dist"], camera["dist"], strict=False)
+    )
+    if not same:
+        raise LinkError(f"{s.port}: the values read back differ from the calibration written")
+    return {
+        "written": True,
+        "verified": True,
+        "sequence": stored["sequence"],
+        "crc": f"{stored['crc']:08x}",
+        "record_bytes": len(record),
+        "work_plane": "last view" if pose is not None else None,
+    }
 
 
 #: USB VID:PID of dotcal cameras: the Linux Foundation's "Multifunction
