@@ -90,7 +90,7 @@ static inline void dc_canny_step(uint32_t dir, int32_t *dx, int32_t *dy)
 /* Arena bytes dc_canny_edges needs besides the edge map. */
 size_t dc_canny_scratch_bytes(int32_t width);
 
-/* Non-maximum suppression and the double threshold for the whole frame:
+/* Non-maximum suppression and the two-level (hysteresis) threshold for the whole frame:
  * edges (width x height bytes, row stride width) gets class and direction
  * bytes, active (dc_canny_active_bytes) the activity map; no hysteresis yet.
  * Returns 0, or -1 when the arena is too small. */
