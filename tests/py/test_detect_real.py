@@ -1,4 +1,4 @@
-"""The detector on real photographs (../shared/data/real): the grid is found
+"""The detector on real photographs (tests/data/real): the grid is found
 and ordered correctly. Real photos have no truth, so the ordering is checked
 by what a wrong ordering would break: a plane-to-image homography fitted on
 the ordered dots (globally for the mildly distorted rct set, on every 3x3
@@ -14,16 +14,7 @@ import numpy as np
 import pytest
 from dotcal import _native
 from dotcal.images import load_grey
-
-REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
-BOOFCV = REAL / "boofcv-hx5v-dots-10x8"
-RCT = REAL / "rct-modified-grid-10x10"
-BOOFCV_SPEC = "dots:10x8:25:d15"
-RCT_SPEC = "dots:10x10:25.4:marker"
-
-
-def _files(folder: Path, pattern: str) -> list[Path]:
-    return sorted(folder.glob(pattern)) if folder.is_dir() else []
+from real_data import BOOFCV_FILES, BOOFCV_SPEC, RCT_FILES, RCT_SPEC, require
 
 
 def fit_homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -79,9 +70,9 @@ def check_common(result: dict, cols: int, rows: int) -> np.ndarray:
     return grid
 
 
-@pytest.mark.parametrize("path", _files(RCT, "*.png"), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", RCT_FILES, ids=lambda p: p.name)
 def test_rct_marker_board_found_and_ordered(path: Path) -> None:
-    image = load_grey(path)
+    image = load_grey(require([path])[0])
     result = _native.detect(image, RCT_SPEC)
     grid = check_common(result, 10, 10)
     # Every 3x3 neighbourhood fits a homography to well under a pixel (lens
@@ -108,9 +99,9 @@ def test_rct_marker_board_found_and_ordered(path: Path) -> None:
     assert area[0, 0] > 2.0 * max(others)
 
 
-@pytest.mark.parametrize("path", _files(BOOFCV, "*.jpg"), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", BOOFCV_FILES, ids=lambda p: p.name)
 def test_boofcv_board_with_clutter_found_and_ordered(path: Path) -> None:
-    result = _native.detect(load_grey(path), BOOFCV_SPEC)
+    result = _native.detect(load_grey(require([path])[0]), BOOFCV_SPEC)
     grid = check_common(result, 10, 8)
     # strong barrel distortion: homographies on each 3x3 neighbourhood
     local = np.array([(c * 25.0, r * 25.0) for r in range(3) for c in range(3)])
@@ -133,15 +124,18 @@ def test_boofcv_board_with_clutter_found_and_ordered(path: Path) -> None:
 
 
 def test_real_photos_are_present() -> None:
-    assert len(_files(BOOFCV, "*.jpg")) == 6
-    assert len(_files(RCT, "*.png")) == 15
+    assert len(require(BOOFCV_FILES)) == 6
+    assert len(require(RCT_FILES)) == 15
+
+
+def test_a_missing_photo_is_named() -> None:
+    gone = RCT_FILES[0].with_name("no-such-view.png")
+    with pytest.raises(FileNotFoundError, match="no-such-view.png"):
+        require([RCT_FILES[0], gone])
 
 
 def test_shuffled_order_is_detected_as_wrong() -> None:
     """The checks above can fail: a swapped pair of dots breaks the homography."""
-    files = _files(RCT, "*.png")
-    if not files:
-        pytest.skip("no real photos")
     board = np.array([(c * 25.4, r * 25.4) for r in range(10) for c in range(10)])
     grid = np.array(
         [(100 + 30 * c + 0.5 * r, 80 + 28 * r) for r in range(10) for c in range(10)],

@@ -1,29 +1,18 @@
-"""Real photographs (no truth; published reference intrinsics, see data/real/README.md)."""
+"""Real photographs (no truth; published reference intrinsics, see tests/data/real/)."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 from dotcal.calibrate import detect_images, solve_detections
-
-REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
-if not REAL.is_dir():
-    REAL = Path("/work/shared/data/real")
-
-BOOFCV = REAL / "boofcv-hx5v-dots-10x8"
-RCT = REAL / "rct-modified-grid-10x10"
-pytestmark = pytest.mark.skipif(
-    not BOOFCV.is_dir() or not RCT.is_dir(), reason="real photos not available"
-)
+from real_data import BOOFCV_FILES, BOOFCV_SPEC, RCT_FILES, RCT_SPEC, require
 
 
 @pytest.fixture(scope="module")
 def boofcv():
-    dets = detect_images(sorted(BOOFCV.glob("*.jpg")), "dots:10x8:25:d15")
-    return dets, solve_detections(dets, "dots:10x8:25:d15")
+    dets = detect_images(require(BOOFCV_FILES), BOOFCV_SPEC)
+    return dets, solve_detections(dets, BOOFCV_SPEC)
 
 
 def test_boofcv_uses_every_view(boofcv) -> None:
@@ -63,13 +52,15 @@ def test_boofcv_photos_contradict_the_other_boards_702_px(boofcv) -> None:
     rms_702, _, _, _, _ = cv2.calibrateCamera(
         obj, img, (640, 480), guess, None, flags=flags
     )
-    assert r["camera"]["fx"] == pytest.approx(456.0, rel=0.02)
+    # Far from the other boards' 702 px (the value itself is checked against
+    # OpenCV on the same points above, not against this code's earlier fit).
+    assert r["camera"]["fx"] < 0.8 * 702.0
     assert rms_702 > 4.0 * r["rms_px"]
 
 
 def test_rct_matches_the_published_intrinsics() -> None:
-    dets = detect_images(sorted(RCT.glob("*.png")), "dots:10x10:25.4:marker")
-    r = solve_detections(dets, "dots:10x10:25.4:marker")
+    dets = detect_images(require(RCT_FILES), RCT_SPEC)
+    r = solve_detections(dets, RCT_SPEC)
     assert r["camera"]["fx"] == pytest.approx(542.324, rel=0.005)
     assert r["camera"]["fy"] == pytest.approx(543.515, rel=0.005)
     assert sum(v["used"] for v in r["views"]) >= 9
