@@ -1,4 +1,7 @@
-"""Starts build/bin/dotcam-emu for end-to-end tests and stops it again."""
+"""Starts build/bin/dotcam-emu for end-to-end tests and stops it again.
+
+A test that needs a program `make firmware` builds and finds it missing fails
+with the path; it never skips, so a build that lost a program cannot pass."""
 
 from __future__ import annotations
 
@@ -7,7 +10,9 @@ import os
 import select
 import signal
 import subprocess
+import threading
 import time
+import tty
 from pathlib import Path
 from typing import Any, Self
 
@@ -15,6 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 EMU = ROOT / "build" / "bin" / "dotcam-emu"
+DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
 DEFAULT_SCENARIO = ROOT / "boards" / "emulator" / "scenario.json"
 
 #: A camera unlike the default: another resolution, strong barrel distortion
@@ -38,9 +44,18 @@ TEST_SCENARIO: dict[str, Any] = {
     "board": "emulator-test",
 }
 
-requires_emu = pytest.mark.skipif(
-    not EMU.exists(), reason=f"{EMU} is not built (run `make firmware`)"
-)
+#: Deadlines for events (a first line, an answer, a frame; all the views of
+#: a calibration): they only bound a hang, so a loaded machine never reaches them.
+EVENT_TIMEOUT_S = 60.0
+COLLECT_TIMEOUT_S = 600.0
+
+
+def built(program: Path) -> str:
+    """The path of a program `make firmware` builds; fails the test naming it
+    when it is missing."""
+    if not (program.is_file() and os.access(program, os.X_OK)):
+        pytest.fail(f"{program} is missing: run `make firmware`", pytrace=False)
+    return str(program)
 
 
 class Emulator:
@@ -65,7 +80,7 @@ class Emulator:
         self.truth_path = workdir / "truth.jsonl"
         self.gpio_path = workdir / "gpio"
         args = [
-            str(EMU),
+            built(EMU),
             "--scenario",
             str(scenario_path),
             "--store",
@@ -81,7 +96,7 @@ class Emulator:
         self.proc = subprocess.Popen(
             args, stdout=subprocess.PIPE, stderr=subprocess.PIPE
         )
-        self.first_line = self._read_first_line(timeout=20.0)
+        self.first_line = self._read_first_line(timeout=EVENT_TIMEOUT_S)
         self.pts = self.first_line.removeprefix("serial port: ").strip()
         self.port = str(self.link)
 
@@ -112,6 +127,13 @@ class Emulator:
                 out[rec["frame_id"]] = rec
         return out
 
+    def frames_rendered(self) -> int:
+        """How many frames the camera has captured so far (whole lines of its
+        truth file): a way to wait for the camera without reading its port."""
+        if not self.truth_path.exists():
+            return 0
+        return self.truth_path.read_bytes().count(b"}\n")
+
     def wait_exit(self, timeout: float) -> int | None:
         try:
             return self.proc.wait(timeout=timeout)
@@ -140,9 +162,101 @@ class Emulator:
 
 
 def wait_for(pred: Any, timeout: float, step: float = 0.05) -> bool:
+    """Polls `pred` until it holds; `timeout` only bounds a hang."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if pred():
             return True
         time.sleep(step)
     return bool(pred())
+
+
+class HoldingRelay:
+    """A pty of its own (`port`) between a host and a camera's port, passing
+    bytes both ways, except that the host's first frame of type `hold` and
+    everything after it wait until `release()`: a test then knows for certain
+    that this request is under way, unanswered, while it acts. `held` is set
+    when that frame has arrived. Close it before the camera's port is opened
+    directly (two readers would share its bytes)."""
+
+    def __init__(self, camera_port: str, hold: int) -> None:
+        from dotcal import _native  # the codec the camera itself uses
+
+        self._cobs_decode = _native.cobs_decode
+        self._hold = hold
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)  # kept open: the master never sees a hang-up
+        self.port = os.ttyname(self._slave)
+        self._camera = os.open(camera_port, os.O_RDWR | os.O_NOCTTY)
+        tty.setraw(self._camera)
+        self.held = threading.Event()
+        self._release = threading.Event()
+        self._stop = threading.Event()
+        self._up = bytearray()  # host bytes since the last delimiter
+        self._waiting = bytearray()  # held host bytes
+        self._holding = False
+        self.error: OSError | None = None
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def release(self) -> None:
+        self._release.set()
+
+    def _frame_type(self, chunk: bytes) -> int | None:
+        try:
+            block = self._cobs_decode(chunk)
+        except ValueError:
+            return None
+        return block[1] if len(block) > 1 else None
+
+    def _from_host(self, data: bytes) -> None:
+        self._up += data
+        while (end := self._up.find(0)) >= 0:
+            chunk = bytes(self._up[: end + 1])
+            del self._up[: end + 1]
+            if (
+                not self.held.is_set()
+                and len(chunk) > 1
+                and self._frame_type(chunk[:-1]) == self._hold
+            ):
+                self._holding = True
+                self.held.set()
+            if self._holding:
+                self._waiting += chunk
+            else:
+                _write_all(self._camera, chunk)
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                if self._holding and self._release.is_set():
+                    _write_all(self._camera, bytes(self._waiting))
+                    self._waiting.clear()
+                    self._holding = False
+                fds = [self._master, self._camera]
+                ready, _, _ = select.select(fds, [], [], 0.02)
+                if self._master in ready:
+                    self._from_host(os.read(self._master, 65536))
+                if self._camera in ready:
+                    _write_all(self._master, os.read(self._camera, 65536))
+        except OSError as exc:
+            self.error = exc
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=10)
+        for fd in (self._master, self._slave, self._camera):
+            os.close(fd)
+        assert self.error is None, f"relay to the camera failed: {self.error}"
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]

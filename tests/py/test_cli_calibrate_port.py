@@ -11,9 +11,7 @@ from click.testing import CliRunner
 from dotcal.cli import main
 from dotcal.link import Session
 from dotcal.modeldiff import model_difference
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
-
-pytestmark = requires_emu
+from emu_util import TEST_SCENARIO, Emulator
 
 
 def _true_camera() -> dict:

@@ -11,16 +11,11 @@ import tty
 from pathlib import Path
 
 import numpy as np
-import pytest
 from dotcal import _native, protocol
 from dotcal.protocol import Message, MessageType, NakCode
 from dotcal.station_key import sign_record
-from emu_util import ROOT
+from emu_util import DOTCAMD, EVENT_TIMEOUT_S, built
 
-DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
-pytestmark = pytest.mark.skipif(
-    not DOTCAMD.exists(), reason=f"{DOTCAMD} is not built (run `make firmware`)"
-)
 CAMERA = {
     "width": 640,
     "height": 480,
@@ -44,7 +39,10 @@ class MasterLink:
         self.inbox: list[Message] = []
 
     def request(
-        self, t: MessageType, fields: dict | None = None, timeout: float = 5.0
+        self,
+        t: MessageType,
+        fields: dict | None = None,
+        timeout: float = EVENT_TIMEOUT_S,
     ) -> Message:
         self.seq += 1
         os.write(self.fd, protocol.encode_frame(t, self.seq, fields or {}))
@@ -56,6 +54,17 @@ class MasterLink:
                     return m
             self.pump(0.1)
         raise TimeoutError(t.name)
+
+    def wait_dots(self, n: int, timeout: float = EVENT_TIMEOUT_S) -> list[Message]:
+        """The first n DOTS frames; fails when they do not come at all."""
+        end = time.monotonic() + timeout
+        dots: list[Message] = []
+        while len(dots) < n:
+            assert time.monotonic() < end, f"{len(dots)} of {n} DOTS frames"
+            self.pump(0.1)
+            dots += [m for m in self.inbox if m.type == MessageType.DOTS]
+            self.inbox = [m for m in self.inbox if m.type != MessageType.DOTS]
+        return dots
 
     def pump(self, wait: float) -> None:
         if select.select([self.fd], [], [], wait)[0]:
@@ -78,7 +87,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
     tty.setraw(slave)  # what a real serial port would be: no echo, no line editing
     proc = subprocess.Popen(
         [
-            str(DOTCAMD),
+            built(DOTCAMD),
             "--port",
             os.ttyname(slave),
             "--store",
@@ -94,7 +103,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
     )
     try:
         assert proc.stderr is not None
-        ready = select.select([proc.stderr], [], [], 10.0)[0]
+        ready = select.select([proc.stderr], [], [], EVENT_TIMEOUT_S)[0]
         assert (
             ready and b"dotcamd: BOARD-9" in proc.stderr.readline()
         )  # started and listening
@@ -114,13 +123,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
             "max_rate_mfps": 0,
         }
         assert link.request(MessageType.START_STREAM, stream).type == MessageType.ACK
-        end = time.monotonic() + 5
-        dots: list[Message] = []
-        while len(dots) < 6 and time.monotonic() < end:
-            link.pump(0.1)
-            dots += [m for m in link.inbox if m.type == MessageType.DOTS]
-            link.inbox = [m for m in link.inbox if m.type != MessageType.DOTS]
-        assert len(dots) >= 6
+        dots = link.wait_dots(6)
         for m in dots:
             t = truth[
                 (m.fields["frame_id"] - 1) % 3
@@ -171,7 +174,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
         assert list((tmp_path / "store" / "key").glob("slot_*.bin"))
     finally:
         proc.terminate()
-        proc.wait(timeout=5)
+        proc.wait(timeout=EVENT_TIMEOUT_S)
         if proc.stderr is not None:
             proc.stderr.close()
         os.close(master)

@@ -14,28 +14,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dotcal.protocol import MessageType
-from emu_util import ROOT
+from emu_util import DOTCAMD, EVENT_TIMEOUT_S, ROOT, built
 from test_dotcamd import MasterLink
 
-DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
-UNIT_TESTS = sorted(
-    p
-    for p in (ROOT / "build" / "native" / "tests" / "linux").glob("test_*")
-    if p.suffix == ""
-)
-pytestmark = pytest.mark.skipif(
-    not DOTCAMD.exists(), reason=f"{DOTCAMD} is not built (run `make firmware`)"
-)
+UNIT_TEST_DIR = ROOT / "build" / "native" / "tests" / "linux"
+UNIT_TESTS = sorted(p for p in UNIT_TEST_DIR.glob("test_*") if p.suffix == "")
 
 
 def run_dotcamd(*args: str) -> subprocess.CompletedProcess[str]:
     # A hang is a failure too: the timeout raises.
     return subprocess.run(
-        [str(DOTCAMD), *args],
+        [built(DOTCAMD), *args],
         check=False,
         capture_output=True,
         text=True,
-        timeout=10,
+        timeout=EVENT_TIMEOUT_S,
         cwd=ROOT,
     )
 
@@ -114,19 +107,17 @@ def test_bad_board_file_names_line_and_key(tmp_path: Path) -> None:
 
 def test_hal_linux_unit_tests_pass() -> None:
     names = {p.name for p in UNIT_TESTS}
-    assert {
-        "test_board_conf",
-        "test_camera_file",
-        "test_gpiod",
-        "test_link_termios",
-    } <= names
+    want = {"test_board_conf", "test_camera_file", "test_gpiod", "test_link_termios"}
+    assert want <= names, (
+        f"{sorted(want - names)} missing from {UNIT_TEST_DIR}: run `make firmware`"
+    )
     for prog in UNIT_TESTS:
         r = subprocess.run(
             [str(prog)],
             check=False,
             capture_output=True,
             text=True,
-            timeout=30,
+            timeout=EVENT_TIMEOUT_S,
             cwd=ROOT,
         )
         assert r.returncode == 0, f"{prog.name}:\n{r.stdout}\n{r.stderr}"
@@ -151,11 +142,11 @@ def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
         baud="1000000",
     )
     proc = subprocess.Popen(
-        [str(DOTCAMD), "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT
+        [built(DOTCAMD), "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT
     )
     try:
         assert proc.stderr is not None
-        assert select.select([proc.stderr], [], [], 10.0)[0]
+        assert select.select([proc.stderr], [], [], EVENT_TIMEOUT_S)[0]
         assert b"dotcamd: PI-42 on /dev/pts/" in proc.stderr.readline()
         info = MasterLink(master).request(MessageType.HELLO, {"host_version": "t"})
         assert info.fields["board"] == "rpi5-imx708"
@@ -164,7 +155,7 @@ def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
         assert (tmp_path / "store").is_dir()
     finally:
         proc.terminate()
-        assert proc.wait(timeout=5) == 0  # SIGTERM: a clean exit
+        assert proc.wait(timeout=EVENT_TIMEOUT_S) == 0  # SIGTERM: a clean exit
         if proc.stderr is not None:
             proc.stderr.close()
         os.close(master)

@@ -15,9 +15,13 @@ from dotcal.link import Session
 from dotcal.live import collect_views, views_for_solver
 from dotcal.modeldiff import model_difference
 from dotcal.protocol import DetectStatus
-from emu_util import DEFAULT_SCENARIO, TEST_SCENARIO, Emulator, requires_emu
-
-pytestmark = requires_emu
+from emu_util import (
+    COLLECT_TIMEOUT_S,
+    DEFAULT_SCENARIO,
+    EVENT_TIMEOUT_S,
+    TEST_SCENARIO,
+    Emulator,
+)
 
 
 def true_camera(scenario: dict) -> dict:
@@ -35,7 +39,12 @@ def test_live_calibration_flash_and_restart(tmp_path: Path) -> None:
         with Session(emu.port) as s:
             info = s.hello()
             auto = collect_views(
-                s, target, 12, width=info["width"], height=info["height"], timeout_s=60
+                s,
+                target,
+                12,
+                width=info["width"],
+                height=info["height"],
+                timeout_s=COLLECT_TIMEOUT_S,
             )
             assert len(auto.views) == 12
             truth = emu.truth()
@@ -81,7 +90,12 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
     ):
         info = s.hello()
         auto = collect_views(
-            s, target, 12, width=info["width"], height=info["height"], timeout_s=120
+            s,
+            target,
+            12,
+            width=info["width"],
+            height=info["height"],
+            timeout_s=COLLECT_TIMEOUT_S,
         )
         result = _native.calibrate(
             views_for_solver(auto), target, info["width"], info["height"]
@@ -93,7 +107,7 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
         s.start_stream("single")
         while True:
             s.capture()
-            ref = s.next_dots(timeout=10.0).fields
+            ref = s.next_dots(timeout=EVENT_TIMEOUT_S).fields
             t = emu.truth()[ref["frame_id"]]
             prev = emu.truth().get(ref["frame_id"] - 1)
             if (
@@ -112,7 +126,7 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
         s.start_stream("single", measure=True)
         for _ in range(hold - 1):
             s.capture()
-            d = s.next_dots(timeout=10.0).fields
+            d = s.next_dots(timeout=EVENT_TIMEOUT_S).fields
             t = emu.truth()[d["frame_id"]]
             assert t["view"] == emu.truth()[ref["frame_id"]]["view"] and t["still"]
             assert d["measured"] and d["status"] == DetectStatus.FOUND

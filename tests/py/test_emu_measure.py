@@ -17,9 +17,7 @@ from dotcal.cli import main
 from dotcal.flash import calibration_record
 from dotcal.link import Session
 from dotcal.protocol import DetectStatus
-from emu_util import DEFAULT_SCENARIO, Emulator, requires_emu
-
-pytestmark = requires_emu
+from emu_util import DEFAULT_SCENARIO, EVENT_TIMEOUT_S, Emulator
 
 
 def measure_record(
@@ -53,7 +51,7 @@ def test_measure_mode_against_truth(tmp_path: Path) -> None:
             # Frames are rendered one per CAPTURE: walk to the view's first still frame.
             while frame < view * cycle + 1:
                 s.capture()
-                frame = s.next_dots(timeout=10.0).fields["frame_id"]
+                frame = s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"]
             truth = emu.truth()
             ref = truth[frame]
             assert ref["still"] and ref["view"] == view
@@ -63,7 +61,7 @@ def test_measure_mode_against_truth(tmp_path: Path) -> None:
                 hold - 1
             ):  # the rest of the still frames: fresh noise, same plane
                 s.capture()
-                d = s.next_dots(timeout=10.0).fields
+                d = s.next_dots(timeout=EVENT_TIMEOUT_S).fields
                 frame = d["frame_id"]
                 t = emu.truth()[frame]
                 assert t["view"] == view and t["still"]
@@ -98,7 +96,7 @@ def test_cli_measure_prints_table_5_1(tmp_path: Path) -> None:
             s.set_target(target)
             s.start_stream("single")
             s.capture()
-            ref = emu.truth()[s.next_dots(timeout=10.0).fields["frame_id"]]
+            ref = emu.truth()[s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"]]
             s.write_calib(measure_record(scenario, info["serial"], 1, ref))
         result = CliRunner().invoke(
             main, ["measure", "--port", emu.port, "--target", target, "--json"]

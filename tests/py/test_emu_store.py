@@ -13,9 +13,8 @@ from dotcal import protocol
 from dotcal.cli import main
 from dotcal.link import LinkError, NakError, Session
 from dotcal.protocol import NakCode
-from emu_util import Emulator, requires_emu
+from emu_util import EVENT_TIMEOUT_S, Emulator
 
-pytestmark = requires_emu
 POWER_CUT_EXIT = 75
 SAVE_STEPS = ("write", "fsync", "rename", "fsync-dir")
 
@@ -131,9 +130,10 @@ def test_power_cut_at_every_step_of_a_save(tmp_path: Path, prior_writes: int) ->
             tmp_path / f"e{step}", store, extra=["--power-cut-after", str(step)]
         )
         try:
-            with Session(emu.port, timeout=2.0) as s, pytest.raises(LinkError):
-                s.write_calib(new, timeout=2.0)  # the camera dies before it answers
-            assert emu.wait_exit(5) == POWER_CUT_EXIT
+            # the camera dies before it answers: its port goes away
+            with Session(emu.port) as s, pytest.raises(LinkError):
+                s.write_calib(new, timeout=EVENT_TIMEOUT_S)
+            assert emu.wait_exit(EVENT_TIMEOUT_S) == POWER_CUT_EXIT
         finally:
             emu.stop()
         with Emulator(tmp_path / f"r{step}", store) as emu2:

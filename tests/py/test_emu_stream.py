@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +14,8 @@ from click.testing import CliRunner
 from dotcal.cli import main
 from dotcal.link import LinkError, NakError, Session
 from dotcal.protocol import DetectStatus, NakCode
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
+from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator, wait_for
 
-pytestmark = requires_emu
 TARGET = TEST_SCENARIO["target"]
 
 
@@ -88,15 +86,22 @@ def test_trigger_mode_one_frame_per_edge(emu: Emulator) -> None:
     with Session(emu.port) as s:
         s.set_target(TARGET)
         s.start_stream("trigger")
-        s.drain(0.5)
-        assert not s.dots  # no edge, no frame
+        # Requests the camera has answered are passes of its loop it has made:
+        # without an edge none of them captured a frame.
+        for _ in range(5):
+            s.hello()
+        assert s.stats()["frames"] == 0 and not s.dots
+        ids = []
         for _ in range(3):
+            # The next edge only after this one's frame: signals that arrive
+            # together would be one edge.
             emu.trigger()
-            s.next_dots(timeout=3.0)
-            time.sleep(0.15)
-        s.drain(0.3)
-        assert not s.dots
-        assert s.stats()["frames"] == 3
+            ids.append(s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"])
+        stats = s.stats()
+        # the STATS answer comes after every DOTS frame sent before it
+        assert stats["frames"] == 3 and stats["dropped"] == 0
+        assert not s.dots and len(set(ids)) == 3
+        assert emu.frames_rendered() == 3
 
 
 def test_commands_in_the_wrong_state(emu: Emulator) -> None:
@@ -127,14 +132,16 @@ def test_garbage_bytes_do_not_stop_detection(emu: Emulator) -> None:
         for _ in range(20):
             s.send_raw(rng.integers(0, 256, 300, dtype=np.uint8).tobytes())
             s.send_raw(b"\x00\x05\x01\x02\x03\x00")  # a short chunk between delimiters
-            time.sleep(0.02)
-        info = s.hello()  # still answers
+        info = s.hello()  # still answers, after judging all the noise before it
         assert info["serial"] == TEST_SCENARIO["serial"]
-        s.drain(1.0)
+        s.dots.clear()
+        # frames detected after the noise
+        after_noise = [s.next_dots(timeout=EVENT_TIMEOUT_S) for _ in range(6)]
         after = s.stats()
     bad = sum(v for k, v in after["link"].items() if k != "frames")
     assert bad >= 20
-    assert after["frames"] > before["frames"] + 5
+    assert len({m.fields["frame_id"] for m in after_noise}) == 6
+    assert after["frames"] >= before["frames"] + 6
     assert after["link"]["frames"] > before["link"]["frames"]
 
 
@@ -142,16 +149,17 @@ def test_host_disconnects_and_reconnects(emu: Emulator) -> None:
     s = Session(emu.port)
     s.set_target(TARGET)
     s.start_stream()
-    s.next_dots(timeout=3.0)
+    s.next_dots(timeout=EVENT_TIMEOUT_S)
     frames_before = s.stats()["frames"]
     s.close()  # gone mid-stream, without STOP_STREAM
-    time.sleep(1.0)
+    # it keeps capturing while nobody listens (its truth file says so)
+    assert wait_for(
+        lambda: emu.frames_rendered() >= frames_before + 5, timeout=EVENT_TIMEOUT_S
+    ), emu.frames_rendered()
     with Session(emu.port) as s2:
-        d = s2.next_dots(timeout=3.0)  # the stream never stopped
+        d = s2.next_dots(timeout=EVENT_TIMEOUT_S)  # the stream never stopped
         stats = s2.stats()
-    assert (
-        stats["frames"] >= frames_before + 5
-    )  # it kept detecting while nobody listened
+    assert stats["frames"] >= frames_before + 5  # ... and detecting
     assert d.fields["frame_id"] > frames_before
 
 
@@ -169,22 +177,32 @@ def test_host_that_never_reads(tmp_path: Path) -> None:
     ):
         s.set_target(scenario["target"])
         s.start_stream()
-        time.sleep(4.0)  # reading nothing at all
-        s.drain(1.0)
+        # Reading nothing at all while the camera captures 40 frames of about
+        # 9 kB each: far more than the pty and the camera's outbox hold.
+        assert wait_for(lambda: emu.frames_rendered() >= 40, timeout=EVENT_TIMEOUT_S)
         first = s.stats()
-        time.sleep(1.0)
-        s.drain(0.5)
+        # the camera keeps capturing, and detecting, after the stall
+        rendered = emu.frames_rendered()
+        assert wait_for(
+            lambda: emu.frames_rendered() >= rendered + 5, timeout=EVENT_TIMEOUT_S
+        )
         second = s.stats()
     assert first["dropped"] > 0
-    assert first["frames"] > 20
-    assert second["frames"] > first["frames"]  # detection went on
+    assert first["frames"] >= 40
+    assert second["frames"] >= first["frames"] + 5
+
+
+CAP_FPS = 5
 
 
 def test_cli_info_json(emu: Emulator) -> None:
     with Session(emu.port) as s:
         s.set_target(TARGET)
-        s.start_stream()
-        s.drain(1.5)
+        # a cap well below what this camera renders (about 30 fps), so that a
+        # camera ignoring it would show
+        assert s.start_stream(max_rate_mfps=CAP_FPS * 1000) == CAP_FPS * 1000
+        for _ in range(8):
+            s.next_dots(timeout=EVENT_TIMEOUT_S)
         s.stop_stream()
     result = CliRunner().invoke(main, ["info", "--port", emu.port, "--json"])
     assert result.exit_code == 0, result.output
@@ -192,8 +210,10 @@ def test_cli_info_json(emu: Emulator) -> None:
     assert r["serial"] == TEST_SCENARIO["serial"]
     assert (r["width"], r["height"]) == (800, 600)
     assert r["calibration"]["present"] is False
-    assert r["stats"]["frames"] > 5
-    assert 1.0 < r["stats"]["fps"] <= 30.5
+    assert r["stats"]["frames"] >= 8
+    # The rate is measured over the last frames, so a late first frame reads
+    # a little above the cap: a generous margin, never a window.
+    assert 0.0 < r["stats"]["fps"] <= 2 * CAP_FPS
     table = CliRunner().invoke(main, ["info", "--port", emu.port])
     assert (
         table.exit_code == 0

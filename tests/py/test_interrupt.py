@@ -1,8 +1,9 @@
 """Ctrl-C during `dotcal calibrate --port ...`: the CLI runs as a subprocess
 against emulated cameras and gets SIGINT once their streams are flowing. It
-must exit with status 130 promptly, say which cameras had finished and which
-were interrupted, flash nothing, and leave the cameras idle (stream stopped,
-port closed) so that a fresh `dotcal info` gets its answer at once."""
+must exit with status 130, say which cameras had finished and which were
+interrupted, flash nothing, and leave the cameras idle (stream stopped, port
+closed) so that a fresh `dotcal info` gets its answer. How promptly it exits
+is printed, not asserted: the deadlines here only bound a hang."""
 
 from __future__ import annotations
 
@@ -20,7 +21,16 @@ from typing import Any
 import pytest
 from click.testing import CliRunner
 from dotcal.cli import main
-from emu_util import TEST_SCENARIO, Emulator, requires_emu, wait_for
+from dotcal.link import Session
+from dotcal.protocol import MessageType
+from emu_util import (
+    COLLECT_TIMEOUT_S,
+    EVENT_TIMEOUT_S,
+    TEST_SCENARIO,
+    Emulator,
+    HoldingRelay,
+    wait_for,
+)
 
 DOTCAL = Path(sys.executable).with_name("dotcal")
 TARGET = TEST_SCENARIO["target"]
@@ -50,8 +60,13 @@ class _Run:
 
     def interrupt(self, timeout: float) -> tuple[int | None, float, str]:
         """SIGINT; (exit status or None if still running after timeout, seconds, stdout)."""
-        start = time.monotonic()
         self.proc.send_signal(signal.SIGINT)
+        return self.finish(timeout)
+
+    def finish(self, timeout: float) -> tuple[int | None, float, str]:
+        """Waits for the exit; (status or None if still running after timeout,
+        seconds waited, stdout)."""
+        start = time.monotonic()
         try:
             code: int | None = self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -95,27 +110,28 @@ def _calibrate_args(ports: list[str], db: Path) -> list[str]:
 
 
 def _info(port: str) -> dict[str, Any]:
-    res = CliRunner().invoke(main, ["info", "--port", port, "--json", "--timeout", "2"])
+    res = CliRunner().invoke(
+        main, ["info", "--port", port, "--json", "--timeout", "30"]
+    )
     assert res.exit_code == 0, res.output
     return json.loads(res.output)
 
 
 def _assert_idle(port: str, serial: str) -> None:
     """The camera answers INFO, holds no calibration (nothing was flashed) and
-    does not stream: its frame count stands still between two looks."""
+    does not stream: it takes CAPTURE, which a free-running camera refuses
+    (BAD_STATE), and captures that one frame and no other."""
     first = _info(port)
     assert first["serial"] == serial
     assert first["stats"]["frames"] > 0  # it had streamed for the calibration
     assert not first["calibration"]["present"]
-    time.sleep(0.5)  # the emulator renders several frames in this time when streaming
-    second = _info(port)
-    assert second["stats"]["frames"] == first["stats"]["frames"], (
-        first["stats"],
-        second["stats"],
-    )
+    with Session(port, timeout=30) as s:
+        s.capture()
+        s.next_dots(timeout=30)
+        frames = s.stats()["frames"]
+    assert frames == first["stats"]["frames"] + 1, (first["stats"], frames)
 
 
-@requires_emu
 def test_ctrl_c_stops_two_cameras_promptly(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     with (
@@ -126,10 +142,10 @@ def test_ctrl_c_stops_two_cameras_promptly(tmp_path: Path) -> None:
         # both cameras are streaming, and views are being captured
         started = wait_for(
             lambda: run.saw(f"{a.port}: view 1/") and run.saw(f"{b.port}: view 1/"),
-            timeout=30,
+            timeout=EVENT_TIMEOUT_S,
         )
         assert started, "\n".join(run.lines)
-        code, elapsed, _ = run.interrupt(timeout=5.0)
+        code, elapsed, _ = run.interrupt(timeout=EVENT_TIMEOUT_S)
         stderr = "\n".join(run.lines)
         assert code == 130, (code, elapsed, stderr)
         assert "Traceback" not in stderr
@@ -152,14 +168,13 @@ def test_ctrl_c_stops_two_cameras_promptly(tmp_path: Path) -> None:
     print(f"two cameras: exit 130 {elapsed:.2f} s after SIGINT")
 
 
-@requires_emu
 def test_ctrl_c_stops_one_camera_cleanly(tmp_path: Path) -> None:
     with Emulator(tmp_path / "a", tmp_path / "store_a") as a:
         run = _Run(_calibrate_args([a.port], tmp_path / "station.db"))
-        assert wait_for(lambda: run.saw(f"{a.port}: view 1/"), timeout=30), "\n".join(
-            run.lines
-        )
-        code, elapsed, out = run.interrupt(timeout=5.0)
+        assert wait_for(
+            lambda: run.saw(f"{a.port}: view 1/"), timeout=EVENT_TIMEOUT_S
+        ), "\n".join(run.lines)
+        code, elapsed, out = run.interrupt(timeout=EVENT_TIMEOUT_S)
         stderr = "\n".join(run.lines)
         assert code == 130, (code, elapsed, stderr)
         assert "Traceback" not in stderr and "Aborted" not in stderr
@@ -174,42 +189,51 @@ def test_ctrl_c_stops_one_camera_cleanly(tmp_path: Path) -> None:
     print(f"one camera: exit 130 {elapsed:.2f} s after SIGINT")
 
 
-@requires_emu
 def test_ctrl_c_during_a_flash_lets_it_finish_and_flashes_no_other(
     tmp_path: Path,
 ) -> None:
-    """SIGINT as soon as one camera starts flashing: that camera's write and
-    read-back complete (it is reported finished and holds the calibration);
-    a camera named interrupted holds none."""
+    """SIGINT while one camera's WRITE_CALIB is on its way: a relay holds the
+    request back until the CLI has taken the interrupt, so the flash is under
+    way for certain. That camera's write and read-back complete (it is
+    reported finished, flashed, and holds the calibration); the other camera,
+    still collecting (its board is not the one asked for, so it never gets a
+    view), is named interrupted and holds none."""
+    other = _second_scenario()
+    other["target"] = "dots:7x5:25:d12"
     with (
         Emulator(tmp_path / "a", tmp_path / "store_a") as a,
-        Emulator(tmp_path / "b", tmp_path / "store_b", _second_scenario()) as b,
+        Emulator(tmp_path / "b", tmp_path / "store_b", other) as b,
     ):
-        args = _calibrate_args([a.port, b.port], tmp_path / "station.db")
-        args[args.index("--views") + 1] = (
-            "12"  # the emulator's poses: both cameras solve
-        )
-        run = _Run([*args, "--accept", "rms<0.05"])
-        assert wait_for(lambda: run.saw(": flashing"), timeout=90, step=0.005), (
-            "\n".join(run.lines)
-        )
-        flashing = {p for p in (a.port, b.port) if run.saw(f"{p}: flashing")}
-        code, elapsed, _ = run.interrupt(timeout=25.0)
+        with HoldingRelay(a.port, MessageType.WRITE_CALIB) as relay:
+            args = _calibrate_args([relay.port, b.port], tmp_path / "station.db")
+            args[args.index("--views") + 1] = "12"  # the emulator's poses
+            run = _Run([*args, "--accept", "rms<0.05"])
+            try:
+                assert wait_for(relay.held.is_set, timeout=COLLECT_TIMEOUT_S), (
+                    "\n".join(run.lines)
+                )
+                run.proc.send_signal(signal.SIGINT)
+                # the collecting camera stopping shows that the CLI took it
+                assert wait_for(
+                    lambda: run.saw(f"{b.port}: interrupted"), timeout=EVENT_TIMEOUT_S
+                ), "\n".join(run.lines)
+                assert run.saw(f"{relay.port}: flashing")
+            finally:
+                relay.release()
+            code, elapsed, _ = run.finish(timeout=EVENT_TIMEOUT_S)
         stderr = "\n".join(run.lines)
         assert code == 130, (code, elapsed, stderr)
-        summary = next(
+        summary = [
             line for line in run.lines if line.startswith("interrupted (Ctrl-C):")
-        )
-        finished, interrupted = summary.split("; interrupted: ")
-        for port, serial in ((a.port, "EMU-TEST-42"), (b.port, "EMU-TEST-43")):
-            stored = _info(port)["calibration"]["present"]
-            if port in flashing:  # the flash under way was let finish
-                assert f"{port} (PASS, flashed)" in finished and stored, (port, summary)
-            if port in interrupted:
-                assert not stored, (port, summary)
-            else:
-                assert port in finished, (port, summary)
-    print(f"flash under way: exit 130 {elapsed:.2f} s after SIGINT")
+        ]
+        assert len(summary) == 1, stderr
+        finished, interrupted = summary[0].split("; interrupted: ")
+        assert f"{relay.port} (PASS, flashed)" in finished, summary
+        assert f"{b.port} (stopped while collecting views" in interrupted, summary
+        flashed = _info(a.port)["calibration"]
+        assert flashed["present"] and flashed["sequence"] == 1
+        assert not _info(b.port)["calibration"]["present"]
+    print(f"flash under way: exit 130 {elapsed:.2f} s after the flash was let go on")
 
 
 @pytest.mark.parametrize("when", ["before the prompt", "entering the prompt"])

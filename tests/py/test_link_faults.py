@@ -10,6 +10,7 @@ import json
 import os
 import struct
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 import serial
@@ -17,20 +18,18 @@ from click.testing import CliRunner
 from dotcal import _native, protocol
 from dotcal.cli import main
 from dotcal.link import Session
-from dotcal.protocol import MessageType
-from emu_util import Emulator, requires_emu
+from dotcal.protocol import Message, MessageType
+from emu_util import EVENT_TIMEOUT_S, Emulator
 from test_emu_store import record, stored_crc
-
-pytestmark = requires_emu
 
 OLD = record(5, fx=702.0)
 NEW = record(6, fx=703.5)
 
 
-@pytest.fixture(scope="module")
-def emu(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Emulator]:
-    root = tmp_path_factory.mktemp("faults")
-    with Emulator(root / "emu", root / "store") as e:
+@pytest.fixture
+def emu(tmp_path: Path) -> Iterator[Emulator]:
+    """A camera of its own for every test, holding OLD."""
+    with Emulator(tmp_path / "emu", tmp_path / "store") as e:
         with Session(e.port) as s:
             assert s.write_calib(OLD) == stored_crc(OLD)
         yield e
@@ -44,7 +43,7 @@ def raw_write(port: str, data: bytes, chunk: int = 4096) -> None:
         ser.flush()
 
 
-def link_counters(port: str, timeout: float = 3.0) -> dict[str, int]:
+def link_counters(port: str, timeout: float = EVENT_TIMEOUT_S) -> dict[str, int]:
     with Session(port, timeout=timeout) as s:
         return dict(s.stats()["link"])
 
@@ -133,19 +132,27 @@ def test_wrong_protocol_version_is_dropped_and_counted(emu: Emulator) -> None:
     body = header + payload
     frame = b"\x00" + cobs(body + struct.pack("<I", protocol.crc32c(body))) + b"\x00"
     before = link_counters(emu.port)
-    with Session(emu.port, timeout=0.5) as s:
+    seen: list[Message] = []
+    with Session(emu.port, timeout=EVENT_TIMEOUT_S) as s:
+        feed = s._decoder.feed
+
+        def keep(data: bytes) -> list[Message]:
+            got = feed(data)
+            seen.extend(got)
+            return got
+
+        s._decoder.feed = keep  # type: ignore[method-assign]
         s.send_raw(frame)
-        s.drain(0.3)
-        assert not any(
-            m.seq == 11 for m in s._pending
-        )  # no answer to a foreign version
+        # answered only once the camera has judged the frame sent before it
+        s.hello()
+    assert seen and not any(m.seq == 11 for m in seen)  # no answer to a foreign version
     after = link_counters(emu.port)
     assert after["bad_version"] - before["bad_version"] == 1
     assert_camera_healthy(emu.port)
 
 
 def test_host_disconnects_in_the_middle_of_write_calib(emu: Emulator) -> None:
-    stored_before = assert_camera_healthy(emu.port, (OLD, NEW))
+    stored_before = assert_camera_healthy(emu.port)
     frame = protocol.encode_frame(
         MessageType.WRITE_CALIB, 12, {"record": NEW, "auth_tag": b""}
     )

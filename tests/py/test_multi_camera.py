@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from dotcal.cli import main
 from dotcal.live_calibrate import discover_ports, parse_usb_id
 from dotcal.modeldiff import model_difference
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
+from emu_util import TEST_SCENARIO, Emulator
 
 
 def _second_scenario() -> dict[str, Any]:
@@ -39,7 +39,6 @@ def _stdout(result: Any) -> str:
     return getattr(result, "stdout", result.output)
 
 
-@requires_emu
 def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     scenarios = [TEST_SCENARIO, _second_scenario()]
@@ -101,7 +100,6 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
     assert all(r["result"] == "PASS" for r in listed)
 
 
-@requires_emu
 def test_one_camera_missing_fails_the_run_but_not_the_other(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     missing = str(tmp_path / "no-such-port")

@@ -37,9 +37,16 @@ def test_camera_dict_and_matrix() -> None:
         cam.matrix(),
         np.array([[500.0, 0.5, 320.0], [0.0, 501.0, 240.0], [0.0, 0.0, 1.0]]),
     )
-    _native.project_points(
-        d, [0, 0, 0], [0, 0, 500], np.zeros((1, 3))
-    )  # accepted by the native model
+    # The native model takes the dict as meant: skew, k1 and the principal
+    # point all act on a point off the axis (by hand: x = 0.1, y = 0.05,
+    # r^2 = 0.0125, radial factor 1 + 0.1 r^2).
+    uv = _native.project_points(
+        d, [0, 0, 0], [0, 0, 500], np.array([[50.0, 25.0, 0.0], [0.0, 0.0, 0.0]])
+    )
+    radial = 1.0 + 0.1 * (0.1**2 + 0.05**2)
+    xd, yd = 0.1 * radial, 0.05 * radial
+    want = [[500.0 * xd + 0.5 * yd + 320.0, 501.0 * yd + 240.0], [320.0, 240.0]]
+    assert np.allclose(uv, want, rtol=0, atol=1e-9)
 
 
 def test_random_poses_keep_the_board_in_view_and_spread() -> None:

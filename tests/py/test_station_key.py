@@ -1,11 +1,11 @@
 """The station key end to end against dotcam-emu: PROVISION_KEY through
 `dotcal provision-key`, signed and unsigned WRITE_CALIB, re-keying, the key
-surviving a restart, and the C HMAC against Python's standard library."""
+surviving a restart, and the host's tags against HMAC spelled out from RFC
+2104 (itself checked with RFC 4231's published values)."""
 
 from __future__ import annotations
 
 import hashlib
-import hmac
 import json
 from pathlib import Path
 
@@ -15,10 +15,9 @@ from dotcal import flash, station_key
 from dotcal.cli import main
 from dotcal.link import NakError, Session
 from dotcal.protocol import Capability, MessageType, NakCode
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
+from emu_util import TEST_SCENARIO, Emulator
 from test_emu_store import record, stored_crc
 
-pytestmark = requires_emu
 KEY = bytes(range(1, 33))
 OTHER = bytes(range(101, 133))
 
@@ -41,10 +40,60 @@ def stored(port: str) -> bytes:
         return bytes(s.read_calib()["record"])
 
 
-def test_tag_matches_the_rfc_construction() -> None:
-    rec = record(1)
-    want = hmac.new(KEY, b"DCAL-WRITE-CALIB-v1" + rec, hashlib.sha256).digest()
-    assert station_key.sign_record(KEY, rec) == want and len(want) == 32
+def rfc2104_hmac_sha256(key: bytes, message: bytes) -> bytes:
+    """HMAC spelled out from its definition (RFC 2104) on SHA-256 alone: a
+    reference that shares no code with the hmac module the host signs with."""
+    block = 64
+    if len(key) > block:
+        key = hashlib.sha256(key).digest()
+    key = key.ljust(block, b"\x00")
+    inner = hashlib.sha256(bytes(b ^ 0x36 for b in key) + message).digest()
+    return hashlib.sha256(bytes(b ^ 0x5C for b in key) + inner).digest()
+
+
+#: RFC 4231 section 4: (key, data, HMAC-SHA-256), cases 1, 2, 3 and 6.
+RFC_4231 = [
+    (
+        b"\x0b" * 20,
+        b"Hi There",
+        "b0344c61d8db38535ca8afceaf0bf12b881dc200c9833da726e9376c2e32cff7",
+    ),
+    (
+        b"Jefe",
+        b"what do ya want for nothing?",
+        "5bdcc146bf60754e6a042426089575c75a003f089d2739839dec58b964ec3843",
+    ),
+    (
+        b"\xaa" * 20,
+        b"\xdd" * 50,
+        "773ea91e36800e46854db8ebd09181a72959098b3ef8c122d9635514ced565fe",
+    ),
+    (
+        b"\xaa" * 131,
+        b"Test Using Larger Than Block-Size Key - Hash Key First",
+        "60e431591ee0b67f0d8a26aacbf5b77f8e0bc6213728c5140546040f0ee37f54",
+    ),
+]
+
+
+@pytest.mark.parametrize(("key", "data", "tag"), RFC_4231)
+def test_the_reference_hmac_gives_the_rfc_4231_values(
+    key: bytes, data: bytes, tag: str
+) -> None:
+    assert rfc2104_hmac_sha256(key, data).hex() == tag
+
+
+def test_tags_are_the_protocol_construction() -> None:
+    # PROTOCOL.md 3.6: the label's ASCII bytes, then the whole record; for a
+    # new key, the label, the key's length byte and the key
+    for rec in (record(1), record(7, fx=712.5)):
+        want = rfc2104_hmac_sha256(KEY, b"DCAL-WRITE-CALIB-v1" + rec)
+        assert station_key.sign_record(KEY, rec) == want
+    want = rfc2104_hmac_sha256(KEY, b"DCAL-PROVISION-KEY-v1" + bytes([32]) + OTHER)
+    assert station_key.sign_new_key(KEY, OTHER) == want
+    assert station_key.sign_record(OTHER, record(1)) != station_key.sign_record(
+        KEY, record(1)
+    )
 
 
 def test_without_a_key_writes_work_as_before(tmp_path: Path) -> None:

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 from dotcal.cli import main
 from dotcal.flash import calibration_record, flash_and_verify
 from dotcal.link import Session
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
+from emu_util import TEST_SCENARIO, Emulator
 
 TARGET = TEST_SCENARIO["target"]
 
@@ -43,7 +43,6 @@ def _verify(port: str, db: Path, *extra: str) -> tuple[int, dict[str, Any]]:
     return result.exit_code, json.loads(_stdout(result))
 
 
-@requires_emu
 def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
     tmp_path: Path,
 ) -> None:
@@ -100,7 +99,6 @@ def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
         )
 
 
-@requires_emu
 def test_station_thresholds_split_between_calibrate_and_verify(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     station = ["--station", "line-3", "--db", str(db)]
@@ -197,7 +195,6 @@ def test_garbage_device_is_named_with_what_to_do(silent_pty: tuple[str, int]) ->
     assert "bytes received" in result.output and "dotcal firmware" in result.output
 
 
-@requires_emu
 def test_busy_port_is_named_with_what_to_do(tmp_path: Path) -> None:
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu, Session(emu.port):
         for result in _both_commands(emu.port):

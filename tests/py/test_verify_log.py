@@ -16,7 +16,7 @@ from dotcal.cli import main
 from dotcal.flash import calibration_record, flash_and_verify
 from dotcal.link import Session
 from dotcal.station import SCHEMA_VERSION, StationError, open_db, station_db, utc_now
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
+from emu_util import TEST_SCENARIO, Emulator
 
 TARGET = TEST_SCENARIO["target"]
 
@@ -226,7 +226,6 @@ def test_history_kind_filter_and_table(tmp_path: Path) -> None:
     assert bad.exit_code == 2
 
 
-@requires_emu
 def test_verify_runs_are_logged_with_their_verdicts(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     truth = {

@@ -19,20 +19,19 @@ from dotcal import _native, protocol
 from dotcal.cli import main
 from dotcal.link import Session
 from dotcal.protocol import MessageType, NakCode
-from emu_util import TEST_SCENARIO, Emulator, requires_emu
+from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator
 from test_emu_store import record, slot_files, stored_crc
 
-pytestmark = requires_emu
 OLD = record(4)
 
 
-@pytest.fixture(scope="module")
-def emu(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Emulator]:
-    root = tmp_path_factory.mktemp("wp")
-    with Emulator(root / "emu", root / "store") as e:
+@pytest.fixture
+def emu(tmp_path: Path) -> Iterator[Emulator]:
+    """A camera of its own for every test, holding OLD."""
+    with Emulator(tmp_path / "emu", tmp_path / "store") as e:
         with Session(e.port) as s:
             s.write_calib(OLD)
-        e.store_dir = root / "store"  # type: ignore[attr-defined]
+        e.store_dir = tmp_path / "store"  # type: ignore[attr-defined]
         yield e
 
 
@@ -46,7 +45,7 @@ def raw_write_calib(port: str, rec: bytes, seq: int) -> dict:
     payload = struct.pack("<I", len(rec)) + rec + b"\x00"
     with Session(port) as s:
         s.send_raw(_native.frame_encode("WRITE_CALIB", seq, payload))
-        end = time.monotonic() + 5
+        end = time.monotonic() + EVENT_TIMEOUT_S
         while time.monotonic() < end:
             s._poll(0.1)
             for m in s._pending:
