@@ -6,7 +6,10 @@
 #   make -f firmware/firmware.mk ARCH=arm64    build/arm64/bin/dotcamd (aarch64, Debian multiarch
 #                                              libcamera-dev:arm64 and libgpiod-dev:arm64)
 #   make -f firmware/firmware.mk linux-tests   the hal/linux unit tests (tests/c/linux), also ARCH=arm64
-# Only dotcamd needs libcamera and libgpiod; the emulator builds without them.
+# dotcamd and the hal/linux tests need the libcamera and libgpiod development
+# files for the ARCH: without them the build stops and names the package
+# (scripts/deps.sh installs them). Only the emulator builds without them:
+#   make -f firmware/firmware.mk build/bin/dotcam-emu
 SHELL := /bin/bash
 ARCH ?= native
 ifeq ($(ARCH),arm64)
@@ -17,6 +20,8 @@ BIN := build/arm64/bin
 PKG_CONFIG := PKG_CONFIG_LIBDIR=/usr/lib/aarch64-linux-gnu/pkgconfig pkg-config
 LIB_VARIANT := CC=$(CC) LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0
 PROGRAMS := $(BIN)/dotcamd
+DEV_ARCH := :arm64
+DEPS_SET := arm64
 else
 CC ?= cc
 CXX ?= c++
@@ -25,12 +30,20 @@ BIN := build/bin
 PKG_CONFIG := pkg-config
 LIB_VARIANT :=
 PROGRAMS := $(BIN)/dotcam-emu $(BIN)/dotcamd
+DEV_ARCH :=
+DEPS_SET := host
 endif
-# Without libcamera/libgpiod development files the emulator still builds.
-HAVE_BOARD_LIBS := $(shell $(PKG_CONFIG) --exists libcamera libgpiod && echo 1)
-ifneq ($(HAVE_BOARD_LIBS),1)
-PROGRAMS := $(filter-out %/dotcamd,$(PROGRAMS))
-$(info firmware: libcamera-dev or libgpiod-dev missing for $(ARCH) (scripts/deps.sh); dotcamd not built)
+# A build that quietly left dotcamd out would let its tests pass unbuilt.
+ifneq ($(filter-out $(BIN)/dotcam-emu,$(or $(MAKECMDGOALS),all)),)
+ifeq ($(shell command -v pkg-config),)
+$(error firmware: pkg-config is missing: run scripts/deps.sh $(DEPS_SET) (or apt-get install pkg-config))
+endif
+MISSING_DEV := $(if $(shell $(PKG_CONFIG) --exists libcamera && echo y),,libcamera-dev$(DEV_ARCH)) \
+  $(if $(shell $(PKG_CONFIG) --exists libgpiod && echo y),,libgpiod-dev$(DEV_ARCH))
+MISSING_DEV := $(strip $(MISSING_DEV))
+ifneq ($(MISSING_DEV),)
+$(error firmware: dotcamd (ARCH=$(ARCH)) needs $(MISSING_DEV): run scripts/deps.sh $(DEPS_SET) (or apt-get install $(MISSING_DEV)))
+endif
 endif
 FW_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L -O2 -g
 FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g

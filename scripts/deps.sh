@@ -6,15 +6,28 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 
 sudo_if_needed() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 
+installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q 'install ok installed'; }
+
+# Installs what is missing, or stops naming every package it could not
+# install: a build must never go on without one and leave a program out.
 apt_install() {
-  local missing=()
+  local missing=() still=()
   for pkg in "$@"; do
-    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q 'install ok installed' || missing+=("$pkg")
+    installed "$pkg" || missing+=("$pkg")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "deps: installing ${missing[*]}"
-  sudo_if_needed apt-get update -qq
-  sudo_if_needed env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  if ! { sudo_if_needed apt-get update -qq &&
+    sudo_if_needed env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"; }; then
+    echo "deps: apt-get could not install ${missing[*]}" >&2
+  fi
+  for pkg in "${missing[@]}"; do
+    installed "$pkg" || still+=("$pkg")
+  done
+  if [ ${#still[@]} -ne 0 ]; then
+    echo "deps: missing ${still[*]}: install them (apt-get install ${still[*]}) and run make again" >&2
+    exit 1
+  fi
 }
 
 host_packages=(build-essential pkg-config cmake ninja-build libeigen3-dev libcmocka-dev
