@@ -60,6 +60,7 @@ LINUX_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)) $(patsubst %.cpp,$(OUT)
 # chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
 LINUX_TEST_OBJ := $(filter-out %/dotcamd.o %.cpp,$(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)))
 LINUX_TESTS := $(patsubst tests/c/linux/%.c,$(OUT)/tests/linux/%,$(wildcard tests/c/linux/test_*.c))
+LINUX_TEST_HELPERS := tests/c/linux/fake_gpiod.c tests/c/linux/tty_speed.c
 
 .PHONY: all linux-tests
 # The libraries are mk/c.mk's: bring them up to date first, then link.
@@ -83,10 +84,10 @@ $(BIN)/dotcamd: $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(
 	$(CXX) -g $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a \
 	  $(BOARD_LIBS) -o $@
 
-$(OUT)/tests/linux/%: tests/c/linux/%.c tests/c/linux/fake_gpiod.c tests/c/test_util.h $(LINUX_TEST_OBJ) \
+$(OUT)/tests/linux/%: tests/c/linux/%.c $(LINUX_TEST_HELPERS) tests/c/test_util.h $(LINUX_TEST_OBJ) \
   $(OUT)/lib/libdc_common.a
 	@mkdir -p $(dir $@)
-	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< tests/c/linux/fake_gpiod.c $(LINUX_TEST_OBJ) \
+	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< $(LINUX_TEST_HELPERS) $(LINUX_TEST_OBJ) \
 	  $(OUT)/lib/libdc_common.a -lcmocka -o $@
 
 $(OUT)/obj/firmware/hal/cli_args.o $(OUT)/obj/firmware/hal/clock_monotonic.o: $(OUT)/obj/firmware/hal/%.o: firmware/hal/%.c

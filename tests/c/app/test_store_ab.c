@@ -1,5 +1,7 @@
 /* The A/B store: newest valid slot wins, corruption falls back, and a
- * power cut after any step of a save leaves the old or the new record. */
+ * power cut after any step of a save leaves the old or the new record. Each
+ * test's store lives in its own scratch folder (tests/c/test_tmpdir.h). */
+#define _DEFAULT_SOURCE /* P_tmpdir */
 #include "tests/c/test_util.h"
 
 #include <fcntl.h>
@@ -7,23 +9,7 @@
 #include <unistd.h>
 
 #include "firmware/hal/store_ab.h"
-
-static void fresh_dir(char *dir, size_t cap)
-{
-    snprintf(dir, cap, "/tmp/dc_store_test_XXXXXX");
-    assert_non_null(mkdtemp(dir));
-}
-
-static void remove_dir(const char *dir)
-{
-    const char *names[] = {"slot_a.bin", "slot_b.bin", "slot_a.tmp", "slot_b.tmp"};
-    char path[600];
-    for (size_t k = 0; k < 4; k++) {
-        snprintf(path, sizeof path, "%s/%s", dir, names[k]);
-        unlink(path);
-    }
-    rmdir(dir);
-}
+#include "tests/c/test_tmpdir.h"
 
 /* A record that differs in every byte from one with another tag. */
 static void make_record(uint8_t *rec, size_t n, uint8_t tag)
@@ -34,23 +20,18 @@ static void make_record(uint8_t *rec, size_t n, uint8_t tag)
 
 static void test_empty_store(void **state)
 {
-    (void)state;
-    char dir[64];
-    fresh_dir(dir, sizeof dir);
+    const char *dir = *state;
     dc_store_ab s;
     assert_int_equal(dc_store_ab_open(&s, dir), 0);
     uint8_t buf[64];
     size_t len = 0;
     uint8_t slot = 9;
     assert_int_equal(dc_store_ab_load(&s, buf, sizeof buf, &len, &slot), DC_STORE_EMPTY);
-    remove_dir(dir);
 }
 
 static void test_alternating_slots(void **state)
 {
-    (void)state;
-    char dir[64];
-    fresh_dir(dir, sizeof dir);
+    const char *dir = *state;
     dc_store_ab s;
     assert_int_equal(dc_store_ab_open(&s, dir), 0);
     uint8_t rec[300], got[300];
@@ -73,14 +54,11 @@ static void test_alternating_slots(void **state)
     size_t len = 0;
     uint8_t lslot = 0;
     assert_int_equal(dc_store_ab_load(&s, got, 10, &len, &lslot), DC_STORE_E_SPACE);
-    remove_dir(dir);
 }
 
 static void test_corrupt_newest_falls_back(void **state)
 {
-    (void)state;
-    char dir[64];
-    fresh_dir(dir, sizeof dir);
+    const char *dir = *state;
     dc_store_ab s;
     assert_int_equal(dc_store_ab_open(&s, dir), 0);
     uint8_t a[100], b[120], got[200];
@@ -114,19 +92,18 @@ static void test_corrupt_newest_falls_back(void **state)
     assert_int_equal(dc_store_ab_save(&s, b, sizeof b, &slot_c), DC_STORE_OK);
     assert_int_equal(dc_store_ab_load(&s, got, sizeof got, &len, &lslot), DC_STORE_OK);
     assert_memory_equal(got, b, sizeof b);
-    remove_dir(dir);
 }
 
 static void test_power_cut_every_step(void **state)
 {
-    (void)state;
     uint8_t old_rec[2000], new_rec[1500], got[4000];
     make_record(old_rec, sizeof old_rec, 3);
     make_record(new_rec, sizeof new_rec, 4);
     for (uint32_t step = 1; step <= DC_STORE_AB_STEPS_PER_SAVE; step++) {
         for (int prior = 1; prior <= 2; prior++) { /* one or both slots in use before the cut */
-            char dir[64];
-            fresh_dir(dir, sizeof dir);
+            char dir[DC_TEST_PATH_MAX];
+            snprintf(dir, sizeof dir, "%s/cut%u-prior%d", (const char *)*state, (unsigned)step, prior);
+            assert_int_equal(mkdir(dir, 0700), 0);
             dc_store_ab s;
             assert_int_equal(dc_store_ab_open(&s, dir), 0);
             uint8_t slot;
@@ -152,34 +129,30 @@ static void test_power_cut_every_step(void **state)
             assert_int_equal(dc_store_ab_save(&boot, new_rec, 1000, &slot), DC_STORE_OK);
             assert_int_equal(dc_store_ab_load(&boot, got, sizeof got, &len, &slot), DC_STORE_OK);
             assert_int_equal(len, 1000);
-            remove_dir(dir);
         }
     }
 }
 
 static void test_bad_arguments(void **state)
 {
-    (void)state;
+    const char *dir = *state;
     dc_store_ab s;
     assert_int_equal(dc_store_ab_open(&s, ""), -1);
     assert_int_equal(dc_store_ab_open(&s, "/dev/null"), -1); /* not a directory */
-    char dir[64];
-    fresh_dir(dir, sizeof dir);
     assert_int_equal(dc_store_ab_open(&s, dir), 0);
     uint8_t slot;
     assert_int_equal(dc_store_ab_save(&s, (const uint8_t *)"x", 0, &slot), DC_STORE_E_ARG);
     assert_int_equal(dc_store_ab_save(&s, NULL, 4, &slot), DC_STORE_E_ARG);
-    remove_dir(dir);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_empty_store),
-        cmocka_unit_test(test_alternating_slots),
-        cmocka_unit_test(test_corrupt_newest_falls_back),
-        cmocka_unit_test(test_power_cut_every_step),
-        cmocka_unit_test(test_bad_arguments),
+        DC_TEST_WITH_TMPDIR(test_empty_store),
+        DC_TEST_WITH_TMPDIR(test_alternating_slots),
+        DC_TEST_WITH_TMPDIR(test_corrupt_newest_falls_back),
+        DC_TEST_WITH_TMPDIR(test_power_cut_every_step),
+        DC_TEST_WITH_TMPDIR(test_bad_arguments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,10 +1,11 @@
 /* The PGM parser and the file camera with good and bad files. */
-#define _DEFAULT_SOURCE /* mkdtemp */
+#define _DEFAULT_SOURCE /* P_tmpdir */
 #include "tests/c/test_util.h"
 
 #include <unistd.h>
 
 #include "firmware/hal/linux/linux.h"
+#include "tests/c/test_tmpdir.h"
 
 static const char *parse_why(const char *text, size_t len)
 {
@@ -50,9 +51,7 @@ static void write_file(const char *dir, const char *name, const void *data, size
 
 static void test_file_camera_replays_and_rejects(void **state)
 {
-    (void)state;
-    char dir[] = "/tmp/dc_test_pgm_XXXXXX";
-    assert_non_null(mkdtemp(dir));
+    const char *dir = *state;
     dc_linux_files_cam cam;
     char err[700];
     assert_int_equal(dc_linux_files_cam_open(&cam, dir, 10, dc_monotonic_clock(), err, sizeof err), -1);
@@ -90,19 +89,13 @@ static void test_file_camera_replays_and_rejects(void **state)
     assert_int_equal(dc_linux_files_cam_open(&cam, "/nonexistent/frames", 10, dc_monotonic_clock(), err, sizeof err),
                      -1);
     assert_non_null(strstr(err, "/nonexistent/frames"));
-    char path[600];
-    snprintf(path, sizeof path, "%s/a.pgm", dir);
-    unlink(path);
-    snprintf(path, sizeof path, "%s/b.pgm", dir);
-    unlink(path);
-    rmdir(dir);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_pgm_headers),
-        cmocka_unit_test(test_file_camera_replays_and_rejects),
+        DC_TEST_WITH_TMPDIR(test_file_camera_replays_and_rejects),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

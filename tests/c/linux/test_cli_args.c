@@ -14,16 +14,16 @@ static void count_usage(FILE *out)
 static void test_options_come_in_name_value_pairs(void **state)
 {
     (void)state;
-    char *argv[] = {"prog", "--store", "/tmp/s", "--link", "/tmp/l", NULL};
+    char *argv[] = {"prog", "--store", "store-dir", "--link", "port-link", NULL};
     dc_cli_args c;
     dc_cli_args_init(&c, "prog", count_usage, 5, argv);
     const char *name = NULL, *value = NULL;
     assert_int_equal(dc_cli_next(&c, &name, &value), DC_CLI_OPTION);
     assert_string_equal(name, "--store");
-    assert_string_equal(value, "/tmp/s");
+    assert_string_equal(value, "store-dir");
     assert_int_equal(dc_cli_next(&c, &name, &value), DC_CLI_OPTION);
     assert_string_equal(name, "--link");
-    assert_string_equal(value, "/tmp/l");
+    assert_string_equal(value, "port-link");
     assert_int_equal(dc_cli_next(&c, &name, &value), DC_CLI_END);
 }
 

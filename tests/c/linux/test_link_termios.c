@@ -1,32 +1,37 @@
 /* The termios link on a pty: raw bytes both ways, a rate without a Bxxx
- * constant, writes that never block, and a missing device named. */
-#define _DEFAULT_SOURCE /* openpty, cfmakeraw */
+ * constant, writes that never block, and a missing device named. Every test
+ * runs: a pty from posix_openpt works, or the test fails. */
+#define _GNU_SOURCE /* posix_openpt, ptsname_r */
 #include "tests/c/test_util.h"
 
+#include <errno.h>
 #include <fcntl.h>
 #include <poll.h>
-#include <pty.h>
 #include <termios.h>
 #include <unistd.h>
 
 #include "firmware/hal/linux/linux.h"
+#include "tests/c/linux/tty_speed.h"
 
+/* The slave is left as the kernel makes it (cooked, echoing): making it raw
+ * is the link's job, and the round trip shows whether it did. */
 static void open_pty(int *master, char *slave_path, size_t cap)
 {
-    int slave;
-    assert_int_equal(openpty(master, &slave, NULL, NULL, NULL), 0);
-    assert_int_equal(ttyname_r(slave, slave_path, cap), 0);
-    close(slave);
-    struct termios t;
-    assert_int_equal(tcgetattr(*master, &t), 0);
-    cfmakeraw(&t);
-    assert_int_equal(tcsetattr(*master, TCSANOW, &t), 0);
+    *master = posix_openpt(O_RDWR | O_NOCTTY);
+    assert_true(*master >= 0);
+    assert_int_equal(grantpt(*master), 0);
+    assert_int_equal(unlockpt(*master), 0);
+    assert_int_equal(ptsname_r(*master, slave_path, cap), 0);
 }
+
+/* Waits of 20 ms for bytes that are already on their way: the count only
+ * bounds a hang (10 s), a loaded machine never reaches it. */
+#define WAITS 500
 
 static int32_t read_some(dc_link *l, uint8_t *buf, size_t cap)
 {
     int32_t got = 0;
-    for (int k = 0; k < 100 && got < (int32_t)cap; k++) {
+    for (int k = 0; k < WAITS && got < (int32_t)cap; k++) {
         l->wait(l->ctx, 20000, 0);
         int32_t r = l->read(l->ctx, buf + got, cap - (size_t)got);
         assert_true(r >= 0);
@@ -35,7 +40,8 @@ static int32_t read_some(dc_link *l, uint8_t *buf, size_t cap)
     return got;
 }
 
-static void round_trip(uint32_t baud)
+/* bxxx: the rate's Bxxx constant, 0 for a rate that has none. */
+static void round_trip(uint32_t baud, speed_t bxxx)
 {
     int master;
     char path[128];
@@ -53,7 +59,7 @@ static void round_trip(uint32_t baud)
     assert_int_equal(l.write(l.ctx, msg, sizeof msg), (int32_t)sizeof msg);
     uint8_t back[sizeof msg];
     size_t n = 0;
-    for (int k = 0; k < 100 && n < sizeof back; k++) {
+    for (int k = 0; k < WAITS && n < sizeof back; k++) {
         struct pollfd p = {master, POLLIN, 0};
         if (poll(&p, 1, 20) == 1) {
             ssize_t r = read(master, back + n, sizeof back - n);
@@ -67,8 +73,21 @@ static void round_trip(uint32_t baud)
     assert_int_equal(tcgetattr(s.fd, &t), 0);
     assert_int_equal(t.c_lflag & (ICANON | ECHO | ISIG), 0);
     assert_int_equal(t.c_oflag & OPOST, 0);
-    if (baud == 250000)
-        assert_int_equal(dc_linux_serial_set_any_baud(s.fd, baud), 0); /* BOTHER accepted, not ignored */
+    /* The rate the kernel holds is the one asked for: a Bxxx rate as glibc
+     * reads it, any other through termios2 (qemu-user does not translate
+     * termios2: there this case fails, saying so, rather than pass unseen). */
+    if (bxxx != 0) {
+        assert_int_equal(cfgetospeed(&t), bxxx);
+        assert_int_equal(cfgetispeed(&t), bxxx);
+    } else {
+        dc_test_speed sp;
+        if (dc_test_tty_speed(s.fd, &sp) != 0)
+            fail_msg("TCGETS2 refused (%s): this kernel or emulator cannot set a rate without a Bxxx constant",
+                     strerror(errno));
+        assert_int_equal(sp.ospeed, baud);
+        assert_int_equal(sp.ispeed, baud);
+        assert_true(sp.any_rate);
+    }
     close(s.fd);
     close(master);
 }
@@ -76,28 +95,13 @@ static void round_trip(uint32_t baud)
 static void test_round_trip_standard_rate(void **state)
 {
     (void)state;
-    round_trip(921600);
-}
-
-/* qemu-user does not translate TCGETS2/TCSETS2; a real kernel does. */
-static int kernel_has_termios2(void)
-{
-    int master, slave;
-    assert_int_equal(openpty(&master, &slave, NULL, NULL, NULL), 0);
-    int ok = dc_linux_serial_set_any_baud(slave, 250000) == 0;
-    close(slave);
-    close(master);
-    return ok;
+    round_trip(921600, B921600);
 }
 
 static void test_round_trip_any_rate(void **state)
 {
     (void)state;
-    if (!kernel_has_termios2()) {
-        printf("termios2 ioctls unavailable (qemu-user?): skipping the BOTHER rate\n");
-        skip();
-    }
-    round_trip(250000); /* DMX-style rate: no B250000, goes through BOTHER */
+    round_trip(250000, 0); /* DMX-style rate: no B250000, goes through BOTHER */
 }
 
 static void test_writes_never_block(void **state)
