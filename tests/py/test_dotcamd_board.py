@@ -1,4 +1,4 @@
-"""dotcamd on a board file (issue 6): with the libcamera runtime but no camera,
+"""dotcamd on a board file: with the libcamera runtime but no camera,
 a missing serial device or a missing GPIO chip it stops at once with a message
 that names the device and what to check; and the hal/linux unit tests
 (board.conf, PGM, termios on a pty, libgpiod against a fake chip) pass."""
