@@ -72,6 +72,7 @@ class MasterLink:
 
 
 def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
+    dotcamd = built(DOTCAMD)
     images = tmp_path / "images"
     images.mkdir()
     truth = []
@@ -87,7 +88,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
     tty.setraw(slave)  # what a real serial port would be: no echo, no line editing
     proc = subprocess.Popen(
         [
-            built(DOTCAMD),
+            dotcamd,
             "--port",
             os.ttyname(slave),
             "--store",

@@ -126,6 +126,7 @@ def test_hal_linux_unit_tests_pass() -> None:
 def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
     """A board file with the file camera and a pty as its serial device: the
     host sees the board's name, the mode of the images and the serial."""
+    dotcamd = built(DOTCAMD)
     master, slave = os.openpty()
     tty.setraw(slave)
     conf = board_file(
@@ -142,7 +143,7 @@ def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
         baud="1000000",
     )
     proc = subprocess.Popen(
-        [built(DOTCAMD), "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT
+        [dotcamd, "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT
     )
     try:
         assert proc.stderr is not None
