@@ -21,7 +21,7 @@ define run_linux_tests
 	echo "C tests in $(1)/tests/linux: 0 of $$n programs failed"
 endef
 
-.PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
+.PHONY: help deps deps-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
         firmware demo bench-detect bench-solve bench-render bench-emu clean fuzz fuzz-replay
 
 help:
@@ -33,6 +33,7 @@ help:
 	@echo "                   the app/store and hal/linux tests; builds build/arm64/bin/dotcamd"
 	@echo "make ARCH=arm64 firmware  build/arm64/bin/dotcamd for aarch64 boards (make deps-arm64 first)"
 	@echo "make build         build the C libraries, the firmware and the host tool"
+	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera, and the information limit (Cramér-Rao bound)"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
@@ -66,6 +67,16 @@ $(VENV)/.native: $(HOST_BUILD_INPUTS) $(VENV)/.deps
 
 native: $(VENV)/.native
 
+# A wheel of host/ with the native module inside, built in its own CMake
+# folder so it never disturbs the editable install's.
+wheel: build/dist/.wheel
+build/dist/.wheel: $(HOST_BUILD_INPUTS) $(VENV)/.deps
+	rm -rf build/dist && mkdir -p build/dist
+	flock build/.wheel.lock $(VPY) -m pip wheel --quiet --no-build-isolation --no-deps \
+	  -C build-dir=../build/wheel -w build/dist ./host
+	@ls build/dist/*.whl
+	@touch $@
+
 # ---- build ------------------------------------------------------------------
 c-build: build/.deps-host
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/native all
@@ -86,7 +97,7 @@ c-test-asan: build/.deps-host
 linux-test: firmware
 	$(call run_linux_tests,build/native,)
 
-py-test: deps native firmware
+py-test: deps native firmware wheel
 	$(VPY) -m pytest -q tests/py
 
 lint: deps

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from dotcal import __version__
+from dotcal import __version__, _native
 from dotcal.cmd_calibrate import calibrate_command
 from dotcal.cmd_detect import detect_command
 from dotcal.cmd_export import export_command
@@ -19,7 +19,14 @@ from dotcal.cmd_verify import verify_command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
-@click.version_option(__version__, prog_name="dotcal")
+@click.version_option(
+    __version__,
+    prog_name="dotcal",
+    message=(
+        f"%(prog)s %(version)s (wire protocol {_native.PROTOCOL_VERSION},"
+        f" calibration record {_native.CALIB_VERSION})"
+    ),
+)
 def main() -> None:
     """Calibrate smart cameras with dot (circle-grid) boards.
 

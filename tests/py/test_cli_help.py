@@ -6,6 +6,7 @@ from __future__ import annotations
 import click
 import pytest
 from click.testing import CliRunner
+from dotcal import __version__, _native
 from dotcal.cli import main
 
 
@@ -23,7 +24,12 @@ def test_top_level_help_lists_each_command_on_one_untruncated_line() -> None:
 
 def test_version() -> None:
     result = CliRunner().invoke(main, ["--version"])
-    assert result.exit_code == 0 and "dotcal, version" in result.output
+    assert result.exit_code == 0
+    assert result.output.strip() == (
+        f"dotcal {__version__} (wire protocol {_native.PROTOCOL_VERSION},"
+        f" calibration record {_native.CALIB_VERSION})"
+    )
+    assert _native.PROTOCOL_VERSION >= 1 and _native.CALIB_VERSION >= 1
 
 
 @pytest.mark.parametrize("name", sorted(main.commands))
