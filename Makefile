@@ -38,6 +38,7 @@ help:
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make bench-emu     emulator frame rate, rendering included"
 	@echo "make deps          install missing system and Python packages"
+	@echo "make vectors       rewrite tests/vectors/ from golden.h, showing what changes (format changes only)"
 
 # ---- set-up ---------------------------------------------------------------
 deps: build/.deps-host $(VENV)/.deps
@@ -101,6 +102,11 @@ test: deps
 	@$(MAKE) --no-print-directory native
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory py-test
+
+# The golden vectors are written only here (tests/vectors/README.md).
+.PHONY: vectors
+vectors: build/.deps-host
+	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/native vectors
 
 # Fuzzing (tests/fuzz/fuzz.mk): `make fuzz FUZZ_SECONDS=N` runs every
 # libFuzzer target for N seconds (default 60); `make fuzz-replay` replays

@@ -36,14 +36,16 @@ EMU_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/emu/test_*
 APP_TESTS := $(patsubst tests/c/%.c,$(OUT)/tests/%,$(wildcard tests/c/app/test_*.c))
 
 TESTS := $(COMMON_TESTS) $(VISION_TESTS) $(APP_TESTS)
+# Writes tests/vectors/ for `make vectors`; built with the tests so it cannot rot.
+GEN_VECTORS := $(OUT)/tools/gen_vectors
 LIBS := $(COMMON_LIB) $(VISION_LIB) $(APP_LIB)
 ifeq ($(WITH_EMU),1)
 TESTS += $(EMU_TESTS)
 LIBS += $(RENDER_LIB)
 endif
 
-.PHONY: all libs tests run-tests
-all: libs tests
+.PHONY: all libs tests run-tests vectors
+all: libs tests $(GEN_VECTORS)
 libs: $(LIBS)
 tests: $(TESTS)
 
@@ -102,6 +104,24 @@ $(OUT)/tests/emu/%: tests/c/emu/%.c tests/c/test_util.h $(RENDER_LIB) $(VISION_L
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(RENDER_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS) -lm
 
+# The only writer of tests/vectors/ (tests never write it): candidates from
+# golden.h go to a temporary folder, the summary says per file what changes,
+# and only then are the committed files replaced.
+$(GEN_VECTORS): tests/c/common/gen_vectors.c $(COMMON_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -MMD -MP $< -o $@ $(COMMON_LIB)
+
+vectors: $(GEN_VECTORS)
+	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && \
+	$(GEN_VECTORS) "$$tmp" tests/vectors && \
+	for f in tests/vectors/*.bin; do \
+	  [ -e "$$tmp/$${f##*/}" ] || printf '%-20s not generated any more: left in place\n' "$${f##*/}"; \
+	done && \
+	changed=0 && for f in "$$tmp"/*.bin; do \
+	  cmp -s "$$f" "tests/vectors/$${f##*/}" || { cp "$$f" tests/vectors/ && changed=$$((changed+1)); }; \
+	done && \
+	echo "vectors: $$changed file(s) replaced in tests/vectors/"
+
 # RUNNER: empty for native, 'qemu-aarch64 -L ...' for arm64. Tests find
 # golden vectors through DOTCAL_VECTORS.
 run-tests: $(TESTS)
@@ -112,4 +132,4 @@ run-tests: $(TESTS)
 	echo "C tests in $(OUT): $$failed of $(words $(TESTS)) programs failed"; \
 	test $$failed -eq 0
 
--include $(shell find $(OUT)/obj $(OUT)/tests -name '*.d' 2>/dev/null)
+-include $(shell find $(OUT)/obj $(OUT)/tests $(OUT)/tools -name '*.d' 2>/dev/null)

@@ -1,6 +1,9 @@
 /* The messages frozen in tests/vectors/, described field by field. The same
- * contents are written out independently in tests/py/test_vectors.py: two
- * descriptions of one message that must give the same bytes. */
+ * contents are written out independently in tests/py/test_wire_reference.py
+ * (for a reference codec written from PROTOCOL.md alone) and in
+ * tests/py/test_vectors.py (for the host codec): descriptions of one message
+ * that must all give the committed bytes. tests/c/common/gen_vectors.c
+ * writes the files from this one, for `make vectors` only. */
 #ifndef DC_TEST_GOLDEN_H
 #define DC_TEST_GOLDEN_H
 
@@ -270,6 +273,22 @@ static inline void golden_messages(golden_case *cases)
         g->msg.u.provision_key.key[i] = (uint8_t)i;
     g->msg.u.provision_key.auth_tag_len = 32;
     memset(g->msg.u.provision_key.auth_tag, 0xA5, 32);
+}
+
+/* Largest vector file; every golden frame and the record fit. */
+#define GOLDEN_MAX_VECTOR 8192
+
+/* The whole frame (both delimiters) a golden message must produce; 0 when
+ * the encoder refuses it or it does not fit in cap. */
+static inline size_t golden_frame(const golden_case *g, uint8_t *out, size_t cap)
+{
+    static uint8_t payload[GOLDEN_MAX_VECTOR];
+    size_t n = 0, w = 0;
+    if (dc_wire_encode(&g->msg, payload, sizeof payload, &n) != DC_WIRE_OK)
+        return 0;
+    if (dc_frame_encode(g->msg.type, g->seq, payload, n, out, cap, &w) != DC_FRAME_OK)
+        return 0;
+    return w;
 }
 
 #endif

@@ -3,13 +3,14 @@
  * and must decode back to a message that re-encodes to the same bytes. A
  * second test shows that changing any single byte of any vector is caught.
  *
- * Run with DOTCAL_WRITE_VECTORS=1 to (re)write the files; do that only for
- * a deliberate, versioned format change (see tests/vectors/README.md). */
+ * This program only reads the vectors, whatever the environment holds; they
+ * are written by tests/c/common/gen_vectors.c through `make vectors`, for a
+ * deliberate, versioned format change (see tests/vectors/README.md). */
 #include "tests/c/test_util.h"
 
 #include "tests/c/common/golden.h"
 
-#define MAX_VECTOR 8192
+#define MAX_VECTOR GOLDEN_MAX_VECTOR
 
 static golden_case cases[GOLDEN_COUNT];
 
@@ -23,23 +24,11 @@ static int setup(void **state)
     return 0;
 }
 
-/* The whole frame (both delimiters) the golden message must produce. */
-static size_t expected_frame(const golden_case *g, uint8_t *out, size_t cap)
-{
-    static uint8_t payload[MAX_VECTOR];
-    size_t n = 0, w = 0;
-    if (dc_wire_encode(&g->msg, payload, sizeof payload, &n) != DC_WIRE_OK)
-        return 0;
-    if (dc_frame_encode(g->msg.type, g->seq, payload, n, out, cap, &w) != DC_FRAME_OK)
-        return 0;
-    return w;
-}
-
 /* 1 when bytes are exactly the golden frame and decode back to it. */
 static int vector_matches(const golden_case *g, const uint8_t *bytes, size_t len)
 {
     static uint8_t want[MAX_VECTOR], again[MAX_VECTOR], rx[MAX_VECTOR];
-    size_t n = expected_frame(g, want, sizeof want);
+    size_t n = golden_frame(g, want, sizeof want);
     if (n == 0 || n != len || memcmp(want, bytes, n) != 0)
         return 0;
     dc_frame_decoder d;
@@ -77,32 +66,6 @@ static int record_matches(const uint8_t *bytes, size_t len)
            strcmp(got.serial, want.serial) == 0;
 }
 
-static int write_file(const char *name, const uint8_t *bytes, size_t len)
-{
-    const char *dir = getenv("DOTCAL_VECTORS");
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir ? dir : "tests/vectors", name);
-    FILE *f = fopen(path, "wb");
-    if (f == NULL)
-        return -1;
-    size_t n = fwrite(bytes, 1, len, f);
-    return fclose(f) == 0 && n == len ? 0 : -1;
-}
-
-static void test_write_vectors_when_asked(void **state)
-{
-    (void)state;
-    if (getenv("DOTCAL_WRITE_VECTORS") == NULL)
-        skip();
-    static uint8_t frame[MAX_VECTOR];
-    for (int i = 0; i < GOLDEN_COUNT; i++) {
-        size_t n = expected_frame(&cases[i], frame, sizeof frame);
-        assert_true(n > 0);
-        assert_int_equal(write_file(cases[i].file, frame, n), 0);
-    }
-    assert_int_equal(write_file("calib_record.bin", golden_record, golden_record_len), 0);
-}
-
 static void test_every_vector_matches(void **state)
 {
     (void)state;
@@ -132,7 +95,7 @@ static void test_one_changed_byte_is_caught(void **state)
     for (int i = 0; i <= GOLDEN_COUNT; i++) {
         long n;
         if (i < GOLDEN_COUNT) {
-            n = (long)expected_frame(&cases[i], bytes, sizeof bytes);
+            n = (long)golden_frame(&cases[i], bytes, sizeof bytes);
         } else {
             n = (long)golden_record_len;
             memcpy(bytes, golden_record, golden_record_len);
@@ -159,7 +122,6 @@ static void test_one_changed_byte_is_caught(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_write_vectors_when_asked),
         cmocka_unit_test(test_every_vector_matches),
         cmocka_unit_test(test_one_changed_byte_is_caught),
     };
