@@ -1,9 +1,11 @@
-"""Golden byte vectors (tests/vectors/) from the Python side.
+"""Golden byte vectors (tests/vectors/) through the host codec.
 
-The messages are described here a second time, independently of the C
+The messages are described here as dotcal.protocol's dicts, apart from the C
 description in tests/c/common/golden.h: both must produce the committed
-bytes. A changed byte in any vector must make both the Python check and the
-C test program fail.
+bytes. These checks run through dotcal._native, that is the C codec itself;
+the check that does not is tests/py/test_wire_reference.py, against a
+reference written from PROTOCOL.md alone. A changed byte in any vector must
+make both the Python check and the C test program fail.
 """
 
 from __future__ import annotations
@@ -300,8 +302,10 @@ def flipped_copies(tmp: Path, path: Path, positions: list[int]) -> list[Path]:
 
 
 def run_c_vectors(vectors_dir: Path) -> int:
+    assert C_VECTOR_TEST.is_file(), (
+        f"the C vector test program {C_VECTOR_TEST} is not built (run `make c-build`)"
+    )
     env = dict(os.environ, DOTCAL_VECTORS=str(vectors_dir))
-    env.pop("DOTCAL_WRITE_VECTORS", None)
     return subprocess.run(
         [str(C_VECTOR_TEST)], check=False, env=env, capture_output=True, timeout=60
     ).returncode
@@ -324,8 +328,6 @@ def test_any_changed_byte_fails_in_python() -> None:
 
 
 def test_changed_byte_fails_in_c_and_python(tmp_path: Path) -> None:
-    if not C_VECTOR_TEST.exists():
-        pytest.skip(f"{C_VECTOR_TEST} is not built (run `make c-test` first)")
     assert run_c_vectors(VECTORS) == 0, (
         "the C vector test must pass on the committed vectors"
     )
