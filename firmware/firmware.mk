@@ -1,11 +1,14 @@
-# Builds the camera programs: dotcam-emu (the emulator, host only) and
-# dotcamd (Linux boards: libcamera or PGM-file camera, libgpiod lines,
-# termios link). Called by the top-level Makefile's `firmware` target; reuses
-# the libraries mk/c.mk builds (libdc_app.a: firmware/app and the A/B store).
+# Builds the camera programs (firmware/programs/): dotcam-emu (the emulator,
+# host only, back-ends in firmware/hal/emu/) and dotcamd (Linux boards,
+# back-ends in firmware/hal/linux/: libcamera or PGM-file camera, libgpiod
+# lines, termios link). Called by the top-level Makefile's `firmware` target;
+# reuses the libraries mk/c.mk builds (libdc_app.a: firmware/app and the A/B
+# store).
 #   make -f firmware/firmware.mk               build/bin/dotcam-emu, build/bin/dotcamd
 #   make -f firmware/firmware.mk ARCH=arm64    build/arm64/bin/dotcamd (aarch64, Debian multiarch
 #                                              libcamera-dev:arm64 and libgpiod-dev:arm64)
-#   make -f firmware/firmware.mk linux-tests   the hal/linux unit tests (tests/c/linux), also ARCH=arm64
+#   make -f firmware/firmware.mk linux-tests   the unit tests of the programs' support and of the
+#                                              hal/linux back-ends (tests/c/linux), also ARCH=arm64
 # Only dotcamd needs libcamera and libgpiod; the emulator builds without them.
 SHELL := /bin/bash
 ARCH ?= native
@@ -37,15 +40,18 @@ FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
 CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)
 BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 
-EMU_SRC := $(wildcard firmware/hal/emu/*.c) firmware/hal/cli_args.c firmware/hal/clock_monotonic.c
-LINUX_SRC := $(wildcard firmware/hal/linux/*.c) firmware/hal/cli_args.c firmware/hal/clock_monotonic.c
+# What both programs share: start-up and loop, options, the monotonic clock.
+PROGRAM_SRC := firmware/programs/program.c firmware/programs/cli_args.c firmware/hal/clock_monotonic.c
+EMU_SRC := firmware/programs/dotcam_emu.c $(wildcard firmware/hal/emu/*.c) $(PROGRAM_SRC)
+LINUX_SRC := firmware/programs/dotcamd.c $(wildcard firmware/hal/linux/*.c) $(PROGRAM_SRC)
 LINUX_CXX_SRC := $(wildcard firmware/hal/linux/*.cpp)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
 LINUX_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)) $(patsubst %.cpp,$(OUT)/obj/%.o,$(LINUX_CXX_SRC))
-# The unit tests take the C parts without the program and libgpiod: a fake
-# chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
+# The unit tests take the C parts without dotcamd's main and libgpiod: a
+# fake chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
 LINUX_TEST_OBJ := $(filter-out %/dotcamd.o %.cpp,$(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)))
+TEST_LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 LINUX_TESTS := $(patsubst tests/c/linux/%.c,$(OUT)/tests/linux/%,$(wildcard tests/c/linux/test_*.c))
 
 .PHONY: all linux-tests
@@ -70,13 +76,16 @@ $(BIN)/dotcamd: $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(
 	$(CXX) -g $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a \
 	  $(BOARD_LIBS) -o $@
 
-$(OUT)/tests/linux/%: tests/c/linux/%.c tests/c/linux/fake_gpiod.c tests/c/test_util.h $(LINUX_TEST_OBJ) \
-  $(OUT)/lib/libdc_common.a
+$(OUT)/tests/linux/%: tests/c/linux/%.c tests/c/linux/fake_gpiod.c tests/c/test_util.h $(LINUX_TEST_OBJ) $(TEST_LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< tests/c/linux/fake_gpiod.c $(LINUX_TEST_OBJ) \
-	  $(OUT)/lib/libdc_common.a -lcmocka -o $@
+	  $(TEST_LIBS) -lcmocka -o $@
 
-$(OUT)/obj/firmware/hal/cli_args.o $(OUT)/obj/firmware/hal/clock_monotonic.o: $(OUT)/obj/firmware/hal/%.o: firmware/hal/%.c
+$(OUT)/obj/firmware/programs/%.o: firmware/programs/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
+
+$(OUT)/obj/firmware/hal/clock_monotonic.o: firmware/hal/clock_monotonic.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
 
@@ -88,4 +97,5 @@ $(BIN)/dotcam-emu: $(FW_OBJ) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) $(FW_OBJ) $(LIBS) -lm -o $@
 
--include $(wildcard $(OUT)/obj/firmware/hal/*.d $(OUT)/obj/firmware/hal/emu/*.d $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)
+-include $(wildcard $(OUT)/obj/firmware/programs/*.d $(OUT)/obj/firmware/hal/*.d $(OUT)/obj/firmware/hal/emu/*.d \
+  $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)

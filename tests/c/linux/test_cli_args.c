@@ -1,7 +1,7 @@
-/* The camera programs' option reader (firmware/hal/cli_args.c). */
+/* The camera programs' option reader (firmware/programs/cli_args.c). */
 #include "tests/c/test_util.h"
 
-#include "firmware/hal/cli_args.h"
+#include "firmware/programs/cli_args.h"
 
 static int usage_calls;
 static FILE *usage_stream;

@@ -1,4 +1,4 @@
-#include "firmware/hal/cli_args.h"
+#include "firmware/programs/cli_args.h"
 
 #include <stdlib.h>
 #include <string.h>

@@ -1,7 +1,7 @@
 /* Command-line options of the camera programs (dotcam-emu, dotcamd): every
  * option takes one value, "--name VALUE"; -h/--help prints the usage. */
-#ifndef DC_HAL_CLI_ARGS_H
-#define DC_HAL_CLI_ARGS_H
+#ifndef DC_PROGRAMS_CLI_ARGS_H
+#define DC_PROGRAMS_CLI_ARGS_H
 
 #include <stdio.h>
 

@@ -1,0 +1,257 @@
+/* dotcamd: the camera program on a Linux board. `--board FILE` reads the
+ * board's board.conf (libcamera or file camera, libgpiod lines, serial
+ * device, store); the other options override it, and without a board file
+ * they describe a PGM-file camera on a serial device (tests, benchmarks).
+ * Start-up, main loop and shutdown are firmware/programs/program.c's. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "firmware/hal/linux/board_conf.h"
+#include "firmware/hal/linux/camera_libcamera.h"
+#include "firmware/hal/linux/gpio_gpiod.h"
+#include "firmware/hal/linux/linux.h"
+#include "firmware/programs/cli_args.h"
+#include "firmware/programs/program.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: dotcamd --board FILE [overrides]\n"
+               "       dotcamd --port DEVICE --store DIR --images DIR --serial SERIAL [--fps N] [--baud N]\n"
+               "  --board FILE    board.conf (boards/NAME/board.conf): camera, GPIO lines, serial, store\n"
+               "  --port DEVICE   serial device to the host (e.g. /dev/ttyGS0)\n"
+               "  --store DIR     calibration store (two slot files)\n"
+               "  --images DIR    8-bit binary PGM frames, used in name order, round and round\n"
+               "  --serial S      this camera's serial number (1..32 characters)\n"
+               "  --write-protect-file PATH  a GPIO value file; '1' protects the store\n"
+               "SIGUSR1 is one trigger edge when the board has no GPIO chip. Runs until SIGTERM.\n");
+}
+
+/* The SoC's serial number (Raspberry Pi: the device tree's), for serial = auto. */
+static int serial_from_device_tree(char *out, size_t cap)
+{
+    const char *paths[2] = {"/proc/device-tree/serial-number", "/sys/firmware/devicetree/base/serial-number"};
+    for (int k = 0; k < 2; k++) {
+        FILE *f = fopen(paths[k], "rb");
+        if (f == NULL)
+            continue;
+        char buf[64] = {0};
+        size_t n = fread(buf, 1, sizeof buf - 1, f);
+        fclose(f);
+        buf[n] = '\0';
+        const char *s = buf;
+        while (*s == '0' && s[1] != '\0')
+            s++;
+        if (*s != '\0' && strlen(s) < cap) {
+            strcpy(out, s);
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* A camera that lights the strobe/LED line while it captures. */
+typedef struct {
+    dc_camera inner;
+    dc_gpiod *gpio;
+} strobed_camera;
+
+static void strobed_info(void *ctx, dc_camera_info *info)
+{
+    strobed_camera *s = ctx;
+    s->inner.get_info(s->inner.ctx, info);
+}
+
+static int strobed_capture(void *ctx, dc_camera_frame *frame)
+{
+    strobed_camera *s = ctx;
+    dc_gpiod_set_strobe(s->gpio, 1);
+    int r = s->inner.capture(s->inner.ctx, frame);
+    dc_gpiod_set_strobe(s->gpio, 0);
+    return r;
+}
+
+/* The board's back-ends; what is open is what close_board closes. */
+typedef struct {
+    dc_board_conf conf;
+    const char *write_protect_file;
+    dc_linux_files_cam files;
+    int files_open;
+    dc_libcamera *libcam;
+    dc_linux_serial link;
+    dc_gpiod gpiod;
+    int gpiod_open;
+    dc_linux_gpio value_gpio;
+    strobed_camera strobed;
+} board;
+
+static void close_board(void *ctx, dc_program *p)
+{
+    board *b = ctx;
+    (void)p;
+    dc_libcamera_close(b->libcam);
+    b->libcam = NULL;
+    if (b->gpiod_open)
+        dc_gpiod_close(&b->gpiod);
+    b->gpiod_open = 0;
+    if (b->files_open)
+        dc_linux_files_cam_close(&b->files);
+    b->files_open = 0;
+}
+
+/* Camera, serial link, GPIO, then the stores: each one missing or busy
+ * stops the program with a line that names it. */
+static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
+{
+    board *b = ctx;
+    dc_board_conf *conf = &b->conf;
+    char err[700];
+    dc_clock clock = dc_monotonic_clock();
+    cfg->clock = clock;
+    if (conf->camera == DC_BOARD_CAMERA_FILES) {
+        if (dc_linux_files_cam_open(&b->files, conf->images, conf->fps_milli / 1000.0, clock, err, sizeof err) !=
+            0) {
+            fprintf(stderr, "dotcamd: camera: %s\n", err);
+            return -1;
+        }
+        b->files_open = 1;
+        cfg->camera = dc_linux_files_cam_hal(&b->files);
+    } else {
+        dc_libcamera_config lc = {conf->camera_id, conf->width,       conf->height,
+                                  conf->fps_milli, conf->exposure_us, conf->gain_milli};
+        b->libcam = dc_libcamera_open(&lc, clock, err, sizeof err);
+        if (b->libcam == NULL) {
+            fprintf(stderr, "dotcamd: camera: %s\n", err);
+            return -1;
+        }
+        cfg->camera = dc_libcamera_hal(b->libcam);
+    }
+    if (dc_linux_serial_open(&b->link, conf->serial_device, conf->baud, clock, err, sizeof err) != 0) {
+        fprintf(stderr, "dotcamd: link: %s\n", err);
+        goto fail;
+    }
+    cfg->link = dc_linux_serial_hal(&b->link);
+    if (conf->gpio_chip[0] != '\0') {
+        dc_gpiod_config gc = {conf->gpio_chip,        conf->trigger_line,
+                              conf->strobe_line,      conf->write_protect_line,
+                              conf->write_protect_active_low, conf->debounce_us};
+        if (dc_gpiod_open(&b->gpiod, &gc, err, sizeof err) != 0) {
+            fprintf(stderr, "dotcamd: gpio: %s\n", err);
+            goto fail;
+        }
+        b->gpiod_open = 1;
+        cfg->gpio = dc_gpiod_hal(&b->gpiod);
+        if (conf->strobe_line[0] != '\0') {
+            b->strobed.inner = cfg->camera;
+            b->strobed.gpio = &b->gpiod;
+            cfg->camera = (dc_camera){&b->strobed, strobed_info, strobed_capture};
+        }
+    } else {
+        b->value_gpio.write_protect_path = b->write_protect_file;
+        cfg->gpio = dc_linux_gpio_hal(&b->value_gpio);
+    }
+    if (dc_program_open_stores(p, cfg, conf->store,
+                               " (check 'store' in the board file and that the folder is writable)",
+                               " (check 'store' in the board file)") != 0)
+        goto fail;
+    if (strcmp(conf->serial, "auto") == 0 && serial_from_device_tree(conf->serial, sizeof conf->serial) != 0) {
+        fprintf(stderr, "dotcamd: serial = auto, but this board has no device-tree serial number; "
+                        "set 'serial' in the board file or pass --serial\n");
+        goto fail;
+    }
+    cfg->serial = conf->serial;
+    cfg->board = conf->name;
+    return 0;
+fail:
+    close_board(b, p);
+    return -1;
+}
+
+static void announce(void *ctx, const dc_program *p)
+{
+    const board *b = ctx;
+    fprintf(stderr, "dotcamd: %s on %s, %s %dx%d, %zu bytes of memory, %s\n", b->conf.serial,
+            b->conf.serial_device, p->camera.sensor, (int)p->camera.width, (int)p->camera.height, p->mem_bytes,
+            p->app.calib_len ? "calibration loaded" : "no calibration");
+}
+
+int main(int argc, char **argv)
+{
+    static board b;
+    const char *port = NULL, *store_dir = NULL, *images = NULL, *serial = NULL, *board_file = NULL;
+    double fps = 0;
+    long baud = 0;
+    dc_cli_args cli;
+    dc_cli_args_init(&cli, "dotcamd", usage, argc, argv);
+    const char *a, *v;
+    dc_cli_step step;
+    while ((step = dc_cli_next(&cli, &a, &v)) == DC_CLI_OPTION) {
+        if (strcmp(a, "--port") == 0)
+            port = v;
+        else if (strcmp(a, "--store") == 0)
+            store_dir = v;
+        else if (strcmp(a, "--images") == 0)
+            images = v;
+        else if (strcmp(a, "--serial") == 0)
+            serial = v;
+        else if (strcmp(a, "--board") == 0)
+            board_file = v;
+        else if (strcmp(a, "--write-protect-file") == 0)
+            b.write_protect_file = v;
+        else if (strcmp(a, "--fps") == 0) {
+            char *end = NULL;
+            fps = strtod(v, &end);
+            if (*v == '\0' || *end != '\0' || !(fps >= 0.1 && fps <= 1000)) {
+                fprintf(stderr, "dotcamd: --fps '%s': give frames per second from 0.1 to 1000\n", v);
+                return DC_PROGRAM_EXIT_START;
+            }
+        } else if (strcmp(a, "--baud") == 0) {
+            if (dc_cli_long(v, 50, 20000000, &baud) != 0) {
+                fprintf(stderr, "dotcamd: --baud '%s': give a rate in bit/s from 50 to 20000000\n", v);
+                return DC_PROGRAM_EXIT_START;
+            }
+        } else {
+            step = dc_cli_unknown(&cli, a);
+            break;
+        }
+    }
+    if (step != DC_CLI_END)
+        return step == DC_CLI_HELP ? DC_PROGRAM_EXIT_OK : DC_PROGRAM_EXIT_START;
+    char err[700];
+    dc_board_conf *conf = &b.conf;
+    if (board_file != NULL) {
+        if (dc_board_conf_load(conf, board_file, err, sizeof err) != 0) {
+            fprintf(stderr, "dotcamd: %s\n", err);
+            return DC_PROGRAM_EXIT_START;
+        }
+    } else {
+        if (port == NULL || store_dir == NULL || images == NULL || serial == NULL) {
+            fprintf(stderr, "dotcamd: --board, or --port, --store, --images and --serial, are required\n");
+            usage(stderr);
+            return DC_PROGRAM_EXIT_START;
+        }
+        static const char files_defaults[] = "camera = files\nimages = -\n";
+        dc_board_conf_parse(conf, files_defaults, sizeof files_defaults - 1, "defaults", err, sizeof err);
+        conf->fps_milli = 10000;
+    }
+    /* The command line overrides the board file. */
+    if (images != NULL) {
+        conf->camera = DC_BOARD_CAMERA_FILES;
+        snprintf(conf->images, sizeof conf->images, "%s", images);
+    }
+    if (port != NULL)
+        snprintf(conf->serial_device, sizeof conf->serial_device, "%s", port);
+    if (store_dir != NULL)
+        snprintf(conf->store, sizeof conf->store, "%s", store_dir);
+    if (serial != NULL && strlen(serial) < sizeof conf->serial)
+        strcpy(conf->serial, serial);
+    if (fps > 0)
+        conf->fps_milli = (uint32_t)(fps * 1000 + 0.5);
+    if (baud > 0)
+        conf->baud = (uint32_t)baud;
+
+    static const dc_program_def def = {"dotcamd", "", dc_linux_gpio_on_sigusr1, &b, open_board, announce,
+                                       close_board};
+    static dc_program program;
+    return dc_program_main(&program, &def);
+}
