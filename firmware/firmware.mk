@@ -35,8 +35,9 @@ ifneq ($(HAVE_BOARD_LIBS),1)
 PROGRAMS := $(filter-out %/dotcamd,$(PROGRAMS))
 $(info firmware: libcamera-dev or libgpiod-dev missing for $(ARCH) (scripts/deps.sh); dotcamd not built)
 endif
-FW_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L -O2 -g
-FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
+include mk/flags.mk
+FW_CFLAGS := $(DC_CFLAGS) -O2 -g
+FW_CXXFLAGS := $(DC_CXXFLAGS) -O2 -g
 CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)
 BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 

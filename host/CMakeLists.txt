@@ -1,10 +1,18 @@
 cmake_minimum_required(VERSION 3.18)
 project(dotcal_native LANGUAGES C CXX)
 
+# The compiler flags are mk/flags.mk's, mirrored here (CMake cannot include a
+# makefile): C99 and C++17 without GNU extensions, the same warnings and
+# defines. mk/check_flags.py, run by `make test`, fails when the two differ.
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(DOTCAL_C_WARNINGS -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes)
+set(DOTCAL_C_DEFINES _POSIX_C_SOURCE=200809L)
+set(DOTCAL_CXX_WARNINGS -Wall -Wextra -Werror)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(pybind11 CONFIG REQUIRED)
@@ -18,19 +26,21 @@ file(GLOB DOTCAL_CORE_SRC CONFIGURE_DEPENDS
      "${DOTCAL_ROOT}/firmware/vision/*.c")
 add_library(dotcal_core STATIC ${DOTCAL_CORE_SRC})
 target_include_directories(dotcal_core PUBLIC "${DOTCAL_ROOT}")
-target_compile_options(dotcal_core PRIVATE -Wall -Wextra -Werror)
+target_compile_options(dotcal_core PRIVATE ${DOTCAL_C_WARNINGS})
+target_compile_definitions(dotcal_core PRIVATE ${DOTCAL_C_DEFINES})
 
 # The emulator's renderer: ground truth for tests and benchmarks.
 file(GLOB DOTCAL_RENDER_SRC CONFIGURE_DEPENDS "${DOTCAL_ROOT}/firmware/hal/emu/render/*.c")
 add_library(dotcal_render STATIC ${DOTCAL_RENDER_SRC} "${DOTCAL_ROOT}/common/fixed.c")
 target_include_directories(dotcal_render PUBLIC "${DOTCAL_ROOT}")
-target_compile_options(dotcal_render PRIVATE -Wall -Wextra -Werror)
+target_compile_options(dotcal_render PRIVATE ${DOTCAL_C_WARNINGS})
+target_compile_definitions(dotcal_render PRIVATE ${DOTCAL_C_DEFINES})
 target_link_libraries(dotcal_render PUBLIC m)
 
 file(GLOB_RECURSE DOTCAL_NATIVE_SRC CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/native/*.cpp")
 pybind11_add_module(_native ${DOTCAL_NATIVE_SRC})
 target_include_directories(_native PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/native")
-target_compile_options(_native PRIVATE -Wall -Wextra -Werror)
+target_compile_options(_native PRIVATE ${DOTCAL_CXX_WARNINGS})
 target_link_libraries(_native PRIVATE dotcal_core dotcal_render Eigen3::Eigen)
 
 install(TARGETS _native DESTINATION dotcal)

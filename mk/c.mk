@@ -3,8 +3,10 @@
 #   OUT          output folder (build/native, build/asan, build/arm64, ...)
 #   CC           compiler
 #   VARIANT_FLAGS  extra flags for everything (sanitizers, -O level)
-#   LIB_FLAGS    extra flags for common/ and firmware/vision/ only
+#   LIB_FLAGS    extra flags for the camera's integer-only code: common/,
+#                firmware/vision/, firmware/app/ and the A/B store
 #                (arm64: -mgeneral-regs-only, so any float is an error)
+# The standard, warnings and defines are mk/flags.mk's.
 #   CMOCKA_LIBS  how to link cmocka
 #   WITH_EMU     1 to build the emulator's renderer and its tests (host only)
 
@@ -15,8 +17,8 @@ LIB_FLAGS ?=
 CMOCKA_LIBS ?= -lcmocka
 WITH_EMU ?= 1
 
-BASE_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L
-CFLAGS_ALL := $(BASE_CFLAGS) $(VARIANT_FLAGS)
+include mk/flags.mk
+CFLAGS_ALL := $(DC_CFLAGS) $(VARIANT_FLAGS)
 
 COMMON_SRC := $(wildcard common/*.c)
 VISION_SRC := $(wildcard firmware/vision/*.c)
@@ -42,7 +44,7 @@ TESTS += $(EMU_TESTS)
 LIBS += $(RENDER_LIB)
 endif
 
-.PHONY: all libs tests run-tests
+.PHONY: all libs tests run-tests check-flags
 all: libs tests
 libs: $(LIBS)
 tests: $(TESTS)
@@ -102,9 +104,13 @@ $(OUT)/tests/emu/%: tests/c/emu/%.c tests/c/test_util.h $(RENDER_LIB) $(VISION_L
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -Wno-strict-prototypes -MMD -MP $< -o $@ $(RENDER_LIB) $(VISION_LIB) $(COMMON_LIB) $(CMOCKA_LIBS) -lm
 
+# host/CMakeLists.txt mirrors mk/flags.mk; a drift fails the tests.
+check-flags:
+	@python3 mk/check_flags.py
+
 # RUNNER: empty for native, 'qemu-aarch64 -L ...' for arm64. Tests find
 # golden vectors through DOTCAL_VECTORS.
-run-tests: $(TESTS)
+run-tests: $(TESTS) check-flags
 	@failed=0; for t in $(TESTS); do \
 	  echo "== $$t"; \
 	  DOTCAL_VECTORS=tests/vectors $(RUNNER) $$t || failed=$$((failed+1)); \

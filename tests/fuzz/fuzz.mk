@@ -1,4 +1,5 @@
-# Fuzz targets for the parsers in common/ and the detector (issue 8).
+# Fuzz targets for the parsers in common/, firmware/hal/linux/ (PGM, board.conf)
+# and the detector.
 # Called by the top-level Makefile:
 #   make fuzz [FUZZ_SECONDS=60] [FUZZ_TARGETS="frame wire"]
 #       clang libFuzzer + ASan + UBSan builds in build/fuzz/; runs each target
@@ -20,7 +21,8 @@ REPLAY_CC ?= gcc
 
 FUZZ_DIR := build/fuzz
 REPLAY_DIR := build/asan-fuzz
-FUZZ_WARN := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L
+include mk/flags.mk
+FUZZ_WARN := $(DC_CFLAGS)
 FUZZ_SAN := -g -O1 -fno-omit-frame-pointer -fno-sanitize-recover=all
 FUZZ_LIB_FLAGS := $(FUZZ_WARN) $(FUZZ_SAN) -fsanitize=fuzzer-no-link,address,undefined
 FUZZ_EXE_FLAGS := $(FUZZ_WARN) $(FUZZ_SAN) -fsanitize=fuzzer,address,undefined
