@@ -1,5 +1,5 @@
 /* Camera HAL: a source of 8-bit grey frames. Implemented by the emulator
- * (hal/emu: rendered board) and, later, by hal/linux (libcamera, files). */
+ * (hal/emu: rendered board) and by hal/linux (libcamera, PGM files). */
 #ifndef DC_HAL_CAMERA_H
 #define DC_HAL_CAMERA_H
 

@@ -9,7 +9,8 @@ typedef struct {
     uint64_t (*now_us)(void *ctx); /* monotonic, from an arbitrary origin */
 } dc_clock;
 
-/* POSIX CLOCK_MONOTONIC (firmware/hal/clock_monotonic.c). */
+/* POSIX CLOCK_MONOTONIC (firmware/hal/clock_monotonic.c), the clock of both
+ * camera programs. */
 dc_clock dc_monotonic_clock(void);
 
 #endif

@@ -1,12 +1,10 @@
-/* The POSIX-only HAL parts that fit nowhere else: GPIO levels from value files (for boards without a GPIO chip, and tests).
- * Files: camera_file.c, link_termios.c, gpio_gpiod.c, camera_libcamera.cpp. */
+/* GPIO levels from value files and trigger edges from SIGUSR1, for boards
+ * without a GPIO chip and for tests (linux.h). */
 #include <signal.h>
 #include <stdio.h>
 
 #include "firmware/hal/linux/linux.h"
 
-
-/* ---- gpio --------------------------------------------------------------------------- */
 static volatile sig_atomic_t trigger_count;
 
 void dc_linux_gpio_on_sigusr1(int sig)

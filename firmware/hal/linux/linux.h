@@ -1,8 +1,9 @@
 /* HAL parts for a Linux camera board that need nothing beyond POSIX:
- * frames from image files, a termios serial link, GPIO levels read from
- * value files (sysfs or a test's file), and the monotonic clock. The
- * libcamera camera (camera_libcamera.h), libgpiod lines (gpio_gpiod.h) and
- * board.conf (board_conf.h) have headers of their own. */
+ * frames from image files, a termios serial link and GPIO levels read from
+ * value files (sysfs or a test's file). The libcamera camera
+ * (camera_libcamera.h), libgpiod lines (gpio_gpiod.h) and board.conf
+ * (board_conf.h) have headers of their own; the monotonic clock, shared
+ * with the emulator, is firmware/hal/clock.h's. */
 #ifndef DC_HAL_LINUX_H
 #define DC_HAL_LINUX_H
 

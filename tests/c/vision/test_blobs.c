@@ -253,7 +253,7 @@ static void bad_frames_get_a_clear_answer(void **state)
 static void arena_fits_the_budget_and_the_largest_frames(void **state)
 {
     (void)state;
-    /* The budget: 8 MiB beyond the frame at 2592 x 1944. */
+    /* The detector's memory budget: 8 MiB beyond the frame at 2592 x 1944. */
     size_t need = dc_find_blobs_arena_bytes(2592, 1944, 4096);
     printf("arena for 2592x1944: %zu bytes (%.2f per pixel)\n", need, (double)need / (2592.0 * 1944.0));
     assert_true(need <= 8u * 1024 * 1024);
