@@ -6,9 +6,9 @@
 #   LIB_FLAGS    extra flags for the camera's integer-only code: common/,
 #                firmware/vision/, firmware/app/ and the A/B store
 #                (arm64: -mgeneral-regs-only, so any float is an error)
-# The standard, warnings and defines are mk/flags.mk's.
 #   CMOCKA_LIBS  how to link cmocka
 #   WITH_EMU     1 to build the emulator's renderer and its tests (host only)
+# The standard, warnings and defines are mk/flags.mk's.
 
 OUT ?= build/native
 CC ?= cc
