@@ -3,10 +3,12 @@
 #   OUT          output folder (build/native, build/asan, build/arm64, ...)
 #   CC           compiler
 #   VARIANT_FLAGS  extra flags for everything (sanitizers, -O level)
-#   LIB_FLAGS    extra flags for common/ and firmware/vision/ only
+#   LIB_FLAGS    extra flags for the camera's integer-only code: common/,
+#                firmware/vision/, firmware/app/ and the A/B store
 #                (arm64: -mgeneral-regs-only, so any float is an error)
 #   CMOCKA_LIBS  how to link cmocka
 #   WITH_EMU     1 to build the emulator's renderer and its tests (host only)
+# The standard, warnings and defines are mk/flags.mk's.
 
 OUT ?= build/native
 CC ?= cc
@@ -15,8 +17,8 @@ LIB_FLAGS ?=
 CMOCKA_LIBS ?= -lcmocka
 WITH_EMU ?= 1
 
-BASE_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L
-CFLAGS_ALL := $(BASE_CFLAGS) $(VARIANT_FLAGS)
+include mk/flags.mk
+CFLAGS_ALL := $(DC_CFLAGS) $(VARIANT_FLAGS)
 
 COMMON_SRC := $(wildcard common/*.c)
 VISION_SRC := $(wildcard firmware/vision/*.c)
@@ -44,7 +46,7 @@ TESTS += $(EMU_TESTS)
 LIBS += $(RENDER_LIB)
 endif
 
-.PHONY: all libs tests run-tests vectors
+.PHONY: all libs tests run-tests vectors check-flags
 all: libs tests $(GEN_VECTORS)
 libs: $(LIBS)
 tests: $(TESTS)
@@ -122,9 +124,13 @@ vectors: $(GEN_VECTORS)
 	done && \
 	echo "vectors: $$changed file(s) replaced in tests/vectors/"
 
+# host/CMakeLists.txt mirrors mk/flags.mk; a drift fails the tests.
+check-flags:
+	@python3 mk/check_flags.py
+
 # RUNNER: empty for native, 'qemu-aarch64 -L ...' for arm64. Tests find
 # golden vectors through DOTCAL_VECTORS.
-run-tests: $(TESTS)
+run-tests: $(TESTS) check-flags
 	@failed=0; for t in $(TESTS); do \
 	  echo "== $$t"; \
 	  DOTCAL_VECTORS=tests/vectors $(RUNNER) $$t || failed=$$((failed+1)); \
