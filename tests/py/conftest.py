@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+pytest_plugins = ["pg_server"]  # the throw-away PostgreSQL server of the storage tests
+
 
 @pytest.fixture(autouse=True)
 def _private_station_db(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

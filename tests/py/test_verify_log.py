@@ -132,7 +132,7 @@ def test_old_schema_file_migrates_in_place_and_keeps_its_rows(tmp_path: Path) ->
     size_before = path.stat().st_size
     with station_db(path) as db:
         version = db.connection.execute("PRAGMA user_version").fetchone()[0]
-        assert version == SCHEMA_VERSION == 2
+        assert version == SCHEMA_VERSION == 3
         recs = db.records()
         # the old rows, unchanged, now of kind "calibrate"
         assert [(r["serial"], r["time_utc"], r["result"]) for r in recs] == [
@@ -166,7 +166,7 @@ def test_old_schema_file_migrates_in_place_and_keeps_its_rows(tmp_path: Path) ->
     assert path.stat().st_size >= size_before
     # opening again is a no-op: same rows, same version
     with station_db(path) as db:
-        assert db.connection.execute("PRAGMA user_version").fetchone()[0] == 2
+        assert db.connection.execute("PRAGMA user_version").fetchone()[0] == 3
         assert [r["kind"] for r in db.records()] == ["calibrate", "calibrate", "verify"]
     listed = _history(path)
     assert [(r["kind"], r["serial"]) for r in listed] == [

@@ -1,0 +1,245 @@
+"""The station log in a PostgreSQL database: the plant's one log of every line,
+station and camera (psycopg 3).
+
+The schema is versioned in `dotcal_schema` (one row per step applied). The
+first dotcal to connect applies what is missing inside a transaction that
+holds an advisory lock, so stations that start at once take turns and each
+step runs once. PostgreSQL starts at schema 3, the first version that has it;
+the numbers are the SQLite file's, so "schema 3" means the same tables in both.
+
+Every table refuses UPDATE, DELETE and TRUNCATE with a trigger, for every
+role, the owner included: history is append-only.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from dotcal.storage.base import SQLStore
+from dotcal.storage.common import StorageError, UnreachableError, utc_now
+from dotcal.storage.url import DatabaseURL
+
+SCHEMA_VERSION = 3
+
+#: Any fixed number: the key of the advisory lock that serialises migrations of one database.
+_MIGRATION_LOCK = 0x64_6F_74_63_61_6C  # "dotcal"
+
+_TABLES = ("calibrations", "verifications", "flashes", "station_settings", "dotcal_schema")
+
+_DOUBLE = "DOUBLE PRECISION"
+
+STEP_3 = [
+    """CREATE FUNCTION dotcal_append_only() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+    RAISE EXCEPTION 'dotcal: % is append-only (% refused)', TG_TABLE_NAME, TG_OP;
+END $$""",
+    f"""CREATE TABLE calibrations (
+    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+    run_uuid TEXT NOT NULL UNIQUE,
+    serial TEXT NOT NULL,
+    time_utc TEXT NOT NULL,
+    station TEXT NOT NULL,
+    operator TEXT,
+    model TEXT NOT NULL,
+    width INTEGER NOT NULL,
+    height INTEGER NOT NULL,
+    fx {_DOUBLE} NOT NULL, fy {_DOUBLE} NOT NULL, cx {_DOUBLE} NOT NULL, cy {_DOUBLE} NOT NULL,
+    skew {_DOUBLE} NOT NULL,
+    dist TEXT NOT NULL,
+    std TEXT NOT NULL,
+    rms_px {_DOUBLE},
+    rms_raw_px {_DOUBLE},
+    physical_error_mean_mm {_DOUBLE},
+    views INTEGER,
+    passed SMALLINT NOT NULL CHECK (passed IN (0, 1)),
+    failures TEXT NOT NULL,
+    firmware TEXT,
+    thresholds TEXT NOT NULL,
+    source TEXT,
+    result_json TEXT
+)""",
+    "CREATE INDEX calibrations_serial ON calibrations (serial, time_utc)",
+    "CREATE INDEX calibrations_station ON calibrations (station, time_utc)",
+    f"""CREATE TABLE verifications (
+    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+    run_uuid TEXT NOT NULL UNIQUE,
+    serial TEXT NOT NULL,
+    time_utc TEXT NOT NULL,
+    station TEXT NOT NULL,
+    operator TEXT,
+    target TEXT NOT NULL,
+    calib_sequence BIGINT NOT NULL,
+    calib_crc TEXT NOT NULL,
+    model TEXT,
+    width INTEGER NOT NULL,
+    height INTEGER NOT NULL,
+    fx {_DOUBLE} NOT NULL, fy {_DOUBLE} NOT NULL, cx {_DOUBLE} NOT NULL, cy {_DOUBLE} NOT NULL,
+    skew {_DOUBLE} NOT NULL,
+    dist TEXT NOT NULL,
+    views INTEGER NOT NULL,
+    verify_rms_px {_DOUBLE} NOT NULL,
+    verify_max_px {_DOUBLE} NOT NULL,
+    verify_mean_mm {_DOUBLE} NOT NULL,
+    verify_max_mm {_DOUBLE} NOT NULL,
+    passed SMALLINT NOT NULL CHECK (passed IN (0, 1)),
+    failures TEXT NOT NULL,
+    firmware TEXT,
+    thresholds TEXT NOT NULL,
+    source TEXT,
+    result_json TEXT
+)""",
+    "CREATE INDEX verifications_serial ON verifications (serial, time_utc)",
+    "CREATE INDEX verifications_station ON verifications (station, time_utc)",
+    """CREATE TABLE flashes (
+    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+    run_uuid TEXT NOT NULL UNIQUE,
+    serial TEXT NOT NULL,
+    time_utc TEXT NOT NULL,
+    station TEXT NOT NULL,
+    operator TEXT,
+    action TEXT NOT NULL CHECK (action IN ('calibrate', 'restore')),
+    calibration_uuid TEXT,
+    restored_from TEXT,
+    sequence BIGINT NOT NULL,
+    crc TEXT NOT NULL,
+    record BYTEA NOT NULL,
+    firmware TEXT,
+    source TEXT
+)""",
+    "CREATE INDEX flashes_serial ON flashes (serial, time_utc)",
+    "CREATE INDEX flashes_calibration ON flashes (calibration_uuid)",
+    """CREATE TABLE station_settings (
+    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+    run_uuid TEXT NOT NULL UNIQUE,
+    station TEXT NOT NULL,
+    thresholds TEXT NOT NULL,
+    time_utc TEXT NOT NULL,
+    operator TEXT
+)""",
+    "CREATE INDEX station_settings_station ON station_settings (station, time_utc)",
+    *(
+        stmt
+        for table in _TABLES
+        for stmt in (
+            f"CREATE TRIGGER {table}_append_only BEFORE UPDATE OR DELETE ON {table}"
+            " FOR EACH ROW EXECUTE FUNCTION dotcal_append_only()",
+            f"CREATE TRIGGER {table}_no_truncate BEFORE TRUNCATE ON {table}"
+            " FOR EACH STATEMENT EXECUTE FUNCTION dotcal_append_only()",
+        )
+    ),
+]
+
+#: The statements that take a database to each version; a fresh one gets them all, in order.
+MIGRATIONS: dict[int, list[str]] = {3: STEP_3}
+
+
+def _psycopg() -> Any:
+    try:
+        import psycopg
+    except ImportError:  # pragma: no cover - a dependency of the package
+        raise StorageError("PostgreSQL needs the psycopg package (pip install 'psycopg[binary]')") from None
+    return psycopg
+
+
+def _one_line(exc: BaseException, url: DatabaseURL) -> str:
+    """libpq's message, on one line, with nothing secret in it."""
+    text = " ".join(str(exc).split())
+    text = re.sub(r"^connection failed: ", "", text)
+    return url.scrub(text) or type(exc).__name__
+
+
+class PostgresStore(SQLStore):
+    """A station log in a PostgreSQL database; `path` is the URL without its password."""
+
+    engine = "postgresql"
+
+    def __init__(self, url: DatabaseURL, connection: Any) -> None:
+        self.url = url
+        self.path = url.redacted
+        self.connection = connection
+        self._psycopg = _psycopg()
+
+    def _sql(self, text: str) -> str:
+        return text.replace("?", "%s")
+
+    @contextmanager
+    def _transaction(self) -> Iterator[None]:
+        try:
+            with self.connection.transaction():
+                yield
+        except self._psycopg.OperationalError as exc:
+            raise UnreachableError(f"{self.path}: {_one_line(exc, self.url)}") from None
+
+    def _rows(self, sql: str, args: Sequence[Any] = ()) -> list[dict[str, Any]]:
+        psycopg = self._psycopg
+        try:
+            cur = self.connection.execute(sql, list(args) if args else None)
+            return list(cur.fetchall()) if cur.description is not None else []
+        except psycopg.OperationalError as exc:
+            raise UnreachableError(f"{self.path}: {_one_line(exc, self.url)}") from None
+        except psycopg.Error as exc:
+            raise StorageError(f"{self.path}: {_one_line(exc, self.url)}") from None
+
+    def close(self) -> None:
+        self.connection.close()
+
+
+def _version(connection: Any) -> int:
+    if connection.execute("SELECT to_regclass('dotcal_schema') AS t").fetchone()["t"] is None:
+        return 0
+    got = connection.execute("SELECT MAX(version) AS v FROM dotcal_schema").fetchone()["v"]
+    return int(got or 0)
+
+
+def migrate(connection: Any, url: DatabaseURL) -> None:
+    """Applies the steps the database lacks, under the migration lock; a database that
+    is already current is not locked at all."""
+    if _version(connection) == SCHEMA_VERSION:
+        return
+    with connection.transaction():
+        connection.execute("SELECT pg_advisory_xact_lock(%s)", [_MIGRATION_LOCK])
+        now = _version(connection)  # another station may have migrated while this one waited
+        if now > SCHEMA_VERSION:
+            raise StorageError(
+                f"{url.redacted}: written by a newer dotcal (schema {now}, this one knows {SCHEMA_VERSION});"
+                " upgrade dotcal"
+            )
+        if now == 0:
+            connection.execute(
+                "CREATE TABLE dotcal_schema (version INTEGER PRIMARY KEY, applied_utc TEXT NOT NULL)"
+            )
+        for version in sorted(v for v in MIGRATIONS if v > now):
+            for statement in MIGRATIONS[version]:
+                connection.execute(statement)
+            connection.execute(
+                "INSERT INTO dotcal_schema (version, applied_utc) VALUES (%s, %s)", [version, utc_now()]
+            )
+
+
+def open_postgres(url: DatabaseURL) -> PostgresStore:
+    """Connects and migrates; UnreachableError (one line, no secret in it) when the
+    server cannot be reached or refuses the login."""
+    psycopg = _psycopg()
+    from psycopg.rows import dict_row
+
+    try:
+        connection = psycopg.connect(url.conninfo, autocommit=True, row_factory=dict_row, **url.defaults())
+    except psycopg.OperationalError as exc:
+        raise UnreachableError(f"{url.redacted}: {_one_line(exc, url)}") from None
+    except psycopg.ProgrammingError as exc:  # a malformed URL or an unknown parameter
+        raise StorageError(f"{url.redacted}: {_one_line(exc, url)}") from None
+    try:
+        migrate(connection, url)
+    except psycopg.OperationalError as exc:
+        connection.close()
+        raise UnreachableError(f"{url.redacted}: {_one_line(exc, url)}") from None
+    except psycopg.Error as exc:
+        connection.close()
+        raise StorageError(f"{url.redacted}: cannot migrate the station log: {_one_line(exc, url)}") from None
+    except StorageError:
+        connection.close()
+        raise
+    return PostgresStore(url, connection)
