@@ -188,7 +188,13 @@ class PostgresStore(SQLStore):
 
 
 def _version(connection: Any) -> int:
-    if connection.execute("SELECT to_regclass('dotcal_schema') AS t").fetchone()["t"] is None:
+    # A scan of the catalog, not to_regclass: right after waiting for the lock, the name
+    # lookup cache may not yet know the table another station has just created.
+    exists = connection.execute(
+        "SELECT EXISTS (SELECT 1 FROM pg_catalog.pg_class c JOIN pg_catalog.pg_namespace n"
+        " ON n.oid = c.relnamespace WHERE c.relname = 'dotcal_schema' AND n.nspname = current_schema()) AS t"
+    ).fetchone()["t"]
+    if not exists:
         return 0
     got = connection.execute("SELECT MAX(version) AS v FROM dotcal_schema").fetchone()["v"]
     return int(got or 0)
