@@ -136,7 +136,10 @@ class PgServer:
             conf.write(
                 f"listen_addresses = '127.0.0.1'\nport = {self.port}\n"
                 f"unix_socket_directories = '{self.root}'\n"
-                "fsync = off\nsynchronous_commit = off\nfull_page_writes = off\n"
+                # fsync off: a test server's files need not survive the machine, only the
+                # server (a commit is written before it is acknowledged, so an immediate stop
+                # loses nothing acknowledged; synchronous_commit stays on for that reason)
+                "fsync = off\nfull_page_writes = off\n"
                 "max_connections = 60\nshared_buffers = 32MB\n"
             )
 
