@@ -22,7 +22,7 @@ define run_linux_tests
 endef
 
 .PHONY: help deps deps-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-render bench-emu clean fuzz fuzz-replay
+        firmware demo bench-detect bench-solve bench-render bench-emu bench-db clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -38,6 +38,7 @@ help:
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera, and the information limit (Cramér-Rao bound)"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make bench-emu     emulator frame rate, rendering included"
+	@echo "make bench-db      station log: rows/s logged and history-by-serial time on 100,000 rows, SQLite and PostgreSQL"
 	@echo "make deps          install missing system and Python packages"
 
 # ---- set-up ---------------------------------------------------------------
@@ -147,6 +148,9 @@ bench-render: build
 
 bench-emu: build
 	$(VPY) tests/bench/bench_emu.py
+
+bench-db: build
+	$(VPY) tests/bench/bench_db.py
 
 clean:
 	rm -rf build $(VENV)

@@ -73,7 +73,8 @@ def _free_port() -> int:
 class PgServer:
     """One PostgreSQL cluster in its own temporary folder."""
 
-    def __init__(self) -> None:
+    def __init__(self, durable: bool = False) -> None:
+        self.durable = durable  # fsync on, as a real server runs (the benchmark)
         self.bindir = find_bindir()
         self.root = Path(tempfile.mkdtemp(prefix="dotcal-pg-"))
         self.data = self.root / "data"
@@ -139,8 +140,8 @@ class PgServer:
                 # fsync off: a test server's files need not survive the machine, only the
                 # server (a commit is written before it is acknowledged, so an immediate stop
                 # loses nothing acknowledged; synchronous_commit stays on for that reason)
-                "fsync = off\nfull_page_writes = off\n"
-                "max_connections = 60\nshared_buffers = 32MB\n"
+                + ("" if self.durable else "fsync = off\nfull_page_writes = off\n")
+                + "max_connections = 60\nshared_buffers = 32MB\n"
             )
 
     def start(self) -> None:
