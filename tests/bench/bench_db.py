@@ -36,7 +36,7 @@ CAMERAS = 2000
 
 
 def _verification(serial: str, i: int) -> dict[str, Any]:
-    cam = station_result("bench", i)["camera"]
+    cam = station_result("bench", i % 1000)["camera"]
     return {
         "camera_serial": serial,
         "target": "dots:9x7:20:d10",
@@ -83,7 +83,7 @@ def fill(store: Any, total: int, batch: int = 1000) -> float:
         serial = f"CAM-{i % CAMERAS:05d}"
         station = f"line{i % 7}-st{i % 3}"
         cal = calibration_row(
-            station_result(station, i), serial=serial, station=station,
+            station_result(station, i % 1000), serial=serial, station=station,
             verdict=Verdict(i % 10 != 0, []), run_uuid=new_run_uuid(),
         )  # fmt: skip
         rows.append(cal)
