@@ -26,6 +26,9 @@ detector and prints:
 
 `python tests/bench/bench_solve.py --seeds N` sets the number of seeds (default 6; 0 skips),
 `--crb-draws N` the noise draws at the bound on the default views (default 32; 0 skips the bound).
+The seed table also gives each seed's error as a multiple of its own prediction and the
+residuals against the detector's true error, the figures tests/py/test_solver_accuracy.py
+sets its bounds from (`--seeds 40 --crb-draws 0` for those).
 """
 
 from __future__ import annotations
@@ -155,7 +158,7 @@ def main() -> None:
         help="noise draws at the Cramér-Rao bound (0: skip the bound)",
     )
     args = parser.parse_args()
-    seeds = min(args.seeds, len(SEEDS))
+    seeds = max(0, args.seeds)
     kept: dict[str, tuple] = {}
     cv2.setNumThreads(1)
     console = Console(width=170)
@@ -370,6 +373,12 @@ def main() -> None:
 SEEDS = (7, 101, 202, 303, 404, 505, 606, 707, 808, 909, 1010, 1111)
 
 
+def pose_seeds(count: int) -> tuple[int, ...]:
+    """The first count pose seeds: SEEDS, then on in steps of 101 (1212, 1313, ...)."""
+    extra = tuple(SEEDS[-1] + 101 * k for k in range(1, max(0, count - len(SEEDS)) + 1))
+    return (SEEDS + extra)[:count]
+
+
 def crb_tables(kept: dict[str, tuple], draws: int) -> list[Table]:
     """Centre precision against the Cramér-Rao bound, and the model error at the bound."""
     centres = Table(
@@ -460,16 +469,17 @@ def seed_table(count: int, with_crb: bool = False) -> Table:
         ("seed replica", sim.seed_rig),
     ):
         figures: dict[str, list[tuple[float, ...]]] = {}
-        for s in SEEDS[:count]:
+        ratios: dict[str, list[tuple[float, ...]]] = {}
+        for s in pose_seeds(count):
             rig = make(seed=s)
             cam = rig.camera.to_dict()
             w, h = cam["width"], cam["height"]
             render_seed = 1000 * s + 1
-            dets = [
+            all_dets = [
                 _native.detect(v.image, rig.target)
                 for v in sim.render_rig(rig, seed=render_seed)
             ]
-            dets = [d for d in dets if d["found"]]
+            dets = [d for d in all_dets if d["found"]]
             views = [detection_to_view(d) for d in dets]
             r = _native.calibrate(views, rig.target, w, h)
             e = model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])
@@ -512,14 +522,25 @@ def seed_table(count: int, with_crb: bool = False) -> Table:
                         m.max_rotation_compensated_px,
                     )
                 )
-            figures.setdefault("expected (dotcal's covariance)", []).append(
-                (
-                    e["rms"],
-                    e["max"],
-                    e["rms_rotation_compensated"],
-                    e["max_rotation_compensated"],
-                )
+            expected = (
+                e["rms"],
+                e["max"],
+                e["rms_rotation_compensated"],
+                e["max_rotation_compensated"],
             )
+            figures.setdefault("expected (dotcal's covariance)", []).append(expected)
+            # each seed against its own prediction, with and without the bias correction
+            for label in ("dotcal, bias-corrected", "dotcal, no bias correction"):
+                actual = figures[label][-1]
+                ratios.setdefault(f"{label} / expected", []).append(
+                    tuple(a / x for a, x in zip(actual, expected, strict=True))
+                )
+            # the corrected solve's residual RMS against the detector's true error
+            truth = crb.rms(crb.detector_errors(rig, all_dets))
+            nan = float("nan")
+            ratios.setdefault(
+                "corrected residual RMS / true detector error RMS (RMS column)", []
+            ).append((r["rms_px"] / truth, nan, nan, nan))
         for label, values in figures.items():
             a = np.array(values)
             cells = [
@@ -527,6 +548,16 @@ def seed_table(count: int, with_crb: bool = False) -> Table:
                 for i in range(4)
             ]
             table.add_row(name, label, *cells)
+        for label, values in ratios.items():
+            a = np.array(values)
+            cells = [
+                "-"
+                if np.isnan(a[:, i]).all()
+                else f"{a[:, i].mean():.2f} +- {a[:, i].std(ddof=1) if len(a) > 1 else 0.0:.2f} "
+                f"({a[:, i].min():.2f} - {a[:, i].max():.2f})"
+                for i in range(4)
+            ]
+            table.add_row(name, f"ratio: {label}", *cells)
     return table
 
 

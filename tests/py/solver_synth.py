@@ -201,3 +201,43 @@ def rendered_detections(rig_name: str, n_views: int | None = None):
     views = sim.render_rig(rig)
     dets = [_native.detect(v.image, rig.target) for v in views]
     return rig, views, dets
+
+
+@functools.lru_cache(maxsize=8)
+def seed_detections(rig_name: str, seed: int):
+    """(rig, detections) for sim's named rig drawn with pose seed `seed` and rendered with
+    the noise seeds tests/bench/bench_solve.py gives it (1000 * seed + 1 for view 0, then
+    one more per view), so the bench's seed table covers these solves. The images are
+    not kept."""
+    from dotcal import _native, sim
+
+    make = {"wide_angle": sim.wide_angle_rig, "seed": sim.seed_rig}[rig_name]
+    rig = make(seed=seed)
+    dets = [
+        _native.detect(v.image, rig.target)
+        for v in sim.render_rig(rig, seed=1000 * seed + 1)
+    ]
+    return rig, dets
+
+
+def detector_error_rms(rig, detections) -> float:
+    """RMS over the found dots of the distance from the renderer's contour centre, px."""
+    from dotcal import _native
+
+    cam = rig.camera.to_dict()
+    squares = []
+    for pose, det in zip(rig.poses, detections, strict=True):
+        if not det["found"]:
+            continue
+        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        where = {
+            (int(r), int(c)): i
+            for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))
+        }
+        for dot in det["dots"]:
+            i = where[(int(dot["row"]), int(dot["col"]))]
+            squares.append(
+                (dot["u"] - t["u_contour"][i]) ** 2
+                + (dot["v"] - t["v_contour"][i]) ** 2
+            )
+    return float(np.sqrt(np.mean(squares)))
