@@ -5,11 +5,16 @@ model up to the 8-bit rounding), that the bound agrees with the closed form of a
 frontal disc (measured within 1 % at blur 0.8-1.5 px, radius 5-35 px; 6 % low
 at blur 0.4, where the pixel footprint makes the edge non-Gaussian), and, on
 the seed replica's renders (noise 2, blur 0.8), that
-dotcal's detector sits between the bound and twice it (measured 1.38x:
-0.0037 px against a bound of 0.0027 px RMS) and that the solver fed the truth
-plus noise at the bound still misses 0.01 px plain model error on average
-(measured 0.040 +- 0.020 px over 32 draws): the issue's 0.01 px is beyond any
-unbiased detector on these views.
+dotcal's detector sits between the bound and twice it (1.29x on the default
+seed: 0.0035 px against a bound of 0.0027 px RMS; 1.29-1.31x on pose seeds
+101, 202, 303 as well) and that the solver fed the truth plus noise at the bound
+still misses 0.01 px plain model error on average (measured 0.040 +- 0.020 px
+over 32 draws): the issue's 0.01 px is beyond any unbiased detector on these
+views. The test's 8 draws: over 40 draw seeds their mean plain error was
+0.022-0.061 px (bound: above 0.01 px), and the mean predicted error 0.68-1.90x
+the mean actual one (bound 0.5-2.5x; 8 draws of an error dominated by one
+direction pin that ratio only loosely, test_solver_model_uncertainty.py pins it
+with 30).
 """
 
 from __future__ import annotations
@@ -79,11 +84,11 @@ def test_seed_rig_detector_is_near_the_bound_and_the_bound_misses_the_target() -
     )
     assert limit < detector < 2.0 * limit
     errors = crb.model_error_at_crb(rig, bound, draws=8)
-    # the mean plain error of the best unbiased detector: ~0.04 px (sd of an
-    # 8-draw mean ~0.007), four times the issue's 0.01 px
-    assert errors[:, 0].mean() > 0.02
+    # the mean plain error of the best unbiased detector: ~0.04 px, four times the
+    # issue's 0.01 px (the lowest 8-draw mean of 40 was 0.022 px)
+    assert errors[:, 0].mean() > 0.01
     # and the solver's covariance agrees with what the draws give
-    assert errors[:, 2].mean() == pytest.approx(errors[:, 0].mean(), rel=0.5)
+    assert 0.5 < errors[:, 2].mean() / errors[:, 0].mean() < 2.5
     # the same set-up without the noise recovers the camera: the noise is the error
     cam = rig.camera.to_dict()
     perfect = crb.crb_views(bound, np.random.default_rng(0), scale=0.0)

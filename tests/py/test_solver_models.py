@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import solver_synth as ss
 from dotcal import _native
-from dotcal.modeldiff import model_difference
+from dotcal.modeldiff import model_difference, project, unproject
 
 SPEC = ss.WIDE_ANGLE_TARGET
 
@@ -20,6 +20,19 @@ def solve(cam, n=10, seed=8, **kw):
     )
 
 
+def seen_pixels(cam, n=14, seed=8) -> np.ndarray:
+    """The pixels at which solve(cam, n) saw dots."""
+    views = ss.make_views(cam, SPEC, n, 45, seed=seed, samples=16)
+    return np.concatenate([v.centre for v in views])
+
+
+def seen_difference(truth, estimate, pixels: np.ndarray) -> np.ndarray:
+    """Per pixel: where the estimate projects the ray that the truth sees there, px."""
+    xy = unproject(truth, pixels)
+    back = project(estimate, np.concatenate([xy, np.ones((len(xy), 1))], axis=1))
+    return np.linalg.norm(back - pixels, axis=1)
+
+
 def test_rational_model_recovers_a_rational_camera() -> None:
     cam = dict(
         ss.WIDE_ANGLE,
@@ -30,13 +43,19 @@ def test_rational_model_recovers_a_rational_camera() -> None:
     assert len(r["camera"]["dist"]) == 8
     assert r["camera"]["model"] == "rational8"
     assert r["rms_px"] < 1e-9
-    d = model_difference(cam, r["camera"])
     # The rational coefficients are nearly redundant (numerator and denominator
-    # trade off), so they are pinned only where dots were seen; the image
-    # corners beyond the views differ a little more.
-    assert d.rms_px < 1e-4 and d.max_px < 1e-3
-    # the 5-coefficient model cannot follow it
-    assert model_difference(cam, solve(cam, n=14)["camera"]).rms_px > 10 * d.rms_px
+    # trade off), so they are pinned only where dots were seen. Over 30 pose sets
+    # (seeds 8, 81-109) the two models agreed to 2e-8 px at the seen dots, but over
+    # the whole image only to 1.9e-3 px RMS and 0.026 px max (this pose set:
+    # 8e-9 and 3e-7 px); the bounds are 50x and 2.5x those worst cases.
+    seen = seen_pixels(cam)
+    assert seen_difference(cam, r["camera"], seen).max() < 1e-6
+    d = model_difference(cam, r["camera"])
+    assert d.rms_px < 5e-3 and d.max_px < 0.05
+    # the 5-coefficient model cannot follow it, not even at the seen dots (0.0067 px
+    # RMS on the most favourable of the 30 pose sets)
+    five = solve(cam, n=14)["camera"]
+    assert np.sqrt(np.mean(seen_difference(cam, five, seen) ** 2)) > 1e-3
 
 
 def test_fix_principal_point_holds_the_image_centre() -> None:

@@ -77,4 +77,6 @@ def test_robust_loss_reports_and_resists_outliers() -> None:
     assert flagged == truth
     err_plain = model_difference(cam, plain["camera"]).rms_px
     err_robust = model_difference(cam, robust["camera"]).rms_px
-    assert err_robust * 3 < err_plain
+    # over 60 pose/noise seeds (this one, 71-129) the plain solve was 2.7x to 40x worse
+    # (10.6x here): the outliers, not the noise, set its error
+    assert err_robust * 2 < err_plain

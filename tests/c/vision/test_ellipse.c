@@ -70,7 +70,11 @@ static void exact_points_give_the_ellipse_back(void **state)
 static void noisy_points_keep_the_centre_within_the_noise_average(void **state)
 {
     (void)state;
-    /* 0.05 px of edge noise on 200 points: centre error ~ 0.05 sqrt(2 / 200). */
+    /* 0.05 px of edge noise on 200 points: centre error ~ 0.05 sqrt(2 / 200) = 0.005 px
+     * per axis. Over 50 batches of these 20 trials (other noise seeds) the worst trial
+     * reached 0.0203 px, above the former bound of 0.02; 0.03 px is 6 sd (a 2-D
+     * distance beyond it has probability exp(-18) per trial). The mean residual
+     * ranged 0.048-0.051 px. */
     double worst = 0, sum_res = 0;
     for (int trial = 0; trial < 20; trial++) {
         make_points(200, 300.3 + trial, 200.6, 30, 21, trial * 0.3, 0.05, 100 + trial);
@@ -81,7 +85,7 @@ static void noisy_points_keep_the_centre_within_the_noise_average(void **state)
         worst = d > worst ? d : worst;
         sum_res += dbl(e.residual);
     }
-    assert_true(worst < 0.02);
+    assert_true(worst < 0.03);
     double mean_res = sum_res / 20;
     assert_true(mean_res > 0.04 && mean_res < 0.06); /* the residual measures the noise */
 }
