@@ -59,11 +59,16 @@ def test_predicted_model_error_matches_the_spread_of_noisy_solves(make, sigma) -
         u = model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])
         actual.append((d.rms_px**2, d.rms_rotation_compensated_px**2))
         predicted.append((u["rms"] ** 2, u["rms_rotation_compensated"] ** 2))
-    # RMS over draws of the actual error vs the predicted RMS: 30 draws pin the
-    # ratio to about +-15 %; a covariance off by 2x in variance falls outside.
+    # RMS over draws of the actual error vs the predicted RMS. Over 30 (wide) and 40
+    # (seed replica) draw seeds of these 30 draws the plain ratio was 0.91-1.15 and
+    # 0.89-1.20: the bound 0.72-1.38 holds it, and a covariance off by 2x in variance
+    # falls outside. The rotation-compensated ratio ranged 0.86-1.29 and 0.77-1.50: that
+    # figure rests on about one direction of the parameters, whose mean square over 30
+    # draws is a chi-square of 30 degrees of freedom / 30: below 0.28 (ratio 1.9) with
+    # probability 4e-5, above 2.8 (ratio 0.6) with 1e-6.
     ratio = np.sqrt(np.mean(predicted, axis=0) / np.mean(actual, axis=0))
     assert 0.72 < ratio[0] < 1.38, ratio
-    assert 0.72 < ratio[1] < 1.38, ratio
+    assert 0.6 < ratio[1] < 1.9, ratio
     # and the rotation-compensated figure is the smaller one
     assert np.mean(predicted, axis=0)[1] < np.mean(predicted, axis=0)[0]
 

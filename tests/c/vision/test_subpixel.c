@@ -69,19 +69,74 @@ static void vertex_of_a_gaussian_is_exact(void **state)
     }
 }
 
-/* A blurred straight edge through (x0, y0) with unit normal (nx, ny);
- * every edge pixel's point must lie on that line. */
-static double worst_line_distance(double x0, double y0, double angle, double noise, dc_subpixel_scale scale,
-                                  int *count)
+/* erf by its Taylor series below 2.5 and the continued fraction of erfc above,
+ * to ~1e-12 (the vision tests link without libm). */
+static double test_erf(double x)
+{
+    double sign = x < 0 ? -1 : 1;
+    x = syn_abs(x);
+    if (x > 6)
+        return sign;
+    if (x < 2.5) {
+        double term = x, sum = x;
+        for (int n = 1; n < 80; n++) {
+            term *= -x * x / n;
+            sum += term / (2 * n + 1);
+        }
+        return sign * sum * 1.1283791670955126; /* 2 / sqrt(pi) */
+    }
+    double f = 0;
+    for (int n = 60; n >= 1; n--)
+        f = n / 2.0 / (x + f);
+    return sign * (1 - syn_exp(-x * x) / (x + f) / 1.7724538509055160); /* sqrt(pi) */
+}
+
+/* A straight edge through (x0, y0) with unit normal (cos angle, sin angle): dark (40)
+ * behind it, light (220) ahead, blurred by a Gaussian of blur px and integrated over
+ * each pixel's area (a 12 x 12 midpoint rule on the smooth blurred step, good to
+ * ~2e-4 px of edge position), then noise of sigma noise grey levels. syn_render's
+ * point samples are not used here: they line up along (5, -7) and alias an edge of
+ * that direction by up to 0.05 px, several times the detector's own error. */
+static void render_straight_edge(uint8_t *px, int w, int h, double x0, double y0, double angle, double blur,
+                                 double noise, uint64_t seed)
+{
+    enum { Q = 12 };
+    double nx = syn_cos(angle), ny = syn_sin(angle);
+    syn_rng rng = {seed * 2654435761u + 1};
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            double d = (x - x0) * nx + (y - y0) * ny, cover = 0;
+            if (d > 6 * blur + 1) {
+                cover = 1;
+            } else if (d > -6 * blur - 1) {
+                for (int i = 0; i < Q; i++)
+                    for (int j = 0; j < Q; j++) {
+                        double sx = x - 0.5 + (i + 0.5) / Q, sy = y - 0.5 + (j + 0.5) / Q;
+                        double ds = (sx - x0) * nx + (sy - y0) * ny;
+                        cover += 0.5 * (1 + test_erf(ds / (blur * 1.4142135623730951)));
+                    }
+                cover /= Q * Q;
+            }
+            double v = syn_floor(40 + 180 * cover + noise * syn_gauss(&rng) + 0.5);
+            px[y * w + x] = (uint8_t)(v < 0 ? 0 : (v > 255 ? 255 : v));
+        }
+}
+
+typedef struct {
+    double worst, rms; /* distance of the edge points from the true line, px */
+    int count;
+} line_error;
+
+/* Canny and dc_subpixel_edge on a rendered straight edge (blur 1 px); every edge
+ * pixel's point is compared with the true line. */
+static line_error edge_line_error(double x0, double y0, double angle, double noise, uint64_t seed,
+                                  dc_subpixel_scale scale)
 {
     enum { W = 64, H = 64 };
     static uint8_t px[W * H], edges[W * H], active[2 * H];
     static uint8_t arena_buf[1 << 16];
-    /* A huge ellipse renders a straight edge well enough over 64 px. */
+    render_straight_edge(px, W, H, x0, y0, angle, 1.0, noise, seed);
     double nx = syn_cos(angle), ny = syn_sin(angle);
-    syn_ellipse e = {x0 - nx * 5000, y0 - ny * 5000, 5000, 5000, 0};
-    syn_scene sc = {220, 40, 1.0, noise, 0, 5};
-    syn_render(px, W, H, &e, 1, &sc);
     dc_image img;
     dc_image_init(&img, W, H, W, px);
     dc_arena arena;
@@ -89,8 +144,8 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
     dc_canny_thresholds th;
     dc_canny_thresholds_estimate(&img, &arena, &th);
     dc_canny_edges(&img, &th, &arena, edges, active);
-    double worst = 0;
-    *count = 0;
+    line_error out = {0, 0, 0};
+    double sum2 = 0;
     for (int y = 8; y < H - 8; y++)
         for (int x = 8; x < W - 8; x++) {
             uint8_t v = edges[y * W + x];
@@ -99,13 +154,12 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
             dc_edge_point p;
             uint32_t dir = (v & DC_EDGE_DIR_MASK) >> DC_EDGE_DIR_SHIFT;
             dc_subpixel_edge(&img, x, y, dir, scale, &p);
-            /* the true edge is the circle of radius 5000: distance to it */
-            double dx = p.x / 65536.0 - e.cx, dy = p.y / 65536.0 - e.cy;
-            double d = syn_abs(syn_sqrt(dx * dx + dy * dy) - 5000);
-            worst = d > worst ? d : worst;
-            (*count)++;
-            /* the gradient points from dark (inside) to light (outside) */
-            assert_true(p.gx * dx + p.gy * dy > 0);
+            double d = (p.x / 65536.0 - x0) * nx + (p.y / 65536.0 - y0) * ny;
+            out.worst = syn_abs(d) > out.worst ? syn_abs(d) : out.worst;
+            sum2 += d * d;
+            out.count++;
+            /* the gradient points from dark to light, along the normal */
+            assert_true(p.gx * nx + p.gy * ny > 0);
             assert_int_equal(p.mag2, (uint32_t)(p.gx * p.gx + p.gy * p.gy));
             /* the point moved along the bucket's step only, by at most one step */
             int32_t sx, sy;
@@ -116,28 +170,38 @@ static double worst_line_distance(double x0, double y0, double angle, double noi
             assert_true(mx <= reach && mx >= -reach && my <= reach && my >= -reach);
             assert_true(p.bend < 0);
         }
-    return worst;
+    out.rms = out.count ? syn_sqrt(sum2 / out.count) : 0;
+    return out;
 }
 
+/* Bounds per scale (narrow, wide, far), px, with what they were set from:
+ * - noise-free, every fifth of 120 lines of all directions and offsets (k below): over
+ *   the 120 the worst point was 0.0084, 0.0060, 0.0078 px; bound 0.015;
+ * - noise sigma 2, the first 6 of 300 lines with their own noise seeds: over the 300
+ *   the worst point of a line reached 0.072, 0.047, 0.058 px (median 0.042, 0.028,
+ *   0.030) and the RMS over a line's points 0.027, 0.022, 0.021 px; bounds about 1.5x
+ *   those: 0.1, 0.07, 0.085 and 0.04, 0.033, 0.032. */
 static void straight_edges_are_located_to_a_few_hundredths(void **state)
 {
     (void)state;
-    /* worst error without and with noise sigma 2, per scale */
-    static const double clean[3] = {0.03, 0.015, 0.015}, noisy[3] = {0.07, 0.05, 0.06};
-    for (int scale = DC_SUBPIXEL_NARROW; scale <= DC_SUBPIXEL_FAR; scale++) {
-        for (int k = 0; k < 12; k++) {
-            double angle = k * (SYN_PI / 12) + 0.05;
-            double offset = 0.1 * k;
-            int count;
-            double worst =
-                worst_line_distance(31.0 + offset, 32.0 - offset / 2, angle, 0, (dc_subpixel_scale)scale, &count);
-            assert_true(count > 30);
-            assert_true(worst < clean[scale]);
+    static const double clean = 0.015, noisy[3] = {0.1, 0.07, 0.085}, noisy_rms[3] = {0.04, 0.033, 0.032};
+    for (int k = 0; k < 120; k += 5) {
+        double angle = k * (SYN_PI / 120) + 0.05, offset = 0.0173 * k - (int)(0.0173 * k);
+        for (int scale = DC_SUBPIXEL_NARROW; scale <= DC_SUBPIXEL_FAR; scale++) {
+            line_error e = edge_line_error(31.0 + offset, 32.0 - offset / 2, angle, 0, 1, (dc_subpixel_scale)scale);
+            assert_true(e.count > 30);
+            assert_true(e.worst < clean);
         }
-        int count;
-        double worst = worst_line_distance(30.37, 31.81, 0.3, 2.0, (dc_subpixel_scale)scale, &count);
-        assert_true(count > 30);
-        assert_true(worst < noisy[scale]);
+    }
+    for (int k = 0; k < 6; k++) {
+        double angle = 0.3 + 0.53 * k, x0 = 30.37 + 0.071 * k;
+        uint64_t seed = (uint64_t)k + 1;
+        for (int scale = DC_SUBPIXEL_NARROW; scale <= DC_SUBPIXEL_FAR; scale++) {
+            line_error e = edge_line_error(x0, 31.81, angle, 2.0, seed, (dc_subpixel_scale)scale);
+            assert_true(e.count > 30);
+            assert_true(e.worst < noisy[scale]);
+            assert_true(e.rms < noisy_rms[scale]);
+        }
     }
 }
 
