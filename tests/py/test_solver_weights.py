@@ -39,7 +39,8 @@ def test_weights_by_the_true_noise_give_a_better_model() -> None:
                 _views(rig, rng, weighted), rig.target, cam["width"], cam["height"]
             )
             errors[weighted].append(model_difference(cam, r["camera"]).rms_px ** 2)
-    # optimal weights cut the variance by ~5x here; equal weights waste the good dots
+    # optimal weights cut the variance by 17-65x over 12 draw seeds (this one and 91-101);
+    # equal weights waste the good dots
     assert np.mean(errors[True]) * 2.5 < np.mean(errors[False])
 
 
