@@ -255,7 +255,7 @@ static dc_wire_status ack_decode(dc_msg_ack *m, dc_reader *r)
 /* A NAK may answer a type this side does not know, so acked_type is free. */
 static dc_wire_status nak_encode(const dc_msg_nak *m, dc_writer *w)
 {
-    if (m->code < 1 || m->code > DC_NAK_CODE_MAX)
+    if (m->code < 1) /* any other code round-trips: see nak_decode */
         return DC_WIRE_E_RANGE;
     dc_writer_u8(w, m->acked_type);
     dc_writer_u16(w, m->acked_seq);
@@ -269,7 +269,9 @@ static dc_wire_status nak_decode(dc_msg_nak *m, dc_reader *r)
     m->acked_seq = dc_reader_u16(r);
     m->code = dc_reader_u16(r);
     TRY(GET_TEXT(r, m->text));
-    return m->code >= 1 && m->code <= DC_NAK_CODE_MAX ? DC_WIRE_OK : DC_WIRE_E_RANGE;
+    /* Codes may be added without a version bump, so a receiver older than
+     * its peer must still take a NAK it cannot name; only 0 is never sent. */
+    return m->code >= 1 ? DC_WIRE_OK : DC_WIRE_E_RANGE;
 }
 
 static dc_wire_status log_encode(const dc_msg_log *m, dc_writer *w)

@@ -283,3 +283,24 @@ def test_intrinsics_quantisation_is_far_below_a_micro_pixel() -> None:
             worst = max(worst, abs(a[0] - b[0]), abs(a[1] - b[1]))
     print(f"worst projection change from quantisation: {worst:.3g} px")
     assert worst < 5e-8  # 20x below the 1e-6 px requirement in the worst case drawn
+
+
+def test_a_nak_code_newer_than_the_host_is_reported_by_number() -> None:
+    """NAK codes may be added without a version bump (PROTOCOL.md, version
+    rules): an older host decodes one it cannot name and says its number."""
+    from dotcal.link import NakError
+
+    payload = (
+        bytes([int(protocol.MessageType.WRITE_CALIB), 7, 0, 200, 0])
+        + bytes([4])
+        + b"busy"
+    )
+    fields = protocol.decode_payload(protocol.MessageType.NAK, payload)
+    assert fields["code"] == 200 and fields["text"] == "busy"
+    err = NakError(
+        "/dev/x", protocol.MessageType.WRITE_CALIB, fields["code"], fields["text"]
+    )
+    assert "code 200" in str(err) and "busy" in str(err)
+    assert protocol.encode_payload(protocol.MessageType.NAK, fields) == payload
+    with pytest.raises(ValueError):
+        protocol.encode_payload(protocol.MessageType.NAK, dict(fields, code=0))

@@ -301,8 +301,8 @@ def _num(x: Any) -> Any:
     return x
 
 
-def _number(names: Mapping[int, str], name: str) -> int:
-    return {n: k for k, n in names.items()}[name]
+def _number(names: Mapping[int, str], name: str | int) -> int:
+    return name if isinstance(name, int) else {n: k for k, n in names.items()}[name]
 
 
 def _bits(names: Mapping[int, str], flags: set[str] | frozenset[str]) -> int:

@@ -294,6 +294,31 @@ class Enum:
 
 
 @dataclass(frozen=True)
+class OpenEnum(Enum):
+    """An Enum whose list may grow without a version bump: any nonzero value
+    it cannot name is taken both ways, described by its number."""
+
+    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
+        v = r.unpack(self.fmt, self.name)
+        if v == 0:
+            raise WireError(f"{self.name} = 0 is reserved")
+        out[self.name] = self.names.get(v, v)
+
+    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+        value = desc[self.name]
+        if (
+            isinstance(value, int)
+            and not isinstance(value, bool)
+            and value not in self.names
+        ):
+            if value == 0:
+                raise WireError(f"{self.name} = 0 is reserved")
+            w += _pack(self.fmt, value, self.name)
+            return
+        super().write(w, desc, ctx)
+
+
+@dataclass(frozen=True)
 class Flags:
     """A bit field: ``bits`` maps bit numbers to names; any other bit is an error."""
 
@@ -716,7 +741,7 @@ MESSAGES: dict[str, Message] = {
             (
                 Int("acked_type", "B"),
                 Int("acked_seq", "H"),
-                Enum("code", "H", NAK_CODE),
+                OpenEnum("code", "H", NAK_CODE),
                 Str8("text", TEXT_MAX),
             ),
         ),

@@ -194,6 +194,16 @@ static void test_range_checks(void **state)
     assert_int_equal(decode(DC_MSG_NAK, nak_code0, 6, &m), DC_WIRE_E_RANGE);
     const uint8_t nak_unknown_type_ok[] = {0x40, 1, 0, 2, 0, 0};
     assert_int_equal(decode(DC_MSG_NAK, nak_unknown_type_ok, 6, &m), DC_WIRE_OK);
+    /* a code newer than this side's table: taken, by number, and canonical */
+    const uint8_t nak_newer_code[] = {0x40, 1, 0, 200, 0, 0};
+    assert_int_equal(decode(DC_MSG_NAK, nak_newer_code, 6, &m), DC_WIRE_OK);
+    assert_int_equal(m.u.nak.code, 200);
+    assert_null(dc_nak_code_name(200));
+    size_t sent = 0;
+    uint8_t nak_out[16];
+    assert_int_equal(dc_wire_encode(&m, nak_out, sizeof nak_out, &sent), DC_WIRE_OK);
+    assert_int_equal(sent, sizeof nak_newer_code);
+    assert_memory_equal(nak_out, nak_newer_code, sent);
     const uint8_t log_level4[] = {4, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     assert_int_equal(decode(DC_MSG_LOG, log_level4, 10, &m), DC_WIRE_E_RANGE);
     assert_int_equal(decode(0x40, NULL, 0, &m), DC_WIRE_E_TYPE);
