@@ -13,6 +13,7 @@
 #include "solver/homography.hpp"
 #include "solver/lm.hpp"
 #include "solver/param_map.hpp"
+#include "solver/pose.hpp"
 #include "solver/zhang.hpp"
 
 namespace dotcal::solver {
@@ -32,34 +33,12 @@ struct StageClock {
     }
 };
 
-// Dot radius of every dot in mm: the nominal one, except an enlarged marker
-// dot, whose size is taken relative to the others from the detected ellipses.
-std::vector<std::vector<double>> dot_radii(const CalibrationInput &in, const std::vector<int> &used, double radius)
+// Dot radius of every dot of the used views, mm (pose.hpp's dot_radii).
+std::vector<std::vector<double>> view_dot_radii(const CalibrationInput &in, const std::vector<int> &used, double radius)
 {
     std::vector<std::vector<double>> out;
-    for (int v : used) {
-        const ViewObservations &o = in.views[size_t(v)];
-        std::vector<double> r(o.board.size(), radius);
-        if (in.has_marker && !o.major.empty()) {
-            std::vector<double> sizes;
-            double marker = 0.0;
-            for (size_t i = 0; i < o.board.size(); i++) {
-                const double s = std::sqrt(std::max(o.major[i] * o.minor[i], 0.0));
-                if (o.row[i] == 0 && o.col[i] == 0)
-                    marker = s;
-                else
-                    sizes.push_back(s);
-            }
-            if (marker > 0 && !sizes.empty()) {
-                std::nth_element(sizes.begin(), sizes.begin() + long(sizes.size() / 2), sizes.end());
-                const double typical = sizes[sizes.size() / 2];
-                for (size_t i = 0; i < o.board.size(); i++)
-                    if (o.row[i] == 0 && o.col[i] == 0 && typical > 0)
-                        r[i] = radius * marker / typical;
-            }
-        }
-        out.push_back(r);
-    }
+    for (int v : used)
+        out.push_back(dot_radii(in.views[size_t(v)], radius, in.has_marker));
     return out;
 }
 
@@ -248,7 +227,7 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     if (opt.bias_correction && !c.bias_corrected)
         c.notes.push_back("no bias correction: the dot diameter is unknown");
     const RimSamples rim(opt.boundary_samples);
-    const auto radii = dot_radii(in, used, 0.5 * c.diameter_mm);
+    const auto radii = view_dot_radii(in, used, 0.5 * c.diameter_mm);
     int rounds = 0;
     const OffsetUpdate update = [&](const Intrinsics &kk, const std::vector<Pose> &pp,
                                     std::vector<std::vector<Eigen::Vector2d>> *off) {

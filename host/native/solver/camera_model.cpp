@@ -41,26 +41,77 @@ Eigen::Vector2d distort(const Intrinsics &k, const Eigen::Vector2d &xy, Eigen::M
     return d;
 }
 
-bool undistort(const Intrinsics &k, const Eigen::Vector2d &distorted, Eigen::Vector2d *xy)
+namespace {
+
+// The unfolded side is the region around the centre where the distortion
+// keeps the orientation. The orientation alone at a point does not tell: far
+// beyond the fold of a barrel lens both the radial and the tangential scale are
+// negative, and the image there is turned by half a turn, not mirrored. So the
+// whole segment from the centre is checked; the band where the determinant is
+// negative is wide (for k1 alone from r* to sqrt(3) r*), which 16 samples cannot miss.
+bool unfolded(const Intrinsics &k, const Eigen::Vector2d &xy)
 {
+    Eigen::Matrix2d j;
+    for (int s = 1; s <= 16; s++) {
+        distort(k, xy * (s / 16.0), &j);
+        if (!(j.determinant() > 0.0))
+            return false;
+    }
+    return true;
+}
+
+} // namespace
+
+Inversion undistort_checked(const Intrinsics &k, const Eigen::Vector2d &distorted, Eigen::Vector2d *xy)
+{
+    Inversion out;
     Eigen::Vector2d p = distorted;
-    for (int it = 0; it < 50; it++) {
-        Eigen::Matrix2d j;
-        const Eigen::Vector2d err = distort(k, p, &j) - distorted;
-        if (!err.allFinite())
-            return false;
+    Eigen::Matrix2d j;
+    Eigen::Vector2d err = distort(k, p, &j) - distorted;
+    if (!err.allFinite()) {
+        *xy = Eigen::Vector2d::Constant(NAN);
+        return out;
+    }
+    for (int it = 0; it < 100; it++) {
+        if (err.squaredNorm() <= 1e-34 * (1.0 + distorted.squaredNorm()))
+            break;
         const double det = j.determinant();
-        if (!(std::fabs(det) > 1e-12))
-            return false;
-        const Eigen::Vector2d step = j.inverse() * err;
-        p -= step;
-        // Newton converges quadratically: a step this small leaves ~1e-24 behind.
-        if (step.squaredNorm() < 1e-24 * (1.0 + p.squaredNorm()))
+        if (!(std::fabs(det) > 1e-300))
+            break;
+        Eigen::Vector2d step = j.inverse() * err;
+        // Backtracking keeps the iteration from jumping across the fold of a
+        // strong lens; when no shorter step lowers the error either, the
+        // iterate is as close as double precision allows.
+        bool lowered = false;
+        Eigen::Matrix2d j_next;
+        Eigen::Vector2d next, err_next;
+        for (int halving = 0; halving < 40; halving++) {
+            next = p - step;
+            err_next = distort(k, next, &j_next) - distorted;
+            if (err_next.allFinite() && err_next.squaredNorm() < err.squaredNorm()) {
+                lowered = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        if (!lowered)
+            break;
+        p = next;
+        err = err_next;
+        j = j_next;
+        if (step.squaredNorm() <= 1e-34 * (1.0 + p.squaredNorm()))
             break;
     }
-    const double residual = (distort(k, p) - distorted).norm();
     *xy = p;
-    return residual < 1e-9;
+    // 1e-12 of the normalised image is a few nanopixels at any focal length in use.
+    out.converged = err.norm() <= 1e-12 * (1.0 + distorted.norm());
+    out.unfolded = out.converged && unfolded(k, p);
+    return out;
+}
+
+bool undistort(const Intrinsics &k, const Eigen::Vector2d &distorted, Eigen::Vector2d *xy)
+{
+    return undistort_checked(k, distorted, xy).valid();
 }
 
 Eigen::Vector2d project(const Intrinsics &k, const Eigen::Vector3d &p_cam, JacIntrinsics *d_intr,
@@ -94,11 +145,20 @@ Eigen::Vector2d project(const Intrinsics &k, const Eigen::Vector3d &p_cam, JacIn
     return uv;
 }
 
-bool unproject(const Intrinsics &k, const Eigen::Vector2d &uv, Eigen::Vector2d *xy)
+Eigen::Vector2d pixel_to_distorted(const Intrinsics &k, const Eigen::Vector2d &uv)
 {
     const double yd = (uv.y() - k[CY]) / k[FY];
-    const double xd = (uv.x() - k[CX] - k[SKEW] * yd) / k[FX];
-    return undistort(k, Eigen::Vector2d(xd, yd), xy);
+    return Eigen::Vector2d((uv.x() - k[CX] - k[SKEW] * yd) / k[FX], yd);
+}
+
+Inversion unproject_checked(const Intrinsics &k, const Eigen::Vector2d &uv, Eigen::Vector2d *xy)
+{
+    return undistort_checked(k, pixel_to_distorted(k, uv), xy);
+}
+
+bool unproject(const Intrinsics &k, const Eigen::Vector2d &uv, Eigen::Vector2d *xy)
+{
+    return unproject_checked(k, uv, xy).valid();
 }
 
 } // namespace dotcal::solver

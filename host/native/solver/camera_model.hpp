@@ -19,14 +19,31 @@ using JacIntrinsics = Eigen::Matrix<double, 2, kIntrinsicCount>;
 Eigen::Vector2d distort(const Intrinsics &k, const Eigen::Vector2d &xy, Eigen::Matrix2d *d_xy = nullptr,
                         Eigen::Matrix<double, 2, 8> *d_dist = nullptr);
 
-// Inverse of distort by Newton's method; returns false when it does not converge.
+// How the inversion of the distortion at one point ended. A point is valid
+// when Newton's method converged and the solution lies on the unfolded side of
+// the distortion (the Jacobian keeps its orientation on the way out from the
+// centre): past the fold a strong lens maps a second, wrong ray onto a pixel.
+struct Inversion {
+    bool converged = false;
+    bool unfolded = false;
+    bool valid() const { return converged && unfolded; }
+};
+
+// Inverse of distort by damped Newton iteration started at the distorted point.
+Inversion undistort_checked(const Intrinsics &k, const Eigen::Vector2d &distorted, Eigen::Vector2d *xy);
+// The same, true when valid.
 bool undistort(const Intrinsics &k, const Eigen::Vector2d &distorted, Eigen::Vector2d *xy);
 
 // Camera-frame point -> pixel. Jacobians are optional.
 Eigen::Vector2d project(const Intrinsics &k, const Eigen::Vector3d &p_cam, JacIntrinsics *d_intr = nullptr,
                         Eigen::Matrix<double, 2, 3> *d_point = nullptr);
 
+// Pixel <-> normalised distorted point: the affine part of the model.
+Eigen::Vector2d pixel_to_distorted(const Intrinsics &k, const Eigen::Vector2d &uv);
+
 // Pixel -> normalised undistorted point (x, y) of the ray (x, y, 1).
+Inversion unproject_checked(const Intrinsics &k, const Eigen::Vector2d &uv, Eigen::Vector2d *xy);
+// The same, true when valid.
 bool unproject(const Intrinsics &k, const Eigen::Vector2d &uv, Eigen::Vector2d *xy);
 
 } // namespace dotcal::solver

@@ -6,25 +6,10 @@
 
 #include "solver/calibrate.hpp"
 #include "solver/lm.hpp"
+#include "solver/pose.hpp"
 
 namespace dotcal::solver {
 namespace {
-
-// Intersection of the ray through pixel uv with the board plane, in board mm.
-bool back_project(const Intrinsics &k, const Pose &p, const Eigen::Vector2d &uv, Eigen::Vector2d *board)
-{
-    Eigen::Vector2d xy;
-    if (!unproject(k, uv, &xy))
-        return false;
-    const Eigen::Vector3d ray(xy.x(), xy.y(), 1.0);
-    const Eigen::Vector3d n = p.rotation.col(2);
-    const double denom = n.dot(ray);
-    if (std::fabs(denom) < 1e-12)
-        return false;
-    const Eigen::Vector3d q = p.rotation.transpose() * (ray * (n.dot(p.translation) / denom) - p.translation);
-    *board = q.head<2>();
-    return true;
-}
 
 // Largest radial displacement by the distortion, in % of the undistorted
 // radius, over a grid of pixels covering the image.
