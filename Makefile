@@ -75,7 +75,7 @@ wheel: build/dist/.wheel
 build/dist/.wheel: $(HOST_BUILD_INPUTS) $(VENV)/.deps
 	rm -rf build/dist && mkdir -p build/dist
 	flock build/.wheel.lock $(VPY) -m pip wheel --quiet --no-build-isolation --no-deps \
-	  -C build-dir=../build/wheel -w build/dist ./host
+	  -C build-dir=../build/wheel -C cmake.define.DOTCAL_WITH_RENDER=OFF -w build/dist ./host
 	@ls build/dist/*.whl
 	@touch $@
 

@@ -29,18 +29,35 @@ target_include_directories(dotcal_core PUBLIC "${DOTCAL_ROOT}")
 target_compile_options(dotcal_core PRIVATE ${DOTCAL_C_WARNINGS})
 target_compile_definitions(dotcal_core PRIVATE ${DOTCAL_C_DEFINES})
 
-# The emulator's renderer: ground truth for tests and benchmarks.
-file(GLOB DOTCAL_RENDER_SRC CONFIGURE_DEPENDS "${DOTCAL_ROOT}/firmware/hal/emu/render/*.c")
-add_library(dotcal_render STATIC ${DOTCAL_RENDER_SRC} "${DOTCAL_ROOT}/common/fixed.c")
-target_include_directories(dotcal_render PUBLIC "${DOTCAL_ROOT}")
-target_compile_options(dotcal_render PRIVATE ${DOTCAL_C_WARNINGS})
-target_compile_definitions(dotcal_render PRIVATE ${DOTCAL_C_DEFINES})
-target_link_libraries(dotcal_render PUBLIC m)
-
+# The product: codec, target, detector, camera model, solver (with
+# convert.cpp, the conversions every binding shares, which _render compiles too).
 file(GLOB_RECURSE DOTCAL_NATIVE_SRC CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/native/*.cpp")
+list(REMOVE_ITEM DOTCAL_NATIVE_SRC
+     "${CMAKE_CURRENT_SOURCE_DIR}/native/bind_render.cpp"
+     "${CMAKE_CURRENT_SOURCE_DIR}/native/render_module.cpp")
 pybind11_add_module(_native ${DOTCAL_NATIVE_SRC})
 target_include_directories(_native PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/native")
 target_compile_options(_native PRIVATE ${DOTCAL_CXX_WARNINGS})
-target_link_libraries(_native PRIVATE dotcal_core dotcal_render Eigen3::Eigen)
-
+target_link_libraries(_native PRIVATE dotcal_core Eigen3::Eigen)
 install(TARGETS _native DESTINATION dotcal)
+
+# The emulator's renderer, with its own copy of the camera model: the ground
+# truth of tests and benchmarks, kept out of the product so the oracle and the
+# code it checks never share a line. The wheel builds with it OFF.
+option(DOTCAL_WITH_RENDER "Build dotcal._render, the ground-truth renderer for tests" ON)
+if(DOTCAL_WITH_RENDER)
+  file(GLOB DOTCAL_RENDER_SRC CONFIGURE_DEPENDS "${DOTCAL_ROOT}/firmware/hal/emu/render/*.c")
+  add_library(dotcal_render STATIC ${DOTCAL_RENDER_SRC} "${DOTCAL_ROOT}/common/fixed.c")
+  target_include_directories(dotcal_render PUBLIC "${DOTCAL_ROOT}")
+  target_compile_options(dotcal_render PRIVATE ${DOTCAL_C_WARNINGS})
+  target_compile_definitions(dotcal_render PRIVATE ${DOTCAL_C_DEFINES})
+  target_link_libraries(dotcal_render PUBLIC m)
+
+  pybind11_add_module(_render "${CMAKE_CURRENT_SOURCE_DIR}/native/render_module.cpp"
+                      "${CMAKE_CURRENT_SOURCE_DIR}/native/bind_render.cpp"
+                      "${CMAKE_CURRENT_SOURCE_DIR}/native/convert.cpp")
+  target_include_directories(_render PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/native")
+  target_compile_options(_render PRIVATE ${DOTCAL_CXX_WARNINGS})
+  target_link_libraries(_render PRIVATE dotcal_render dotcal_core Eigen3::Eigen)
+  install(TARGETS _render DESTINATION dotcal)
+endif()

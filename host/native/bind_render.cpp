@@ -9,6 +9,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
+#include "convert.hpp"
 
 extern "C" {
 #include "common/target.h"
@@ -22,47 +23,20 @@ namespace py = pybind11;
 
 namespace {
 
-double number(const py::dict &d, const char *key, bool required, double fallback)
-{
-    if (!d.contains(key)) {
-        if (required)
-            throw py::value_error(std::string("camera: missing '") + key + "'");
-        return fallback;
-    }
-    try {
-        return py::cast<double>(d[key]);
-    } catch (const py::cast_error &) {
-        throw py::value_error(std::string("camera: '") + key + "' must be a number");
-    }
-}
-
 dc_emu_camera camera_from_dict(const py::dict &d)
 {
+    const dotcal::convert::Camera c = dotcal::convert::camera(d);
     dc_emu_camera cam{};
-    double w = number(d, "width", true, 0), h = number(d, "height", true, 0);
-    if (w != std::floor(w) || h != std::floor(h) || w < 1 || h < 1 || w > DC_EMU_CAMERA_MAX_SIDE || h > DC_EMU_CAMERA_MAX_SIDE)
-        throw py::value_error("camera: width and height must be whole numbers 1..16384");
-    cam.width = static_cast<int32_t>(w);
-    cam.height = static_cast<int32_t>(h);
-    cam.fx = number(d, "fx", true, 0);
-    cam.fy = number(d, "fy", true, 0);
-    cam.cx = number(d, "cx", true, 0);
-    cam.cy = number(d, "cy", true, 0);
-    cam.skew = number(d, "skew", false, 0.0);
-    if (d.contains("dist") && !d["dist"].is_none()) {
-        std::vector<double> dist;
-        try {
-            dist = py::cast<std::vector<double>>(d["dist"]);
-        } catch (const py::cast_error &) {
-            throw py::value_error("camera: 'dist' must be a list of numbers");
-        }
-        if (dist.size() != 0 && dist.size() != 4 && dist.size() != 5 && dist.size() != 8)
-            throw py::value_error("camera: 'dist' must have 0, 4, 5 or 8 coefficients (k1 k2 p1 p2 [k3 [k4 k5 k6]]), got " +
-                                  std::to_string(dist.size()));
-        for (size_t i = 0; i < dist.size(); i++)
-            cam.dist[i] = dist[i];
-        cam.dist_count = static_cast<int32_t>(dist.size());
-    }
+    cam.width = c.width;
+    cam.height = c.height;
+    cam.fx = c.fx;
+    cam.fy = c.fy;
+    cam.cx = c.cx;
+    cam.cy = c.cy;
+    cam.skew = c.skew;
+    for (size_t i = 0; i < c.dist.size(); i++)
+        cam.dist[i] = c.dist[i];
+    cam.dist_count = static_cast<int32_t>(c.dist.size());
     char err[128];
     if (dc_emu_camera_validate(&cam, err, sizeof err) != 0)
         throw py::value_error(std::string("camera: ") + err);
@@ -71,10 +45,7 @@ dc_emu_camera camera_from_dict(const py::dict &d)
 
 dc_emu_board board_from_spec(const std::string &spec)
 {
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    if (dc_target_parse(spec.data(), spec.size(), &t, err, sizeof err) != 0)
-        throw py::value_error("target '" + spec + "': " + err);
+    dc_target t = dotcal::convert::target(spec);
     dc_emu_board b;
     if (dc_emu_board_init(&b, &t) != 0)
         throw py::value_error("target '" + spec + "': dots would overlap (diameter too large for the pitch)");
@@ -83,13 +54,8 @@ dc_emu_board board_from_spec(const std::string &spec)
 
 std::vector<double> vec3(const py::object &o, const char *name)
 {
-    auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(o);
-    if (!a || a.size() != 3)
-        throw py::value_error(std::string(name) + " must be 3 numbers");
-    std::vector<double> v(a.data(), a.data() + 3);
-    if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
-        throw py::value_error(std::string(name) + " must be 3 finite numbers");
-    return v;
+    const Eigen::Vector3d v = dotcal::convert::vec3(o, name);
+    return {v.x(), v.y(), v.z()};
 }
 
 dc_emu_pose pose_from(const py::object &rvec, const py::object &tvec)
@@ -269,12 +235,10 @@ void dotcal::bind_render(py::module_ &m)
         "supersampled pixels).");
     m.def(
         "project_points",
-        [](const py::dict &camera, const py::object &rvec, const py::object &tvec,
-           const py::array_t<double, py::array::c_style | py::array::forcecast> &points) {
+        [](const py::dict &camera, const py::object &rvec, const py::object &tvec, const py::object &points_obj) {
             dc_emu_camera cam = camera_from_dict(camera);
             dc_emu_pose pose = pose_from(rvec, tvec);
-            if (points.ndim() != 2 || points.shape(1) != 3)
-                throw py::value_error("points_mm must be an N x 3 array");
+            const auto points = dotcal::convert::rows(points_obj, "points_mm", 3);
             py::ssize_t n = points.shape(0);
             py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
             auto in = points.unchecked<2>();
@@ -297,10 +261,9 @@ void dotcal::bind_render(py::module_ &m)
         "points behind the camera give NaN.");
     m.def(
         "undistort_points",
-        [](const py::dict &camera, const py::array_t<double, py::array::c_style | py::array::forcecast> &pixels) {
+        [](const py::dict &camera, const py::object &pixels_obj) {
             dc_emu_camera cam = camera_from_dict(camera);
-            if (pixels.ndim() != 2 || pixels.shape(1) != 2)
-                throw py::value_error("pixels must be an N x 2 array");
+            const auto pixels = dotcal::convert::rows(pixels_obj, "pixels", 2);
             py::ssize_t n = pixels.shape(0);
             py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
             auto in = pixels.unchecked<2>();

@@ -4,64 +4,48 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
 #include "bindings.hpp"
+#include "convert.hpp"
 #include "solver/calibrate.hpp"
 #include "solver/circle_bias.hpp"
 #include "solver/param_map.hpp"
 
-extern "C" {
-#include "common/target.h"
-}
-
 namespace py = pybind11;
 using namespace dotcal::solver;
+namespace cv = dotcal::convert;
 
 namespace {
 
-using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using Array = cv::Array;
 
-dc_target parse_target_or_throw(const std::string &spec)
+ViewObservations view_from_dict(const py::handle &h, size_t v, const dc_target &t)
 {
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    if (dc_target_parse(spec.data(), spec.size(), &t, err, sizeof err) != 0)
-        throw py::value_error("target '" + spec + "': " + err);
-    return t;
-}
-
-std::vector<double> column(const py::dict &view, const char *key, size_t v)
-{
-    if (!view.contains(key))
-        throw py::value_error("view " + std::to_string(v) + ": missing '" + key + "'");
-    const Array a = py::cast<Array>(view[key]);
-    if (a.ndim() != 1)
-        throw py::value_error("view " + std::to_string(v) + ": '" + key + "' must be one-dimensional");
-    return std::vector<double>(a.data(), a.data() + a.size());
-}
-
-ViewObservations view_from_dict(const py::dict &d, size_t v, const dc_target &t)
-{
-    const auto row = column(d, "row", v), col = column(d, "col", v), u = column(d, "u", v), vv = column(d, "v", v);
+    const std::string what = "view " + std::to_string(v);
+    if (!py::isinstance<py::dict>(h))
+        throw cv::FieldError(what + ": expected a dict of arrays");
+    const py::dict d = py::reinterpret_borrow<py::dict>(h);
+    cv::Fields f(d, what);
+    const auto row = f.column("row"), col = f.column("col"), u = f.column("u"), vv = f.column("v");
     std::vector<double> major, minor;
-    if (d.contains("major") && d.contains("minor") && !d["major"].is_none()) {
-        major = column(d, "major", v);
-        minor = column(d, "minor", v);
+    if (f.has("major") && f.has("minor") && f.given("major")) {
+        major = f.column("major");
+        minor = f.column("minor");
     }
     const size_t n = row.size();
     if (col.size() != n || u.size() != n || vv.size() != n || (!major.empty() && (major.size() != n || minor.size() != n)))
-        throw py::value_error("view " + std::to_string(v) + ": mismatched counts (row " + std::to_string(n) +
-                              ", col " + std::to_string(col.size()) + ", u " + std::to_string(u.size()) + ", v " +
+        throw py::value_error(what + ": mismatched counts (row " + std::to_string(n) + ", col " +
+                              std::to_string(col.size()) + ", u " + std::to_string(u.size()) + ", v " +
                               std::to_string(vv.size()) + ")");
     ViewObservations o;
     for (size_t i = 0; i < n; i++) {
         if (!std::isfinite(row[i]) || !std::isfinite(col[i]) || row[i] < 0 || col[i] < 0 || row[i] >= t.rows ||
             col[i] >= t.cols || row[i] != double(int(row[i])) || col[i] != double(int(col[i])))
-            throw py::value_error("view " + std::to_string(v) + ": dot " + std::to_string(i) +
-                                  " has a row/col outside the " + std::to_string(t.cols) + "x" +
-                                  std::to_string(t.rows) + " board");
+            throw py::value_error(what + ": dot " + std::to_string(i) + " has a row/col outside the " +
+                                  std::to_string(t.cols) + "x" + std::to_string(t.rows) + " board");
         int32_t x_um, y_um;
         dc_target_object_point(&t, int32_t(row[i]), int32_t(col[i]), &x_um, &y_um);
         o.row.push_back(int(row[i]));
@@ -71,11 +55,11 @@ ViewObservations view_from_dict(const py::dict &d, size_t v, const dc_target &t)
     }
     o.major = major;
     o.minor = minor;
-    if (d.contains("weight") && !d["weight"].is_none()) {
-        o.weight = column(d, "weight", v);
+    if (f.given("weight")) {
+        o.weight = f.column("weight");
         if (o.weight.size() != n)
-            throw py::value_error("view " + std::to_string(v) + ": mismatched counts (row " + std::to_string(n) +
-                                  ", weight " + std::to_string(o.weight.size()) + ")");
+            throw py::value_error(what + ": mismatched counts (row " + std::to_string(n) + ", weight " +
+                                  std::to_string(o.weight.size()) + ")");
     }
     return o;
 }
@@ -99,22 +83,6 @@ FixOptions parse_fix(const std::vector<std::string> &fix)
             throw py::value_error("unknown --fix item '" + s + "' (aspect, skew, principal, tangential, k3)");
     }
     return f;
-}
-
-Intrinsics intrinsics_from_dict(const py::dict &cam)
-{
-    Intrinsics k = Intrinsics::Zero();
-    k[FX] = py::cast<double>(cam["fx"]);
-    k[FY] = py::cast<double>(cam["fy"]);
-    k[CX] = py::cast<double>(cam["cx"]);
-    k[CY] = py::cast<double>(cam["cy"]);
-    k[SKEW] = cam.contains("skew") ? py::cast<double>(cam["skew"]) : 0.0;
-    const auto dist = py::cast<std::vector<double>>(cam["dist"]);
-    if (dist.size() != 4 && dist.size() != 5 && dist.size() != 8)
-        throw py::value_error("camera 'dist' must have 4, 5 or 8 coefficients");
-    for (size_t i = 0; i < dist.size(); i++)
-        k[Eigen::Index(K1 + i)] = dist[i];
-    return k;
 }
 
 py::list dist_list(const Intrinsics &k, Model m)
@@ -213,7 +181,7 @@ py::dict calibrate_py(const py::list &views, const std::string &spec, int width,
                       const std::string &model, const std::vector<std::string> &fix, bool bias_correction,
                       const py::object &robust, double robust_px, int boundary_samples)
 {
-    const dc_target t = parse_target_or_throw(spec);
+    const dc_target t = cv::target(spec);
     SolveOptions opt;
     if (model == "opencv5")
         opt.model = Model::OpenCV5;
@@ -244,7 +212,7 @@ py::dict calibrate_py(const py::list &views, const std::string &spec, int width,
     in.diameter_mm = t.diameter_um / 1000.0;
     in.has_marker = t.has_marker != 0;
     for (size_t v = 0; v < views.size(); v++)
-        in.views.push_back(view_from_dict(py::cast<py::dict>(views[v]), v, t));
+        in.views.push_back(view_from_dict(views[v], v, t));
     Calibration c;
     double ms = 0.0;
     {
@@ -256,14 +224,14 @@ py::dict calibrate_py(const py::list &views, const std::string &spec, int width,
     return result_dict(c, ms);
 }
 
-Array contour_offsets_py(const py::dict &camera, const Eigen::Vector3d &rvec, const Eigen::Vector3d &tvec,
-                         const Array &board_xy, double radius_mm, int samples)
+Array contour_offsets_py(const py::object &camera, const py::object &rvec_obj, const py::object &tvec_obj,
+                         const py::object &board_obj, double radius_mm, int samples)
 {
-    if (board_xy.ndim() != 2 || board_xy.shape(1) != 2)
-        throw py::value_error("board_xy must be N x 2");
+    const Intrinsics k = cv::intrinsics(cv::camera(camera));
+    const Eigen::Vector3d rvec = cv::vec3(rvec_obj, "rvec"), tvec = cv::vec3(tvec_obj, "tvec");
+    const Array board_xy = cv::rows(board_obj, "board_xy", 2);
     if (samples < 8 || samples > 100000 || !(radius_mm > 0))
         throw py::value_error("need samples in 8..100000 and a positive radius");
-    const Intrinsics k = intrinsics_from_dict(camera);
     Pose p;
     const double angle = rvec.norm();
     p.rotation = angle > 0 ? Eigen::AngleAxisd(angle, rvec / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
@@ -271,9 +239,10 @@ Array contour_offsets_py(const py::dict &camera, const Eigen::Vector3d &rvec, co
     const RimSamples rim(samples);
     const py::ssize_t n = board_xy.shape(0);
     Array out({n, py::ssize_t(2)});
+    auto in = board_xy.unchecked<2>();
     for (py::ssize_t i = 0; i < n; i++) {
         Eigen::Vector2d off;
-        if (!contour_centre_offset(k, p, Eigen::Vector2d(board_xy.at(i, 0), board_xy.at(i, 1)), radius_mm, rim, &off))
+        if (!contour_centre_offset(k, p, Eigen::Vector2d(in(i, 0), in(i, 1)), radius_mm, rim, &off))
             off.setConstant(NAN);
         out.mutable_at(i, 0) = off.x();
         out.mutable_at(i, 1) = off.y();

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "bindings.hpp"
+#include "convert.hpp"
 
 extern "C" {
 #include "common/target.h"
@@ -12,14 +13,7 @@ namespace py = pybind11;
 
 namespace {
 
-dc_target parse_or_throw(const std::string &spec)
-{
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    if (dc_target_parse(spec.data(), spec.size(), &t, err, sizeof err) != 0)
-        throw py::value_error("target '" + spec + "': " + err);
-    return t;
-}
+dc_target parse_or_throw(const std::string &spec) { return dotcal::convert::target(spec); }
 
 py::dict target_to_dict(const dc_target &t)
 {

@@ -9,6 +9,7 @@
 #include <pybind11/pybind11.h>
 
 #include "bindings.hpp"
+#include "convert.hpp"
 
 extern "C" {
 #include "common/arena.h"
@@ -39,14 +40,7 @@ dc_polarity parse_polarity(const std::string &name)
 
 const char *polarity_name(uint8_t p) { return p == DC_POLARITY_LIGHT ? "light" : "dark"; }
 
-dc_target parse_target_spec(const std::string &spec)
-{
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    if (dc_target_parse(spec.data(), spec.size(), &t, err, sizeof err) != 0)
-        throw py::value_error(std::string(err));
-    return t;
-}
+dc_target parse_target_spec(const std::string &spec) { return dotcal::convert::target(spec); }
 
 // A grey image as a view: 2-D uint8 with unit column stride (copied once
 // into a C-contiguous array otherwise).
