@@ -2,8 +2,8 @@
 
 Reads the calibration the camera holds (READ_CALIB), streams until the board
 has been held still in view, estimates the board's pose from that view with
-the stored model (dotcal.flash.plane_pose: homography, Gauss-Newton, contour
-centre correction), and reports how well the stored model explains the view:
+the stored model (Camera.board_pose: normalised DLT, Levenberg-Marquardt,
+contour centre correction), and reports how well the stored model explains the view:
 the reprojection error in px and the dots back-projected onto the board plane
 against their true positions in mm. A lens knocked out of focus, a shifted
 sensor or a wrong calibration shows as an error far above the detection noise.
@@ -23,12 +23,10 @@ from rich.table import Table
 
 from dotcal import _native, protocol
 from dotcal.accept import AcceptError, evaluate, parse_accept
+from dotcal.camera import Camera
 from dotcal.cli_options import db_option, port_option, station_option
-from dotcal.flash import plane_pose
-from dotcal.geometry import rotation_vector
 from dotcal.link import LinkError, NakError, Session
 from dotcal.live import AutoCapture, LiveView
-from dotcal.modeldiff import project, unproject
 from dotcal.protocol import NakCode
 from dotcal.station import StationError, log_verification, station_db
 
@@ -39,23 +37,16 @@ DEFAULT_VERIFY_ACCEPT = "verify_rms<0.15"
 
 
 def view_errors(camera: dict[str, Any], target: str, dots: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The stored model against one view: pose, px and board-plane mm errors."""
-    rot, t = plane_pose(camera, target, dots)
-    spec = _native.parse_target(target)
-    radius = (spec["diameter_mm"] or spec["pitch_mm"] / 2.0) / 2.0
+    """The stored model against one view: pose, px and board-plane mm errors.
+
+    The pose comes from the native solver with the stored model, each detected contour
+    centre corrected for its dot's tilt; what is left is the model's error on this view."""
+    pose = Camera.from_dict(camera).board_pose(target, dots)
     pts = {(int(r), int(c)): (x, y) for r, c, x, y in _native.target_object_points(target)}
     obj = np.array([pts[(int(r), int(c))] for r, c in zip(dots["row"], dots["col"], strict=True)])
-    uv = np.stack([dots["u"], dots["v"]], axis=1).astype(float)
-    # the detected contour centre is not the projected centre under perspective
-    shift = _native.contour_centre_offsets(camera, rotation_vector(rot), t, obj, radius)
-    centres = uv - shift
-    obj3 = np.concatenate([obj, np.zeros((len(obj), 1))], axis=1)
-    px = np.linalg.norm(centres - project(camera, obj3 @ rot.T + t), axis=1)
-    rays = np.concatenate([unproject(camera, centres), np.ones((len(obj), 1))], axis=1)
-    normal = rot[:, 2]
-    depth = float(normal @ t) / (rays @ normal)
-    on_board = (rays * depth[:, None] - t) @ rot  # R^T (p - t), row-wise
-    mm = np.linalg.norm(on_board[:, :2] - obj, axis=1)
+    px = np.linalg.norm(pose.residuals, axis=1)
+    mm = np.linalg.norm(pose.board_mm - obj, axis=1)
+    rot, t = pose.rotation, pose.translation
     return {
         "dots": len(obj),
         "rms_px": float(math.sqrt(np.mean(px**2))),

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from dotcal.modeldiff import distort, unproject
+from dotcal.camera import Camera
 
 FORMATS = ("opencv", "ros", "mrcal", "json")
 
@@ -106,21 +106,11 @@ def rectified_camera_matrix(cam: dict[str, Any], samples_per_side: int = 64) -> 
 
 
 def _border_rays(cam: dict[str, Any], pixels: np.ndarray) -> np.ndarray:
-    """The undistorted rays (x, y) of image border pixels, checked: each must map back onto
-    its pixel (unproject's Newton iteration has no convergence test of its own) on the
-    unfolded side of the distortion (its Jacobian keeps its orientation)."""
-    xy = unproject(cam, pixels)
-    back = distort(cam, xy)
-    yd = (pixels[:, 1] - cam["cy"]) / cam["fy"]
-    xd = (pixels[:, 0] - cam["cx"] - cam.get("skew", 0.0) * yd) / cam["fx"]
-    miss_px = np.hypot((back[:, 0] - xd) * cam["fx"], (back[:, 1] - yd) * cam["fy"])
-    e = 1e-6
-    jx = (distort(cam, xy + [e, 0.0]) - distort(cam, xy - [e, 0.0])) / (2 * e)
-    jy = (distort(cam, xy + [0.0, e]) - distort(cam, xy - [0.0, e])) / (2 * e)
-    det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
-    ok = np.isfinite(xy).all(axis=1) & (miss_px < 1e-3) & (det > 0)
-    if not ok.all():
-        bad = pixels[int(np.argmin(ok))]
+    """The undistorted rays (x, y) of image border pixels, checked: each must come from an
+    inversion of the distortion that converged on its unfolded side (Camera.unproject)."""
+    xy, valid = Camera.from_dict(cam).unproject(pixels)
+    if not valid.all():
+        bad = pixels[int(np.argmin(valid))]
         raise ExportError(
             f"the distortion cannot be undone at the image border (pixel {bad[0]:.0f}, {bad[1]:.0f}):"
             " it folds there, or is too strong to invert; no rectified camera for the ROS export"

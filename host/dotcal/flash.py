@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from dotcal import _native, protocol, station_key
-from dotcal.geometry import rotation_matrix, rotation_vector
+from dotcal import protocol, station_key
+from dotcal.camera import Camera
 from dotcal.link import LinkError, Session
 
 TABLE_MAX_NODES = 16384
@@ -32,75 +32,35 @@ def table_step(width: int, height: int) -> int:
     return step
 
 
-def undistortion_table(camera: Mapping[str, Any], step: int | None = None) -> dict[str, Any]:
-    w, h = int(camera["width"]), int(camera["height"])
+def undistortion_table(camera: Camera | Mapping[str, Any], step: int | None = None) -> dict[str, Any]:
+    """Offsets from each node of a grid over the image (distorted pixels) to the pixel the
+    pinhole camera with the same K gives its ray: what the camera adds to a detected centre."""
+    cam = Camera.coerce(camera)
+    w, h = cam.width, cam.height
     step = step or table_step(w, h)
     nx, ny = math.ceil((w - 1) / step) + 1, math.ceil((h - 1) / step) + 1
     jj, ii = np.mgrid[0:ny, 0:nx]
     nodes = np.stack([ii.ravel() * step, jj.ravel() * step], axis=1).astype(float)
-    xy = _native.undistort_points(dict(camera), nodes)
-    if not np.all(np.isfinite(xy)):
-        raise ValueError("the distortion model cannot be inverted over the whole image")
-    u = camera["fx"] * xy[:, 0] + camera.get("skew", 0.0) * xy[:, 1] + camera["cx"]
-    v = camera["fy"] * xy[:, 1] + camera["cy"]
-    offsets = [(float(a), float(b)) for a, b in zip(u - nodes[:, 0], v - nodes[:, 1], strict=True)]
+    rays, valid = cam.rays(nodes)
+    if not valid.all():
+        bad = nodes[int(np.argmin(valid))]
+        raise ValueError(
+            f"the distortion model cannot be inverted over the whole image (pixel {bad[0]:.0f}, {bad[1]:.0f})"
+        )
+    ideal = cam.without_distortion().project(rays)
+    offsets = [(float(a), float(b)) for a, b in ideal - nodes]
     return {"step_px": step, "nodes_x": nx, "nodes_y": ny, "offsets": offsets}
 
 
-def _refine_pose(obj3: np.ndarray, xy: np.ndarray, rot: np.ndarray, t: np.ndarray) -> Pose:
-    """Gauss-Newton on the reprojection error in normalised coordinates."""
-    for _ in range(15):
-        p = obj3 @ rot.T + t
-        res = (p[:, :2] / p[:, 2:3] - xy).ravel()
-        jac = np.empty((res.size, 6))
-        eps = 1e-7
-        for i in range(6):
-            d = np.zeros(6)
-            d[i] = eps
-            p_i = obj3 @ (rotation_matrix(d[:3]) @ rot).T + t + d[3:]
-            jac[:, i] = ((p_i[:, :2] / p_i[:, 2:3] - xy).ravel() - res) / eps
-        step = np.linalg.lstsq(jac, -res, rcond=None)[0]
-        rot = rotation_matrix(step[:3]) @ rot
-        t = t + step[3:]
-        if np.linalg.norm(step) < 1e-12:
-            break
-    return rot, t
-
-
-def plane_pose(camera: Mapping[str, Any], target: str, dots: Mapping[str, np.ndarray]) -> Pose:
+def plane_pose(camera: Camera | Mapping[str, Any], target: str, dots: Mapping[str, np.ndarray]) -> Pose:
     """Board-plane pose (R plane -> camera, t mm) from one view's dot centres.
 
-    A homography on the undistorted centres starts Gauss-Newton on the
-    reprojection error; then each detected (contour) centre is corrected by
-    the perspective shift the current pose predicts between a dot's contour
-    centre and its true centre, and the pose is refined again."""
-    spec = _native.parse_target(target)
-    radius = (spec["diameter_mm"] or spec["pitch_mm"] / 2.0) / 2.0
-    pts = {(int(r), int(c)): (x, y) for r, c, x, y in _native.target_object_points(target)}
-    rc = zip(dots["row"], dots["col"], strict=True)
-    obj = np.array([pts[(int(r), int(c))] for r, c in rc], dtype=float)
-    uv = np.stack([dots["u"], dots["v"]], axis=1).astype(float)
-    cam = dict(camera)
-    xy = _native.undistort_points(cam, uv)
-    a = []
-    for (x, y), (u, v) in zip(obj, xy, strict=True):
-        a.append([x, y, 1, 0, 0, 0, -u * x, -u * y, -u])
-        a.append([0, 0, 0, x, y, 1, -v * x, -v * y, -v])
-    hmat = np.linalg.svd(np.array(a))[2][-1].reshape(3, 3)
-    scale = 1.0 / np.linalg.norm(hmat[:, 0])
-    if hmat[2, 2] * scale < 0:
-        scale = -scale
-    r1, r2, t = hmat[:, 0] * scale, hmat[:, 1] * scale, hmat[:, 2] * scale
-    u_, _, vt = np.linalg.svd(np.stack([r1, r2, np.cross(r1, r2)], axis=1))
-    rot = u_ @ vt
-    if np.linalg.det(rot) < 0:
-        rot = u_ @ np.diag([1, 1, -1]) @ vt
-    obj3 = np.concatenate([obj, np.zeros((len(obj), 1))], axis=1)
-    rot, t = _refine_pose(obj3, xy, rot, t)
-    for _ in range(2):
-        shift = _native.contour_centre_offsets(cam, rotation_vector(rot), t, obj, radius)
-        rot, t = _refine_pose(obj3, _native.undistort_points(cam, uv - shift), rot, t)
-    return rot, t
+    The native pose solver (Camera.board_pose): a normalised DLT on the undistorted
+    centres starts Levenberg-Marquardt on the reprojection error; then each detected
+    (contour) centre is corrected by the perspective shift the current pose predicts
+    between a dot's contour centre and its true centre, and the pose refined again."""
+    pose = Camera.coerce(camera).board_pose(target, dots)
+    return pose.rotation, pose.translation
 
 
 def _pose_dict(pose: Pose) -> dict[str, list[float]]:
@@ -108,30 +68,30 @@ def _pose_dict(pose: Pose) -> dict[str, list[float]]:
 
 
 def calibration_record(
-    camera: Mapping[str, Any],
+    camera: Camera | Mapping[str, Any],
     serial: str,
     sequence: int,
     pose: Pose | None = None,
     table: bool = True,
 ) -> bytes:
-    dist = [float(k) for k in camera["dist"]]
-    model = "rational8" if len(dist) == 8 else "opencv5"
-    dist = (dist + [0.0] * 5)[:5] if model == "opencv5" else dist
+    cam = Camera.coerce(camera)
+    # the record stores all 5 (or 8) coefficients; the 4-coefficient form has k3 = 0
+    dist = [float(k) for k in (cam.coefficients()[:5] if cam.model == "opencv5" else cam.dist)]
     return protocol.encode_calib(
         {
             "sequence": sequence,
             "serial": serial,
-            "width": int(camera["width"]),
-            "height": int(camera["height"]),
-            "model": model,
-            "fx": float(camera["fx"]),
-            "fy": float(camera["fy"]),
-            "cx": float(camera["cx"]),
-            "cy": float(camera["cy"]),
-            "skew": float(camera.get("skew", 0.0)),
+            "width": cam.width,
+            "height": cam.height,
+            "model": cam.model,
+            "fx": cam.fx,
+            "fy": cam.fy,
+            "cx": cam.cx,
+            "cy": cam.cy,
+            "skew": cam.skew,
             "dist": dist,
             "pose": None if pose is None else _pose_dict(pose),
-            "table": undistortion_table(camera) if table else None,
+            "table": undistortion_table(cam) if table else None,
         }
     )
 

@@ -32,6 +32,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from dotcal.accept import Verdict
+from dotcal.camera import Camera
 from dotcal.geometry import rotation_matrix
 from dotcal.result_file import DIST_NAMES, validate_result
 
@@ -46,27 +47,30 @@ PLOT_FILES = (
 )
 
 
-# -- camera model (numpy; OpenCV's equations) -----------------------------------------------------
+# -- camera model (the native model, through dotcal.camera) ---------------------------------------
+
+
+def _points(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.ravel(x), np.ravel(y)])
 
 
 def distort_normalised(cam: dict[str, Any], x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Ideal normalised coordinates -> distorted ones (k1 k2 p1 p2 k3 [k4 k5 k6])."""
-    d = list(cam["dist"]) + [0.0] * (8 - len(cam["dist"]))
-    k1, k2, p1, p2, k3, k4, k5, k6 = d
-    r2 = x * x + y * y
-    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return xd, yd
+    d = Camera.from_dict(cam).distort(_points(x, y))
+    return d[:, 0].reshape(np.shape(x)), d[:, 1].reshape(np.shape(x))
 
 
 def to_pixels(cam: dict[str, Any], x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return cam["fx"] * x + cam.get("skew", 0.0) * y + cam["cx"], cam["fy"] * y + cam["cy"]
+    """Normalised distorted coordinates -> pixels (K alone)."""
+    pts = _points(x, y)
+    uv = Camera.from_dict(cam).without_distortion().project(np.column_stack([pts, np.ones(len(pts))]))
+    return uv[:, 0].reshape(np.shape(x)), uv[:, 1].reshape(np.shape(x))
 
 
 def from_pixels(cam: dict[str, Any], u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    y = (v - cam["cy"]) / cam["fy"]
-    return (u - cam["cx"] - cam.get("skew", 0.0) * y) / cam["fx"], y
+    """Pixels -> normalised distorted coordinates (K's inverse)."""
+    xy = Camera.from_dict(cam).without_distortion().unproject(_points(u, v))[0]
+    return xy[:, 0].reshape(np.shape(u)), xy[:, 1].reshape(np.shape(u))
 
 
 def project_board(
@@ -76,9 +80,7 @@ def project_board(
     pts = np.column_stack([xy_mm, np.zeros(len(xy_mm))]) @ rotation_matrix(rvec).T + np.asarray(
         tvec, dtype=float
     )
-    xd, yd = distort_normalised(cam, pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2])
-    u, v = to_pixels(cam, xd, yd)
-    return np.column_stack([u, v])
+    return Camera.from_dict(cam).project(pts)
 
 
 # -- the per-dot data ------------------------------------------------------------------------------

@@ -1,8 +1,11 @@
 """Simulated cameras, board poses and named test rigs, rendered by the native renderer.
 
-Everything here is ground truth for tests and benchmarks: a `Camera` is an exact
-OpenCV-style model, poses are exact, and `render_view` returns the image together
-with the renderer's per-dot truth (see firmware/hal/emu/render/truth.h).
+Everything here is ground truth for tests and benchmarks: a `Camera`
+(dotcal.camera.Camera) is an exact OpenCV-style model, poses are exact, and
+`render_view` returns the image together with the renderer's per-dot truth (see
+firmware/hal/emu/render/truth.h). The renderer and its own copy of the camera
+model live in `dotcal._render`, which only this module of the package imports: it
+is the oracle the product's model is checked against, and the wheel leaves it out.
 
 Poses are board -> camera: p_cam = R(rvec) p_board + tvec, millimetres. The board
 frame has its origin at dot (row 0, col 0), X along a row, Y down the rows.
@@ -11,51 +14,18 @@ frame has its origin at dot (row 0, col 0), X along a row, Y down the rows.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from dotcal import _native
+from dotcal import _native, _render
+from dotcal.camera import Camera
 from dotcal.geometry import rotation_matrix, rotation_vector
 
 #: Render settings of the issues' accuracy tests.
 DEFAULT_NOISE = 2.0
 DEFAULT_BLUR = 0.8
 DEFAULT_LIGHT = 0.3
-
-
-@dataclass(frozen=True)
-class Camera:
-    """Pinhole camera with OpenCV's distortion (k1 k2 p1 p2 [k3 [k4 k5 k6]])."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    skew: float = 0.0
-    dist: tuple[float, ...] = field(default_factory=tuple)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "width": self.width,
-            "height": self.height,
-            "fx": self.fx,
-            "fy": self.fy,
-            "cx": self.cx,
-            "cy": self.cy,
-            "skew": self.skew,
-            "dist": list(self.dist),
-        }
-
-    def matrix(self) -> np.ndarray:
-        """The 3x3 intrinsic matrix K."""
-        return np.array([[self.fx, self.skew, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    def dist_array(self) -> np.ndarray:
-        return np.array(self.dist, dtype=float)
 
 
 class Pose(NamedTuple):
@@ -97,7 +67,7 @@ def _outline_points(target: str, per_dot: int = 16) -> np.ndarray:
 
 def board_in_view(camera: Camera, target: str, pose: Pose, margin_px: float = 10.0) -> bool:
     """True when every dot's whole outline projects at least margin_px inside the image."""
-    uv = _native.project_points(camera.to_dict(), pose.rvec, pose.tvec, _outline_points(target))
+    uv = _render.project_points(camera.to_dict(), pose.rvec, pose.tvec, _outline_points(target))
     if not np.all(np.isfinite(uv)):
         return False
     lo = -0.5 + margin_px
@@ -110,7 +80,7 @@ def board_in_view(camera: Camera, target: str, pose: Pose, margin_px: float = 10
 
 
 def _normalised_ray(camera: Camera, u: float, v: float) -> np.ndarray:
-    xy = _native.undistort_points(camera.to_dict(), np.array([[u, v]], dtype=float))[0]
+    xy = _render.undistort_points(camera.to_dict(), np.array([[u, v]], dtype=float))[0]
     return np.array([xy[0], xy[1], 1.0])
 
 
@@ -281,9 +251,9 @@ def render_view(
     seed: int = 1,
     **options: Any,
 ) -> View:
-    """Render one view; options go to `_native.render_board` (supersample, dark, bright, light_dots,
+    """Render one view; options go to `_render.render_board` (supersample, dark, bright, light_dots,
     background, texture)."""
-    image, truth = _native.render_board(
+    image, truth = _render.render_board(
         camera.to_dict(),
         target,
         pose.rvec,

@@ -28,26 +28,12 @@ from typing import Any
 
 import numpy as np
 
-from dotcal.modeldiff import Camera, _rotation, pixel_grid, project, unproject
+from dotcal.modeldiff import CameraLike, as_camera, pixel_grid
 
-#: intrinsic name -> index into (fx, fy, cx, cy, skew, k1 .. k6); "f" is fx = fy (--fix aspect)
+#: intrinsic name -> column of the native projection Jacobian (fx fy cx cy skew k1 .. k6);
+#: "f" is fx = fy (--fix aspect)
 _NAMES = ("fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
 _INDEX = {name: i for i, name in enumerate(_NAMES)}
-
-
-def _vector(camera: Camera) -> np.ndarray:
-    v = np.zeros(13)
-    v[:5] = [camera["fx"], camera["fy"], camera["cx"], camera["cy"], camera.get("skew", 0.0)]
-    dist = np.asarray(camera.get("dist", []), dtype=float)
-    v[5 : 5 + dist.size] = dist
-    return v
-
-
-def _camera(camera: Camera, v: np.ndarray) -> Camera:
-    out = dict(camera)
-    out.update(fx=v[0], fy=v[1], cx=v[2], cy=v[3], skew=v[4])
-    out["dist"] = list(v[5:13])
-    return out
 
 
 def _direction(name: str) -> np.ndarray:
@@ -62,34 +48,24 @@ def _direction(name: str) -> np.ndarray:
 
 
 def projection_jacobians(
-    camera: Camera, free_names: Sequence[str], step: int = 32
+    camera: CameraLike, free_names: Sequence[str], step: int = 32
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pixels N x 2, d pixel / d free intrinsics 2N x k, d pixel / d ray rotation 2N x 3) at the
-    rays the model gives to a grid of pixels. Central differences: the projection is smooth and the
-    steps are small next to each parameter's scale."""
-    pixels = pixel_grid(int(camera["width"]), int(camera["height"]), step)
-    xy = unproject(camera, pixels)
-    rays = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
-    ok = np.isfinite(rays).all(axis=1)
-    ok[ok] &= np.linalg.norm(project(camera, rays[ok]) - pixels[ok], axis=1) < 1e-6
-    pixels, rays = pixels[ok], rays[ok]
-    base = _vector(camera)
-    # fx.. are hundreds of px, the distortion coefficients order one: one relative step each
-    scale = np.where(np.arange(13) < 4, np.maximum(np.abs(base), 1.0), 1.0)
-    j_theta = np.empty((2 * len(rays), len(free_names)))
-    for j, name in enumerate(free_names):
-        d = _direction(name)
-        h = 1e-6 * float(d @ scale) / max(1.0, float(d.sum()))
-        plus = project(_camera(camera, base + h * d), rays)
-        minus = project(_camera(camera, base - h * d), rays)
-        j_theta[:, j] = ((plus - minus) / (2 * h)).ravel()
-    j_rot = np.empty((2 * len(rays), 3))
-    for i in range(3):
-        w = np.zeros(3)
-        w[i] = 1e-6
-        plus = project(camera, rays @ _rotation(w).T)
-        minus = project(camera, rays @ _rotation(-w).T)
-        j_rot[:, i] = ((plus - minus) / 2e-6).ravel()
+    rays the model gives to a grid of pixels (rows u0, v0, u1, v1, ...). Both analytic, from the
+    native model: the rotation's through the point Jacobian, since rotating ray r by a small w
+    moves it by w x r = -[r]x w."""
+    cam = as_camera(camera)
+    pixels = pixel_grid(cam.width, cam.height, step)
+    rays, valid = cam.rays(pixels)
+    pixels, rays = pixels[valid], rays[valid]
+    _, d_intrinsics, d_point = cam.project_with_jacobians(rays)
+    directions = np.stack([_direction(name) for name in free_names], axis=1)  # 13 x k
+    j_theta = (d_intrinsics @ directions).reshape(-1, len(free_names))
+    cross = np.zeros((len(rays), 3, 3))
+    cross[:, 0, 1], cross[:, 0, 2] = -rays[:, 2], rays[:, 1]
+    cross[:, 1, 0], cross[:, 1, 2] = rays[:, 2], -rays[:, 0]
+    cross[:, 2, 0], cross[:, 2, 1] = -rays[:, 1], rays[:, 0]
+    j_rot = -(d_point @ cross).reshape(-1, 3)
     return pixels, j_theta, j_rot
 
 
@@ -100,7 +76,7 @@ def _per_pixel(jac: np.ndarray, covariance: np.ndarray) -> np.ndarray:
 
 
 def model_uncertainty(
-    camera: Camera, free_names: Sequence[str], covariance: Any, step: int = 32
+    camera: CameraLike, free_names: Sequence[str], covariance: Any, step: int = 32
 ) -> dict[str, float]:
     """Expected model error over the image, px: rms / max plain and rotation-compensated."""
     cov = np.asarray(covariance, dtype=float)
