@@ -32,6 +32,8 @@ def _wheel() -> Path:
 def test_wheel_holds_the_native_module_and_no_test_data() -> None:
     names = zipfile.ZipFile(_wheel()).namelist()
     assert any(n.startswith("dotcal/_native") and n.endswith(".so") for n in names)
+    # the ground-truth renderer (the tests' oracle) stays out of the product
+    assert not any(n.startswith("dotcal/_render") for n in names), names
     assert "dotcal/cli.py" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     data = [
