@@ -44,16 +44,21 @@ Eigen::Vector2d distort(const Intrinsics &k, const Eigen::Vector2d &xy, Eigen::M
 namespace {
 
 // The unfolded side is the region around the centre where the distortion
-// keeps the orientation. The orientation alone at a point does not tell: far
-// beyond the fold of a barrel lens both the radial and the tangential scale are
-// negative, and the image there is turned by half a turn, not mirrored. So the
-// whole segment from the centre is checked; the band where the determinant is
-// negative is wide (for k1 alone from r* to sqrt(3) r*), which 16 samples cannot miss.
-bool unfolded(const Intrinsics &k, const Eigen::Vector2d &xy)
+// keeps the orientation. The orientation at the point alone does not tell:
+// far beyond the fold of a barrel lens the radial and the tangential scale are
+// both negative, and the image there is turned by half a turn, not mirrored.
+// So the segment from the centre is sampled too. For k1 alone the determinant
+// is negative from the fold r* out to sqrt(3) r*, and a pixel at a distorted
+// radius up to 3 r* (past any image corner) has its folded solution within
+// 2.7 r*: the band then spans over a quarter of the segment, more than the
+// 1/8 between samples.
+bool unfolded(const Intrinsics &k, const Eigen::Vector2d &xy, const Eigen::Matrix2d &j_at_xy)
 {
+    if (!(j_at_xy.determinant() > 0.0))
+        return false;
     Eigen::Matrix2d j;
-    for (int s = 1; s <= 16; s++) {
-        distort(k, xy * (s / 16.0), &j);
+    for (int s = 7; s >= 1; s--) {
+        distort(k, xy * (s / 8.0), &j);
         if (!(j.determinant() > 0.0))
             return false;
     }
@@ -72,20 +77,21 @@ Inversion undistort_checked(const Intrinsics &k, const Eigen::Vector2d &distorte
         *xy = Eigen::Vector2d::Constant(NAN);
         return out;
     }
-    for (int it = 0; it < 100; it++) {
-        if (err.squaredNorm() <= 1e-34 * (1.0 + distorted.squaredNorm()))
-            break;
+    // Round-off leaves about 1e-16 of the coordinates: nothing below 1e-15 is worth a step.
+    const double floor2 = 1e-30 * (1.0 + distorted.squaredNorm());
+    for (int it = 0; it < 100 && err.squaredNorm() > floor2; it++) {
         const double det = j.determinant();
         if (!(std::fabs(det) > 1e-300))
             break;
         Eigen::Vector2d step = j.inverse() * err;
         // Backtracking keeps the iteration from jumping across the fold of a
-        // strong lens; when no shorter step lowers the error either, the
-        // iterate is as close as double precision allows.
+        // strong lens. Close to the solution a step that fails to lower the
+        // error meets round-off, and halving it does not help.
+        const int halvings = err.squaredNorm() < 1e6 * floor2 ? 2 : 40;
         bool lowered = false;
         Eigen::Matrix2d j_next;
         Eigen::Vector2d next, err_next;
-        for (int halving = 0; halving < 40; halving++) {
+        for (int h = 0; h < halvings; h++) {
             next = p - step;
             err_next = distort(k, next, &j_next) - distorted;
             if (err_next.allFinite() && err_next.squaredNorm() < err.squaredNorm()) {
@@ -99,13 +105,11 @@ Inversion undistort_checked(const Intrinsics &k, const Eigen::Vector2d &distorte
         p = next;
         err = err_next;
         j = j_next;
-        if (step.squaredNorm() <= 1e-34 * (1.0 + p.squaredNorm()))
-            break;
     }
     *xy = p;
     // 1e-12 of the normalised image is a few nanopixels at any focal length in use.
     out.converged = err.norm() <= 1e-12 * (1.0 + distorted.norm());
-    out.unfolded = out.converged && unfolded(k, p);
+    out.unfolded = out.converged && unfolded(k, p, j);
     return out;
 }
 
