@@ -1,5 +1,7 @@
 #include "common/target.h"
 
+#include "common/coded.h"
+
 #include <string.h>
 
 typedef struct {
@@ -150,6 +152,7 @@ int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, siz
             return fail_unexpected(&c, after);
         c.pos++;
         int marker = len - c.pos >= 6 && memcmp(spec + c.pos, "marker", 6) == 0;
+        int coded = len - c.pos >= 5 && memcmp(spec + c.pos, "coded", 5) == 0;
         if (peek(&c) == 'd') {
             if (t.diameter_um != 0)
                 return fail(&c, "diameter given twice", NULL);
@@ -162,14 +165,36 @@ int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, siz
         } else if (marker && len - c.pos == 6) {
             if (t.kind != DC_GRID_SYMMETRIC)
                 return fail(&c, "'marker' is only for symmetric 'dots:' grids", NULL);
+            if (t.coded)
+                return fail(&c, "'coded' and 'marker' cannot be combined", NULL);
             t.has_marker = 1;
             c.pos += 6;
+        } else if (coded && len - c.pos > 5 && spec[c.pos + 5] == ':') {
+            return fail(&c, "'coded' must be the last option", NULL);
+        } else if (coded && len - c.pos == 5) {
+            if (t.kind != DC_GRID_SYMMETRIC)
+                return fail(&c, "'coded' is only for symmetric 'dots:' grids", NULL);
+            if (t.has_marker)
+                return fail(&c, "'coded' and 'marker' cannot be combined", NULL);
+            t.coded = 1;
+            c.pos += 5;
         } else {
-            return fail(&c, "expected 'dDIAMETER' or 'marker' after ':'", NULL);
+            return fail(&c, "expected 'dDIAMETER' or 'marker' or 'coded' after ':'", NULL);
         }
     }
     if (t.diameter_um != 0 && t.diameter_um >= t.pitch_um)
         return fail(&c, "DIAMETER must be smaller than PITCH", NULL);
+    if (t.coded) {
+        if (t.diameter_um == 0)
+            return fail(&c, "a coded board needs dDIAMETER (its big dots are 1.5x DIAMETER)", NULL);
+        if (t.cols < DC_CODED_MIN_SIDE || t.rows < DC_CODED_MIN_SIDE)
+            return fail(&c, "a coded board must be at least 4x4 dots", NULL);
+        if (!dc_coded_size_ok(t.cols, t.rows))
+            return fail(&c, "a coded board is at most 30x20 (or 20x30) dots", NULL);
+        /* PITCH - 1.5 DIAMETER >= 0.3 PITCH between two big neighbours */
+        if ((int64_t)t.diameter_um * 15 > (int64_t)t.pitch_um * 7)
+            return fail(&c, "coded: DIAMETER must be at most 7/15 of PITCH (0.3 PITCH between big dots)", NULL);
+    }
     *out = t;
     return 0;
 }
@@ -187,6 +212,11 @@ int dc_target_validate(const dc_target *t)
     if (t->diameter_um < 0 || (t->diameter_um != 0 && t->diameter_um >= t->pitch_um))
         return -1;
     if (t->has_marker > 1 || (t->has_marker && t->kind != DC_GRID_SYMMETRIC))
+        return -1;
+    if (t->coded > 1)
+        return -1;
+    if (t->coded && (t->kind != DC_GRID_SYMMETRIC || t->has_marker || t->diameter_um == 0 ||
+                     !dc_coded_size_ok(t->cols, t->rows) || (int64_t)t->diameter_um * 15 > (int64_t)t->pitch_um * 7))
         return -1;
     return 0;
 }
@@ -246,6 +276,8 @@ int dc_target_format(const dc_target *t, char *buf, size_t cap)
     }
     if (t->has_marker)
         copy_text(tmp, sizeof tmp, &at, ":marker");
+    if (t->coded)
+        copy_text(tmp, sizeof tmp, &at, ":coded");
     if (at + 1 > cap)
         return -1;
     memcpy(buf, tmp, at);
@@ -260,4 +292,16 @@ void dc_target_object_point(const dc_target *t, int32_t row, int32_t col, int32_
     else
         *x_um = col * t->pitch_um;
     *y_um = row * t->pitch_um;
+}
+
+int dc_target_dot_is_big(const dc_target *t, int32_t row, int32_t col)
+{
+    return t->coded && dc_coded_bit(t->cols, t->rows, row, col);
+}
+
+int32_t dc_target_dot_diameter_um(const dc_target *t, int32_t row, int32_t col)
+{
+    if (!dc_target_dot_is_big(t, row, col))
+        return t->diameter_um;
+    return (int32_t)(((int64_t)t->diameter_um * DC_CODED_BIG_NUM + DC_CODED_BIG_DEN / 2) / DC_CODED_BIG_DEN);
 }

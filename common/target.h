@@ -1,6 +1,9 @@
 /* Calibration board description and its spec-string parser.
  *
  *   dots:COLSxROWS:PITCH[:dDIAMETER][:marker]   symmetric grid
+ *   dots:COLSxROWS:PITCH:dDIAMETER:coded        coded symmetric grid: big dots
+ *                                               (1.5x DIAMETER) where coded.h says,
+ *                                               so any 4x4 window locates itself
  *   adots:COLSxROWS:PITCH[:dDIAMETER]           asymmetric grid, OpenCV layout:
  *                                               dot (i, j) at ((2j + i%2)*PITCH, i*PITCH)
  * Lengths are millimetres with up to 3 decimals and are stored in micrometres.
@@ -27,6 +30,7 @@ typedef struct {
     int32_t pitch_um;    /* centre distance (symmetric) or PITCH of the layout above */
     int32_t diameter_um; /* 0 when the spec does not give it */
     uint8_t has_marker;  /* one enlarged dot at row 0, col 0 (symmetric only) */
+    uint8_t coded;       /* coded v1 board (symmetric, DIAMETER given, sizes of coded.h) */
 } dc_target;
 
 /* Parses spec (len bytes, no NUL needed). Returns 0, or -1 and writes a
@@ -39,6 +43,13 @@ int dc_target_validate(const dc_target *t);
 
 /* Canonical spec string; returns its length, or -1 if cap is too small. */
 int dc_target_format(const dc_target *t, char *buf, size_t cap);
+
+/* Diameter of dot (row, col) in micrometres, rounded: DIAMETER, 1.5x
+ * DIAMETER for a coded board's big dots, 0 when the spec gives none. */
+int32_t dc_target_dot_diameter_um(const dc_target *t, int32_t row, int32_t col);
+
+/* 1 when dot (row, col) is one of a coded board's big dots. */
+int dc_target_dot_is_big(const dc_target *t, int32_t row, int32_t col);
 
 static inline uint32_t dc_target_dot_count(const dc_target *t) { return (uint32_t)t->cols * t->rows; }
 

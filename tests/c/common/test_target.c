@@ -100,6 +100,16 @@ static void test_errors_name_the_bad_part(void **state)
     expect_error("dots:9x6:30:d5x", "unexpected 'x' after DIAMETER");
     expect_error("dots:9x6:30\t", "unexpected '?' after PITCH");
     expect_error("dots:9x6:30:d", "expected DIAMETER in mm after 'd'");
+    expect_error("dots:9x6:30:codes", "or 'coded' after ':'");
+    expect_error("dots:8x6:20:d9:coded:marker", "'coded' must be the last option");
+    expect_error("dots:8x6:20:d9:marker:coded", "'marker' must be the last option");
+    expect_error("dots:8x6:20:coded", "a coded board needs dDIAMETER");
+    expect_error("adots:8x6:20:d9:coded", "'coded' is only for symmetric");
+    expect_error("dots:3x6:20:d9:coded", "at least 4x4");
+    expect_error("dots:8x3:20:d9:coded", "at least 4x4");
+    expect_error("dots:31x6:20:d9:coded", "at most 30x20 (or 20x30)");
+    expect_error("dots:21x21:20:d9:coded", "at most 30x20 (or 20x30)");
+    expect_error("dots:8x6:20:d9.334:coded", "at most 7/15 of PITCH");
     expect_error("dots:9x6:30:d1:marker:extra:too:long:for:the:parser:to:accept:at:all", "longer than 64");
 }
 
@@ -121,7 +131,7 @@ static void test_format_round_trips(void **state)
 {
     (void)state;
     const char *specs[] = {"dots:8x6:24:d9.6", "dots:10x10:25.4:marker", "adots:4x11:20", "dots:3x2:0.125:d0.05",
-                           "adots:100x20:999.999:d999.998"};
+                           "adots:100x20:999.999:d999.998", "dots:30x20:999.999:d466.666:coded"};
     for (size_t i = 0; i < sizeof specs / sizeof specs[0]; i++) {
         dc_target t = parse_ok(specs[i]), back;
         char buf[DC_TARGET_SPEC_MAX + 1];
@@ -132,6 +142,23 @@ static void test_format_round_trips(void **state)
         assert_memory_equal(&back, &t, sizeof t);
         assert_int_equal(dc_target_format(&t, buf, (size_t)n), -1); /* no room for the NUL */
     }
+}
+
+static void test_coded_boards_parse(void **state)
+{
+    (void)state;
+    dc_target t = parse_ok("dots:30x20:20:d9.333:coded");
+    assert_int_equal(t.coded, 1);
+    assert_int_equal(t.diameter_um, 9333);
+    t = parse_ok("dots:20x30:20:d9:coded");
+    assert_int_equal(t.cols, 20);
+    t = parse_ok("dots:4x4:10:d1:coded");
+    assert_int_equal(t.coded, 1);
+    assert_int_equal(parse_ok("dots:8x6:20:d9").coded, 0);
+    char buf[DC_TARGET_SPEC_MAX + 1];
+    t = parse_ok("dots:12x9:15.50:d7.000:coded");
+    assert_int_equal(dc_target_format(&t, buf, sizeof buf), (int)strlen("dots:12x9:15.5:d7:coded"));
+    assert_string_equal(buf, "dots:12x9:15.5:d7:coded");
 }
 
 static void test_validate_rejects_broken_structs(void **state)
@@ -154,6 +181,25 @@ static void test_validate_rejects_broken_structs(void **state)
     t.has_marker = 1;
     assert_int_equal(dc_target_validate(&t), -1);
     assert_int_equal(dc_target_validate(NULL), -1);
+    dc_target coded = parse_ok("dots:8x6:20:d9:coded");
+    t = coded;
+    t.coded = 2;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = coded;
+    t.diameter_um = 0;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = coded;
+    t.has_marker = 1;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = coded;
+    t.cols = 31;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = coded;
+    t.diameter_um = 9334;
+    assert_int_equal(dc_target_validate(&t), -1);
+    t = coded;
+    t.kind = DC_GRID_ASYMMETRIC;
+    assert_int_equal(dc_target_validate(&t), -1);
 }
 
 int main(void)
@@ -165,6 +211,7 @@ int main(void)
         cmocka_unit_test(test_length_is_respected_and_err_is_bounded),
         cmocka_unit_test(test_format_round_trips),
         cmocka_unit_test(test_validate_rejects_broken_structs),
+        cmocka_unit_test(test_coded_boards_parse),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
