@@ -22,7 +22,12 @@
 #define MIN_CONTRAST 4 /* grey levels */
 #define ALL_SECTORS 0xFFFFu
 #define SMALL_CONTOUR_POINTS 48
-#define CLIPPED_MIN_SECTORS 10 /* of 16 (5 of the 8 pairs for small contours) */
+/* Whole pixels of image beyond canny's edge-free band that a dot's fitted
+ * outline must keep: the ridge pixels of an edge lie up to about one pixel
+ * from the outline (non-maximum suppression on whole pixels), and one more
+ * covers the fit's own error; closer, part of the ridge may fall in the band
+ * and the contour would be fitted to less than its whole outline. */
+#define BORDER_GAP_PX 2
 #define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
 /* Mean bend per px^2 above which (flatter peaks: a magnitude profile wider
  * than sigma ~1.9 px, i.e. image blur over ~1.15 px) two-step samples
@@ -145,29 +150,39 @@ static int touches_margin(const blob_context *ctx, const dc_contour *ct)
            ct->max_y >= ctx->img->height - 1 - m;
 }
 
-static int popcount16(uint32_t v)
-{
-    int n = 0;
-    for (v &= 0xFFFFu; v; v &= v - 1)
-        n++;
-    return n;
-}
-
 /* Whether a contour goes all round a centre, given the sectors (sector16)
- * its points fall in: 0 closed, 1 closed but for the frame's edge, -1 open.
- * A small contour has too few points for 16 sectors: pairs of them will do.
- * A dot cut by the frame's edge (no edges within DC_CANNY_MARGIN of it)
- * stays a candidate if most of its outline is there: a board's corner dot,
- * often the marker, is worth a less precise centre. */
-static int closure(const blob_context *ctx, const dc_contour *ct, uint32_t sectors)
+ * its points fall in: 1 closed, 0 open. A small contour has too few points
+ * for 16 sectors: pairs of them will do. */
+static int closed(const dc_contour *ct, uint32_t sectors)
 {
     int small = ct->count < SMALL_CONTOUR_POINTS;
     if (small)
         sectors = (sectors | (sectors >> 1)) & 0x5555u;
-    if (sectors == (small ? 0x5555u : ALL_SECTORS))
-        return 0;
-    int needed = small ? CLIPPED_MIN_SECTORS / 2 : CLIPPED_MIN_SECTORS;
-    return touches_margin(ctx, ct) && popcount16(sectors) >= needed ? 1 : -1;
+    return sectors == (small ? 0x5555u : ALL_SECTORS);
+}
+
+/* A dot whose outline comes within BORDER_GAP_PX of canny's edge-free band
+ * along the frame's edge: part of its edge may be missing, so its centre
+ * cannot be measured, whatever the fit says. The fitted ellipse's bounding
+ * box: half-widths sqrt((a cos)^2 + (b sin)^2) and sqrt((a sin)^2 + (b cos)^2). */
+static int near_border(const blob_context *ctx, const dc_ellipse *e)
+{
+    dc_q30 c, s;
+    dc_cos_sin_q30(e->angle_deg, &c, &s);
+    int64_t a = e->major / 2, b = e->minor / 2;
+    int64_t ac = (a * c) >> 30, as = (a * s) >> 30, bc = (b * c) >> 30, bs = (b * s) >> 30;
+    int64_t hx = (int64_t)dc_isqrt64((uint64_t)(ac * ac + bs * bs));
+    int64_t hy = (int64_t)dc_isqrt64((uint64_t)(as * as + bc * bc));
+    int64_t lo = (int64_t)(DC_CANNY_MARGIN + BORDER_GAP_PX) << DC_Q16_SHIFT;
+    int64_t hi_x = (int64_t)(ctx->img->width - 1 - DC_CANNY_MARGIN - BORDER_GAP_PX) << DC_Q16_SHIFT;
+    int64_t hi_y = (int64_t)(ctx->img->height - 1 - DC_CANNY_MARGIN - BORDER_GAP_PX) << DC_Q16_SHIFT;
+    return e->cx - hx < lo || e->cx + hx > hi_x || e->cy - hy < lo || e->cy + hy > hi_y;
+}
+
+static int reject_clipped(blob_context *ctx)
+{
+    ctx->stats->rejected_clipped++;
+    return 0;
 }
 
 static int reject_shape(blob_context *ctx)
@@ -209,6 +224,8 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
 {
     if (ct->truncated)
         return reject_shape(ctx);
+    if (touches_margin(ctx, ct))
+        return reject_clipped(ctx);
     int32_t bw = ct->max_x - ct->min_x + 1, bh = ct->max_y - ct->min_y + 1;
     int32_t span = bw > bh ? bw : bh, narrow = bw > bh ? bh : bw;
     /* Cheap tests first: a closed ring of this bounding box has between
@@ -226,7 +243,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         int64_t dy = 2 * dc_contour_y(pixels[i]) - (ct->min_y + ct->max_y);
         box_sectors |= 1u << sector16(dx, dy);
     }
-    if (closure(ctx, ct, box_sectors) < 0)
+    if (!closed(ct, box_sectors))
         return reject_shape(ctx);
 
     dc_subpixel_scale scale = narrow >= WIDE_KERNEL_MIN_PX ? DC_SUBPIXEL_WIDE : DC_SUBPIXEL_NARROW;
@@ -253,9 +270,10 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         sectors |= 1u << sector16(dx, dy);
         outward += dx * pts[i].gx + dy * pts[i].gy > 0;
     }
-    int clipped = closure(ctx, ct, sectors);
-    if (clipped < 0)
+    if (!closed(ct, sectors))
         return reject_shape(ctx);
+    if (near_border(ctx, &e))
+        return reject_clipped(ctx);
     uint32_t inward = ct->count - outward;
     uint8_t polarity;
     if (outward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
@@ -281,7 +299,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     out->contrast = (uint16_t)(contrast > 65535 ? 65535 : contrast);
     out->edge_points = (uint16_t)(e.used > 65535 ? 65535 : e.used);
     out->polarity = polarity;
-    out->clipped = (uint8_t)clipped;
+    out->clipped = 0;
     return 1;
 }
 

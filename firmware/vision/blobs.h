@@ -26,7 +26,8 @@ typedef struct {
     uint16_t contrast;    /* grey-level difference between inside and outside */
     uint16_t edge_points; /* subpixel edge points used by the fit */
     uint8_t polarity;     /* DC_POLARITY_DARK or DC_POLARITY_LIGHT */
-    uint8_t clipped;      /* 1: the frame's edge cuts the dot; fitted to the visible arc only */
+    uint8_t clipped;      /* always 0: a dot the frame's edge cuts, or nearly, is never a
+                           * candidate (dc_blob_stats.rejected_clipped); kept for layout */
 } dc_blob;
 
 typedef struct {
@@ -55,6 +56,8 @@ typedef struct {
     uint32_t contours;          /* connected edge components examined */
     uint32_t rejected_shape;    /* too small/large, open, truncated or not an ellipse */
     uint32_t rejected_polarity; /* mixed or unwanted polarity, or no contrast */
+    uint32_t rejected_clipped;  /* outline cut by the frame's edge or within 2 px of canny's
+                                 * edge-free band there (DC_CANNY_MARGIN): centre not measurable */
     uint32_t dropped_cap;       /* accepted candidates beyond blobs_cap */
     size_t arena_peak;          /* peak arena bytes of the call, above the arena's use at entry */
 } dc_blob_stats;
