@@ -2,6 +2,7 @@
 
 #include "common/fixed.h"
 #include "common/image.h"
+#include "firmware/vision/grid_coded.h"
 #include "firmware/vision/grid_lattice.h"
 #include "firmware/vision/grid_place.h"
 
@@ -150,7 +151,8 @@ size_t dc_grid_arena_bytes(uint32_t count, const dc_target *target)
 {
     if (target == NULL || dc_target_validate(target) != 0)
         return 0;
-    return dc_grid_lattice_bytes(count, (int32_t)target->cols + target->rows + 2);
+    size_t n = dc_grid_lattice_bytes(count, (int32_t)target->cols + target->rows + 2);
+    return target->coded ? n + dc_grid_coded_bytes(count) : n;
 }
 
 /* Candidates inside the largest frame with positive sizes: the lattice's
@@ -171,6 +173,67 @@ static dc_grid_status finish(dc_grid_result *res, dc_grid_status st)
 {
     res->status = st;
     return st;
+}
+
+/* A coded board: every lattice grown from a fresh seed is located by its
+ * code (grid_coded.h); the one that places most dots wins, and a lattice
+ * that covers the whole board ends the search. A lattice the code
+ * contradicts makes the frame AMBIGUOUS unless another one is placed. */
+static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target, int allow_partial, dc_arena *arena,
+                                  int32_t *board_to_blob, dc_grid_result *res)
+{
+    uint32_t total = dc_target_dot_count(target);
+    dc_grid_status st = DC_GRID_NO_GRID;
+    int32_t best_seed = -1;
+    dc_q16 best_basis[4] = {0, 0, 0, 0};
+    uint32_t best_nodes = 0;
+    uint64_t work = 0, budget = (uint64_t)WORK_PER_DOT * total + 1024;
+    for (uint32_t pos = 0; pos < lat->count && res->lattices < MAX_LATTICES && work < budget; pos++) {
+        int32_t seed = lat->order[pos];
+        dc_q16 basis[4];
+        if (lat->stamp[seed] != 0 || !dc_grid_seed_basis(lat, seed, basis))
+            continue;
+        uint32_t nodes = dc_grid_lattice_grow(lat, seed, basis);
+        res->lattices++;
+        work += nodes;
+        if (nodes > res->largest_lattice)
+            res->largest_lattice = nodes;
+        if (nodes < DC_GRID_CODED_MIN_DOTS || nodes <= best_nodes)
+            continue;
+        dc_grid_placement p;
+        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, NULL);
+        if (cs == DC_GRID_CODED_E_ARENA)
+            return DC_GRID_E_ARENA;
+        if (cs == DC_GRID_CODED_CONTRADICTED && best_seed < 0)
+            st = DC_GRID_AMBIGUOUS;
+        if (cs != DC_GRID_CODED_OK)
+            continue;
+        best_seed = seed;
+        best_nodes = nodes;
+        for (int k = 0; k < 4; k++)
+            best_basis[k] = basis[k];
+        if (nodes >= total)
+            break;
+    }
+    if (best_seed < 0)
+        return st;
+    /* growth is deterministic: regrowing the winner gives the same lattice */
+    dc_grid_lattice_grow(lat, best_seed, best_basis);
+    dc_grid_placement p;
+    if (dc_grid_coded_place(lat, target, arena, &p, NULL) != DC_GRID_CODED_OK)
+        return DC_GRID_NO_GRID;
+    uint32_t matched = emit(lat, target, &p, board_to_blob);
+    if (matched == total) {
+        res->matched = matched;
+        return DC_GRID_FOUND;
+    }
+    if (!allow_partial) {
+        for (uint32_t k = 0; k < total; k++)
+            board_to_blob[k] = -1;
+        return DC_GRID_NO_GRID;
+    }
+    res->matched = matched;
+    return DC_GRID_PARTIAL;
 }
 
 dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target, int allow_partial,
@@ -201,6 +264,11 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
     uint32_t cap = 2 * total + 2 * ((uint32_t)target->cols + target->rows);
     if (cap < lat.max_nodes)
         lat.max_nodes = cap;
+    if (target->coded) {
+        dc_grid_status cst = coded_order(&lat, target, allow_partial, arena, board_to_blob, res);
+        dc_arena_release(arena, mark);
+        return finish(res, cst);
+    }
     dc_grid_status st = DC_GRID_NO_GRID;
     int32_t largest_seed = -1;
     dc_q16 largest_basis[4] = {0, 0, 0, 0};

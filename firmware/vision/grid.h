@@ -31,6 +31,20 @@
  * the image; a square board takes the one of its four whose +X points most
  * along +u. The ties fall at 45-degree rolls, away from the common poses.
  *
+ * Coded boards (`:coded`, common/coded.h) need no convention: each lattice
+ * grown is located by the 4x4 windows of big and small dots it shows
+ * (grid_coded.h), from any part of the board, at any rotation. It is FOUND
+ * when it covers the board and PARTIAL (with allow_partial) when it holds
+ * at least 20 dots spanning 4 pitches both ways with two agreeing windows
+ * and none against; windows that disagree, or a placed lattice the code or
+ * the smoothness check contradicts, give AMBIGUOUS; too little gives
+ * NO_GRID. A misread dot only silences the windows holding it.
+ *
+ * Dots cut by the frame's edge never reach this stage (blobs.h): for the
+ * whole-board kinds a board that runs off the frame is therefore PARTIAL at
+ * best (with allow_partial; NO_GRID without), and a marker board whose
+ * marker is cut cannot be oriented (AMBIGUOUS or NO_GRID).
+ *
  * Lattice coordinates: symmetric dot (row, col) sits at (s, t) = (col, row);
  * adots dot (row i, col j), board point (x, y) = (2j + i%2, i) in pitch units,
  * sits at (s, t) = ((x + y) / 2, (y - x) / 2), because its nearest neighbours

@@ -82,7 +82,7 @@ static int board_covered(const dc_grid_lattice *lat, const dc_target *tg, const 
 }
 
 /* Every lattice node lands on a board dot under p. */
-static int lattice_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {
     for (uint32_t i = 0; i < lat->node_count; i++) {
         int32_t s, t, row, col;
@@ -136,7 +136,7 @@ static int triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32
 
 /* Every row and column of the placed board is smooth (see triple_smooth).
  * adots columns are checked two rows apart, where dots share an X. */
-static int placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {
     int32_t dr = tg->kind == DC_GRID_ASYMMETRIC ? 2 : 1;
     for (int32_t r = 0; r < tg->rows; r++)
@@ -171,7 +171,7 @@ uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_targe
         for (int32_t ts = lat->smin - smin; ts <= lat->smax - smax; ts++)
             for (int32_t tt = lat->tmin - tmin; tt <= lat->tmax - tmax; tt++) {
                 dc_grid_placement p = {rot, ts, tt};
-                if (board_covered(lat, tg, &p) && placement_smooth(lat, tg, &p) && n < cap)
+                if (board_covered(lat, tg, &p) && dc_grid_placement_smooth(lat, tg, &p) && n < cap)
                     out[n++] = p;
             }
     }
@@ -189,7 +189,7 @@ uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_ta
         for (int32_t ts = lat->smax - smax; ts <= lat->smin - smin; ts++)
             for (int32_t tt = lat->tmax - tmax; tt <= lat->tmin - tmin; tt++) {
                 dc_grid_placement p = {rot, ts, tt};
-                if (lattice_inside(lat, tg, &p) && placement_smooth(lat, tg, &p)) {
+                if (dc_grid_placement_inside(lat, tg, &p) && dc_grid_placement_smooth(lat, tg, &p)) {
                     if (n < cap)
                         out[n] = p;
                     n++;

@@ -28,4 +28,12 @@ uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_targe
 uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
                                          uint32_t cap);
 
+/* 1 when every lattice node lands on a board dot under p. */
+int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p);
+
+/* 1 when every row and column of the placed board is smooth: three dots
+ * that should be equally spaced have |a - 2b + c| <= 30 % of |c - a| / 2
+ * (a skipped or doubled dot breaks it). */
+int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p);
+
 #endif

@@ -165,6 +165,10 @@ py::dict truth_dict(const dc_emu_camera &cam, const dc_emu_board &board, const d
     for (size_t k = 0; k < 10; k++)
         d[names[k]] = cols[k];
     d["visible"] = visible;
+    py::array_t<double> diameter(n);
+    for (size_t i = 0; i < n; i++)
+        diameter.mutable_at(i) = 2.0 * t[i].radius_mm;
+    d["diameter_mm"] = diameter;
     return d;
 }
 
@@ -217,7 +221,8 @@ void dotcal::bind_render(py::module_ &m)
         py::arg("background") = 90.0, py::arg("texture") = 0.0, py::arg("noise_seed") = 0,
         "Render a dot board (target spec) seen by camera (dict: width, height, fx, fy, cx, cy, skew, dist) at pose "
         "rvec, tvec (board -> camera, mm). Returns (uint8 image HxW, truth dict of 1-D arrays: row, col, "
-        "u_centre, v_centre, u_contour, v_contour, major, minor, angle_deg, x_mm, y_mm, radius_mm, visible). "
+        "u_centre, v_centre, u_contour, v_contour, major, minor, angle_deg, x_mm, y_mm, radius_mm, diameter_mm, "
+        "visible; a coded board's big dots have their own diameter). "
         "noise: Gaussian sigma in grey levels; blur: Gaussian sigma in px; light: 0..1 uneven illumination; "
         "background: grey level around the board; texture: amplitude of its smooth texture; noise_seed: when not 0, "
         "seeds the noise alone (seed then sets the light and texture), as a camera's successive frames.");

@@ -32,6 +32,7 @@ py::dict target_to_dict(const dc_target &t)
     d["pitch_mm"] = t.pitch_um / 1000.0;
     d["diameter_mm"] = t.diameter_um ? py::object(py::float_(t.diameter_um / 1000.0)) : py::object(py::none());
     d["marker"] = bool(t.has_marker);
+    d["coded"] = bool(t.coded);
     d["spec"] = std::string(canonical);
     return d;
 }
@@ -59,4 +60,28 @@ void dotcal::bind_target(py::module_ &m)
             return pts;
         },
         py::arg("spec"), "List of (row, col, x_mm, y_mm) for every dot of the board, row-major.");
+    m.def(
+        "target_dots",
+        [](const std::string &spec) {
+            dc_target t = parse_or_throw(spec);
+            py::list dots;
+            for (int r = 0; r < t.rows; r++)
+                for (int c = 0; c < t.cols; c++) {
+                    int32_t x, y;
+                    dc_target_object_point(&t, r, c, &x, &y);
+                    py::dict d;
+                    d["row"] = r;
+                    d["col"] = c;
+                    d["x_mm"] = x / 1000.0;
+                    d["y_mm"] = y / 1000.0;
+                    int32_t dia = dc_target_dot_diameter_um(&t, r, c);
+                    d["diameter_mm"] = dia ? py::object(py::float_(dia / 1000.0)) : py::object(py::none());
+                    d["big"] = dc_target_dot_is_big(&t, r, c) != 0;
+                    dots.append(d);
+                }
+            return dots;
+        },
+        py::arg("spec"),
+        "Every dot of the board, row-major: dicts with row, col, x_mm, y_mm, diameter_mm (None when the spec "
+        "gives no diameter) and big (a coded board's big dots, coded v1).");
 }

@@ -55,6 +55,14 @@ static double t_sin(double a)
 
 static double t_cos(double a) { return t_sin(a + PI / 2); }
 
+static double syn_sqrt_abs(double v)
+{
+    double x = v < 0 ? -v : v, r = x > 1 ? x : 1;
+    for (int i = 0; i < 60; i++)
+        r = 0.5 * (r + x / r);
+    return r;
+}
+
 static dc_q16 q16(double v) { return (dc_q16)(v >= 0 ? v * 65536.0 + 0.5 : v * 65536.0 - 0.5); }
 
 static dc_target parse(const char *spec)
@@ -99,6 +107,11 @@ static void add_blob(scene *sc, double u, double v, double diameter, uint16_t co
     sc->truth[sc->count++] = truth;
 }
 
+/* A coded board's dot read as the other size, and a column whose dots are
+ * missing with the columns after it moved one pitch back to close the gap
+ * (-1: none). */
+static int misread_row = -1, misread_col = -1, seam_col = -1;
+
 /* Adds the board's dots (centred on the optical axis + offset), skipping
  * those for which skip(row, col) is true. */
 static void add_board(scene *sc, const dc_target *t, const view *vw, double pitch, double off_u, double off_v,
@@ -119,6 +132,21 @@ static void add_board(scene *sc, const dc_target *t, const view *vw, double pitc
             double y = r * pitch - h / 2, u, v, s;
             project(vw, x, y, &u, &v, &s);
             double diameter = 0.4 * pitch * s * (t->has_marker && r == 0 && c == 0 ? 2.0 : 1.0);
+            if (t->coded) {
+                /* the code is read from dot area against the lattice cell's,
+                 * so here the dots foreshorten as the lattice does */
+                double ua, va, ub, vb, uc, vc, ud, vd, sd;
+                project(vw, x + 0.5, y, &ua, &va, &sd);
+                project(vw, x - 0.5, y, &ub, &vb, &sd);
+                project(vw, x, y + 0.5, &uc, &vc, &sd);
+                project(vw, x, y - 0.5, &ud, &vd, &sd);
+                double det = (ua - ub) * (vc - vd) - (va - vb) * (uc - ud);
+                diameter = 0.4 * pitch * syn_sqrt_abs(det);
+                if (dc_target_dot_is_big(t, r, c) != (misread_row == r && misread_col == c))
+                    diameter *= 1.5;
+            }
+            if (seam_col >= 0 && c > seam_col) /* close the gap of the missing column: an off-by-one */
+                project(vw, x - pitch, y, &u, &v, &s);
             add_blob(sc, u + off_u + (urand() - 0.5) * 0.1, v + off_v + (urand() - 0.5) * 0.1, diameter, 120,
                      truth_base < 0 ? -1 : truth_base + r * t->cols + c);
         }
@@ -568,6 +596,133 @@ static void test_random_candidates_are_safe(void **state)
     free(sc);
 }
 
+
+/* ---- coded boards: partial views located by their code ---- */
+
+static int win_r0, win_r1, win_c0, win_c1; /* the part of the board in view, inclusive */
+static int outside_window(int r, int c)
+{
+    return r < win_r0 || r > win_r1 || c < win_c0 || c > win_c1 || c == seam_col;
+}
+
+/* Every emitted dot has its true index; returns how many were emitted. */
+static uint32_t check_indices(const scene *sc, const dc_target *t, const int32_t *map)
+{
+    uint32_t n = 0;
+    for (uint32_t k = 0; k < dc_target_dot_count(t); k++) {
+        if (map[k] < 0)
+            continue;
+        if (sc->truth[map[k]] != (int32_t)k)
+            fail_msg("board dot %u given the candidate of dot %d", k, sc->truth[map[k]]);
+        n++;
+    }
+    return n;
+}
+
+static dc_grid_status coded_view(const dc_target *t, const view *vw, int r0, int r1, int c0, int c1,
+                                 int32_t *map, uint32_t *emitted)
+{
+    static scene sc;
+    sc.count = 0;
+    win_r0 = r0;
+    win_r1 = r1;
+    win_c0 = c0;
+    win_c1 = c1;
+    add_board(&sc, t, vw, 25, 0, 0, outside_window, 0);
+    shuffle(&sc);
+    dc_grid_result res;
+    dc_grid_status st = run(&sc, t, 1, map, &res);
+    *emitted = check_indices(&sc, t, map);
+    return st;
+}
+
+static void test_coded_partial_views_at_all_rotations(void **state)
+{
+    (void)state;
+    static int32_t map[600];
+    dc_target t = parse("dots:30x20:25:d10:coded");
+    const double spins[] = {0, 90, 180, 270, 37, -128};
+    for (int k = 0; k < 6; k++) {
+        view vw = {900, 640, 480, -0.25, 40, 20 + 30 * k, spins[k], 700, 0};
+        uint32_t emitted;
+        /* a 7 x 6 part of the board: 42 dots, no orientation cue but the code */
+        dc_grid_status st = coded_view(&t, &vw, 3 + k, 8 + k, 11 + k, 17 + k, map, &emitted);
+        if (st != DC_GRID_PARTIAL || emitted != 42)
+            fail_msg("spin %g: status %d, %u dots", spins[k], st, emitted);
+    }
+    /* the whole board is FOUND, in the code's orientation whatever the spin */
+    for (int k = 0; k < 4; k++) {
+        view vw = {420, 640, 480, -0.1, 30, 45, 90.0 * k + 10, 1100, 0};
+        uint32_t emitted;
+        assert_int_equal(coded_view(&t, &vw, 0, 19, 0, 29, map, &emitted), DC_GRID_FOUND);
+        assert_int_equal(emitted, 600);
+    }
+}
+
+static void test_coded_one_misread_dot_does_not_relocate(void **state)
+{
+    (void)state;
+    static int32_t map[600];
+    dc_target t = parse("dots:30x20:25:d10:coded");
+    view vw = {900, 640, 480, -0.2, 35, 60, 20, 700, 0};
+    uint32_t emitted;
+    for (int k = 0; k < 4; k++) {
+        misread_row = 6 + k / 2;
+        misread_col = 14 + k % 2;
+        dc_grid_status st = coded_view(&t, &vw, 4, 10, 11, 18, map, &emitted);
+        misread_row = misread_col = -1;
+        /* every window holding it stops reading; the others still agree */
+        assert_int_equal(st, DC_GRID_PARTIAL);
+        assert_int_equal(emitted, 56);
+    }
+}
+
+static void test_coded_too_few_dots_give_no_view(void **state)
+{
+    (void)state;
+    static int32_t map[600];
+    dc_target t = parse("dots:30x20:25:d10:coded");
+    view vw = {900, 640, 480, 0, 10, 0, 15, 700, 0};
+    uint32_t emitted;
+    /* 4 x 4: one window, 16 dots */
+    assert_int_equal(coded_view(&t, &vw, 5, 8, 5, 8, map, &emitted), DC_GRID_NO_GRID);
+    assert_int_equal(emitted, 0);
+    /* 12 x 4: 48 dots and nine windows, but only 3 pitches across */
+    assert_int_equal(coded_view(&t, &vw, 5, 8, 5, 16, map, &emitted), DC_GRID_NO_GRID);
+    assert_int_equal(emitted, 0);
+    /* 5 x 5: 25 dots spanning 4 pitches both ways, four windows: enough */
+    assert_int_equal(coded_view(&t, &vw, 5, 9, 5, 9, map, &emitted), DC_GRID_PARTIAL);
+    assert_int_equal(emitted, 25);
+    /* a partial view is NO_GRID when partial views were not asked for */
+    static scene sc;
+    sc.count = 0;
+    add_board(&sc, &t, &vw, 25, 0, 0, outside_window, 0);
+    dc_grid_result res;
+    assert_int_equal(run(&sc, &t, 0, map, &res), DC_GRID_NO_GRID);
+    for (int k = 0; k < 600; k++)
+        assert_int_equal(map[k], -1);
+}
+
+static void test_coded_off_by_one_is_caught(void **state)
+{
+    (void)state;
+    static int32_t map[600];
+    dc_target t = parse("dots:30x20:25:d10:coded");
+    const double spins[] = {0, 100, 200};
+    for (int k = 0; k < 3; k++) {
+        view vw = {900, 640, 480, -0.15, 25, 10, spins[k], 800, 0};
+        uint32_t emitted;
+        /* column 13 is gone and the columns after it close the gap: a smooth
+         * lattice whose right part is one column off */
+        seam_col = 13;
+        dc_grid_status st = coded_view(&t, &vw, 4, 11, 8, 19, map, &emitted);
+        seam_col = -1;
+        /* check_indices has failed already if any dot came out wrong */
+        assert_true(st == DC_GRID_AMBIGUOUS || st == DC_GRID_NO_GRID);
+        assert_int_equal(emitted, 0);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -585,6 +740,10 @@ int main(void)
         cmocka_unit_test(test_half_board_needs_the_marker),
         cmocka_unit_test(test_bad_inputs),
         cmocka_unit_test(test_random_candidates_are_safe),
+        cmocka_unit_test(test_coded_partial_views_at_all_rotations),
+        cmocka_unit_test(test_coded_one_misread_dot_does_not_relocate),
+        cmocka_unit_test(test_coded_too_few_dots_give_no_view),
+        cmocka_unit_test(test_coded_off_by_one_is_caught),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

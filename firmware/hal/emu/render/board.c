@@ -16,9 +16,11 @@ int dc_emu_board_init(dc_emu_board *board, const dc_target *target)
         double enlarged = fmin(1.6 * diameter, 0.9 * b.pitch_mm);
         b.marker_radius_mm = fmax(enlarged, diameter) / 2.0;
     }
+    b.big_radius_mm = target->coded ? b.radius_mm * DC_CODED_BIG_NUM / DC_CODED_BIG_DEN : b.radius_mm;
+    b.max_radius_mm = fmax(b.marker_radius_mm, b.big_radius_mm);
     /* Nearest neighbours: pitch (symmetric) or pitch*sqrt(2) (asymmetric). */
     double spacing = target->kind == DC_GRID_ASYMMETRIC ? b.pitch_mm * sqrt(2.0) : b.pitch_mm;
-    if (!(2.0 * b.radius_mm < spacing))
+    if (!(2.0 * b.max_radius_mm < spacing))
         return -1;
     double x_last = target->kind == DC_GRID_ASYMMETRIC
                         ? (2.0 * (target->cols - 1) + (target->rows > 1 ? 1.0 : 0.0)) * b.pitch_mm
@@ -57,13 +59,13 @@ static int clamp_range(double lo, double hi, int32_t n, int32_t *a, int32_t *b)
 
 int dc_emu_board_row_range(const dc_emu_board *board, double y_lo, double y_hi, int32_t *r0, int32_t *r1)
 {
-    double p = board->pitch_mm, r = board->marker_radius_mm;
+    double p = board->pitch_mm, r = board->max_radius_mm;
     return clamp_range((y_lo - r) / p, (y_hi + r) / p, board->target.rows, r0, r1);
 }
 
 int dc_emu_board_col_range(const dc_emu_board *board, int32_t row, double x_lo, double x_hi, int32_t *c0, int32_t *c1)
 {
-    double p = board->pitch_mm, r = board->marker_radius_mm;
+    double p = board->pitch_mm, r = board->max_radius_mm;
     double lo = (x_lo - r) / p, hi = (x_hi + r) / p;
     if (board->target.kind == DC_GRID_ASYMMETRIC) {
         lo = (lo - (row % 2)) / 2.0;

@@ -4,13 +4,16 @@
  * down the rows, Z = 0 plane, millimetres. Dots are discs of the spec's
  * diameter (pitch / 2 when the spec gives none). On a `marker` board dot
  * (0, 0) is enlarged to 1.6x the diameter, but to at most 0.9x the pitch so
- * it never touches its neighbours. The board is a rectangle reaching one
+ * it never touches its neighbours. On a `coded` board the big dots that
+ * common/coded.h places (computed from the spec here, independently of any
+ * detector) are 1.5x the diameter. The board is a rectangle reaching one
  * pitch beyond the outermost dot centres (dots keep at least half a pitch of
  * board around them).
  */
 #ifndef DC_EMU_BOARD_H
 #define DC_EMU_BOARD_H
 
+#include "common/coded.h"
 #include "common/target.h"
 
 typedef struct {
@@ -18,6 +21,8 @@ typedef struct {
     double pitch_mm;
     double radius_mm;        /* ordinary dots */
     double marker_radius_mm; /* dot (0, 0); equals radius_mm without a marker */
+    double big_radius_mm;    /* a coded board's big dots; equals radius_mm otherwise */
+    double max_radius_mm;    /* the largest dot on the board */
     double x_min, x_max, y_min, y_max; /* board rectangle, mm */
 } dc_emu_board;
 
@@ -30,6 +35,9 @@ void dc_emu_board_dot_centre(const dc_emu_board *board, int32_t row, int32_t col
 
 static inline double dc_emu_board_dot_radius(const dc_emu_board *board, int32_t row, int32_t col)
 {
+    if (board->target.coded)
+        return dc_coded_bit(board->target.cols, board->target.rows, row, col) ? board->big_radius_mm
+                                                                              : board->radius_mm;
     return (row == 0 && col == 0) ? board->marker_radius_mm : board->radius_mm;
 }
 

@@ -1,0 +1,59 @@
+/* Internal to grid ordering: locating a grown lattice on a coded board
+ * (grid_coded.c; the code is common/coded.h).
+ *
+ * 1. Each node is classified big or small against its own lattice
+ *    neighbours: the ratio of its ellipse's area to the area of its lattice
+ *    cell (the cross product of the image steps to its neighbours) does not
+ *    change under a local affine map, so tilt, perspective and distortion,
+ *    which are locally affine, leave it alone. For a small dot the ratio is
+ *    pi/4 (DIAMETER/PITCH)^2, for a big one 2.25 times that; q is it over
+ *    the small dot's value. q <= 1.3 is small, q >= 1.75 big, in between
+ *    (and a node without a neighbour along an axis) unread.
+ * 2. Every complete 4x4 block of read nodes is a window word, looked up
+ *    under the four rotations; a match gives a placement (rotation and
+ *    translation of the board on the lattice).
+ * 3. The placement is accepted only when at least two windows agree on it
+ *    and no window matched elsewhere; every node lands on the board; rows
+ *    and columns are smooth (a skipped dot, the off-by-one a lattice can
+ *    make across a gap, is a second difference of a whole step); at most
+ *    one read node in 20 (and at least one) disagrees with the code; and
+ *    the placed lattice holds at least 20 dots spanning at least 4 pitches
+ *    along the board's rows and its columns.
+ * Anything else is no placement: a wrong index is far worse than no view. */
+#ifndef DC_VISION_GRID_CODED_H
+#define DC_VISION_GRID_CODED_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/arena.h"
+#include "common/target.h"
+#include "firmware/vision/grid_lattice.h"
+#include "firmware/vision/grid_place.h"
+
+#define DC_GRID_CODED_MIN_DOTS 20
+#define DC_GRID_CODED_MIN_SPAN 4
+
+typedef enum {
+    DC_GRID_CODED_OK = 0,
+    DC_GRID_CODED_TOO_FEW = 1,       /* fewer than two matching windows, or too few / too narrow dots */
+    DC_GRID_CODED_CONTRADICTED = 2,  /* windows disagree, or the placed lattice disagrees with the code */
+    DC_GRID_CODED_E_ARENA = 3,
+} dc_grid_coded_status;
+
+typedef struct {
+    uint32_t classified;  /* nodes read big or small */
+    uint32_t windows;     /* complete windows read */
+    uint32_t matched;     /* of them, found in the code */
+    uint32_t agreeing;    /* of them, on the chosen placement */
+    uint32_t mismatched;  /* read nodes whose size disagrees with the code under it */
+} dc_grid_coded_info;
+
+/* Arena bytes dc_grid_coded_place needs for count candidates. */
+size_t dc_grid_coded_bytes(uint32_t count);
+
+/* Places the current lattice of lat on the coded board tg. */
+dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_target *tg, dc_arena *arena,
+                                         dc_grid_placement *out, dc_grid_coded_info *info);
+
+#endif
