@@ -175,6 +175,16 @@ static dc_grid_status finish(dc_grid_result *res, dc_grid_status st)
     return st;
 }
 
+/* The basis (e_1, e_2) = (a0 e_s + a2 e_t, a1 e_s + a3 e_t), in place. */
+static void sheared_basis(dc_q16 basis[4], const int8_t a[4])
+{
+    int64_t su = basis[0], sv = basis[1], tu = basis[2], tv = basis[3];
+    basis[0] = dc_sat32(a[0] * su + a[2] * tu);
+    basis[1] = dc_sat32(a[0] * sv + a[2] * tv);
+    basis[2] = dc_sat32(a[1] * su + a[3] * tu);
+    basis[3] = dc_sat32(a[1] * sv + a[3] * tv);
+}
+
 /* A coded board: every lattice grown from a fresh seed is located by its
  * code (grid_coded.h); the one that places most dots wins, and a lattice
  * that covers the whole board ends the search. A lattice the code
@@ -201,7 +211,16 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
         if (nodes < DC_GRID_CODED_MIN_DOTS || nodes <= best_nodes)
             continue;
         dc_grid_placement p;
-        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, NULL);
+        dc_grid_coded_info info;
+        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, &info);
+        if (cs != DC_GRID_CODED_E_ARENA && info.shear != 0 && info.agreeing >= 2) {
+            /* grown on a sheared basis (a diagonal nearer than an axis step):
+             * regrow along the board's own axes, which the windows told */
+            sheared_basis(basis, info.axes);
+            nodes = dc_grid_lattice_grow(lat, seed, basis);
+            work += nodes;
+            cs = dc_grid_coded_place(lat, target, arena, &p, &info);
+        }
         if (cs == DC_GRID_CODED_E_ARENA)
             return DC_GRID_E_ARENA;
         if (cs == DC_GRID_CODED_CONTRADICTED && best_seed < 0)

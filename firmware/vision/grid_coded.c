@@ -9,10 +9,19 @@
 #define SMALL_MAX_Q8 333
 #define BIG_MIN_Q8 448
 #define MISMATCH_SHARE 20 /* at most one read node in this many may disagree */
+/* A sheared reading shares rows with the true one, so a few of its windows
+ * can agree by the code's own structure; it only rivals the best reading
+ * with two or more agreeing windows and at least a quarter of its votes. */
+#define RIVAL_SHARE 4
 
-/* The rotations of grid_place.c (its matrices 0..3): placement m = r turns
- * the board by r quarter turns on the lattice. */
+/* The rotations of grid_place.c (its matrices 0..3) and its shears: its
+ * matrix 4 g + r is shears[g] times rotations[r]. A lattice grown on the
+ * basis (e_s, e_t + k e_s) or (e_s + k e_t, e_t) for |k| <= 3 is read. */
 static const int8_t rotations[4][4] = {{1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}};
+#define SHEARS (DC_GRID_MATRIX_ALL / 4)
+static const int8_t shears[SHEARS][4] = {{1, 0, 0, 1},  {1, 1, 0, 1},  {1, -1, 0, 1}, {1, 0, 1, 1}, {1, 0, -1, 1},
+                                         {1, 2, 0, 1},  {1, -2, 0, 1}, {1, 0, 2, 1},  {1, 0, -2, 1},
+                                         {1, 3, 0, 1},  {1, -3, 0, 1}, {1, 0, 3, 1},  {1, 0, -3, 1}};
 
 static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
@@ -68,9 +77,10 @@ static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
     return UNREAD;
 }
 
-/* Placement of the board on the lattice when the lattice window with
- * top-left cell (s0, t0) reads board window (r0, c0) turned r times. */
-static dc_grid_placement window_placement(int32_t s0, int32_t t0, int32_t r0, int32_t c0, int32_t r)
+/* Placement of the board on the lattice when the window with top-left
+ * cell (a0, b0) in unsheared coordinates (lattice = shears[g] x unsheared)
+ * reads board window (r0, c0) turned r times. */
+static dc_grid_placement window_placement(int32_t g, int32_t a0, int32_t b0, int32_t r0, int32_t c0, int32_t r)
 {
     /* board cell (a, b) of the window sits at window cell (i, j) = (b, 3 - a)
      * after one quarter turn (coded.h's dc_coded_rotate) */
@@ -80,11 +90,12 @@ static dc_grid_placement window_placement(int32_t s0, int32_t t0, int32_t r0, in
         i = ni;
         j = nj;
     }
-    const int8_t *m = rotations[r];
+    const int8_t *m = rotations[r], *h = shears[g];
+    int32_t tu = a0 + j - (m[0] * c0 + m[1] * r0), tv = b0 + i - (m[2] * c0 + m[3] * r0);
     dc_grid_placement p;
-    p.m = r;
-    p.ts = s0 + j - (m[0] * c0 + m[1] * r0);
-    p.tt = t0 + i - (m[2] * c0 + m[3] * r0);
+    p.m = 4 * g + r;
+    p.ts = h[0] * tu + h[1] * tv;
+    p.tt = h[2] * tu + h[3] * tv;
     return p;
 }
 
@@ -99,7 +110,9 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     dc_grid_coded_info local;
     if (info == NULL)
         info = &local;
-    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
+    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = info->shear = 0;
+    for (int k = 0; k < 4; k++)
+        info->axes[k] = shears[0][k];
     if (lat->node_count < DC_GRID_CODED_MIN_DOTS)
         return DC_GRID_CODED_TOO_FEW;
     size_t mark = dc_arena_mark(arena);
@@ -116,45 +129,78 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
         info->classified += bit[i] != UNREAD;
     }
 
-    uint32_t nv = 0;
-    for (int32_t s0 = lat->smin; s0 + 3 <= lat->smax; s0++)
-        for (int32_t t0 = lat->tmin; t0 + 3 <= lat->tmax; t0++) {
-            uint32_t w = 0;
-            int complete = 1;
-            for (int32_t i = 0; i < 4 && complete; i++)
-                for (int32_t j = 0; j < 4 && complete; j++) {
-                    int32_t node = dc_grid_cell(lat, s0 + j, t0 + i);
-                    if (node < 0 || bit[node] == UNREAD)
-                        complete = 0;
-                    else
-                        w |= (uint32_t)bit[node] << (4 * i + j);
-                }
-            if (!complete)
-                continue;
-            info->windows++;
-            int32_t r0, c0, rot;
-            if (!dc_coded_table_find(table, (uint16_t)w, &r0, &c0, &rot))
-                continue;
-            info->matched++;
-            if (nv < lat->node_count)
-                votes[nv++] = window_placement(s0, t0, r0, c0, rot);
+    /* Under strong foreshortening a lattice can grow on a sheared basis (a
+     * diagonal neighbour taken for an axis one); its windows are then read
+     * along unsheared coordinates u = shears[g]^-1 (s, t), for each g. The
+     * shear whose windows agree most is the lattice's; a rival shear (see
+     * RIVAL_SHARE) makes the lattice ambiguous. */
+    uint32_t nv = 0, best_n = 0, rival_n = 0;
+    dc_grid_placement p = {0, 0, 0};
+    for (int32_t g = 0; g < SHEARS; g++) {
+        const int8_t *h = shears[g];
+        /* inverse of a unit shear: negate the off-diagonal entry */
+        int32_t i01 = -h[1], i10 = -h[2];
+        int32_t cs[4] = {lat->smin, lat->smax, lat->smin, lat->smax}, ct[4] = {lat->tmin, lat->tmin, lat->tmax, lat->tmax};
+        int32_t amin = INT32_MAX, amax = INT32_MIN, bmin = INT32_MAX, bmax = INT32_MIN;
+        for (int k = 0; k < 4; k++) {
+            int32_t a = cs[k] + i01 * ct[k], b = i10 * cs[k] + ct[k];
+            amin = a < amin ? a : amin;
+            amax = a > amax ? a : amax;
+            bmin = b < bmin ? b : bmin;
+            bmax = b > bmax ? b : bmax;
         }
-
-    /* the placement most windows vote for; any other vote contradicts it */
-    uint32_t best = 0, best_n = 0;
-    for (uint32_t a = 0; a < nv; a++) {
-        uint32_t n = 0;
-        for (uint32_t b = 0; b < nv; b++)
-            n += same_placement(&votes[a], &votes[b]);
-        if (n > best_n) {
-            best_n = n;
-            best = a;
+        uint32_t n = 0, windows = 0, matched = 0;
+        for (int32_t a0 = amin; a0 + 3 <= amax; a0++)
+            for (int32_t b0 = bmin; b0 + 3 <= bmax; b0++) {
+                uint32_t w = 0;
+                int complete = 1;
+                for (int32_t i = 0; i < 4 && complete; i++)
+                    for (int32_t j = 0; j < 4 && complete; j++) {
+                        int32_t ua = a0 + j, ub = b0 + i;
+                        int32_t node = dc_grid_cell(lat, h[0] * ua + h[1] * ub, h[2] * ua + h[3] * ub);
+                        if (node < 0 || bit[node] == UNREAD)
+                            complete = 0;
+                        else
+                            w |= (uint32_t)bit[node] << (4 * i + j);
+                    }
+                if (!complete)
+                    continue;
+                windows++;
+                int32_t r0, c0, rot;
+                if (!dc_coded_table_find(table, (uint16_t)w, &r0, &c0, &rot))
+                    continue;
+                matched++;
+                if (n < lat->node_count)
+                    votes[n++] = window_placement(g, a0, b0, r0, c0, rot);
+            }
+        /* the placement most windows vote for; any other vote contradicts it */
+        uint32_t top = 0, top_n = 0;
+        for (uint32_t x = 0; x < n; x++) {
+            uint32_t c = 0;
+            for (uint32_t y = 0; y < n; y++)
+                c += same_placement(&votes[x], &votes[y]);
+            if (c > top_n) {
+                top_n = c;
+                top = x;
+            }
+        }
+        if (top_n > best_n) {
+            rival_n = best_n;
+            best_n = top_n;
+            nv = n;
+            p = votes[top];
+            info->windows = windows;
+            info->matched = matched;
+            info->shear = (uint32_t)g;
+            for (int k = 0; k < 4; k++)
+                info->axes[k] = h[k];
+        } else if (top_n > rival_n) {
+            rival_n = top_n;
         }
     }
     info->agreeing = best_n;
     dc_grid_coded_status st = DC_GRID_CODED_OK;
-    dc_grid_placement p = nv > 0 ? votes[best] : (dc_grid_placement){0, 0, 0};
-    if (best_n < nv)
+    if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
         st = DC_GRID_CODED_CONTRADICTED;
     else if (best_n < 2)
         st = DC_GRID_CODED_TOO_FEW;

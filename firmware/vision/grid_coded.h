@@ -47,6 +47,9 @@ typedef struct {
     uint32_t matched;     /* of them, found in the code */
     uint32_t agreeing;    /* of them, on the chosen placement */
     uint32_t mismatched;  /* read nodes whose size disagrees with the code under it */
+    uint32_t shear;       /* the shear (grid_place.h) of the best reading; 0 none */
+    int8_t axes[4];       /* the lattice steps of the board's axes under it: board axis 1 is
+                           * axes[0] e_s + axes[2] e_t, axis 2 axes[1] e_s + axes[3] e_t */
 } dc_grid_coded_info;
 
 /* Arena bytes dc_grid_coded_place needs for count candidates. */

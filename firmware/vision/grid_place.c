@@ -3,14 +3,26 @@
 /* The matrices M: the four rotations, each also after a unit shear,
  * because under strong foreshortening of a rotated board a dot's four
  * nearest neighbours can include a diagonal one, and the lattice then grows
- * on a sheared basis. Determinant +1 keeps the ordering right-handed. */
+ * on a sheared basis. Determinant +1 keeps the ordering right-handed.
+ * Matrix 4 g + r is shear g times rotation r. The placement searches use
+ * the first MATRIX_COUNT; the shears by 2 and 3 after them are for coded
+ * boards, whose windows tell the shear (grid_coded.c), at the extreme
+ * foreshortening where a second diagonal is nearer than an axis step. */
 #define MATRIX_COUNT 20
-static const int8_t matrices[MATRIX_COUNT][4] = {
-    {1, 0, 0, 1},   {0, -1, 1, 0},  {-1, 0, 0, -1}, {0, 1, -1, 0},  /* rotations */
-    {1, 1, 0, 1},   {1, -1, 1, 0},  {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* shear s += t */
-    {1, -1, 0, 1},  {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0},  /* shear s -= t */
-    {1, 0, 1, 1},   {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1},  /* shear t += s */
-    {1, 0, -1, 1},  {0, -1, 1, 1},  {-1, 0, 1, -1}, {0, 1, -1, -1},  /* shear t -= s */
+static const int8_t matrices[DC_GRID_MATRIX_ALL][4] = {
+    {1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}, /* rotations */
+    {1, 1, 0, 1}, {1, -1, 1, 0}, {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* shear s += t */
+    {1, -1, 0, 1}, {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0}, /* shear s -= t */
+    {1, 0, 1, 1}, {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1}, /* shear t += s */
+    {1, 0, -1, 1}, {0, -1, 1, 1}, {-1, 0, 1, -1}, {0, 1, -1, -1}, /* shear t -= s */
+    {1, 2, 0, 1}, {2, -1, 1, 0}, {-1, -2, 0, -1}, {-2, 1, -1, 0}, /* s += 2t */
+    {1, -2, 0, 1}, {-2, -1, 1, 0}, {-1, 2, 0, -1}, {2, 1, -1, 0}, /* s -= 2t */
+    {1, 0, 2, 1}, {0, -1, 1, -2}, {-1, 0, -2, -1}, {0, 1, -1, 2}, /* t += 2s */
+    {1, 0, -2, 1}, {0, -1, 1, 2}, {-1, 0, 2, -1}, {0, 1, -1, -2}, /* t -= 2s */
+    {1, 3, 0, 1}, {3, -1, 1, 0}, {-1, -3, 0, -1}, {-3, 1, -1, 0}, /* s += 3t */
+    {1, -3, 0, 1}, {-3, -1, 1, 0}, {-1, 3, 0, -1}, {3, 1, -1, 0}, /* s -= 3t */
+    {1, 0, 3, 1}, {0, -1, 1, -3}, {-1, 0, -3, -1}, {0, 1, -1, 3}, /* t += 3s */
+    {1, 0, -3, 1}, {0, -1, 1, 3}, {-1, 0, 3, -1}, {0, 1, -1, -3}, /* t -= 3s */
 };
 
 static void rotate(int32_t m, int32_t s, int32_t t, int32_t *rs, int32_t *rt)

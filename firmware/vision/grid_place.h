@@ -10,6 +10,10 @@
 #include "common/target.h"
 #include "firmware/vision/grid_lattice.h"
 
+/* Matrices: the four rotations after each of 13 shears (identity, s or t
+ * plus or minus 1, 2 or 3 times the other), in the order of grid_coded.c. */
+#define DC_GRID_MATRIX_ALL 52
+
 typedef struct {
     int32_t m, ts, tt; /* matrix index, translation */
 } dc_grid_placement;
