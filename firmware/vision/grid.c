@@ -213,14 +213,16 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
         dc_grid_placement p;
         dc_grid_coded_info info;
         dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, &info);
-        if (cs != DC_GRID_CODED_E_ARENA && info.shear != 0 && info.agreeing >= 2) {
-            /* grown on a sheared basis (a diagonal nearer than an axis step):
-             * regrow along the board's own axes, which the windows told */
+        if ((cs == DC_GRID_CODED_CONTRADICTED || cs == DC_GRID_CODED_TOO_FEW) && info.shear != 0 &&
+            info.agreeing >= 2) {
+            /* grown on a sheared basis (a diagonal nearer than an axis step),
+             * which bends less well with perspective: regrow along the board's
+             * own axes, which the windows told */
             sheared_basis(basis, info.axes);
             nodes = dc_grid_lattice_grow(lat, seed, basis);
             work += nodes;
             cs = dc_grid_coded_place(lat, target, arena, &p, &info);
-        }
+            }
         if (cs == DC_GRID_CODED_E_ARENA)
             return DC_GRID_E_ARENA;
         if (cs == DC_GRID_CODED_CONTRADICTED && best_seed < 0)
