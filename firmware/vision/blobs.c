@@ -22,12 +22,6 @@
 #define MIN_CONTRAST 4 /* grey levels */
 #define ALL_SECTORS 0xFFFFu
 #define SMALL_CONTOUR_POINTS 48
-/* Whole pixels of image beyond canny's edge-free band that a dot's fitted
- * outline must keep: the ridge pixels of an edge lie up to about one pixel
- * from the outline (non-maximum suppression on whole pixels), and one more
- * covers the fit's own error; closer, part of the ridge may fall in the band
- * and the contour would be fitted to less than its whole outline. */
-#define BORDER_GAP_PX 2
 #define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
 /* Mean bend per px^2 above which (flatter peaks: a magnitude profile wider
  * than sigma ~1.9 px, i.e. image blur over ~1.15 px) two-step samples
@@ -161,22 +155,40 @@ static int closed(const dc_contour *ct, uint32_t sectors)
     return sectors == (small ? 0x5555u : ALL_SECTORS);
 }
 
-/* A dot whose outline comes within BORDER_GAP_PX of canny's edge-free band
- * along the frame's edge: part of its edge may be missing, so its centre
- * cannot be measured, whatever the fit says. The fitted ellipse's bounding
- * box: half-widths sqrt((a cos)^2 + (b sin)^2) and sqrt((a sin)^2 + (b cos)^2). */
-static int near_border(const blob_context *ctx, const dc_ellipse *e)
+/* Dots cut by the frame's edge are dropped: their centre cannot be
+ * measured. Canny keeps no edge closer than DC_CANNY_MARGIN px to a border
+ * (its blur and sobel support, and the 9-tap gradient subpixel.h recomputes
+ * at a neighbour pixel), so an outline that passes there loses that arc.
+ * Its edge ridge is 8-connected, so where it enters and leaves the band it
+ * crosses the first allowed line of pixels, at two places with the missing
+ * arc's chord between them. An outline that only reaches that line (its
+ * extreme in it) meets it in one unbroken run and has lost nothing. So a
+ * contour is cut when its pixels on a border's first allowed line do not
+ * form one run; a cut shallower than a pixel can look like a run, and moves
+ * the centre by far less. (The fitted ellipse is no guide: on a distorted
+ * dot it can overshoot the outline by a pixel or two.) */
+static int cut_by_border(const blob_context *ctx, const dc_contour *ct, const uint32_t *pixels)
 {
-    dc_q30 c, s;
-    dc_cos_sin_q30(e->angle_deg, &c, &s);
-    int64_t a = e->major / 2, b = e->minor / 2;
-    int64_t ac = (a * c) >> 30, as = (a * s) >> 30, bc = (b * c) >> 30, bs = (b * s) >> 30;
-    int64_t hx = (int64_t)dc_isqrt64((uint64_t)(ac * ac + bs * bs));
-    int64_t hy = (int64_t)dc_isqrt64((uint64_t)(as * as + bc * bc));
-    int64_t lo = (int64_t)(DC_CANNY_MARGIN + BORDER_GAP_PX) << DC_Q16_SHIFT;
-    int64_t hi_x = (int64_t)(ctx->img->width - 1 - DC_CANNY_MARGIN - BORDER_GAP_PX) << DC_Q16_SHIFT;
-    int64_t hi_y = (int64_t)(ctx->img->height - 1 - DC_CANNY_MARGIN - BORDER_GAP_PX) << DC_Q16_SHIFT;
-    return e->cx - hx < lo || e->cx + hx > hi_x || e->cy - hy < lo || e->cy + hy > hi_y;
+    if (!touches_margin(ctx, ct))
+        return 0;
+    const int32_t m = DC_CANNY_MARGIN;
+    /* the lines x = m, x = w-1-m (runs along y) and y = m, y = h-1-m (along x) */
+    const int32_t at[4] = {m, ctx->img->width - 1 - m, m, ctx->img->height - 1 - m};
+    for (int side = 0; side < 4; side++) {
+        int32_t lo = INT32_MAX, hi = INT32_MIN, n = 0;
+        for (uint32_t i = 0; i < ct->count; i++) {
+            int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+            int32_t on = side < 2 ? x : y, along = side < 2 ? y : x;
+            if (on != at[side])
+                continue;
+            lo = along < lo ? along : lo;
+            hi = along > hi ? along : hi;
+            n++;
+        }
+        if (n > 0 && hi - lo + 1 != n)
+            return 1;
+    }
+    return 0;
 }
 
 static int reject_clipped(blob_context *ctx)
@@ -224,7 +236,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
 {
     if (ct->truncated)
         return reject_shape(ctx);
-    if (touches_margin(ctx, ct))
+    if (cut_by_border(ctx, ct, pixels))
         return reject_clipped(ctx);
     int32_t bw = ct->max_x - ct->min_x + 1, bh = ct->max_y - ct->min_y + 1;
     int32_t span = bw > bh ? bw : bh, narrow = bw > bh ? bh : bw;
@@ -272,8 +284,6 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     }
     if (!closed(ct, sectors))
         return reject_shape(ctx);
-    if (near_border(ctx, &e))
-        return reject_clipped(ctx);
     uint32_t inward = ct->count - outward;
     uint8_t polarity;
     if (outward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)

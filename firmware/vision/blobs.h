@@ -56,8 +56,8 @@ typedef struct {
     uint32_t contours;          /* connected edge components examined */
     uint32_t rejected_shape;    /* too small/large, open, truncated or not an ellipse */
     uint32_t rejected_polarity; /* mixed or unwanted polarity, or no contrast */
-    uint32_t rejected_clipped;  /* outline cut by the frame's edge or within 2 px of canny's
-                                 * edge-free band there (DC_CANNY_MARGIN): centre not measurable */
+    uint32_t rejected_clipped;  /* edge contour touching canny's edge-free band along the
+                                 * frame's edge (DC_CANNY_MARGIN, blobs.c): cut, centre not measurable */
     uint32_t dropped_cap;       /* accepted candidates beyond blobs_cap */
     size_t arena_peak;          /* peak arena bytes of the call, above the arena's use at entry */
 } dc_blob_stats;

@@ -216,9 +216,10 @@ static void bad_frames_get_a_clear_answer(void **state)
     assert_true(whole == 0 && d < 0.05);
     assert_int_equal(blobs[whole].clipped, 0);
     assert_true(st.rejected_clipped >= 2);
-    /* Whole dots by the edge: kept with 2 px of image between their outline
-     * and canny's edge-free band, dropped nearer (1 px), on every side. */
-    const double r = 6, keep = 5 + 2 + r + 0.6, drop = 5 + 1 + r;
+    /* Dots by the edge: kept with their outline 0.8 px clear of canny's
+     * edge-free band (5 px), dropped when it reaches 1.5 px into it, on
+     * every side. */
+    const double r = 6, keep = 5 + 0.8 + r, drop = 5 - 1.5 + r;
     syn_ellipse edge[8] = {{keep, 40, r, r, 0},       {drop, 80, r, r, 0},
                            {159 - keep, 40, r, r, 0}, {159 - drop, 80, r, r, 0},
                            {60, keep, r, r, 0},       {100, drop, r, r, 0},
