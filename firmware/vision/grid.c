@@ -212,7 +212,7 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
             continue;
         dc_grid_placement p;
         dc_grid_coded_info info;
-        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, &info);
+        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, NULL, &info);
         if ((cs == DC_GRID_CODED_CONTRADICTED || cs == DC_GRID_CODED_TOO_FEW) && info.shear != 0 &&
             info.agreeing >= 2) {
             /* grown on a sheared basis (a diagonal nearer than an axis step),
@@ -221,7 +221,7 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
             sheared_basis(basis, info.axes);
             nodes = dc_grid_lattice_grow(lat, seed, basis);
             work += nodes;
-            cs = dc_grid_coded_place(lat, target, arena, &p, &info);
+            cs = dc_grid_coded_place(lat, target, arena, &p, NULL, &info);
             }
         if (cs == DC_GRID_CODED_E_ARENA)
             return DC_GRID_E_ARENA;
@@ -241,9 +241,19 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
     /* growth is deterministic: regrowing the winner gives the same lattice */
     dc_grid_lattice_grow(lat, best_seed, best_basis);
     dc_grid_placement p;
-    if (dc_grid_coded_place(lat, target, arena, &p, NULL) != DC_GRID_CODED_OK)
+    uint8_t *keep = dc_arena_alloc(arena, lat->node_count ? lat->node_count : 1);
+    if (keep == NULL)
+        return DC_GRID_E_ARENA;
+    if (dc_grid_coded_place(lat, target, arena, &p, keep, NULL) != DC_GRID_CODED_OK)
         return DC_GRID_NO_GRID;
-    uint32_t matched = emit(lat, target, &p, board_to_blob);
+    uint32_t matched = 0;
+    for (int32_t r = 0; r < target->rows; r++)
+        for (int32_t c = 0; c < target->cols; c++) {
+            int32_t node = dc_grid_placed_node(lat, target, &p, r, c);
+            int ok = node >= 0 && keep[node];
+            board_to_blob[r * target->cols + c] = ok ? lat->nodes[node].blob : -1;
+            matched += ok;
+        }
     if (matched == total) {
         res->matched = matched;
         return DC_GRID_FOUND;

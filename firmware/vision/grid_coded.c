@@ -15,20 +15,50 @@
 #define RIVAL_SHARE 4
 
 /* The rotations of grid_place.c (its matrices 0..3) and its shears: its
- * matrix 4 g + r is shears[g] times rotations[r]. A lattice grown on the
- * basis (e_s, e_t + k e_s) or (e_s + k e_t, e_t) for |k| <= 3 is read. */
+ * matrix 4 g + r is shears[g] times rotations[r]. A lattice grown on any
+ * basis whose steps are board steps with components within +-3 is read. */
 static const int8_t rotations[4][4] = {{1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}};
 #define SHEARS (DC_GRID_MATRIX_ALL / 4)
-static const int8_t shears[SHEARS][4] = {{1, 0, 0, 1},  {1, 1, 0, 1},  {1, -1, 0, 1}, {1, 0, 1, 1}, {1, 0, -1, 1},
-                                         {1, 2, 0, 1},  {1, -2, 0, 1}, {1, 0, 2, 1},  {1, 0, -2, 1},
-                                         {1, 3, 0, 1},  {1, -3, 0, 1}, {1, 0, 3, 1},  {1, 0, -3, 1}};
+static const int8_t shears[SHEARS][4] = {
+    {1, 0, 0, 1},
+    {1, 1, 0, 1},
+    {1, -1, 0, 1},
+    {1, 0, 1, 1},
+    {1, 0, -1, 1},
+    {0, -1, 1, 2},
+    {0, 1, -1, 2},
+    {1, -2, 0, 1},
+    {1, 2, 0, 1},
+    {1, -1, -1, 2},
+    {1, 1, 1, 2},
+    {2, -1, -1, 1},
+    {2, 1, 1, 1},
+    {0, -1, 1, 3},
+    {0, 1, -1, 3},
+    {3, -1, 1, 0},
+    {3, 1, -1, 0},
+    {1, -2, -1, 3},
+    {1, -1, -2, 3},
+    {1, 1, 2, 3},
+    {1, 2, 1, 3},
+    {3, -2, -1, 1},
+    {3, -1, -2, 1},
+    {3, 1, 2, 1},
+    {3, 2, 1, 1},
+    {2, -3, -1, 2},
+    {2, -1, -3, 2},
+    {2, 1, 3, 2},
+    {2, 3, 1, 2},
+};
 
 static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
 size_t dc_grid_coded_bytes(uint32_t count)
 {
     size_t n = count ? count : 1;
-    return align16(sizeof(dc_coded_table)) + align16(n) + align16(n * sizeof(dc_grid_placement)) + 48;
+    /* the table, bits, flags, roughness and votes here, and grid.c's keep */
+    return align16(sizeof(dc_coded_table)) + 3 * align16(n) + align16(n * sizeof(uint16_t)) +
+           align16(n * sizeof(dc_grid_placement)) + 80;
 }
 
 static const dc_blob *node_blob(const dc_grid_lattice *lat, int32_t node) { return &lat->blobs[lat->nodes[node].blob]; }
@@ -54,7 +84,8 @@ static int axis_vector(const dc_grid_lattice *lat, int32_t s, int32_t t, int32_t
 }
 
 /* 0 small, 1 big, UNREAD (see grid_coded.h, step 1). rq2 is
- * (DIAMETER / PITCH)^2 in Q16. */
+ * (DIAMETER / PITCH)^2 in Q16. Any lattice basis of determinant 1 spans
+ * the same cell area, so a sheared lattice reads alike. */
 static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
 {
     const dc_grid_node *n = &lat->nodes[i];
@@ -78,7 +109,7 @@ static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
 }
 
 /* Placement of the board on the lattice when the window with top-left
- * cell (a0, b0) in unsheared coordinates (lattice = shears[g] x unsheared)
+ * cell (a0, b0) in the reading's coordinates (lattice = shears[g] x those)
  * reads board window (r0, c0) turned r times. */
 static dc_grid_placement window_placement(int32_t g, int32_t a0, int32_t b0, int32_t r0, int32_t c0, int32_t r)
 {
@@ -104,75 +135,176 @@ static int same_placement(const dc_grid_placement *a, const dc_grid_placement *b
     return a->m == b->m && a->ts == b->ts && a->tt == b->tt;
 }
 
+typedef struct {
+    const dc_grid_lattice *lat;
+    const dc_target *tg;
+    const dc_coded_table *table;
+    const uint8_t *bit;
+    uint8_t *flag; /* per node: FLAG_DROPPED, FLAG_COVERED */
+    dc_grid_placement *votes;
+} reader;
+
+#define FLAG_DROPPED 1u
+#define FLAG_COVERED 2u
+
+/* Reads every complete window of reading g (each has a node at its top-left
+ * cell, so each node is tried as one). Without cover, the matches' votes go
+ * to votes and their count is returned (windows and matched counted too);
+ * with cover, the nodes of the windows that vote for *cover are flagged
+ * covered, and windows holding a dropped node are not read. */
+static uint32_t read_windows(const reader *rd, int32_t g, const dc_grid_placement *cover, uint32_t *windows,
+                             uint32_t *matched)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const int8_t *h = shears[g];
+    uint32_t n = 0;
+    for (uint32_t q = 0; q < lat->node_count; q++) {
+        /* shears[g] has determinant 1: its inverse is its adjugate */
+        int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
+        int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
+        int32_t cells[16];
+        uint32_t w = 0;
+        int complete = 1;
+        for (int32_t k = 0; k < 16 && complete; k++) {
+            int32_t ua = a0 + k % 4, ub = b0 + k / 4;
+            int32_t node = dc_grid_cell(lat, h[0] * ua + h[1] * ub, h[2] * ua + h[3] * ub);
+            if (node < 0 || rd->bit[node] == UNREAD || (cover && (rd->flag[node] & FLAG_DROPPED)))
+                complete = 0;
+            else {
+                w |= (uint32_t)rd->bit[node] << k;
+                cells[k] = node;
+            }
+        }
+        if (!complete)
+            continue;
+        if (windows)
+            (*windows)++;
+        int32_t r0, c0, rot;
+        if (!dc_coded_table_find(rd->table, (uint16_t)w, &r0, &c0, &rot))
+            continue;
+        if (matched)
+            (*matched)++;
+        dc_grid_placement p = window_placement(g, a0, b0, r0, c0, rot);
+        if (cover == NULL)
+            rd->votes[n++] = p;
+        else if (same_placement(&p, cover))
+            for (int k = 0; k < 16; k++)
+                rd->flag[cells[k]] |= FLAG_COVERED;
+    }
+    return n;
+}
+
+static int32_t live_node(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c)
+{
+    if (r < 0 || c < 0 || r >= rd->tg->rows || c >= rd->tg->cols)
+        return -1;
+    int32_t node = dc_grid_placed_node(rd->lat, rd->tg, p, r, c);
+    return node >= 0 && !(rd->flag[node] & FLAG_DROPPED) ? node : -1;
+}
+
+/* Step 4 of grid_coded.h: drops the node in most rough triples until none
+ * is left; returns 0 when that takes more than max_drops. */
+static int smooth_by_dropping(const reader *rd, const dc_grid_placement *p, uint16_t *rough, uint32_t max_drops,
+                              uint32_t *dropped)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const dc_target *tg = rd->tg;
+    for (;;) {
+        for (uint32_t i = 0; i < lat->node_count; i++)
+            rough[i] = 0;
+        uint32_t any = 0;
+        for (int32_t r = 0; r < tg->rows; r++)
+            for (int32_t c = 0; c < tg->cols; c++) {
+                int32_t b = live_node(rd, p, r, c);
+                if (b < 0)
+                    continue;
+                for (int axis = 0; axis < 2; axis++) {
+                    int32_t dr = axis, dc = 1 - axis;
+                    int32_t a = live_node(rd, p, r - dr, c - dc), z = live_node(rd, p, r + dr, c + dc);
+                    if (a < 0 || z < 0 || dc_grid_triple_smooth(lat, a, b, z))
+                        continue;
+                    rough[a]++;
+                    rough[b] += 2; /* the middle is the likelier culprit */
+                    rough[z]++;
+                    any++;
+                }
+            }
+        if (any == 0)
+            return 1;
+        if (*dropped >= max_drops)
+            return 0;
+        uint32_t worst = 0;
+        for (uint32_t i = 1; i < lat->node_count; i++)
+            if (rough[i] > rough[worst])
+                worst = i;
+        rd->flag[worst] |= FLAG_DROPPED;
+        (*dropped)++;
+    }
+}
+
+/* Step 5: a node no agreeing window covers is kept when it continues a row
+ * or column of two covered nodes smoothly (and then counts as covered). */
+static int extends_covered(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c, int32_t node)
+{
+    static const int8_t dirs[4][2] = {{0, 1}, {0, -1}, {1, 0}, {-1, 0}};
+    for (int d = 0; d < 4; d++) {
+        int32_t a = live_node(rd, p, r + dirs[d][0], c + dirs[d][1]);
+        int32_t b = live_node(rd, p, r + 2 * dirs[d][0], c + 2 * dirs[d][1]);
+        if (a >= 0 && b >= 0 && (rd->flag[a] & FLAG_COVERED) && (rd->flag[b] & FLAG_COVERED) &&
+            dc_grid_triple_smooth(rd->lat, node, a, b))
+            return 1;
+    }
+    return 0;
+}
+
+static dc_grid_coded_status finish(dc_arena *arena, size_t mark, dc_grid_coded_status st)
+{
+    dc_arena_release(arena, mark);
+    return st;
+}
+
 dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_target *tg, dc_arena *arena,
-                                         dc_grid_placement *out, dc_grid_coded_info *info)
+                                         dc_grid_placement *out, uint8_t *keep, dc_grid_coded_info *info)
 {
     dc_grid_coded_info local;
     if (info == NULL)
         info = &local;
-    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = info->shear = 0;
+    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
+    info->dropped = info->reported = info->shear = 0;
     for (int k = 0; k < 4; k++)
         info->axes[k] = shears[0][k];
+    if (keep != NULL)
+        for (uint32_t i = 0; i < lat->node_count; i++)
+            keep[i] = 0;
     if (lat->node_count < DC_GRID_CODED_MIN_DOTS)
         return DC_GRID_CODED_TOO_FEW;
     size_t mark = dc_arena_mark(arena);
     dc_coded_table *table = dc_arena_alloc(arena, sizeof *table);
     uint8_t *bit = dc_arena_alloc(arena, lat->node_count);
+    uint8_t *flag = dc_arena_alloc(arena, lat->node_count);
+    uint16_t *rough = dc_arena_alloc_array(arena, lat->node_count, sizeof *rough);
     dc_grid_placement *votes = dc_arena_alloc_array(arena, lat->node_count, sizeof *votes);
-    if (table == NULL || bit == NULL || votes == NULL || dc_coded_table_build(table, tg->cols, tg->rows) != 0) {
-        dc_arena_release(arena, mark);
-        return DC_GRID_CODED_E_ARENA;
-    }
+    if (!table || !bit || !flag || !rough || !votes || dc_coded_table_build(table, tg->cols, tg->rows) != 0)
+        return finish(arena, mark, DC_GRID_CODED_E_ARENA);
     int64_t rq2 = ((int64_t)tg->diameter_um * tg->diameter_um << 16) / ((int64_t)tg->pitch_um * tg->pitch_um);
     for (uint32_t i = 0; i < lat->node_count; i++) {
         bit[i] = classify(lat, i, rq2);
+        flag[i] = 0;
         info->classified += bit[i] != UNREAD;
     }
+    reader rd = {lat, tg, table, bit, flag, votes};
 
-    /* Under strong foreshortening a lattice can grow on a sheared basis (a
-     * diagonal neighbour taken for an axis one); its windows are then read
-     * along unsheared coordinates u = shears[g]^-1 (s, t), for each g. The
-     * shear whose windows agree most is the lattice's; a rival shear (see
-     * RIVAL_SHARE) makes the lattice ambiguous. */
+    /* Under strong foreshortening a lattice can grow on a basis other than
+     * the board's axes (a diagonal or a second neighbour taken for an axis
+     * one); its windows are then read along u = shears[g]^-1 (s, t), for
+     * each g. The reading whose windows agree most is the lattice's; a
+     * rival reading (see RIVAL_SHARE) makes the lattice ambiguous. */
     uint32_t nv = 0, best_n = 0, rival_n = 0;
+    int32_t best_g = 0;
     dc_grid_placement p = {0, 0, 0};
     for (int32_t g = 0; g < SHEARS; g++) {
-        const int8_t *h = shears[g];
-        /* inverse of a unit shear: negate the off-diagonal entry */
-        int32_t i01 = -h[1], i10 = -h[2];
-        int32_t cs[4] = {lat->smin, lat->smax, lat->smin, lat->smax}, ct[4] = {lat->tmin, lat->tmin, lat->tmax, lat->tmax};
-        int32_t amin = INT32_MAX, amax = INT32_MIN, bmin = INT32_MAX, bmax = INT32_MIN;
-        for (int k = 0; k < 4; k++) {
-            int32_t a = cs[k] + i01 * ct[k], b = i10 * cs[k] + ct[k];
-            amin = a < amin ? a : amin;
-            amax = a > amax ? a : amax;
-            bmin = b < bmin ? b : bmin;
-            bmax = b > bmax ? b : bmax;
-        }
-        uint32_t n = 0, windows = 0, matched = 0;
-        for (int32_t a0 = amin; a0 + 3 <= amax; a0++)
-            for (int32_t b0 = bmin; b0 + 3 <= bmax; b0++) {
-                uint32_t w = 0;
-                int complete = 1;
-                for (int32_t i = 0; i < 4 && complete; i++)
-                    for (int32_t j = 0; j < 4 && complete; j++) {
-                        int32_t ua = a0 + j, ub = b0 + i;
-                        int32_t node = dc_grid_cell(lat, h[0] * ua + h[1] * ub, h[2] * ua + h[3] * ub);
-                        if (node < 0 || bit[node] == UNREAD)
-                            complete = 0;
-                        else
-                            w |= (uint32_t)bit[node] << (4 * i + j);
-                    }
-                if (!complete)
-                    continue;
-                windows++;
-                int32_t r0, c0, rot;
-                if (!dc_coded_table_find(table, (uint16_t)w, &r0, &c0, &rot))
-                    continue;
-                matched++;
-                if (n < lat->node_count)
-                    votes[n++] = window_placement(g, a0, b0, r0, c0, rot);
-            }
+        uint32_t windows = 0, matched = 0;
+        uint32_t n = read_windows(&rd, g, NULL, &windows, &matched);
         /* the placement most windows vote for; any other vote contradicts it */
         uint32_t top = 0, top_n = 0;
         for (uint32_t x = 0; x < n; x++) {
@@ -187,49 +319,78 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
         if (top_n > best_n) {
             rival_n = best_n;
             best_n = top_n;
+            best_g = g;
             nv = n;
             p = votes[top];
             info->windows = windows;
             info->matched = matched;
-            info->shear = (uint32_t)g;
-            for (int k = 0; k < 4; k++)
-                info->axes[k] = h[k];
         } else if (top_n > rival_n) {
             rival_n = top_n;
         }
     }
     info->agreeing = best_n;
-    dc_grid_coded_status st = DC_GRID_CODED_OK;
+    info->shear = (uint32_t)best_g;
+    for (int k = 0; k < 4; k++)
+        info->axes[k] = shears[best_g][k];
     if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
-        st = DC_GRID_CODED_CONTRADICTED;
-    else if (best_n < 2)
-        st = DC_GRID_CODED_TOO_FEW;
-    else if (!dc_grid_placement_inside(lat, tg, &p) || !dc_grid_placement_smooth(lat, tg, &p))
-        st = DC_GRID_CODED_CONTRADICTED;
-    if (st == DC_GRID_CODED_OK) {
-        uint32_t placed = 0;
-        int32_t rmin = INT32_MAX, rmax = INT32_MIN, cmin = INT32_MAX, cmax = INT32_MIN;
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+    if (best_n < 2)
+        return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
+    if (!dc_grid_placement_inside(lat, tg, &p))
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+    uint32_t max_drops = lat->node_count / MISMATCH_SHARE;
+    if (!smooth_by_dropping(&rd, &p, rough, max_drops, &info->dropped))
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+
+    uint32_t read = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t node = live_node(&rd, &p, r, c);
+            if (node < 0 || bit[node] == UNREAD)
+                continue;
+            read++;
+            info->mismatched += bit[node] != dc_coded_bit(tg->cols, tg->rows, r, c);
+        }
+    if (info->mismatched > 1 && info->mismatched * MISMATCH_SHARE > read)
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+
+    (void)read_windows(&rd, best_g, &p, NULL, NULL);
+    /* grow the covered part along smooth rows and columns, over the dots
+     * whose windows did not read (a misread dot and its neighbours) */
+    for (int changed = 1; changed;) {
+        changed = 0;
         for (int32_t r = 0; r < tg->rows; r++)
             for (int32_t c = 0; c < tg->cols; c++) {
-                int32_t node = dc_grid_placed_node(lat, tg, &p, r, c);
-                if (node < 0)
-                    continue;
-                placed++;
-                rmin = r < rmin ? r : rmin;
-                rmax = r > rmax ? r : rmax;
-                cmin = c < cmin ? c : cmin;
-                cmax = c > cmax ? c : cmax;
-                if (bit[node] != UNREAD && bit[node] != dc_coded_bit(tg->cols, tg->rows, r, c))
-                    info->mismatched++;
+                int32_t node = live_node(&rd, &p, r, c);
+                if (node >= 0 && !(flag[node] & FLAG_COVERED) && extends_covered(&rd, &p, r, c, node)) {
+                    flag[node] |= FLAG_COVERED;
+                    changed = 1;
+                }
             }
-        if (info->mismatched > 1 && info->mismatched * MISMATCH_SHARE > info->classified)
-            st = DC_GRID_CODED_CONTRADICTED;
-        else if (placed < DC_GRID_CODED_MIN_DOTS || rmax - rmin < DC_GRID_CODED_MIN_SPAN ||
-                 cmax - cmin < DC_GRID_CODED_MIN_SPAN)
-            st = DC_GRID_CODED_TOO_FEW;
     }
-    dc_arena_release(arena, mark);
-    if (st == DC_GRID_CODED_OK)
-        *out = p;
-    return st;
+    uint32_t placed = 0;
+    int32_t rmin = INT32_MAX, rmax = INT32_MIN, cmin = INT32_MAX, cmax = INT32_MIN;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t node = live_node(&rd, &p, r, c);
+            if (node < 0 || !(flag[node] & FLAG_COVERED))
+                continue;
+            placed++;
+            if (keep != NULL)
+                keep[node] = 1;
+            rmin = r < rmin ? r : rmin;
+            rmax = r > rmax ? r : rmax;
+            cmin = c < cmin ? c : cmin;
+            cmax = c > cmax ? c : cmax;
+        }
+    info->reported = placed;
+    info->dropped = lat->node_count - placed;
+    if (placed < DC_GRID_CODED_MIN_DOTS || rmax - rmin < DC_GRID_CODED_MIN_SPAN || cmax - cmin < DC_GRID_CODED_MIN_SPAN) {
+        if (keep != NULL)
+            for (uint32_t i = 0; i < lat->node_count; i++)
+                keep[i] = 0;
+        return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
+    }
+    *out = p;
+    return finish(arena, mark, DC_GRID_CODED_OK);
 }

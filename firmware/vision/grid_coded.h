@@ -13,12 +13,17 @@
  *    under the four rotations; a match gives a placement (rotation and
  *    translation of the board on the lattice).
  * 3. The placement is accepted only when at least two windows agree on it
- *    and no window matched elsewhere; every node lands on the board; rows
- *    and columns are smooth (a skipped dot, the off-by-one a lattice can
- *    make across a gap, is a second difference of a whole step); at most
- *    one read node in 20 (and at least one) disagrees with the code; and
- *    the placed lattice holds at least 20 dots spanning at least 4 pitches
- *    along the board's rows and its columns.
+ *    and no window of that reading matched elsewhere (nor another reading
+ *    rivals it, see grid_coded.c) and every node lands on the board.
+ * 4. Rows and columns must be smooth (a skipped dot, the off-by-one a
+ *    lattice can make across a gap, is a second difference of a whole
+ *    step): the node in most rough triples is dropped, again, up to one
+ *    node in 20; rougher than that, no placement. At most one read node in
+ *    20 (and at least one) may then disagree with the code.
+ * 5. Only nodes that an agreeing window covers, or that continue a row or
+ *    column of two such nodes smoothly (repeatedly), are reported; the placed dots
+ *    must number at least 20 and span at least 4 pitches along the board's
+ *    rows and its columns.
  * Anything else is no placement: a wrong index is far worse than no view. */
 #ifndef DC_VISION_GRID_CODED_H
 #define DC_VISION_GRID_CODED_H
@@ -47,6 +52,8 @@ typedef struct {
     uint32_t matched;     /* of them, found in the code */
     uint32_t agreeing;    /* of them, on the chosen placement */
     uint32_t mismatched;  /* read nodes whose size disagrees with the code under it */
+    uint32_t dropped;     /* nodes dropped for rough rows or columns, or not covered */
+    uint32_t reported;    /* nodes to report */
     uint32_t shear;       /* the shear (grid_place.h) of the best reading; 0 none */
     int8_t axes[4];       /* the lattice steps of the board's axes under it: board axis 1 is
                            * axes[0] e_s + axes[2] e_t, axis 2 axes[1] e_s + axes[3] e_t */
@@ -55,8 +62,9 @@ typedef struct {
 /* Arena bytes dc_grid_coded_place needs for count candidates. */
 size_t dc_grid_coded_bytes(uint32_t count);
 
-/* Places the current lattice of lat on the coded board tg. */
+/* Places the current lattice of lat on the coded board tg. keep (NULL, or
+ * lat->node_count bytes) receives 1 for each node to report, 0 otherwise. */
 dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_target *tg, dc_arena *arena,
-                                         dc_grid_placement *out, dc_grid_coded_info *info);
+                                         dc_grid_placement *out, uint8_t *keep, dc_grid_coded_info *info);
 
 #endif

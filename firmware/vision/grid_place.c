@@ -4,25 +4,44 @@
  * because under strong foreshortening of a rotated board a dot's four
  * nearest neighbours can include a diagonal one, and the lattice then grows
  * on a sheared basis. Determinant +1 keeps the ordering right-handed.
- * Matrix 4 g + r is shear g times rotation r. The placement searches use
- * the first MATRIX_COUNT; the shears by 2 and 3 after them are for coded
- * boards, whose windows tell the shear (grid_coded.c), at the extreme
- * foreshortening where a second diagonal is nearer than an axis step. */
+ * Matrix 4 g + r is S_g times rotation r. The placement searches use the
+ * first MATRIX_COUNT (S_0 = identity and the four unit shears); the other
+ * S_g (every integer matrix of determinant 1 with entries within +-3, one
+ * per class under rotation) are for coded boards, whose windows tell which
+ * one a lattice grew on (grid_coded.c): at close range and strong tilt a
+ * dot's nearest neighbours can be two or three steps along one axis, or a
+ * far diagonal, rather than its neighbours along the other axis. */
 #define MATRIX_COUNT 20
 static const int8_t matrices[DC_GRID_MATRIX_ALL][4] = {
-    {1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}, /* rotations */
-    {1, 1, 0, 1}, {1, -1, 1, 0}, {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* shear s += t */
-    {1, -1, 0, 1}, {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0}, /* shear s -= t */
-    {1, 0, 1, 1}, {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1}, /* shear t += s */
-    {1, 0, -1, 1}, {0, -1, 1, 1}, {-1, 0, 1, -1}, {0, 1, -1, -1}, /* shear t -= s */
-    {1, 2, 0, 1}, {2, -1, 1, 0}, {-1, -2, 0, -1}, {-2, 1, -1, 0}, /* s += 2t */
-    {1, -2, 0, 1}, {-2, -1, 1, 0}, {-1, 2, 0, -1}, {2, 1, -1, 0}, /* s -= 2t */
-    {1, 0, 2, 1}, {0, -1, 1, -2}, {-1, 0, -2, -1}, {0, 1, -1, 2}, /* t += 2s */
-    {1, 0, -2, 1}, {0, -1, 1, 2}, {-1, 0, 2, -1}, {0, 1, -1, -2}, /* t -= 2s */
-    {1, 3, 0, 1}, {3, -1, 1, 0}, {-1, -3, 0, -1}, {-3, 1, -1, 0}, /* s += 3t */
-    {1, -3, 0, 1}, {-3, -1, 1, 0}, {-1, 3, 0, -1}, {3, 1, -1, 0}, /* s -= 3t */
-    {1, 0, 3, 1}, {0, -1, 1, -3}, {-1, 0, -3, -1}, {0, 1, -1, 3}, /* t += 3s */
-    {1, 0, -3, 1}, {0, -1, 1, 3}, {-1, 0, 3, -1}, {0, 1, -1, -3}, /* t -= 3s */
+    {1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}, /* S = {1, 0, 0, 1} */
+    {1, 1, 0, 1}, {1, -1, 1, 0}, {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* S = {1, 1, 0, 1} */
+    {1, -1, 0, 1}, {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0}, /* S = {1, -1, 0, 1} */
+    {1, 0, 1, 1}, {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1}, /* S = {1, 0, 1, 1} */
+    {1, 0, -1, 1}, {0, -1, 1, 1}, {-1, 0, 1, -1}, {0, 1, -1, -1}, /* S = {1, 0, -1, 1} */
+    {0, -1, 1, 2}, {-1, 0, 2, -1}, {0, 1, -1, -2}, {1, 0, -2, 1}, /* S = {0, -1, 1, 2} */
+    {0, 1, -1, 2}, {1, 0, 2, 1}, {0, -1, 1, -2}, {-1, 0, -2, -1}, /* S = {0, 1, -1, 2} */
+    {1, -2, 0, 1}, {-2, -1, 1, 0}, {-1, 2, 0, -1}, {2, 1, -1, 0}, /* S = {1, -2, 0, 1} */
+    {1, 2, 0, 1}, {2, -1, 1, 0}, {-1, -2, 0, -1}, {-2, 1, -1, 0}, /* S = {1, 2, 0, 1} */
+    {1, -1, -1, 2}, {-1, -1, 2, 1}, {-1, 1, 1, -2}, {1, 1, -2, -1}, /* S = {1, -1, -1, 2} */
+    {1, 1, 1, 2}, {1, -1, 2, -1}, {-1, -1, -1, -2}, {-1, 1, -2, 1}, /* S = {1, 1, 1, 2} */
+    {2, -1, -1, 1}, {-1, -2, 1, 1}, {-2, 1, 1, -1}, {1, 2, -1, -1}, /* S = {2, -1, -1, 1} */
+    {2, 1, 1, 1}, {1, -2, 1, -1}, {-2, -1, -1, -1}, {-1, 2, -1, 1}, /* S = {2, 1, 1, 1} */
+    {0, -1, 1, 3}, {-1, 0, 3, -1}, {0, 1, -1, -3}, {1, 0, -3, 1}, /* S = {0, -1, 1, 3} */
+    {0, 1, -1, 3}, {1, 0, 3, 1}, {0, -1, 1, -3}, {-1, 0, -3, -1}, /* S = {0, 1, -1, 3} */
+    {3, -1, 1, 0}, {-1, -3, 0, -1}, {-3, 1, -1, 0}, {1, 3, 0, 1}, /* S = {3, -1, 1, 0} */
+    {3, 1, -1, 0}, {1, -3, 0, 1}, {-3, -1, 1, 0}, {-1, 3, 0, -1}, /* S = {3, 1, -1, 0} */
+    {1, -2, -1, 3}, {-2, -1, 3, 1}, {-1, 2, 1, -3}, {2, 1, -3, -1}, /* S = {1, -2, -1, 3} */
+    {1, -1, -2, 3}, {-1, -1, 3, 2}, {-1, 1, 2, -3}, {1, 1, -3, -2}, /* S = {1, -1, -2, 3} */
+    {1, 1, 2, 3}, {1, -1, 3, -2}, {-1, -1, -2, -3}, {-1, 1, -3, 2}, /* S = {1, 1, 2, 3} */
+    {1, 2, 1, 3}, {2, -1, 3, -1}, {-1, -2, -1, -3}, {-2, 1, -3, 1}, /* S = {1, 2, 1, 3} */
+    {3, -2, -1, 1}, {-2, -3, 1, 1}, {-3, 2, 1, -1}, {2, 3, -1, -1}, /* S = {3, -2, -1, 1} */
+    {3, -1, -2, 1}, {-1, -3, 1, 2}, {-3, 1, 2, -1}, {1, 3, -1, -2}, /* S = {3, -1, -2, 1} */
+    {3, 1, 2, 1}, {1, -3, 1, -2}, {-3, -1, -2, -1}, {-1, 3, -1, 2}, /* S = {3, 1, 2, 1} */
+    {3, 2, 1, 1}, {2, -3, 1, -1}, {-3, -2, -1, -1}, {-2, 3, -1, 1}, /* S = {3, 2, 1, 1} */
+    {2, -3, -1, 2}, {-3, -2, 2, 1}, {-2, 3, 1, -2}, {3, 2, -2, -1}, /* S = {2, -3, -1, 2} */
+    {2, -1, -3, 2}, {-1, -2, 2, 3}, {-2, 1, 3, -2}, {1, 2, -2, -3}, /* S = {2, -1, -3, 2} */
+    {2, 1, 3, 2}, {1, -2, 2, -3}, {-2, -1, -3, -2}, {-1, 2, -2, 3}, /* S = {2, 1, 3, 2} */
+    {2, 3, 1, 2}, {3, -2, 2, -1}, {-2, -3, -1, -2}, {-3, 2, -2, 1}, /* S = {2, 3, 1, 2} */
 };
 
 static void rotate(int32_t m, int32_t s, int32_t t, int32_t *rs, int32_t *rt)
@@ -132,7 +151,7 @@ static void rotated_bbox(const dc_target *tg, int32_t rot, int32_t *smin, int32_
  * True dots stay below ~16 % even under strong perspective and barrel
  * distortion (measured on renders and the real photos); a clutter blob
  * standing in for a dot, or a lattice that joined clutter, does not. */
-static int triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c)
+int dc_grid_triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c)
 {
     if (a < 0 || b < 0 || c < 0)
         return 1;
@@ -159,13 +178,13 @@ int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, co
             if (c > 0 && c + 1 < tg->cols) {
                 int32_t left = dc_grid_placed_node(lat, tg, p, r, c - 1);
                 int32_t right = dc_grid_placed_node(lat, tg, p, r, c + 1);
-                if (!triple_smooth(lat, left, here, right))
+                if (!dc_grid_triple_smooth(lat, left, here, right))
                     return 0;
             }
             if (r >= dr && r + dr < tg->rows) {
                 int32_t up = dc_grid_placed_node(lat, tg, p, r - dr, c);
                 int32_t down = dc_grid_placed_node(lat, tg, p, r + dr, c);
-                if (!triple_smooth(lat, up, here, down))
+                if (!dc_grid_triple_smooth(lat, up, here, down))
                     return 0;
             }
         }

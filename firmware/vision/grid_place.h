@@ -10,9 +10,9 @@
 #include "common/target.h"
 #include "firmware/vision/grid_lattice.h"
 
-/* Matrices: the four rotations after each of 13 shears (identity, s or t
- * plus or minus 1, 2 or 3 times the other), in the order of grid_coded.c. */
-#define DC_GRID_MATRIX_ALL 52
+/* Matrices: the four rotations after each of 29 unimodular matrices (see
+ * grid_place.c), in the order of grid_coded.c. */
+#define DC_GRID_MATRIX_ALL 116
 
 typedef struct {
     int32_t m, ts, tt; /* matrix index, translation */
@@ -34,6 +34,10 @@ uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_ta
 
 /* 1 when every lattice node lands on a board dot under p. */
 int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p);
+
+/* 1 when lattice nodes a, b, c (or -1: then 1), which should be equally
+ * spaced on a line, are: |a - 2b + c| <= 30 % of |c - a| / 2. */
+int dc_grid_triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c);
 
 /* 1 when every row and column of the placed board is smooth: three dots
  * that should be equally spaced have |a - 2b + c| <= 30 % of |c - a| / 2
