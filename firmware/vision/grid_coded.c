@@ -56,8 +56,8 @@ static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 size_t dc_grid_coded_bytes(uint32_t count)
 {
     size_t n = count ? count : 1;
-    /* the table, bits, flags, roughness and votes here, and grid.c's keep */
-    return align16(sizeof(dc_coded_table)) + 3 * align16(n) + align16(n * sizeof(uint16_t)) +
+    /* the table, bits, flags and votes here, and grid.c's keep */
+    return align16(sizeof(dc_coded_table)) + 3 * align16(n) +
            align16(n * sizeof(dc_grid_placement)) + 80;
 }
 
@@ -146,14 +146,12 @@ typedef struct {
 
 #define FLAG_DROPPED 1u
 #define FLAG_COVERED 2u
+#define FLAG_ROUGH 4u
 
 /* Reads every complete window of reading g (each has a node at its top-left
- * cell, so each node is tried as one). Without cover, the matches' votes go
- * to votes and their count is returned (windows and matched counted too);
- * with cover, the nodes of the windows that vote for *cover are flagged
- * covered, and windows holding a dropped node are not read. */
-static uint32_t read_windows(const reader *rd, int32_t g, const dc_grid_placement *cover, uint32_t *windows,
-                             uint32_t *matched)
+ * cell, so each node is tried as one); the matches' votes go to votes, and
+ * their count is returned. */
+static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uint32_t *matched)
 {
     const dc_grid_lattice *lat = rd->lat;
     const int8_t *h = shears[g];
@@ -162,36 +160,52 @@ static uint32_t read_windows(const reader *rd, int32_t g, const dc_grid_placemen
         /* shears[g] has determinant 1: its inverse is its adjugate */
         int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
         int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
-        int32_t cells[16];
         uint32_t w = 0;
         int complete = 1;
         for (int32_t k = 0; k < 16 && complete; k++) {
             int32_t ua = a0 + k % 4, ub = b0 + k / 4;
             int32_t node = dc_grid_cell(lat, h[0] * ua + h[1] * ub, h[2] * ua + h[3] * ub);
-            if (node < 0 || rd->bit[node] == UNREAD || (cover && (rd->flag[node] & FLAG_DROPPED)))
+            if (node < 0 || rd->bit[node] == UNREAD)
                 complete = 0;
-            else {
+            else
                 w |= (uint32_t)rd->bit[node] << k;
-                cells[k] = node;
-            }
         }
         if (!complete)
             continue;
-        if (windows)
-            (*windows)++;
+        (*windows)++;
         int32_t r0, c0, rot;
         if (!dc_coded_table_find(rd->table, (uint16_t)w, &r0, &c0, &rot))
             continue;
-        if (matched)
-            (*matched)++;
-        dc_grid_placement p = window_placement(g, a0, b0, r0, c0, rot);
-        if (cover == NULL)
-            rd->votes[n++] = p;
-        else if (same_placement(&p, cover))
-            for (int k = 0; k < 16; k++)
-                rd->flag[cells[k]] |= FLAG_COVERED;
+        (*matched)++;
+        rd->votes[n++] = window_placement(g, a0, b0, r0, c0, rot);
     }
     return n;
+}
+
+/* Step 5 of grid_coded.h: flags covered the nodes of every window of
+ * reading g whose 16 nodes are all present, none dropped, and at most one
+ * of them unread or of the other size than the code has under p (a misread
+ * dot leaves its windows one off, and the placement is known now). */
+static void cover_windows(const reader *rd, int32_t g, const dc_grid_placement *p)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const int8_t *h = shears[g];
+    for (uint32_t q = 0; q < lat->node_count; q++) {
+        int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
+        int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
+        int32_t cells[16], errors = 0, k;
+        for (k = 0; k < 16 && errors <= 1; k++) {
+            int32_t ua = a0 + k % 4, ub = b0 + k / 4, ls = h[0] * ua + h[1] * ub, lt = h[2] * ua + h[3] * ub;
+            int32_t node = dc_grid_cell(lat, ls, lt), row, col;
+            if (node < 0 || (rd->flag[node] & FLAG_DROPPED) || !dc_grid_placed_board(rd->tg, p, ls, lt, &row, &col))
+                break;
+            errors += rd->bit[node] != dc_coded_bit(rd->tg->cols, rd->tg->rows, row, col);
+            cells[k] = node;
+        }
+        if (k == 16 && errors <= 1)
+            for (k = 0; k < 16; k++)
+                rd->flag[cells[k]] |= FLAG_COVERED;
+    }
 }
 
 static int32_t live_node(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c)
@@ -202,59 +216,58 @@ static int32_t live_node(const reader *rd, const dc_grid_placement *p, int32_t r
     return node >= 0 && !(rd->flag[node] & FLAG_DROPPED) ? node : -1;
 }
 
-/* Step 4 of grid_coded.h: drops the node in most rough triples until none
- * is left; returns 0 when that takes more than max_drops. */
-static int smooth_by_dropping(const reader *rd, const dc_grid_placement *p, uint16_t *rough, uint32_t max_drops,
-                              uint32_t *dropped)
+/* Step 4 of grid_coded.h: every node of a rough triple is dropped (which
+ * of the three is wrong cannot be told: at a lattice's edge the culprit is
+ * an end, and on a foreshortened board an error along the short axis only
+ * shows in the rows of that axis). Returns 0 when that is more than
+ * max_drops nodes. Dropping removes triples and cannot make new ones. */
+static int smooth_by_dropping(const reader *rd, const dc_grid_placement *p, uint32_t max_drops, uint32_t *dropped)
 {
     const dc_grid_lattice *lat = rd->lat;
     const dc_target *tg = rd->tg;
-    for (;;) {
-        for (uint32_t i = 0; i < lat->node_count; i++)
-            rough[i] = 0;
-        uint32_t any = 0;
-        for (int32_t r = 0; r < tg->rows; r++)
-            for (int32_t c = 0; c < tg->cols; c++) {
-                int32_t b = live_node(rd, p, r, c);
-                if (b < 0)
+    uint32_t n = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t b = live_node(rd, p, r, c);
+            if (b < 0)
+                continue;
+            for (int axis = 0; axis < 2; axis++) {
+                int32_t dr = axis, dc = 1 - axis;
+                int32_t a = live_node(rd, p, r - dr, c - dc), z = live_node(rd, p, r + dr, c + dc);
+                if (a < 0 || z < 0 || dc_grid_triple_smooth(lat, a, b, z))
                     continue;
-                for (int axis = 0; axis < 2; axis++) {
-                    int32_t dr = axis, dc = 1 - axis;
-                    int32_t a = live_node(rd, p, r - dr, c - dc), z = live_node(rd, p, r + dr, c + dc);
-                    if (a < 0 || z < 0 || dc_grid_triple_smooth(lat, a, b, z))
-                        continue;
-                    rough[a]++;
-                    rough[b] += 2; /* the middle is the likelier culprit */
-                    rough[z]++;
-                    any++;
-                }
+                /* marked, not dropped yet, so that every rough triple is seen */
+                rd->flag[a] |= FLAG_ROUGH;
+                rd->flag[b] |= FLAG_ROUGH;
+                rd->flag[z] |= FLAG_ROUGH;
             }
-        if (any == 0)
-            return 1;
-        if (*dropped >= max_drops)
-            return 0;
-        uint32_t worst = 0;
-        for (uint32_t i = 1; i < lat->node_count; i++)
-            if (rough[i] > rough[worst])
-                worst = i;
-        rd->flag[worst] |= FLAG_DROPPED;
-        (*dropped)++;
-    }
+        }
+    for (uint32_t i = 0; i < lat->node_count; i++)
+        if (rd->flag[i] & FLAG_ROUGH) {
+            rd->flag[i] |= FLAG_DROPPED;
+            n++;
+        }
+    *dropped = n;
+    return n <= max_drops;
 }
 
-/* Step 5: a node no agreeing window covers is kept when it continues a row
- * or column of two covered nodes smoothly (and then counts as covered). */
+/* Step 5: a node no agreeing window covers is kept when it continues both
+ * its row and its column smoothly from two covered nodes (and then counts
+ * as covered). One line would not do: at the edge of a lattice a dot one
+ * step along the board's short axis can continue a long-axis line within
+ * its tolerance. */
 static int extends_covered(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c, int32_t node)
 {
     static const int8_t dirs[4][2] = {{0, 1}, {0, -1}, {1, 0}, {-1, 0}};
+    int along[2] = {0, 0};
     for (int d = 0; d < 4; d++) {
         int32_t a = live_node(rd, p, r + dirs[d][0], c + dirs[d][1]);
         int32_t b = live_node(rd, p, r + 2 * dirs[d][0], c + 2 * dirs[d][1]);
         if (a >= 0 && b >= 0 && (rd->flag[a] & FLAG_COVERED) && (rd->flag[b] & FLAG_COVERED) &&
             dc_grid_triple_smooth(rd->lat, node, a, b))
-            return 1;
+            along[d / 2] = 1;
     }
-    return 0;
+    return along[0] && along[1];
 }
 
 static dc_grid_coded_status finish(dc_arena *arena, size_t mark, dc_grid_coded_status st)
@@ -282,9 +295,8 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     dc_coded_table *table = dc_arena_alloc(arena, sizeof *table);
     uint8_t *bit = dc_arena_alloc(arena, lat->node_count);
     uint8_t *flag = dc_arena_alloc(arena, lat->node_count);
-    uint16_t *rough = dc_arena_alloc_array(arena, lat->node_count, sizeof *rough);
     dc_grid_placement *votes = dc_arena_alloc_array(arena, lat->node_count, sizeof *votes);
-    if (!table || !bit || !flag || !rough || !votes || dc_coded_table_build(table, tg->cols, tg->rows) != 0)
+    if (!table || !bit || !flag || !votes || dc_coded_table_build(table, tg->cols, tg->rows) != 0)
         return finish(arena, mark, DC_GRID_CODED_E_ARENA);
     int64_t rq2 = ((int64_t)tg->diameter_um * tg->diameter_um << 16) / ((int64_t)tg->pitch_um * tg->pitch_um);
     for (uint32_t i = 0; i < lat->node_count; i++) {
@@ -304,7 +316,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     dc_grid_placement p = {0, 0, 0};
     for (int32_t g = 0; g < SHEARS; g++) {
         uint32_t windows = 0, matched = 0;
-        uint32_t n = read_windows(&rd, g, NULL, &windows, &matched);
+        uint32_t n = read_windows(&rd, g, &windows, &matched);
         /* the placement most windows vote for; any other vote contradicts it */
         uint32_t top = 0, top_n = 0;
         for (uint32_t x = 0; x < n; x++) {
@@ -339,7 +351,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     if (!dc_grid_placement_inside(lat, tg, &p))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
     uint32_t max_drops = lat->node_count / MISMATCH_SHARE;
-    if (!smooth_by_dropping(&rd, &p, rough, max_drops, &info->dropped))
+    if (!smooth_by_dropping(&rd, &p, max_drops, &info->dropped))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
 
     uint32_t read = 0;
@@ -354,7 +366,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     if (info->mismatched > 1 && info->mismatched * MISMATCH_SHARE > read)
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
 
-    (void)read_windows(&rd, best_g, &p, NULL, NULL);
+    cover_windows(&rd, best_g, &p);
     /* grow the covered part along smooth rows and columns, over the dots
      * whose windows did not read (a misread dot and its neighbours) */
     for (int changed = 1; changed;) {

@@ -17,11 +17,13 @@
  *    rivals it, see grid_coded.c) and every node lands on the board.
  * 4. Rows and columns must be smooth (a skipped dot, the off-by-one a
  *    lattice can make across a gap, is a second difference of a whole
- *    step): the node in most rough triples is dropped, again, up to one
- *    node in 20; rougher than that, no placement. At most one read node in
- *    20 (and at least one) may then disagree with the code.
- * 5. Only nodes that an agreeing window covers, or that continue a row or
- *    column of two such nodes smoothly (repeatedly), are reported; the placed dots
+ *    step): all three nodes of a rough triple are dropped, up to one node
+ *    in 20; rougher than that, no placement. At most one read node in 20
+ *    (and at least one) may then disagree with the code.
+ * 5. Only nodes that a window covers which reads the code under the
+ *    placement with at most one dot unread or misread (and no dropped
+ *    node), or that continue both their row and their column smoothly from
+ *    two such nodes (repeatedly), are reported; the placed dots
  *    must number at least 20 and span at least 4 pitches along the board's
  *    rows and its columns.
  * Anything else is no placement: a wrong index is far worse than no view. */

@@ -112,6 +112,14 @@ static int board_covered(const dc_grid_lattice *lat, const dc_target *tg, const 
     return 1;
 }
 
+int dc_grid_placed_board(const dc_target *tg, const dc_grid_placement *p, int32_t s, int32_t t, int32_t *row,
+                         int32_t *col)
+{
+    int32_t bs, bt;
+    unrotate(p->m, s - p->ts, t - p->tt, &bs, &bt);
+    return board_index(tg, bs, bt, row, col);
+}
+
 /* Every lattice node lands on a board dot under p. */
 int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {

@@ -32,6 +32,11 @@ uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_targe
 uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
                                          uint32_t cap);
 
+/* The board dot (row, col) that lattice cell (s, t) holds under p: 1, or
+ * 0 when the cell is off the board. */
+int dc_grid_placed_board(const dc_target *tg, const dc_grid_placement *p, int32_t s, int32_t t, int32_t *row,
+                         int32_t *col);
+
 /* 1 when every lattice node lands on a board dot under p. */
 int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p);
 
