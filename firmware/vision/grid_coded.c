@@ -9,6 +9,10 @@
 #define SMALL_MAX_Q8 333
 #define BIG_MIN_Q8 448
 #define MISMATCH_SHARE 20 /* at most one read node in this many may disagree */
+/* At most one node in this many may be dropped for rough rows or columns:
+ * growth at a strongly distorted frame corner can misplace a few dots, each
+ * costing the three of its triple; past that the lattice is not trusted. */
+#define DROP_SHARE 8
 /* A sheared reading shares rows with the true one, so a few of its windows
  * can agree by the code's own structure; it only rivals the best reading
  * with two or more agreeing windows and at least a quarter of its votes. */
@@ -350,7 +354,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
         return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
     if (!dc_grid_placement_inside(lat, tg, &p))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
-    uint32_t max_drops = lat->node_count / MISMATCH_SHARE;
+    uint32_t max_drops = lat->node_count / DROP_SHARE;
     if (!smooth_by_dropping(&rd, &p, max_drops, &info->dropped))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
 

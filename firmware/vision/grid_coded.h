@@ -18,7 +18,7 @@
  * 4. Rows and columns must be smooth (a skipped dot, the off-by-one a
  *    lattice can make across a gap, is a second difference of a whole
  *    step): all three nodes of a rough triple are dropped, up to one node
- *    in 20; rougher than that, no placement. At most one read node in 20
+ *    in 8; rougher than that, no placement. At most one read node in 20
  *    (and at least one) may then disagree with the code.
  * 5. Only nodes that a window covers which reads the code under the
  *    placement with at most one dot unread or misread (and no dropped
