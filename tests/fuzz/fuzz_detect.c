@@ -5,7 +5,9 @@
  *     padding, bit 3: arena one 16th of what it needs, bits 4-7: the
  *     padding's grey level;
  *   3 target: cols 2 + bits 0-1, rows 2 + bits 2-3, bit 4 asymmetric,
- *     bit 5 marker (refused for asymmetric grids: a BAD_TARGET case);
+ *     bit 5 marker (refused for asymmetric grids: a BAD_TARGET case),
+ *     bit 6 coded (then cols and rows are 4 + those bits; refused with a
+ *     marker, an asymmetric grid, no diameter or one over 7/16 of the pitch);
  *   4 pitch 1 + bits 0-3 mm, diameter (bits 4-7)/16 of the pitch (0: none);
  *   5 polarity (mod 3), bit 2 allow partial grids.
  * The image and the arena are exactly as large as the view and
@@ -22,7 +24,7 @@
 
 #define HEADER 6
 #define SIDE_MAX 64
-#define DOTS_MAX 25 /* a 5 x 5 board */
+#define DOTS_MAX 49 /* a 7 x 7 coded board */
 
 static dc_dot dots[DOTS_MAX + 1];
 static dc_wire_dot wire_dots[DOTS_MAX];
@@ -80,6 +82,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     target.rows = (uint16_t)(2 + ((data[3] >> 2) & 3));
     target.kind = (data[3] >> 4) & 1 ? DC_GRID_ASYMMETRIC : DC_GRID_SYMMETRIC;
     target.has_marker = (data[3] >> 5) & 1;
+    target.coded = (data[3] >> 6) & 1;
+    if (target.coded) {
+        target.cols = (uint16_t)(target.cols + 2);
+        target.rows = (uint16_t)(target.rows + 2);
+    }
     target.pitch_um = 1000 * (1 + (data[4] & 15));
     target.diameter_um = target.pitch_um / 16 * (data[4] >> 4);
     dc_detect_params params = {(dc_polarity)(data[5] % 3), (uint8_t)((data[5] >> 2) & 1)};
@@ -130,6 +137,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         FUZZ_CHECK(res.status == DC_DETECT_PARTIAL ? params.allow_partial && res.dot_count < total
                                                     : res.dot_count == total);
         FUZZ_CHECK(res.dot_count > 0 && res.dot_count <= res.candidate_count);
+        if (target.coded) /* grid_coded.h: never fewer */
+            FUZZ_CHECK(res.dot_count >= 20);
         for (uint32_t i = 0; i < res.dot_count; i++)
             check_dot(&dots[i], i > 0 ? &dots[i - 1] : NULL, &img, &target);
     } else {

@@ -5,9 +5,12 @@
  * asked, so a read past the spec or a write past the buffer is an ASan
  * report. Invariants: a parsed target validates, formats to a canonical
  * spec that re-parses to the same struct and formats to the same string;
- * every object point fits; a refusal always leaves a terminated message. */
+ * every object point fits; a coded board's big dots are coded.h's, 1.5x
+ * DIAMETER with 0.3 PITCH between; a refusal always leaves a terminated
+ * message. Raw structs take their coded flag from byte 15 when there is one. */
 #include <string.h>
 
+#include "common/coded.h"
 #include "common/target.h"
 #include "tests/fuzz/fuzz_util.h"
 
@@ -17,6 +20,7 @@ static void check_same_target(const dc_target *a, const dc_target *b)
     FUZZ_CHECK(a->cols == b->cols && a->rows == b->rows);
     FUZZ_CHECK(a->pitch_um == b->pitch_um && a->diameter_um == b->diameter_um);
     FUZZ_CHECK(a->has_marker == b->has_marker);
+    FUZZ_CHECK(a->coded == b->coded);
 }
 
 static void check_parsed(const dc_target *t)
@@ -45,6 +49,26 @@ static void check_parsed(const dc_target *t)
     dc_target_object_point(t, t->rows - 1, t->cols - 1, &x_um, &y_um);
     FUZZ_CHECK(x_um > 0 && y_um > 0);
     FUZZ_CHECK(y_um == (int32_t)(t->rows - 1) * t->pitch_um);
+
+    /* A coded board: big dots exactly where coded.h says, 1.5x DIAMETER,
+     * with 0.3 PITCH of paper between two of them. */
+    if (t->coded) {
+        FUZZ_CHECK(t->kind == DC_GRID_SYMMETRIC && !t->has_marker && t->diameter_um > 0);
+        FUZZ_CHECK(dc_coded_size_ok(t->cols, t->rows));
+        int32_t big = 0;
+        for (int32_t r = 0; r < t->rows; r++)
+            for (int32_t c = 0; c < t->cols; c++) {
+                int is_big = dc_target_dot_is_big(t, r, c);
+                FUZZ_CHECK(is_big == dc_coded_bit(t->cols, t->rows, r, c));
+                int32_t d = dc_target_dot_diameter_um(t, r, c);
+                FUZZ_CHECK(d == (is_big ? (t->diameter_um * 3 + 1) / 2 : t->diameter_um));
+                big += is_big;
+            }
+        FUZZ_CHECK(big > 0 && big < (int32_t)dc_target_dot_count(t));
+        FUZZ_CHECK((int64_t)10 * t->pitch_um - 15 * (int64_t)t->diameter_um >= 3 * (int64_t)t->pitch_um);
+    } else {
+        FUZZ_CHECK(!dc_target_dot_is_big(t, 0, 0));
+    }
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
@@ -81,6 +105,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         raw.diameter_um =
             (int32_t)((uint32_t)b[9] | (uint32_t)b[10] << 8 | (uint32_t)b[11] << 16 | (uint32_t)b[12] << 24);
         raw.has_marker = b[13];
+        raw.coded = size >= 1 + 16 ? b[14] : 0;
         char text[DC_TARGET_SPEC_MAX + 1];
         int n = dc_target_format(&raw, text, sizeof text);
         FUZZ_CHECK((n < 0) == (dc_target_validate(&raw) != 0));

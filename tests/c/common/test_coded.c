@@ -138,7 +138,7 @@ static void test_master_follows_its_definition(void **state)
     static uint8_t bits[DC_CODED_MASTER_ROWS * DC_CODED_MASTER_COLS];
     assert_int_equal(dc_coded_generate(bits, work, sizeof work - 2), -1);
     int32_t steps = dc_coded_generate(bits, work, sizeof work);
-    assert_true(steps > 0);
+    assert_int_equal(steps, 2182); /* PROTOCOL.md section 7 */
     for (int32_t y = 0; y < DC_CODED_MASTER_ROWS; y++)
         for (int32_t x = 0; x < DC_CODED_MASTER_COLS; x++)
             if (bits[y * DC_CODED_MASTER_COLS + x] != dc_coded_bit(DC_CODED_MASTER_COLS, DC_CODED_MASTER_ROWS, y, x))
