@@ -271,6 +271,31 @@ static void test_random_frames_get_a_status(void **state)
     }
 }
 
+/* The camera sizes its arena at start-up for the largest board the protocol
+ * allows (64 x 32 plain dots, firmware/app/app.c), so every coded board must
+ * need no more at any frame size: the code's table and flags are smaller
+ * than the candidates a 2048-dot board gets room for. */
+static void test_coded_boards_fit_the_largest_boards_arena(void **state)
+{
+    (void)state;
+    dc_target big = parse("dots:64x32:10");
+    const int32_t sizes[4][2] = {{64, 48}, {640, 480}, {2592, 1944}, {8192, 8192}};
+    for (int k = 0; k < 4; k++) {
+        size_t limit = dc_detect_arena_bytes(sizes[k][0], sizes[k][1], &big);
+        for (int32_t cols = 4; cols <= 30; cols++)
+            for (int32_t rows = 4; rows <= 30; rows++) {
+                char spec[40];
+                snprintf(spec, sizeof spec, "dots:%dx%d:10:d4:coded", cols, rows);
+                dc_target t;
+                if (dc_target_parse(spec, strlen(spec), &t, NULL, 0) != 0)
+                    continue;
+                size_t need = dc_detect_arena_bytes(sizes[k][0], sizes[k][1], &t);
+                if (need == 0 || need > limit)
+                    fail_msg("%s at %dx%d needs %zu bytes, over %zu", spec, sizes[k][0], sizes[k][1], need, limit);
+            }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -282,6 +307,7 @@ int main(void)
         cmocka_unit_test(test_one_pixel_frame),
         cmocka_unit_test(test_frame_wider_than_the_arena),
         cmocka_unit_test(test_invalid_arguments),
+        cmocka_unit_test(test_coded_boards_fit_the_largest_boards_arena),
         cmocka_unit_test(test_random_frames_get_a_status),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
