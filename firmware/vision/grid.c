@@ -208,7 +208,7 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
         work += nodes;
         if (nodes > res->largest_lattice)
             res->largest_lattice = nodes;
-        if (nodes < DC_GRID_CODED_MIN_DOTS || nodes <= best_nodes)
+        if ((nodes < DC_GRID_CODED_MIN_DOTS && nodes < total) || nodes <= best_nodes)
             continue;
         dc_grid_placement p;
         dc_grid_coded_info info;

@@ -87,18 +87,42 @@ static int axis_vector(const dc_grid_lattice *lat, int32_t s, int32_t t, int32_t
     return 1;
 }
 
+/* Area (Q32 px^2) of node i's lattice cell: the cross product of its steps
+ * along the two lattice axes (central differences where it can); at the
+ * lattice's edge, where an axis has no neighbour, of any two neighbour
+ * steps among the eight, over the area (in cells) they span. 0: none. */
+static int64_t cell_area(const dc_grid_lattice *lat, uint32_t i)
+{
+    static const int8_t offsets[8][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}};
+    const dc_grid_node *n = &lat->nodes[i];
+    int64_t su, sv, tu, tv, cell;
+    if (axis_vector(lat, n->s, n->t, 1, 0, &su, &sv) && axis_vector(lat, n->s, n->t, 0, 1, &tu, &tv)) {
+        cell = su * tv - sv * tu; /* coordinates below 2^29 keep it in int64 */
+        return cell < 0 ? -cell : cell;
+    }
+    const dc_blob *here = node_blob(lat, (int32_t)i);
+    for (int a = 0; a < 8; a++)
+        for (int b = a + 1; b < 8; b++) {
+            int32_t det = offsets[a][0] * offsets[b][1] - offsets[a][1] * offsets[b][0];
+            int32_t na = dc_grid_cell(lat, n->s + offsets[a][0], n->t + offsets[a][1]);
+            int32_t nb = dc_grid_cell(lat, n->s + offsets[b][0], n->t + offsets[b][1]);
+            if (det == 0 || na < 0 || nb < 0)
+                continue;
+            int64_t au = (int64_t)node_blob(lat, na)->u - here->u, av = (int64_t)node_blob(lat, na)->v - here->v;
+            int64_t bu = (int64_t)node_blob(lat, nb)->u - here->u, bv = (int64_t)node_blob(lat, nb)->v - here->v;
+            cell = (au * bv - av * bu) / det;
+            return cell < 0 ? -cell : cell;
+        }
+    return 0;
+}
+
 /* 0 small, 1 big, UNREAD (see grid_coded.h, step 1). rq2 is
  * (DIAMETER / PITCH)^2 in Q16. Any lattice basis of determinant 1 spans
  * the same cell area, so a sheared lattice reads alike. */
 static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
 {
     const dc_grid_node *n = &lat->nodes[i];
-    int64_t su, sv, tu, tv;
-    if (!axis_vector(lat, n->s, n->t, 1, 0, &su, &sv) || !axis_vector(lat, n->s, n->t, 0, 1, &tu, &tv))
-        return UNREAD;
-    int64_t cell = su * tv - sv * tu; /* Q32 px^2; coordinates below 2^29 keep it in int64 */
-    if (cell < 0)
-        cell = -cell;
+    int64_t cell = cell_area(lat, i);
     int64_t den = ((cell >> 16) * rq2) >> 16; /* the small dot's area x 4/pi, Q16 px^2 */
     if (den <= 0)
         return UNREAD;
@@ -293,7 +317,8 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     if (keep != NULL)
         for (uint32_t i = 0; i < lat->node_count; i++)
             keep[i] = 0;
-    if (lat->node_count < DC_GRID_CODED_MIN_DOTS)
+    uint32_t total = dc_target_dot_count(tg);
+    if (lat->node_count < DC_GRID_CODED_MIN_DOTS && lat->node_count < total)
         return DC_GRID_CODED_TOO_FEW;
     size_t mark = dc_arena_mark(arena);
     dc_coded_table *table = dc_arena_alloc(arena, sizeof *table);
@@ -350,7 +375,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
         info->axes[k] = shears[best_g][k];
     if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
-    if (best_n < 2)
+    if (best_n == 0)
         return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
     if (!dc_grid_placement_inside(lat, tg, &p))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
@@ -401,7 +426,13 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
         }
     info->reported = placed;
     info->dropped = lat->node_count - placed;
-    if (placed < DC_GRID_CODED_MIN_DOTS || rmax - rmin < DC_GRID_CODED_MIN_SPAN || cmax - cmin < DC_GRID_CODED_MIN_SPAN) {
+    /* The whole board in view needs only its orientation from the code, and
+     * a board with one window has only one to agree; a part of it needs the
+     * limits of grid_coded.h. */
+    uint32_t board_windows = (uint32_t)(tg->cols - 3) * (uint32_t)(tg->rows - 3);
+    int whole = placed == total && best_n >= (board_windows < 2 ? board_windows : 2);
+    if (!whole && (best_n < 2 || placed < DC_GRID_CODED_MIN_DOTS || rmax - rmin < DC_GRID_CODED_MIN_SPAN ||
+                   cmax - cmin < DC_GRID_CODED_MIN_SPAN)) {
         if (keep != NULL)
             for (uint32_t i = 0; i < lat->node_count; i++)
                 keep[i] = 0;

@@ -8,13 +8,13 @@
  *    which are locally affine, leave it alone. For a small dot the ratio is
  *    pi/4 (DIAMETER/PITCH)^2, for a big one 2.25 times that; q is it over
  *    the small dot's value. q <= 1.3 is small, q >= 1.75 big, in between
- *    (and a node without a neighbour along an axis) unread.
+ *    (and a node without two neighbours in different directions) unread.
  * 2. Every complete 4x4 block of read nodes is a window word, looked up
  *    under the four rotations; a match gives a placement (rotation and
  *    translation of the board on the lattice).
- * 3. The placement is accepted only when at least two windows agree on it
- *    and no window of that reading matched elsewhere (nor another reading
- *    rivals it, see grid_coded.c) and every node lands on the board.
+ * 3. The placement is the one most windows vote for, provided no window of
+ *    that reading matched elsewhere (nor another reading rivals it, see
+ *    grid_coded.c) and every node lands on the board.
  * 4. Rows and columns must be smooth (a skipped dot, the off-by-one a
  *    lattice can make across a gap, is a second difference of a whole
  *    step): all three nodes of a rough triple are dropped, up to one node
@@ -23,9 +23,11 @@
  * 5. Only nodes that a window covers which reads the code under the
  *    placement with at most one dot unread or misread (and no dropped
  *    node), or that continue both their row and their column smoothly from
- *    two such nodes (repeatedly), are reported; the placed dots
- *    must number at least 20 and span at least 4 pitches along the board's
- *    rows and its columns.
+ *    two such nodes (repeatedly), are reported. At least two windows must
+ *    agree, and the reported dots number at least 20 and span at least 4
+ *    pitches along the board's rows and its columns; unless they are the
+ *    whole board, which the windows only orient (two must agree, or the
+ *    one window of a 4 x 4 board).
  * Anything else is no placement: a wrong index is far worse than no view. */
 #ifndef DC_VISION_GRID_CODED_H
 #define DC_VISION_GRID_CODED_H

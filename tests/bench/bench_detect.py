@@ -2,8 +2,10 @@
 the same run, single-threaded.
 
 Image sets: the issue's renders at 1280x960 and 2592x1944 (noise 2, blur 0.8,
-uneven light, dot radius 8-40 px, tilts to 50 degrees, k1 = -0.3), and the
-real photographs in ../shared/data/real. Methods:
+uneven light, dot radius 8-40 px, tilts to 50 degrees, k1 = -0.3), the same
+poses with coded boards (whole), coded boards larger than the frame at close
+range (partial views, dotcal alone: OpenCV has no partial grids), and the
+real photographs in tests/data/real. Methods:
   dotcal       _native.detect (time of the native call alone)
   findCircles  cv2.findCirclesGrid, blob detector with maxArea raised
   cannyEllipse cv2.Canny + findContours + fitEllipse (no grid, no ordering)
@@ -26,11 +28,11 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 
-from detect_views import board_symmetries, make_views, match_to_truth, render
+from detect_views import TARGETS, board_symmetries, make_views, match_to_truth, render
 from dotcal import _native
 from dotcal.images import load_grey
 
-REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
+REAL = Path(__file__).resolve().parents[1] / "data" / "real"
 REAL_SETS = (
     ("boofcv-hx5v-dots-10x8", "*.jpg", "dots:10x8:25:d15"),
     ("rct-modified-grid-10x10", "*.png", "dots:10x10:25.4:marker"),
@@ -251,6 +253,163 @@ def print_table(
     )
 
 
+def coded_spec(spec: str) -> str | None:
+    """The coded board with the plain board's size and pitch (diameter cut
+    to 0.45 pitch, under coded v1's 7/15), or None for kinds without one."""
+    board = _native.parse_target(spec)
+    if (
+        board["kind"] != "dots"
+        or board["marker"]
+        or min(board["cols"], board["rows"]) < 4
+    ):
+        return None
+    pitch = board["pitch_mm"]
+    d = min(board["diameter_mm"] or pitch / 2, round(0.45 * pitch, 3))
+    return f"dots:{board['cols']}x{board['rows']}:{pitch:g}:d{d:g}:coded"
+
+
+def bench_coded(
+    console: Console, width: int, height: int, seed: int, count: int
+) -> None:
+    """Whole coded boards against plain boards of the same size, diameter and
+    pose, and partial views of a coded board larger than the frame."""
+    plain_specs = [s for s, _ in TARGETS if coded_spec(s) is not None]
+    views = [
+        v for v in make_views(width, height, count, seed) if v.target in plain_specs
+    ]
+    table = Table(
+        title=f"coded boards {width}x{height}: whole ({len(views)} poses of the symmetric boards) and partial",
+        title_justify="left",
+    )
+    for col in (
+        "board",
+        "method",
+        "ms/frame",
+        "vs dotcal plain",
+        "found",
+        "indices ok",
+        "RMS px",
+    ):
+        table.add_column(
+            col, justify="right" if col not in ("board", "method") else "left"
+        )
+    rows = {}
+    for kind in ("plain", "coded"):
+        d_ms, f_ms, found, f_found, exact, errs = [], [], 0, 0, 0, []
+        for v in views:
+            cspec = coded_spec(v.target)
+            plain = cspec.replace(":coded", "")
+            spec = cspec if kind == "coded" else plain
+            image, truth = _native.render_board(
+                v.camera,
+                spec,
+                v.rvec,
+                v.tvec,
+                noise=2.0,
+                blur=0.8,
+                light=0.3,
+                seed=v.seed,
+            )
+            runs = [_native.detect(image, spec) for _ in range(REPEATS)]
+            d_ms.append(statistics.median(r["detect_ms"] for r in runs))
+            res = runs[-1]
+            if res["found"]:
+                found += 1
+                idx = match_to_truth(res["dots"], truth)
+                if kind == "coded":
+                    exact += int(
+                        (idx >= 0).all()
+                        and all(
+                            (d["row"], d["col"])
+                            == (int(truth["row"][j]), int(truth["col"][j]))
+                            for d, j in zip(res["dots"], idx)
+                        )
+                    )
+                else:
+                    exact += int(ordered_like_truth(res["dots"], truth, spec))
+                pts = np.array([(d["u"], d["v"]) for d in res["dots"]])
+                errs += [e for e in errors_to_truth(pts, truth) if np.isfinite(e)]
+            (centres, _), ms = timed(
+                lambda image=image, spec=spec: find_circles(image, spec)
+            )
+            f_ms.append(ms)
+            f_found += centres is not None
+        rows[kind] = (
+            statistics.mean(d_ms),
+            statistics.mean(f_ms),
+            found,
+            f_found,
+            exact,
+            errs,
+        )
+    base = rows["plain"][0]
+    for kind in ("plain", "coded"):
+        ms, fms, found, f_found, exact, errs = rows[kind]
+        rms = f"{np.sqrt(np.mean(np.square(errs))):.4f}" if errs else "n/a"
+        n = len(views)
+        table.add_row(
+            kind,
+            "dotcal",
+            f"{ms:.2f}",
+            f"{ms / base:.2f}x",
+            f"{found}/{n}",
+            f"{exact}/{n}",
+            rms,
+        )
+        table.add_row(
+            kind,
+            "cv2.findCirclesGrid",
+            f"{fms:.2f}",
+            f"{fms / base:.1f}x",
+            f"{f_found}/{n}",
+            "n/a",
+            "n/a",
+        )
+    # partial views: the corner rig of tests/py/test_detect_coded.py
+    import test_detect_coded as coded
+
+    if (width, height) == (coded.W, coded.H):
+        ms, located, wrong, dots, errs = [], 0, 0, 0, []
+        corner = coded.corner_views(count, seed)
+        for v in corner:
+            image, truth = coded.render_view(v)
+            runs = [
+                _native.detect(image, coded.SPEC, allow_partial=True)
+                for _ in range(REPEATS)
+            ]
+            ms.append(statistics.median(r["detect_ms"] for r in runs))
+            res = runs[-1]
+            located += res["status"] != "not_found"
+            wrong += len(coded.wrong_indices(res["dots"], truth))
+            dots += len(res["dots"])
+            idx = coded.truth_of(res["dots"], truth)
+            errs += [
+                float(
+                    np.hypot(
+                        d["u"] - truth["u_contour"][j], d["v"] - truth["v_contour"][j]
+                    )
+                )
+                for d, j in zip(res["dots"], idx)
+                if j >= 0
+            ]
+        rms = f"{np.sqrt(np.mean(np.square(errs))):.4f}" if errs else "n/a"
+        table.add_row(
+            f"{coded.SPEC} partial",
+            "dotcal",
+            f"{statistics.mean(ms):.2f}",
+            f"{statistics.mean(ms) / base:.2f}x",
+            f"{located}/{len(corner)}",
+            f"{dots - wrong}/{dots} dots",
+            rms,
+        )
+    console.print(table)
+    console.print(
+        f"  coded whole boards: {rows['coded'][0] / base:.2f}x the plain boards' time; "
+        f"{rows['coded'][1] / rows['coded'][0]:.1f}x faster than findCirclesGrid on them, "
+        f"{rows['plain'][1] / base:.1f}x on the plain ones\n"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -277,6 +436,7 @@ def main() -> None:
             "radius 8-40 px, tilt <= 50 deg, k1 -0.3; precision vs ideal contour centres"
         )
         print_table(console, title, stats, width, height)
+        bench_coded(console, width, height, seed, args.views)
     # the lead's shared detector rig (mild distortion, tilts to 45 deg), for cross-reference
     try:
         from dotcal import sim
