@@ -18,42 +18,13 @@
  * with two or more agreeing windows and at least a quarter of its votes. */
 #define RIVAL_SHARE 4
 
-/* The rotations of grid_place.c (its matrices 0..3) and its shears: its
- * matrix 4 g + r is shears[g] times rotations[r]. A lattice grown on any
- * basis whose steps are board steps with components within +-3 is read. */
-static const int8_t rotations[4][4] = {{1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}};
+/* grid_place.h's matrix 4 g + r is S_g times rotation r: S_g =
+ * dc_grid_matrix(4 g), rotation r = dc_grid_matrix(r). Each g is a reading
+ * of the lattice; a lattice grown on any basis whose steps are board steps
+ * with components within +-3 is read by one of them. */
 #define SHEARS (DC_GRID_MATRIX_ALL / 4)
-static const int8_t shears[SHEARS][4] = {
-    {1, 0, 0, 1},
-    {1, 1, 0, 1},
-    {1, -1, 0, 1},
-    {1, 0, 1, 1},
-    {1, 0, -1, 1},
-    {0, -1, 1, 2},
-    {0, 1, -1, 2},
-    {1, -2, 0, 1},
-    {1, 2, 0, 1},
-    {1, -1, -1, 2},
-    {1, 1, 1, 2},
-    {2, -1, -1, 1},
-    {2, 1, 1, 1},
-    {0, -1, 1, 3},
-    {0, 1, -1, 3},
-    {3, -1, 1, 0},
-    {3, 1, -1, 0},
-    {1, -2, -1, 3},
-    {1, -1, -2, 3},
-    {1, 1, 2, 3},
-    {1, 2, 1, 3},
-    {3, -2, -1, 1},
-    {3, -1, -2, 1},
-    {3, 1, 2, 1},
-    {3, 2, 1, 1},
-    {2, -3, -1, 2},
-    {2, -1, -3, 2},
-    {2, 1, 3, 2},
-    {2, 3, 1, 2},
-};
+#define SHEAR(g) dc_grid_matrix(4 * (g))
+#define ROTATION(r) dc_grid_matrix(r)
 
 static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
@@ -137,7 +108,7 @@ static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
 }
 
 /* Placement of the board on the lattice when the window with top-left
- * cell (a0, b0) in the reading's coordinates (lattice = shears[g] x those)
+ * cell (a0, b0) in the reading's coordinates (lattice = SHEAR(g) x those)
  * reads board window (r0, c0) turned r times. */
 static dc_grid_placement window_placement(int32_t g, int32_t a0, int32_t b0, int32_t r0, int32_t c0, int32_t r)
 {
@@ -149,7 +120,7 @@ static dc_grid_placement window_placement(int32_t g, int32_t a0, int32_t b0, int
         i = ni;
         j = nj;
     }
-    const int8_t *m = rotations[r], *h = shears[g];
+    const int8_t *m = ROTATION(r), *h = SHEAR(g);
     int32_t tu = a0 + j - (m[0] * c0 + m[1] * r0), tv = b0 + i - (m[2] * c0 + m[3] * r0);
     dc_grid_placement p;
     p.m = 4 * g + r;
@@ -182,10 +153,10 @@ typedef struct {
 static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uint32_t *matched)
 {
     const dc_grid_lattice *lat = rd->lat;
-    const int8_t *h = shears[g];
+    const int8_t *h = SHEAR(g);
     uint32_t n = 0;
     for (uint32_t q = 0; q < lat->node_count; q++) {
-        /* shears[g] has determinant 1: its inverse is its adjugate */
+        /* SHEAR(g) has determinant 1: its inverse is its adjugate */
         int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
         int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
         uint32_t w = 0;
@@ -217,7 +188,7 @@ static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uin
 static void cover_windows(const reader *rd, int32_t g, const dc_grid_placement *p)
 {
     const dc_grid_lattice *lat = rd->lat;
-    const int8_t *h = shears[g];
+    const int8_t *h = SHEAR(g);
     for (uint32_t q = 0; q < lat->node_count; q++) {
         int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
         int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
@@ -313,7 +284,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
     info->dropped = info->reported = info->shear = 0;
     for (int k = 0; k < 4; k++)
-        info->axes[k] = shears[0][k];
+        info->axes[k] = SHEAR(0)[k];
     if (keep != NULL)
         for (uint32_t i = 0; i < lat->node_count; i++)
             keep[i] = 0;
@@ -337,7 +308,7 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
 
     /* Under strong foreshortening a lattice can grow on a basis other than
      * the board's axes (a diagonal or a second neighbour taken for an axis
-     * one); its windows are then read along u = shears[g]^-1 (s, t), for
+     * one); its windows are then read along u = SHEAR(g)^-1 (s, t), for
      * each g. The reading whose windows agree most is the lattice's; a
      * rival reading (see RIVAL_SHARE) makes the lattice ambiguous. */
     uint32_t nv = 0, best_n = 0, rival_n = 0;
@@ -372,15 +343,23 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
     info->agreeing = best_n;
     info->shear = (uint32_t)best_g;
     for (int k = 0; k < 4; k++)
-        info->axes[k] = shears[best_g][k];
+        info->axes[k] = SHEAR(best_g)[k];
     if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
     if (best_n == 0)
         return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
-    if (!dc_grid_placement_inside(lat, tg, &p))
-        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+    /* a node the placement puts off the board is misplaced: dropped, and
+     * counted with the rough ones */
+    uint32_t off_board = 0;
+    for (uint32_t i = 0; i < lat->node_count; i++) {
+        int32_t row, col;
+        if (!dc_grid_placed_board(tg, &p, lat->nodes[i].s, lat->nodes[i].t, &row, &col)) {
+            flag[i] |= FLAG_DROPPED;
+            off_board++;
+        }
+    }
     uint32_t max_drops = lat->node_count / DROP_SHARE;
-    if (!smooth_by_dropping(&rd, &p, max_drops, &info->dropped))
+    if (off_board > max_drops || !smooth_by_dropping(&rd, &p, max_drops - off_board, &info->dropped))
         return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
 
     uint32_t read = 0;

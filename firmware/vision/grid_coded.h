@@ -14,11 +14,11 @@
  *    translation of the board on the lattice).
  * 3. The placement is the one most windows vote for, provided no window of
  *    that reading matched elsewhere (nor another reading rivals it, see
- *    grid_coded.c) and every node lands on the board.
+ *    grid_coded.c). A node it puts off the board is misplaced and dropped.
  * 4. Rows and columns must be smooth (a skipped dot, the off-by-one a
  *    lattice can make across a gap, is a second difference of a whole
- *    step): all three nodes of a rough triple are dropped, up to one node
- *    in 8; rougher than that, no placement. At most one read node in 20
+ *    step): all three nodes of a rough triple are dropped; with those off
+ *    the board, up to one node in 8; more than that, no placement. At most one read node in 20
  *    (and at least one) may then disagree with the code.
  * 5. Only nodes that a window covers which reads the code under the
  *    placement with at most one dot unread or misread (and no dropped

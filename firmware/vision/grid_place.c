@@ -44,6 +44,8 @@ static const int8_t matrices[DC_GRID_MATRIX_ALL][4] = {
     {2, 3, 1, 2}, {3, -2, 2, -1}, {-2, -3, -1, -2}, {-3, 2, -2, 1}, /* S = {2, 3, 1, 2} */
 };
 
+const int8_t *dc_grid_matrix(int32_t m) { return matrices[m]; }
+
 static void rotate(int32_t m, int32_t s, int32_t t, int32_t *rs, int32_t *rt)
 {
     const int8_t *a = matrices[m];

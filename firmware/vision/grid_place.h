@@ -14,6 +14,9 @@
  * grid_place.c), in the order of grid_coded.c. */
 #define DC_GRID_MATRIX_ALL 116
 
+/* Matrix m (0 <= m < DC_GRID_MATRIX_ALL) as {a, b, c, d}: (s, t) -> (a s + b t, c s + d t). */
+const int8_t *dc_grid_matrix(int32_t m);
+
 typedef struct {
     int32_t m, ts, tt; /* matrix index, translation */
 } dc_grid_placement;
