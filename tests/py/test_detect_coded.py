@@ -330,7 +330,10 @@ def test_small_whole_coded_boards_are_found() -> None:
     poses = [v for v in make_views(W, H, 21, seed=3) if v.target == "dots:5x4:30:d18"]
     assert len(poses) == 3
     for view in poses:
-        for spec, n in (("dots:5x4:30:d13.5:coded", 20), ("dots:4x4:30:d13.5:coded", 16)):
+        for spec, n in (
+            ("dots:5x4:30:d13.5:coded", 20),
+            ("dots:4x4:30:d13.5:coded", 16),
+        ):
             view.target = spec
             image, truth = render(view)
             res = _native.detect(image, spec)
