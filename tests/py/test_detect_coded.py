@@ -69,9 +69,15 @@ def corner_views(count: int, seed: int) -> list[CodedView]:
 
 def render_view(view: CodedView, spec: str = SPEC) -> tuple[np.ndarray, dict]:
     return _native.render_board(
-        camera_for(W, H), spec, view.rvec, view.tvec, noise=2.0, blur=0.8,
-        light=0.3, seed=view.seed,
-    )  # fmt: skip
+        camera_for(W, H),
+        spec,
+        view.rvec,
+        view.tvec,
+        noise=2.0,
+        blur=0.8,
+        light=0.3,
+        seed=view.seed,
+    )
 
 
 def truth_of(dots: list[dict], truth: dict, max_px: float = 1.0) -> np.ndarray:
@@ -291,9 +297,15 @@ def test_dots_cut_by_the_frame_edge_are_never_reported() -> None:
         for to_u in (0.0, W - 1.0):
             rvec, tvec = _off_the_edge(view, to_u)
             image, truth = _native.render_board(
-                view.camera, view.target, rvec, tvec, noise=2.0, blur=0.8,
-                light=0.3, seed=view.seed,
-            )  # fmt: skip
+                view.camera,
+                view.target,
+                rvec,
+                tvec,
+                noise=2.0,
+                blur=0.8,
+                light=0.3,
+                seed=view.seed,
+            )
             cut = [
                 j
                 for j in range(len(truth["row"]))
