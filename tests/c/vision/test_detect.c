@@ -284,7 +284,7 @@ static void test_coded_boards_fit_the_largest_boards_arena(void **state)
         size_t limit = dc_detect_arena_bytes(sizes[k][0], sizes[k][1], &big);
         for (int32_t cols = 4; cols <= 30; cols++)
             for (int32_t rows = 4; rows <= 30; rows++) {
-                char spec[40];
+                char spec[64];
                 snprintf(spec, sizeof spec, "dots:%dx%d:10:d4:coded", cols, rows);
                 dc_target t;
                 if (dc_target_parse(spec, strlen(spec), &t, NULL, 0) != 0)
