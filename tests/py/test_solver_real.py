@@ -16,9 +16,12 @@ def boofcv():
 
 
 def test_boofcv_uses_every_view(boofcv) -> None:
+    """Every view whose board is whole; in image00000 the frame's edge cuts
+    a dot, and a dot whose centre cannot be measured is never reported."""
     _, r = boofcv
     assert len(r["views"]) == 6
-    assert all(v["used"] for v in r["views"])
+    assert not r["views"][0]["used"] and "not found" in r["views"][0]["reason"]
+    assert all(v["used"] for v in r["views"][1:])
 
 
 def test_boofcv_agrees_with_opencv_on_the_same_points(boofcv) -> None:
@@ -35,8 +38,13 @@ def _boofcv_points(dets) -> tuple[list[np.ndarray], list[np.ndarray]]:
             np.float32
         )
         for d in dets
+        if d.view is not None
     ]
-    img = [np.stack([d.view["u"], d.view["v"]], 1).astype(np.float32) for d in dets]
+    img = [
+        np.stack([d.view["u"], d.view["v"]], 1).astype(np.float32)
+        for d in dets
+        if d.view is not None
+    ]
     return obj, img
 
 
