@@ -33,12 +33,15 @@
  *
  * Coded boards (`:coded`, common/coded.h) need no convention: each lattice
  * grown is located by the 4x4 windows of big and small dots it shows
- * (grid_coded.h), from any part of the board, at any rotation. It is FOUND
- * when it covers the board and PARTIAL (with allow_partial) when it holds
- * at least 20 dots spanning 4 pitches both ways with two agreeing windows
- * and none against; windows that disagree, or a placed lattice the code or
- * the smoothness check contradicts, give AMBIGUOUS; too little gives
- * NO_GRID. A misread dot only silences the windows holding it.
+ * (grid_coded.h), from any part of the board, at any rotation, even when it
+ * grew on a sheared basis. It is FOUND when it covers the board and PARTIAL
+ * (with allow_partial) when it holds at least 20 dots spanning 4 pitches
+ * both ways with two agreeing windows and none against; windows that
+ * disagree, or a placed lattice the code or the smoothness check
+ * contradicts beyond a few dropped dots, give AMBIGUOUS; too little gives
+ * NO_GRID. A misread dot does not move the view; only dots that windows
+ * reading the code confirm (or that continue their rows and columns
+ * smoothly from them) are reported.
  *
  * Dots cut by the frame's edge never reach this stage (blobs.h): for the
  * whole-board kinds a board that runs off the frame is therefore PARTIAL at
