@@ -22,7 +22,6 @@
 #define MIN_CONTRAST 4 /* grey levels */
 #define ALL_SECTORS 0xFFFFu
 #define SMALL_CONTOUR_POINTS 48
-#define CLIPPED_MIN_SECTORS 10 /* of 16 (5 of the 8 pairs for small contours) */
 #define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
 /* Mean bend per px^2 above which (flatter peaks: a magnitude profile wider
  * than sigma ~1.9 px, i.e. image blur over ~1.15 px) two-step samples
@@ -145,29 +144,57 @@ static int touches_margin(const blob_context *ctx, const dc_contour *ct)
            ct->max_y >= ctx->img->height - 1 - m;
 }
 
-static int popcount16(uint32_t v)
-{
-    int n = 0;
-    for (v &= 0xFFFFu; v; v &= v - 1)
-        n++;
-    return n;
-}
-
 /* Whether a contour goes all round a centre, given the sectors (sector16)
- * its points fall in: 0 closed, 1 closed but for the frame's edge, -1 open.
- * A small contour has too few points for 16 sectors: pairs of them will do.
- * A dot cut by the frame's edge (no edges within DC_CANNY_MARGIN of it)
- * stays a candidate if most of its outline is there: a board's corner dot,
- * often the marker, is worth a less precise centre. */
-static int closure(const blob_context *ctx, const dc_contour *ct, uint32_t sectors)
+ * its points fall in: 1 closed, 0 open. A small contour has too few points
+ * for 16 sectors: pairs of them will do. */
+static int closed(const dc_contour *ct, uint32_t sectors)
 {
     int small = ct->count < SMALL_CONTOUR_POINTS;
     if (small)
         sectors = (sectors | (sectors >> 1)) & 0x5555u;
-    if (sectors == (small ? 0x5555u : ALL_SECTORS))
+    return sectors == (small ? 0x5555u : ALL_SECTORS);
+}
+
+/* Dots cut by the frame's edge are dropped: their centre cannot be
+ * measured. Canny keeps no edge closer than DC_CANNY_MARGIN px to a border
+ * (its blur and sobel support, and the 9-tap gradient subpixel.h recomputes
+ * at a neighbour pixel), so an outline that passes there loses that arc.
+ * Its edge ridge is 8-connected, so where it enters and leaves the band it
+ * crosses the first allowed line of pixels, at two places with the missing
+ * arc's chord between them. An outline that only reaches that line (its
+ * extreme in it) meets it in one unbroken run and has lost nothing. So a
+ * contour is cut when its pixels on a border's first allowed line do not
+ * form one run; a cut shallower than a pixel can look like a run, and moves
+ * the centre by far less. (The fitted ellipse is no guide: on a distorted
+ * dot it can overshoot the outline by a pixel or two.) */
+static int cut_by_border(const blob_context *ctx, const dc_contour *ct, const uint32_t *pixels)
+{
+    if (!touches_margin(ctx, ct))
         return 0;
-    int needed = small ? CLIPPED_MIN_SECTORS / 2 : CLIPPED_MIN_SECTORS;
-    return touches_margin(ctx, ct) && popcount16(sectors) >= needed ? 1 : -1;
+    const int32_t m = DC_CANNY_MARGIN;
+    /* the lines x = m, x = w-1-m (runs along y) and y = m, y = h-1-m (along x) */
+    const int32_t at[4] = {m, ctx->img->width - 1 - m, m, ctx->img->height - 1 - m};
+    for (int side = 0; side < 4; side++) {
+        int32_t lo = INT32_MAX, hi = INT32_MIN, n = 0;
+        for (uint32_t i = 0; i < ct->count; i++) {
+            int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+            int32_t on = side < 2 ? x : y, along = side < 2 ? y : x;
+            if (on != at[side])
+                continue;
+            lo = along < lo ? along : lo;
+            hi = along > hi ? along : hi;
+            n++;
+        }
+        if (n > 0 && hi - lo + 1 != n)
+            return 1;
+    }
+    return 0;
+}
+
+static int reject_clipped(blob_context *ctx)
+{
+    ctx->stats->rejected_clipped++;
+    return 0;
 }
 
 static int reject_shape(blob_context *ctx)
@@ -209,6 +236,8 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
 {
     if (ct->truncated)
         return reject_shape(ctx);
+    if (cut_by_border(ctx, ct, pixels))
+        return reject_clipped(ctx);
     int32_t bw = ct->max_x - ct->min_x + 1, bh = ct->max_y - ct->min_y + 1;
     int32_t span = bw > bh ? bw : bh, narrow = bw > bh ? bh : bw;
     /* Cheap tests first: a closed ring of this bounding box has between
@@ -226,7 +255,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         int64_t dy = 2 * dc_contour_y(pixels[i]) - (ct->min_y + ct->max_y);
         box_sectors |= 1u << sector16(dx, dy);
     }
-    if (closure(ctx, ct, box_sectors) < 0)
+    if (!closed(ct, box_sectors))
         return reject_shape(ctx);
 
     dc_subpixel_scale scale = narrow >= WIDE_KERNEL_MIN_PX ? DC_SUBPIXEL_WIDE : DC_SUBPIXEL_NARROW;
@@ -253,8 +282,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         sectors |= 1u << sector16(dx, dy);
         outward += dx * pts[i].gx + dy * pts[i].gy > 0;
     }
-    int clipped = closure(ctx, ct, sectors);
-    if (clipped < 0)
+    if (!closed(ct, sectors))
         return reject_shape(ctx);
     uint32_t inward = ct->count - outward;
     uint8_t polarity;
@@ -281,7 +309,7 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     out->contrast = (uint16_t)(contrast > 65535 ? 65535 : contrast);
     out->edge_points = (uint16_t)(e.used > 65535 ? 65535 : e.used);
     out->polarity = polarity;
-    out->clipped = (uint8_t)clipped;
+    out->clipped = 0;
     return 1;
 }
 

@@ -3,15 +3,48 @@
 /* The matrices M: the four rotations, each also after a unit shear,
  * because under strong foreshortening of a rotated board a dot's four
  * nearest neighbours can include a diagonal one, and the lattice then grows
- * on a sheared basis. Determinant +1 keeps the ordering right-handed. */
+ * on a sheared basis. Determinant +1 keeps the ordering right-handed.
+ * Matrix 4 g + r is S_g times rotation r. The placement searches use the
+ * first MATRIX_COUNT (S_0 = identity and the four unit shears); the other
+ * S_g (every integer matrix of determinant 1 with entries within +-3, one
+ * per class under rotation) are for coded boards, whose windows tell which
+ * one a lattice grew on (grid_coded.c): at close range and strong tilt a
+ * dot's nearest neighbours can be two or three steps along one axis, or a
+ * far diagonal, rather than its neighbours along the other axis. */
 #define MATRIX_COUNT 20
-static const int8_t matrices[MATRIX_COUNT][4] = {
-    {1, 0, 0, 1},   {0, -1, 1, 0},  {-1, 0, 0, -1}, {0, 1, -1, 0},  /* rotations */
-    {1, 1, 0, 1},   {1, -1, 1, 0},  {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* shear s += t */
-    {1, -1, 0, 1},  {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0},  /* shear s -= t */
-    {1, 0, 1, 1},   {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1},  /* shear t += s */
-    {1, 0, -1, 1},  {0, -1, 1, 1},  {-1, 0, 1, -1}, {0, 1, -1, -1},  /* shear t -= s */
+static const int8_t matrices[DC_GRID_MATRIX_ALL][4] = {
+    {1, 0, 0, 1}, {0, -1, 1, 0}, {-1, 0, 0, -1}, {0, 1, -1, 0}, /* S = {1, 0, 0, 1} */
+    {1, 1, 0, 1}, {1, -1, 1, 0}, {-1, -1, 0, -1}, {-1, 1, -1, 0}, /* S = {1, 1, 0, 1} */
+    {1, -1, 0, 1}, {-1, -1, 1, 0}, {-1, 1, 0, -1}, {1, 1, -1, 0}, /* S = {1, -1, 0, 1} */
+    {1, 0, 1, 1}, {0, -1, 1, -1}, {-1, 0, -1, -1}, {0, 1, -1, 1}, /* S = {1, 0, 1, 1} */
+    {1, 0, -1, 1}, {0, -1, 1, 1}, {-1, 0, 1, -1}, {0, 1, -1, -1}, /* S = {1, 0, -1, 1} */
+    {0, -1, 1, 2}, {-1, 0, 2, -1}, {0, 1, -1, -2}, {1, 0, -2, 1}, /* S = {0, -1, 1, 2} */
+    {0, 1, -1, 2}, {1, 0, 2, 1}, {0, -1, 1, -2}, {-1, 0, -2, -1}, /* S = {0, 1, -1, 2} */
+    {1, -2, 0, 1}, {-2, -1, 1, 0}, {-1, 2, 0, -1}, {2, 1, -1, 0}, /* S = {1, -2, 0, 1} */
+    {1, 2, 0, 1}, {2, -1, 1, 0}, {-1, -2, 0, -1}, {-2, 1, -1, 0}, /* S = {1, 2, 0, 1} */
+    {1, -1, -1, 2}, {-1, -1, 2, 1}, {-1, 1, 1, -2}, {1, 1, -2, -1}, /* S = {1, -1, -1, 2} */
+    {1, 1, 1, 2}, {1, -1, 2, -1}, {-1, -1, -1, -2}, {-1, 1, -2, 1}, /* S = {1, 1, 1, 2} */
+    {2, -1, -1, 1}, {-1, -2, 1, 1}, {-2, 1, 1, -1}, {1, 2, -1, -1}, /* S = {2, -1, -1, 1} */
+    {2, 1, 1, 1}, {1, -2, 1, -1}, {-2, -1, -1, -1}, {-1, 2, -1, 1}, /* S = {2, 1, 1, 1} */
+    {0, -1, 1, 3}, {-1, 0, 3, -1}, {0, 1, -1, -3}, {1, 0, -3, 1}, /* S = {0, -1, 1, 3} */
+    {0, 1, -1, 3}, {1, 0, 3, 1}, {0, -1, 1, -3}, {-1, 0, -3, -1}, /* S = {0, 1, -1, 3} */
+    {3, -1, 1, 0}, {-1, -3, 0, -1}, {-3, 1, -1, 0}, {1, 3, 0, 1}, /* S = {3, -1, 1, 0} */
+    {3, 1, -1, 0}, {1, -3, 0, 1}, {-3, -1, 1, 0}, {-1, 3, 0, -1}, /* S = {3, 1, -1, 0} */
+    {1, -2, -1, 3}, {-2, -1, 3, 1}, {-1, 2, 1, -3}, {2, 1, -3, -1}, /* S = {1, -2, -1, 3} */
+    {1, -1, -2, 3}, {-1, -1, 3, 2}, {-1, 1, 2, -3}, {1, 1, -3, -2}, /* S = {1, -1, -2, 3} */
+    {1, 1, 2, 3}, {1, -1, 3, -2}, {-1, -1, -2, -3}, {-1, 1, -3, 2}, /* S = {1, 1, 2, 3} */
+    {1, 2, 1, 3}, {2, -1, 3, -1}, {-1, -2, -1, -3}, {-2, 1, -3, 1}, /* S = {1, 2, 1, 3} */
+    {3, -2, -1, 1}, {-2, -3, 1, 1}, {-3, 2, 1, -1}, {2, 3, -1, -1}, /* S = {3, -2, -1, 1} */
+    {3, -1, -2, 1}, {-1, -3, 1, 2}, {-3, 1, 2, -1}, {1, 3, -1, -2}, /* S = {3, -1, -2, 1} */
+    {3, 1, 2, 1}, {1, -3, 1, -2}, {-3, -1, -2, -1}, {-1, 3, -1, 2}, /* S = {3, 1, 2, 1} */
+    {3, 2, 1, 1}, {2, -3, 1, -1}, {-3, -2, -1, -1}, {-2, 3, -1, 1}, /* S = {3, 2, 1, 1} */
+    {2, -3, -1, 2}, {-3, -2, 2, 1}, {-2, 3, 1, -2}, {3, 2, -2, -1}, /* S = {2, -3, -1, 2} */
+    {2, -1, -3, 2}, {-1, -2, 2, 3}, {-2, 1, 3, -2}, {1, 2, -2, -3}, /* S = {2, -1, -3, 2} */
+    {2, 1, 3, 2}, {1, -2, 2, -3}, {-2, -1, -3, -2}, {-1, 2, -2, 3}, /* S = {2, 1, 3, 2} */
+    {2, 3, 1, 2}, {3, -2, 2, -1}, {-2, -3, -1, -2}, {-3, 2, -2, 1}, /* S = {2, 3, 1, 2} */
 };
+
+const int8_t *dc_grid_matrix(int32_t m) { return matrices[m]; }
 
 static void rotate(int32_t m, int32_t s, int32_t t, int32_t *rs, int32_t *rt)
 {
@@ -81,8 +114,16 @@ static int board_covered(const dc_grid_lattice *lat, const dc_target *tg, const 
     return 1;
 }
 
+int dc_grid_placed_board(const dc_target *tg, const dc_grid_placement *p, int32_t s, int32_t t, int32_t *row,
+                         int32_t *col)
+{
+    int32_t bs, bt;
+    unrotate(p->m, s - p->ts, t - p->tt, &bs, &bt);
+    return board_index(tg, bs, bt, row, col);
+}
+
 /* Every lattice node lands on a board dot under p. */
-static int lattice_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {
     for (uint32_t i = 0; i < lat->node_count; i++) {
         int32_t s, t, row, col;
@@ -120,7 +161,7 @@ static void rotated_bbox(const dc_target *tg, int32_t rot, int32_t *smin, int32_
  * True dots stay below ~16 % even under strong perspective and barrel
  * distortion (measured on renders and the real photos); a clutter blob
  * standing in for a dot, or a lattice that joined clutter, does not. */
-static int triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c)
+int dc_grid_triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c)
 {
     if (a < 0 || b < 0 || c < 0)
         return 1;
@@ -136,7 +177,7 @@ static int triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32
 
 /* Every row and column of the placed board is smooth (see triple_smooth).
  * adots columns are checked two rows apart, where dots share an X. */
-static int placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {
     int32_t dr = tg->kind == DC_GRID_ASYMMETRIC ? 2 : 1;
     for (int32_t r = 0; r < tg->rows; r++)
@@ -147,13 +188,13 @@ static int placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, con
             if (c > 0 && c + 1 < tg->cols) {
                 int32_t left = dc_grid_placed_node(lat, tg, p, r, c - 1);
                 int32_t right = dc_grid_placed_node(lat, tg, p, r, c + 1);
-                if (!triple_smooth(lat, left, here, right))
+                if (!dc_grid_triple_smooth(lat, left, here, right))
                     return 0;
             }
             if (r >= dr && r + dr < tg->rows) {
                 int32_t up = dc_grid_placed_node(lat, tg, p, r - dr, c);
                 int32_t down = dc_grid_placed_node(lat, tg, p, r + dr, c);
-                if (!triple_smooth(lat, up, here, down))
+                if (!dc_grid_triple_smooth(lat, up, here, down))
                     return 0;
             }
         }
@@ -171,7 +212,7 @@ uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_targe
         for (int32_t ts = lat->smin - smin; ts <= lat->smax - smax; ts++)
             for (int32_t tt = lat->tmin - tmin; tt <= lat->tmax - tmax; tt++) {
                 dc_grid_placement p = {rot, ts, tt};
-                if (board_covered(lat, tg, &p) && placement_smooth(lat, tg, &p) && n < cap)
+                if (board_covered(lat, tg, &p) && dc_grid_placement_smooth(lat, tg, &p) && n < cap)
                     out[n++] = p;
             }
     }
@@ -189,7 +230,7 @@ uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_ta
         for (int32_t ts = lat->smax - smax; ts <= lat->smin - smin; ts++)
             for (int32_t tt = lat->tmax - tmax; tt <= lat->tmin - tmin; tt++) {
                 dc_grid_placement p = {rot, ts, tt};
-                if (lattice_inside(lat, tg, &p) && placement_smooth(lat, tg, &p)) {
+                if (dc_grid_placement_inside(lat, tg, &p) && dc_grid_placement_smooth(lat, tg, &p)) {
                     if (n < cap)
                         out[n] = p;
                     n++;

@@ -10,6 +10,13 @@
 #include "common/target.h"
 #include "firmware/vision/grid_lattice.h"
 
+/* Matrices: the four rotations after each of 29 unimodular matrices (see
+ * grid_place.c), in the order of grid_coded.c. */
+#define DC_GRID_MATRIX_ALL 116
+
+/* Matrix m (0 <= m < DC_GRID_MATRIX_ALL) as {a, b, c, d}: (s, t) -> (a s + b t, c s + d t). */
+const int8_t *dc_grid_matrix(int32_t m);
+
 typedef struct {
     int32_t m, ts, tt; /* matrix index, translation */
 } dc_grid_placement;
@@ -27,5 +34,22 @@ uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_targe
  * smoothness check; writes up to cap, returns how many exist. */
 uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
                                          uint32_t cap);
+
+/* The board dot (row, col) that lattice cell (s, t) holds under p: 1, or
+ * 0 when the cell is off the board. */
+int dc_grid_placed_board(const dc_target *tg, const dc_grid_placement *p, int32_t s, int32_t t, int32_t *row,
+                         int32_t *col);
+
+/* 1 when every lattice node lands on a board dot under p. */
+int dc_grid_placement_inside(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p);
+
+/* 1 when lattice nodes a, b, c (or -1: then 1), which should be equally
+ * spaced on a line, are: |a - 2b + c| <= 30 % of |c - a| / 2. */
+int dc_grid_triple_smooth(const dc_grid_lattice *lat, int32_t a, int32_t b, int32_t c);
+
+/* 1 when every row and column of the placed board is smooth: three dots
+ * that should be equally spaced have |a - 2b + c| <= 30 % of |c - a| / 2
+ * (a skipped or doubled dot breaks it). */
+int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p);
 
 #endif
