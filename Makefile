@@ -21,8 +21,8 @@ define run_linux_tests
 	echo "C tests in $(1)/tests/linux: 0 of $$n programs failed"
 endef
 
-.PHONY: help deps deps-arm64 build native c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-render bench-emu clean fuzz fuzz-replay
+.PHONY: help deps deps-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
+        firmware demo bench-detect bench-solve bench-render bench-emu bench-db clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -33,11 +33,14 @@ help:
 	@echo "                   the app/store and hal/linux tests; builds build/arm64/bin/dotcamd"
 	@echo "make ARCH=arm64 firmware  build/arm64/bin/dotcamd for aarch64 boards (make deps-arm64 first)"
 	@echo "make build         build the C libraries, the firmware and the host tool"
+	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera, and the information limit (Cramér-Rao bound)"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make bench-emu     emulator frame rate, rendering included"
+	@echo "make bench-db      station log: rows/s logged and history-by-serial time on 100,000 rows, SQLite and PostgreSQL"
 	@echo "make deps          install missing system and Python packages"
+	@echo "make vectors       rewrite tests/vectors/ from golden.h, showing what changes (format changes only)"
 
 # ---- set-up ---------------------------------------------------------------
 deps: build/.deps-host $(VENV)/.deps
@@ -66,6 +69,16 @@ $(VENV)/.native: $(HOST_BUILD_INPUTS) $(VENV)/.deps
 
 native: $(VENV)/.native
 
+# A wheel of host/ with the native module inside, built in its own CMake
+# folder so it never disturbs the editable install's.
+wheel: build/dist/.wheel
+build/dist/.wheel: $(HOST_BUILD_INPUTS) $(VENV)/.deps
+	rm -rf build/dist && mkdir -p build/dist
+	flock build/.wheel.lock $(VPY) -m pip wheel --quiet --no-build-isolation --no-deps \
+	  -C build-dir=../build/wheel -C cmake.define.DOTCAL_WITH_RENDER=OFF -w build/dist ./host
+	@ls build/dist/*.whl
+	@touch $@
+
 # ---- build ------------------------------------------------------------------
 c-build: build/.deps-host
 	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/native all
@@ -86,7 +99,7 @@ c-test-asan: build/.deps-host
 linux-test: firmware
 	$(call run_linux_tests,build/native,)
 
-py-test: deps native firmware
+py-test: deps native firmware wheel
 	$(VPY) -m pytest -q tests/py
 
 lint: deps
@@ -101,6 +114,11 @@ test: deps
 	@$(MAKE) --no-print-directory native
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory py-test
+
+# The golden vectors are written only here (tests/vectors/README.md).
+.PHONY: vectors
+vectors: build/.deps-host
+	$(MAKE) --no-print-directory -f mk/c.mk OUT=build/native vectors
 
 # Fuzzing (tests/fuzz/fuzz.mk): `make fuzz FUZZ_SECONDS=N` runs every
 # libFuzzer target for N seconds (default 60); `make fuzz-replay` replays
@@ -136,6 +154,9 @@ bench-render: build
 
 bench-emu: build
 	$(VPY) tests/bench/bench_emu.py
+
+bench-db: build
+	$(VPY) tests/bench/bench_db.py
 
 clean:
 	rm -rf build $(VENV)

@@ -1,11 +1,14 @@
-# Builds the camera programs: dotcam-emu (the emulator, host only) and
-# dotcamd (Linux boards: libcamera or PGM-file camera, libgpiod lines,
-# termios link). Called by the top-level Makefile's `firmware` target; reuses
-# the libraries mk/c.mk builds (libdc_app.a: firmware/app and the A/B store).
+# Builds the camera programs (firmware/programs/): dotcam-emu (the emulator,
+# host only, back-ends in firmware/hal/emu/) and dotcamd (Linux boards,
+# back-ends in firmware/hal/linux/: libcamera or PGM-file camera, libgpiod
+# lines, termios link). Called by the top-level Makefile's `firmware` target;
+# reuses the libraries mk/c.mk builds (libdc_app.a: firmware/app and the A/B
+# store).
 #   make -f firmware/firmware.mk               build/bin/dotcam-emu, build/bin/dotcamd
 #   make -f firmware/firmware.mk ARCH=arm64    build/arm64/bin/dotcamd (aarch64, Debian multiarch
 #                                              libcamera-dev:arm64 and libgpiod-dev:arm64)
-#   make -f firmware/firmware.mk linux-tests   the hal/linux unit tests (tests/c/linux), also ARCH=arm64
+#   make -f firmware/firmware.mk linux-tests   the unit tests of the programs' support and of the
+#                                              hal/linux back-ends (tests/c/linux), also ARCH=arm64
 # dotcamd and the hal/linux tests need the libcamera and libgpiod development
 # files for the ARCH: without them the build stops and names the package
 # (scripts/deps.sh installs them). Only the emulator builds without them:
@@ -45,20 +48,24 @@ ifneq ($(MISSING_DEV),)
 $(error firmware: dotcamd (ARCH=$(ARCH)) needs $(MISSING_DEV): run scripts/deps.sh $(DEPS_SET) (or apt-get install $(MISSING_DEV)))
 endif
 endif
-FW_CFLAGS := -std=c99 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -I. -D_POSIX_C_SOURCE=200809L -O2 -g
-FW_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -I. -O2 -g
+include mk/flags.mk
+FW_CFLAGS := $(DC_CFLAGS) -O2 -g
+FW_CXXFLAGS := $(DC_CXXFLAGS) -O2 -g
 CAMERA_CFLAGS = $(shell $(PKG_CONFIG) --cflags libcamera)
 BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 
-EMU_SRC := $(wildcard firmware/hal/emu/*.c) firmware/hal/cli_args.c firmware/hal/clock_monotonic.c
-LINUX_SRC := $(wildcard firmware/hal/linux/*.c) firmware/hal/cli_args.c firmware/hal/clock_monotonic.c
+# What both programs share: start-up and loop, options, the monotonic clock.
+PROGRAM_SRC := firmware/programs/program.c firmware/programs/cli_args.c firmware/hal/clock_monotonic.c
+EMU_SRC := firmware/programs/dotcam_emu.c $(wildcard firmware/hal/emu/*.c) $(PROGRAM_SRC)
+LINUX_SRC := firmware/programs/dotcamd.c $(wildcard firmware/hal/linux/*.c) $(PROGRAM_SRC)
 LINUX_CXX_SRC := $(wildcard firmware/hal/linux/*.cpp)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
 LINUX_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)) $(patsubst %.cpp,$(OUT)/obj/%.o,$(LINUX_CXX_SRC))
-# The unit tests take the C parts without the program and libgpiod: a fake
-# chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
+# The unit tests take the C parts without dotcamd's main and libgpiod: a
+# fake chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
 LINUX_TEST_OBJ := $(filter-out %/dotcamd.o %.cpp,$(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)))
+TEST_LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 LINUX_TESTS := $(patsubst tests/c/linux/%.c,$(OUT)/tests/linux/%,$(wildcard tests/c/linux/test_*.c))
 LINUX_TEST_HELPERS := tests/c/linux/fake_gpiod.c tests/c/linux/tty_speed.c
 
@@ -84,13 +91,16 @@ $(BIN)/dotcamd: $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(
 	$(CXX) -g $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a \
 	  $(BOARD_LIBS) -o $@
 
-$(OUT)/tests/linux/%: tests/c/linux/%.c $(LINUX_TEST_HELPERS) tests/c/test_util.h $(LINUX_TEST_OBJ) \
-  $(OUT)/lib/libdc_common.a
+$(OUT)/tests/linux/%: tests/c/linux/%.c $(LINUX_TEST_HELPERS) tests/c/test_util.h $(LINUX_TEST_OBJ) $(TEST_LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< $(LINUX_TEST_HELPERS) $(LINUX_TEST_OBJ) \
-	  $(OUT)/lib/libdc_common.a -lcmocka -o $@
+	  $(TEST_LIBS) -lcmocka -o $@
 
-$(OUT)/obj/firmware/hal/cli_args.o $(OUT)/obj/firmware/hal/clock_monotonic.o: $(OUT)/obj/firmware/hal/%.o: firmware/hal/%.c
+$(OUT)/obj/firmware/programs/%.o: firmware/programs/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
+
+$(OUT)/obj/firmware/hal/clock_monotonic.o: firmware/hal/clock_monotonic.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) -MMD -MP -c $< -o $@
 
@@ -102,4 +112,5 @@ $(BIN)/dotcam-emu: $(FW_OBJ) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) $(FW_OBJ) $(LIBS) -lm -o $@
 
--include $(wildcard $(OUT)/obj/firmware/hal/*.d $(OUT)/obj/firmware/hal/emu/*.d $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)
+-include $(wildcard $(OUT)/obj/firmware/programs/*.d $(OUT)/obj/firmware/hal/*.d $(OUT)/obj/firmware/hal/emu/*.d \
+  $(OUT)/obj/firmware/hal/linux/*.d $(OUT)/tests/linux/*.d)

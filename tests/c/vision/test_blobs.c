@@ -201,8 +201,8 @@ static void bad_frames_get_a_clear_answer(void **state)
     syn_scene noise = {120, 120, 0, 10, 0, 4}; /* no board, only noise */
     assert_int_equal(syn_render(f.pixels, 160, 120, NULL, 0, &noise), 0);
     assert_int_equal(dc_find_blobs(&f.img, NULL, &f.arena, blobs, MAX_BLOBS), 0);
-    /* Half a board: dots more than half outside the frame are dropped; one
-     * that just touches the edge is kept, marked clipped. */
+    /* Half a board: dots the frame's edge cuts are dropped, however little
+     * of them is missing (their centre cannot be measured). */
     syn_ellipse half[5] = {{-3, 60, 15, 15, 0},
                            {60.2, 60.6, 15, 15, 0},
                            {163, 40, 12, 12, 0},
@@ -210,14 +210,28 @@ static void bad_frames_get_a_clear_answer(void **state)
                            {150.4, 95.3, 12, 11, 0.5}};
     syn_scene sc = {200, 50, 0.8, 2, 0, 8};
     assert_int_equal(syn_render(f.pixels, 160, 120, half, 5, &sc), 0);
-    assert_int_equal(dc_find_blobs(&f.img, NULL, &f.arena, blobs, MAX_BLOBS), 2);
+    assert_int_equal(dc_find_blobs_ex(&f.img, NULL, &f.arena, blobs, MAX_BLOBS, &st), 1);
     double d;
-    int whole = nearest(blobs, 2, 60.2, 60.6, &d);
-    assert_true(whole >= 0 && d < 0.05);
+    int whole = nearest(blobs, 1, 60.2, 60.6, &d);
+    assert_true(whole == 0 && d < 0.05);
     assert_int_equal(blobs[whole].clipped, 0);
-    int cut = nearest(blobs, 2, 150.4, 95.3, &d);
-    assert_true(cut >= 0 && cut != whole && d < 0.3);
-    assert_int_equal(blobs[cut].clipped, 1);
+    assert_true(st.rejected_clipped >= 2);
+    /* Dots by the edge: kept with their outline 0.8 px clear of canny's
+     * edge-free band (5 px), dropped when it reaches 1.5 px into it, on
+     * every side. */
+    const double r = 6, keep = 5 + 0.8 + r, drop = 5 - 1.5 + r;
+    syn_ellipse edge[8] = {{keep, 40, r, r, 0},       {drop, 80, r, r, 0},
+                           {159 - keep, 40, r, r, 0}, {159 - drop, 80, r, r, 0},
+                           {60, keep, r, r, 0},       {100, drop, r, r, 0},
+                           {60, 119 - keep, r, r, 0}, {100, 119 - drop, r, r, 0}};
+    assert_int_equal(syn_render(f.pixels, 160, 120, edge, 8, &sc), 0);
+    int32_t n_edge = dc_find_blobs_ex(&f.img, NULL, &f.arena, blobs, MAX_BLOBS, &st);
+    assert_int_equal(n_edge, 4);
+    for (int k = 0; k < 8; k += 2) {
+        int i = nearest(blobs, n_edge, edge[k].cx, edge[k].cy, &d);
+        assert_true(i >= 0 && d < 0.1);
+    }
+    assert_int_equal(st.rejected_clipped, 4);
     /* Too little arena for the frame. */
     dc_arena small;
     dc_arena_init(&small, f.arena_mem, f.arena_bytes / 2);
@@ -253,7 +267,7 @@ static void bad_frames_get_a_clear_answer(void **state)
 static void arena_fits_the_budget_and_the_largest_frames(void **state)
 {
     (void)state;
-    /* The budget: 8 MiB beyond the frame at 2592 x 1944. */
+    /* The detector's memory budget: 8 MiB beyond the frame at 2592 x 1944. */
     size_t need = dc_find_blobs_arena_bytes(2592, 1944, 4096);
     printf("arena for 2592x1944: %zu bytes (%.2f per pixel)\n", need, (double)need / (2592.0 * 1944.0));
     assert_true(need <= 8u * 1024 * 1024);

@@ -1,0 +1,422 @@
+#include "firmware/vision/grid_coded.h"
+
+#include "common/coded.h"
+#include "common/fixed.h"
+
+#define UNREAD 2
+/* q in Q8 (see grid_coded.h): small up to 1.3, big from 1.75; the two
+ * classes sit at 1 and 2.25. */
+#define SMALL_MAX_Q8 333
+#define BIG_MIN_Q8 448
+#define MISMATCH_SHARE 20 /* at most one read node in this many may disagree */
+/* At most one node in this many may be dropped for rough rows or columns:
+ * growth at a strongly distorted frame corner can misplace a few dots, each
+ * costing the three of its triple; past that the lattice is not trusted. */
+#define DROP_SHARE 8
+/* A sheared reading shares rows with the true one, so a few of its windows
+ * can agree by the code's own structure; it only rivals the best reading
+ * with two or more agreeing windows and at least a quarter of its votes. */
+#define RIVAL_SHARE 4
+
+/* grid_place.h's matrix 4 g + r is S_g times rotation r: S_g =
+ * dc_grid_matrix(4 g), rotation r = dc_grid_matrix(r). Each g is a reading
+ * of the lattice; a lattice grown on any basis whose steps are board steps
+ * with components within +-3 is read by one of them. */
+#define SHEARS (DC_GRID_MATRIX_ALL / 4)
+#define SHEAR(g) dc_grid_matrix(4 * (g))
+#define ROTATION(r) dc_grid_matrix(r)
+
+static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
+
+size_t dc_grid_coded_bytes(uint32_t count)
+{
+    size_t n = count ? count : 1;
+    /* the table, bits, flags and votes here, and grid.c's keep */
+    return align16(sizeof(dc_coded_table)) + 3 * align16(n) +
+           align16(n * sizeof(dc_grid_placement)) + 80;
+}
+
+static const dc_blob *node_blob(const dc_grid_lattice *lat, int32_t node) { return &lat->blobs[lat->nodes[node].blob]; }
+
+/* Image step along one lattice axis at node (s, t): central difference when
+ * both neighbours are there, else one-sided; 0 when neither is. */
+static int axis_vector(const dc_grid_lattice *lat, int32_t s, int32_t t, int32_t ds, int32_t dt, int64_t *u,
+                       int64_t *v)
+{
+    int32_t f = dc_grid_cell(lat, s + ds, t + dt), b = dc_grid_cell(lat, s - ds, t - dt);
+    int32_t here = dc_grid_cell(lat, s, t);
+    if (f >= 0 && b >= 0) {
+        *u = ((int64_t)node_blob(lat, f)->u - node_blob(lat, b)->u) / 2;
+        *v = ((int64_t)node_blob(lat, f)->v - node_blob(lat, b)->v) / 2;
+    } else if (f >= 0 || b >= 0) {
+        int32_t o = f >= 0 ? f : b, sign = f >= 0 ? 1 : -1;
+        *u = sign * ((int64_t)node_blob(lat, o)->u - node_blob(lat, here)->u);
+        *v = sign * ((int64_t)node_blob(lat, o)->v - node_blob(lat, here)->v);
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+/* Area (Q32 px^2) of node i's lattice cell: the cross product of its steps
+ * along the two lattice axes (central differences where it can); at the
+ * lattice's edge, where an axis has no neighbour, of any two neighbour
+ * steps among the eight, over the area (in cells) they span. 0: none. */
+static int64_t cell_area(const dc_grid_lattice *lat, uint32_t i)
+{
+    static const int8_t offsets[8][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}};
+    const dc_grid_node *n = &lat->nodes[i];
+    int64_t su, sv, tu, tv, cell;
+    if (axis_vector(lat, n->s, n->t, 1, 0, &su, &sv) && axis_vector(lat, n->s, n->t, 0, 1, &tu, &tv)) {
+        cell = su * tv - sv * tu; /* coordinates below 2^29 keep it in int64 */
+        return cell < 0 ? -cell : cell;
+    }
+    const dc_blob *here = node_blob(lat, (int32_t)i);
+    for (int a = 0; a < 8; a++)
+        for (int b = a + 1; b < 8; b++) {
+            int32_t det = offsets[a][0] * offsets[b][1] - offsets[a][1] * offsets[b][0];
+            int32_t na = dc_grid_cell(lat, n->s + offsets[a][0], n->t + offsets[a][1]);
+            int32_t nb = dc_grid_cell(lat, n->s + offsets[b][0], n->t + offsets[b][1]);
+            if (det == 0 || na < 0 || nb < 0)
+                continue;
+            int64_t au = (int64_t)node_blob(lat, na)->u - here->u, av = (int64_t)node_blob(lat, na)->v - here->v;
+            int64_t bu = (int64_t)node_blob(lat, nb)->u - here->u, bv = (int64_t)node_blob(lat, nb)->v - here->v;
+            cell = (au * bv - av * bu) / det;
+            return cell < 0 ? -cell : cell;
+        }
+    return 0;
+}
+
+/* 0 small, 1 big, UNREAD (see grid_coded.h, step 1). rq2 is
+ * (DIAMETER / PITCH)^2 in Q16. Any lattice basis of determinant 1 spans
+ * the same cell area, so a sheared lattice reads alike. */
+static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
+{
+    const dc_grid_node *n = &lat->nodes[i];
+    int64_t cell = cell_area(lat, i);
+    int64_t den = ((cell >> 16) * rq2) >> 16; /* the small dot's area x 4/pi, Q16 px^2 */
+    if (den <= 0)
+        return UNREAD;
+    const dc_blob *b = &lat->blobs[n->blob];
+    int64_t area = ((int64_t)b->major * b->minor) >> 16; /* x 4/pi, Q16 px^2 */
+    int64_t q8 = (area << 8) / den;
+    if (q8 <= SMALL_MAX_Q8)
+        return 0;
+    if (q8 >= BIG_MIN_Q8)
+        return 1;
+    return UNREAD;
+}
+
+/* Placement of the board on the lattice when the window with top-left
+ * cell (a0, b0) in the reading's coordinates (lattice = SHEAR(g) x those)
+ * reads board window (r0, c0) turned r times. */
+static dc_grid_placement window_placement(int32_t g, int32_t a0, int32_t b0, int32_t r0, int32_t c0, int32_t r)
+{
+    /* board cell (a, b) of the window sits at window cell (i, j) = (b, 3 - a)
+     * after one quarter turn (coded.h's dc_coded_rotate) */
+    int32_t i = 0, j = 0;
+    for (int32_t k = 0; k < r; k++) {
+        int32_t ni = j, nj = 3 - i;
+        i = ni;
+        j = nj;
+    }
+    const int8_t *m = ROTATION(r), *h = SHEAR(g);
+    int32_t tu = a0 + j - (m[0] * c0 + m[1] * r0), tv = b0 + i - (m[2] * c0 + m[3] * r0);
+    dc_grid_placement p;
+    p.m = 4 * g + r;
+    p.ts = h[0] * tu + h[1] * tv;
+    p.tt = h[2] * tu + h[3] * tv;
+    return p;
+}
+
+static int same_placement(const dc_grid_placement *a, const dc_grid_placement *b)
+{
+    return a->m == b->m && a->ts == b->ts && a->tt == b->tt;
+}
+
+typedef struct {
+    const dc_grid_lattice *lat;
+    const dc_target *tg;
+    const dc_coded_table *table;
+    const uint8_t *bit;
+    uint8_t *flag; /* per node: FLAG_DROPPED, FLAG_COVERED */
+    dc_grid_placement *votes;
+} reader;
+
+#define FLAG_DROPPED 1u
+#define FLAG_COVERED 2u
+#define FLAG_ROUGH 4u
+
+/* Reads every complete window of reading g (each has a node at its top-left
+ * cell, so each node is tried as one); the matches' votes go to votes, and
+ * their count is returned. */
+static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uint32_t *matched)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const int8_t *h = SHEAR(g);
+    uint32_t n = 0;
+    for (uint32_t q = 0; q < lat->node_count; q++) {
+        /* SHEAR(g) has determinant 1: its inverse is its adjugate */
+        int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
+        int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
+        uint32_t w = 0;
+        int complete = 1;
+        for (int32_t k = 0; k < 16 && complete; k++) {
+            int32_t ua = a0 + k % 4, ub = b0 + k / 4;
+            int32_t node = dc_grid_cell(lat, h[0] * ua + h[1] * ub, h[2] * ua + h[3] * ub);
+            if (node < 0 || rd->bit[node] == UNREAD)
+                complete = 0;
+            else
+                w |= (uint32_t)rd->bit[node] << k;
+        }
+        if (!complete)
+            continue;
+        (*windows)++;
+        int32_t r0, c0, rot;
+        if (!dc_coded_table_find(rd->table, (uint16_t)w, &r0, &c0, &rot))
+            continue;
+        (*matched)++;
+        rd->votes[n++] = window_placement(g, a0, b0, r0, c0, rot);
+    }
+    return n;
+}
+
+/* Step 5 of grid_coded.h: flags covered the nodes of every window of
+ * reading g whose 16 nodes are all present, none dropped, and at most one
+ * of them unread or of the other size than the code has under p (a misread
+ * dot leaves its windows one off, and the placement is known now). */
+static void cover_windows(const reader *rd, int32_t g, const dc_grid_placement *p)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const int8_t *h = SHEAR(g);
+    for (uint32_t q = 0; q < lat->node_count; q++) {
+        int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
+        int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
+        int32_t cells[16], errors = 0, k;
+        for (k = 0; k < 16 && errors <= 1; k++) {
+            int32_t ua = a0 + k % 4, ub = b0 + k / 4, ls = h[0] * ua + h[1] * ub, lt = h[2] * ua + h[3] * ub;
+            int32_t node = dc_grid_cell(lat, ls, lt), row, col;
+            if (node < 0 || (rd->flag[node] & FLAG_DROPPED) || !dc_grid_placed_board(rd->tg, p, ls, lt, &row, &col))
+                break;
+            errors += rd->bit[node] != dc_coded_bit(rd->tg->cols, rd->tg->rows, row, col);
+            cells[k] = node;
+        }
+        if (k == 16 && errors <= 1)
+            for (k = 0; k < 16; k++)
+                rd->flag[cells[k]] |= FLAG_COVERED;
+    }
+}
+
+static int32_t live_node(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c)
+{
+    if (r < 0 || c < 0 || r >= rd->tg->rows || c >= rd->tg->cols)
+        return -1;
+    int32_t node = dc_grid_placed_node(rd->lat, rd->tg, p, r, c);
+    return node >= 0 && !(rd->flag[node] & FLAG_DROPPED) ? node : -1;
+}
+
+/* Step 4 of grid_coded.h: every node of a rough triple is dropped (which
+ * of the three is wrong cannot be told: at a lattice's edge the culprit is
+ * an end, and on a foreshortened board an error along the short axis only
+ * shows in the rows of that axis). Returns 0 when that is more than
+ * max_drops nodes. Dropping removes triples and cannot make new ones. */
+static int smooth_by_dropping(const reader *rd, const dc_grid_placement *p, uint32_t max_drops, uint32_t *dropped)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const dc_target *tg = rd->tg;
+    uint32_t n = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t b = live_node(rd, p, r, c);
+            if (b < 0)
+                continue;
+            for (int axis = 0; axis < 2; axis++) {
+                int32_t dr = axis, dc = 1 - axis;
+                int32_t a = live_node(rd, p, r - dr, c - dc), z = live_node(rd, p, r + dr, c + dc);
+                if (a < 0 || z < 0 || dc_grid_triple_smooth(lat, a, b, z))
+                    continue;
+                /* marked, not dropped yet, so that every rough triple is seen */
+                rd->flag[a] |= FLAG_ROUGH;
+                rd->flag[b] |= FLAG_ROUGH;
+                rd->flag[z] |= FLAG_ROUGH;
+            }
+        }
+    for (uint32_t i = 0; i < lat->node_count; i++)
+        if (rd->flag[i] & FLAG_ROUGH) {
+            rd->flag[i] |= FLAG_DROPPED;
+            n++;
+        }
+    *dropped = n;
+    return n <= max_drops;
+}
+
+/* Step 5: a node no agreeing window covers is kept when it continues both
+ * its row and its column smoothly from two covered nodes (and then counts
+ * as covered). One line would not do: at the edge of a lattice a dot one
+ * step along the board's short axis can continue a long-axis line within
+ * its tolerance. */
+static int extends_covered(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c, int32_t node)
+{
+    static const int8_t dirs[4][2] = {{0, 1}, {0, -1}, {1, 0}, {-1, 0}};
+    int along[2] = {0, 0};
+    for (int d = 0; d < 4; d++) {
+        int32_t a = live_node(rd, p, r + dirs[d][0], c + dirs[d][1]);
+        int32_t b = live_node(rd, p, r + 2 * dirs[d][0], c + 2 * dirs[d][1]);
+        if (a >= 0 && b >= 0 && (rd->flag[a] & FLAG_COVERED) && (rd->flag[b] & FLAG_COVERED) &&
+            dc_grid_triple_smooth(rd->lat, node, a, b))
+            along[d / 2] = 1;
+    }
+    return along[0] && along[1];
+}
+
+static dc_grid_coded_status finish(dc_arena *arena, size_t mark, dc_grid_coded_status st)
+{
+    dc_arena_release(arena, mark);
+    return st;
+}
+
+dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_target *tg, dc_arena *arena,
+                                         dc_grid_placement *out, uint8_t *keep, dc_grid_coded_info *info)
+{
+    dc_grid_coded_info local;
+    if (info == NULL)
+        info = &local;
+    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
+    info->dropped = info->reported = info->shear = 0;
+    for (int k = 0; k < 4; k++)
+        info->axes[k] = SHEAR(0)[k];
+    if (keep != NULL)
+        for (uint32_t i = 0; i < lat->node_count; i++)
+            keep[i] = 0;
+    uint32_t total = dc_target_dot_count(tg);
+    if (lat->node_count < DC_GRID_CODED_MIN_DOTS && lat->node_count < total)
+        return DC_GRID_CODED_TOO_FEW;
+    size_t mark = dc_arena_mark(arena);
+    dc_coded_table *table = dc_arena_alloc(arena, sizeof *table);
+    uint8_t *bit = dc_arena_alloc(arena, lat->node_count);
+    uint8_t *flag = dc_arena_alloc(arena, lat->node_count);
+    dc_grid_placement *votes = dc_arena_alloc_array(arena, lat->node_count, sizeof *votes);
+    if (!table || !bit || !flag || !votes || dc_coded_table_build(table, tg->cols, tg->rows) != 0)
+        return finish(arena, mark, DC_GRID_CODED_E_ARENA);
+    int64_t rq2 = ((int64_t)tg->diameter_um * tg->diameter_um << 16) / ((int64_t)tg->pitch_um * tg->pitch_um);
+    for (uint32_t i = 0; i < lat->node_count; i++) {
+        bit[i] = classify(lat, i, rq2);
+        flag[i] = 0;
+        info->classified += bit[i] != UNREAD;
+    }
+    reader rd = {lat, tg, table, bit, flag, votes};
+
+    /* Under strong foreshortening a lattice can grow on a basis other than
+     * the board's axes (a diagonal or a second neighbour taken for an axis
+     * one); its windows are then read along u = SHEAR(g)^-1 (s, t), for
+     * each g. The reading whose windows agree most is the lattice's; a
+     * rival reading (see RIVAL_SHARE) makes the lattice ambiguous. */
+    uint32_t nv = 0, best_n = 0, rival_n = 0;
+    int32_t best_g = 0;
+    dc_grid_placement p = {0, 0, 0};
+    for (int32_t g = 0; g < SHEARS; g++) {
+        uint32_t windows = 0, matched = 0;
+        uint32_t n = read_windows(&rd, g, &windows, &matched);
+        /* the placement most windows vote for; any other vote contradicts it */
+        uint32_t top = 0, top_n = 0;
+        for (uint32_t x = 0; x < n; x++) {
+            uint32_t c = 0;
+            for (uint32_t y = 0; y < n; y++)
+                c += same_placement(&votes[x], &votes[y]);
+            if (c > top_n) {
+                top_n = c;
+                top = x;
+            }
+        }
+        if (top_n > best_n) {
+            rival_n = best_n;
+            best_n = top_n;
+            best_g = g;
+            nv = n;
+            p = votes[top];
+            info->windows = windows;
+            info->matched = matched;
+        } else if (top_n > rival_n) {
+            rival_n = top_n;
+        }
+    }
+    info->agreeing = best_n;
+    info->shear = (uint32_t)best_g;
+    for (int k = 0; k < 4; k++)
+        info->axes[k] = SHEAR(best_g)[k];
+    if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+    if (best_n == 0)
+        return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
+    /* a node the placement puts off the board is misplaced: dropped, and
+     * counted with the rough ones */
+    uint32_t off_board = 0;
+    for (uint32_t i = 0; i < lat->node_count; i++) {
+        int32_t row, col;
+        if (!dc_grid_placed_board(tg, &p, lat->nodes[i].s, lat->nodes[i].t, &row, &col)) {
+            flag[i] |= FLAG_DROPPED;
+            off_board++;
+        }
+    }
+    uint32_t max_drops = lat->node_count / DROP_SHARE;
+    if (off_board > max_drops || !smooth_by_dropping(&rd, &p, max_drops - off_board, &info->dropped))
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+
+    uint32_t read = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t node = live_node(&rd, &p, r, c);
+            if (node < 0 || bit[node] == UNREAD)
+                continue;
+            read++;
+            info->mismatched += bit[node] != dc_coded_bit(tg->cols, tg->rows, r, c);
+        }
+    if (info->mismatched > 1 && info->mismatched * MISMATCH_SHARE > read)
+        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
+
+    cover_windows(&rd, best_g, &p);
+    /* grow the covered part along smooth rows and columns, over the dots
+     * whose windows did not read (a misread dot and its neighbours) */
+    for (int changed = 1; changed;) {
+        changed = 0;
+        for (int32_t r = 0; r < tg->rows; r++)
+            for (int32_t c = 0; c < tg->cols; c++) {
+                int32_t node = live_node(&rd, &p, r, c);
+                if (node >= 0 && !(flag[node] & FLAG_COVERED) && extends_covered(&rd, &p, r, c, node)) {
+                    flag[node] |= FLAG_COVERED;
+                    changed = 1;
+                }
+            }
+    }
+    uint32_t placed = 0;
+    int32_t rmin = INT32_MAX, rmax = INT32_MIN, cmin = INT32_MAX, cmax = INT32_MIN;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t node = live_node(&rd, &p, r, c);
+            if (node < 0 || !(flag[node] & FLAG_COVERED))
+                continue;
+            placed++;
+            if (keep != NULL)
+                keep[node] = 1;
+            rmin = r < rmin ? r : rmin;
+            rmax = r > rmax ? r : rmax;
+            cmin = c < cmin ? c : cmin;
+            cmax = c > cmax ? c : cmax;
+        }
+    info->reported = placed;
+    info->dropped = lat->node_count - placed;
+    /* The whole board in view needs only its orientation from the code, and
+     * a board with one window has only one to agree; a part of it needs the
+     * limits of grid_coded.h. */
+    uint32_t board_windows = (uint32_t)(tg->cols - 3) * (uint32_t)(tg->rows - 3);
+    int whole = placed == total && best_n >= (board_windows < 2 ? board_windows : 2);
+    if (!whole && (best_n < 2 || placed < DC_GRID_CODED_MIN_DOTS || rmax - rmin < DC_GRID_CODED_MIN_SPAN ||
+                   cmax - cmin < DC_GRID_CODED_MIN_SPAN)) {
+        if (keep != NULL)
+            for (uint32_t i = 0; i < lat->node_count; i++)
+                keep[i] = 0;
+        return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
+    }
+    *out = p;
+    return finish(arena, mark, DC_GRID_CODED_OK);
+}
