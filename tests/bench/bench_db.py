@@ -101,9 +101,7 @@ def fill(store: Any, total: int, batch: int = 1000) -> float:
             n += 1
         if i % 6 == 0 and n < total:
             rows.append(
-                verification_row(
-                    _verification(serial, i), station=station, verdict=Verdict(True, [])
-                )
+                verification_row(_verification(serial, i), station=station, verdict=Verdict(True, []))
             )
             n += 1
         i += 1
@@ -123,9 +121,7 @@ def _reserial(record: bytes, serial: str) -> bytes:
 
     key = (record, serial)
     if key not in _RESERIALED:
-        _RESERIALED[key] = protocol.encode_calib(
-            dict(protocol.decode_calib(record), serial=serial)
-        )
+        _RESERIALED[key] = protocol.encode_calib(dict(protocol.decode_calib(record), serial=serial))
     return _RESERIALED[key]
 
 
@@ -161,9 +157,7 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=25, help="history queries timed")
     args = ap.parse_args()
     console = Console(width=150)
-    table = Table(
-        title=f"station log: logging and history of one camera in {args.rows:,} rows"
-    )
+    table = Table(title=f"station log: logging and history of one camera in {args.rows:,} rows")
     for name, justify in (
         ("engine", "left"),
         ("runs/s logged", "right"),
@@ -183,17 +177,15 @@ def main() -> int:
             "postgresql (local socket)": server.url(server.create_database()),
         }
         for engine, location in locations.items():
-            console.print(
-                f"[dim]{engine}: logging {args.runs} runs, filling {args.rows:,} rows ...[/dim]"
-            )
+            console.print(f"[dim]{engine}: logging {args.runs} runs, filling {args.rows:,} rows ...[/dim]")
             with open_store(location, spool=Path(tmp) / "spool.db") as store:
                 rate = log_rate(store, args.runs)
             with open_store(location, spool=Path(tmp) / "spool.db") as store:
                 seconds = fill(store, args.rows - 2 * args.runs)
                 rec_ms, flash_ms, size = history_time(store, args.repeats)
             table.add_row(
-                engine, f"{rate:,.0f}", f"{2 * rate:,.0f}", f"{seconds:.1f} s", f"{rec_ms:.2f}", f"{flash_ms:.2f}",
-                str(size),
+                engine, f"{rate:,.0f}", f"{2 * rate:,.0f}", f"{seconds:.1f} s",
+                f"{rec_ms:.2f}", f"{flash_ms:.2f}", str(size),
             )  # fmt: skip
     console.print(table)
     console.print(

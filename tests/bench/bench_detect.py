@@ -54,27 +54,19 @@ def timed(fn, repeats: int = REPEATS):
 def blob_detector(image: np.ndarray) -> cv2.SimpleBlobDetector:
     p = cv2.SimpleBlobDetector_Params()
     p.minArea = 10
-    p.maxArea = (
-        float(image.shape[0] * image.shape[1]) / 8
-    )  # raised: dots up to ~150 px radius
+    p.maxArea = float(image.shape[0] * image.shape[1]) / 8  # raised: dots up to ~150 px radius
     p.minDistBetweenBlobs = 2
     return cv2.SimpleBlobDetector_create(p)
 
 
 def find_circles(image: np.ndarray, spec: str):
     board = _native.parse_target(spec)
-    flags = (
-        cv2.CALIB_CB_ASYMMETRIC_GRID
-        if board["kind"] == "adots"
-        else cv2.CALIB_CB_SYMMETRIC_GRID
-    )
+    flags = cv2.CALIB_CB_ASYMMETRIC_GRID if board["kind"] == "adots" else cv2.CALIB_CB_SYMMETRIC_GRID
     detector = blob_detector(image)
     ok, centres = cv2.findCirclesGrid(
         image, (board["cols"], board["rows"]), flags=flags, blobDetector=detector
     )
-    return (centres.reshape(-1, 2) if ok and centres is not None else None), board[
-        "cols"
-    ] * board["rows"]
+    return (centres.reshape(-1, 2) if ok and centres is not None else None), board["cols"] * board["rows"]
 
 
 def canny_ellipses(image: np.ndarray) -> np.ndarray:
@@ -93,9 +85,7 @@ def canny_ellipses(image: np.ndarray) -> np.ndarray:
     return np.array(centres, float).reshape(-1, 2)
 
 
-def errors_to_truth(
-    points: np.ndarray | None, truth: dict, max_px: float = 2.0
-) -> np.ndarray:
+def errors_to_truth(points: np.ndarray | None, truth: dict, max_px: float = 2.0) -> np.ndarray:
     """For each true dot the distance to the nearest reported centre (NaN if
     none within max_px)."""
     tu, tv = np.asarray(truth["u_contour"]), np.asarray(truth["v_contour"])
@@ -122,9 +112,7 @@ def ordered_like_truth(dots: list[dict], truth: dict, spec: str) -> bool:
     syms = board_symmetries(board["cols"], board["rows"], board["kind"])
     if board["marker"]:
         syms = syms[:1]
-    return any(
-        all(sym(*t) == g for t, g in zip(truth_rc, got_rc, strict=True)) for sym in syms
-    )
+    return any(all(sym(*t) == g for t, g in zip(truth_rc, got_rc, strict=True)) for sym in syms)
 
 
 class Stats:
@@ -157,9 +145,7 @@ class Stats:
 
 
 def bench_images(images: list[tuple[np.ndarray, str, dict | None]]) -> dict[str, Stats]:
-    stats = {
-        name: Stats() for name in ("dotcal", "findCirclesGrid", "Canny+fitEllipse")
-    }
+    stats = {name: Stats() for name in ("dotcal", "findCirclesGrid", "Canny+fitEllipse")}
     for image, spec, truth in images:
         n_dots = _native.parse_target(spec)["cols"] * _native.parse_target(spec)["rows"]
         # dotcal: the native call's own time (binding overhead excluded)
@@ -172,24 +158,18 @@ def bench_images(images: list[tuple[np.ndarray, str, dict | None]]) -> dict[str,
         if result["found"]:
             s.found += 1
             if truth is not None:
-                s.ordered = (s.ordered or 0) + int(
-                    ordered_like_truth(result["dots"], truth, spec)
-                )
+                s.ordered = (s.ordered or 0) + int(ordered_like_truth(result["dots"], truth, spec))
                 pts = np.array([(d["u"], d["v"]) for d in result["dots"]])
                 s.errors += [e for e in errors_to_truth(pts, truth) if np.isfinite(e)]
 
-        (centres, _), ms = timed(
-            lambda image=image, spec=spec: find_circles(image, spec)
-        )
+        (centres, _), ms = timed(lambda image=image, spec=spec: find_circles(image, spec))
         s = stats["findCirclesGrid"]
         s.images += 1
         s.ms.append(ms)
         if centres is not None:
             s.found += 1
             if truth is not None:
-                s.errors += [
-                    e for e in errors_to_truth(centres, truth) if np.isfinite(e)
-                ]
+                s.errors += [e for e in errors_to_truth(centres, truth) if np.isfinite(e)]
 
         ellipses, ms = timed(lambda image=image: canny_ellipses(image))
         s = stats["Canny+fitEllipse"]
@@ -235,9 +215,7 @@ def print_table(
         )
     )
     table.add_row(*stats["findCirclesGrid"].row("cv2.findCirclesGrid", base, "n/a"))
-    table.add_row(
-        *stats["Canny+fitEllipse"].row("cv2 Canny+findContours+fitEllipse", base, "n/a")
-    )
+    table.add_row(*stats["Canny+fitEllipse"].row("cv2 Canny+findContours+fitEllipse", base, "n/a"))
     console.print(table)
     fc, ce = (
         statistics.mean(stats["findCirclesGrid"].ms),
@@ -257,28 +235,22 @@ def coded_spec(spec: str) -> str | None:
     """The coded board with the plain board's size and pitch (diameter cut
     to 0.45 pitch, under coded v1's 7/15), or None for kinds without one."""
     board = _native.parse_target(spec)
-    if (
-        board["kind"] != "dots"
-        or board["marker"]
-        or min(board["cols"], board["rows"]) < 4
-    ):
+    if board["kind"] != "dots" or board["marker"] or min(board["cols"], board["rows"]) < 4:
         return None
     pitch = board["pitch_mm"]
     d = min(board["diameter_mm"] or pitch / 2, round(0.45 * pitch, 3))
     return f"dots:{board['cols']}x{board['rows']}:{pitch:g}:d{d:g}:coded"
 
 
-def bench_coded(
-    console: Console, width: int, height: int, seed: int, count: int
-) -> None:
+def bench_coded(console: Console, width: int, height: int, seed: int, count: int) -> None:
     """Whole coded boards against plain boards of the same size, diameter and
     pose, and partial views of a coded board larger than the frame."""
     plain_specs = [s for s, _ in TARGETS if coded_spec(s) is not None]
-    views = [
-        v for v in make_views(width, height, count, seed) if v.target in plain_specs
-    ]
+    views = [v for v in make_views(width, height, count, seed) if v.target in plain_specs]
     table = Table(
-        title=f"coded boards {width}x{height}: whole ({len(views)} poses of the symmetric boards) and partial",
+        title=(
+            f"coded boards {width}x{height}: whole ({len(views)} poses of the symmetric boards) and partial"
+        ),
         title_justify="left",
     )
     for col in (
@@ -290,9 +262,7 @@ def bench_coded(
         "indices ok",
         "RMS px",
     ):
-        table.add_column(
-            col, justify="right" if col not in ("board", "method") else "left"
-        )
+        table.add_column(col, justify="right" if col not in ("board", "method") else "left")
     rows = {}
     for kind in ("plain", "coded"):
         d_ms, f_ms, found, f_found, exact, errs = [], [], 0, 0, 0, []
@@ -320,18 +290,15 @@ def bench_coded(
                     exact += int(
                         (idx >= 0).all()
                         and all(
-                            (d["row"], d["col"])
-                            == (int(truth["row"][j]), int(truth["col"][j]))
-                            for d, j in zip(res["dots"], idx)
+                            (d["row"], d["col"]) == (int(truth["row"][j]), int(truth["col"][j]))
+                            for d, j in zip(res["dots"], idx, strict=True)
                         )
                     )
                 else:
                     exact += int(ordered_like_truth(res["dots"], truth, spec))
                 pts = np.array([(d["u"], d["v"]) for d in res["dots"]])
                 errs += [e for e in errors_to_truth(pts, truth) if np.isfinite(e)]
-            (centres, _), ms = timed(
-                lambda image=image, spec=spec: find_circles(image, spec)
-            )
+            (centres, _), ms = timed(lambda image=image, spec=spec: find_circles(image, spec))
             f_ms.append(ms)
             f_found += centres is not None
         rows[kind] = (
@@ -373,10 +340,7 @@ def bench_coded(
         corner = coded.corner_views(count, seed)
         for v in corner:
             image, truth = coded.render_view(v)
-            runs = [
-                _native.detect(image, coded.SPEC, allow_partial=True)
-                for _ in range(REPEATS)
-            ]
+            runs = [_native.detect(image, coded.SPEC, allow_partial=True) for _ in range(REPEATS)]
             ms.append(statistics.median(r["detect_ms"] for r in runs))
             res = runs[-1]
             located += res["status"] != "not_found"
@@ -384,12 +348,8 @@ def bench_coded(
             dots += len(res["dots"])
             idx = coded.truth_of(res["dots"], truth)
             errs += [
-                float(
-                    np.hypot(
-                        d["u"] - truth["u_contour"][j], d["v"] - truth["v_contour"][j]
-                    )
-                )
-                for d, j in zip(res["dots"], idx)
+                float(np.hypot(d["u"] - truth["u_contour"][j], d["v"] - truth["v_contour"][j]))
+                for d, j in zip(res["dots"], idx, strict=True)
                 if j >= 0
             ]
         rms = f"{np.sqrt(np.mean(np.square(errs))):.4f}" if errs else "n/a"
@@ -411,12 +371,8 @@ def bench_coded(
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument(
-        "--views", type=int, default=20, help="rendered views per image size"
-    )
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--views", type=int, default=20, help="rendered views per image size")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     console = Console(width=150)

@@ -85,9 +85,7 @@ def opencv_baseline(scenario: dict, n: int) -> dict:
         )
         render_ms.append((time.perf_counter() - t0) * 1e3)
         t0 = time.perf_counter()
-        ok, _ = cv2.findCirclesGrid(
-            img, (cols, rows), flags=cv2.CALIB_CB_SYMMETRIC_GRID, blobDetector=blob
-        )
+        ok, _ = cv2.findCirclesGrid(img, (cols, rows), flags=cv2.CALIB_CB_SYMMETRIC_GRID, blobDetector=blob)
         cv_ms.append((time.perf_counter() - t0) * 1e3)
         cv_found += int(ok)
         ours_ms.append(float(_native.detect(img, scenario["target"])["detect_ms"]))
@@ -121,9 +119,7 @@ def main() -> None:
             ("uncapped", 1000, run_emulator(uncapped, args.seconds, Path(tmp) / "b")),
         ]
     cam = scenario["camera"]
-    t = Table(
-        title=f"dotcam-emu, {cam['width']}x{cam['height']}, {scenario['target']}, rendering included"
-    )
+    t = Table(title=f"dotcam-emu, {cam['width']}x{cam['height']}, {scenario['target']}, rendering included")
     for col in (
         "run",
         "sensor cap",

@@ -20,9 +20,10 @@ import time
 
 import cv2
 import numpy as np
-from dotcal import _native, sim
 from rich.console import Console
 from rich.table import Table
+
+from dotcal import _native, sim
 
 SCALE = 8  # baseline canvas oversampling, the renderer's default supersample
 
@@ -39,9 +40,7 @@ def opencv_render(
     spec = _native.parse_target(target)
     k = camera.matrix().copy()
     k[:2, :] *= SCALE
-    k[0, 2] += (
-        SCALE - 1
-    ) / 2.0  # pixel centres: canvas (i*S + (S-1)/2) is image pixel i
+    k[0, 2] += (SCALE - 1) / 2.0  # pixel centres: canvas (i*S + (S-1)/2) is image pixel i
     k[1, 2] += (SCALE - 1) / 2.0
     canvas = np.full((camera.height * SCALE, camera.width * SCALE), 90, np.uint8)
     pitch = spec["pitch_mm"]
@@ -67,9 +66,7 @@ def opencv_render(
     ring = np.column_stack([np.cos(a), np.sin(a)]) * radius
     polys = [project(c + ring) for c in centres]
     cv2.fillPoly(canvas, polys, 40, lineType=cv2.LINE_8, shift=4)
-    img = cv2.resize(
-        canvas, (camera.width, camera.height), interpolation=cv2.INTER_AREA
-    ).astype(np.float32)
+    img = cv2.resize(canvas, (camera.width, camera.height), interpolation=cv2.INTER_AREA).astype(np.float32)
     if blur > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur)
     if noise > 0:
@@ -99,9 +96,7 @@ def conic_centres(camera: sim.Camera, target: str, pose: sim.Pose) -> np.ndarray
     return np.array(out)
 
 
-def accuracy(
-    image: np.ndarray, truth: dict, centres: np.ndarray
-) -> tuple[float, float]:
+def accuracy(image: np.ndarray, truth: dict, centres: np.ndarray) -> tuple[float, float]:
     """Worst relative area error and worst centroid error (px) over the dots."""
     w = (210.0 - image.astype(np.float64)) / 170.0
     worst_area = worst_c = 0.0
@@ -134,9 +129,7 @@ def main() -> None:
     n_views = 3 if args.quick else 6
     console = Console(width=150)
 
-    speed = Table(
-        title="Render time per frame, ms (median over views; first call includes the camera cache)"
-    )
+    speed = Table(title="Render time per frame, ms (median over views; first call includes the camera cache)")
     for col in [
         "rig",
         "size",
@@ -166,9 +159,7 @@ def main() -> None:
                 first = dt
             ours.append(dt)
             _, med = timed(
-                lambda p=pose, c=cam, t=rig.target: _native.ideal_contour_centres(
-                    c, t, p.rvec, p.tvec
-                ),
+                lambda p=pose, c=cam, t=rig.target: _native.ideal_contour_centres(c, t, p.rvec, p.tvec),
                 2,
             )
             truth_t.append(med)

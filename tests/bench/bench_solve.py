@@ -41,12 +41,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from rich.console import Console
+from rich.table import Table
+
 from dotcal import _native, sim
 from dotcal.calibrate import detection_to_view, detection_weights
 from dotcal.modeldiff import model_difference
 from dotcal.uncertainty import model_uncertainty
-from rich.console import Console
-from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -69,9 +70,7 @@ def cv_camera(k: np.ndarray, d: np.ndarray, cam: dict) -> dict:
 
 
 def object_points(target: str, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    pts = {
-        (int(r), int(c)): (x, y) for r, c, x, y in _native.target_object_points(target)
-    }
+    pts = {(int(r), int(c)): (x, y) for r, c, x, y in _native.target_object_points(target)}
     return np.array(
         [[*pts[(int(r), int(c))], 0.0] for r, c in zip(rows, cols, strict=True)],
         np.float32,
@@ -107,15 +106,11 @@ def opencv_pipeline(rig, renders) -> tuple[dict | None, int]:
     if len(obj) < 3:
         return None, len(obj)
     cam = rig.camera.to_dict()
-    _, k, d, _, _ = cv2.calibrateCamera(
-        obj, img, (cam["width"], cam["height"]), None, None
-    )
+    _, k, d, _, _ = cv2.calibrateCamera(obj, img, (cam["width"], cam["height"]), None, None)
     return cv_camera(k, d, cam), len(obj)
 
 
-def timed_pair(
-    fn_a, fn_b, repeats: int = REPEATS
-) -> tuple[float, object, float, object]:
+def timed_pair(fn_a, fn_b, repeats: int = REPEATS) -> tuple[float, object, float, object]:
     """Median wall times of two solvers, run alternately so both see the same machine load."""
     times_a, times_b, out_a, out_b = [], [], None, None
     for _ in range(repeats):
@@ -148,9 +143,7 @@ def perfect_views(rig, which: str) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--seeds", type=int, default=6, help="pose/noise seeds per rig (0: skip)"
-    )
+    parser.add_argument("--seeds", type=int, default=6, help="pose/noise seeds per rig (0: skip)")
     parser.add_argument(
         "--crb-draws",
         type=int,
@@ -162,9 +155,7 @@ def main() -> None:
     kept: dict[str, tuple] = {}
     cv2.setNumThreads(1)
     console = Console(width=170)
-    speed = Table(
-        title=f"solve time on the same points (median of {REPEATS}, single thread)"
-    )
+    speed = Table(title=f"solve time on the same points (median of {REPEATS}, single thread)")
     for col in (
         "rig",
         "views x dots",
@@ -233,14 +224,9 @@ def main() -> None:
 
         rows = []
         r_raw = dotcal_solve(False)
-        rows.append(
-            ("dotcal detector + dotcal, bias-corrected", len(views), r_bias["camera"])
-        )
+        rows.append(("dotcal detector + dotcal, bias-corrected", len(views), r_bias["camera"]))
         found = [d for d in dets if d["found"]]
-        weighted = [
-            v | {"weight": detection_weights(d)}
-            for v, d in zip(views, found, strict=True)
-        ]
+        weighted = [v | {"weight": detection_weights(d)} for v, d in zip(views, found, strict=True)]
         rows.append(
             (
                 "dotcal detector + dotcal, bias-corrected, per-dot weights",
@@ -263,9 +249,7 @@ def main() -> None:
             )
         )
         guess = r_raw["camera"]
-        k0 = np.array(
-            [[guess["fx"], 0, guess["cx"]], [0, guess["fy"], guess["cy"]], [0, 0, 1.0]]
-        )
+        k0 = np.array([[guess["fx"], 0, guess["cx"]], [0, guess["fy"], guess["cy"]], [0, 0, 1.0]])
         _, k_g, d_g, _, _ = cv2.calibrateCamera(
             obj,
             img,
@@ -284,9 +268,7 @@ def main() -> None:
         ocv_cam, ocv_views = opencv_pipeline(rig, renders)
         rows.append(("cv2.findCirclesGrid + cv2.calibrateCamera", ocv_views, ocv_cam))
         floor_c = _native.calibrate(perfect_views(rig, "contour"), rig.target, w, h)
-        floor_p = _native.calibrate(
-            perfect_views(rig, "centre"), rig.target, w, h, bias_correction=False
-        )
+        floor_p = _native.calibrate(perfect_views(rig, "centre"), rig.target, w, h, bias_correction=False)
         rows.append(
             (
                 "floor: ideal contour centres, bias-corrected",
@@ -301,9 +283,7 @@ def main() -> None:
                 floor_p["camera"],
             )
         )
-        expected = model_uncertainty(
-            r_bias["camera"], r_bias["free_parameters"], r_bias["covariance"]
-        )
+        expected = model_uncertainty(r_bias["camera"], r_bias["free_parameters"], r_bias["covariance"])
         acc.add_row(
             name,
             "expected (dotcal's covariance, bias-corrected solve)",
@@ -381,9 +361,7 @@ def pose_seeds(count: int) -> tuple[int, ...]:
 
 def crb_tables(kept: dict[str, tuple], draws: int) -> list[Table]:
     """Centre precision against the Cramér-Rao bound, and the model error at the bound."""
-    centres = Table(
-        title="dot centres against the Cramér-Rao bound of the renders (noise 2, blur 0.8), px"
-    )
+    centres = Table(title="dot centres against the Cramér-Rao bound of the renders (noise 2, blur 0.8), px")
     for col in (
         "rig",
         "dots",
@@ -395,9 +373,7 @@ def crb_tables(kept: dict[str, tuple], draws: int) -> list[Table]:
         "noise part / CRB",
     ):
         centres.add_column(col, justify="right")
-    models = Table(
-        title=f"model error at the Cramér-Rao bound ({draws} noise draws), px: mean +- sd (worst)"
-    )
+    models = Table(title=f"model error at the Cramér-Rao bound ({draws} noise draws), px: mean +- sd (worst)")
     for col in (
         "rig",
         "observations",
@@ -412,9 +388,7 @@ def crb_tables(kept: dict[str, tuple], draws: int) -> list[Table]:
         sd = crb.crb_sd(bound)
         clean = [
             _native.detect(
-                sim.render_view(
-                    rig.camera, rig.target, pose, noise=0.0, seed=k + 1
-                ).image,
+                sim.render_view(rig.camera, rig.target, pose, noise=0.0, seed=k + 1).image,
                 rig.target,
             )
             for k, pose in enumerate(rig.poses)
@@ -459,9 +433,7 @@ def crb_tables(kept: dict[str, tuple], draws: int) -> list[Table]:
 def seed_table(count: int, with_crb: bool = False) -> Table:
     """Model error over pose/noise seeds: mean +- sd (worst), next to the prediction;
     with_crb adds the solve on the truth plus one draw of noise at each seed's Cramér-Rao bound."""
-    table = Table(
-        title=f"model error over {count} pose/noise seeds, px: mean +- sd (worst)"
-    )
+    table = Table(title=f"model error over {count} pose/noise seeds, px: mean +- sd (worst)")
     for col in ("rig", "pipeline", "RMS", "max", "rot-comp RMS", "rot-comp max"):
         table.add_column(col, justify="right")
     for name, make in (
@@ -475,43 +447,33 @@ def seed_table(count: int, with_crb: bool = False) -> Table:
             cam = rig.camera.to_dict()
             w, h = cam["width"], cam["height"]
             render_seed = 1000 * s + 1
-            all_dets = [
-                _native.detect(v.image, rig.target)
-                for v in sim.render_rig(rig, seed=render_seed)
-            ]
+            all_dets = [_native.detect(v.image, rig.target) for v in sim.render_rig(rig, seed=render_seed)]
             dets = [d for d in all_dets if d["found"]]
             views = [detection_to_view(d) for d in dets]
             r = _native.calibrate(views, rig.target, w, h)
             e = model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])
-            weighted = [
-                v | {"weight": detection_weights(d)}
-                for v, d in zip(views, dets, strict=True)
-            ]
+            weighted = [v | {"weight": detection_weights(d)} for v, d in zip(views, dets, strict=True)]
             obj = [object_points(rig.target, v["row"], v["col"]) for v in views]
             img = [np.stack([v["u"], v["v"]], 1).astype(np.float32) for v in views]
             _, k, d, _, _ = cv2.calibrateCamera(obj, img, (w, h), None, None)
             cams = {
                 "dotcal, bias-corrected": r["camera"],
-                "dotcal, bias-corrected, per-dot weights": _native.calibrate(
-                    weighted, rig.target, w, h
-                )["camera"],
+                "dotcal, bias-corrected, per-dot weights": _native.calibrate(weighted, rig.target, w, h)[
+                    "camera"
+                ],
                 "dotcal, no bias correction": _native.calibrate(
                     views, rig.target, w, h, bias_correction=False
                 )["camera"],
                 "cv2.calibrateCamera on dotcal's points": cv_camera(k, d, cam),
             }
             if with_crb:
-                bound = crb.rig_crb(
-                    rig, seeds=[render_seed + j for j in range(len(rig.poses))]
-                )
-                cams["truth + noise at the Cramér-Rao bound (1 draw)"] = (
-                    _native.calibrate(
-                        crb.crb_views(bound, np.random.default_rng(s)),
-                        rig.target,
-                        w,
-                        h,
-                    )["camera"]
-                )
+                bound = crb.rig_crb(rig, seeds=[render_seed + j for j in range(len(rig.poses))])
+                cams["truth + noise at the Cramér-Rao bound (1 draw)"] = _native.calibrate(
+                    crb.crb_views(bound, np.random.default_rng(s)),
+                    rig.target,
+                    w,
+                    h,
+                )["camera"]
             for label, est in cams.items():
                 m = model_difference(cam, est)
                 figures.setdefault(label, []).append(
@@ -538,13 +500,14 @@ def seed_table(count: int, with_crb: bool = False) -> Table:
             # the corrected solve's residual RMS against the detector's true error
             truth = crb.rms(crb.detector_errors(rig, all_dets))
             nan = float("nan")
-            ratios.setdefault(
-                "corrected residual RMS / true detector error RMS (RMS column)", []
-            ).append((r["rms_px"] / truth, nan, nan, nan))
+            ratios.setdefault("corrected residual RMS / true detector error RMS (RMS column)", []).append(
+                (r["rms_px"] / truth, nan, nan, nan)
+            )
         for label, values in figures.items():
             a = np.array(values)
             cells = [
-                f"{a[:, i].mean():.4f} +- {a[:, i].std(ddof=1) if len(a) > 1 else 0.0:.4f} ({a[:, i].max():.4f})"
+                f"{a[:, i].mean():.4f} +- {a[:, i].std(ddof=1) if len(a) > 1 else 0.0:.4f}"
+                f" ({a[:, i].max():.4f})"
                 for i in range(4)
             ]
             table.add_row(name, label, *cells)

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from dotcal import _native, sim
 from dotcal.modeldiff import model_difference
 from dotcal.uncertainty import model_uncertainty
@@ -107,9 +108,7 @@ def rig_crb(
             u1 = min(w, math.ceil(centres[d, 0] + reach[d]) + kr + 2)
             v0 = max(0, math.floor(centres[d, 1] - reach[d]) - kr - 1)
             v1 = min(h, math.ceil(centres[d, 1] + reach[d]) + kr + 2)
-            uu, vv = np.meshgrid(
-                np.arange(u0, u1, dtype=float), np.arange(v0, v1, dtype=float)
-            )
+            uu, vv = np.meshgrid(np.arange(u0, u1, dtype=float), np.arange(v0, v1, dtype=float))
             # inside the grown ellipse, and nearer this dot than any other
             ang = math.radians(truth["angle_deg"][d])
             du, dv = uu - centres[d, 0], vv - centres[d, 1]
@@ -119,10 +118,7 @@ def rig_crb(
             near = np.hypot(*(centres - centres[d]).T) < reach + reach[d]
             for o in np.flatnonzero(near):
                 if o != d:
-                    mask &= (
-                        du**2 + dv**2
-                        <= (uu - centres[o, 0]) ** 2 + (vv - centres[o, 1]) ** 2
-                    )
+                    mask &= du**2 + dv**2 <= (uu - centres[o, 0]) ** 2 + (vv - centres[o, 1]) ** 2
             view_windows.append((u0, u1, v0, v1))
             view_masks.append(mask)
         truths.append(truth)
@@ -164,9 +160,7 @@ def rig_crb(
 
 def crb_sd(crbs: list[ViewCrb]) -> np.ndarray:
     """sqrt(trace(F^-1)) of every dot: the bound on its centre's RMS position error, px."""
-    return np.concatenate(
-        [np.sqrt(np.trace(c.covariance, axis1=1, axis2=2)) for c in crbs]
-    )
+    return np.concatenate([np.sqrt(np.trace(c.covariance, axis1=1, axis2=2)) for c in crbs])
 
 
 def detector_offsets(
@@ -179,10 +173,7 @@ def detector_offsets(
         if not det["found"]:
             continue
         t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        where = {
-            (int(r), int(c)): i
-            for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))
-        }
+        where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
         for dot in det["dots"]:
             i = where[(int(dot["row"]), int(dot["col"]))]
             out[(k, int(dot["row"]), int(dot["col"]))] = np.array(
@@ -193,9 +184,7 @@ def detector_offsets(
 
 def detector_errors(rig: sim.Rig, detections: list[dict[str, Any]]) -> np.ndarray:
     """Distance of each detected dot's centre from the renderer's truth contour centre, px."""
-    return np.array(
-        [float(np.hypot(*e)) for e in detector_offsets(rig, detections).values()]
-    )
+    return np.array([float(np.hypot(*e)) for e in detector_offsets(rig, detections).values()])
 
 
 def detector_noise_errors(
@@ -223,9 +212,7 @@ def crb_views(
     views = []
     for c in crbs:
         chol = np.linalg.cholesky(c.covariance)
-        noise = scale * np.einsum(
-            "nij,nj->ni", chol, rng.standard_normal((len(c.covariance), 2))
-        )
+        noise = scale * np.einsum("nij,nj->ni", chol, rng.standard_normal((len(c.covariance), 2)))
         view = {
             "row": c.truth["row"].astype(float),
             "col": c.truth["col"].astype(float),
@@ -267,9 +254,7 @@ def model_error_at_crb(
     return np.array(out)
 
 
-def disc_crb_sd(
-    radius_px: float, contrast: float, blur_sigma: float, noise: float
-) -> float:
+def disc_crb_sd(radius_px: float, contrast: float, blur_sigma: float, noise: float) -> float:
     """Closed form for a frontal disc, sqrt(trace(F^-1)) px.
 
     The rim's profile is a step of height C smoothed by the blur and the pixel

@@ -74,9 +74,7 @@ def edge_profile(x: np.ndarray, sigma: float, diag: bool) -> np.ndarray:
     """Step at 0 blurred by sigma and averaged over the pixel footprint along the normal."""
     if diag:  # triangle of half-width w = 1/sqrt(2): two boxes w wide
         w = 1.0 / math.sqrt(2.0)
-        return (_cum2(x + w, sigma) - 2 * _cum2(x, sigma) + _cum2(x - w, sigma)) / (
-            w * w
-        )
+        return (_cum2(x + w, sigma) - 2 * _cum2(x, sigma) + _cum2(x - w, sigma)) / (w * w)
     return _cum1(x + 0.5, sigma) - _cum1(x - 0.5, sigma)
 
 
@@ -105,9 +103,7 @@ def model(kind: str, diag: bool, reach: int) -> list[tuple[float, float, float]]
     return out
 
 
-def table(
-    kind: str, diag: bool, reach: int, bend_shift: int, sigma_max: float
-) -> tuple[int, np.ndarray]:
+def table(kind: str, diag: bool, reach: int, bend_shift: int, sigma_max: float) -> tuple[int, np.ndarray]:
     """First row's -bend (in rows of 2^bend_shift Q16) and the rows of corrections, from the
     edge of sigma_max (wider edges share the first row) to the sharpest."""
     rows = model(kind, diag, reach)
@@ -167,9 +163,7 @@ def main() -> None:
         name = f"bias_{label}_{'diag' if diag else 'axis'}"
         first, tab = table(kind, diag, reach, shift, sigma_max)
         print(c_table(name, tab))
-        print(
-            f"/* {name}: first row at -bend = {first} << {shift} (Q16), {len(tab)} rows */"
-        )
+        print(f"/* {name}: first row at -bend = {first} << {shift} (Q16), {len(tab)} rows */")
         print()
 
 

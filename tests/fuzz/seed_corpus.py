@@ -100,10 +100,7 @@ def seed_calib() -> None:
     record = (VECTORS / "calib_record.bin").read_bytes()
     write("calib", "record", b"\x00" + record)
     write("calib", "record-sealed", b"\x01" + record)
-    corners = b"".join(
-        struct.pack("<ii", u << 16, v << 16)
-        for u, v in [(0, 0), (639, 479), (-50, 700)]
-    )
+    corners = b"".join(struct.pack("<ii", u << 16, v << 16) for u, v in [(0, 0), (639, 479), (-50, 700)])
     write("calib", "record-points", bytes([3 << 2]) + record + corners)
     # built records (options bit 1): step, nodes, size, pose + field kind, seed, field parameters
     for i, field in enumerate([0, 2, 4, 6]):
@@ -117,9 +114,7 @@ def seed_target() -> None:
         write("target", f"spec{i:02d}", bytes([64 + i]) + spec.encode())
 
 
-def dot_board(
-    width: int, height: int, cols: int, rows: int, pitch: int, radius: float, dark: bool
-) -> bytes:
+def dot_board(width: int, height: int, cols: int, rows: int, pitch: int, radius: float, dark: bool) -> bytes:
     """A plain drawn board (anti-aliased by 4 x 4 supersampling)."""
     ink, paper = (30, 220) if dark else (220, 30)
     x0 = (width - (cols - 1) * pitch) / 2
@@ -134,11 +129,7 @@ def dot_board(
                     cx = x0 + round((px - x0) / pitch) * pitch
                     cy = y0 + round((py - y0) / pitch) * pitch
                     col, row = round((cx - x0) / pitch), round((cy - y0) / pitch)
-                    if (
-                        0 <= col < cols
-                        and 0 <= row < rows
-                        and (px - cx) ** 2 + (py - cy) ** 2 <= radius**2
-                    ):
+                    if 0 <= col < cols and 0 <= row < rows and (px - cx) ** 2 + (py - cy) ** 2 <= radius**2:
                         inside += 1
             pixels.append(round(paper + (ink - paper) * inside / 16))
     return bytes(pixels)
@@ -155,9 +146,7 @@ def seed_detect() -> None:
         (40, 40, 2, 2, 16, 5.0, False, 0x00, 0x9F, 0x02),
         (64, 48, 4, 3, 14, 4.5, True, 0x26, 0x9D, 0x00),
     ]
-    for i, (w, h, cols, rows, pitch, radius, dark, tbyte, pbyte, params) in enumerate(
-        boards
-    ):
+    for i, (w, h, cols, rows, pitch, radius, dark, tbyte, pbyte, params) in enumerate(boards):
         header = bytes([w - 1, h - 1, 0x32 if i % 2 else 0x00, tbyte, pbyte, params])
         write(
             "detect",
@@ -190,9 +179,7 @@ def main() -> None:
     seed_board_conf()
     for folder in sorted(CORPUS.iterdir()):
         files = list(folder.iterdir())
-        print(
-            f"{folder.name:8} {len(files):4} files {sum(f.stat().st_size for f in files):8} bytes"
-        )
+        print(f"{folder.name:8} {len(files):4} files {sum(f.stat().st_size for f in files):8} bytes")
 
 
 if __name__ == "__main__":

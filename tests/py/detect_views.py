@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from dotcal import _native
 
 # Boards of several shapes and dot-to-pitch ratios; (spec, dot radius mm).
@@ -51,9 +52,7 @@ def camera_for(width: int, height: int) -> dict:
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     axis = axis / np.linalg.norm(axis)
-    k = np.array(
-        [[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]
-    )
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
 
 
@@ -61,16 +60,12 @@ def _rvec(r: np.ndarray) -> np.ndarray:
     angle = np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1))
     if angle < 1e-12:
         return np.zeros(3)
-    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / (
-        2 * np.sin(angle)
-    )
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / (2 * np.sin(angle))
     return w * angle
 
 
 def board_points(target: str) -> np.ndarray:
-    return np.array(
-        [(x, y, 0.0) for _, _, x, y in _native.target_object_points(target)]
-    )
+    return np.array([(x, y, 0.0) for _, _, x, y in _native.target_object_points(target)])
 
 
 def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
@@ -87,32 +82,22 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
         pts = board_points(spec)
         # the largest radius at which this board still fits the frame
         extent = pts.max(axis=0) - pts.min(axis=0) + 2 * radius_mm
-        fit = (
-            0.9 * min(width / extent[0], height / extent[1]) * radius_mm * 1280 / width
-        )
+        fit = 0.9 * min(width / extent[0], height / extent[1]) * radius_mm * 1280 / width
         radius_px = float(rng.uniform(8, max(8.5, min(40.0, fit)))) * width / 1280
         tilt = float(rng.uniform(0, 50)) if len(views) % 4 else 50.0
         axis_deg = rng.uniform(0, 180)
         spin = rng.uniform(0, 2 * np.pi)
         centre = (pts.min(axis=0) + pts.max(axis=0)) / 2
         z = camera["fx"] * radius_mm / radius_px
-        axis = np.array(
-            [np.cos(np.radians(axis_deg)), np.sin(np.radians(axis_deg)), 0.0]
-        )
+        axis = np.array([np.cos(np.radians(axis_deg)), np.sin(np.radians(axis_deg)), 0.0])
         r = _rotation(axis, np.radians(tilt)) @ _rotation(np.array([0.0, 0, 1]), spin)
         # off-centre placement within the room the board leaves in the frame
         room = 0.45 * max(0.0, 1.0 - radius_px * 1280 / width / fit)
-        shift = (
-            rng.uniform(-room, room, 2) * z * np.array([width, height]) / camera["fx"]
-        )
+        shift = rng.uniform(-room, room, 2) * z * np.array([width, height]) / camera["fx"]
         t = np.array([shift[0], shift[1], z]) - r @ centre
         rvec = _rvec(r)
         # the dots' outlines (centre +- radius, both axes) must be in view
-        offsets = (
-            np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
-            * radius_mm
-            * 2.2
-        )
+        offsets = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]) * radius_mm * 2.2
         outline = (pts[:, None, :] + offsets[None]).reshape(-1, 3)
         uv = _native.project_points(camera, rvec, t, outline)
         margin = 4
@@ -128,9 +113,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
             continue
         if truth["major"].max() / 2 > 40 * width / 1280 * 1.3:
             continue
-        views.append(
-            View(camera, spec, rvec, t, radius_px, tilt, int(rng.integers(1, 2**31)))
-        )
+        views.append(View(camera, spec, rvec, t, radius_px, tilt, int(rng.integers(1, 2**31))))
     return views
 
 

@@ -73,9 +73,7 @@ class Emulator:
             scenario_path = scenario
         else:
             scenario_path = workdir / "scenario.json"
-            scenario_path.write_text(
-                json.dumps(TEST_SCENARIO if scenario is None else scenario)
-            )
+            scenario_path.write_text(json.dumps(TEST_SCENARIO if scenario is None else scenario))
         self.link = workdir / "port"
         self.truth_path = workdir / "truth.jsonl"
         self.gpio_path = workdir / "gpio"
@@ -93,9 +91,7 @@ class Emulator:
             str(self.gpio_path),
             *(extra or []),
         ]
-        self.proc = subprocess.Popen(
-            args, stdout=subprocess.PIPE, stderr=subprocess.PIPE
-        )
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         self.first_line = self._read_first_line(timeout=EVENT_TIMEOUT_S)
         self.pts = self.first_line.removeprefix("serial port: ").strip()
         self.port = str(self.link)
@@ -214,11 +210,7 @@ class HoldingRelay:
         while (end := self._up.find(0)) >= 0:
             chunk = bytes(self._up[: end + 1])
             del self._up[: end + 1]
-            if (
-                not self.held.is_set()
-                and len(chunk) > 1
-                and self._frame_type(chunk[:-1]) == self._hold
-            ):
+            if not self.held.is_set() and len(chunk) > 1 and self._frame_type(chunk[:-1]) == self._hold:
                 self._holding = True
                 self.held.set()
             if self._holding:

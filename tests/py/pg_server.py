@@ -42,18 +42,14 @@ def find_bindir() -> Path:
         return Path(found).resolve().parent
     pg_config = shutil.which("pg_config")
     if pg_config:
-        out = subprocess.run(
-            [pg_config, "--bindir"], capture_output=True, text=True, check=False
-        )
+        out = subprocess.run([pg_config, "--bindir"], capture_output=True, text=True, check=False)
         bindir = Path(out.stdout.strip())
         if (bindir / "initdb").exists():
             return bindir
     debian = Path(os.sep, "usr", "lib", "postgresql")
     candidates = sorted(
         debian.glob(os.path.join("*", "bin", "initdb")),
-        key=lambda p: (
-            int(p.parent.parent.name) if p.parent.parent.name.isdigit() else 0
-        ),
+        key=lambda p: int(p.parent.parent.name) if p.parent.parent.name.isdigit() else 0,
     )
     if candidates:
         return candidates[-1].parent
@@ -83,9 +79,7 @@ class PgServer:
         if os.geteuid() == 0:
             setpriv = shutil.which("setpriv")
             if setpriv is None:
-                raise RuntimeError(
-                    "running as root needs setpriv (util-linux) to start PostgreSQL as nobody"
-                )
+                raise RuntimeError("running as root needs setpriv (util-linux) to start PostgreSQL as nobody")
             user = pwd.getpwnam("nobody")
             os.chown(self.root, user.pw_uid, user.pw_gid)
             self._as_user = [
@@ -111,9 +105,7 @@ class PgServer:
             check=False,
         )
         if check and res.returncode != 0:
-            raise RuntimeError(
-                f"{' '.join(args)} failed ({res.returncode}): {res.stdout}{res.stderr}"
-            )
+            raise RuntimeError(f"{' '.join(args)} failed ({res.returncode}): {res.stdout}{res.stderr}")
         return res
 
     def _initdb(self) -> None:
@@ -129,9 +121,7 @@ class PgServer:
             "--no-sync",
         )
         (self.data / "pg_hba.conf").write_text(
-            f"local all {ADMIN} trust\n"
-            "local all all scram-sha-256\n"
-            "host all all 127.0.0.1/32 scram-sha-256\n"
+            f"local all {ADMIN} trust\nlocal all all scram-sha-256\nhost all all 127.0.0.1/32 scram-sha-256\n"
         )
         with (self.data / "postgresql.conf").open("a") as conf:
             conf.write(
@@ -158,8 +148,10 @@ class PgServer:
             "start",
         )
         self.running = True
-        self._admin_sql(f"DO $$ BEGIN IF NOT EXISTS (SELECT FROM pg_roles WHERE rolname = '{STATION}') THEN "
-                        f"CREATE ROLE {STATION} LOGIN PASSWORD '{STATION_PASSWORD}'; END IF; END $$")  # fmt: skip
+        self._admin_sql(
+            f"DO $$ BEGIN IF NOT EXISTS (SELECT FROM pg_roles WHERE rolname = '{STATION}') THEN "
+            f"CREATE ROLE {STATION} LOGIN PASSWORD '{STATION_PASSWORD}'; END IF; END $$"
+        )
 
     def stop(self, mode: str = "fast") -> None:
         if self.running:

@@ -22,7 +22,5 @@ def require(paths: list[Path]) -> list[Path]:
     """The paths, in order; raises naming every one that is missing."""
     missing = [str(p.relative_to(REAL.parents[2])) for p in paths if not p.is_file()]
     if missing:
-        raise FileNotFoundError(
-            "real photographs missing from the repository: " + ", ".join(missing)
-        )
+        raise FileNotFoundError("real photographs missing from the repository: " + ", ".join(missing))
     return paths

@@ -13,6 +13,7 @@ import math
 from typing import Any
 
 import numpy as np
+
 from dotcal import _native, sim
 
 RATIONAL_DIST = (-0.30, 0.12, 0.0008, -0.0005, -0.025, 0.01, -0.004, 0.002)

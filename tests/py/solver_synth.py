@@ -75,19 +75,13 @@ def board_points(spec: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     )
 
 
-def project(
-    cam: dict[str, Any], rvec: np.ndarray, tvec: np.ndarray, pts_xy: np.ndarray
-) -> np.ndarray:
+def project(cam: dict[str, Any], rvec: np.ndarray, tvec: np.ndarray, pts_xy: np.ndarray) -> np.ndarray:
     k, d = camera_matrix(cam)
     obj = np.concatenate([pts_xy, np.zeros((len(pts_xy), 1))], axis=1)
-    if (
-        cam.get("skew", 0.0) != 0.0
-    ):  # cv2.projectPoints ignores K[0, 1]; the renderer's projection does not
+    if cam.get("skew", 0.0) != 0.0:  # cv2.projectPoints ignores K[0, 1]; the renderer's projection does not
         from dotcal import _native
 
-        return _native.project_points(
-            cam, np.asarray(rvec, float), np.asarray(tvec, float), obj
-        )
+        return _native.project_points(cam, np.asarray(rvec, float), np.asarray(tvec, float), obj)
     uv, _ = cv2.projectPoints(obj, rvec, tvec, k, d)
     return uv.reshape(-1, 2)
 
@@ -128,30 +122,19 @@ def random_poses(cam, spec, n_views, max_tilt_deg, seed, fill=0.6):
         tilt = np.radians(rng.uniform(0.25, 1.0) * max_tilt_deg)
         axis_angle = rng.uniform(0, 2 * np.pi)
         spin = np.radians(rng.uniform(-20, 20))
-        r_tilt, _ = cv2.Rodrigues(
-            np.array([np.cos(axis_angle), np.sin(axis_angle), 0.0]) * tilt
-        )
+        r_tilt, _ = cv2.Rodrigues(np.array([np.cos(axis_angle), np.sin(axis_angle), 0.0]) * tilt)
         r_spin, _ = cv2.Rodrigues(np.array([0, 0, spin]))
         rot = r_tilt @ r_spin
         # distance so the board fills about `fill` of the image width
-        dist = (
-            cam["fx"]
-            * np.linalg.norm(span)
-            / (fill * np.hypot(w, h))
-            * rng.uniform(0.85, 1.2)
-        )
+        dist = cam["fx"] * np.linalg.norm(span) / (fill * np.hypot(w, h)) * rng.uniform(0.85, 1.2)
         target_px = np.array([rng.uniform(0.3, 0.7) * w, rng.uniform(0.3, 0.7) * h])
         ray = np.linalg.solve(k, np.array([target_px[0], target_px[1], 1.0]))
         centre_cam = ray / np.linalg.norm(ray) * dist
         tvec = centre_cam - rot @ np.array([span[0] / 2, span[1] / 2, 0.0])
         rvec = cv2.Rodrigues(rot)[0].ravel()
         t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
-        rim = (
-            board[:, None, :] + radius * np.stack([np.cos(t), np.sin(t)], axis=1)[None]
-        ).reshape(-1, 2)
-        corners_cam = (
-            rot @ np.concatenate([rim, np.zeros((len(rim), 1))], axis=1).T
-        ).T + tvec
+        rim = (board[:, None, :] + radius * np.stack([np.cos(t), np.sin(t)], axis=1)[None]).reshape(-1, 2)
+        corners_cam = (rot @ np.concatenate([rim, np.zeros((len(rim), 1))], axis=1).T).T + tvec
         if (corners_cam[:, 2] <= 0).any():
             continue
         uv = project(cam, rvec, tvec, rim)
@@ -162,9 +145,7 @@ def random_poses(cam, spec, n_views, max_tilt_deg, seed, fill=0.6):
 
 
 def make_views(cam, spec, n_views, max_tilt_deg, seed, samples=720) -> list[View]:
-    row, col, board, radius, poses = random_poses(
-        cam, spec, n_views, max_tilt_deg, seed
-    )
+    row, col, board, radius, poses = random_poses(cam, spec, n_views, max_tilt_deg, seed)
     out = []
     for rvec, tvec in poses:
         centre = project(cam, rvec, tvec, board)
@@ -173,9 +154,7 @@ def make_views(cam, spec, n_views, max_tilt_deg, seed, samples=720) -> list[View
     return out
 
 
-def as_solver_views(
-    views: list[View], which: str = "contour", noise_px: float = 0.0, seed: int = 0
-):
+def as_solver_views(views: list[View], which: str = "contour", noise_px: float = 0.0, seed: int = 0):
     rng = np.random.default_rng(seed)
     out = []
     for v in views:
@@ -213,10 +192,7 @@ def seed_detections(rig_name: str, seed: int):
 
     make = {"wide_angle": sim.wide_angle_rig, "seed": sim.seed_rig}[rig_name]
     rig = make(seed=seed)
-    dets = [
-        _native.detect(v.image, rig.target)
-        for v in sim.render_rig(rig, seed=1000 * seed + 1)
-    ]
+    dets = [_native.detect(v.image, rig.target) for v in sim.render_rig(rig, seed=1000 * seed + 1)]
     return rig, dets
 
 
@@ -230,14 +206,8 @@ def detector_error_rms(rig, detections) -> float:
         if not det["found"]:
             continue
         t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        where = {
-            (int(r), int(c)): i
-            for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))
-        }
+        where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
         for dot in det["dots"]:
             i = where[(int(dot["row"]), int(dot["col"]))]
-            squares.append(
-                (dot["u"] - t["u_contour"][i]) ** 2
-                + (dot["v"] - t["v_contour"][i]) ** 2
-            )
+            squares.append((dot["u"] - t["u_contour"][i]) ** 2 + (dot["v"] - t["v_contour"][i]) ** 2)
     return float(np.sqrt(np.mean(squares)))

@@ -43,10 +43,7 @@ def station_record(station: str, i: int) -> bytes:
 
 def station_result(station: str, i: int) -> dict[str, Any]:
     fields = protocol.decode_calib(station_record(station, i))
-    camera = {
-        k: fields[k]
-        for k in ("model", "width", "height", "fx", "fy", "cx", "cy", "skew", "dist")
-    }
+    camera = {k: fields[k] for k in ("model", "width", "height", "fx", "fy", "cx", "cy", "skew", "dist")}
     return {
         "camera": camera,
         "std": {"fx": 0.2},
@@ -91,14 +88,8 @@ class Stations:
             line = proc.stdout.readline().strip()
             if line != word:
                 proc.wait(timeout=60) if not line else None
-                err = (
-                    proc.stderr.read()
-                    if proc.poll() is not None and proc.stderr
-                    else ""
-                )
-                raise AssertionError(
-                    f"station {name} said {line!r}, not {word!r}: {err}"
-                )
+                err = proc.stderr.read() if proc.poll() is not None and proc.stderr else ""
+                raise AssertionError(f"station {name} said {line!r}, not {word!r}: {err}")
 
     def go(self) -> None:
         for proc in self.procs:
@@ -111,9 +102,7 @@ class Stations:
         out = []
         for name, proc in zip(self.names, self.procs, strict=True):
             stdout, stderr = proc.communicate(timeout=600)
-            assert proc.returncode == 0, (
-                f"station {name} failed ({proc.returncode}): {stderr}"
-            )
+            assert proc.returncode == 0, f"station {name} failed ({proc.returncode}): {stderr}"
             out.append((json.loads(stdout.strip().splitlines()[-1]), stderr))
         return out
 
@@ -145,9 +134,7 @@ def main() -> int:
             station_result(args.station, i), serial=serial, station=args.station, verdict=Verdict(True, []),
             thresholds="rms<0.1", operator=f"op-{args.station}", run_uuid=key,
         )  # fmt: skip
-        flash = flash_row(
-            station_record(args.station, i), station=args.station, calibration_uuid=key
-        )
+        flash = flash_row(station_record(args.station, i), station=args.station, calibration_uuid=key)
         store.append([cal, flash])
         keys.append(key)
     online = getattr(store, "online", True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 import result_synth as rs
 from dotcal.accept import (
     METRICS,
@@ -58,13 +59,8 @@ def test_every_metric_has_a_unit_and_reads_the_result(result) -> None:
 
     assert metric_value(result, "rms") == result["rms_px"]
     assert metric_value(result, "fx_std") == result["std"]["fx"]
-    assert (
-        metric_value(result, "physical_error_max_mm")
-        == result["physical_error_mm"]["max"]
-    )
-    assert metric_value(result, "worst_view_rms") == max(
-        v["rms_px"] for v in result["views"]
-    )
+    assert metric_value(result, "physical_error_max_mm") == result["physical_error_mm"]["max"]
+    assert metric_value(result, "worst_view_rms") == max(v["rms_px"] for v in result["views"])
     assert metric_value(result, "views") == 4
     assert metric_value(result, "dots") == 4 * 63
     assert metric_value(result, "skew_std") is None  # held fixed: null in the result

@@ -23,6 +23,7 @@ import functools
 
 import numpy as np
 import pytest
+
 from detect_views import make_views, render
 from dotcal import _native
 
@@ -100,9 +101,7 @@ def test_shape_and_quality_fields_agree_with_the_truth(size: int) -> None:
             assert -0.2 - 2 * s2 * major / minor**2 < b["major"] - major < 0.1
             assert -0.2 - 2 * s2 * minor / major**2 < b["minor"] - minor < 0.1
             if minor < 0.9 * major:
-                diff = (
-                    b["angle_deg"] - float(truth["angle_deg"][j]) + 90.0
-                ) % 180.0 - 90.0
+                diff = (b["angle_deg"] - float(truth["angle_deg"][j]) + 90.0) % 180.0 - 90.0
                 assert abs(diff) < 2.0
             assert b["polarity"] == "dark"
             # rendered dark 40 on bright 210 under uneven light

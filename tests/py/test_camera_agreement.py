@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from dotcal import _render
 from dotcal.camera import Camera
 from dotcal.modeldiff import pixel_grid
@@ -21,12 +22,8 @@ TOLERANCE_PX = 1e-9
 
 CAMERAS = {
     # a barrel lens close to folding in its corners, which it moves by 350 px
-    "opencv5": Camera(
-        1280, 960, 640.0, 642.0, 645.3, 478.6, 0.0, (-0.31, 0.1, 0.0015, -0.0012, -0.01)
-    ),
-    "opencv4": Camera(
-        1600, 1200, 900.0, 905.0, 801.2, 596.7, 0.0, (-0.24, 0.07, -0.003, 0.0025)
-    ),
+    "opencv5": Camera(1280, 960, 640.0, 642.0, 645.3, 478.6, 0.0, (-0.31, 0.1, 0.0015, -0.0012, -0.01)),
+    "opencv4": Camera(1600, 1200, 900.0, 905.0, 801.2, 596.7, 0.0, (-0.24, 0.07, -0.003, 0.0025)),
     # a fisheye-like rational lens: numerator and denominator both strong
     "rational8": Camera(
         1920,
@@ -50,9 +47,7 @@ def test_projection_of_the_renderers_rays_agrees(name: str) -> None:
     cam = CAMERAS[name]
     pixels = _grid(cam)
     xy = _render.undistort_points(cam.as_dict(), pixels)
-    assert np.isfinite(xy).all(), (
-        "the renderer must invert its model over the whole image"
-    )
+    assert np.isfinite(xy).all(), "the renderer must invert its model over the whole image"
     depth = np.linspace(50.0, 5000.0, len(xy))[:, None]  # any depth: a ray is a ray
     points = np.column_stack([xy, np.ones(len(xy))]) * depth
     ours = cam.project(points)
@@ -82,12 +77,8 @@ def test_distortion_agrees_where_the_renderer_projects(name: str) -> None:
     xy = rng.uniform(-0.9, 0.9, (2000, 2))
     distorted = cam.distort(xy)
     # the renderer exposes its distortion only through projection: K applied to distorted points
-    uv = _render.project_points(
-        cam.as_dict(), [0, 0, 0], [0, 0, 0], np.column_stack([xy, np.ones(len(xy))])
-    )
-    ours = cam.without_distortion().project(
-        np.column_stack([distorted, np.ones(len(xy))])
-    )
+    uv = _render.project_points(cam.as_dict(), [0, 0, 0], [0, 0, 0], np.column_stack([xy, np.ones(len(xy))]))
+    ours = cam.without_distortion().project(np.column_stack([distorted, np.ones(len(xy))]))
     assert np.abs(ours - uv).max() < TOLERANCE_PX
 
 

@@ -19,19 +19,11 @@ ALLOWED = {"sim.py"}
 
 def _imports_render(tree: ast.AST) -> bool:
     for node in ast.walk(tree):
-        if (
-            isinstance(node, ast.ImportFrom)
-            and node.module
-            and "_render" in node.module
-        ):
+        if isinstance(node, ast.ImportFrom) and node.module and "_render" in node.module:
             return True
-        if isinstance(node, ast.ImportFrom) and any(
-            a.name == "_render" for a in node.names
-        ):
+        if isinstance(node, ast.ImportFrom) and any(a.name == "_render" for a in node.names):
             return True
-        if isinstance(node, ast.Import) and any(
-            "_render" in a.name for a in node.names
-        ):
+        if isinstance(node, ast.Import) and any("_render" in a.name for a in node.names):
             return True
     return False
 
@@ -70,7 +62,8 @@ def test_the_products_camera_work_never_loads_the_renderer(tmp_path: Path) -> No
         d = cam.as_dict()
         rows, cols = np.meshgrid(np.arange(7), np.arange(9), indexing="ij")
         board = np.column_stack([cols.ravel() * 30.0, rows.ravel() * 30.0, np.zeros(63)])
-        uv = cam.project(board @ np.array([[1, 0, 0], [0, 0.9, -0.43589], [0, 0.43589, 0.9]]).T + [-120, -90, 600])
+        tilt = np.array([[1, 0, 0], [0, 0.9, -0.43589], [0, 0.43589, 0.9]])
+        uv = cam.project(board @ tilt.T + [-120, -90, 600])
         dots = {"row": rows.ravel() * 1.0, "col": cols.ravel() * 1.0, "u": uv[:, 0], "v": uv[:, 1]}
         dotcal.flash.calibration_record(d, "S1", 1, pose=dotcal.flash.plane_pose(d, "dots:9x7:30:d16", dots))
         dotcal.cmd_verify.view_errors(d, "dots:9x7:30:d16", dots)
@@ -81,8 +74,6 @@ def test_the_products_camera_work_never_loads_the_renderer(tmp_path: Path) -> No
         print("renderer loaded" if "dotcal._render" in sys.modules else "renderer not loaded")
         """
     )
-    done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, check=False
-    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "renderer not loaded"

@@ -8,12 +8,11 @@ import math
 
 import numpy as np
 import pytest
+
 from dotcal import _native, _render, sim
 from dotcal.camera import Camera
 
-WIDE = Camera(
-    1280, 960, 640.0, 642.0, 645.3, 478.6, 0.7, (-0.3, 0.095, 0.0012, -0.0009, -0.01)
-)
+WIDE = Camera(1280, 960, 640.0, 642.0, 645.3, 478.6, 0.7, (-0.3, 0.095, 0.0012, -0.0009, -0.01))
 RATIONAL = Camera(
     1920,
     1080,
@@ -42,13 +41,8 @@ def test_the_dict_shape_round_trips_and_the_model_follows_dist() -> None:
     ]
     assert d["model"] == "opencv5" and d["dist"] == list(WIDE.dist)
     assert Camera.from_dict(d) == WIDE
-    assert (
-        RATIONAL.model == "rational8"
-        and Camera.from_dict(RATIONAL.as_dict()) == RATIONAL
-    )
-    four = Camera.from_dict(
-        {**d, "dist": [-0.2, 0.05, 0.001, 0.0], "fps": 15}
-    )  # extra keys ignored
+    assert RATIONAL.model == "rational8" and Camera.from_dict(RATIONAL.as_dict()) == RATIONAL
+    four = Camera.from_dict({**d, "dist": [-0.2, 0.05, 0.001, 0.0], "fps": 15})  # extra keys ignored
     assert four.model == "opencv5" and four.dist == (-0.2, 0.05, 0.001, 0.0)
     assert np.array_equal(four.coefficients(), [-0.2, 0.05, 0.001, 0.0, 0, 0, 0, 0])
     assert Camera(64, 48, 50.0, 50.0, 32.0, 24.0).dist == ()
@@ -79,12 +73,8 @@ def test_a_bad_field_is_one_clear_error_everywhere(change: dict, words: str) -> 
     calls = [
         Camera.from_dict,
         lambda c: _native.camera_project(c, np.zeros((1, 3))),
-        lambda c: _native.contour_centre_offsets(
-            c, [0, 0, 0], [0, 0, 500], np.zeros((1, 2)), 5.0
-        ),
-        lambda c: _native.board_pose(
-            c, "dots:5x4:30", {"row": [], "col": [], "u": [], "v": []}
-        ),
+        lambda c: _native.contour_centre_offsets(c, [0, 0, 0], [0, 0, 500], np.zeros((1, 2)), 5.0),
+        lambda c: _native.board_pose(c, "dots:5x4:30", {"row": [], "col": [], "u": [], "v": []}),
         lambda c: _render.project_points(c, [0, 0, 0], [0, 0, 500], np.zeros((1, 3))),
     ]
     for call in calls:
@@ -145,9 +135,7 @@ def test_analytic_jacobians_match_differences_of_the_renderers_model(
         err = np.abs(d_intr[:, :, j] - numeric[:, :, j]).max() / scale[j]
         assert err < 1e-6, (name, err)
     for i, p in enumerate(points[:10]):
-        num = _numeric(
-            lambda q: render(base, q), p, np.full(3, 1e-5 * np.linalg.norm(p))
-        )
+        num = _numeric(lambda q: render(base, q), p, np.full(3, 1e-5 * np.linalg.norm(p)))
         assert np.abs(d_point[i] - num).max() < 1e-7 * np.abs(num).max(), i
 
 
@@ -170,14 +158,7 @@ def test_unprojection_is_valid_exactly_up_to_the_fold() -> None:
         if expect:
             r = np.hypot(xy[:, 0], xy[:, 1])
             assert (r < 1.0 / math.sqrt(-3.0 * k1)).all()  # the unfolded side
-            assert (
-                np.abs(
-                    cam.project(np.column_stack([xy, np.ones(len(xy))])) - pixels
-                ).max()
-                < 1e-9
-            )
+            assert np.abs(cam.project(np.column_stack([xy, np.ones(len(xy))])) - pixels).max() < 1e-9
         else:
             assert np.isnan(xy).all()
-    assert np.isnan(
-        cam.project(np.array([[0.0, 0.0, -1.0]]))
-    ).all()  # behind the camera: no image
+    assert np.isnan(cam.project(np.array([[0.0, 0.0, -1.0]]))).all()  # behind the camera: no image

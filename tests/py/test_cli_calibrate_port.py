@@ -8,6 +8,7 @@ import sqlite3
 from pathlib import Path
 
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.link import Session
 from dotcal.modeldiff import model_difference
@@ -53,9 +54,7 @@ def test_pass_is_flashed_and_logged(tmp_path: Path) -> None:
         assert model_difference(_true_camera(), out["camera"]).rms_px <= 0.02
         with Session(emu.port) as s:
             info = s.hello()
-        assert (
-            info["calib_present"] and f"{info['calib_crc']:08x}" == out["flash"]["crc"]
-        )
+        assert info["calib_present"] and f"{info['calib_crc']:08x}" == out["flash"]["crc"]
     assert (tmp_path / "rep" / "report.html").stat().st_size > 0
     rows = sqlite3.connect(db).execute("SELECT count(*) FROM calibrations").fetchone()
     assert rows == (1,)
@@ -70,9 +69,7 @@ def test_fail_is_not_flashed_unless_forced(tmp_path: Path) -> None:
         assert out["flash"]["written"] is False and "FAIL" in out["flash"]["reason"]
         with Session(emu.port) as s:
             assert not s.hello()["calib_present"]
-        forced = _calibrate(
-            emu.port, db, "--flash", "--yes", "--force", "--accept", "rms<0.0001"
-        )
+        forced = _calibrate(emu.port, db, "--flash", "--yes", "--force", "--accept", "rms<0.0001")
         assert forced["flash"]["written"] and not forced["acceptance"]["passed"]
         with Session(emu.port) as s:
             assert s.hello()["calib_present"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import click
 import pytest
 from click.testing import CliRunner
+
 from dotcal import __version__, _native
 from dotcal.cli import main
 

@@ -8,6 +8,7 @@ import random
 import struct
 
 import pytest
+
 from dotcal import _native, protocol
 from dotcal.protocol import FrameDecoder, MessageType
 from test_vectors import GOLDEN, GOLDEN_CALIB
@@ -66,9 +67,7 @@ def test_damaged_stream_returns_every_good_frame() -> None:
             w = _native.frame_encode(3, 1, rng.randbytes(rng.randrange(0, 300)))
             stream += w[: rng.randrange(2, len(w) - 1)]
         elif kind == "flip":
-            w = bytearray(
-                _native.frame_encode(4, 1, rng.randbytes(rng.randrange(0, 300)))
-            )
+            w = bytearray(_native.frame_encode(4, 1, rng.randbytes(rng.randrange(0, 300))))
             while True:
                 at, mask = rng.randrange(1, len(w) - 1), 1 << rng.randrange(8)
                 if w[at] ^ mask:
@@ -76,9 +75,7 @@ def test_damaged_stream_returns_every_good_frame() -> None:
             w[at] ^= mask
             stream += w
         else:
-            stream += _native.frame_encode(
-                5, 1, rng.randbytes(limit + 1 + rng.randrange(3000))
-            )
+            stream += _native.frame_encode(5, 1, rng.randbytes(limit + 1 + rng.randrange(3000)))
         bad[kind] += 1
         frame = (
             rng.randrange(1, 16),
@@ -98,15 +95,10 @@ def test_damaged_stream_returns_every_good_frame() -> None:
     s = native.stats
     assert s["frames"] == len(good)
     assert s["oversize"] == bad["oversize"]
-    assert (
-        s["cobs_errors"] + s["crc_errors"] + s["too_short"]
-        == bad["garbage"] + bad["cut"] + bad["flip"]
-    )
+    assert s["cobs_errors"] + s["crc_errors"] + s["too_short"] == bad["garbage"] + bad["cut"] + bad["flip"]
     assert s["bad_version"] == 0 and s["bad_length"] == 0
     # The typed wrapper: frames of unknown type or bad payload come back flagged.
-    msgs = dec.feed(
-        _native.frame_encode(0x40, 9, b"") + _native.frame_encode("ACK", 10, b"\x01")
-    )
+    msgs = dec.feed(_native.frame_encode(0x40, 9, b"") + _native.frame_encode("ACK", 10, b"\x01"))
     assert [(m.seq, m.error is not None) for m in msgs] == [(9, True), (10, True)]
     assert "ACK: short" in (msgs[1].error or "")
     assert dec.stats["bad_payloads"] == 2
@@ -123,9 +115,7 @@ def test_every_golden_message_round_trips_through_frames() -> None:
     dec = FrameDecoder()
     wire = b"".join(protocol.encode_frame(t, seq, f) for t, seq, f in GOLDEN.values())
     msgs = dec.feed(wire)
-    assert [(m.type, m.seq, m.fields) for m in msgs] == [
-        (t, seq, f) for t, seq, f in GOLDEN.values()
-    ]
+    assert [(m.type, m.seq, m.fields) for m in msgs] == [(t, seq, f) for t, seq, f in GOLDEN.values()]
 
 
 @pytest.mark.parametrize(
@@ -231,9 +221,7 @@ def project(k: dict, x: float, y: float) -> tuple[float, float]:
     """OpenCV's rational model, written out here (the test's own reference)."""
     k1, k2, p1, p2, k3, k4, k5, k6 = k["dist"]
     r2 = x * x + y * y
-    radial = (1 + k1 * r2 + k2 * r2**2 + k3 * r2**3) / (
-        1 + k4 * r2 + k5 * r2**2 + k6 * r2**3
-    )
+    radial = (1 + k1 * r2 + k2 * r2**2 + k3 * r2**3) / (1 + k4 * r2 + k5 * r2**2 + k6 * r2**3)
     xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
     yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
     return k["fx"] * xd + k["skew"] * yd + k["cx"], k["fy"] * yd + k["cy"]
@@ -268,11 +256,7 @@ def test_intrinsics_quantisation_is_far_below_a_micro_pixel() -> None:
             k[4] + rng.uniform(-0.5, 0.5),
         ]
         c["dist"] = k
-        corners = [
-            ((u - c["cx"]) / c["fx"], (v - c["cy"]) / c["fy"])
-            for u in (0, 4095)
-            for v in (0, 3071)
-        ]
+        corners = [((u - c["cx"]) / c["fx"], (v - c["cy"]) / c["fy"]) for u in (0, 4095) for v in (0, 3071)]
         r2s = [x * x + y * y for x, y in corners]
         if min(1 + k[5] * r + k[6] * r * r + k[7] * r**3 for r in r2s) < 0.5:
             continue  # a model whose denominator nears zero is not a lens
@@ -290,16 +274,10 @@ def test_a_nak_code_newer_than_the_host_is_reported_by_number() -> None:
     rules): an older host decodes one it cannot name and says its number."""
     from dotcal.link import NakError
 
-    payload = (
-        bytes([int(protocol.MessageType.WRITE_CALIB), 7, 0, 200, 0])
-        + bytes([4])
-        + b"busy"
-    )
+    payload = bytes([int(protocol.MessageType.WRITE_CALIB), 7, 0, 200, 0]) + bytes([4]) + b"busy"
     fields = protocol.decode_payload(protocol.MessageType.NAK, payload)
     assert fields["code"] == 200 and fields["text"] == "busy"
-    err = NakError(
-        "/dev/x", protocol.MessageType.WRITE_CALIB, fields["code"], fields["text"]
-    )
+    err = NakError("/dev/x", protocol.MessageType.WRITE_CALIB, fields["code"], fields["text"])
     assert "code 200" in str(err) and "busy" in str(err)
     assert protocol.encode_payload(protocol.MessageType.NAK, fields) == payload
     with pytest.raises(ValueError):

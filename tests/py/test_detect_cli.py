@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from PIL import Image
+
 from detect_views import make_views, render
 from dotcal import _native
 from dotcal.cli import main
 from dotcal.images import ImageLoadError, load_grey, to_grey
-from PIL import Image
 
 VIEW = make_views(1280, 960, 1, seed=5)[0]
 IMAGE, TRUTH = render(VIEW)
@@ -68,9 +69,7 @@ def test_json_has_the_issue_shape_and_true_centres(board_png: Path) -> None:
     assert worst < 0.1
 
 
-def test_colour_and_pgm_inputs_give_the_same_dots(
-    tmp_path: Path, board_png: Path
-) -> None:
+def test_colour_and_pgm_inputs_give_the_same_dots(tmp_path: Path, board_png: Path) -> None:
     # a colour image whose BT.601 luma is the render
     rgb = np.repeat(IMAGE[..., None], 3, axis=2)
     colour = tmp_path / "colour.png"
@@ -80,9 +79,7 @@ def test_colour_and_pgm_inputs_give_the_same_dots(
     assert pgm.read_bytes().startswith(b"P5")
     assert np.array_equal(load_grey(colour), IMAGE)
     assert np.array_equal(load_grey(pgm), IMAGE)
-    code, out = run(
-        "--target", VIEW.target, "--json", str(board_png), str(colour), str(pgm)
-    )
+    code, out = run("--target", VIEW.target, "--json", str(board_png), str(colour), str(pgm))
     assert code == 0
     recs = json.loads(out)["images"]
     assert [r["found"] for r in recs] == [True, True, True]
@@ -126,11 +123,7 @@ def test_frame_over_the_size_limit_is_an_error_not_a_crash(tmp_path: Path) -> No
     assert code == 1
     rec = json.loads(out)["images"][0]
     assert rec["found"] is False and rec["dots"] == []
-    assert (
-        str(wide) in rec["error"]
-        and "8193x16" in rec["error"]
-        and "limit" in rec["error"]
-    )
+    assert str(wide) in rec["error"] and "8193x16" in rec["error"] and "limit" in rec["error"]
     code, out = run("--target", VIEW.target, str(wide))  # the table form too
     assert code == 1 and "limit" in out
 
@@ -161,9 +154,7 @@ def test_bad_files_get_clear_errors(tmp_path: Path, board_png: Path) -> None:
     assert code == 1  # not every image gave a board
     recs = json.loads(out)["images"]
     assert recs[0]["found"] is True
-    for rec, words in zip(
-        recs[1:], ("no such file", "not a PNG", "truncated"), strict=True
-    ):
+    for rec, words in zip(recs[1:], ("no such file", "not a PNG", "truncated"), strict=True):
         assert rec["found"] is False and rec["dots"] == []
         assert words in rec["error"] and rec["file"] in rec["error"]
 
@@ -196,13 +187,9 @@ def test_bad_target_is_a_usage_error(board_png: Path) -> None:
 
 
 def test_polarity_option(board_png: Path) -> None:
-    code, out = run(
-        "--target", VIEW.target, "--json", "--polarity", "light", str(board_png)
-    )
+    code, out = run("--target", VIEW.target, "--json", "--polarity", "light", str(board_png))
     # the render has dark dots: asking for light ones finds no board
     assert code == 1
     assert json.loads(out)["images"][0]["found"] is False
-    code, _ = run(
-        "--target", VIEW.target, "--json", "--polarity", "dark", str(board_png)
-    )
+    code, _ = run("--target", VIEW.target, "--json", "--polarity", "dark", str(board_png))
     assert code == 0

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+
 from detect_views import _rotation, _rvec, camera_for, make_views, render
 from dotcal import _native
 
@@ -32,12 +33,8 @@ def _pose(rng, spin_deg: float, tilt: float, aim_px, z: float) -> tuple:
     cam = camera_for(W, H)
     axis_deg = rng.uniform(0, 180)
     axis = np.array([np.cos(np.radians(axis_deg)), np.sin(np.radians(axis_deg)), 0])
-    r = _rotation(axis, np.radians(tilt)) @ _rotation(
-        np.array([0.0, 0, 1]), np.radians(spin_deg)
-    )
-    ray = np.array(
-        [(aim_px[0] - cam["cx"]) / cam["fx"], (aim_px[1] - cam["cy"]) / cam["fy"], 1]
-    )
+    r = _rotation(axis, np.radians(tilt)) @ _rotation(np.array([0.0, 0, 1]), np.radians(spin_deg))
+    ray = np.array([(aim_px[0] - cam["cx"]) / cam["fx"], (aim_px[1] - cam["cy"]) / cam["fy"], 1])
     p0 = np.array([rng.uniform(100, 480), rng.uniform(80, 300), 0.0])
     return _rvec(r), z * ray - r @ p0
 
@@ -52,16 +49,8 @@ def corner_views(count: int, seed: int) -> list[CodedView]:
         tilt = 50.0 if k % 3 == 0 else float(rng.uniform(0, 50))
         spin = float(rng.choice([0, 90, 180, 270]) + rng.uniform(-20, 20))
         right, bottom = k % 2, (k // 2) % 2
-        u = (
-            (0.88 - 0.1 * rng.uniform()) * W
-            if right
-            else (0.12 + 0.1 * rng.uniform()) * W
-        )
-        v = (
-            (0.88 - 0.1 * rng.uniform()) * H
-            if bottom
-            else (0.12 + 0.1 * rng.uniform()) * H
-        )
+        u = (0.88 - 0.1 * rng.uniform()) * W if right else (0.12 + 0.1 * rng.uniform()) * W
+        v = (0.88 - 0.1 * rng.uniform()) * H if bottom else (0.12 + 0.1 * rng.uniform()) * H
         rvec, tvec = _pose(rng, spin, tilt, (u, v), float(rng.uniform(250, 450)))
         views.append(CodedView(rvec, tvec, tilt, int(rng.integers(1, 2**31))))
     return views
@@ -100,7 +89,7 @@ def wrong_indices(dots: list[dict], truth: dict) -> list:
     idx = truth_of(dots, truth)
     return [
         (d["row"], d["col"])
-        for d, j in zip(dots, idx)
+        for d, j in zip(dots, idx, strict=True)
         if j < 0 or (d["row"], d["col"]) != (int(truth["row"][j]), int(truth["col"][j]))
     ]
 
@@ -117,9 +106,7 @@ def outline_clear_of_band(truth: dict, j: int) -> bool:
     )
     u, v = truth["u_contour"][j], truth["v_contour"][j]
     lo = BAND - 0.5
-    return bool(
-        u - hu >= lo and v - hv >= lo and u + hu <= W - 1 - lo and v + hv <= H - 1 - lo
-    )
+    return bool(u - hu >= lo and v - hv >= lo and u + hu <= W - 1 - lo and v + hv <= H - 1 - lo)
 
 
 def test_thirty_views_reaching_every_corner_are_all_located() -> None:
@@ -145,7 +132,7 @@ def test_thirty_views_reaching_every_corner_are_all_located() -> None:
         idx = truth_of(res["dots"], truth)
         errors += [
             np.hypot(d["u"] - truth["u_contour"][j], d["v"] - truth["v_contour"][j])
-            for d, j in zip(res["dots"], idx)
+            for d, j in zip(res["dots"], idx, strict=True)
         ]
         partial += res["status"] == "partial"
         u = np.array([d["u"] for d in res["dots"]])
@@ -247,9 +234,7 @@ def test_too_few_dots_are_no_view() -> None:
 
     # one 4x4 window (16 dots); 8x4 (32 dots but only 3 pitches high)
     for nr, nc in ((4, 4), (4, 8), (8, 4)):
-        res = _native.detect(
-            _erase(image, truth, block(nr, nc)), SPEC, allow_partial=True
-        )
+        res = _native.detect(_erase(image, truth, block(nr, nc)), SPEC, allow_partial=True)
         assert res["status"] == "not_found", (nr, nc)
         assert res["dots"] == []
     # 5x5: 25 dots spanning 4 pitches each way, four windows: located
@@ -265,9 +250,7 @@ def test_a_missing_column_does_not_shift_the_indices() -> None:
     image, truth = _middle_view()
     cols = np.asarray(truth["col"])
     gap = int(cols[_inner(truth)[0]])
-    res = _native.detect(
-        _erase(image, truth, lambda j: cols[j] != gap), SPEC, allow_partial=True
-    )
+    res = _native.detect(_erase(image, truth, lambda j: cols[j] != gap), SPEC, allow_partial=True)
     assert res["status"] == "partial"
     assert wrong_indices(res["dots"], truth) == []
     assert all(d["col"] != gap for d in res["dots"])
@@ -276,9 +259,7 @@ def test_a_missing_column_does_not_shift_the_indices() -> None:
 def _off_the_edge(view, to_u: float) -> tuple[np.ndarray, np.ndarray]:
     """The view's pose moved sideways so that the board's middle is seen at
     column to_u (about: the shift is taken at the board's mean depth)."""
-    truth = _native.ideal_contour_centres(
-        view.camera, view.target, view.rvec, view.tvec
-    )
+    truth = _native.ideal_contour_centres(view.camera, view.target, view.rvec, view.tvec)
     t = np.array(view.tvec, dtype=float)
     t[0] += (to_u - float(np.nanmean(truth["u_centre"]))) * t[2] / view.camera["fx"]
     return view.rvec, t
@@ -309,8 +290,7 @@ def test_dots_cut_by_the_frame_edge_are_never_reported() -> None:
             cut = [
                 j
                 for j in range(len(truth["row"]))
-                if np.isfinite(truth["u_contour"][j])
-                and not outline_clear_of_band(truth, j)
+                if np.isfinite(truth["u_contour"][j]) and not outline_clear_of_band(truth, j)
             ]
             assert cut, "the shift must cut some dots"
             for partial in (False, True):

@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from dotcal import _native, sim
 
 TARGET = "dots:8x6:24:d9.6"
@@ -66,9 +67,7 @@ def board_errors(
     middle = np.array([84.0, 60.0, 0.0])
     u, v = offset_px[0] + shift_px[0], offset_px[1] + shift_px[1]
     tvec = np.array([u * z_mm / CAMERA.fx, v * z_mm / CAMERA.fy, z_mm]) - middle
-    view = sim.render_view(
-        CAMERA, TARGET, sim.Pose(np.zeros(3), tvec), noise=0.0, blur=0.0, light=0.0
-    )
+    view = sim.render_view(CAMERA, TARGET, sim.Pose(np.zeros(3), tvec), noise=0.0, blur=0.0, light=0.0)
     found = _native.detect(view.image, TARGET)
     assert found["found"]
     truth = {
@@ -99,10 +98,7 @@ def board_errors(
 def test_centre_error_does_not_follow_the_subpixel_phase(
     pitch_px: int, offset_px: tuple[float, float], direction: tuple[float, float]
 ) -> None:
-    sweep = [
-        board_errors(pitch_px, offset_px, (direction[0] * p, direction[1] * p))
-        for p in PHASES
-    ]
+    sweep = [board_errors(pitch_px, offset_px, (direction[0] * p, direction[1] * p)) for p in PHASES]
     # the sweep is what it claims: the truth moves by the commanded subpixel shift
     start = sweep[0][1].mean(axis=0)
     for p, (_, true_uv) in zip(PHASES, sweep, strict=True):
@@ -138,15 +134,10 @@ def test_correction_tables_match_their_generator() -> None:
         name = f"bias_{label}_{'diag' if diagonal else 'axis'}"
         first, rows = gen.table(kind, diagonal, reach, shift, sigma_max)
         assert layout[name] == (first, shift, len(rows))
-        body = re.search(
-            rf"{name}\[\d+\]\[BIAS_T_NODES\] = \{{(.*?)\n\}};", source, re.DOTALL
-        )
+        body = re.search(rf"{name}\[\d+\]\[BIAS_T_NODES\] = \{{(.*?)\n\}};", source, re.DOTALL)
         assert body is not None
         stored = np.array(
-            [
-                [int(v) for v in row.split(",")]
-                for row in re.findall(r"\{([-\d, ]+)\}", body[1])
-            ]
+            [[int(v) for v in row.split(",")] for row in re.findall(r"\{([-\d, ]+)\}", body[1])]
         )
         assert stored.shape == rows.shape
         assert np.abs(stored - np.round(rows * 65536)).max() <= 1

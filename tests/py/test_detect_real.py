@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from dotcal import _native
 from dotcal.images import load_grey
 from real_data import BOOFCV_FILES, BOOFCV_SPEC, RCT_FILES, RCT_SPEC, require
@@ -84,9 +85,7 @@ def test_rct_view_whose_marker_is_cut_is_not_found() -> None:
     assert all(b["u"] - b["major"] / 2 > 5 for b in _native.find_blobs(image))
 
 
-@pytest.mark.parametrize(
-    "path", [p for p in RCT_FILES if p.name != MARKER_CUT], ids=lambda p: p.name
-)
+@pytest.mark.parametrize("path", [p for p in RCT_FILES if p.name != MARKER_CUT], ids=lambda p: p.name)
 def test_rct_marker_board_found_and_ordered(path: Path) -> None:
     image = load_grey(require([path])[0])
     result = _native.detect(image, RCT_SPEC)
@@ -126,9 +125,7 @@ def test_boofcv_view_with_a_cut_dot_is_not_found() -> None:
     assert result["status"] == "not_found"
 
 
-@pytest.mark.parametrize(
-    "path", [p for p in BOOFCV_FILES if p.name != DOT_CUT], ids=lambda p: p.name
-)
+@pytest.mark.parametrize("path", [p for p in BOOFCV_FILES if p.name != DOT_CUT], ids=lambda p: p.name)
 def test_boofcv_board_with_clutter_found_and_ordered(path: Path) -> None:
     result = _native.detect(load_grey(require([path])[0]), BOOFCV_SPEC)
     grid = check_common(result, 10, 8)
@@ -145,11 +142,7 @@ def test_boofcv_board_with_clutter_found_and_ordered(path: Path) -> None:
     # ordering would score the negative)
     x = (grid[:, -1] - grid[:, 0]).mean(axis=0)
     y = (grid[-1, :] - grid[0, :]).mean(axis=0)
-    assert (
-        x @ np.array([1, 1]) / np.linalg.norm(x)
-        + y @ np.array([-1, 1]) / np.linalg.norm(y)
-        > 0
-    )
+    assert x @ np.array([1, 1]) / np.linalg.norm(x) + y @ np.array([-1, 1]) / np.linalg.norm(y) > 0
 
 
 def test_real_photos_are_present() -> None:

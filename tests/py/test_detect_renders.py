@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from detect_views import (
     board_symmetries,
     convention_score,
@@ -23,9 +24,7 @@ VIEWS_2592 = make_views(2592, 1944, 3, seed=77)
 def _check_view(view) -> None:
     image, truth = render(view)
     result = _native.detect(image, view.target)
-    assert result["found"], (
-        f"{view.target} tilt {view.tilt_deg:.0f}: {result['reason']}"
-    )
+    assert result["found"], f"{view.target} tilt {view.tilt_deg:.0f}: {result['reason']}"
     board = _native.parse_target(view.target)
     cols, rows = board["cols"], board["rows"]
     dots = result["dots"]
@@ -37,27 +36,17 @@ def _check_view(view) -> None:
     got_rc = [(d["row"], d["col"]) for d in dots]
     # the detector's ordering is the truth under exactly one proper symmetry
     symmetries = board_symmetries(cols, rows, board["kind"])
-    matching = [
-        s
-        for s in symmetries
-        if all(s(*t) == g for t, g in zip(truth_rc, got_rc, strict=True))
-    ]
-    assert len(matching) == 1, (
-        "ordering is not the board's up to its symmetry (mirrored or scrambled)"
-    )
+    matching = [s for s in symmetries if all(s(*t) == g for t, g in zip(truth_rc, got_rc, strict=True))]
+    assert len(matching) == 1, "ordering is not the board's up to its symmetry (mirrored or scrambled)"
     if board["marker"] or (board["kind"] == "adots" and rows % 2 == 1):
-        assert matching[0] is symmetries[0], (
-            "orientation is decidable here and must be exact"
-        )
+        assert matching[0] is symmetries[0], "orientation is decidable here and must be exact"
     else:
         # the orientation convention (grid.h): of the symmetric orderings, the best score
         grid = {(d["row"], d["col"]): np.array([d["u"], d["v"]]) for d in dots}
         square = board["kind"] == "dots" and cols == rows
 
         def score_of(g: dict) -> float:
-            return convention_score(
-                g[0, cols - 1] - g[0, 0], g[rows - 1, 0] - g[0, 0], square
-            )
+            return convention_score(g[0, cols - 1] - g[0, 0], g[rows - 1, 0] - g[0, 0], square)
 
         score = score_of(grid)
         for s in symmetries:
@@ -69,16 +58,12 @@ def _check_view(view) -> None:
     assert np.sqrt(np.mean(np.square(du) + np.square(dv))) < 0.1
 
 
-@pytest.mark.parametrize(
-    "view", VIEWS_1280, ids=lambda v: f"{v.target}-tilt{v.tilt_deg:.0f}"
-)
+@pytest.mark.parametrize("view", VIEWS_1280, ids=lambda v: f"{v.target}-tilt{v.tilt_deg:.0f}")
 def test_render_1280_found_and_ordered(view) -> None:
     _check_view(view)
 
 
-@pytest.mark.parametrize(
-    "view", VIEWS_2592, ids=lambda v: f"{v.target}-tilt{v.tilt_deg:.0f}"
-)
+@pytest.mark.parametrize("view", VIEWS_2592, ids=lambda v: f"{v.target}-tilt{v.tilt_deg:.0f}")
 def test_render_2592_found_and_ordered(view) -> None:
     _check_view(view)
 
@@ -117,16 +102,9 @@ def test_partial_board_is_placed_by_its_marker() -> None:
     image, truth = render(view)
     half = _erase_dots(image, truth, lambda r, c: c < 5)
     whole = _native.detect(half, view.target)
-    assert (
-        whole["status"] == "not_found"
-        and whole["reason"] == "no grid of the board's shape"
-    )
+    assert whole["status"] == "not_found" and whole["reason"] == "no grid of the board's shape"
     part = _native.detect(half, view.target, allow_partial=True)
-    assert (
-        part["status"] == "partial"
-        and part["found"] is False
-        and part["reason"] is None
-    )
+    assert part["status"] == "partial" and part["found"] is False and part["reason"] is None
     assert len(part["dots"]) == 50
     idx = match_to_truth(part["dots"], truth)
     assert (idx >= 0).all()
@@ -134,7 +112,7 @@ def test_partial_board_is_placed_by_its_marker() -> None:
         (int(truth["row"][j]), int(truth["col"][j])) for j in idx
     ]
     # without its marker the same half cannot be placed
-    no_marker = _erase_dots(image, truth, lambda r, c: 5 <= c)
+    no_marker = _erase_dots(image, truth, lambda r, c: c >= 5)
     res = _native.detect(no_marker, view.target, allow_partial=True)
     assert res["status"] == "not_found" and "ambiguous" in res["reason"]
 

@@ -11,6 +11,7 @@ import tty
 from pathlib import Path
 
 import numpy as np
+
 from dotcal import _native, protocol
 from dotcal.protocol import Message, MessageType, NakCode
 from dotcal.station_key import sign_record
@@ -77,9 +78,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
     images.mkdir()
     truth = []
     for k, (rx, z) in enumerate([(0.1, 420.0), (-0.2, 380.0), (0.25, 450.0)]):
-        img, t = _native.render_board(
-            CAMERA, TARGET, [rx, 0.1, 0.05], [-60.0, -40.0, z], seed=k
-        )
+        img, t = _native.render_board(CAMERA, TARGET, [rx, 0.1, 0.05], [-60.0, -40.0, z], seed=k)
         (images / f"frame{k:02d}.pgm").write_bytes(
             b"P5\n640 480\n255\n" + np.ascontiguousarray(img).tobytes()
         )
@@ -105,18 +104,13 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
     try:
         assert proc.stderr is not None
         ready = select.select([proc.stderr], [], [], EVENT_TIMEOUT_S)[0]
-        assert (
-            ready and b"dotcamd: BOARD-9" in proc.stderr.readline()
-        )  # started and listening
+        assert ready and b"dotcamd: BOARD-9" in proc.stderr.readline()  # started and listening
         link = MasterLink(master)
         info = link.request(MessageType.HELLO, {"host_version": "test"})
         assert info.fields["serial"] == "BOARD-9"
         assert (info.fields["width"], info.fields["height"]) == (640, 480)
         assert info.fields["sensor"] == "pgm-files"
-        assert (
-            link.request(MessageType.SET_TARGET, {"spec": TARGET}).type
-            == MessageType.ACK
-        )
+        assert link.request(MessageType.SET_TARGET, {"spec": TARGET}).type == MessageType.ACK
         stream = {
             "mode": "free_run",
             "measure": False,
@@ -126,9 +120,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
         assert link.request(MessageType.START_STREAM, stream).type == MessageType.ACK
         dots = link.wait_dots(6)
         for m in dots:
-            t = truth[
-                (m.fields["frame_id"] - 1) % 3
-            ]  # files in name order, round and round
+            t = truth[(m.fields["frame_id"] - 1) % 3]  # files in name order, round and round
             assert m.fields["status"] == 0
             u = np.array([d["u"] for d in m.fields["dots"]])
             assert np.max(np.abs(u - t["u_contour"])) < 0.3
@@ -150,9 +142,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
             }
         )
         ack = link.request(MessageType.WRITE_CALIB, {"record": rec, "auth_tag": b""})
-        assert ack.type == MessageType.ACK and ack.fields["value"] == int.from_bytes(
-            rec[-4:], "little"
-        )
+        assert ack.type == MessageType.ACK and ack.fields["value"] == int.from_bytes(rec[-4:], "little")
         back = link.request(MessageType.READ_CALIB)
         assert back.fields["record"] == rec
         assert len(list((tmp_path / "store").glob("slot_*.bin"))) == 1
@@ -162,9 +152,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
         ok = link.request(MessageType.PROVISION_KEY, {"key": key, "auth_tag": b""})
         assert ok.type == MessageType.ACK, ok.fields
         rec2 = protocol.encode_calib({**protocol.decode_calib(rec), "sequence": 2})
-        refused = link.request(
-            MessageType.WRITE_CALIB, {"record": rec2, "auth_tag": b""}
-        )
+        refused = link.request(MessageType.WRITE_CALIB, {"record": rec2, "auth_tag": b""})
         assert refused.type == MessageType.NAK
         assert refused.fields["code"] == NakCode.AUTH_FAILED
         signed = link.request(

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from dotcal.protocol import MessageType
 from emu_util import DOTCAMD, EVENT_TIMEOUT_S, ROOT, built
 from test_dotcamd import MasterLink
@@ -108,9 +109,7 @@ def test_bad_board_file_names_line_and_key(tmp_path: Path) -> None:
 def test_hal_linux_unit_tests_pass() -> None:
     names = {p.name for p in UNIT_TESTS}
     want = {"test_board_conf", "test_camera_file", "test_gpiod", "test_link_termios"}
-    assert want <= names, (
-        f"{sorted(want - names)} missing from {UNIT_TEST_DIR}: run `make firmware`"
-    )
+    assert want <= names, f"{sorted(want - names)} missing from {UNIT_TEST_DIR}: run `make firmware`"
     for prog in UNIT_TESTS:
         r = subprocess.run(
             [str(prog)],
@@ -142,9 +141,7 @@ def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
         store=str(tmp_path / "store"),
         baud="1000000",
     )
-    proc = subprocess.Popen(
-        [dotcamd, "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT
-    )
+    proc = subprocess.Popen([dotcamd, "--board", str(conf)], stderr=subprocess.PIPE, cwd=ROOT)
     try:
         assert proc.stderr is not None
         assert select.select([proc.stderr], [], [], EVENT_TIMEOUT_S)[0]
@@ -172,9 +169,7 @@ def test_board_file_runs_the_app_over_a_pty(tmp_path: Path) -> None:
         ("--baud", "-9600", "50 to 20000000"),
     ],
 )
-def test_bad_numbers_on_the_command_line_are_refused(
-    option: str, value: str, says: str
-) -> None:
+def test_bad_numbers_on_the_command_line_are_refused(option: str, value: str, says: str) -> None:
     r = run_dotcamd(option, value, "--port", "/dev/null")
     assert r.returncode == 2
     assert f"{option} '{value}'" in r.stderr and says in r.stderr

@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from dotcal import _native
 from dotcal.flash import calibration_record, flash_and_verify, plane_pose
 from dotcal.link import Session
@@ -49,23 +50,16 @@ def test_live_calibration_flash_and_restart(tmp_path: Path) -> None:
             assert len(auto.views) == 12
             truth = emu.truth()
             for v in auto.views:
-                assert truth[v.frame_id][
-                    "still"
-                ]  # captured only while the board was held
-            assert (
-                len({truth[v.frame_id]["view"] for v in auto.views}) == 12
-            )  # no duplicates
-            result = _native.calibrate(
-                views_for_solver(auto), target, info["width"], info["height"]
-            )
+                assert truth[v.frame_id]["still"]  # captured only while the board was held
+            assert len({truth[v.frame_id]["view"] for v in auto.views}) == 12  # no duplicates
+            result = _native.calibrate(views_for_solver(auto), target, info["width"], info["height"])
             diff = model_difference(true_camera(TEST_SCENARIO), result["camera"])
             print(
-                f"\nlive calibration, 800x600 k1=-0.22: model error {diff.rms_px:.4f} px RMS, {diff.max_px:.4f} max"
+                f"\nlive calibration, 800x600 k1=-0.22: model error {diff.rms_px:.4f} px RMS,"
+                f" {diff.max_px:.4f} max"
             )
             assert diff.rms_px <= 0.02
-            record = calibration_record(
-                result["camera"], info["serial"], info["calib_sequence"] + 1
-            )
+            record = calibration_record(result["camera"], info["serial"], info["calib_sequence"] + 1)
             stored = flash_and_verify(s, record)
             for k in ("fx", "fy", "cx", "cy"):
                 assert abs(stored[k] - result["camera"][k]) < 1e-9
@@ -73,9 +67,7 @@ def test_live_calibration_flash_and_restart(tmp_path: Path) -> None:
         emu.kill()
     with Emulator(tmp_path / "b", store) as emu, Session(emu.port) as s:
         info = s.hello()
-        assert info["calib_present"] and info["calib_crc"] == int.from_bytes(
-            record[-4:], "little"
-        )
+        assert info["calib_present"] and info["calib_crc"] == int.from_bytes(record[-4:], "little")
         assert bytes(s.read_calib()["record"]) == record
 
 
@@ -97,9 +89,7 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
             height=info["height"],
             timeout_s=COLLECT_TIMEOUT_S,
         )
-        result = _native.calibrate(
-            views_for_solver(auto), target, info["width"], info["height"]
-        )
+        result = _native.calibrate(views_for_solver(auto), target, info["width"], info["height"])
         camera = result["camera"]
         diff = model_difference(true_camera(scenario), camera)
         used = {emu.truth()[v.frame_id]["view"] for v in auto.views}
@@ -110,17 +100,10 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
             ref = s.next_dots(timeout=EVENT_TIMEOUT_S).fields
             t = emu.truth()[ref["frame_id"]]
             prev = emu.truth().get(ref["frame_id"] - 1)
-            if (
-                t["still"]
-                and t["view"] not in used
-                and (prev is None or not prev["still"])
-            ):
+            if t["still"] and t["view"] not in used and (prev is None or not prev["still"]):
                 break
         assert ref["status"] == DetectStatus.FOUND
-        dots = {
-            k: np.array([d[k] for d in ref["dots"]], dtype=float)
-            for k in ("row", "col", "u", "v")
-        }
+        dots = {k: np.array([d[k] for d in ref["dots"]], dtype=float) for k in ("row", "col", "u", "v")}
         pose = plane_pose(camera, target, dots)
         flash_and_verify(s, calibration_record(camera, info["serial"], 1, pose=pose))
         s.start_stream("single", measure=True)
@@ -160,12 +143,7 @@ def test_calibrate_over_port_with_flash(tmp_path: Path) -> None:
         assert result["flash"]["verified"] and result["flash"]["sequence"] == 1
         diff = model_difference(true_camera(TEST_SCENARIO), result["camera"])
         assert diff.rms_px <= 0.02
-        assert len(result["views"]) >= 10 and all(
-            v["file"].startswith("frame ") for v in result["views"]
-        )
+        assert len(result["views"]) >= 10 and all(v["file"].startswith("frame ") for v in result["views"])
         with Session(emu.port) as s:
             info = s.hello()
-        assert (
-            info["calib_present"]
-            and f"{info['calib_crc']:08x}" == result["flash"]["crc"]
-        )
+        assert info["calib_present"] and f"{info['calib_crc']:08x}" == result["flash"]["crc"]

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.flash import calibration_record
 from dotcal.link import Session
@@ -57,9 +58,7 @@ def test_measure_mode_against_truth(tmp_path: Path) -> None:
             assert ref["still"] and ref["view"] == view
             s.write_calib(measure_record(scenario, info["serial"], seq, ref))
             s.start_stream("single", measure=True)
-            for _ in range(
-                hold - 1
-            ):  # the rest of the still frames: fresh noise, same plane
+            for _ in range(hold - 1):  # the rest of the still frames: fresh noise, same plane
                 s.capture()
                 d = s.next_dots(timeout=EVENT_TIMEOUT_S).fields
                 frame = d["frame_id"]
@@ -69,9 +68,7 @@ def test_measure_mode_against_truth(tmp_path: Path) -> None:
                 by_pos = {(r[0], r[1]): r for r in t["dots"]}
                 for dot in d["dots"]:
                     r = by_pos[(dot["row"], dot["col"])]
-                    centre_err.append(
-                        math.hypot(dot["x_mm"] - r[6], dot["y_mm"] - r[7])
-                    )
+                    centre_err.append(math.hypot(dot["x_mm"] - r[6], dot["y_mm"] - r[7]))
                     radius_err.append(dot["radius_mm"] - 4.8)
             s.start_stream("single")
     centre = np.array(centre_err)
@@ -98,9 +95,7 @@ def test_cli_measure_prints_table_5_1(tmp_path: Path) -> None:
             s.capture()
             ref = emu.truth()[s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"]]
             s.write_calib(measure_record(scenario, info["serial"], 1, ref))
-        result = CliRunner().invoke(
-            main, ["measure", "--port", emu.port, "--target", target, "--json"]
-        )
+        result = CliRunner().invoke(main, ["measure", "--port", emu.port, "--target", target, "--json"])
         assert result.exit_code == 0, result.output
         r = json.loads(result.output)
         truth = emu.truth()[r["frame_id"]]

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal import protocol
 from dotcal.cli import main
 from dotcal.link import LinkError, NakError, Session
@@ -19,9 +20,7 @@ POWER_CUT_EXIT = 75
 SAVE_STEPS = ("write", "fsync", "rename", "fsync-dir")
 
 
-def record(
-    sequence: int, fx: float = 701.25, serial: str = "EMU-TEST-42", width: int = 800
-) -> bytes:
+def record(sequence: int, fx: float = 701.25, serial: str = "EMU-TEST-42", width: int = 800) -> bytes:
     return protocol.encode_calib(
         {
             "sequence": sequence,
@@ -67,11 +66,7 @@ def test_write_read_and_restart_after_sigkill(tmp_path: Path) -> None:
             back = s.read_calib()
             info = s.hello()
         assert bytes(back["record"]) == rec
-        assert (
-            info["calib_present"]
-            and info["calib_sequence"] == 1
-            and info["calib_crc"] == stored_crc(rec)
-        )
+        assert info["calib_present"] and info["calib_sequence"] == 1 and info["calib_crc"] == stored_crc(rec)
         emu.kill()  # SIGKILL: no clean shutdown
     with Emulator(tmp_path / "b", store) as emu:
         assert read_back(emu.port) == rec
@@ -103,9 +98,7 @@ def test_refused_records_leave_the_store_alone(tmp_path: Path) -> None:
         emu.set_write_protect(True)
         with pytest.raises(NakError) as e:
             s.write_calib(record(4))
-        assert (
-            e.value.code == NakCode.WRITE_PROTECTED and "write-protect" in e.value.text
-        )
+        assert e.value.code == NakCode.WRITE_PROTECTED and "write-protect" in e.value.text
         assert slot_files(store) == files
         assert bytes(s.read_calib()["record"]) == old
         emu.set_write_protect(False)
@@ -126,9 +119,7 @@ def test_power_cut_at_every_step_of_a_save(tmp_path: Path, prior_writes: int) ->
     for step, name in enumerate(SAVE_STEPS, start=1):
         store = tmp_path / f"cut{step}"
         shutil.copytree(base, store)
-        emu = Emulator(
-            tmp_path / f"e{step}", store, extra=["--power-cut-after", str(step)]
-        )
+        emu = Emulator(tmp_path / f"e{step}", store, extra=["--power-cut-after", str(step)])
         try:
             # the camera dies before it answers: its port goes away
             with Session(emu.port) as s, pytest.raises(LinkError):
@@ -139,9 +130,7 @@ def test_power_cut_at_every_step_of_a_save(tmp_path: Path, prior_writes: int) ->
         with Emulator(tmp_path / f"r{step}", store) as emu2:
             got = read_back(emu2.port)
         assert got is not None, f"power cut after {name}: no calibration at all"
-        assert got in (old, new), (
-            f"power cut after {name}: a record that is neither old nor new"
-        )
+        assert got in (old, new), f"power cut after {name}: a record that is neither old nor new"
         outcomes[name] = "new" if got == new else "old"
     # Until the rename the old record must survive; after it the new one is whole.
     assert outcomes == {

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.link import LinkError, NakError, Session
 from dotcal.protocol import DetectStatus, NakCode
@@ -75,7 +76,8 @@ def test_dots_match_renderer_truth(emu: Emulator) -> None:
     errors_a = np.array(errors)
     print(
         f"\nDOTS vs renderer truth, {len(errors_a)} dots on {found} still frames: "
-        f"median {np.median(errors_a):.4f} px, RMS {np.sqrt(np.mean(errors_a**2)):.4f}, max {errors_a.max():.4f}"
+        f"median {np.median(errors_a):.4f} px, RMS {np.sqrt(np.mean(errors_a**2)):.4f},"
+        f" max {errors_a.max():.4f}"
     )
     # The detector's centres against the renderer's contour ellipses.
     assert np.median(errors_a) < 0.05, np.median(errors_a)
@@ -153,9 +155,9 @@ def test_host_disconnects_and_reconnects(emu: Emulator) -> None:
     frames_before = s.stats()["frames"]
     s.close()  # gone mid-stream, without STOP_STREAM
     # it keeps capturing while nobody listens (its truth file says so)
-    assert wait_for(
-        lambda: emu.frames_rendered() >= frames_before + 5, timeout=EVENT_TIMEOUT_S
-    ), emu.frames_rendered()
+    assert wait_for(lambda: emu.frames_rendered() >= frames_before + 5, timeout=EVENT_TIMEOUT_S), (
+        emu.frames_rendered()
+    )
     with Session(emu.port) as s2:
         d = s2.next_dots(timeout=EVENT_TIMEOUT_S)  # the stream never stopped
         stats = s2.stats()
@@ -166,9 +168,7 @@ def test_host_disconnects_and_reconnects(emu: Emulator) -> None:
 def test_host_that_never_reads(tmp_path: Path) -> None:
     # Many dots per frame and a high rate, so the pty's buffer fills quickly.
     scenario = json.loads(json.dumps(TEST_SCENARIO))
-    scenario["camera"].update(
-        {"width": 640, "height": 480, "fx": 560.0, "fy": 560.0, "cx": 320, "cy": 240}
-    )
+    scenario["camera"].update({"width": 640, "height": 480, "fx": 560.0, "fy": 560.0, "cx": 320, "cy": 240})
     scenario["camera"]["fps"] = 60
     scenario["target"] = "dots:20x14:10:d4"
     with (
@@ -183,9 +183,7 @@ def test_host_that_never_reads(tmp_path: Path) -> None:
         first = s.stats()
         # the camera keeps capturing, and detecting, after the stall
         rendered = emu.frames_rendered()
-        assert wait_for(
-            lambda: emu.frames_rendered() >= rendered + 5, timeout=EVENT_TIMEOUT_S
-        )
+        assert wait_for(lambda: emu.frames_rendered() >= rendered + 5, timeout=EVENT_TIMEOUT_S)
         second = s.stats()
     assert first["dropped"] > 0
     assert first["frames"] >= 40
@@ -215,11 +213,7 @@ def test_cli_info_json(emu: Emulator) -> None:
     # a little above the cap: a generous margin, never a window.
     assert 0.0 < r["stats"]["fps"] <= 2 * CAP_FPS
     table = CliRunner().invoke(main, ["info", "--port", emu.port])
-    assert (
-        table.exit_code == 0
-        and "frame rate" in table.output
-        and "EMU-TEST-42" in table.output
-    )
+    assert table.exit_code == 0 and "frame rate" in table.output and "EMU-TEST-42" in table.output
 
 
 def test_link_errors_name_the_port(tmp_path: Path) -> None:

@@ -8,9 +8,10 @@ import json
 import cv2
 import numpy as np
 import pytest
-import result_synth as rs
 import yaml
 from click.testing import CliRunner
+
+import result_synth as rs
 from dotcal import _native
 from dotcal.cli import main
 from dotcal.export import ExportError, export_text
@@ -40,9 +41,7 @@ def _write(tmp_path, result, name="cal.json"):
 def test_opencv_export_reads_back_in_cv2_filestorage(result, tmp_path) -> None:
     cal = _write(tmp_path, result)
     out = tmp_path / "camera.yml"
-    res = CliRunner().invoke(
-        main, ["export", str(cal), "--format", "opencv", "--out", str(out)]
-    )
+    res = CliRunner().invoke(main, ["export", str(cal), "--format", "opencv", "--out", str(out)])
     assert res.exit_code == 0, res.output
     fs = cv2.FileStorage(str(out), cv2.FILE_STORAGE_READ)
     assert fs.isOpened()
@@ -74,8 +73,7 @@ def test_ros_export_has_the_keys_ros_expects(result) -> None:
     assert set(info) == expected
     assert info["image_width"] == cam["width"] and info["image_height"] == cam["height"]
     assert (
-        info["distortion_model"]
-        == {"opencv5": "plumb_bob", "rational8": "rational_polynomial"}[cam["model"]]
+        info["distortion_model"] == {"opencv5": "plumb_bob", "rational8": "rational_polynomial"}[cam["model"]]
     )
     for key, shape in (
         ("camera_matrix", (3, 3)),
@@ -88,9 +86,7 @@ def test_ros_export_has_the_keys_ros_expects(result) -> None:
         assert len(block["data"]) == shape[0] * shape[1]
     assert np.array_equal(np.reshape(info["camera_matrix"]["data"], (3, 3)), _k(cam))
     assert info["distortion_coefficients"]["data"] == cam["dist"]
-    assert np.array_equal(
-        np.reshape(info["rectification_matrix"]["data"], (3, 3)), np.eye(3)
-    )
+    assert np.array_equal(np.reshape(info["rectification_matrix"]["data"], (3, 3)), np.eye(3))
     p = np.reshape(info["projection_matrix"]["data"], (3, 4))
     assert not p[:, 3].any() and p[0, 1] == 0.0 and np.array_equal(p[2, :3], [0, 0, 1])
     assert info["camera_name"] == "CAM_0001"  # the serial, made a valid ROS name
@@ -158,15 +154,9 @@ def test_mrcal_export_follows_the_documented_format(result) -> None:
 
     k = np.array([[intr[0], 0.0, intr[2]], [0.0, intr[1], intr[3]], [0.0, 0.0, 1.0]])
     view = result["views"][0]
-    board = np.array(
-        [[x, y, 0.0] for _, _, x, y in _native.target_object_points("dots:9x7:30:d16")]
-    )
-    truth = _native.project_points(
-        cam, np.array(view["rvec"]), np.array(view["tvec"]), board
-    )
-    uv, _ = cv2.projectPoints(
-        board, np.array(view["rvec"]), np.array(view["tvec"]), k, np.array(intr[4:])
-    )
+    board = np.array([[x, y, 0.0] for _, _, x, y in _native.target_object_points("dots:9x7:30:d16")])
+    truth = _native.project_points(cam, np.array(view["rvec"]), np.array(view["tvec"]), board)
+    uv, _ = cv2.projectPoints(board, np.array(view["rvec"]), np.array(view["tvec"]), k, np.array(intr[4:]))
     assert np.abs(uv.reshape(-1, 2) - truth).max() < 1e-6
 
 
@@ -184,12 +174,7 @@ def test_json_export_and_stdout_match_out_file(tmp_path) -> None:
     printed = runner.invoke(main, ["export", str(cal), "--format", "json"])
     assert printed.exit_code == 0, printed.output
     out = tmp_path / "cam.json"
-    assert (
-        runner.invoke(
-            main, ["export", str(cal), "--format", "json", "--out", str(out)]
-        ).exit_code
-        == 0
-    )
+    assert runner.invoke(main, ["export", str(cal), "--format", "json", "--out", str(out)]).exit_code == 0
     assert out.read_text() == printed.output
     data = json.loads(printed.output)
     assert data["camera"] == result["camera"]
@@ -235,9 +220,7 @@ def _broken(edit):
         (lambda r: r.pop("camera"), "camera: missing"),
     ],
 )
-def test_hand_edited_nonsense_is_rejected_naming_the_field(
-    tmp_path, edit, field
-) -> None:
+def test_hand_edited_nonsense_is_rejected_naming_the_field(tmp_path, edit, field) -> None:
     cal = _write(tmp_path, _broken(edit))
     res = CliRunner().invoke(main, ["export", str(cal), "--format", "opencv"])
     assert res.exit_code == 1
@@ -252,26 +235,19 @@ def test_nan_and_broken_json_are_rejected(tmp_path) -> None:
     bad = tmp_path / "nan.json"
     bad.write_text(text)
     res = CliRunner().invoke(main, ["export", str(bad), "--format", "ros"])
-    assert (
-        res.exit_code == 1
-        and "camera.cx: expected a finite number, got nan" in res.output
-    )
+    assert res.exit_code == 1 and "camera.cx: expected a finite number, got nan" in res.output
     cut = tmp_path / "cut.json"
     cut.write_text(good[:200])
     res = CliRunner().invoke(main, ["export", str(cut), "--format", "ros"])
     assert res.exit_code == 1 and "not valid JSON (line 1" in res.output
-    res = CliRunner().invoke(
-        main, ["export", str(tmp_path / "none.json"), "--format", "ros"]
-    )
+    res = CliRunner().invoke(main, ["export", str(tmp_path / "none.json"), "--format", "ros"])
     assert res.exit_code == 1 and "cannot read" in res.output
 
 
 def test_export_never_overwrites_its_input(tmp_path) -> None:
     cal = _write(tmp_path, rs.make_result(n_views=1))
     before = cal.read_text()
-    res = CliRunner().invoke(
-        main, ["export", str(cal), "--format", "json", "--out", str(cal)]
-    )
+    res = CliRunner().invoke(main, ["export", str(cal), "--format", "json", "--out", str(cal)])
     assert res.exit_code == 2 and "would overwrite" in res.output
     assert cal.read_text() == before
 
@@ -303,9 +279,7 @@ def _camera(dist: list[float], f: float = 1000.0) -> dict:
         ([-0.64, -0.946, 0.009, -0.005, 0.726], 509.0),
     ],
 )
-def test_ros_export_refuses_a_border_it_cannot_undistort(
-    dist: list[float], f: float
-) -> None:
+def test_ros_export_refuses_a_border_it_cannot_undistort(dist: list[float], f: float) -> None:
     with pytest.raises(ExportError, match="image border"):
         export_text({"camera": _camera(dist, f), "serial": "X"}, "ros")
 
@@ -324,14 +298,10 @@ def test_ros_export_of_strong_but_invertible_barrel_distortion() -> None:
 def test_an_unwritable_out_file_is_a_clean_error(result, tmp_path) -> None:
     src = _write(tmp_path, result)
     out = tmp_path / "no-such-folder" / "cam.yaml"
-    res = CliRunner().invoke(
-        main, ["export", str(src), "--format", "ros", "--out", str(out)]
-    )
+    res = CliRunner().invoke(main, ["export", str(src), "--format", "ros", "--out", str(out)])
     assert res.exit_code != 0 and res.exception is not None
     assert isinstance(res.exception, SystemExit)  # click's error exit, not a traceback
     assert f"{out}: cannot write" in res.output
     ok = tmp_path / "cam.yaml"
-    res = CliRunner().invoke(
-        main, ["export", str(src), "--format", "ros", "--out", str(ok)]
-    )
+    res = CliRunner().invoke(main, ["export", str(src), "--format", "ros", "--out", str(ok)])
     assert res.exit_code == 0 and ok.read_text().startswith("image_width:")

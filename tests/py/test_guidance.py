@@ -7,6 +7,8 @@ import io
 
 import numpy as np
 import pytest
+from rich.console import Console
+
 from dotcal.guidance import (
     block_map,
     coverage_grid,
@@ -17,7 +19,6 @@ from dotcal.guidance import (
 )
 from dotcal.live import AutoCapture, LiveView
 from dotcal.live_calibrate import MultiDisplay, SingleDisplay
-from rich.console import Console
 
 W, H = 800, 600
 TARGET = "dots:9x7:20"
@@ -66,15 +67,11 @@ def auto_with(views: list[LiveView]) -> AutoCapture:
 
 def hint_of(views: list[LiveView]) -> str:
     auto = auto_with(views)
-    return next_hint(
-        [v.dots for v in views], [v.corners for v in views], auto.coverage(), W, H
-    )
+    return next_hint([v.dots for v in views], [v.corners for v in views], auto.coverage(), W, H)
 
 
 def test_coverage_grid_counts_dots_per_cell() -> None:
-    top_left = make_view(
-        rect(20, 20, 180, 180)
-    )  # inside cell (0, 0) of 4 x 3 (200 x 200 px)
+    top_left = make_view(rect(20, 20, 180, 180))  # inside cell (0, 0) of 4 x 3 (200 x 200 px)
     grid = coverage_grid([top_left.dots], W, H)
     assert grid.shape == (3, 4)
     assert grid[0, 0] == COLS * ROWS and grid.sum() == COLS * ROWS
@@ -82,9 +79,7 @@ def test_coverage_grid_counts_dots_per_cell() -> None:
     grid = coverage_grid([top_left.dots, bottom_right.dots], W, H)
     assert grid[0, 0] == grid[2, 3] == COLS * ROWS and grid.sum() == 2 * COLS * ROWS
     lines = block_map(grid)
-    assert (
-        len(lines) == 3 and lines[1] == "|" + " " * 12 + "|"
-    )  # the middle row is empty
+    assert len(lines) == 3 and lines[1] == "|" + " " * 12 + "|"  # the middle row is empty
 
 
 def test_hint_names_the_empty_corner() -> None:
@@ -109,9 +104,7 @@ def test_hint_names_the_empty_corner() -> None:
         ([(150, 100), (650, 100), (750, 500), (50, 500)], (0, 1)),  # bottom longer
     ],
 )
-def test_view_tilt_reads_which_side_is_nearer(
-    quad: list[tuple[float, float]], sign: tuple[int, int]
-) -> None:
+def test_view_tilt_reads_which_side_is_nearer(quad: list[tuple[float, float]], sign: tuple[int, int]) -> None:
     h, v = view_tilt(make_view(quad).corners)
     for value, s in ((h, sign[0]), (v, sign[1])):
         if s == 0:
@@ -128,19 +121,11 @@ def _full_frontal() -> list[LiveView]:
 def test_hint_asks_for_the_missing_tilt() -> None:
     views = _full_frontal()
     assert "tilt the board" in hint_of(views)
-    views.append(
-        make_view([(100, 50), (700, 150), (700, 450), (100, 550)])
-    )  # tilted left
-    views.append(
-        make_view([(50, 100), (750, 100), (650, 500), (150, 500)])
-    )  # tilted up
-    views.append(
-        make_view([(150, 100), (650, 100), (750, 500), (50, 500)])
-    )  # tilted down
+    views.append(make_view([(100, 50), (700, 150), (700, 450), (100, 550)]))  # tilted left
+    views.append(make_view([(50, 100), (750, 100), (650, 500), (150, 500)]))  # tilted up
+    views.append(make_view([(150, 100), (650, 100), (750, 500), (50, 500)]))  # tilted down
     assert hint_of(views).startswith("tilt the board right")
-    views.append(
-        make_view([(100, 150), (700, 50), (700, 550), (100, 450)])
-    )  # tilted right
+    views.append(make_view([(100, 150), (700, 50), (700, 550), (100, 450)]))  # tilted right
     assert "tilt" not in hint_of(views)
 
 

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from dotcal.cli import main
 from PIL import Image
+
+from dotcal.cli import main
 from result_synth import make_result
 
 
@@ -21,9 +22,7 @@ def png(path: Path, width: int, height: int) -> Path:
 
 
 def calibrate(*files: Path) -> tuple[int, str]:
-    r = CliRunner().invoke(
-        main, ["calibrate", "--target", "dots:9x7:20:d10", *map(str, files)]
-    )
+    r = CliRunner().invoke(main, ["calibrate", "--target", "dots:9x7:20:d10", *map(str, files)])
     return r.exit_code, r.output
 
 
@@ -35,9 +34,7 @@ def test_truncated_and_corrupt_images_are_named(tmp_path: Path) -> None:
     junk = tmp_path / "junk.png"
     junk.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)) * 4)
     text = tmp_path / "notes.pgm"
-    text.write_text(
-        "P5\n320 240\n255\n" + "x" * 100
-    )  # header promises more pixels than follow
+    text.write_text("P5\n320 240\n255\n" + "x" * 100)  # header promises more pixels than follow
     for bad in (cut, junk, text):
         code, out = calibrate(good, good, bad)
         assert code != 0 and bad.name in out, out
@@ -46,9 +43,7 @@ def test_truncated_and_corrupt_images_are_named(tmp_path: Path) -> None:
 
 
 def test_mixed_image_sizes_name_both_sizes_and_files(tmp_path: Path) -> None:
-    files = [png(tmp_path / f"a{i}.png", 320, 240) for i in range(3)] + [
-        png(tmp_path / "odd.png", 400, 300)
-    ]
+    files = [png(tmp_path / f"a{i}.png", 320, 240) for i in range(3)] + [png(tmp_path / "odd.png", 400, 300)]
     code, out = calibrate(*files)
     assert code != 0 and "different sizes" in out
     assert "320x240 (a0.png)" in out and "400x300 (odd.png)" in out
@@ -72,9 +67,7 @@ def test_mixed_image_sizes_name_both_sizes_and_files(tmp_path: Path) -> None:
         (lambda d: {k: v for k, v in d.items() if k != "camera"}, "camera: missing"),
     ],
 )
-def test_hand_edited_result_file_is_refused_by_export(
-    tmp_path: Path, edit, expect: str
-) -> None:
+def test_hand_edited_result_file_is_refused_by_export(tmp_path: Path, edit, expect: str) -> None:
     good = make_result(n_views=3)
     edited = edit(json.loads(json.dumps(good)))
     path = tmp_path / "cal.json"

@@ -20,6 +20,7 @@ from typing import Any
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.link import Session
 from dotcal.protocol import MessageType
@@ -110,9 +111,7 @@ def _calibrate_args(ports: list[str], db: Path) -> list[str]:
 
 
 def _info(port: str) -> dict[str, Any]:
-    res = CliRunner().invoke(
-        main, ["info", "--port", port, "--json", "--timeout", "30"]
-    )
+    res = CliRunner().invoke(main, ["info", "--port", port, "--json", "--timeout", "30"])
     assert res.exit_code == 0, res.output
     return json.loads(res.output)
 
@@ -149,9 +148,7 @@ def test_ctrl_c_stops_two_cameras_promptly(tmp_path: Path) -> None:
         stderr = "\n".join(run.lines)
         assert code == 130, (code, elapsed, stderr)
         assert "Traceback" not in stderr
-        summary = [
-            line for line in run.lines if line.startswith("interrupted (Ctrl-C):")
-        ]
+        summary = [line for line in run.lines if line.startswith("interrupted (Ctrl-C):")]
         assert len(summary) == 1, stderr
         # neither camera had finished: both named as interrupted while collecting
         assert "finished: none" in summary[0]
@@ -162,27 +159,21 @@ def test_ctrl_c_stops_two_cameras_promptly(tmp_path: Path) -> None:
         _assert_idle(b.port, "EMU-TEST-43")
     # nothing was solved, so nothing was judged or logged
     if db.exists():
-        assert sqlite3.connect(db).execute(
-            "SELECT COUNT(*) FROM calibrations"
-        ).fetchone() == (0,)
+        assert sqlite3.connect(db).execute("SELECT COUNT(*) FROM calibrations").fetchone() == (0,)
     print(f"two cameras: exit 130 {elapsed:.2f} s after SIGINT")
 
 
 def test_ctrl_c_stops_one_camera_cleanly(tmp_path: Path) -> None:
     with Emulator(tmp_path / "a", tmp_path / "store_a") as a:
         run = _Run(_calibrate_args([a.port], tmp_path / "station.db"))
-        assert wait_for(
-            lambda: run.saw(f"{a.port}: view 1/"), timeout=EVENT_TIMEOUT_S
-        ), "\n".join(run.lines)
+        assert wait_for(lambda: run.saw(f"{a.port}: view 1/"), timeout=EVENT_TIMEOUT_S), "\n".join(run.lines)
         code, elapsed, out = run.interrupt(timeout=EVENT_TIMEOUT_S)
         stderr = "\n".join(run.lines)
         assert code == 130, (code, elapsed, stderr)
         assert "Traceback" not in stderr and "Aborted" not in stderr
         # one line says so, and it is the last; nothing on stdout (no result)
         assert [line for line in run.lines if "interrupted" in line] == [run.lines[-1]]
-        assert run.lines[-1].startswith(
-            f"interrupted (Ctrl-C): {a.port}: stopped while collecting views"
-        )
+        assert run.lines[-1].startswith(f"interrupted (Ctrl-C): {a.port}: stopped while collecting views")
         assert run.lines[-1].endswith("nothing flashed")
         assert out == ""
         _assert_idle(a.port, "EMU-TEST-42")
@@ -209,23 +200,19 @@ def test_ctrl_c_during_a_flash_lets_it_finish_and_flashes_no_other(
             args[args.index("--views") + 1] = "12"  # the emulator's poses
             run = _Run([*args, "--accept", "rms<0.05"])
             try:
-                assert wait_for(relay.held.is_set, timeout=COLLECT_TIMEOUT_S), (
-                    "\n".join(run.lines)
-                )
+                assert wait_for(relay.held.is_set, timeout=COLLECT_TIMEOUT_S), "\n".join(run.lines)
                 run.proc.send_signal(signal.SIGINT)
                 # the collecting camera stopping shows that the CLI took it
-                assert wait_for(
-                    lambda: run.saw(f"{b.port}: interrupted"), timeout=EVENT_TIMEOUT_S
-                ), "\n".join(run.lines)
+                assert wait_for(lambda: run.saw(f"{b.port}: interrupted"), timeout=EVENT_TIMEOUT_S), (
+                    "\n".join(run.lines)
+                )
                 assert run.saw(f"{relay.port}: flashing")
             finally:
                 relay.release()
             code, elapsed, _ = run.finish(timeout=EVENT_TIMEOUT_S)
         stderr = "\n".join(run.lines)
         assert code == 130, (code, elapsed, stderr)
-        summary = [
-            line for line in run.lines if line.startswith("interrupted (Ctrl-C):")
-        ]
+        summary = [line for line in run.lines if line.startswith("interrupted (Ctrl-C):")]
         assert len(summary) == 1, stderr
         finished, interrupted = summary[0].split("; interrupted: ")
         assert f"{relay.port} (PASS, flashed)" in finished, summary
@@ -252,9 +239,7 @@ def test_ctrl_c_at_the_flash_prompt_is_an_interrupt_not_a_question(
     ctrl_c = CtrlC()
     asked: list[str] = []
 
-    def fake_over_port(
-        port: str, *args: Any, confirm: Any, **kw: Any
-    ) -> dict[str, Any]:
+    def fake_over_port(port: str, *args: Any, confirm: Any, **kw: Any) -> dict[str, Any]:
         if when == "before the prompt":
             ctrl_c.event.set()  # the operator's Ctrl-C lands here
         result: dict[str, Any] = {"camera_serial": "X", "firmware": "f"}

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import serial
 from click.testing import CliRunner
+
 from dotcal import _native, protocol
 from dotcal.cli import main
 from dotcal.link import Session
@@ -77,10 +78,7 @@ def test_flipped_byte_inside_a_frame_is_a_crc_error(emu: Emulator) -> None:
     assert 0 not in frame[1:-1]
     raw_write(emu.port, bytes(frame))
     after = link_counters(emu.port)
-    bad = sum(
-        after[k] - before[k]
-        for k in ("cobs_errors", "crc_errors", "too_short", "bad_length")
-    )
+    bad = sum(after[k] - before[k] for k in ("cobs_errors", "crc_errors", "too_short", "bad_length"))
     assert bad == 1
     assert after["frames"] - before["frames"] == 1  # only the STATS request itself
     assert_camera_healthy(emu.port)
@@ -97,9 +95,7 @@ def test_dropped_byte_inside_a_frame(emu: Emulator) -> None:
 
 
 def test_frame_cut_short_then_a_good_one(emu: Emulator) -> None:
-    frame = protocol.encode_frame(
-        MessageType.WRITE_CALIB, 9, {"record": NEW, "auth_tag": b""}
-    )
+    frame = protocol.encode_frame(MessageType.WRITE_CALIB, 9, {"record": NEW, "auth_tag": b""})
     # A cut frame directly followed by a whole request: the request's leading
     # delimiter closes the cut chunk, and the request is still answered.
     with Session(emu.port) as s:
@@ -126,9 +122,7 @@ def cobs(block: bytes) -> bytes:
 
 def test_wrong_protocol_version_is_dropped_and_counted(emu: Emulator) -> None:
     payload = bytes([10]) + b"fault-test"
-    header = struct.pack(
-        "<BBHI", protocol.PROTOCOL_VERSION + 1, int(MessageType.HELLO), 11, len(payload)
-    )
+    header = struct.pack("<BBHI", protocol.PROTOCOL_VERSION + 1, int(MessageType.HELLO), 11, len(payload))
     body = header + payload
     frame = b"\x00" + cobs(body + struct.pack("<I", protocol.crc32c(body))) + b"\x00"
     before = link_counters(emu.port)
@@ -153,9 +147,7 @@ def test_wrong_protocol_version_is_dropped_and_counted(emu: Emulator) -> None:
 
 def test_host_disconnects_in_the_middle_of_write_calib(emu: Emulator) -> None:
     stored_before = assert_camera_healthy(emu.port)
-    frame = protocol.encode_frame(
-        MessageType.WRITE_CALIB, 12, {"record": NEW, "auth_tag": b""}
-    )
+    frame = protocol.encode_frame(MessageType.WRITE_CALIB, 12, {"record": NEW, "auth_tag": b""})
     raw_write(emu.port, frame[: len(frame) // 2])  # half the frame, then close
     assert assert_camera_healthy(emu.port) == stored_before
     # The camera still takes the whole write afterwards: then it holds NEW.

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from dotcal.link import LinkError
 from dotcal.live import AutoCapture, collect_views
 from dotcal.protocol import DetectStatus, Message, MessageType
@@ -15,9 +16,7 @@ TARGET = "dots:9x7:20"
 COLS, ROWS = 9, 7
 
 
-def board_at(
-    offset_u: float, offset_v: float = 0.0, scale: float = 60.0
-) -> dict[str, np.ndarray]:
+def board_at(offset_u: float, offset_v: float = 0.0, scale: float = 60.0) -> dict[str, np.ndarray]:
     rr, cc = np.mgrid[0:ROWS, 0:COLS]
     return {
         "row": rr.ravel().astype(float),
@@ -60,13 +59,7 @@ def frame(
 
 
 def rms_error(view_dots: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> float:
-    return float(
-        np.sqrt(
-            np.mean(
-                (view_dots["u"] - truth["u"]) ** 2 + (view_dots["v"] - truth["v"]) ** 2
-            )
-        )
-    )
+    return float(np.sqrt(np.mean((view_dots["u"] - truth["u"]) ** 2 + (view_dots["v"] - truth["v"]) ** 2)))
 
 
 @pytest.mark.parametrize("frames", [4, 8, 16])
@@ -115,9 +108,7 @@ def test_a_slow_drift_ends_the_spell_instead_of_smearing_the_mean() -> None:
     assert first.frames <= 4
     spread = 0.15 * (first.frames - 1)
     assert spread <= 0.5
-    assert np.mean(first.dots["u"] - board_at(0.0)["u"]) == pytest.approx(
-        spread / 2, abs=1e-9
-    )
+    assert np.mean(first.dots["u"] - board_at(0.0)["u"]) == pytest.approx(spread / 2, abs=1e-9)
 
 
 def test_a_lost_board_ends_the_spell() -> None:

@@ -11,6 +11,7 @@ from typing import Any
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.live_calibrate import discover_ports, parse_usb_id
 from dotcal.modeldiff import model_difference
@@ -19,9 +20,7 @@ from emu_util import TEST_SCENARIO, Emulator
 
 def _second_scenario() -> dict[str, Any]:
     sc = copy.deepcopy(TEST_SCENARIO)
-    sc["camera"].update(
-        fx=760.0, fy=758.0, cx=396.0, cy=305.5, dist=[-0.12, 0.03, -0.0004, 0.0002, 0.0]
-    )
+    sc["camera"].update(fx=760.0, fy=758.0, cx=396.0, cy=305.5, dist=[-0.12, 0.03, -0.0004, 0.0002, 0.0])
     sc["render"]["seed"] = 11
     sc["serial"] = "EMU-TEST-43"
     return sc
@@ -87,11 +86,7 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
                 diff.rms_px,
             )
             assert diff.rms_px <= 0.1
-    rows = (
-        sqlite3.connect(db)
-        .execute("SELECT serial FROM calibrations ORDER BY serial")
-        .fetchall()
-    )
+    rows = sqlite3.connect(db).execute("SELECT serial FROM calibrations ORDER BY serial").fetchall()
     assert rows == [("EMU-TEST-42",), ("EMU-TEST-43",)]
     history = CliRunner().invoke(main, ["history", "--db", str(db), "--format", "json"])
     assert history.exit_code == 0, history.output

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from dotcal import _native, _render, sim
 from dotcal.calibrate import detection_to_view
 from dotcal.camera import Camera
@@ -27,15 +28,11 @@ def _rotation_error(rotation: np.ndarray, rvec: np.ndarray) -> np.ndarray:
 
 
 def _ideal_dots(rig: sim.Rig, pose: sim.Pose) -> dict[str, np.ndarray]:
-    t = _render.ideal_contour_centres(
-        rig.camera.to_dict(), rig.target, pose.rvec, pose.tvec
-    )
+    t = _render.ideal_contour_centres(rig.camera.to_dict(), rig.target, pose.rvec, pose.tvec)
     return {"row": t["row"], "col": t["col"], "u": t["u_contour"], "v": t["v_contour"]}
 
 
-@pytest.mark.parametrize(
-    "make", [sim.wide_angle_rig, sim.seed_rig], ids=["wide", "seed"]
-)
+@pytest.mark.parametrize("make", [sim.wide_angle_rig, sim.seed_rig], ids=["wide", "seed"])
 def test_ideal_contour_centres_give_the_true_pose(make) -> None:
     # The renderer's contour centres are where a perfect detector puts the dots. The
     # solver's prediction of them agrees with the renderer's to ~1e-9 px, which at
@@ -45,9 +42,7 @@ def test_ideal_contour_centres_give_the_true_pose(make) -> None:
     for pose in rig.poses[:8]:
         dots = _ideal_dots(rig, pose)
         got = rig.camera.board_pose(rig.target, dots)
-        assert (
-            np.degrees(np.linalg.norm(_rotation_error(got.rotation, pose.rvec))) < 1e-7
-        )
+        assert np.degrees(np.linalg.norm(_rotation_error(got.rotation, pose.rvec))) < 1e-7
         assert np.linalg.norm(got.translation - pose.tvec) < 1e-6
         assert got.rms_px < 1e-7 and got.bias_rounds >= 2
         raw = rig.camera.board_pose(rig.target, dots, bias_correction=False)
@@ -63,65 +58,40 @@ def _cross(v: np.ndarray) -> np.ndarray:
     return m
 
 
-def _predicted_sd(
-    cam: Camera, rig: sim.Rig, pose: sim.Pose, dots: dict, sigma: float
-) -> np.ndarray:
+def _predicted_sd(cam: Camera, rig: sim.Rig, pose: sim.Pose, dots: dict, sigma: float) -> np.ndarray:
     """sd of the pose's 6 components from sigma px per coordinate: rotation about the camera
     axes on the left (d(R X)/dw = -[R X]x) and translation, through the model's point Jacobian."""
-    pts = {
-        (int(r), int(c)): (x, y)
-        for r, c, x, y in _native.target_object_points(rig.target)
-    }
-    board = np.array(
-        [
-            [*pts[(int(r), int(c))], 0.0]
-            for r, c in zip(dots["row"], dots["col"], strict=True)
-        ]
-    )
+    pts = {(int(r), int(c)): (x, y) for r, c, x, y in _native.target_object_points(rig.target)}
+    board = np.array([[*pts[(int(r), int(c))], 0.0] for r, c in zip(dots["row"], dots["col"], strict=True)])
     rx = board @ sim.rotation_matrix(pose.rvec).T
     _, _, d_point = cam.project_with_jacobians(rx + pose.tvec)
     jac = np.concatenate([-(d_point @ _cross(rx)), d_point], axis=2).reshape(-1, 6)
     return sigma * np.sqrt(np.diag(np.linalg.inv(jac.T @ jac)))
 
 
-@pytest.mark.parametrize(
-    "make", [sim.wide_angle_rig, sim.seed_rig], ids=["wide", "seed"]
-)
+@pytest.mark.parametrize("make", [sim.wide_angle_rig, sim.seed_rig], ids=["wide", "seed"])
 def test_pose_on_renders_is_within_what_the_detector_noise_allows(make) -> None:
     ratios = []
     for seed in (7, 101, 202):
         rig = make(n_views=4, seed=seed)
         for k, pose in enumerate(rig.poses):
-            view = sim.render_view(
-                rig.camera, rig.target, pose, seed=1000 * seed + k + 1
-            )
+            view = sim.render_view(rig.camera, rig.target, pose, seed=1000 * seed + k + 1)
             det = _native.detect(view.image, rig.target)
             assert det["found"]
             dots = detection_to_view(det)
-            at = {
-                (int(r), int(c)): i
-                for i, (r, c) in enumerate(zip(view.truth["row"], view.truth["col"]))
-            }
-            i = [
-                at[(int(r), int(c))]
-                for r, c in zip(dots["row"], dots["col"], strict=True)
-            ]
+            truth_rc = zip(view.truth["row"], view.truth["col"], strict=True)
+            at = {(int(r), int(c)): i for i, (r, c) in enumerate(truth_rc)}
+            i = [at[(int(r), int(c))] for r, c in zip(dots["row"], dots["col"], strict=True)]
             err = np.column_stack(
                 [
                     dots["u"] - view.truth["u_contour"][i],
                     dots["v"] - view.truth["v_contour"][i],
                 ]
             )
-            sigma = float(
-                np.sqrt(np.mean(err**2))
-            )  # this view's detector noise, per coordinate
+            sigma = float(np.sqrt(np.mean(err**2)))  # this view's detector noise, per coordinate
             got = rig.camera.board_pose(rig.target, dots)
-            error = np.concatenate(
-                [_rotation_error(got.rotation, pose.rvec), got.translation - pose.tvec]
-            )
-            ratios.append(
-                np.abs(error) / _predicted_sd(rig.camera, rig, pose, dots, sigma)
-            )
+            error = np.concatenate([_rotation_error(got.rotation, pose.rvec), got.translation - pose.tvec])
+            ratios.append(np.abs(error) / _predicted_sd(rig.camera, rig, pose, dots, sigma))
             # the residual left is the detector's noise, not a pose error on top of it
             assert got.rms_px < 1.5 * np.sqrt(2.0) * sigma
     ratios = np.array(ratios)
@@ -141,9 +111,7 @@ def test_plane_pose_and_verify_use_the_same_solver() -> None:
         assert good["rms_px"] < 1e-7 and good["mean_mm"] < 1e-7
         # a focal length 1 % off cannot explain a tilted board: several times the detector's
         # noise of ~0.005 px on this rig remains (0.03-0.12 px on these views)
-        bad = view_errors(
-            {**cam, "fx": cam["fx"] * 1.01, "fy": cam["fy"] * 1.01}, rig.target, dots
-        )
+        bad = view_errors({**cam, "fx": cam["fx"] * 1.01, "fy": cam["fy"] * 1.01}, rig.target, dots)
         assert bad["rms_px"] > 0.02 and bad["mean_mm"] > 0.01
 
 
@@ -176,9 +144,7 @@ def test_input_that_fixes_no_pose_is_refused_by_name(change, words: str) -> None
 def test_a_dot_beyond_the_fold_of_the_lens_is_refused() -> None:
     # k1 = -0.45 on this camera folds at 0.574 of the focal length from the centre: a
     # detection out there has no ray, so no pose can be fitted to it.
-    cam = Camera(
-        1600, 1200, 600.0, 600.0, 799.5, 599.5, 0.0, (-0.45, 0.0, 0.0, 0.0, 0.0)
-    )
+    cam = Camera(1600, 1200, 600.0, 600.0, 799.5, 599.5, 0.0, (-0.45, 0.0, 0.0, 0.0, 0.0))
     rows, cols = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
     dots = {
         "row": rows.ravel().astype(float),

@@ -7,15 +7,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from dotcal import _native, protocol
-from dotcal.protocol import FrameDecoder
-from dotcal.protocol import MessageType as T
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-SETTINGS = settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+from dotcal import _native, protocol
+from dotcal.protocol import FrameDecoder
+from dotcal.protocol import MessageType as T
+
+SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 u16 = st.integers(0, 0xFFFF)
 u32 = st.integers(0, 0xFFFFFFFF)
@@ -24,16 +23,12 @@ u64 = st.integers(0, 2**64 - 1)
 
 def utf8_text(max_bytes: int) -> st.SearchStrategy[str]:
     chars = st.characters(blacklist_categories=("Cs",), blacklist_characters="\0")
-    return st.text(chars, max_size=max_bytes).filter(
-        lambda s: len(s.encode()) <= max_bytes
-    )
+    return st.text(chars, max_size=max_bytes).filter(lambda s: len(s.encode()) <= max_bytes)
 
 
 def q16(lo: float, hi: float) -> st.SearchStrategy[float]:
     """Floats on the Q16.16 grid, so a round trip is exact."""
-    return st.integers(math.ceil(lo * 65536), math.floor(hi * 65536)).map(
-        lambda v: v / 65536
-    )
+    return st.integers(math.ceil(lo * 65536), math.floor(hi * 65536)).map(lambda v: v / 65536)
 
 
 @st.composite
@@ -41,9 +36,7 @@ def specs(draw: st.DrawFn) -> str:
     kind = draw(st.sampled_from(["dots", "adots"]))
     cols, rows = draw(st.integers(2, 45)), draw(st.integers(2, 45))
     pitch = draw(st.integers(1, 999_999))
-    spec = f"{kind}:{cols}x{rows}:{pitch // 1000}.{pitch % 1000:03d}".rstrip(
-        "0"
-    ).rstrip(".")
+    spec = f"{kind}:{cols}x{rows}:{pitch // 1000}.{pitch % 1000:03d}".rstrip("0").rstrip(".")
     if draw(st.booleans()) and pitch > 1:
         d = draw(st.integers(1, pitch - 1))
         spec += f":d{d // 1000}.{d % 1000:03d}".rstrip("0").rstrip(".")
@@ -57,9 +50,7 @@ def dots_messages(draw: st.DrawFn) -> dict[str, Any]:
     width, height = draw(st.integers(1, 8192)), draw(st.integers(1, 8192))
     status = draw(st.sampled_from([0, 1, 2]))
     measured = draw(st.booleans())
-    positions = sorted(
-        draw(st.sets(st.tuples(st.integers(0, 99), st.integers(0, 99)), max_size=40))
-    )
+    positions = sorted(draw(st.sets(st.tuples(st.integers(0, 99), st.integers(0, 99)), max_size=40)))
     if status == 2:
         positions = []
     dots = []
@@ -131,33 +122,17 @@ def calib_dicts(draw: st.DrawFn) -> dict[str, Any]:
         "model": model,
         "fx": fx_raw / 2**32,
         "fy": fy_raw / 2**32,
-        "cx": draw(
-            st.integers(
-                -(width * 2**32) // 4 + 1, width * 2**32 + (width * 2**32) // 4 - 1
-            )
-        )
-        / 2**32,
-        "cy": draw(
-            st.integers(
-                -(height * 2**32) // 4 + 1, height * 2**32 + (height * 2**32) // 4 - 1
-            )
-        )
+        "cx": draw(st.integers(-(width * 2**32) // 4 + 1, width * 2**32 + (width * 2**32) // 4 - 1)) / 2**32,
+        "cy": draw(st.integers(-(height * 2**32) // 4 + 1, height * 2**32 + (height * 2**32) // 4 - 1))
         / 2**32,
         "skew": draw(st.integers(-fx_raw, fx_raw)) / 2**32,
-        "dist": [
-            v / 2**48
-            for v in draw(
-                st.lists(st.integers(-(2**53), 2**53), min_size=n, max_size=n)
-            )
-        ],
+        "dist": [v / 2**48 for v in draw(st.lists(st.integers(-(2**53), 2**53), min_size=n, max_size=n))],
         "pose": None,
         "table": None,
     }
     if draw(st.booleans()):
         q = draw(
-            st.tuples(*[st.floats(-1, 1) for _ in range(4)]).filter(
-                lambda t: sum(v * v for v in t) > 0.01
-            )
+            st.tuples(*[st.floats(-1, 1) for _ in range(4)]).filter(lambda t: sum(v * v for v in t) > 0.01)
         )
         c["pose"] = {
             "rotation": rotation_on_grid(q),
@@ -222,9 +197,7 @@ MESSAGES: dict[T, st.SearchStrategy[dict[str, Any]]] = {
     T.CAPTURE: st.just({}),
     T.DOTS: dots_messages(),
     T.READ_CALIB: st.just({}),
-    T.ACK: st.fixed_dictionaries(
-        {"acked_type": st.integers(1, 15), "acked_seq": u16, "value": u32}
-    ),
+    T.ACK: st.fixed_dictionaries({"acked_type": st.integers(1, 15), "acked_seq": u16, "value": u32}),
     T.NAK: st.fixed_dictionaries(
         {
             "acked_type": st.integers(0, 255),
@@ -233,9 +206,7 @@ MESSAGES: dict[T, st.SearchStrategy[dict[str, Any]]] = {
             "text": utf8_text(255),
         }
     ),
-    T.LOG: st.fixed_dictionaries(
-        {"level": st.integers(0, 3), "uptime_ms": u64, "text": utf8_text(255)}
-    ),
+    T.LOG: st.fixed_dictionaries({"level": st.integers(0, 3), "uptime_ms": u64, "text": utf8_text(255)}),
     T.GET_STATS: st.just({}),
     T.STATS: st.integers(0, 2**32 - 1).flatmap(
         lambda mx: st.fixed_dictionaries(
@@ -269,9 +240,7 @@ MESSAGES: dict[T, st.SearchStrategy[dict[str, Any]]] = {
 def record_messages(t: T) -> st.SearchStrategy[dict[str, Any]]:
     record = calib_dicts().map(protocol.encode_calib)
     if t == T.WRITE_CALIB:
-        return st.fixed_dictionaries(
-            {"record": record, "auth_tag": st.binary(max_size=64)}
-        )
+        return st.fixed_dictionaries({"record": record, "auth_tag": st.binary(max_size=64)})
     return st.fixed_dictionaries({"record": record, "slot": st.integers(0, 1)})
 
 
@@ -286,22 +255,16 @@ def test_every_type_has_a_strategy() -> None:
     assert set(MESSAGES) == set(T)
 
 
-any_message = st.sampled_from(sorted(T)).flatmap(
-    lambda t: st.tuples(st.just(t), MESSAGES[t])
-)
+any_message = st.sampled_from(sorted(T)).flatmap(lambda t: st.tuples(st.just(t), MESSAGES[t]))
 
 
 @SETTINGS
-@given(
-    st.lists(st.tuples(any_message, u16), min_size=1, max_size=6), st.integers(1, 64)
-)
+@given(st.lists(st.tuples(any_message, u16), min_size=1, max_size=6), st.integers(1, 64))
 def test_messages_round_trip_through_a_chunked_stream(msgs: list, chunk: int) -> None:
     wire = b"".join(protocol.encode_frame(t, seq, fields) for (t, fields), seq in msgs)
     dec = FrameDecoder()
     got = dec.feed_all(wire[i : i + chunk] for i in range(0, len(wire), chunk))
-    assert [(m.type, m.seq, m.fields, m.error) for m in got] == [
-        (t, seq, f, None) for (t, f), seq in msgs
-    ]
+    assert [(m.type, m.seq, m.fields, m.error) for m in got] == [(t, seq, f, None) for (t, f), seq in msgs]
     assert dec.stats["frames"] == len(msgs)
 
 
@@ -320,9 +283,7 @@ def test_calibration_records_round_trip(c: dict[str, Any]) -> None:
 
 @SETTINGS
 @given(calib_dicts(), st.data())
-def test_any_changed_byte_of_a_record_is_refused(
-    c: dict[str, Any], data: st.DataObject
-) -> None:
+def test_any_changed_byte_of_a_record_is_refused(c: dict[str, Any], data: st.DataObject) -> None:
     rec = bytearray(protocol.encode_calib(c))
     at = data.draw(st.integers(0, len(rec) - 1))
     rec[at] ^= data.draw(st.integers(1, 255))
@@ -335,9 +296,7 @@ def test_any_changed_byte_of_a_record_is_refused(
 
 @settings(max_examples=300, deadline=None)
 @given(st.sampled_from(sorted(T)), st.binary(max_size=80))
-def test_random_payloads_decode_only_to_canonical_messages(
-    t: T, payload: bytes
-) -> None:
+def test_random_payloads_decode_only_to_canonical_messages(t: T, payload: bytes) -> None:
     try:
         fields = protocol.decode_payload(t, payload)
     except ValueError as exc:

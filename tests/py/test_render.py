@@ -8,6 +8,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+
 from dotcal import _native
 
 FLAT = {
@@ -50,16 +51,12 @@ def k_matrix(cam: dict) -> np.ndarray:
     )
 
 
-@pytest.mark.parametrize(
-    "cam", [WIDE5, RATIONAL8], ids=["5 coefficients", "8 coefficients"]
-)
+@pytest.mark.parametrize("cam", [WIDE5, RATIONAL8], ids=["5 coefficients", "8 coefficients"])
 def test_project_points_matches_opencv(cam: dict) -> None:
     rng = np.random.default_rng(5)
     for _ in range(5):
         rvec = rng.normal(0.0, 0.4, 3)
-        tvec = np.array(
-            [rng.uniform(-80, 80), rng.uniform(-60, 60), rng.uniform(300, 900)]
-        )
+        tvec = np.array([rng.uniform(-80, 80), rng.uniform(-60, 60), rng.uniform(300, 900)])
         pts = np.column_stack(
             [
                 rng.uniform(-150, 150, 200),
@@ -68,27 +65,19 @@ def test_project_points_matches_opencv(cam: dict) -> None:
             ]
         )
         ours = _native.project_points(cam, rvec, tvec, pts)
-        ref, _ = cv2.projectPoints(
-            pts, rvec, tvec, k_matrix(cam), np.array(cam["dist"])
-        )
+        ref, _ = cv2.projectPoints(pts, rvec, tvec, k_matrix(cam), np.array(cam["dist"]))
         assert np.max(np.abs(ours - ref[:, 0, :])) < 1e-9
 
 
 def test_points_behind_the_camera_are_nan() -> None:
-    uv = _native.project_points(
-        FLAT, [0, 0, 0], [0, 0, 100], np.array([[0.0, 0.0, -200.0], [0.0, 0.0, 0.0]])
-    )
+    uv = _native.project_points(FLAT, [0, 0, 0], [0, 0, 100], np.array([[0.0, 0.0, -200.0], [0.0, 0.0, 0.0]]))
     assert np.all(np.isnan(uv[0])) and np.all(np.isfinite(uv[1]))
 
 
-def conic_centre(
-    cam: dict, rvec: np.ndarray, tvec: np.ndarray, x: float, y: float, r: float
-) -> np.ndarray:
+def conic_centre(cam: dict, rvec: np.ndarray, tvec: np.ndarray, x: float, y: float, r: float) -> np.ndarray:
     """Centre of the exact image of a board circle: C' = H^-T C H^-1 with H = K [r1 r2 t]."""
     rot, _ = cv2.Rodrigues(np.asarray(rvec, dtype=float))
-    h = k_matrix(cam) @ np.column_stack(
-        [rot[:, 0], rot[:, 1], np.asarray(tvec, dtype=float)]
-    )
+    h = k_matrix(cam) @ np.column_stack([rot[:, 0], rot[:, 1], np.asarray(tvec, dtype=float)])
     circle = np.array([[1.0, 0.0, -x], [0.0, 1.0, -y], [-x, -y, x * x + y * y - r * r]])
     hi = np.linalg.inv(h)
     c = hi.T @ circle @ hi
@@ -101,9 +90,7 @@ def test_contour_centre_is_the_projected_conic_centre() -> None:
     truth = _native.ideal_contour_centres(FLAT, target, rvec, tvec)
     bias = []
     for k in range(len(truth["row"])):
-        centre = conic_centre(
-            FLAT, rvec, tvec, truth["x_mm"][k], truth["y_mm"][k], truth["radius_mm"][k]
-        )
+        centre = conic_centre(FLAT, rvec, tvec, truth["x_mm"][k], truth["y_mm"][k], truth["radius_mm"][k])
         assert abs(truth["u_contour"][k] - centre[0]) < 1e-6
         assert abs(truth["v_contour"][k] - centre[1]) < 1e-6
         bias.append(
@@ -118,9 +105,7 @@ def test_contour_centre_is_the_projected_conic_centre() -> None:
 
 
 def test_fronto_parallel_contour_centre_is_the_projected_centre() -> None:
-    truth = _native.ideal_contour_centres(
-        FLAT, "dots:6x5:20:d12", [0, 0, 0], [-50.0, -40.0, 400.0]
-    )
+    truth = _native.ideal_contour_centres(FLAT, "dots:6x5:20:d12", [0, 0, 0], [-50.0, -40.0, 400.0])
     assert np.max(np.abs(truth["u_contour"] - truth["u_centre"])) < 1e-9
     assert np.max(np.abs(truth["v_contour"] - truth["v_centre"])) < 1e-9
     assert np.allclose(truth["major"], 2 * 1000.0 * 6.0 / 400.0, atol=1e-9)
@@ -158,9 +143,7 @@ def test_centroid_matches_truth_at_subpixel_offsets(offset: float) -> None:
     # centre. A half-pixel convention error would show up as 0.5 px.
     z = 500.0
     tvec = [-60.0 + offset * z / 1000.0, -40.0 + 0.5 * offset * z / 1000.0, z]
-    image, truth = _native.render_board(
-        FLAT, "dots:5x4:30:d16", [0, 0, 0], tvec, **CLEAN
-    )
+    image, truth = _native.render_board(FLAT, "dots:5x4:30:d16", [0, 0, 0], tvec, **CLEAN)
     assert abs(truth["u_centre"][0] - (399.5 - 120.0 + offset)) < 1e-9
     sums = dot_sums(image, truth, 40.0, 210.0, half=20)
     assert np.max(np.abs(sums[:, 1] - truth["u_centre"])) < 0.002
@@ -182,23 +165,15 @@ def test_noise_seed_changes_the_noise_and_keeps_the_lighting() -> None:
     a, _ = _native.render_board(*args, seed=3, noise_seed=11, light=0.6)
     b, _ = _native.render_board(*args, seed=3, noise_seed=12, light=0.6)
     other_light, _ = _native.render_board(*args, seed=4, noise_seed=11, light=0.6)
-    clean_a, _ = _native.render_board(
-        *args, seed=3, noise_seed=11, light=0.6, noise=0.0
-    )
-    clean_b, _ = _native.render_board(
-        *args, seed=3, noise_seed=12, light=0.6, noise=0.0
-    )
+    clean_a, _ = _native.render_board(*args, seed=3, noise_seed=11, light=0.6, noise=0.0)
+    clean_b, _ = _native.render_board(*args, seed=3, noise_seed=12, light=0.6, noise=0.0)
     assert np.array_equal(clean_a, clean_b)
     diff = a.astype(float) - b.astype(float)
     assert np.mean(a != b) > 0.3
     assert abs(diff.mean()) < 0.05  # the same lighting under both
-    assert (
-        abs(diff.std() / (2.0 * math.sqrt(2.0)) - 1.0) < 0.1
-    )  # two independent draws of sigma 2
+    assert abs(diff.std() / (2.0 * math.sqrt(2.0)) - 1.0) < 0.1  # two independent draws of sigma 2
     # another seed moves the light: far more than noise apart on average
-    assert np.mean(np.abs(other_light.astype(float) - a.astype(float))) > 3 * np.mean(
-        np.abs(diff)
-    )
+    assert np.mean(np.abs(other_light.astype(float) - a.astype(float))) > 3 * np.mean(np.abs(diff))
 
 
 def test_noise_sigma_on_a_flat_region() -> None:
@@ -278,9 +253,7 @@ def test_blur_step_edge_width_matches_sigma(sigma: float) -> None:
     assert abs(math.sqrt(var - 1.0 / 6.0) / sigma - 1.0) < 0.02
     # Against the rounded analytic profile the variance agrees far more closely
     # (the old order was 0.043 off at this phase).
-    _, var_want = moments(
-        np.round(_edge_profile(cols.astype(np.float64), edge_u, sigma))
-    )
+    _, var_want = moments(np.round(_edge_profile(cols.astype(np.float64), edge_u, sigma)))
     assert abs(var - var_want) < 0.002
 
 
@@ -336,14 +309,10 @@ def test_light_dots_on_a_dark_board() -> None:
 
 
 def test_marker_dot_is_enlarged() -> None:
-    truth = _native.ideal_contour_centres(
-        FLAT, "dots:5x4:30:d10:marker", [0, 0, 0], [-60.0, -40.0, 500.0]
-    )
+    truth = _native.ideal_contour_centres(FLAT, "dots:5x4:30:d10:marker", [0, 0, 0], [-60.0, -40.0, 500.0])
     assert truth["radius_mm"][0] == pytest.approx(8.0)  # 1.6 x 10 mm, under 0.9 x 30 mm
     assert np.all(truth["radius_mm"][1:] == pytest.approx(5.0))
-    capped = _native.ideal_contour_centres(
-        FLAT, "dots:5x4:10:d8:marker", [0, 0, 0], [-20.0, -15.0, 300.0]
-    )
+    capped = _native.ideal_contour_centres(FLAT, "dots:5x4:10:d8:marker", [0, 0, 0], [-20.0, -15.0, 300.0])
     assert capped["radius_mm"][0] == pytest.approx(4.5)  # 0.9 x pitch
 
 
@@ -363,9 +332,7 @@ def test_distorted_render_puts_dots_at_their_truth() -> None:
 def test_bad_inputs_raise_value_error() -> None:
     good = dict(FLAT)
     with pytest.raises(ValueError, match="dist"):
-        _native.render_board(
-            {**good, "dist": [0.1, 0.2, 0.3]}, "dots:5x4:30", [0, 0, 0], [0, 0, 500]
-        )
+        _native.render_board({**good, "dist": [0.1, 0.2, 0.3]}, "dots:5x4:30", [0, 0, 0], [0, 0, 500])
     with pytest.raises(ValueError, match="fx"):
         _native.render_board(
             {k: v for k, v in good.items() if k != "fx"},
@@ -405,9 +372,7 @@ def test_coverage_matches_brute_force_on_a_distorted_rig() -> None:
             cam, rig.target, pose.rvec, pose.tvec, dark=0, bright=100, background=200
         )
         truth = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        anywhere = np.column_stack(
-            [rng.integers(0, 1280, 1000), rng.integers(0, 960, 1000)]
-        )
+        anywhere = np.column_stack([rng.integers(0, 1280, 1000), rng.integers(0, 960, 1000)])
         k = rng.integers(0, len(truth["row"]), 1000)
         a = rng.uniform(0, 2 * np.pi, 1000)
         edge = np.column_stack(
@@ -455,14 +420,10 @@ def test_textured_background_varies_smoothly_around_the_board() -> None:
 
 
 def test_asymmetric_grid_dots_sit_at_their_truth() -> None:
-    image, truth = _native.render_board(
-        FLAT, "adots:4x11:20:d8", [0, 0, 0], [-70.0, -100.0, 500.0], **CLEAN
-    )
+    image, truth = _native.render_board(FLAT, "adots:4x11:20:d8", [0, 0, 0], [-70.0, -100.0, 500.0], **CLEAN)
     assert len(truth["row"]) == 44
     # Odd rows are shifted by one pitch (OpenCV's layout).
-    assert truth["x_mm"][4] == pytest.approx(20.0) and truth["x_mm"][
-        0
-    ] == pytest.approx(0.0)
+    assert truth["x_mm"][4] == pytest.approx(20.0) and truth["x_mm"][0] == pytest.approx(0.0)
     u = np.round(truth["u_centre"]).astype(int)
     v = np.round(truth["v_centre"]).astype(int)
     assert np.all(image[v, u] == 40)
@@ -471,9 +432,7 @@ def test_asymmetric_grid_dots_sit_at_their_truth() -> None:
 
 def test_board_partly_behind_the_camera() -> None:
     # Tilted 80 degrees and close: part of the board plane is behind the camera.
-    image, truth = _native.render_board(
-        FLAT, "dots:10x10:30:d10", [-1.4, 0.0, 0.0], [-135.0, 0.0, 30.0]
-    )
+    image, truth = _native.render_board(FLAT, "dots:10x10:30:d10", [-1.4, 0.0, 0.0], [-135.0, 0.0, 30.0])
     assert image.shape == (600, 800)
     behind = ~np.isfinite(truth["u_centre"])
     assert behind.any() and (~behind).any()
@@ -505,9 +464,7 @@ def test_a_frame_does_not_depend_on_the_frames_before() -> None:
         {"blur": 2.0, "supersample": 1},
     ]
     for kw in others:
-        _native.render_board(
-            WIDE5, "dots:9x7:30:d16", [-0.3, 0.2, 0.4], [-60.0, -90.0, 380.0], **kw
-        )
+        _native.render_board(WIDE5, "dots:9x7:30:d16", [-0.3, 0.2, 0.4], [-60.0, -90.0, 380.0], **kw)
         _native.render_board(FLAT, "dots:5x4:30:d12", [0, 0, 0], [-60, -40, 400], **kw)
         again = _native.render_board_float(*args, blur=0.8, seed=3)
         assert np.array_equal(first, again)

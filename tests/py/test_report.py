@@ -8,8 +8,10 @@ import re
 
 import numpy as np
 import pytest
-import result_synth as rs
 from click.testing import CliRunner
+from PIL import Image
+
+import result_synth as rs
 from dotcal import _native
 from dotcal.cli import main
 from dotcal.report import (
@@ -20,7 +22,6 @@ from dotcal.report import (
     has_marker,
     write_report,
 )
-from PIL import Image
 
 
 @pytest.fixture(scope="module")
@@ -56,15 +57,9 @@ def test_pngs_exist_are_images_and_are_referenced(report) -> None:
 
 def test_per_dot_table_mean_error_and_spreads_equal_the_json(result, report) -> None:
     page = report.read_text()
-    assert _span(page, "mean-error-mm") == pytest.approx(
-        result["physical_error_mm"]["mean"], abs=1e-6
-    )
-    assert _span(page, "radius-std-px") == pytest.approx(
-        result["radius_std_px"], abs=1e-6
-    )
-    assert _span(page, "radius-std-mm") == pytest.approx(
-        result["radius_std_mm"], abs=1e-6
-    )
+    assert _span(page, "mean-error-mm") == pytest.approx(result["physical_error_mm"]["mean"], abs=1e-6)
+    assert _span(page, "radius-std-px") == pytest.approx(result["radius_std_px"], abs=1e-6)
+    assert _span(page, "radius-std-mm") == pytest.approx(result["radius_std_mm"], abs=1e-6)
     table = page[page.index('<table class="dots">') :]
     assert table.count("<tr>") == len(result["dots"]) + 1  # + the header row
     assert "the table's rows give" not in page  # no disagreement note
@@ -86,10 +81,7 @@ def test_residual_vectors_by_projection_match_the_truth(result) -> None:
         for key in ("residual_u", "residual_v", "offset_u", "offset_v"):
             d.pop(key)
     truth = np.array(
-        [
-            [d["residual_u"] + d["offset_u"], d["residual_v"] + d["offset_v"]]
-            for d in result["dots"]
-        ]
+        [[d["residual_u"] + d["offset_u"], d["residual_v"] + d["offset_v"]] for d in result["dots"]]
     )
     arrays = dot_arrays(stripped)
     assert np.abs(arrays.raw - truth).max() < 1e-6
@@ -114,9 +106,7 @@ def test_distortion_field_agrees_with_the_native_undistortion(model) -> None:
     assert np.abs(back[:, 0] - x).max() < 1e-6 and np.abs(back[:, 1] - y).max() < 1e-6
     assert np.allclose(mag.ravel(), np.hypot(ud - pixels[:, 0], vd - pixels[:, 1]))
     centre = np.argmin(np.hypot(pixels[:, 0] - cam["cx"], pixels[:, 1] - cam["cy"]))
-    assert (
-        mag.ravel()[centre] < 1.0 < mag.max()
-    )  # barrel lens: small near the centre, large in corners
+    assert mag.ravel()[centre] < 1.0 < mag.max()  # barrel lens: small near the centre, large in corners
 
 
 def test_marker_is_found_from_the_dot_sizes(result) -> None:
@@ -149,9 +139,7 @@ def test_report_command_with_acceptance_and_minimal_result(tmp_path) -> None:
     cal = tmp_path / "cal.json"
     cal.write_text(json.dumps(result))
     out = tmp_path / "rep"
-    res = CliRunner().invoke(
-        main, ["report", str(cal), "--out", str(out), "--accept", "rms<0.01,views>=3"]
-    )
+    res = CliRunner().invoke(main, ["report", str(cal), "--out", str(out), "--accept", "rms<0.01,views>=3"])
     assert res.exit_code == 0, res.output
     assert "FAIL" in res.output and "rms<0.01: measured" in res.output
     page = (out / "report.html").read_text()
@@ -174,9 +162,7 @@ def test_focal_length_in_mm_from_the_pixel_pitch(result, tmp_path) -> None:
     fx_mm = result["camera"]["fx"] * 2.2 / 1000
     assert "focal length (mm) at 2.2 um pixels" in page
     assert f"{fx_mm:.4f} (x)" in page
-    res = CliRunner().invoke(
-        main, ["report", "x.json", "--out", str(tmp_path), "--pixel-um", "-1"]
-    )
+    res = CliRunner().invoke(main, ["report", "x.json", "--out", str(tmp_path), "--pixel-um", "-1"])
     assert res.exit_code == 2 and "--pixel-um" in res.output
 
 

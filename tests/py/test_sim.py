@@ -8,6 +8,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+
 from dotcal import _native, sim
 
 
@@ -40,9 +41,7 @@ def test_camera_dict_and_matrix() -> None:
     # The native model takes the dict as meant: skew, k1 and the principal
     # point all act on a point off the axis (by hand: x = 0.1, y = 0.05,
     # r^2 = 0.0125, radial factor 1 + 0.1 r^2).
-    uv = _native.project_points(
-        d, [0, 0, 0], [0, 0, 500], np.array([[50.0, 25.0, 0.0], [0.0, 0.0, 0.0]])
-    )
+    uv = _native.project_points(d, [0, 0, 0], [0, 0, 500], np.array([[50.0, 25.0, 0.0], [0.0, 0.0, 0.0]]))
     radial = 1.0 + 0.1 * (0.1**2 + 0.05**2)
     xd, yd = 0.1 * radial, 0.05 * radial
     want = [[500.0 * xd + 0.5 * yd + 320.0, 501.0 * yd + 240.0], [320.0, 240.0]]
@@ -50,9 +49,7 @@ def test_camera_dict_and_matrix() -> None:
 
 
 def test_random_poses_keep_the_board_in_view_and_spread() -> None:
-    cam = sim.Camera(
-        1280, 960, 1000.0, 1000.0, 640.0, 480.0, dist=(-0.1, 0.02, 0.0, 0.0, 0.0)
-    )
+    cam = sim.Camera(1280, 960, 1000.0, 1000.0, 640.0, 480.0, dist=(-0.1, 0.02, 0.0, 0.0, 0.0))
     target = "dots:7x5:25:d12"
     poses = sim.random_board_poses(
         cam,
@@ -66,9 +63,7 @@ def test_random_poses_keep_the_board_in_view_and_spread() -> None:
     assert len(poses) == 18
     centres = []
     for pose in poses:
-        truth = _native.ideal_contour_centres(
-            cam.to_dict(), target, pose.rvec, pose.tvec
-        )
+        truth = _native.ideal_contour_centres(cam.to_dict(), target, pose.rvec, pose.tvec)
         assert truth["visible"].all()
         # The margin holds for every dot's whole ellipse.
         half = truth["major"] / 2
@@ -86,9 +81,7 @@ def test_random_poses_keep_the_board_in_view_and_spread() -> None:
     centres_arr = np.array(centres)
     quadrants = {(u > cam.width / 2, v > cam.height / 2) for u, v in centres_arr}
     assert len(quadrants) == 4
-    off = np.hypot(
-        centres_arr[:, 0] - cam.width / 2, centres_arr[:, 1] - cam.height / 2
-    )
+    off = np.hypot(centres_arr[:, 0] - cam.width / 2, centres_arr[:, 1] - cam.height / 2)
     assert off.max() > 250.0
     # Depths spread over the range.
     depths = [float(np.linalg.norm(p.tvec)) for p in poses]
@@ -114,8 +107,7 @@ def test_random_poses_are_deterministic() -> None:
         rng=np.random.default_rng(9),
     )
     assert all(
-        np.array_equal(p.rvec, q.rvec) and np.array_equal(p.tvec, q.tvec)
-        for p, q in zip(a, b, strict=True)
+        np.array_equal(p.rvec, q.rvec) and np.array_equal(p.tvec, q.tvec) for p, q in zip(a, b, strict=True)
     )
 
 
@@ -137,16 +129,10 @@ def test_wide_angle_rig() -> None:
     rig = sim.wide_angle_rig()
     cam = rig.camera
     assert (cam.width, cam.height, cam.cx, cam.cy) == (1280, 960, 652.3, 487.9)
-    assert (
-        cam.dist[0] == pytest.approx(-0.3)
-        and len(rig.poses) == 20
-        and rig.target == "dots:9x7:30:d16"
-    )
+    assert cam.dist[0] == pytest.approx(-0.3) and len(rig.poses) == 20 and rig.target == "dots:9x7:30:d16"
     radii, tilts = [], []
     for pose in rig.poses:
-        truth = _native.ideal_contour_centres(
-            cam.to_dict(), rig.target, pose.rvec, pose.tvec
-        )
+        truth = _native.ideal_contour_centres(cam.to_dict(), rig.target, pose.rvec, pose.tvec)
         assert len(truth["row"]) == 63 and truth["visible"].all()
         radii.extend(truth["major"] / 2)
         tilts.append(tilt_deg(pose))
@@ -173,9 +159,7 @@ def test_seed_rig_replicates_the_paper() -> None:
     assert 0.0007 < distortion < 0.0013
     radii = []
     for pose in rig.poses:
-        truth = _native.ideal_contour_centres(
-            cam.to_dict(), rig.target, pose.rvec, pose.tvec
-        )
+        truth = _native.ideal_contour_centres(cam.to_dict(), rig.target, pose.rvec, pose.tvec)
         assert len(truth["row"]) == 48 and truth["visible"].all()
         radii.extend(truth["major"] / 2)
     # The paper's table: radii around 38.6 px.

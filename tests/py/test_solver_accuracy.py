@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+
 import solver_synth as ss
 from dotcal import _native
 from dotcal.calibrate import detection_to_view
@@ -110,9 +111,7 @@ def test_model_error_is_within_its_predicted_spread(rig: str, seed: int | None) 
 
 
 @pytest.mark.parametrize(("rig", "seed"), CASES)
-def test_model_error_is_within_the_measured_envelope(
-    rig: str, seed: int | None
-) -> None:
+def test_model_error_is_within_the_measured_envelope(rig: str, seed: int | None) -> None:
     d = solved(rig, seed).diff
     assert d.rms_rotation_compensated_px <= ROT_COMP_RMS_PX[rig]
     assert d.rms_px <= PLAIN_RMS_PX[rig]
@@ -133,9 +132,7 @@ def test_bias_correction_improves_the_model(rig: str) -> None:
 
 
 @pytest.mark.parametrize(("rig", "seed"), CASES)
-def test_corrected_residuals_are_the_detectors_true_error(
-    rig: str, seed: int | None
-) -> None:
+def test_corrected_residuals_are_the_detectors_true_error(rig: str, seed: int | None) -> None:
     s = solved(rig, seed)
     # the residual is the detector's error against the truth, less what the free
     # parameters absorb; a bias left in the model would raise it above that error

@@ -5,10 +5,11 @@ from __future__ import annotations
 import json
 
 import pytest
-import solver_synth as ss
 from click.testing import CliRunner
-from dotcal.cli import main
 from PIL import Image
+
+import solver_synth as ss
+from dotcal.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -90,18 +91,14 @@ def test_calibrate_table_names_the_figures(image_files) -> None:
 
 def test_calibrate_rejects_too_few_images(image_files) -> None:
     rig, paths = image_files
-    res = CliRunner().invoke(
-        main, ["calibrate", "--images", *paths[:2], "--target", rig.target]
-    )
+    res = CliRunner().invoke(main, ["calibrate", "--images", *paths[:2], "--target", rig.target])
     assert res.exit_code != 0
     assert "fewer than 3 usable views" in res.output
 
 
 def test_calibrate_rejects_unknown_fix(image_files) -> None:
     rig, paths = image_files
-    res = CliRunner().invoke(
-        main, ["calibrate", "--images", *paths, "--target", rig.target, "--fix", "k9"]
-    )
+    res = CliRunner().invoke(main, ["calibrate", "--images", *paths, "--target", rig.target, "--fix", "k9"])
     assert res.exit_code != 0
     assert "unknown item" in res.output
 

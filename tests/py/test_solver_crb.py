@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 import solver_synth as ss
 from dotcal import _native, sim
 from dotcal.modeldiff import model_difference
@@ -37,9 +38,7 @@ def test_the_bounds_image_is_the_renders_before_rounding() -> None:
     rig = sim.wide_angle_rig(n_views=3)
     cam = rig.camera.to_dict()
     for k, pose in enumerate(rig.poses):
-        image = sim.render_view(
-            rig.camera, rig.target, pose, noise=0.0, seed=k + 5
-        ).image
+        image = sim.render_view(rig.camera, rig.target, pose, noise=0.0, seed=k + 5).image
         model = crb.noise_free_image(cam, rig.target, pose, seed=k + 5)
         diff = image.astype(float) - model
         # only the rounding to 8 bit separates render_board_float from render_board (the light of another seed
@@ -54,14 +53,10 @@ def test_the_bounds_image_is_the_renders_before_rounding() -> None:
     ("radius_px", "blur", "noise"),
     [(20.0, 0.8, 2.0), (10.0, 1.5, 2.0), (35.0, 0.8, 5.0)],
 )
-def test_frontal_disc_matches_the_closed_form(
-    radius_px: float, blur: float, noise: float
-) -> None:
+def test_frontal_disc_matches_the_closed_form(radius_px: float, blur: float, noise: float) -> None:
     camera = sim.Camera(width=640, height=480, fx=800.0, fy=800.0, cx=319.7, cy=240.2)
     distance = 800.0 * 8.0 / radius_px  # dots of 8 mm radius
-    pose = sim.Pose(
-        np.zeros(3), np.array([-30.0, -30.0, distance])
-    )  # middle dot on the axis
+    pose = sim.Pose(np.zeros(3), np.array([-30.0, -30.0, distance]))  # middle dot on the axis
     rig = sim.Rig(camera, "dots:3x3:30:d16", [pose])
     bound = crb.rig_crb(rig, noise=noise, blur_sigma=blur, light=0.0)
     sd = crb.crb_sd(bound)
@@ -79,9 +74,7 @@ def test_seed_rig_detector_is_near_the_bound_and_the_bound_misses_the_target() -
     bound = crb.rig_crb(rig)
     limit = crb.rms(crb.crb_sd(bound))
     detector = crb.rms(crb.detector_errors(rig, dets))
-    assert len(crb.detector_errors(rig, dets)) == sum(
-        len(b.truth["row"]) for b in bound
-    )
+    assert len(crb.detector_errors(rig, dets)) == sum(len(b.truth["row"]) for b in bound)
     assert limit < detector < 2.0 * limit
     errors = crb.model_error_at_crb(rig, bound, draws=8)
     # the mean plain error of the best unbiased detector: ~0.04 px, four times the

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 import solver_synth as ss
 from dotcal import _native
 
@@ -13,9 +14,7 @@ W, H = ss.WIDE_ANGLE["width"], ss.WIDE_ANGLE["height"]
 
 @pytest.fixture(scope="module")
 def views() -> list[dict[str, np.ndarray]]:
-    return ss.as_solver_views(
-        ss.make_views(ss.WIDE_ANGLE, SPEC, 6, 45, seed=2, samples=32), "centre"
-    )
+    return ss.as_solver_views(ss.make_views(ss.WIDE_ANGLE, SPEC, 6, 45, seed=2, samples=32), "centre")
 
 
 def solve(views, **kw):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from dotcal import _native, sim
 from dotcal.calibrate import Detection, solve_detections
 from dotcal.modeldiff import model_difference
@@ -24,10 +25,7 @@ DRAWS = 30
 
 def _ideal(rig: sim.Rig) -> list[dict]:
     cam = rig.camera.to_dict()
-    return [
-        _native.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec)
-        for p in rig.poses
-    ]
+    return [_native.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec) for p in rig.poses]
 
 
 def _noisy(ideal: list[dict], sigma: float, rng: np.random.Generator) -> list[dict]:
@@ -42,9 +40,7 @@ def _noisy(ideal: list[dict], sigma: float, rng: np.random.Generator) -> list[di
     ]
 
 
-@pytest.mark.parametrize(
-    "make, sigma", [(sim.wide_angle_rig, 0.0055), (sim.seed_rig, 0.0033)]
-)
+@pytest.mark.parametrize("make, sigma", [(sim.wide_angle_rig, 0.0055), (sim.seed_rig, 0.0033)])
 def test_predicted_model_error_matches_the_spread_of_noisy_solves(make, sigma) -> None:
     rig = make()
     cam = rig.camera.to_dict()
@@ -52,9 +48,7 @@ def test_predicted_model_error_matches_the_spread_of_noisy_solves(make, sigma) -
     rng = np.random.default_rng(42)
     actual, predicted = [], []
     for _ in range(DRAWS):
-        r = _native.calibrate(
-            _noisy(ideal, sigma, rng), rig.target, cam["width"], cam["height"]
-        )
+        r = _native.calibrate(_noisy(ideal, sigma, rng), rig.target, cam["width"], cam["height"])
         d = model_difference(cam, r["camera"])
         u = model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])
         actual.append((d.rms_px**2, d.rms_rotation_compensated_px**2))
@@ -80,12 +74,8 @@ def test_prediction_scales_with_the_noise() -> None:
     rng = np.random.default_rng(3)
     figures = []
     for sigma in (0.005, 0.05):
-        r = _native.calibrate(
-            _noisy(ideal, sigma, rng), rig.target, cam["width"], cam["height"]
-        )
-        figures.append(
-            model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])["rms"]
-        )
+        r = _native.calibrate(_noisy(ideal, sigma, rng), rig.target, cam["width"], cam["height"])
+        figures.append(model_uncertainty(r["camera"], r["free_parameters"], r["covariance"])["rms"])
     assert 7 < figures[1] / figures[0] < 14
 
 
@@ -93,10 +83,7 @@ def test_calibrate_json_states_the_expected_model_error() -> None:
     rig = sim.wide_angle_rig(n_views=6)
     cam = rig.camera.to_dict()
     views = _noisy(_ideal(rig), 0.02, np.random.default_rng(5))
-    dets = [
-        Detection(f"v{i}.png", cam["width"], cam["height"], True, None, v)
-        for i, v in enumerate(views)
-    ]
+    dets = [Detection(f"v{i}.png", cam["width"], cam["height"], True, None, v) for i, v in enumerate(views)]
     out = solve_detections(dets, rig.target)
     unc = out["model_uncertainty_px"]
     assert set(unc) == {

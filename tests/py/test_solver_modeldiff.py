@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from dotcal.modeldiff import distort, model_difference, project, unproject
 
 NARROW = {
@@ -28,15 +29,11 @@ WIDE = {
 
 @pytest.mark.parametrize("cam", [NARROW, WIDE])
 def test_unproject_inverts_project(cam) -> None:
-    px = np.array(
-        [[0.0, 0.0], [cam["width"] - 1.0, cam["height"] - 1.0], [100.5, 700.25]]
-    )
+    px = np.array([[0.0, 0.0], [cam["width"] - 1.0, cam["height"] - 1.0], [100.5, 700.25]])
     xy = unproject(cam, px)
     back = project(cam, np.concatenate([xy, np.ones((3, 1))], axis=1))
     assert np.abs(back - px).max() < 1e-9
-    assert (
-        np.abs(distort(cam, xy)[:, 0] * cam["fx"] + cam["cx"] - px[:, 0]).max() < 1e-9
-    )
+    assert np.abs(distort(cam, xy)[:, 0] * cam["fx"] + cam["cx"] - px[:, 0]).max() < 1e-9
 
 
 def test_identical_models_differ_by_nothing() -> None:
@@ -44,9 +41,7 @@ def test_identical_models_differ_by_nothing() -> None:
     assert d.max_px < 1e-9 and d.max_rotation_compensated_px < 1e-9
 
 
-def test_principal_point_shift_counts_plainly_but_is_a_rotation_for_a_narrow_lens() -> (
-    None
-):
+def test_principal_point_shift_counts_plainly_but_is_a_rotation_for_a_narrow_lens() -> None:
     shifted = dict(NARROW, cx=NARROW["cx"] + 1.0)
     d = model_difference(NARROW, shifted)
     assert d.rms_px == pytest.approx(1.0, rel=0.01)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 import solver_synth as ss
 from dotcal import _native
 from dotcal.modeldiff import model_difference, project, unproject
@@ -12,12 +13,8 @@ SPEC = ss.WIDE_ANGLE_TARGET
 
 
 def solve(cam, n=10, seed=8, **kw):
-    views = ss.as_solver_views(
-        ss.make_views(cam, SPEC, n, 45, seed=seed, samples=16), "centre"
-    )
-    return _native.calibrate(
-        views, SPEC, cam["width"], cam["height"], bias_correction=False, **kw
-    )
+    views = ss.as_solver_views(ss.make_views(cam, SPEC, n, 45, seed=seed, samples=16), "centre")
+    return _native.calibrate(views, SPEC, cam["width"], cam["height"], bias_correction=False, **kw)
 
 
 def seen_pixels(cam, n=14, seed=8) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+
 from dotcal.calibrate import detect_images, solve_detections
 from real_data import BOOFCV_FILES, BOOFCV_SPEC, RCT_FILES, RCT_SPEC, require
 
@@ -34,17 +35,11 @@ def test_boofcv_agrees_with_opencv_on_the_same_points(boofcv) -> None:
 
 def _boofcv_points(dets) -> tuple[list[np.ndarray], list[np.ndarray]]:
     obj = [
-        np.stack([d.view["col"] * 25, d.view["row"] * 25, 0 * d.view["row"]], 1).astype(
-            np.float32
-        )
+        np.stack([d.view["col"] * 25, d.view["row"] * 25, 0 * d.view["row"]], 1).astype(np.float32)
         for d in dets
         if d.view is not None
     ]
-    img = [
-        np.stack([d.view["u"], d.view["v"]], 1).astype(np.float32)
-        for d in dets
-        if d.view is not None
-    ]
+    img = [np.stack([d.view["u"], d.view["v"]], 1).astype(np.float32) for d in dets if d.view is not None]
     return obj, img
 
 
@@ -57,9 +52,7 @@ def test_boofcv_photos_contradict_the_other_boards_702_px(boofcv) -> None:
     obj, img = _boofcv_points(dets)
     guess = np.array([[702.0, 0, 320.0], [0, 702.0, 240.0], [0, 0, 1]])
     flags = cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_FIX_FOCAL_LENGTH
-    rms_702, _, _, _, _ = cv2.calibrateCamera(
-        obj, img, (640, 480), guess, None, flags=flags
-    )
+    rms_702, _, _, _, _ = cv2.calibrateCamera(obj, img, (640, 480), guess, None, flags=flags)
     # Far from the other boards' 702 px (the value itself is checked against
     # OpenCV on the same points above, not against this code's earlier fit).
     assert r["camera"]["fx"] < 0.8 * 702.0

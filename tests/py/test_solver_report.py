@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 import solver_synth as ss
 from dotcal import _native
 from dotcal.calibrate import detection_to_view, to_json
@@ -14,9 +15,7 @@ from dotcal.modeldiff import distort, pixel_grid, unproject
 def seed_result():
     rig, _, dets = ss.rendered_detections("seed")
     cam = rig.camera.to_dict()
-    r = _native.calibrate(
-        [detection_to_view(d) for d in dets], rig.target, cam["width"], cam["height"]
-    )
+    r = _native.calibrate([detection_to_view(d) for d in dets], rig.target, cam["width"], cam["height"])
     return rig, r
 
 
@@ -76,9 +75,7 @@ def test_physical_error_is_small_and_measured_against_the_nominal_board(
 ) -> None:
     _, r = seed_result
     dots = r["dots"]
-    err = np.hypot(
-        dots["x_mm"] - dots["x_nominal_mm"], dots["y_mm"] - dots["y_nominal_mm"]
-    )
+    err = np.hypot(dots["x_mm"] - dots["x_nominal_mm"], dots["y_mm"] - dots["y_nominal_mm"])
     assert r["physical_error_mm"]["mean"] == pytest.approx(err.mean(), rel=1e-9)
     assert r["physical_error_mm"]["max"] == pytest.approx(err.max(), rel=1e-9)
     # detector noise of a few thousandths of a px at ~0.13 mm/px

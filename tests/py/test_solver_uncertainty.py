@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+
 import solver_synth as ss
 from dotcal import _native
 from dotcal.modeldiff import model_difference
@@ -32,9 +33,7 @@ def test_std_matches_monte_carlo_spread() -> None:
         sigmas.append(r["sigma_px"])
         v = r["views"][2]
         # rotation error about the camera axes (the solver's left perturbation), and translation
-        d_rot = cv2.Rodrigues(cv2.Rodrigues(np.array(v["rvec"]))[0] @ r_true.T)[
-            0
-        ].ravel()
+        d_rot = cv2.Rodrigues(cv2.Rodrigues(np.array(v["rvec"]))[0] @ r_true.T)[0].ravel()
         pose_err.append(np.r_[np.degrees(d_rot), v["tvec"]])
         pose_std.append(np.r_[v["rotation_std_deg"], v["tvec_std_mm"]])
     spread = np.std(estimates, axis=0, ddof=1)
@@ -60,9 +59,7 @@ def test_robust_loss_reports_and_resists_outliers() -> None:
         views[v]["u"][i] += 6.0
     spec, w, h = ss.WIDE_ANGLE_TARGET, cam["width"], cam["height"]
     plain = _native.calibrate(views, spec, w, h, bias_correction=False)
-    robust = _native.calibrate(
-        views, spec, w, h, bias_correction=False, robust="huber", robust_px=0.1
-    )
+    robust = _native.calibrate(views, spec, w, h, bias_correction=False, robust="huber", robust_px=0.1)
     flagged = {
         (int(a), int(b))
         for a, b, o in zip(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from dotcal import _native, sim
 from dotcal.calibrate import detection_weights
 from dotcal.modeldiff import model_difference
@@ -35,9 +36,7 @@ def test_weights_by_the_true_noise_give_a_better_model() -> None:
     for weighted in (True, False):
         rng = np.random.default_rng(9)  # the same noise for both
         for _ in range(6):
-            r = _native.calibrate(
-                _views(rig, rng, weighted), rig.target, cam["width"], cam["height"]
-            )
+            r = _native.calibrate(_views(rig, rng, weighted), rig.target, cam["width"], cam["height"])
             errors[weighted].append(model_difference(cam, r["camera"]).rms_px ** 2)
     # optimal weights cut the variance by 17-65x over 12 draw seeds (this one and 91-101);
     # equal weights waste the good dots
@@ -67,9 +66,7 @@ def test_bad_weights_are_refused() -> None:
         _native.calibrate(views, rig.target, cam["width"], cam["height"])
     views = _views(rig, np.random.default_rng(1), True)
     views[2]["weight"][3] = -1.0
-    with pytest.raises(
-        ValueError, match="view 2: dot 3 .* weight that is not positive"
-    ):
+    with pytest.raises(ValueError, match="view 2: dot 3 .* weight that is not positive"):
         _native.calibrate(views, rig.target, cam["width"], cam["height"])
 
 

@@ -8,8 +8,9 @@ import json
 from datetime import datetime
 
 import pytest
-import result_synth as rs
 from click.testing import CliRunner
+
+import result_synth as rs
 from dotcal.accept import evaluate, parse_accept
 from dotcal.cli import main
 from dotcal.station import (
@@ -49,9 +50,7 @@ def db_file(tmp_path, results):
         db_path=path,
         firmware="dotcamd 0.2.0",
     )
-    log_calibration(
-        good, serial="CAM-0001", station="line2-st1", db_path=path, accept="rms<0.01"
-    )
+    log_calibration(good, serial="CAM-0001", station="line2-st1", db_path=path, accept="rms<0.01")
     return path
 
 
@@ -62,26 +61,12 @@ def test_records_hold_what_the_issue_lists(db_file, results) -> None:
         assert [r["serial"] for r in recs] == ["CAM-0001", "CAM-0002", "CAM-0001"]
         first, second, third = recs
         assert first["station"] == "line1-st3" and first["result"] == "PASS"
-        assert (
-            first["thresholds"] == "rms<0.1,fx_std<0.5"
-        )  # the station's defaults were used
-        assert (
-            first["fx"] == good["camera"]["fx"]
-            and first["dist"] == good["camera"]["dist"]
-        )
-        assert (
-            first["std"]["fx"] == good["std"]["fx"]
-            and first["std"]["dist"] == good["std"]["dist"]
-        )
-        assert (
-            first["rms_px"] == good["rms_px"] and first["firmware"] == "dotcamd 0.1.0"
-        )
-        assert (
-            datetime.fromisoformat(first["time_utc"]).utcoffset().total_seconds() == 0
-        )
-        assert second["result"] == "FAIL" and second["failures"][0].startswith(
-            "rms<0.1: measured"
-        )
+        assert first["thresholds"] == "rms<0.1,fx_std<0.5"  # the station's defaults were used
+        assert first["fx"] == good["camera"]["fx"] and first["dist"] == good["camera"]["dist"]
+        assert first["std"]["fx"] == good["std"]["fx"] and first["std"]["dist"] == good["std"]["dist"]
+        assert first["rms_px"] == good["rms_px"] and first["firmware"] == "dotcamd 0.1.0"
+        assert datetime.fromisoformat(first["time_utc"]).utcoffset().total_seconds() == 0
+        assert second["result"] == "FAIL" and second["failures"][0].startswith("rms<0.1: measured")
         assert second["rms_px"] == pytest.approx(bad["rms_px"]) and bad["rms_px"] > 0.1
         # Thresholds given for a run win over the station's.
         assert third["result"] == "FAIL" and third["thresholds"] == "rms<0.01"
@@ -142,9 +127,7 @@ def test_history_table_lists_records(db_file) -> None:
 def test_history_csv_and_json_exports(db_file, tmp_path, results) -> None:
     runner = CliRunner()
     out = tmp_path / "h.csv"
-    res = runner.invoke(
-        main, ["history", "--db", str(db_file), "--format", "csv", "--out", str(out)]
-    )
+    res = runner.invoke(main, ["history", "--db", str(db_file), "--format", "csv", "--out", str(out)])
     assert res.exit_code == 0, res.output
     rows = list(csv.DictReader(io.StringIO(out.read_text())))
     assert [r["serial"] for r in rows] == ["CAM-0001", "CAM-0002", "CAM-0001"]
@@ -152,9 +135,7 @@ def test_history_csv_and_json_exports(db_file, tmp_path, results) -> None:
     assert json.loads(rows[0]["dist"]) == results[0]["camera"]["dist"]
     assert rows[1]["result"] == "FAIL" and rows[1]["firmware"] == "dotcamd 0.2.0"
 
-    res = runner.invoke(
-        main, ["history", "CAM-0001", "--db", str(db_file), "--format", "json"]
-    )
+    res = runner.invoke(main, ["history", "CAM-0001", "--db", str(db_file), "--format", "json"])
     data = json.loads(res.output)
     assert [r["station"] for r in data] == ["line1-st3", "line2-st1"]
     assert data[0]["cy"] == results[0]["camera"]["cy"]
@@ -169,9 +150,7 @@ def test_history_with_a_missing_db_says_so(tmp_path) -> None:
 def test_station_command_sets_and_shows_thresholds(tmp_path) -> None:
     db = tmp_path / "s.db"
     runner = CliRunner()
-    res = runner.invoke(
-        main, ["station", "st1", "--db", str(db), "--accept", "rms < 0.1, views>=12"]
-    )
+    res = runner.invoke(main, ["station", "st1", "--db", str(db), "--accept", "rms < 0.1, views>=12"])
     assert res.exit_code == 0 and "st1: rms<0.1,views>=12" in res.output
     runner.invoke(main, ["station", "st2", "--db", str(db), "--accept", "fx_std<1"])
     res = runner.invoke(main, ["station", "--db", str(db)])
@@ -190,9 +169,7 @@ def test_concurrent_loggers_lose_no_record(tmp_path, results) -> None:
     open_db(path).close()
 
     def log(i: int) -> int:
-        return log_calibration(
-            results[0], serial=f"CAM-{i % 4}", station="st", db_path=path
-        )[0]
+        return log_calibration(results[0], serial=f"CAM-{i % 4}", station="st", db_path=path)[0]
 
     with ThreadPoolExecutor(4) as pool:
         ids = list(pool.map(log, range(40)))

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal import flash, station_key
 from dotcal.cli import main
 from dotcal.link import NakError, Session
@@ -23,9 +24,7 @@ OTHER = bytes(range(101, 133))
 
 
 def provision(port: str, key_file: Path, *extra: str) -> tuple[int, str]:
-    r = CliRunner().invoke(
-        main, ["provision-key", "--port", port, "--key-file", str(key_file), *extra]
-    )
+    r = CliRunner().invoke(main, ["provision-key", "--port", port, "--key-file", str(key_file), *extra])
     return r.exit_code, r.output
 
 
@@ -77,9 +76,7 @@ RFC_4231 = [
 
 
 @pytest.mark.parametrize(("key", "data", "tag"), RFC_4231)
-def test_the_reference_hmac_gives_the_rfc_4231_values(
-    key: bytes, data: bytes, tag: str
-) -> None:
+def test_the_reference_hmac_gives_the_rfc_4231_values(key: bytes, data: bytes, tag: str) -> None:
     assert rfc2104_hmac_sha256(key, data).hex() == tag
 
 
@@ -91,9 +88,7 @@ def test_tags_are_the_protocol_construction() -> None:
         assert station_key.sign_record(KEY, rec) == want
     want = rfc2104_hmac_sha256(KEY, b"DCAL-PROVISION-KEY-v1" + bytes([32]) + OTHER)
     assert station_key.sign_new_key(KEY, OTHER) == want
-    assert station_key.sign_record(OTHER, record(1)) != station_key.sign_record(
-        KEY, record(1)
-    )
+    assert station_key.sign_record(OTHER, record(1)) != station_key.sign_record(KEY, record(1))
 
 
 def test_without_a_key_writes_work_as_before(tmp_path: Path) -> None:
@@ -113,9 +108,7 @@ def test_provisioned_key_gates_writes_and_survives_restart(tmp_path: Path) -> No
         code, out = provision(emu.port, right)
         assert code == 0, out
         r = CliRunner().invoke(main, ["info", "--port", emu.port, "--json"])
-        assert (
-            r.exit_code == 0 and "station_key" in json.loads(r.output)["capabilities"]
-        )
+        assert r.exit_code == 0 and "station_key" in json.loads(r.output)["capabilities"]
         assert KEY.hex() not in r.output
         with Session(emu.port) as s:
             info = s.hello()
@@ -170,16 +163,12 @@ def test_provisioned_key_gates_writes_and_survives_restart(tmp_path: Path) -> No
         assert code == 0, out
         with Session(emu.port) as s:
             with pytest.raises(NakError):
-                s.write_calib(
-                    record(3), auth_tag=station_key.sign_record(KEY, record(3))
-                )
+                s.write_calib(record(3), auth_tag=station_key.sign_record(KEY, record(3)))
             s.write_calib(record(3), auth_tag=station_key.sign_record(OTHER, record(3)))
         assert stored(emu.port) == record(3)
 
 
-def test_calibrate_flash_signs_with_the_env_key_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_calibrate_flash_signs_with_the_env_key_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     right = key_file(tmp_path, "right.key", KEY)
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
         assert provision(emu.port, right)[0] == 0
@@ -207,9 +196,7 @@ def test_provisioning_is_refused_under_write_protect(tmp_path: Path) -> None:
         ("ab" * 65, "65 bytes"),
     ],
 )
-def test_bad_key_files_are_refused_before_the_link(
-    tmp_path: Path, text: str, why: str
-) -> None:
+def test_bad_key_files_are_refused_before_the_link(tmp_path: Path, text: str, why: str) -> None:
     p = tmp_path / "bad.key"
     p.write_text(text)
     code, out = provision("/nonexistent/port", p)
@@ -219,9 +206,7 @@ def test_bad_key_files_are_refused_before_the_link(
 def test_generate_never_overwrites(tmp_path: Path) -> None:
     p = key_file(tmp_path, "k", KEY)
     code, out = provision("/nonexistent/port", p, "--generate")
-    assert (
-        code != 0 and "never overwrites" in out and p.read_text().strip() == KEY.hex()
-    )
+    assert code != 0 and "never overwrites" in out and p.read_text().strip() == KEY.hex()
 
 
 def test_provision_key_is_a_message_type() -> None:

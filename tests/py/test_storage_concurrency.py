@@ -18,10 +18,7 @@ N_STATIONS, PER_STATION = 8, 50
 
 
 def _envs(tmp_path: Path) -> list[dict[str, str]]:
-    return [
-        dict(os.environ, XDG_DATA_HOME=str(tmp_path / f"xdg{k}"))
-        for k in range(N_STATIONS)
-    ]
+    return [dict(os.environ, XDG_DATA_HOME=str(tmp_path / f"xdg{k}")) for k in range(N_STATIONS)]
 
 
 def _run_together(location: str, tmp_path: Path) -> list[dict[str, Any]]:
@@ -48,26 +45,18 @@ def _check_log(location: str, made: list[dict[str, Any]]) -> None:
         for name in (f"st{k}" for k in range(N_STATIONS)):
             for cam in range(5):
                 flashes = store.flashes(f"{name}-CAM-{cam}", with_record=True)
-                assert [f["sequence"] for f in flashes] == list(
-                    range(cam + 1, PER_STATION + 1, 5)
-                )
+                assert [f["sequence"] for f in flashes] == list(range(cam + 1, PER_STATION + 1, 5))
                 for f in flashes:
                     expected = station_record(name, f["sequence"] - 1)
                     assert f["record"] == expected
-                    assert (
-                        f["crc"]
-                        == f"{protocol.crc32c(expected[:-4]):08x}"
-                        == expected[-4:][::-1].hex()
-                    )
+                    assert f["crc"] == f"{protocol.crc32c(expected[:-4]):08x}" == expected[-4:][::-1].hex()
                     assert f["passed"] == 1 and f["calibration_uuid"] in keys
         by_station = {r["station"]: r for r in recs}
         assert sorted(by_station) == [f"st{k}" for k in range(N_STATIONS)]
         assert all(r["calib_sequence"] is not None for r in recs)
 
 
-def test_eight_stations_into_one_postgresql_database(
-    pg_server: PgServer, tmp_path: Path
-) -> None:
+def test_eight_stations_into_one_postgresql_database(pg_server: PgServer, tmp_path: Path) -> None:
     url = pg_server.url(pg_server.create_database())
     made = _run_together(url, tmp_path)
     _check_log(url, made)

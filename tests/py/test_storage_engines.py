@@ -12,6 +12,7 @@ import sqlite3
 from typing import Any
 
 import pytest
+
 import result_synth as rs
 from dotcal import protocol
 from dotcal.accept import Verdict, evaluate, parse_accept
@@ -73,9 +74,7 @@ def verification(serial: str, sequence: int, crc: str) -> dict[str, Any]:
     }
 
 
-def _calibrate(
-    store: Any, result: dict[str, Any], serial: str, station: str, when: str, **kw: Any
-) -> str:
+def _calibrate(store: Any, result: dict[str, Any], serial: str, station: str, when: str, **kw: Any) -> str:
     thresholds = store.resolve_thresholds(station, kw.pop("accept", None))
     verdict = evaluate(parse_accept(thresholds), result)
     key = new_run_uuid()
@@ -86,18 +85,12 @@ def _calibrate(
     return key
 
 
-def test_a_calibration_keeps_everything_it_left_behind(
-    store_location: str, results: Any
-) -> None:
+def test_a_calibration_keeps_everything_it_left_behind(store_location: str, results: Any) -> None:
     good, bad = results
     with open_store(store_location) as store:
         store.set_station_thresholds("line1-st3", "rms<0.1, fx_std<0.5", operator="kim")
-        k1 = _calibrate(
-            store, good, "CAM-7", "line1-st3", "2025-02-03T08:00:00Z", operator="ana"
-        )
-        k2 = _calibrate(
-            store, bad, "CAM-7", "line1-st3", "2025-02-03T09:00:00Z", operator="ana"
-        )
+        k1 = _calibrate(store, good, "CAM-7", "line1-st3", "2025-02-03T08:00:00Z", operator="ana")
+        k2 = _calibrate(store, bad, "CAM-7", "line1-st3", "2025-02-03T09:00:00Z", operator="ana")
         rec = record("CAM-7", 1)
         store.add_flash(
             rec,
@@ -123,41 +116,26 @@ def test_a_calibration_keeps_everything_it_left_behind(
     ]
     first, second, check = recs
     assert first["run_uuid"] == k1 and second["run_uuid"] == k2
-    assert (
-        first["thresholds"] == "rms<0.1,fx_std<0.5" and first["station"] == "line1-st3"
-    )
-    assert (
-        first["fx"] == good["camera"]["fx"] and first["dist"] == good["camera"]["dist"]
-    )
+    assert first["thresholds"] == "rms<0.1,fx_std<0.5" and first["station"] == "line1-st3"
+    assert first["fx"] == good["camera"]["fx"] and first["dist"] == good["camera"]["dist"]
     assert first["std"]["fx"] == good["std"]["fx"] and first["rms_px"] == good["rms_px"]
     # the flashed record names the calibration it carried; the failed one was never flashed
     assert (first["calib_sequence"], first["calib_crc"]) == (1, crc)
     assert (second["calib_sequence"], second["calib_crc"]) == (None, None)
     assert second["failures"] and second["failures"][0].startswith("rms<0.1")
-    assert (
-        check["calib_crc"] == crc
-        and check["verify_rms_px"] == 0.031
-        and check["views"] == 2
-    )
-    with open_store(
-        store_location
-    ) as store:  # reopening: the same, and the whole result is kept
+    assert check["calib_crc"] == crc and check["verify_rms_px"] == 0.031 and check["views"] == 2
+    with open_store(store_location) as store:  # reopening: the same, and the whole result is kept
         again = store.records("CAM-7")
         flashes = store.flashes("CAM-7", with_record=True)
-        raw = store._rows(
-            store._sql("SELECT result_json FROM calibrations WHERE run_uuid = ?"), [k1]
-        )
+        raw = store._rows(store._sql("SELECT result_json FROM calibrations WHERE run_uuid = ?"), [k1])
         history_of = store.station_history("line1-st3")
     assert again == recs
     assert json.loads(raw[0]["result_json"]) == json.loads(json.dumps(good))
-    assert [
-        (f["action"], f["sequence"], f["crc"], f["operator"], f["passed"])
-        for f in flashes
-    ] == [("calibrate", 1, crc, "ana", 1)]
-    assert flashes[0]["record"] == rec and flashes[0]["calibration_uuid"] == k1
-    assert [(h["thresholds"], h["operator"]) for h in history_of] == [
-        ("rms<0.1,fx_std<0.5", "kim")
+    assert [(f["action"], f["sequence"], f["crc"], f["operator"], f["passed"]) for f in flashes] == [
+        ("calibrate", 1, crc, "ana", 1)
     ]
+    assert flashes[0]["record"] == rec and flashes[0]["calibration_uuid"] == k1
+    assert [(h["thresholds"], h["operator"]) for h in history_of] == [("rms<0.1,fx_std<0.5", "kim")]
 
 
 def test_thresholds_are_a_history_and_the_latest_is_in_force(
@@ -182,12 +160,8 @@ def test_thresholds_are_a_history_and_the_latest_is_in_force(
 def test_last_accepted_and_the_restore_kind(store_location: str, results: Any) -> None:
     good, bad = results
     with open_store(store_location) as store:
-        k1 = _calibrate(
-            store, good, "CAM-9", "st", "2025-03-01T08:00:00Z", accept="rms<0.1"
-        )
-        k2 = _calibrate(
-            store, bad, "CAM-9", "st", "2025-03-02T08:00:00Z", accept="rms<0.1"
-        )
+        k1 = _calibrate(store, good, "CAM-9", "st", "2025-03-01T08:00:00Z", accept="rms<0.1")
+        k2 = _calibrate(store, bad, "CAM-9", "st", "2025-03-02T08:00:00Z", accept="rms<0.1")
         store.add_flash(
             record("CAM-9", 1),
             station="st",
@@ -195,9 +169,7 @@ def test_last_accepted_and_the_restore_kind(store_location: str, results: Any) -
             time_utc="2025-03-01T08:01:00Z",
         )
         forced = record("CAM-9", 2, fx=690.0)  # a FAIL flashed anyway (--force)
-        store.add_flash(
-            forced, station="st", calibration_uuid=k2, time_utc="2025-03-02T08:01:00Z"
-        )
+        store.add_flash(forced, station="st", calibration_uuid=k2, time_utc="2025-03-02T08:01:00Z")
         store.add_flash(
             record("CAM-1", 5),
             station="st",
@@ -205,14 +177,8 @@ def test_last_accepted_and_the_restore_kind(store_location: str, results: Any) -
             time_utc="2025-03-03T08:00:00Z",
         )
         chosen = store.last_accepted("CAM-9")
-        assert (
-            chosen is not None
-            and chosen["sequence"] == 1
-            and chosen["record"] == record("CAM-9", 1)
-        )
-        assert (
-            store.last_accepted("CAM-9", sequence=2) is None
-        )  # its calibration FAILED
+        assert chosen is not None and chosen["sequence"] == 1 and chosen["record"] == record("CAM-9", 1)
+        assert store.last_accepted("CAM-9", sequence=2) is None  # its calibration FAILED
         assert store.last_accepted("CAM-404") is None
         store.add_flash(
             chosen["record"], station="st2", action="restore", calibration_uuid=k1,
@@ -251,15 +217,9 @@ def test_a_run_key_is_stored_once(store_location: str, results: Any) -> None:
             )
         from dotcal.storage.common import calibration_row
 
-        row = calibration_row(
-            good, serial="CAM-1", station="st", verdict=Verdict(True, []), run_uuid=key
-        )
+        row = calibration_row(good, serial="CAM-1", station="st", verdict=Verdict(True, []), run_uuid=key)
         assert store.append([row], skip_existing=True) == [0]
-        assert (
-            len(store.records()) == 1
-            and store.has_run(key)
-            and not store.has_run(new_run_uuid())
-        )
+        assert len(store.records()) == 1 and store.has_run(key) and not store.has_run(new_run_uuid())
 
 
 def test_a_flash_must_be_a_valid_record(store_location: str) -> None:
@@ -294,9 +254,7 @@ def _raw_writes(location: str, pg_server: PgServer | None) -> list[str]:
     dbname = location.split("/")[3].split("?")[0]
     for sql in [*statements, "TRUNCATE calibrations"]:
         with pytest.raises(psycopg.Error) as exc:
-            pg_server.admin(
-                sql, dbname
-            )  # the administrator, who owns everything, is refused too
+            pg_server.admin(sql, dbname)  # the administrator, who owns everything, is refused too
         errors.append(str(exc.value))
     return errors
 
@@ -306,9 +264,7 @@ def test_history_cannot_be_rewritten(
 ) -> None:
     _, bad = results
     with open_store(store_location) as store:
-        key = _calibrate(
-            store, bad, "CAM-1", "st", "2025-01-01T00:00:00Z", accept="rms<0.1"
-        )
+        key = _calibrate(store, bad, "CAM-1", "st", "2025-01-01T00:00:00Z", accept="rms<0.1")
         store.add_flash(record("CAM-1", 1), station="st", calibration_uuid=key)
         store.set_station_thresholds("st", "rms<0.1")
         store.add_verification(
@@ -317,11 +273,7 @@ def test_history_cannot_be_rewritten(
             verdict=Verdict(True, []),
         )
         before = store.records()
-    server = (
-        request.getfixturevalue("pg_server")
-        if store_location.startswith("postgresql")
-        else None
-    )
+    server = request.getfixturevalue("pg_server") if store_location.startswith("postgresql") else None
     errors = _raw_writes(store_location, server)
     assert len(errors) >= 5 and all("append-only" in e for e in errors), errors
     with open_store(store_location) as store:
@@ -346,10 +298,7 @@ def test_history_filters(store_location: str, results: Any) -> None:
         _three_cameras(store, results)
 
         def pick(**filters: Any) -> list[tuple[str, str, str]]:
-            return [
-                (r["serial"], r["station"], r["kind"])
-                for r in history(store, **filters)
-            ]
+            return [(r["serial"], r["station"], r["kind"]) for r in history(store, **filters)]
 
         assert pick(serial="CAM-1") == [
             ("CAM-1", "line1", "calibrate"),
@@ -365,9 +314,7 @@ def test_history_filters(store_location: str, results: Any) -> None:
             ("CAM-1", "line1", "calibrate"),
             ("CAM-2", "line1", "calibrate"),
         ]
-        assert pick(
-            since="2025-01-07T00:00:00Z", until="2025-01-07T12:00:00+03:00"
-        ) == [
+        assert pick(since="2025-01-07T00:00:00Z", until="2025-01-07T12:00:00+03:00") == [
             ("CAM-1", "line2", "calibrate"),
             ("CAM-1", "line2", "verify"),
         ]
@@ -375,9 +322,7 @@ def test_history_filters(store_location: str, results: Any) -> None:
             ("CAM-2", "line1", "calibrate"),
             ("CAM-1", "line2", "calibrate"),
         ]
-        assert pick(verdict="PASS", kind="calibrate", station="line2") == [
-            ("CAM-3", "line2", "calibrate")
-        ]
+        assert pick(verdict="PASS", kind="calibrate", station="line2") == [("CAM-3", "line2", "calibrate")]
         assert pick(serial="CAM-1", kind="verify", since="2025-01-08") == []
         with pytest.raises(StorageError, match="no time zone"):
             history(store, since="2025-01-07T00:00:00")
@@ -404,7 +349,4 @@ def test_export_csv_and_json(store_location: str, results: Any) -> None:
         ("CAM-1", "PASS"),
         ("CAM-2", "FAIL"),
     ]
-    assert (
-        data[1]["rms_px"] == pytest.approx(bad["rms_px"])
-        and data[1]["thresholds"] == "rms<0.1"
-    )
+    assert data[1]["rms_px"] == pytest.approx(bad["rms_px"]) and data[1]["thresholds"] == "rms<0.1"

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from dotcal.storage import SCHEMA_VERSION, open_store, sync
 from dotcal.storage.common import COLUMNS
 from pg_server import PgServer
@@ -23,14 +24,8 @@ def _raw(path: Path) -> dict[str, list[dict[str, Any]]]:
     con = sqlite3.connect(path)
     con.row_factory = sqlite3.Row
     try:
-        tables = [
-            r[0]
-            for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
-        ]
-        return {
-            t: [dict(r) for r in con.execute(f"SELECT * FROM {t} ORDER BY rowid")]
-            for t in tables
-        }
+        tables = [r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+        return {t: [dict(r) for r in con.execute(f"SELECT * FROM {t} ORDER BY rowid")] for t in tables}
     finally:
         con.close()
 
@@ -57,11 +52,7 @@ def test_the_fixture_is_a_schema_2_file(old_file: Path) -> None:
 def test_every_value_of_every_row_survives(old_file: Path) -> None:
     before = _raw(old_file)
     with open_store(old_file) as store:
-        assert (
-            store.connection.execute("PRAGMA user_version").fetchone()[0]
-            == SCHEMA_VERSION
-            == 3
-        )
+        assert store.connection.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 3
         recs = store.records()
         stations = store.stations()
         history = store.station_history("line1-st3")
@@ -70,11 +61,7 @@ def test_every_value_of_every_row_survives(old_file: Path) -> None:
         assert len(after[table]) == len(before[table])
         for old, new in zip(before[table], after[table], strict=True):
             assert {k: new[k] for k in old} == old  # ids and values as they were
-            assert (
-                new["run_uuid"]
-                and new["operator"] is None
-                and new["result_json"] is None
-            )
+            assert new["run_uuid"] and new["operator"] is None and new["result_json"] is None
     keys = [r["run_uuid"] for t in ("calibrations", "verifications") for r in after[t]]
     assert len(set(keys)) == 6
     assert stations == {r["station"]: r["thresholds"] for r in before["stations"]}
@@ -90,9 +77,7 @@ def test_every_value_of_every_row_survives(old_file: Path) -> None:
         ("verify", "CAM-0002", "2025-01-09T10:05:31Z", "FAIL"),
     ]
     assert recs[2]["model"] == "rational8" and len(recs[2]["dist"]) == 8
-    assert recs[1]["source"] == "views/cam2.json" and recs[1]["failures"][0].startswith(
-        "rms<0.1"
-    )
+    assert recs[1]["source"] == "views/cam2.json" and recs[1]["failures"][0].startswith("rms<0.1")
     assert recs[5]["calib_crc"] == "00c0ffee" and recs[5]["model"] is None
     assert recs[0]["dist"] == json.loads(before["calibrations"][0]["dist"])
     # the journal lists every old row, oldest first, for a push
@@ -116,9 +101,7 @@ def test_a_migrated_file_goes_on_and_opens_again_unchanged(old_file: Path) -> No
         assert new_id == 5  # ids go on after the old ones
 
 
-def test_a_migrated_station_log_pushes_into_the_plant_database(
-    old_file: Path, pg_server: PgServer
-) -> None:
+def test_a_migrated_station_log_pushes_into_the_plant_database(old_file: Path, pg_server: PgServer) -> None:
     url = pg_server.url(pg_server.create_database())
     with open_store(old_file) as store:
         local = store.records()

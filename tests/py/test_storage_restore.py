@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 import result_synth as rs
 from dotcal import protocol
 from dotcal.flash import calibration_record, flash_and_verify
@@ -21,10 +22,7 @@ from emu_util import EMU, TEST_SCENARIO, Emulator
 
 CAMERA = {
     "skew": 0.0,
-    **{
-        k: TEST_SCENARIO["camera"][k]
-        for k in ("width", "height", "fx", "fy", "cx", "cy", "dist")
-    },
+    **{k: TEST_SCENARIO["camera"][k] for k in ("width", "height", "fx", "fy", "cx", "cy", "dist")},
 }
 
 
@@ -79,15 +77,11 @@ def test_a_wiped_camera_gets_its_last_accepted_calibration_back(
                 store, s, bad, dict(CAMERA, fx=CAMERA["fx"] * 1.01)
             )  # FAIL, --force
             assert _stored(s) == forced
-        shutil.rmtree(
-            store_dir
-        )  # the board is replaced: an empty store, the same serial
+        shutil.rmtree(store_dir)  # the board is replaced: an empty store, the same serial
         with Emulator(tmp_path / "emu2", store_dir) as emu, Session(emu.port) as s:
             assert not s.hello()["calib_present"]
             done = restore(s, store, station="line-9", operator="kim")
-            assert (
-                _stored(s) == accepted == done.record
-            )  # the exact bytes that were flashed
+            assert _stored(s) == accepted == done.record  # the exact bytes that were flashed
             assert not done.resequenced and done.sequence == 1
             assert s.hello()["calib_crc"] == int(done.crc, 16)
             # the camera now holds a record the log does not accept: flash the FAIL again
@@ -116,34 +110,20 @@ def test_a_wiped_camera_gets_its_last_accepted_calibration_back(
     ]
     first_restore, second_restore = recs[2], recs[3]
     assert first_restore["station"] == "line-9" and first_restore["operator"] == "kim"
-    assert (
-        first_restore["fx"] == good["camera"]["fx"]
-    )  # the calibration it brought back
+    assert first_restore["fx"] == good["camera"]["fx"]  # the calibration it brought back
     assert [f["action"] for f in flashes] == [
         "calibrate",
         "calibrate",
         "restore",
         "restore",
     ]
-    assert (
-        flashes[2]["restored_from"] == flashes[0]["run_uuid"]
-        and flashes[2]["record"] == accepted
-    )
-    assert (
-        flashes[3]["restored_from"] == flashes[2]["run_uuid"]
-        and flashes[3]["record"] == again.record
-    )
-    assert (
-        flashes[2]["calibration_uuid"]
-        == flashes[3]["calibration_uuid"]
-        == flashes[0]["calibration_uuid"]
-    )
+    assert flashes[2]["restored_from"] == flashes[0]["run_uuid"] and flashes[2]["record"] == accepted
+    assert flashes[3]["restored_from"] == flashes[2]["run_uuid"] and flashes[3]["record"] == again.record
+    assert flashes[2]["calibration_uuid"] == flashes[3]["calibration_uuid"] == flashes[0]["calibration_uuid"]
     assert second_restore["calib_crc"] == again.crc
 
 
-def test_a_camera_with_no_history_is_a_clear_error(
-    store_location: str, tmp_path: Path, results: Any
-) -> None:
+def test_a_camera_with_no_history_is_a_clear_error(store_location: str, tmp_path: Path, results: Any) -> None:
     with (
         open_store(store_location) as store,
         Emulator(tmp_path / "emu", tmp_path / "store") as emu,

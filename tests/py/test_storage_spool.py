@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from dotcal.accept import Verdict
 from dotcal.storage import (
     StorageError,
@@ -62,9 +63,7 @@ def test_an_unknown_host_is_one_line_and_the_run_goes_on_into_the_spool(
     with open_store(url, notify=said.append) as store:
         assert not store.online
         key = _log(store, "st1", 0)
-        assert [r["run_uuid"] for r in store.records()] == [
-            key
-        ]  # read back from the spool
+        assert [r["run_uuid"] for r in store.records()] == [key]  # read back from the spool
         spool = store.spool_path
     with open_store(url, notify=said.append) as store:  # the same run: said once
         _log(store, "st1", 1)
@@ -76,9 +75,7 @@ def test_an_unknown_host_is_one_line_and_the_run_goes_on_into_the_spool(
     _no_secret_in(spool, "Top-Secret-1")
     with pytest.raises(UnreachableError) as exc:
         sync(url)
-    assert "Top-Secret-1" not in str(exc.value) and "nosuchhost.invalid" in str(
-        exc.value
-    )
+    assert "Top-Secret-1" not in str(exc.value) and "nosuchhost.invalid" in str(exc.value)
 
 
 def test_a_wrong_password_is_one_line_without_the_password(
@@ -132,9 +129,7 @@ def test_offline_a_station_judges_by_the_thresholds_it_last_saw(
         url = server.url(db)
         with open_store(url) as store:
             store.set_station_thresholds("st1", "rms<0.04")
-            assert (
-                store.resolve_thresholds("st1", None) == "rms<0.04"
-            )  # seen, kept in the spool
+            assert store.resolve_thresholds("st1", None) == "rms<0.04"  # seen, kept in the spool
         server.stop()
         said: list[str] = []
         with open_store(url, notify=said.append) as store:
@@ -144,17 +139,13 @@ def test_offline_a_station_judges_by_the_thresholds_it_last_saw(
         assert len(said) == 1
         server.start()
         result = sync(url)
-        assert (
-            result.pushed == 1
-        )  # only the offline setting: what came from the server stays local
+        assert result.pushed == 1  # only the offline setting: what came from the server stays local
         with open_store(url) as store:
             assert store.stations() == {"st1": "rms<0.04", "st2": "rms<0.5"}
             assert len(store.station_history("st1")) == 1
 
 
-def test_sync_pushes_each_run_once_in_order(
-    pg_server: PgServer, tmp_path: Path
-) -> None:
+def test_sync_pushes_each_run_once_in_order(pg_server: PgServer, tmp_path: Path) -> None:
     db = pg_server.create_database()
     url = pg_server.url(db)
     offline = pg_server.url(db, password="not-it")
@@ -163,9 +154,7 @@ def test_sync_pushes_each_run_once_in_order(
     with open_store(offline, notify=lambda _: None) as store:
         keys = [_log(store, "st1", i) for i in range(30)]
     copy = tmp_path / "copy.db"
-    copy.write_bytes(
-        spool.read_bytes()
-    )  # as if a push had been cut short before it noted anything
+    copy.write_bytes(spool.read_bytes())  # as if a push had been cut short before it noted anything
     first = sync(url)
     assert (first.pushed, first.already) == (60, 0)
     assert sync(url).total == 0  # nothing left
@@ -174,14 +163,10 @@ def test_sync_pushes_each_run_once_in_order(
     with open_store(url) as store:
         recs = store.records(kind="calibrate")
         assert [r["run_uuid"] for r in recs] == keys
-        assert [r["id"] for r in recs] == sorted(
-            r["id"] for r in recs
-        )  # in the order they were made
+        assert [r["id"] for r in recs] == sorted(r["id"] for r in recs)  # in the order they were made
         assert store.count("flash") == 30
         flashes = store.flashes("st1-CAM-0", with_record=True)
-        assert [f["record"] for f in flashes] == [
-            station_record("st1", i) for i in range(0, 30, 5)
-        ]
+        assert [f["record"] for f in flashes] == [station_record("st1", i) for i in range(0, 30, 5)]
     # the spool keeps its rows and notes where they went
     with sqlite3.connect(spool) as con:
         assert con.execute("SELECT COUNT(*) FROM calibrations").fetchone()[0] == 30
@@ -197,16 +182,12 @@ def test_sync_needs_a_plant_database(tmp_path: Path) -> None:
 def test_the_server_stops_while_eight_stations_log(tmp_path: Path) -> None:
     with own_server() as server:
         url = server.url(server.create_database())
-        envs = [
-            dict(os.environ, XDG_DATA_HOME=str(tmp_path / f"xdg{k}")) for k in range(8)
-        ]
+        envs = [dict(os.environ, XDG_DATA_HOME=str(tmp_path / f"xdg{k}")) for k in range(8)]
         stations = Stations(url, 8, 50, envs, pause_at=25)
         try:
             stations.expect("ready")
             stations.go()
-            stations.expect(
-                "paused"
-            )  # 25 each are in; every station holds its connection
+            stations.expect("paused")  # 25 each are in; every station holds its connection
             server.stop("immediate")
             stations.go()
             out = stations.finish()
@@ -222,10 +203,7 @@ def test_the_server_stops_while_eight_stations_log(tmp_path: Path) -> None:
                 STATION_PASSWORD,
             )
         server.start()
-        spools = [
-            Path(env["XDG_DATA_HOME"]) / "dotcal" / parse_postgres(url).spool_name
-            for env in envs
-        ]
+        spools = [Path(env["XDG_DATA_HOME"]) / "dotcal" / parse_postgres(url).spool_name for env in envs]
         for spool in spools[:4]:  # `dotcal sync`
             assert sync(url, spool=spool).pushed == 2 * 25
         for spool in spools[4:]:  # the next run that reaches the server
@@ -236,14 +214,10 @@ def test_the_server_stops_while_eight_stations_log(tmp_path: Path) -> None:
             recs = store.records(kind="calibrate")
             assert store.count("flash") == 400
             keys = [k for line, _ in out for k in line["keys"]]
-            assert len(recs) == 400 and sorted(r["run_uuid"] for r in recs) == sorted(
-                keys
-            )
+            assert len(recs) == 400 and sorted(r["run_uuid"] for r in recs) == sorted(keys)
             for name in (f"st{k}" for k in range(8)):
                 mine = [r for r in recs if r["station"] == name]
                 order = sorted(mine, key=lambda r: r["id"])
                 assert [r["run_uuid"] for r in order] == out[int(name[2:])][0]["keys"]
                 flashes = store.flashes(f"{name}-CAM-3", with_record=True)
-                assert [f["record"] for f in flashes] == [
-                    station_record(name, i) for i in range(3, 50, 5)
-                ]
+                assert [f["record"] for f in flashes] == [station_record(name, i) for i in range(3, 50, 5)]

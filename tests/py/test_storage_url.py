@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
 from dotcal.storage import StorageError, open_store, redacted
 from dotcal.storage.url import parse_postgres, sqlite_path
 
@@ -27,30 +28,21 @@ def test_sqlite_locations(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
 
 
 def test_the_password_never_shows() -> None:
-    url = "postgresql://qa:p%40ss:w0rd@db.plant.example:6543/plant?sslmode=verify-full&sslrootcert=/etc/ca.pem"
+    url = (
+        "postgresql://qa:p%40ss:w0rd@db.plant.example:6543/plant?sslmode=verify-full&sslrootcert=/etc/ca.pem"
+    )
     parsed = parse_postgres(url)
     assert parsed.redacted == (
         "postgresql://qa:***@db.plant.example:6543/plant?sslmode=verify-full&sslrootcert=/etc/ca.pem"
     )
-    assert (
-        parsed.params["sslmode"] == "verify-full"
-        and parsed.params["sslrootcert"] == "/etc/ca.pem"
-    )
-    assert (
-        parsed.params["host"] == "db.plant.example" and parsed.params["port"] == "6543"
-    )
+    assert parsed.params["sslmode"] == "verify-full" and parsed.params["sslrootcert"] == "/etc/ca.pem"
+    assert parsed.params["host"] == "db.plant.example" and parsed.params["port"] == "6543"
     assert parsed.conninfo == url  # handed to libpq as written
-    assert (
-        parsed.scrub("login p@ss:w0rd refused, p%40ss:w0rd") == "login *** refused, ***"
-    )
-    in_query = parse_postgres(
-        "postgresql:///plant?host=/run/pg&password=Hidden7&user=qa"
-    )
+    assert parsed.scrub("login p@ss:w0rd refused, p%40ss:w0rd") == "login *** refused, ***"
+    in_query = parse_postgres("postgresql:///plant?host=/run/pg&password=Hidden7&user=qa")
     assert "Hidden7" not in in_query.redacted and "password=***" in in_query.redacted
     assert redacted(url) == parsed.redacted and redacted("a/b.db") == "a/b.db"
-    assert (
-        parse_postgres("postgresql://qa@h/plant").redacted == "postgresql://qa@h/plant"
-    )
+    assert parse_postgres("postgresql://qa@h/plant").redacted == "postgresql://qa@h/plant"
 
 
 def test_a_spool_is_per_server_not_per_login() -> None:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from dotcal import protocol
 from dotcal.protocol import MessageType as T
 
@@ -328,14 +329,10 @@ def test_any_changed_byte_fails_in_python() -> None:
 
 
 def test_changed_byte_fails_in_c_and_python(tmp_path: Path) -> None:
-    assert run_c_vectors(VECTORS) == 0, (
-        "the C vector test must pass on the committed vectors"
-    )
+    assert run_c_vectors(VECTORS) == 0, "the C vector test must pass on the committed vectors"
     for path in vector_files():
         n = path.stat().st_size
         for d in flipped_copies(tmp_path, path, [1, n // 2, n - 2]):
             assert check_file(d / path.name) is not None, d
-            assert run_c_vectors(d) != 0, (
-                f"C test passed with a changed byte in {d / path.name}"
-            )
+            assert run_c_vectors(d) != 0, f"C test passed with a changed byte in {d / path.name}"
             shutil.rmtree(d)

@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.flash import calibration_record, flash_and_verify
 from dotcal.link import Session
@@ -48,14 +49,8 @@ def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
 ) -> None:
     db = tmp_path / "station.db"
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
-        before = CliRunner().invoke(
-            main, ["verify", "--port", emu.port, "--target", TARGET, "--db", str(db)]
-        )
-        assert (
-            before.exit_code == 1
-            and "holds no calibration" in before.output
-            and emu.port in before.output
-        )
+        before = CliRunner().invoke(main, ["verify", "--port", emu.port, "--target", TARGET, "--db", str(db)])
+        assert before.exit_code == 1 and "holds no calibration" in before.output and emu.port in before.output
         args = [
             "calibrate",
             "--port",
@@ -83,9 +78,7 @@ def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
         wrong = dict(camera, fx=camera["fx"] * 1.02)
         with Session(emu.port) as s:
             info = s.hello()
-            flash_and_verify(
-                s, calibration_record(wrong, info["serial"], info["calib_sequence"] + 1)
-            )
+            flash_and_verify(s, calibration_record(wrong, info["serial"], info["calib_sequence"] + 1))
         code, bad = _verify(emu.port, db, "--views", "2")
         assert code == 1 and not bad["acceptance"]["passed"]
         assert bad["calibration"]["fx"] == pytest.approx(wrong["fx"])
@@ -93,10 +86,7 @@ def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
         assert "verify_rms<0.15" in bad["acceptance"]["failures"][0]
         # the same thresholds machinery: a loose --accept passes the same camera
         code, loose = _verify(emu.port, db, "--accept", "verify_rms<5,verify_mean_mm<5")
-        assert (
-            code == 0
-            and loose["acceptance"]["thresholds"] == "verify_rms<5,verify_mean_mm<5"
-        )
+        assert code == 0 and loose["acceptance"]["thresholds"] == "verify_rms<5,verify_mean_mm<5"
 
 
 def test_station_thresholds_split_between_calibrate_and_verify(tmp_path: Path) -> None:
@@ -143,9 +133,7 @@ def silent_pty() -> Iterator[tuple[str, int]]:
 def _both_commands(port: str) -> list[Any]:
     runner = CliRunner()
     return [
-        runner.invoke(
-            main, ["verify", "--port", port, "--target", TARGET, "--timeout", "2"]
-        ),
+        runner.invoke(main, ["verify", "--port", port, "--target", TARGET, "--timeout", "2"]),
         runner.invoke(main, ["calibrate", "--port", port, "--target", TARGET]),
     ]
 
@@ -154,20 +142,14 @@ def test_missing_port_is_named_with_what_to_do(tmp_path: Path) -> None:
     port = str(tmp_path / "ttyACM9")
     for result in _both_commands(port):
         assert result.exit_code == 1
-        assert (
-            port in result.output
-            and "no such port" in result.output
-            and "plug" in result.output
-        )
+        assert port in result.output and "no such port" in result.output and "plug" in result.output
 
 
 def test_silent_device_is_named_with_what_to_do(silent_pty: tuple[str, int]) -> None:
     port, _ = silent_pty
     result = CliRunner().invoke(main, ["verify", "--port", port, "--target", TARGET])
     assert result.exit_code == 1
-    assert (
-        port in result.output and "does not speak the dotcal protocol" in result.output
-    )
+    assert port in result.output and "does not speak the dotcal protocol" in result.output
     assert "dotcamd" in result.output
 
 
@@ -182,16 +164,12 @@ def test_garbage_device_is_named_with_what_to_do(silent_pty: tuple[str, int]) ->
     t = threading.Thread(target=babble, daemon=True)
     t.start()
     try:
-        result = CliRunner().invoke(
-            main, ["calibrate", "--port", port, "--target", TARGET]
-        )
+        result = CliRunner().invoke(main, ["calibrate", "--port", port, "--target", TARGET])
     finally:
         stop.set()
         t.join()
     assert result.exit_code == 1
-    assert (
-        port in result.output and "does not speak the dotcal protocol" in result.output
-    )
+    assert port in result.output and "does not speak the dotcal protocol" in result.output
     assert "bytes received" in result.output and "dotcal firmware" in result.output
 
 
@@ -199,8 +177,4 @@ def test_busy_port_is_named_with_what_to_do(tmp_path: Path) -> None:
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu, Session(emu.port):
         for result in _both_commands(emu.port):
             assert result.exit_code == 1
-            assert (
-                emu.port in result.output
-                and "busy" in result.output
-                and "close" in result.output
-            )
+            assert emu.port in result.output and "busy" in result.output and "close" in result.output

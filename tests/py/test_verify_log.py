@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal.cli import main
 from dotcal.flash import calibration_record, flash_and_verify
 from dotcal.link import Session
@@ -91,9 +92,7 @@ def _stdout(result: Any) -> str:
 
 
 def _history(db: Path, *extra: str) -> list[dict[str, Any]]:
-    res = CliRunner().invoke(
-        main, ["history", "--db", str(db), "--format", "json", *extra]
-    )
+    res = CliRunner().invoke(main, ["history", "--db", str(db), "--format", "json", *extra])
     assert res.exit_code == 0, res.output
     return json.loads(_stdout(res))
 
@@ -148,10 +147,7 @@ def test_old_schema_file_migrates_in_place_and_keeps_its_rows(tmp_path: Path) ->
             -0.01,
         ]
         assert recs[0]["std"]["fx"] == 0.3 and recs[0]["views"] == 14
-        assert (
-            recs[1]["failures"] == ["rms 0.31 >= 0.1"]
-            and recs[1]["source"] == "old.json"
-        )
+        assert recs[1]["failures"] == ["rms 0.31 >= 0.1"] and recs[1]["source"] == "old.json"
         assert recs[0]["calib_sequence"] is None and recs[0]["verify_rms_px"] is None
         assert db.station_thresholds("line1-st3") == "rms<0.1,verify_rms<0.2"
         # and the migrated file takes verifications
@@ -178,10 +174,7 @@ def test_old_schema_file_migrates_in_place_and_keeps_its_rows(tmp_path: Path) ->
     assert verify["calib_sequence"] == 4 and verify["calib_crc"] == "0badcafe"
     assert verify["verify_rms_px"] == 0.031 and verify["verify_max_mm"] == 0.011
     assert verify["views"] == 2 and verify["result"] == "PASS" and verify["fx"] == 701.5
-    assert (
-        verify["thresholds"] == "verify_rms<0.2"
-        and verify["firmware"] == "dotcamd 0.3.0"
-    )
+    assert verify["thresholds"] == "verify_rms<0.2" and verify["firmware"] == "dotcamd 0.3.0"
 
 
 def test_a_file_of_a_newer_schema_is_refused(tmp_path: Path) -> None:
@@ -206,21 +199,15 @@ def test_history_kind_filter_and_table(tmp_path: Path) -> None:
             thresholds="verify_rms<0.2",
         )
     assert [r["kind"] for r in _history(path, "--kind", "verify")] == ["verify"]
-    assert [r["kind"] for r in _history(path, "--kind", "calibrate")] == [
-        "calibrate"
-    ] * 2
+    assert [r["kind"] for r in _history(path, "--kind", "calibrate")] == ["calibrate"] * 2
     assert [r["kind"] for r in _history(path, "CAM-0002")] == ["calibrate", "verify"]
     assert _history(path, "CAM-0001", "--kind", "verify") == []
     table = CliRunner().invoke(main, ["history", "--db", str(path)])
     assert table.exit_code == 0, table.output
     assert "2 calibration(s), 1 verification(s)" in table.output
     row = next(line for line in table.output.splitlines() if "line2" in line)
-    assert (
-        "verify" in row and "FAIL" in row and "4 (0badcafe)" in row and "0.0310" in row
-    )
-    none = CliRunner().invoke(
-        main, ["history", "CAM-0001", "--db", str(path), "--kind", "verify"]
-    )
+    assert "verify" in row and "FAIL" in row and "4 (0badcafe)" in row and "0.0310" in row
+    none = CliRunner().invoke(main, ["history", "CAM-0001", "--db", str(path), "--kind", "verify"])
     assert none.exit_code == 0 and "no verifications of CAM-0001" in none.output
     bad = CliRunner().invoke(main, ["history", "--db", str(path), "--kind", "measure"])
     assert bad.exit_code == 2
@@ -230,10 +217,7 @@ def test_verify_runs_are_logged_with_their_verdicts(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     truth = {
         "skew": 0.0,
-        **{
-            k: TEST_SCENARIO["camera"][k]
-            for k in ("width", "height", "fx", "fy", "cx", "cy", "dist")
-        },
+        **{k: TEST_SCENARIO["camera"][k] for k in ("width", "height", "fx", "fy", "cx", "cy", "dist")},
     }
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
         runs = []
@@ -243,34 +227,23 @@ def test_verify_runs_are_logged_with_their_verdicts(tmp_path: Path) -> None:
                 info = s.hello()
                 stored = flash_and_verify(
                     s,
-                    calibration_record(
-                        camera, info["serial"], info["calib_sequence"] + 1
-                    ),
+                    calibration_record(camera, info["serial"], info["calib_sequence"] + 1),
                 )
             before = utc_now()
             args = ["verify", "--port", emu.port, "--target", TARGET, "--views", "2"]
-            res = CliRunner().invoke(
-                main, [*args, "--station", "line-9", "--db", str(db), "--json"]
-            )
+            res = CliRunner().invoke(main, [*args, "--station", "line-9", "--db", str(db), "--json"])
             assert res.exit_code in (0, 1), res.output
-            runs.append(
-                (res.exit_code, json.loads(_stdout(res)), stored, before, utc_now())
-            )
+            runs.append((res.exit_code, json.loads(_stdout(res)), stored, before, utc_now()))
     rows = _history(db, "--kind", "verify")
     assert len(rows) == 2
     for row, (code, out, stored, before, after) in zip(rows, runs, strict=True):
-        assert (
-            row["kind"] == "verify"
-            and row["serial"] == "EMU-TEST-42" == out["camera_serial"]
-        )
+        assert row["kind"] == "verify" and row["serial"] == "EMU-TEST-42" == out["camera_serial"]
         assert row["station"] == "line-9" and before <= row["time_utc"] <= after
         assert datetime.fromisoformat(row["time_utc"]).utcoffset().total_seconds() == 0
         # the calibration it checked is the one the camera stores
         assert row["calib_sequence"] == stored["sequence"]
         assert row["calib_crc"] == f"{stored['crc']:08x}"
-        assert row["fx"] == pytest.approx(stored["fx"]) and row[
-            "dist"
-        ] == pytest.approx(stored["dist"])
+        assert row["fx"] == pytest.approx(stored["fx"]) and row["dist"] == pytest.approx(stored["dist"])
         assert row["result"] == ("PASS" if code == 0 else "FAIL")
         assert row["thresholds"] == "verify_rms<0.15" == out["acceptance"]["thresholds"]
         assert row["failures"] == out["acceptance"]["failures"]
@@ -284,13 +257,9 @@ def test_verify_runs_are_logged_with_their_verdicts(tmp_path: Path) -> None:
         assert row["views"] == 2 and row["target"] == TARGET
         assert out["station_log"] == {"station": "line-9", "record": row["id"]}
     good, bad = rows
-    assert good["result"] == "PASS" and good["fx"] == pytest.approx(
-        truth["fx"], abs=1e-6
-    )
+    assert good["result"] == "PASS" and good["fx"] == pytest.approx(truth["fx"], abs=1e-6)
     assert good["verify_rms_px"] < 0.05 and good["verify_mean_mm"] < 0.02
-    assert bad["result"] == "FAIL" and bad["fx"] == pytest.approx(
-        truth["fx"] * 1.02, abs=1e-6
-    )
+    assert bad["result"] == "FAIL" and bad["fx"] == pytest.approx(truth["fx"] * 1.02, abs=1e-6)
     assert bad["verify_rms_px"] > 5 * good["verify_rms_px"]
     assert "verify_rms<0.15" in bad["failures"][0]
     assert bad["calib_sequence"] == good["calib_sequence"] + 1
@@ -300,10 +269,7 @@ def test_verify_runs_are_logged_with_their_verdicts(tmp_path: Path) -> None:
 
 def _tables(path: Path) -> set[str]:
     with sqlite3.connect(path) as c:
-        return {
-            r[0]
-            for r in c.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
-        }
+        return {r[0] for r in c.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
 
 
 def _user_version(path: Path) -> int:
@@ -311,9 +277,7 @@ def _user_version(path: Path) -> int:
         return int(c.execute("PRAGMA user_version").fetchone()[0])
 
 
-def test_each_migration_step_stamps_its_own_version(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_each_migration_step_stamps_its_own_version(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # a future schema 3 whose step fails: the file must be left at schema 2
     # (step 2 done and stamped 2), not stamped 3 without step 3
     from dotcal import station
@@ -345,9 +309,7 @@ def test_a_migration_another_dotcal_finished_first_is_not_run_again(
     from dotcal import station
 
     monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
-    monkeypatch.setitem(
-        station._MIGRATIONS, 3, "ALTER TABLE calibrations ADD COLUMN note TEXT;"
-    )
+    monkeypatch.setitem(station._MIGRATIONS, 3, "ALTER TABLE calibrations ADD COLUMN note TEXT;")
     path = _old_db(tmp_path / "old.db")
     late = sqlite3.connect(path, timeout=10.0)
     assert late.execute("PRAGMA user_version").fetchone()[0] == 1  # what it read

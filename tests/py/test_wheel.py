@@ -15,6 +15,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+
 from real_data import RCT_FILES, RCT_SPEC, require
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -23,9 +24,7 @@ DIST = ROOT / "build" / "dist"
 
 def _wheel() -> Path:
     wheels = sorted(DIST.glob("dotcal-*.whl"))
-    assert len(wheels) == 1, (
-        f"expected one wheel in {DIST}, found {wheels}: run `make wheel`"
-    )
+    assert len(wheels) == 1, f"expected one wheel in {DIST}, found {wheels}: run `make wheel`"
     return wheels[0]
 
 
@@ -36,11 +35,7 @@ def test_wheel_holds_the_native_module_and_no_test_data() -> None:
     assert not any(n.startswith("dotcal/_render") for n in names), names
     assert "dotcal/cli.py" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
-    data = [
-        n
-        for n in names
-        if n.startswith("tests/") or n.endswith((".png", ".jpg", ".bin", ".pgm"))
-    ]
+    data = [n for n in names if n.startswith("tests/") or n.endswith((".png", ".jpg", ".bin", ".pgm"))]
     assert data == []
 
 
@@ -69,9 +64,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _run(env_dir: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    env = {
-        k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")
-    }
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["PATH"] = f"{env_dir / 'bin'}{os.pathsep}{env.get('PATH', '')}"
     return subprocess.run(
         list(args),
@@ -103,9 +96,7 @@ def test_installed_wheel_reports_its_versions(installed: Path, tmp_path: Path) -
         assert not Path(line).resolve().is_relative_to(ROOT), line
 
 
-def test_installed_wheel_detects_a_vendored_photo(
-    installed: Path, tmp_path: Path
-) -> None:
+def test_installed_wheel_detects_a_vendored_photo(installed: Path, tmp_path: Path) -> None:
     photo = tmp_path / "view.png"
     shutil.copy(require(RCT_FILES[:1])[0], photo)
     done = _run(

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 import wire_reference as ref
 from dotcal import _native, protocol
 
@@ -269,20 +270,12 @@ def reference_check(name: str, data: bytes) -> str | None:
         if name == RECORD_FILE:
             if ref.decode_record(data) != RECORD:
                 return "decodes to another record"
-            return (
-                None
-                if ref.encode_record(RECORD) == data
-                else "the record re-encodes differently"
-            )
+            return None if ref.encode_record(RECORD) == data else "the record re-encodes differently"
         t, seq, fields = EXPECTED[name]
         got = ref.decode_frame(data)
         if (got.type, got.seq, got.fields) != (t, seq, fields):
             return f"decodes to another message: {got}"
-        return (
-            None
-            if ref.encode_frame(t, seq, fields) == data
-            else "re-encodes differently"
-        )
+        return None if ref.encode_frame(t, seq, fields) == data else "re-encodes differently"
     except ref.WireError as exc:
         return f"refused: {exc}"
 
@@ -316,9 +309,7 @@ def host_record(rec: Mapping[str, Any]) -> dict[str, Any]:
     out["dist"] = [_num(k) for k in rec["dist"][:used]]
     pose = rec.get("pose")
     out["pose"] = (
-        None
-        if pose is None
-        else {k: [_num(x) for x in pose[k]] for k in ("rotation", "translation_mm")}
+        None if pose is None else {k: [_num(x) for x in pose[k]] for k in ("rotation", "translation_mm")}
     )
     table = rec.get("table")
     out["table"] = (
@@ -385,13 +376,9 @@ def test_reference_has_every_type_of_protocol_md() -> None:
     text = PROTOCOL_MD.read_text(encoding="utf-8")
     listed = {
         name: int(number, 16)
-        for number, name in re.findall(
-            r"^\| 0x([0-9A-F]{2}) \| ([A-Z_]+)\s*\|", text, re.MULTILINE
-        )
+        for number, name in re.findall(r"^\| 0x([0-9A-F]{2}) \| ([A-Z_]+)\s*\|", text, re.MULTILINE)
     }
-    assert len(listed) >= 16, (
-        "the message type table of PROTOCOL.md section 2 was not found"
-    )
+    assert len(listed) >= 16, "the message type table of PROTOCOL.md section 2 was not found"
     assert {m.name: m.type for m in ref.MESSAGES.values()} == listed
     assert {t.name: int(t) for t in protocol.MessageType} == listed
 
@@ -497,9 +484,7 @@ def test_host_framing_of_any_payload_is_the_reference() -> None:
         for alphabet in (range(1, 256), (0, 0, 1, 255), (0,)):
             payload = bytes(rng.choice(alphabet) for _ in range(n))
             for seq in (0, 0x0101, 0xFFFF):
-                assert _native.frame_encode(7, seq, payload) == ref.frame_bytes(
-                    7, seq, payload
-                ), n
+                assert _native.frame_encode(7, seq, payload) == ref.frame_bytes(7, seq, payload), n
 
 
 def test_host_receive_counters_are_the_reference() -> None:
@@ -535,13 +520,9 @@ def test_payload_changes_are_judged_alike() -> None:
         t, _, _ = EXPECTED[name]
         number = ref.MESSAGES[t].type
         _, _, payload = ref.open_block(ref.cobs_decode(vector(name)[1:-1]))
-        record_at = (
-            payload.find(vector(RECORD_FILE)) if "record" in EXPECTED[name][2] else -1
-        )
+        record_at = payload.find(vector(RECORD_FILE)) if "record" in EXPECTED[name][2] else -1
         for at in range(len(payload)):
-            if record_at >= 0 and record_at <= at < record_at + len(
-                vector(RECORD_FILE)
-            ):
+            if record_at >= 0 and record_at <= at < record_at + len(vector(RECORD_FILE)):
                 continue  # the record's own rules: test_record_changes_are_judged_alike
             for mask in (0x01, 0x80):
                 bad = bytearray(payload)
@@ -630,12 +611,8 @@ EDGES: list[tuple[str, str, Change, bool]] = [
 ]
 
 
-@pytest.mark.parametrize(
-    ("name", "what", "change", "allowed"), EDGES, ids=[e[1] for e in EDGES]
-)
-def test_edges_of_the_rules(
-    name: str, what: str, change: Change, allowed: bool
-) -> None:
+@pytest.mark.parametrize(("name", "what", "change", "allowed"), EDGES, ids=[e[1] for e in EDGES])
+def test_edges_of_the_rules(name: str, what: str, change: Change, allowed: bool) -> None:
     t = EXPECTED[name][0]
     fields = ref.decode_frame(vector(name)).fields
     change(fields)
@@ -722,12 +699,8 @@ RECORD_EDGES: list[tuple[str, dict[str, Any], bool]] = [
 ]
 
 
-@pytest.mark.parametrize(
-    ("what", "change", "allowed"), RECORD_EDGES, ids=[e[0] for e in RECORD_EDGES]
-)
-def test_edges_of_the_record_rules(
-    what: str, change: dict[str, Any], allowed: bool
-) -> None:
+@pytest.mark.parametrize(("what", "change", "allowed"), RECORD_EDGES, ids=[e[0] for e in RECORD_EDGES])
+def test_edges_of_the_record_rules(what: str, change: dict[str, Any], allowed: bool) -> None:
     rec = {k: v for k, v in {**RECORD, **change}.items() if v is not None}
     data = ref.encode_record(rec, check=False)
     r_ok, r = _judged(lambda: ref.decode_record(data))
@@ -778,9 +751,7 @@ def digest(folder: Path) -> str:
     return h.hexdigest()
 
 
-@pytest.mark.parametrize(
-    "write_variable", [None, "1"], ids=["plain", "DOTCAL_WRITE_VECTORS=1"]
-)
+@pytest.mark.parametrize("write_variable", [None, "1"], ids=["plain", "DOTCAL_WRITE_VECTORS=1"])
 def test_any_changed_byte_fails_the_reference(
     write_variable: str | None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -826,12 +797,8 @@ def test_changed_byte_fails_the_c_program_with_the_write_variable_set(
             bad[at] ^= mask
             (folder / name).write_bytes(bytes(bad))
             result = run_c_vectors(folder)
-            assert result.returncode != 0, (
-                f"C test passed with byte {at} of {name} changed"
-            )
-            assert (folder / name).read_bytes() == bytes(bad), (
-                f"the C test rewrote {name}"
-            )
+            assert result.returncode != 0, f"C test passed with byte {at} of {name} changed"
+            assert (folder / name).read_bytes() == bytes(bad), f"the C test rewrote {name}"
             assert reference_check(name, bytes(bad)) is not None
         (folder / name).write_bytes(data)
     assert digest(VECTORS) == before

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+
 from dotcal import _native, protocol
 from dotcal.cli import main
 from dotcal.link import Session
@@ -129,10 +130,7 @@ def test_write_protect_names_its_reason(emu: Emulator) -> None:
     try:
         answer = raw_write_calib(emu.port, record(6), seq=301)
         assert answer["type"] == MessageType.NAK
-        assert (
-            answer["code"] == NakCode.WRITE_PROTECTED
-            and "write-protect" in answer["text"]
-        )
+        assert answer["code"] == NakCode.WRITE_PROTECTED and "write-protect" in answer["text"]
     finally:
         emu.set_write_protect(False)
 
@@ -155,14 +153,9 @@ def test_calibrate_flash_reports_write_protect_and_keeps_the_store(
             "--views",
             "12",
         ]
-        result = CliRunner().invoke(
-            main, [*args, "--db", str(tmp_path / "db"), "--flash", "--yes"]
-        )
+        result = CliRunner().invoke(main, [*args, "--db", str(tmp_path / "db"), "--flash", "--yes"])
         assert result.exit_code != 0
-        assert (
-            "WRITE_PROTECTED" in result.output
-            and "write-protect asserted" in result.output
-        )
+        assert "WRITE_PROTECTED" in result.output and "write-protect asserted" in result.output
         assert slot_files(store) == files
         with Session(emu.port) as s:
             assert s.hello()["calib_crc"] == stored_crc(OLD)

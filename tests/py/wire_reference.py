@@ -173,9 +173,7 @@ class Field(Protocol):
 
     def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None: ...
 
-    def write(
-        self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]
-    ) -> None: ...
+    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -188,12 +186,8 @@ class Int:
     hi: int | None = None
 
     def _check(self, v: int) -> None:
-        if (self.lo is not None and v < self.lo) or (
-            self.hi is not None and v > self.hi
-        ):
-            raise WireError(
-                f"{self.name} = {v} outside {self.lo or ''}..{self.hi or ''}"
-            )
+        if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
+            raise WireError(f"{self.name} = {v} outside {self.lo or ''}..{self.hi or ''}")
 
     def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
         v = r.unpack(self.fmt, self.name)
@@ -287,9 +281,7 @@ class Enum:
     def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
         by_name = {n: k for k, n in self.names.items()}
         if desc[self.name] not in by_name:
-            raise WireError(
-                f"{self.name}: {desc[self.name]!r} is not one of {sorted(by_name)}"
-            )
+            raise WireError(f"{self.name}: {desc[self.name]!r} is not one of {sorted(by_name)}")
         w += _pack(self.fmt, by_name[desc[self.name]], self.name)
 
 
@@ -306,11 +298,7 @@ class OpenEnum(Enum):
 
     def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
         value = desc[self.name]
-        if (
-            isinstance(value, int)
-            and not isinstance(value, bool)
-            and value not in self.names
-        ):
+        if isinstance(value, int) and not isinstance(value, bool) and value not in self.names:
             if value == 0:
                 raise WireError(f"{self.name} = 0 is reserved")
             w += _pack(self.fmt, value, self.name)
@@ -337,9 +325,7 @@ class Flags:
         by_name = {n: b for b, n in self.bits.items()}
         names = set(desc[self.name])
         if not names <= set(by_name):
-            raise WireError(
-                f"{self.name}: unknown flags {sorted(names - set(by_name))}"
-            )
+            raise WireError(f"{self.name}: unknown flags {sorted(names - set(by_name))}")
         w += _pack(self.fmt, sum(1 << by_name[n] for n in names), self.name)
 
 
@@ -511,9 +497,7 @@ class Repeat:
     def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
         items = list(desc[self.name])
         if len(items) != self.count(dict(desc), ctx):
-            raise WireError(
-                f"{self.name}: {len(items)} items, not {self.count(dict(desc), ctx)}"
-            )
+            raise WireError(f"{self.name}: {len(items)} items, not {self.count(dict(desc), ctx)}")
         fields = self.item(desc)
         for k, it in enumerate(items):
             w += _write_fields(fields, it, f"{self.name}[{k}]")
@@ -559,9 +543,7 @@ def _write_fields(
         raise WireError(f"{what}: {desc!r} is not a description")
     want = _keys(fields)
     if set(desc) != want:
-        raise WireError(
-            f"{what}: missing {sorted(want - set(desc))}, unknown {sorted(set(desc) - want)}"
-        )
+        raise WireError(f"{what}: missing {sorted(want - set(desc))}, unknown {sorted(set(desc) - want)}")
     w = bytearray()
     ctx = {} if ctx is None else ctx
     for f in fields:
@@ -835,9 +817,7 @@ class Frame:
     fields: Description = field(default_factory=dict)
 
 
-def frame_bytes(
-    type_number: int, seq: int, payload: bytes, version: int = PROTOCOL_VERSION
-) -> bytes:
+def frame_bytes(type_number: int, seq: int, payload: bytes, version: int = PROTOCOL_VERSION) -> bytes:
     """One whole frame, both 0x00 delimiters included, of any payload."""
     block = struct.pack("<BBHI", version, type_number, seq, len(payload)) + payload
     return b"\0" + cobs_encode(block + struct.pack("<I", crc32c(block))) + b"\0"
@@ -861,9 +841,7 @@ def open_block(block: bytes) -> tuple[int, int, bytes]:
         raise WireError(f"bad_version: version {version}")
     payload = body[HEADER_SIZE:]
     if length != len(payload) or length > MAX_PAYLOAD:
-        raise WireError(
-            f"bad_length: payload_length {length}, {len(payload)} payload bytes"
-        )
+        raise WireError(f"bad_length: payload_length {length}, {len(payload)} payload bytes")
     return type_number, seq, payload
 
 
@@ -1114,9 +1092,7 @@ def encode_record(desc: Mapping[str, Any], check: bool = True) -> bytes:
         sections += _pack("H", tag, "section tag") + b"\0\0"
         sections += _pack("I", len(by_tag[tag]), "body_length") + by_tag[tag]
     ctx = {"total_length": RECORD_FIXED_SIZE + len(sections) + CRC_SIZE}
-    fixed = _write_fields(
-        RECORD_FIXED, {k: desc[k] for k in fixed_keys if k in desc}, "record", ctx
-    )
+    fixed = _write_fields(RECORD_FIXED, {k: desc[k] for k in fixed_keys if k in desc}, "record", ctx)
     body = fixed + bytes(sections)
     record = body + struct.pack("<I", crc32c(body))
     if check:
