@@ -9,7 +9,13 @@ ARCH ?= native
 export PYTHONDONTWRITEBYTECODE := 1
 
 C_SOURCES := $(shell find common firmware host/native -name '*.[ch]' -o -name '*.cpp' -o -name '*.hpp' 2>/dev/null)
-HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES)
+# The editable install maps the package's modules when it is made, so a module
+# added, moved or removed needs a new install: build/py-modules.txt changes
+# exactly then.
+PY_MODULE_LIST := $(shell mkdir -p build && find host/dotcal -name '*.py' | LC_ALL=C sort > build/py-modules.new && \
+  (cmp -s build/py-modules.new build/py-modules.txt || mv build/py-modules.new build/py-modules.txt); \
+  rm -f build/py-modules.new; echo build/py-modules.txt)
+HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES) $(PY_MODULE_LIST)
 
 ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu

@@ -3,4 +3,4 @@
 # measure on the work plane, print the summary. No prompts.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-exec .venv/bin/python -m dotcal.demo "$@"
+exec .venv/bin/python scripts/demo.py "$@"

@@ -202,3 +202,68 @@ def _rows(values: Any, cols: int, name: str) -> np.ndarray:
     if a.ndim != 2 or a.shape[1] != cols:
         raise ValueError(f"{name}: expected an N x {cols} array, got shape {a.shape}")
     return a
+
+
+# ---- how far apart two models put the same ray (mrcal's projection difference) ----
+#
+# For a dense grid of pixels, the ray that the reference model assigns to the
+# pixel is projected by the other model; the distance to the pixel is the model
+# difference there. `model_difference` reports it plain (the rays compared in
+# the same camera frame) and rotation-compensated (the best small rotation of
+# the camera frame removed first, since a principal-point shift of a narrow lens
+# is nearly a rotation of all the views, which every pose absorbs). Both come
+# from the native model (host/native/solver/model_difference.cpp). For this
+# metric a dict's dist may also give the radial terms alone (k1, or k1 k2).
+
+CameraLike = Camera | Mapping[str, Any]
+
+
+def as_camera(camera: CameraLike) -> Camera:
+    """A Camera from a Camera or a dict (with the radial-only shorthand of this module)."""
+    if isinstance(camera, Camera):
+        return camera
+    dist = camera.get("dist")
+    if dist is not None and len(dist) in (1, 2):
+        camera = {**camera, "dist": [*dist, *([0.0] * (5 - len(dist)))]}
+    return Camera.from_dict(camera)
+
+
+@dataclass
+class ModelDifference:
+    rms_px: float
+    max_px: float
+    rms_rotation_compensated_px: float
+    max_rotation_compensated_px: float
+    rotation_deg: float  # size of the removed rotation
+    samples: int  # pixels compared (those where the reference model is invertible)
+
+    def as_dict(self) -> dict[str, float]:
+        return {
+            "rms_px": self.rms_px,
+            "max_px": self.max_px,
+            "rms_rotation_compensated_px": self.rms_rotation_compensated_px,
+            "max_rotation_compensated_px": self.max_rotation_compensated_px,
+            "rotation_deg": self.rotation_deg,
+            "samples": self.samples,
+        }
+
+
+def pixel_grid(width: int, height: int, step: int = 16) -> np.ndarray:
+    """Pixels covering the whole image, corners included (the grid model_difference compares on)."""
+    us = np.unique(np.append(np.arange(0, width, step, dtype=float), width - 1))
+    vs = np.unique(np.append(np.arange(0, height, step, dtype=float), height - 1))
+    uu, vv = np.meshgrid(us, vs)
+    return np.stack([uu.ravel(), vv.ravel()], axis=1)
+
+
+def model_difference(reference: CameraLike, estimate: CameraLike, step: int = 16) -> ModelDifference:
+    """Distance between where the two models put the same ray, over the reference's image."""
+    d = as_camera(reference).difference(as_camera(estimate), step)
+    return ModelDifference(
+        rms_px=float(d["rms_px"]),
+        max_px=float(d["max_px"]),
+        rms_rotation_compensated_px=float(d["rms_rotation_compensated_px"]),
+        max_rotation_compensated_px=float(d["max_rotation_compensated_px"]),
+        rotation_deg=float(d["rotation_deg"]),
+        samples=int(d["samples"]),
+    )

@@ -7,11 +7,13 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from dotcal.errors import DotcalError
+
 # ITU-R BT.601 luma weights, the same as OpenCV's and Pillow's "L" conversion.
 _BT601 = np.array([0.299, 0.587, 0.114])
 
 
-class ImageLoadError(Exception):
+class ImageLoadError(DotcalError):
     """An image file is missing, unreadable, corrupt or truncated."""
 
 

@@ -26,7 +26,7 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 
-from dotcal.accept import Verdict
+from dotcal.calibration.accept import Verdict
 from dotcal.storage import new_run_uuid, open_store
 from dotcal.storage.common import Row, calibration_row, flash_row, verification_row
 from pg_server import PgServer
@@ -117,7 +117,7 @@ _RESERIALED: dict[tuple[bytes, str], bytes] = {}
 
 
 def _reserial(record: bytes, serial: str) -> bytes:
-    from dotcal import protocol
+    from dotcal.device import protocol
 
     key = (record, serial)
     if key not in _RESERIALED:

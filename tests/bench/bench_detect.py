@@ -29,7 +29,7 @@ from rich.table import Table
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 
 from detect_views import TARGETS, board_symmetries, make_views, match_to_truth, render
-from dotcal import _native
+from dotcal import _native, _render
 from dotcal.images import load_grey
 
 REAL = Path(__file__).resolve().parents[1] / "data" / "real"
@@ -270,7 +270,7 @@ def bench_coded(console: Console, width: int, height: int, seed: int, count: int
             cspec = coded_spec(v.target)
             plain = cspec.replace(":coded", "")
             spec = cspec if kind == "coded" else plain
-            image, truth = _native.render_board(
+            image, truth = _render.render_board(
                 v.camera,
                 spec,
                 v.rvec,
@@ -395,7 +395,7 @@ def main() -> None:
         bench_coded(console, width, height, seed, args.views)
     # the lead's shared detector rig (mild distortion, tilts to 45 deg), for cross-reference
     try:
-        from dotcal import sim
+        import sim
     except ImportError:
         sim = None
     if sim is not None and hasattr(sim, "detector_rig"):

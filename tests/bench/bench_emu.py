@@ -26,8 +26,8 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 
-from dotcal import _native
-from dotcal.link import Session
+from dotcal import _native, _render
+from dotcal.device.link import Session
 from emu_util import DEFAULT_SCENARIO, EMU, Emulator
 
 
@@ -74,7 +74,7 @@ def opencv_baseline(scenario: dict, n: int) -> dict:
         rvec = rng.normal(0, 0.3, 3)
         tvec = [-(cols - 1) * pitch / 2, -(rows - 1) * pitch / 2, z]
         t0 = time.perf_counter()
-        img, _ = _native.render_board(
+        img, _ = _render.render_board(
             camera,
             scenario["target"],
             rvec,

@@ -16,14 +16,19 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from dotcal import _native, sim
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
+
+import sim
+from dotcal import _native, _render
 
 SCALE = 8  # baseline canvas oversampling, the renderer's default supersample
 
@@ -153,13 +158,13 @@ def main() -> None:
         first = None
         for k, pose in enumerate(rig.poses):
             t = time.perf_counter()
-            _native.render_board(cam, rig.target, pose.rvec, pose.tvec, seed=k + 1)
+            _render.render_board(cam, rig.target, pose.rvec, pose.tvec, seed=k + 1)
             dt = time.perf_counter() - t
             if first is None:
                 first = dt
             ours.append(dt)
             _, med = timed(
-                lambda p=pose, c=cam, t=rig.target: _native.ideal_contour_centres(c, t, p.rvec, p.tvec),
+                lambda p=pose, c=cam, t=rig.target: _render.ideal_contour_centres(c, t, p.rvec, p.tvec),
                 2,
             )
             truth_t.append(med)
@@ -167,7 +172,7 @@ def main() -> None:
         ours = []
         for k, pose in enumerate(rig.poses):
             t = time.perf_counter()
-            _native.render_board(cam, rig.target, pose.rvec, pose.tvec, seed=k + 1)
+            _render.render_board(cam, rig.target, pose.rvec, pose.tvec, seed=k + 1)
             ours.append(time.perf_counter() - t)
         for pose in rig.poses[: max(2, n_views // 2)]:
             t = time.perf_counter()
@@ -212,7 +217,7 @@ def main() -> None:
     }
     radii = []
     for pose in poses:
-        image, truth = _native.render_board(
+        image, truth = _render.render_board(
             camera.to_dict(), target, pose.rvec, pose.tvec, noise=0, blur=0, light=0
         )
         centres = conic_centres(camera, target, pose)

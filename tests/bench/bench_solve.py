@@ -44,14 +44,15 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from dotcal import _native, sim
-from dotcal.calibrate import detection_to_view, detection_weights
-from dotcal.modeldiff import model_difference
-from dotcal.uncertainty import model_uncertainty
-
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import crb
+import sim
+from dotcal import _native, _render
+from dotcal.calibration.detect import detection_to_view, detection_weights
+from dotcal.calibration.uncertainty import model_uncertainty
+from dotcal.camera import model_difference
 
 REPEATS = 11
 
@@ -128,7 +129,7 @@ def perfect_views(rig, which: str) -> list[dict]:
     cam = rig.camera.to_dict()
     out = []
     for pose in rig.poses:
-        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         ok = t["visible"] > 0
         out.append(
             {

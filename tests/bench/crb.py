@@ -1,7 +1,7 @@
 """Cramér-Rao lower bound on each dot's image-centre position, from the renderer's own images.
 
 The renderer's noise-free image of a view, I, is what render_board draws
-before noise and rounding (`_native.render_board_float`: the board's radiance
+before noise and rounding (`_render.render_board_float`: the board's radiance
 blurred by the optics, integrated over each pixel, times the view's smooth
 illumination); the noise is additive Gaussian, sigma grey levels. Translating
 one dot's image content by
@@ -35,9 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from dotcal import _native, sim
-from dotcal.modeldiff import model_difference
-from dotcal.uncertainty import model_uncertainty
+import sim
+from dotcal import _native, _render
+from dotcal.calibration.uncertainty import model_uncertainty
+from dotcal.camera import model_difference
 
 
 def noise_free_image(
@@ -52,7 +53,7 @@ def noise_free_image(
 ) -> np.ndarray:
     """What render_board draws before noise and rounding, as floats."""
     return np.asarray(
-        _native.render_board_float(
+        _render.render_board_float(
             cam,
             target,
             pose.rvec,
@@ -95,7 +96,7 @@ def rig_crb(
     kr = math.ceil(4.0 * blur_sigma) + 1  # the blur's reach beyond the rim, px
     truths, windows, masks = [], [], []
     for pose in rig.poses:
-        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         ok = t["visible"]
         truth = {key: np.asarray(val)[ok] for key, val in t.items()}
         centres = np.stack([truth["u_contour"], truth["v_contour"]], axis=1)
@@ -172,7 +173,7 @@ def detector_offsets(
     for k, (pose, det) in enumerate(zip(rig.poses, detections, strict=True)):
         if not det["found"]:
             continue
-        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
         for dot in det["dots"]:
             i = where[(int(dot["row"]), int(dot["col"]))]

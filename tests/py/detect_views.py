@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dotcal import _native
+from dotcal import _native, _render
 
 # Boards of several shapes and dot-to-pitch ratios; (spec, dot radius mm).
 TARGETS = (
@@ -99,7 +99,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
         # the dots' outlines (centre +- radius, both axes) must be in view
         offsets = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]) * radius_mm * 2.2
         outline = (pts[:, None, :] + offsets[None]).reshape(-1, 3)
-        uv = _native.project_points(camera, rvec, t, outline)
+        uv = _render.project_points(camera, rvec, t, outline)
         margin = 4
         if not np.all(np.isfinite(uv)):
             continue
@@ -108,7 +108,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
         if uv[:, 0].max() > width - 1 - margin or uv[:, 1].max() > height - 1 - margin:
             continue
         # keep the issue's radius range after perspective and distortion
-        truth = _native.ideal_contour_centres(camera, spec, rvec, t)
+        truth = _render.ideal_contour_centres(camera, spec, rvec, t)
         if not truth["visible"].all():
             continue
         if truth["major"].max() / 2 > 40 * width / 1280 * 1.3:
@@ -119,7 +119,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
 
 def render(view: View) -> tuple[np.ndarray, dict]:
     """The issue's render conditions: noise 2, blur 0.8, uneven light."""
-    return _native.render_board(
+    return _render.render_board(
         view.camera,
         view.target,
         view.rvec,

@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from dotcal import _native, sim
+import sim
+from dotcal import _native, _render
 
 RATIONAL_DIST = (-0.30, 0.12, 0.0008, -0.0005, -0.025, 0.01, -0.004, 0.002)
 
@@ -41,7 +42,7 @@ def make_result(
     sum2 = sum2_raw = 0.0
     errors = []
     for k, pose in enumerate(rig.poses):
-        proj = _native.project_points(cam, pose.rvec, pose.tvec, board)
+        proj = _render.project_points(cam, pose.rvec, pose.tvec, board)
         # A smooth bias that grows towards the image corners, like the contour-centre offset.
         offset = 0.02 * (proj - [cam["cx"], cam["cy"]]) / cam["fx"]
         sigma = noise_px * (6.0 if k == noisy_view else 1.0)

@@ -79,9 +79,9 @@ def project(cam: dict[str, Any], rvec: np.ndarray, tvec: np.ndarray, pts_xy: np.
     k, d = camera_matrix(cam)
     obj = np.concatenate([pts_xy, np.zeros((len(pts_xy), 1))], axis=1)
     if cam.get("skew", 0.0) != 0.0:  # cv2.projectPoints ignores K[0, 1]; the renderer's projection does not
-        from dotcal import _native
+        from dotcal import _render
 
-        return _native.project_points(cam, np.asarray(rvec, float), np.asarray(tvec, float), obj)
+        return _render.project_points(cam, np.asarray(rvec, float), np.asarray(tvec, float), obj)
     uv, _ = cv2.projectPoints(obj, rvec, tvec, k, d)
     return uv.reshape(-1, 2)
 
@@ -173,7 +173,8 @@ def as_solver_views(views: list[View], which: str = "contour", noise_px: float =
 @functools.lru_cache(maxsize=4)
 def rendered_detections(rig_name: str, n_views: int | None = None):
     """(rig, renders, detections) for sim's named rig; cached across the test modules."""
-    from dotcal import _native, sim
+    import sim
+    from dotcal import _native
 
     make = {"wide_angle": sim.wide_angle_rig, "seed": sim.seed_rig}[rig_name]
     rig = make() if n_views is None else make(n_views=n_views)
@@ -188,7 +189,8 @@ def seed_detections(rig_name: str, seed: int):
     the noise seeds tests/bench/bench_solve.py gives it (1000 * seed + 1 for view 0, then
     one more per view), so the bench's seed table covers these solves. The images are
     not kept."""
-    from dotcal import _native, sim
+    import sim
+    from dotcal import _native
 
     make = {"wide_angle": sim.wide_angle_rig, "seed": sim.seed_rig}[rig_name]
     rig = make(seed=seed)
@@ -198,14 +200,14 @@ def seed_detections(rig_name: str, seed: int):
 
 def detector_error_rms(rig, detections) -> float:
     """RMS over the found dots of the distance from the renderer's contour centre, px."""
-    from dotcal import _native
+    from dotcal import _render
 
     cam = rig.camera.to_dict()
     squares = []
     for pose, det in zip(rig.poses, detections, strict=True):
         if not det["found"]:
             continue
-        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
         for dot in det["dots"]:
             i = where[(int(dot["row"]), int(dot["col"]))]

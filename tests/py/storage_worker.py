@@ -13,8 +13,8 @@ import subprocess
 import sys
 from typing import Any
 
-from dotcal import protocol
-from dotcal.accept import Verdict
+from dotcal.calibration.accept import Verdict
+from dotcal.device import protocol
 from dotcal.storage import new_run_uuid, open_store
 from dotcal.storage.common import calibration_row, flash_row
 

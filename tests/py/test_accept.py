@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import result_synth as rs
-from dotcal.accept import (
+from dotcal.calibration.accept import (
     METRICS,
     AcceptError,
     Threshold,
@@ -55,7 +55,7 @@ def test_errors_name_the_bad_part(text, names) -> None:
 def test_every_metric_has_a_unit_and_reads_the_result(result) -> None:
     for metric in METRICS.values():
         assert metric.unit and metric.meaning
-    from dotcal.accept import metric_value
+    from dotcal.calibration.accept import metric_value
 
     assert metric_value(result, "rms") == result["rms_px"]
     assert metric_value(result, "fx_std") == result["std"]["fx"]

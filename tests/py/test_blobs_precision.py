@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from detect_views import make_views, render
-from dotcal import _native
+from dotcal import _native, _render
 
 VIEWS_1280 = make_views(1280, 960, 20, seed=31)
 VIEWS_2592 = make_views(2592, 1944, 3, seed=32)
@@ -114,7 +114,7 @@ def test_light_dots_are_found_with_their_polarity() -> None:
     """The dark dots' bound: the worst light dot over the first 8 views of the 30
     1280x960 sets was 0.041 px."""
     view = VIEWS_1280[5]
-    image, truth = _native.render_board(
+    image, truth = _render.render_board(
         view.camera, view.target, view.rvec, view.tvec, light_dots=True, seed=view.seed
     )
     for polarity in ("any", "light"):

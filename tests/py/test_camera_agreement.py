@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 
 from dotcal import _render
-from dotcal.camera import Camera
-from dotcal.modeldiff import pixel_grid
+from dotcal.camera import Camera, pixel_grid
 
 TOLERANCE_PX = 1e-9
 

@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from dotcal import _native, _render, sim
+import sim
+from dotcal import _native, _render
 from dotcal.camera import Camera
 
 WIDE = Camera(1280, 960, 640.0, 642.0, 645.3, 478.6, 0.7, (-0.3, 0.095, 0.0012, -0.0009, -0.01))

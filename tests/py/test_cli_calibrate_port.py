@@ -9,9 +9,9 @@ from pathlib import Path
 
 from click.testing import CliRunner
 
+from dotcal.camera import model_difference
 from dotcal.cli import main
-from dotcal.link import Session
-from dotcal.modeldiff import model_difference
+from dotcal.device.link import Session
 from emu_util import TEST_SCENARIO, Emulator
 
 

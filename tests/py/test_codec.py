@@ -9,8 +9,9 @@ import struct
 
 import pytest
 
-from dotcal import _native, protocol
-from dotcal.protocol import FrameDecoder, MessageType
+from dotcal import _native
+from dotcal.device import protocol
+from dotcal.device.protocol import FrameDecoder, MessageType
 from test_vectors import GOLDEN, GOLDEN_CALIB
 
 
@@ -272,7 +273,7 @@ def test_intrinsics_quantisation_is_far_below_a_micro_pixel() -> None:
 def test_a_nak_code_newer_than_the_host_is_reported_by_number() -> None:
     """NAK codes may be added without a version bump (PROTOCOL.md, version
     rules): an older host decodes one it cannot name and says its number."""
-    from dotcal.link import NakError
+    from dotcal.device.link import NakError
 
     payload = bytes([int(protocol.MessageType.WRITE_CALIB), 7, 0, 200, 0]) + bytes([4]) + b"busy"
     fields = protocol.decode_payload(protocol.MessageType.NAK, payload)

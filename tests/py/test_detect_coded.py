@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from detect_views import _rotation, _rvec, camera_for, make_views, render
-from dotcal import _native
+from dotcal import _native, _render
 
 SPEC = "dots:30x20:20:d9:coded"  # 580 x 380 mm between the outer dots
 W, H = 1280, 960
@@ -57,7 +57,7 @@ def corner_views(count: int, seed: int) -> list[CodedView]:
 
 
 def render_view(view: CodedView, spec: str = SPEC) -> tuple[np.ndarray, dict]:
-    return _native.render_board(
+    return _render.render_board(
         camera_for(W, H),
         spec,
         view.rvec,
@@ -259,7 +259,7 @@ def test_a_missing_column_does_not_shift_the_indices() -> None:
 def _off_the_edge(view, to_u: float) -> tuple[np.ndarray, np.ndarray]:
     """The view's pose moved sideways so that the board's middle is seen at
     column to_u (about: the shift is taken at the board's mean depth)."""
-    truth = _native.ideal_contour_centres(view.camera, view.target, view.rvec, view.tvec)
+    truth = _render.ideal_contour_centres(view.camera, view.target, view.rvec, view.tvec)
     t = np.array(view.tvec, dtype=float)
     t[0] += (to_u - float(np.nanmean(truth["u_centre"]))) * t[2] / view.camera["fx"]
     return view.rvec, t
@@ -277,7 +277,7 @@ def test_dots_cut_by_the_frame_edge_are_never_reported() -> None:
     for view in [*views, coded]:
         for to_u in (0.0, W - 1.0):
             rvec, tvec = _off_the_edge(view, to_u)
-            image, truth = _native.render_board(
+            image, truth = _render.render_board(
                 view.camera,
                 view.target,
                 rvec,

@@ -48,7 +48,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dotcal import _native, sim
+import sim
+from dotcal import _native
 
 TARGET = "dots:8x6:24:d9.6"
 CAMERA = sim.Camera(1280, 960, 1000.0, 1000.0, 639.5, 479.5, 0.0, ())

@@ -15,7 +15,7 @@ from detect_views import (
     match_to_truth,
     render,
 )
-from dotcal import _native
+from dotcal import _native, _render
 
 VIEWS_1280 = make_views(1280, 960, 20, seed=2024)
 VIEWS_2592 = make_views(2592, 1944, 3, seed=77)
@@ -74,7 +74,7 @@ def test_views_cover_the_issue_range() -> None:
     assert max(tilts) == 50.0
     radii = []
     for v in VIEWS_1280:
-        t = _native.ideal_contour_centres(v.camera, v.target, v.rvec, v.tvec)
+        t = _render.ideal_contour_centres(v.camera, v.target, v.rvec, v.tvec)
         radii += [t["major"].min() / 2, t["major"].max() / 2]
     assert min(radii) < 10 and max(radii) > 35
     assert {v.camera["dist"][0] for v in VIEWS_1280} == {-0.3}

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dotcal import _native, protocol
-from dotcal.protocol import Message, MessageType, NakCode
-from dotcal.station_key import sign_record
+from dotcal import _render
+from dotcal.device import protocol
+from dotcal.device.protocol import Message, MessageType, NakCode
+from dotcal.device.station_key import sign_record
 from emu_util import DOTCAMD, EVENT_TIMEOUT_S, built
 
 CAMERA = {
@@ -78,7 +79,7 @@ def test_dotcamd_serves_files_and_stores(tmp_path: Path) -> None:
     images.mkdir()
     truth = []
     for k, (rx, z) in enumerate([(0.1, 420.0), (-0.2, 380.0), (0.25, 450.0)]):
-        img, t = _native.render_board(CAMERA, TARGET, [rx, 0.1, 0.05], [-60.0, -40.0, z], seed=k)
+        img, t = _render.render_board(CAMERA, TARGET, [rx, 0.1, 0.05], [-60.0, -40.0, z], seed=k)
         (images / f"frame{k:02d}.pgm").write_bytes(
             b"P5\n640 480\n255\n" + np.ascontiguousarray(img).tobytes()
         )

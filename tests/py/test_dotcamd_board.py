@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dotcal.protocol import MessageType
+from dotcal.device.protocol import MessageType
 from emu_util import DOTCAMD, EVENT_TIMEOUT_S, ROOT, built
 from test_dotcamd import MasterLink
 

@@ -11,11 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from dotcal import _native
-from dotcal.flash import calibration_record, flash_and_verify, plane_pose
-from dotcal.link import Session
-from dotcal.live import collect_views, views_for_solver
-from dotcal.modeldiff import model_difference
-from dotcal.protocol import DetectStatus
+from dotcal.camera import model_difference
+from dotcal.device.flash import flash_and_verify
+from dotcal.device.link import Session
+from dotcal.device.protocol import DetectStatus
+from dotcal.device.record import calibration_record, plane_pose
+from dotcal.live.capture import collect_views, views_for_solver
 from emu_util import (
     COLLECT_TIMEOUT_S,
     DEFAULT_SCENARIO,
@@ -128,7 +129,7 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
 
 
 def test_calibrate_over_port_with_flash(tmp_path: Path) -> None:
-    from dotcal.live_calibrate import calibrate_over_port
+    from dotcal.live.calibrate import calibrate_over_port
 
     asked: list[str] = []
     with Emulator(tmp_path / "a", tmp_path / "store") as emu:

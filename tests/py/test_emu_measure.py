@@ -15,9 +15,9 @@ import numpy as np
 from click.testing import CliRunner
 
 from dotcal.cli import main
-from dotcal.flash import calibration_record
-from dotcal.link import Session
-from dotcal.protocol import DetectStatus
+from dotcal.device.link import Session
+from dotcal.device.protocol import DetectStatus
+from dotcal.device.record import calibration_record
 from emu_util import DEFAULT_SCENARIO, EVENT_TIMEOUT_S, Emulator
 
 

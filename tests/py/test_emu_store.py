@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from dotcal import protocol
 from dotcal.cli import main
-from dotcal.link import LinkError, NakError, Session
-from dotcal.protocol import NakCode
+from dotcal.device import protocol
+from dotcal.device.link import LinkError, NakError, Session
+from dotcal.device.protocol import NakCode
 from emu_util import EVENT_TIMEOUT_S, Emulator
 
 POWER_CUT_EXIT = 75

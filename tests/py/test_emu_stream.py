@@ -13,8 +13,8 @@ import pytest
 from click.testing import CliRunner
 
 from dotcal.cli import main
-from dotcal.link import LinkError, NakError, Session
-from dotcal.protocol import DetectStatus, NakCode
+from dotcal.device.link import LinkError, NakError, Session
+from dotcal.device.protocol import DetectStatus, NakCode
 from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator, wait_for
 
 TARGET = TEST_SCENARIO["target"]

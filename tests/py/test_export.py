@@ -12,9 +12,9 @@ import yaml
 from click.testing import CliRunner
 
 import result_synth as rs
-from dotcal import _native
+from dotcal import _native, _render
 from dotcal.cli import main
-from dotcal.export import ExportError, export_text
+from dotcal.report.export import ExportError, export_text
 
 
 @pytest.fixture(scope="module", params=["opencv5", "rational8"])
@@ -155,7 +155,7 @@ def test_mrcal_export_follows_the_documented_format(result) -> None:
     k = np.array([[intr[0], 0.0, intr[2]], [0.0, intr[1], intr[3]], [0.0, 0.0, 1.0]])
     view = result["views"][0]
     board = np.array([[x, y, 0.0] for _, _, x, y in _native.target_object_points("dots:9x7:30:d16")])
-    truth = _native.project_points(cam, np.array(view["rvec"]), np.array(view["tvec"]), board)
+    truth = _render.project_points(cam, np.array(view["rvec"]), np.array(view["tvec"]), board)
     uv, _ = cv2.projectPoints(board, np.array(view["rvec"]), np.array(view["tvec"]), k, np.array(intr[4:]))
     assert np.abs(uv.reshape(-1, 2) - truth).max() < 1e-6
 

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from rich.console import Console
 
-from dotcal.guidance import (
+from dotcal.live.capture import AutoCapture, LiveView
+from dotcal.live.display import MultiDisplay, SingleDisplay
+from dotcal.live.guidance import (
     block_map,
     coverage_grid,
     frame_sharpness,
@@ -17,8 +19,6 @@ from dotcal.guidance import (
     next_hint,
     view_tilt,
 )
-from dotcal.live import AutoCapture, LiveView
-from dotcal.live_calibrate import MultiDisplay, SingleDisplay
 
 W, H = 800, 600
 TARGET = "dots:9x7:20"

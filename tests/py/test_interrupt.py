@@ -22,8 +22,8 @@ import pytest
 from click.testing import CliRunner
 
 from dotcal.cli import main
-from dotcal.link import Session
-from dotcal.protocol import MessageType
+from dotcal.device.link import Session
+from dotcal.device.protocol import MessageType
 from emu_util import (
     COLLECT_TIMEOUT_S,
     EVENT_TIMEOUT_S,
@@ -231,10 +231,11 @@ def test_ctrl_c_at_the_flash_prompt_is_an_interrupt_not_a_question(
     raised) must not leave the prompt waiting for a key; one that lands as the
     prompt is entered (KeyboardInterrupt before click turns it into Abort) is
     the same interrupt. Either way: Interrupted, nothing flashed."""
-    from dotcal import cmd_calibrate
-    from dotcal.accept import Verdict
-    from dotcal.live import Interrupted
-    from dotcal.live_calibrate import CtrlC
+    from dotcal.calibration.accept import Verdict
+    from dotcal.cli import calibrate as cli_calibrate
+    from dotcal.cli.interrupt import CtrlC
+    from dotcal.live import several
+    from dotcal.live.capture import Interrupted
 
     ctrl_c = CtrlC()
     asked: list[str] = []
@@ -254,10 +255,10 @@ def test_ctrl_c_at_the_flash_prompt_is_an_interrupt_not_a_question(
             raise KeyboardInterrupt
         return True
 
-    monkeypatch.setattr(cmd_calibrate, "calibrate_over_port", fake_over_port)
-    monkeypatch.setattr(cmd_calibrate.click, "confirm", fake_confirm)
+    monkeypatch.setattr(several, "calibrate_over_port", fake_over_port)
+    monkeypatch.setattr(cli_calibrate.click, "confirm", fake_confirm)
     with pytest.raises(Interrupted, match="flash prompt"):
-        job = cmd_calibrate.LiveJob(
+        job = several.LiveJob(
             TARGET,
             12,
             8,
@@ -269,5 +270,5 @@ def test_ctrl_c_at_the_flash_prompt_is_an_interrupt_not_a_question(
             bias=True,
             judge=lambda *a: Verdict(passed=True, failures=[]),
         )
-        cmd_calibrate._calibrate_live("P", job, ctrl_c=ctrl_c)
+        several.calibrate_camera("P", job, ask=cli_calibrate._prompt(ctrl_c), cancel=ctrl_c.event)
     assert asked == ([] if when == "before the prompt" else ["write this calibration?"])

@@ -16,10 +16,11 @@ import pytest
 import serial
 from click.testing import CliRunner
 
-from dotcal import _native, protocol
+from dotcal import _native
 from dotcal.cli import main
-from dotcal.link import Session
-from dotcal.protocol import Message, MessageType
+from dotcal.device import protocol
+from dotcal.device.link import Session
+from dotcal.device.protocol import Message, MessageType
 from emu_util import EVENT_TIMEOUT_S, Emulator
 from test_emu_store import record, stored_crc
 

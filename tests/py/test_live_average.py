@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dotcal.link import LinkError
-from dotcal.live import AutoCapture, collect_views
-from dotcal.protocol import DetectStatus, Message, MessageType
+from dotcal.device.link import LinkError
+from dotcal.device.protocol import DetectStatus, Message, MessageType
+from dotcal.live.capture import AutoCapture, collect_views
 
 W, H = 1280, 960
 TARGET = "dots:9x7:20"
@@ -186,7 +186,7 @@ def test_verify_views_finish_their_averaging_like_calibrate_views() -> None:
     # dotcal verify captures its views with the same AutoCapture: its last view
     # must average its still spell as the others do, not stop at the 2 frames
     # that captured it (and the camera going quiet then keeps what it has)
-    from dotcal.cmd_verify import capture_views
+    from dotcal.live.verify import capture_views
 
     frames = [frame(board_at(0.0), k) for k in range(5)]
     frames += [frame(board_at(200.0, 150.0), 5 + k) for k in range(12)]

@@ -12,9 +12,9 @@ from typing import Any
 import pytest
 from click.testing import CliRunner
 
+from dotcal.camera import model_difference
 from dotcal.cli import main
-from dotcal.live_calibrate import discover_ports, parse_usb_id
-from dotcal.modeldiff import model_difference
+from dotcal.device.ports import discover_ports, parse_usb_id
 from emu_util import TEST_SCENARIO, Emulator
 
 

@@ -8,11 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dotcal import _native, _render, sim
-from dotcal.calibrate import detection_to_view
+import sim
+from dotcal import _native, _render
+from dotcal.calibration.detect import detection_to_view
 from dotcal.camera import Camera
-from dotcal.cmd_verify import view_errors
-from dotcal.flash import plane_pose
+from dotcal.device.record import plane_pose
+from dotcal.live.verify import view_errors
 
 #: Renders: a view's pose error against the prediction from its detector noise, sigma^2
 #: (J^T J)^-1, per component (rotation about the camera axes, translation). Measured when

@@ -10,9 +10,10 @@ from typing import Any
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dotcal import _native, protocol
-from dotcal.protocol import FrameDecoder
-from dotcal.protocol import MessageType as T
+from dotcal import _native
+from dotcal.device import protocol
+from dotcal.device.protocol import FrameDecoder
+from dotcal.device.protocol import MessageType as T
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from dotcal import _native
+from dotcal import _native, _render
 
 FLAT = {
     "width": 800,
@@ -64,13 +64,13 @@ def test_project_points_matches_opencv(cam: dict) -> None:
                 rng.uniform(-5, 5, 200),
             ]
         )
-        ours = _native.project_points(cam, rvec, tvec, pts)
+        ours = _render.project_points(cam, rvec, tvec, pts)
         ref, _ = cv2.projectPoints(pts, rvec, tvec, k_matrix(cam), np.array(cam["dist"]))
         assert np.max(np.abs(ours - ref[:, 0, :])) < 1e-9
 
 
 def test_points_behind_the_camera_are_nan() -> None:
-    uv = _native.project_points(FLAT, [0, 0, 0], [0, 0, 100], np.array([[0.0, 0.0, -200.0], [0.0, 0.0, 0.0]]))
+    uv = _render.project_points(FLAT, [0, 0, 0], [0, 0, 100], np.array([[0.0, 0.0, -200.0], [0.0, 0.0, 0.0]]))
     assert np.all(np.isnan(uv[0])) and np.all(np.isfinite(uv[1]))
 
 
@@ -87,7 +87,7 @@ def conic_centre(cam: dict, rvec: np.ndarray, tvec: np.ndarray, x: float, y: flo
 def test_contour_centre_is_the_projected_conic_centre() -> None:
     target = "dots:6x5:20:d12"
     rvec, tvec = np.array([0.5, -0.4, 0.1]), np.array([-40.0, -30.0, 350.0])
-    truth = _native.ideal_contour_centres(FLAT, target, rvec, tvec)
+    truth = _render.ideal_contour_centres(FLAT, target, rvec, tvec)
     bias = []
     for k in range(len(truth["row"])):
         centre = conic_centre(FLAT, rvec, tvec, truth["x_mm"][k], truth["y_mm"][k], truth["radius_mm"][k])
@@ -105,7 +105,7 @@ def test_contour_centre_is_the_projected_conic_centre() -> None:
 
 
 def test_fronto_parallel_contour_centre_is_the_projected_centre() -> None:
-    truth = _native.ideal_contour_centres(FLAT, "dots:6x5:20:d12", [0, 0, 0], [-50.0, -40.0, 400.0])
+    truth = _render.ideal_contour_centres(FLAT, "dots:6x5:20:d12", [0, 0, 0], [-50.0, -40.0, 400.0])
     assert np.max(np.abs(truth["u_contour"] - truth["u_centre"])) < 1e-9
     assert np.max(np.abs(truth["v_contour"] - truth["v_centre"])) < 1e-9
     assert np.allclose(truth["major"], 2 * 1000.0 * 6.0 / 400.0, atol=1e-9)
@@ -131,7 +131,7 @@ def test_coverage_sum_is_the_analytic_ellipse_area() -> None:
     # tilted, where the image of each dot is an exact ellipse.
     target = "dots:5x4:25:d14"
     rvec, tvec = np.array([0.35, 0.3, 0.2]), np.array([-50.0, -40.0, 420.0])
-    image, truth = _native.render_board(FLAT, target, rvec, tvec, **CLEAN)
+    image, truth = _render.render_board(FLAT, target, rvec, tvec, **CLEAN)
     sums = dot_sums(image, truth, 40.0, 210.0, half=int(truth["major"].max() / 2) + 4)
     area = math.pi * truth["major"] * truth["minor"] / 4.0
     assert np.max(np.abs(sums[:, 0] / area - 1.0)) < 5e-4
@@ -143,7 +143,7 @@ def test_centroid_matches_truth_at_subpixel_offsets(offset: float) -> None:
     # centre. A half-pixel convention error would show up as 0.5 px.
     z = 500.0
     tvec = [-60.0 + offset * z / 1000.0, -40.0 + 0.5 * offset * z / 1000.0, z]
-    image, truth = _native.render_board(FLAT, "dots:5x4:30:d16", [0, 0, 0], tvec, **CLEAN)
+    image, truth = _render.render_board(FLAT, "dots:5x4:30:d16", [0, 0, 0], tvec, **CLEAN)
     assert abs(truth["u_centre"][0] - (399.5 - 120.0 + offset)) < 1e-9
     sums = dot_sums(image, truth, 40.0, 210.0, half=20)
     assert np.max(np.abs(sums[:, 1] - truth["u_centre"])) < 0.002
@@ -152,9 +152,9 @@ def test_centroid_matches_truth_at_subpixel_offsets(offset: float) -> None:
 
 def test_same_seed_same_image_and_seeds_differ() -> None:
     args = (WIDE5, "dots:9x7:30:d16", [0.2, -0.3, 0.1], [-100.0, -60.0, 500.0])
-    a, _ = _native.render_board(*args, seed=3)
-    b, _ = _native.render_board(*args, seed=3)
-    c, _ = _native.render_board(*args, seed=4)
+    a, _ = _render.render_board(*args, seed=3)
+    b, _ = _render.render_board(*args, seed=3)
+    c, _ = _render.render_board(*args, seed=4)
     assert np.array_equal(a, b)
     assert np.mean(a != c) > 0.3
 
@@ -162,11 +162,11 @@ def test_same_seed_same_image_and_seeds_differ() -> None:
 def test_noise_seed_changes_the_noise_and_keeps_the_lighting() -> None:
     # A camera's frames: one scene lighting (seed), fresh noise each frame.
     args = (WIDE5, "dots:9x7:30:d16", [0.2, -0.3, 0.1], [-100.0, -60.0, 500.0])
-    a, _ = _native.render_board(*args, seed=3, noise_seed=11, light=0.6)
-    b, _ = _native.render_board(*args, seed=3, noise_seed=12, light=0.6)
-    other_light, _ = _native.render_board(*args, seed=4, noise_seed=11, light=0.6)
-    clean_a, _ = _native.render_board(*args, seed=3, noise_seed=11, light=0.6, noise=0.0)
-    clean_b, _ = _native.render_board(*args, seed=3, noise_seed=12, light=0.6, noise=0.0)
+    a, _ = _render.render_board(*args, seed=3, noise_seed=11, light=0.6)
+    b, _ = _render.render_board(*args, seed=3, noise_seed=12, light=0.6)
+    other_light, _ = _render.render_board(*args, seed=4, noise_seed=11, light=0.6)
+    clean_a, _ = _render.render_board(*args, seed=3, noise_seed=11, light=0.6, noise=0.0)
+    clean_b, _ = _render.render_board(*args, seed=3, noise_seed=12, light=0.6, noise=0.0)
     assert np.array_equal(clean_a, clean_b)
     diff = a.astype(float) - b.astype(float)
     assert np.mean(a != b) > 0.3
@@ -180,7 +180,7 @@ def test_noise_sigma_on_a_flat_region() -> None:
     # The camera sees only the middle of a large board: a flat field.
     target = "dots:3x3:200:d10"
     for sigma in (2.0, 5.0):
-        image, _ = _native.render_board(
+        image, _ = _render.render_board(
             FLAT,
             target,
             [0, 0, 0],
@@ -216,7 +216,7 @@ def _render_right_edge(sigma: float, shift: float) -> tuple[np.ndarray, float]:
     over a black background; returns the image and the edge's u."""
     tvec = [-100.0 + shift * 0.5, -20.0, 500.0]
     edge_u = 399.5 + 1000.0 * (80.0 - 100.0) / 500.0 + shift  # board x_max = 40 + 40 mm
-    image, _ = _native.render_board(
+    image, _ = _render.render_board(
         FLAT,
         "dots:2x2:40:d10",
         [0, 0, 0],
@@ -284,7 +284,7 @@ def test_blur_straight_edge_matches_continuous_optics(sigma: float) -> None:
 
 def test_uneven_light_is_smooth_and_as_strong_as_asked() -> None:
     target = "dots:3x3:200:d10"
-    image, _ = _native.render_board(
+    image, _ = _render.render_board(
         FLAT, target, [0, 0, 0], [-300.0, -300.0, 400.0], noise=0.0, blur=0.0, light=0.4
     )
     flat = image[100:500, 100:700].astype(np.float64) / 210.0
@@ -295,7 +295,7 @@ def test_uneven_light_is_smooth_and_as_strong_as_asked() -> None:
 
 
 def test_light_dots_on_a_dark_board() -> None:
-    image, truth = _native.render_board(
+    image, truth = _render.render_board(
         FLAT,
         "dots:5x4:30:d16",
         [0, 0, 0],
@@ -309,16 +309,16 @@ def test_light_dots_on_a_dark_board() -> None:
 
 
 def test_marker_dot_is_enlarged() -> None:
-    truth = _native.ideal_contour_centres(FLAT, "dots:5x4:30:d10:marker", [0, 0, 0], [-60.0, -40.0, 500.0])
+    truth = _render.ideal_contour_centres(FLAT, "dots:5x4:30:d10:marker", [0, 0, 0], [-60.0, -40.0, 500.0])
     assert truth["radius_mm"][0] == pytest.approx(8.0)  # 1.6 x 10 mm, under 0.9 x 30 mm
     assert np.all(truth["radius_mm"][1:] == pytest.approx(5.0))
-    capped = _native.ideal_contour_centres(FLAT, "dots:5x4:10:d8:marker", [0, 0, 0], [-20.0, -15.0, 300.0])
+    capped = _render.ideal_contour_centres(FLAT, "dots:5x4:10:d8:marker", [0, 0, 0], [-20.0, -15.0, 300.0])
     assert capped["radius_mm"][0] == pytest.approx(4.5)  # 0.9 x pitch
 
 
 def test_distorted_render_puts_dots_at_their_truth() -> None:
     rvec, tvec = np.array([0.3, -0.45, 0.1]), np.array([-150.0, -100.0, 450.0])
-    image, truth = _native.render_board(WIDE5, "dots:9x7:30:d16", rvec, tvec, **CLEAN)
+    image, truth = _render.render_board(WIDE5, "dots:9x7:30:d16", rvec, tvec, **CLEAN)
     assert truth["visible"].sum() > 50
     for k in np.flatnonzero(truth["visible"]):
         u, v = round(truth["u_contour"][k]), round(truth["v_contour"][k])
@@ -332,24 +332,24 @@ def test_distorted_render_puts_dots_at_their_truth() -> None:
 def test_bad_inputs_raise_value_error() -> None:
     good = dict(FLAT)
     with pytest.raises(ValueError, match="dist"):
-        _native.render_board({**good, "dist": [0.1, 0.2, 0.3]}, "dots:5x4:30", [0, 0, 0], [0, 0, 500])
+        _render.render_board({**good, "dist": [0.1, 0.2, 0.3]}, "dots:5x4:30", [0, 0, 0], [0, 0, 500])
     with pytest.raises(ValueError, match="fx"):
-        _native.render_board(
+        _render.render_board(
             {k: v for k, v in good.items() if k != "fx"},
             "dots:5x4:30",
             [0, 0, 0],
             [0, 0, 500],
         )
     with pytest.raises(ValueError, match="target"):
-        _native.render_board(good, "dots:5x:30", [0, 0, 0], [0, 0, 500])
+        _render.render_board(good, "dots:5x:30", [0, 0, 0], [0, 0, 500])
     with pytest.raises(ValueError, match="DIAMETER|overlap"):
-        _native.render_board(good, "dots:5x4:10:d12", [0, 0, 0], [0, 0, 500])
+        _render.render_board(good, "dots:5x4:10:d12", [0, 0, 0], [0, 0, 500])
     with pytest.raises(ValueError, match="tvec"):
-        _native.render_board(good, "dots:5x4:30", [0, 0, 0], [0, 0])
+        _render.render_board(good, "dots:5x4:30", [0, 0, 0], [0, 0])
     with pytest.raises(ValueError, match="supersample"):
-        _native.render_board(good, "dots:5x4:30", [0, 0, 0], [0, 0, 500], supersample=0)
+        _render.render_board(good, "dots:5x4:30", [0, 0, 0], [0, 0, 500], supersample=0)
     with pytest.raises(ValueError, match="points_mm"):
-        _native.project_points(good, [0, 0, 0], [0, 0, 500], np.zeros((4, 2)))
+        _render.project_points(good, [0, 0, 0], [0, 0, 500], np.zeros((4, 2)))
 
 
 def test_coverage_matches_brute_force_on_a_distorted_rig() -> None:
@@ -357,7 +357,7 @@ def test_coverage_matches_brute_force_on_a_distorted_rig() -> None:
     # pixel's radiance against 16x16 point samples mapped by exact undistortion and
     # a plane intersection computed here. A pixel wrongly taken as "pure" would be
     # off by a large part of the contrast; 16x16 samples are good to about 1/32.
-    from dotcal import sim
+    import sim
 
     rig = sim.wide_angle_rig(n_views=3, seed=21)
     cam = rig.camera.to_dict()
@@ -368,10 +368,10 @@ def test_coverage_matches_brute_force_on_a_distorted_rig() -> None:
     n = 16
     o = (np.arange(n) + 0.5) / n - 0.5
     for pose in rig.poses:
-        scene, _ = _native.render_radiance(
+        scene, _ = _render.render_radiance(
             cam, rig.target, pose.rvec, pose.tvec, dark=0, bright=100, background=200
         )
-        truth = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        truth = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         anywhere = np.column_stack([rng.integers(0, 1280, 1000), rng.integers(0, 960, 1000)])
         k = rng.integers(0, len(truth["row"]), 1000)
         a = rng.uniform(0, 2 * np.pi, 1000)
@@ -384,7 +384,7 @@ def test_coverage_matches_brute_force_on_a_distorted_rig() -> None:
         pix = np.vstack([anywhere, np.clip(np.round(edge), 0, [1279, 959]).astype(int)])
         su = np.repeat(pix[:, 0, None, None] + o[None, None, :], n, axis=1)
         sv = np.repeat(pix[:, 1, None, None] + o[None, :, None], n, axis=2)
-        xy = _native.undistort_points(cam, np.column_stack([su.ravel(), sv.ravel()]))
+        xy = _render.undistort_points(cam, np.column_stack([su.ravel(), sv.ravel()]))
         rot = cv2.Rodrigues(np.asarray(pose.rvec, dtype=float))[0]
         ray = np.column_stack([xy, np.ones(len(xy))])
         depth = (rot[:, 2] @ pose.tvec) / (ray @ rot[:, 2])
@@ -404,8 +404,8 @@ def test_coverage_matches_brute_force_on_a_distorted_rig() -> None:
 
 def test_textured_background_varies_smoothly_around_the_board() -> None:
     args = (FLAT, "dots:3x3:20:d10", [0, 0, 0], [-20.0, -20.0, 600.0])
-    plain, _ = _native.render_board(*args, **CLEAN, background=90)
-    textured, truth = _native.render_board(*args, **CLEAN, background=90, texture=30)
+    plain, _ = _render.render_board(*args, **CLEAN, background=90)
+    textured, truth = _render.render_board(*args, **CLEAN, background=90, texture=30)
     corner = textured[:100, :100].astype(np.float64)
     assert np.all(plain[:100, :100] == 90)
     assert corner.max() - corner.min() > 10.0
@@ -420,7 +420,7 @@ def test_textured_background_varies_smoothly_around_the_board() -> None:
 
 
 def test_asymmetric_grid_dots_sit_at_their_truth() -> None:
-    image, truth = _native.render_board(FLAT, "adots:4x11:20:d8", [0, 0, 0], [-70.0, -100.0, 500.0], **CLEAN)
+    image, truth = _render.render_board(FLAT, "adots:4x11:20:d8", [0, 0, 0], [-70.0, -100.0, 500.0], **CLEAN)
     assert len(truth["row"]) == 44
     # Odd rows are shifted by one pitch (OpenCV's layout).
     assert truth["x_mm"][4] == pytest.approx(20.0) and truth["x_mm"][0] == pytest.approx(0.0)
@@ -432,7 +432,7 @@ def test_asymmetric_grid_dots_sit_at_their_truth() -> None:
 
 def test_board_partly_behind_the_camera() -> None:
     # Tilted 80 degrees and close: part of the board plane is behind the camera.
-    image, truth = _native.render_board(FLAT, "dots:10x10:30:d10", [-1.4, 0.0, 0.0], [-135.0, 0.0, 30.0])
+    image, truth = _render.render_board(FLAT, "dots:10x10:30:d10", [-1.4, 0.0, 0.0], [-135.0, 0.0, 30.0])
     assert image.shape == (600, 800)
     behind = ~np.isfinite(truth["u_centre"])
     assert behind.any() and (~behind).any()
@@ -441,7 +441,7 @@ def test_board_partly_behind_the_camera() -> None:
 
 def test_folding_distortion_is_refused() -> None:
     with pytest.raises(ValueError, match="distortion"):
-        _native.render_board(
+        _render.render_board(
             {**FLAT, "dist": [-1.5, 0.0, 0.0, 0.0, 0.0]},
             "dots:5x4:30",
             [0, 0, 0],
@@ -455,8 +455,8 @@ def test_a_frame_does_not_depend_on_the_frames_before() -> None:
     # beyond a tile, tiny, none), supersampling, texture, light dots, pose and camera,
     # then A again gives the same floats and bytes.
     args = (WIDE5, "dots:9x7:30:d16", [0.2, -0.3, 0.1], [-100.0, -60.0, 500.0])
-    first = _native.render_board_float(*args, blur=0.8, seed=3)
-    first_u8, _ = _native.render_board(*args, blur=0.8, seed=3)
+    first = _render.render_board_float(*args, blur=0.8, seed=3)
+    first_u8, _ = _render.render_board(*args, blur=0.8, seed=3)
     others: list[dict[str, float | int | bool]] = [
         {"blur": 5.0, "supersample": 3, "texture": 12.0, "light_dots": True},
         {"blur": 0.05, "supersample": 32},
@@ -464,11 +464,11 @@ def test_a_frame_does_not_depend_on_the_frames_before() -> None:
         {"blur": 2.0, "supersample": 1},
     ]
     for kw in others:
-        _native.render_board(WIDE5, "dots:9x7:30:d16", [-0.3, 0.2, 0.4], [-60.0, -90.0, 380.0], **kw)
-        _native.render_board(FLAT, "dots:5x4:30:d12", [0, 0, 0], [-60, -40, 400], **kw)
-        again = _native.render_board_float(*args, blur=0.8, seed=3)
+        _render.render_board(WIDE5, "dots:9x7:30:d16", [-0.3, 0.2, 0.4], [-60.0, -90.0, 380.0], **kw)
+        _render.render_board(FLAT, "dots:5x4:30:d12", [0, 0, 0], [-60, -40, 400], **kw)
+        again = _render.render_board_float(*args, blur=0.8, seed=3)
         assert np.array_equal(first, again)
-        again_u8, _ = _native.render_board(*args, blur=0.8, seed=3)
+        again_u8, _ = _render.render_board(*args, blur=0.8, seed=3)
         assert np.array_equal(first_u8, again_u8)
 
 
@@ -479,8 +479,8 @@ def test_render_board_float_is_the_image_before_noise_and_rounding() -> None:
         {"blur": 0.0, "light": 0.0},
     ]
     for kw in settings:
-        image, _ = _native.render_board(*args, noise=0.0, seed=5, **kw)
-        floats = _native.render_board_float(*args, seed=5, **kw)
+        image, _ = _render.render_board(*args, noise=0.0, seed=5, **kw)
+        floats = _render.render_board_float(*args, seed=5, **kw)
         assert floats.dtype == np.float32 and floats.shape == image.shape
         want = np.floor(np.clip(floats, 0.0, 255.0) + np.float32(0.5)).astype(np.uint8)
         assert np.array_equal(image, want)

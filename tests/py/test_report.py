@@ -12,9 +12,9 @@ from click.testing import CliRunner
 from PIL import Image
 
 import result_synth as rs
-from dotcal import _native
+from dotcal import _render
 from dotcal.cli import main
-from dotcal.report import (
+from dotcal.report.html import (
     PLOT_FILES,
     coverage_grid,
     distortion_field,
@@ -99,10 +99,10 @@ def test_distortion_field_agrees_with_the_native_undistortion(model) -> None:
         (pixels[:, 1] - cam["cy"]) / cam["fy"],
     )
     # Go to the distorted position the field claims (|d| along the radial+tangential move), then undo it.
-    from dotcal.report import distort_normalised, to_pixels
+    from dotcal.report.html import distort_normalised, to_pixels
 
     ud, vd = to_pixels(cam, *distort_normalised(cam, x, y))
-    back = _native.undistort_points(cam, np.column_stack([ud, vd]))
+    back = _render.undistort_points(cam, np.column_stack([ud, vd]))
     assert np.abs(back[:, 0] - x).max() < 1e-6 and np.abs(back[:, 1] - y).max() < 1e-6
     assert np.allclose(mag.ravel(), np.hypot(ud - pixels[:, 0], vd - pixels[:, 1]))
     centre = np.argmin(np.hypot(pixels[:, 0] - cam["cx"], pixels[:, 1] - cam["cy"]))

@@ -9,7 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
-from dotcal import _native, sim
+import sim
+from dotcal import _render
 
 
 def tilt_deg(pose: sim.Pose) -> float:
@@ -41,7 +42,7 @@ def test_camera_dict_and_matrix() -> None:
     # The native model takes the dict as meant: skew, k1 and the principal
     # point all act on a point off the axis (by hand: x = 0.1, y = 0.05,
     # r^2 = 0.0125, radial factor 1 + 0.1 r^2).
-    uv = _native.project_points(d, [0, 0, 0], [0, 0, 500], np.array([[50.0, 25.0, 0.0], [0.0, 0.0, 0.0]]))
+    uv = _render.project_points(d, [0, 0, 0], [0, 0, 500], np.array([[50.0, 25.0, 0.0], [0.0, 0.0, 0.0]]))
     radial = 1.0 + 0.1 * (0.1**2 + 0.05**2)
     xd, yd = 0.1 * radial, 0.05 * radial
     want = [[500.0 * xd + 0.5 * yd + 320.0, 501.0 * yd + 240.0], [320.0, 240.0]]
@@ -63,7 +64,7 @@ def test_random_poses_keep_the_board_in_view_and_spread() -> None:
     assert len(poses) == 18
     centres = []
     for pose in poses:
-        truth = _native.ideal_contour_centres(cam.to_dict(), target, pose.rvec, pose.tvec)
+        truth = _render.ideal_contour_centres(cam.to_dict(), target, pose.rvec, pose.tvec)
         assert truth["visible"].all()
         # The margin holds for every dot's whole ellipse.
         half = truth["major"] / 2
@@ -132,7 +133,7 @@ def test_wide_angle_rig() -> None:
     assert cam.dist[0] == pytest.approx(-0.3) and len(rig.poses) == 20 and rig.target == "dots:9x7:30:d16"
     radii, tilts = [], []
     for pose in rig.poses:
-        truth = _native.ideal_contour_centres(cam.to_dict(), rig.target, pose.rvec, pose.tvec)
+        truth = _render.ideal_contour_centres(cam.to_dict(), rig.target, pose.rvec, pose.tvec)
         assert len(truth["row"]) == 63 and truth["visible"].all()
         radii.extend(truth["major"] / 2)
         tilts.append(tilt_deg(pose))
@@ -153,13 +154,13 @@ def test_seed_rig_replicates_the_paper() -> None:
     )
     # About 0.1 % radial distortion at the image corner.
     corner = np.array([[0.0, 0.0]])
-    xy = _native.undistort_points(cam.to_dict(), corner)[0]
+    xy = _render.undistort_points(cam.to_dict(), corner)[0]
     xd = np.array([(0.0 - cam.cx) / cam.fx, (0.0 - cam.cy) / cam.fy])
     distortion = abs(np.linalg.norm(xd) / np.linalg.norm(xy) - 1.0)
     assert 0.0007 < distortion < 0.0013
     radii = []
     for pose in rig.poses:
-        truth = _native.ideal_contour_centres(cam.to_dict(), rig.target, pose.rvec, pose.tvec)
+        truth = _render.ideal_contour_centres(cam.to_dict(), rig.target, pose.rvec, pose.tvec)
         assert len(truth["row"]) == 48 and truth["visible"].all()
         radii.extend(truth["major"] / 2)
     # The paper's table: radii around 38.6 px.

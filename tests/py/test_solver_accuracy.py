@@ -46,9 +46,9 @@ import pytest
 
 import solver_synth as ss
 from dotcal import _native
-from dotcal.calibrate import detection_to_view
-from dotcal.modeldiff import ModelDifference, model_difference
-from dotcal.uncertainty import model_uncertainty
+from dotcal.calibration.detect import detection_to_view
+from dotcal.calibration.uncertainty import model_uncertainty
+from dotcal.camera import ModelDifference, model_difference
 
 RIGS = ("wide_angle", "seed")
 SEEDS = (None, 101, 202, 303)  # None: the rig's default poses and render seeds

@@ -25,9 +25,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sim
 import solver_synth as ss
-from dotcal import _native, sim
-from dotcal.modeldiff import model_difference
+from dotcal import _native
+from dotcal.camera import model_difference
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 

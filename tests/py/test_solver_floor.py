@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import sim
 import solver_synth as ss
-from dotcal import _native, sim
-from dotcal.modeldiff import model_difference
+from dotcal import _native, _render
+from dotcal.camera import model_difference
 
 FLOOR_PX = 1e-4
 
@@ -16,7 +17,7 @@ def truth_views(rig, which: str) -> list[dict[str, np.ndarray]]:
     cam = rig.camera.to_dict()
     views = []
     for pose in rig.poses:
-        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         ok = t["visible"] > 0
         views.append(
             {
@@ -74,7 +75,7 @@ def test_few_rim_samples_predict_the_dense_contour_centre() -> None:
     rig = sim.wide_angle_rig(n_views=4)
     cam = rig.camera.to_dict()
     for pose in rig.poses:
-        t = _native.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
         board = np.stack([t["x_mm"], t["y_mm"]], axis=1)
         for samples in (16, 720):
             off = _native.contour_centre_offsets(cam, pose.rvec, pose.tvec, board, t["radius_mm"][0], samples)

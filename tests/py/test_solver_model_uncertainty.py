@@ -15,17 +15,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dotcal import _native, sim
-from dotcal.calibrate import Detection, solve_detections
-from dotcal.modeldiff import model_difference
-from dotcal.uncertainty import model_uncertainty
+import sim
+from dotcal import _native, _render
+from dotcal.calibration.detect import Detection
+from dotcal.calibration.solve import solve_detections
+from dotcal.calibration.uncertainty import model_uncertainty
+from dotcal.camera import model_difference
 
 DRAWS = 30
 
 
 def _ideal(rig: sim.Rig) -> list[dict]:
     cam = rig.camera.to_dict()
-    return [_native.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec) for p in rig.poses]
+    return [_render.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec) for p in rig.poses]
 
 
 def _noisy(ideal: list[dict], sigma: float, rng: np.random.Generator) -> list[dict]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dotcal.modeldiff import distort, model_difference, project, unproject
+from dotcal.camera import as_camera, model_difference
 
 NARROW = {
     "width": 2592,
@@ -30,10 +30,10 @@ WIDE = {
 @pytest.mark.parametrize("cam", [NARROW, WIDE])
 def test_unproject_inverts_project(cam) -> None:
     px = np.array([[0.0, 0.0], [cam["width"] - 1.0, cam["height"] - 1.0], [100.5, 700.25]])
-    xy = unproject(cam, px)
-    back = project(cam, np.concatenate([xy, np.ones((3, 1))], axis=1))
+    xy = as_camera(cam).unproject(px)[0]
+    back = as_camera(cam).project(np.concatenate([xy, np.ones((3, 1))], axis=1))
     assert np.abs(back - px).max() < 1e-9
-    assert np.abs(distort(cam, xy)[:, 0] * cam["fx"] + cam["cx"] - px[:, 0]).max() < 1e-9
+    assert np.abs(as_camera(cam).distort(xy)[:, 0] * cam["fx"] + cam["cx"] - px[:, 0]).max() < 1e-9
 
 
 def test_identical_models_differ_by_nothing() -> None:

@@ -7,7 +7,7 @@ import pytest
 
 import solver_synth as ss
 from dotcal import _native
-from dotcal.modeldiff import model_difference, project, unproject
+from dotcal.camera import as_camera, model_difference
 
 SPEC = ss.WIDE_ANGLE_TARGET
 
@@ -25,8 +25,8 @@ def seen_pixels(cam, n=14, seed=8) -> np.ndarray:
 
 def seen_difference(truth, estimate, pixels: np.ndarray) -> np.ndarray:
     """Per pixel: where the estimate projects the ray that the truth sees there, px."""
-    xy = unproject(truth, pixels)
-    back = project(estimate, np.concatenate([xy, np.ones((len(xy), 1))], axis=1))
+    xy = as_camera(truth).unproject(pixels)[0]
+    back = as_camera(estimate).project(np.concatenate([xy, np.ones((len(xy), 1))], axis=1))
     return np.linalg.norm(back - pixels, axis=1)
 
 

@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from dotcal.calibrate import detect_images, solve_detections
+from dotcal.calibration.detect import detect_images
+from dotcal.calibration.solve import solve_detections
 from real_data import BOOFCV_FILES, BOOFCV_SPEC, RCT_FILES, RCT_SPEC, require
 
 

@@ -7,8 +7,9 @@ import pytest
 
 import solver_synth as ss
 from dotcal import _native
-from dotcal.calibrate import detection_to_view, to_json
-from dotcal.modeldiff import distort, pixel_grid, unproject
+from dotcal.calibration.detect import detection_to_view
+from dotcal.calibration.solve import to_json
+from dotcal.camera import as_camera, pixel_grid
 
 
 @pytest.fixture(scope="module")
@@ -21,8 +22,8 @@ def seed_result():
 
 def true_distortion_pct(cam) -> float:
     px = pixel_grid(cam["width"], cam["height"], 32)
-    xy = unproject(cam, px)
-    rd = np.linalg.norm(distort(cam, xy), axis=1)
+    xy = as_camera(cam).unproject(px)[0]
+    rd = np.linalg.norm(as_camera(cam).distort(xy), axis=1)
     ru = np.linalg.norm(xy, axis=1)
     keep = ru > 1e-3
     return float(100 * np.max(np.abs(rd[keep] - ru[keep]) / ru[keep]))

@@ -7,7 +7,7 @@ import numpy as np
 
 import solver_synth as ss
 from dotcal import _native
-from dotcal.modeldiff import model_difference
+from dotcal.camera import model_difference
 
 NOISE = 0.05
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dotcal import _native, sim
-from dotcal.calibrate import detection_weights
-from dotcal.modeldiff import model_difference
+import sim
+from dotcal import _native, _render
+from dotcal.calibration.detect import detection_weights
+from dotcal.camera import model_difference
 
 
 def _views(rig: sim.Rig, rng: np.random.Generator, weighted: bool) -> list[dict]:
@@ -15,7 +16,7 @@ def _views(rig: sim.Rig, rng: np.random.Generator, weighted: bool) -> list[dict]
     cam = rig.camera.to_dict()
     out = []
     for p in rig.poses:
-        t = _native.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec)
+        t = _render.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec)
         sigma = np.where(np.arange(len(t["row"])) % 2 == 0, 0.005, 0.05)
         view = {
             "row": t["row"],

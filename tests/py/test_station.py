@@ -11,9 +11,9 @@ import pytest
 from click.testing import CliRunner
 
 import result_synth as rs
-from dotcal.accept import evaluate, parse_accept
+from dotcal.calibration.accept import evaluate, parse_accept
 from dotcal.cli import main
-from dotcal.station import (
+from dotcal.storage.station import (
     StationError,
     default_db_path,
     log_calibration,

@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from dotcal import flash, station_key
 from dotcal.cli import main
-from dotcal.link import NakError, Session
-from dotcal.protocol import Capability, MessageType, NakCode
+from dotcal.device import flash, station_key
+from dotcal.device.link import NakError, Session
+from dotcal.device.protocol import Capability, MessageType, NakCode
 from emu_util import TEST_SCENARIO, Emulator
 from test_emu_store import record, stored_crc
 

@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from dotcal import protocol
+from dotcal.device import protocol
 from dotcal.storage import open_store
 from pg_server import PgServer
 from storage_worker import Stations, station_record

@@ -14,8 +14,8 @@ from typing import Any
 import pytest
 
 import result_synth as rs
-from dotcal import protocol
-from dotcal.accept import Verdict, evaluate, parse_accept
+from dotcal.calibration.accept import Verdict, evaluate, parse_accept
+from dotcal.device import protocol
 from dotcal.storage import StorageError, new_run_uuid, open_store
 from dotcal.storage.export import export_history, history
 from pg_server import PgServer

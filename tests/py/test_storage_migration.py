@@ -87,7 +87,7 @@ def test_every_value_of_every_row_survives(old_file: Path) -> None:
 
 
 def test_a_migrated_file_goes_on_and_opens_again_unchanged(old_file: Path) -> None:
-    from dotcal.accept import Verdict
+    from dotcal.calibration.accept import Verdict
 
     with open_store(old_file) as store:
         first = store.records()

@@ -12,9 +12,10 @@ from typing import Any
 import pytest
 
 import result_synth as rs
-from dotcal import protocol
-from dotcal.flash import calibration_record, flash_and_verify
-from dotcal.link import Session
+from dotcal.device import protocol
+from dotcal.device.flash import flash_and_verify
+from dotcal.device.link import Session
+from dotcal.device.record import calibration_record
 from dotcal.storage import StorageError, new_run_uuid, open_store
 from dotcal.storage.base import judge_and_log
 from dotcal.storage.restore import restore

@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-from dotcal.accept import Verdict
+from dotcal.calibration.accept import Verdict
 from dotcal.storage import (
     StorageError,
     UnreachableError,

@@ -19,8 +19,8 @@ from typing import Any
 
 import pytest
 
-from dotcal import protocol
-from dotcal.protocol import MessageType as T
+from dotcal.device import protocol
+from dotcal.device.protocol import MessageType as T
 
 ROOT = Path(__file__).resolve().parents[2]
 VECTORS = ROOT / "tests" / "vectors"

@@ -16,8 +16,9 @@ import pytest
 from click.testing import CliRunner
 
 from dotcal.cli import main
-from dotcal.flash import calibration_record, flash_and_verify
-from dotcal.link import Session
+from dotcal.device.flash import flash_and_verify
+from dotcal.device.link import Session
+from dotcal.device.record import calibration_record
 from emu_util import TEST_SCENARIO, Emulator
 
 TARGET = TEST_SCENARIO["target"]

@@ -14,9 +14,10 @@ import pytest
 from click.testing import CliRunner
 
 from dotcal.cli import main
-from dotcal.flash import calibration_record, flash_and_verify
-from dotcal.link import Session
-from dotcal.station import SCHEMA_VERSION, StationError, open_db, station_db, utc_now
+from dotcal.device.flash import flash_and_verify
+from dotcal.device.link import Session
+from dotcal.device.record import calibration_record
+from dotcal.storage.station import SCHEMA_VERSION, StationError, open_db, station_db, utc_now
 from emu_util import TEST_SCENARIO, Emulator
 
 TARGET = TEST_SCENARIO["target"]
@@ -125,7 +126,7 @@ def _verification(serial: str = "CAM-0001") -> dict[str, Any]:
 
 
 def test_old_schema_file_migrates_in_place_and_keeps_its_rows(tmp_path: Path) -> None:
-    from dotcal.accept import Verdict
+    from dotcal.calibration.accept import Verdict
 
     path = _old_db(tmp_path / "old.db")
     size_before = path.stat().st_size
@@ -187,7 +188,7 @@ def test_a_file_of_a_newer_schema_is_refused(tmp_path: Path) -> None:
 
 
 def test_history_kind_filter_and_table(tmp_path: Path) -> None:
-    from dotcal.accept import Verdict
+    from dotcal.calibration.accept import Verdict
 
     path = _old_db(tmp_path / "s.db")
     with station_db(path) as db:
@@ -280,7 +281,7 @@ def _user_version(path: Path) -> int:
 def test_each_migration_step_stamps_its_own_version(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # a future schema 3 whose step fails: the file must be left at schema 2
     # (step 2 done and stamped 2), not stamped 3 without step 3
-    from dotcal import station
+    from dotcal.storage import station
 
     monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
     monkeypatch.setitem(
@@ -306,7 +307,7 @@ def test_a_migration_another_dotcal_finished_first_is_not_run_again(
     # two dotcal processes open the same schema-1 file: both read version 1,
     # one migrates; the other, once it has the lock, must see that and not run
     # the steps again (a step need not be idempotent: ALTER TABLE is not)
-    from dotcal import station
+    from dotcal.storage import station
 
     monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
     monkeypatch.setitem(station._MIGRATIONS, 3, "ALTER TABLE calibrations ADD COLUMN note TEXT;")
@@ -330,7 +331,7 @@ def test_a_file_a_newer_dotcal_migrated_meanwhile_is_refused_not_downgraded(
     path = _old_db(tmp_path / "old.db")
     with sqlite3.connect(path) as c:  # a newer dotcal got the lock first
         c.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
-    from dotcal import station
+    from dotcal.storage import station
 
     late = sqlite3.connect(path, timeout=10.0)
     with pytest.raises(StationError, match="newer dotcal"):

@@ -31,7 +31,8 @@ from typing import Any
 import pytest
 
 import wire_reference as ref
-from dotcal import _native, protocol
+from dotcal import _native
+from dotcal.device import protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 VECTORS = ROOT / "tests" / "vectors"

@@ -16,10 +16,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from dotcal import _native, protocol
+from dotcal import _native
 from dotcal.cli import main
-from dotcal.link import Session
-from dotcal.protocol import MessageType, NakCode
+from dotcal.device import protocol
+from dotcal.device.link import Session
+from dotcal.device.protocol import MessageType, NakCode
 from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator
 from test_emu_store import record, slot_files, stored_crc
 

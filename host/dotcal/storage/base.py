@@ -16,7 +16,7 @@ from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any, Self
 
-from dotcal.accept import Verdict, format_accept, parse_accept
+from dotcal.calibration.accept import Verdict, format_accept, parse_accept
 from dotcal.storage.common import (
     ALL_KINDS,
     COLUMNS,
@@ -298,7 +298,7 @@ def judge_and_log(
 ) -> tuple[int, Verdict, str]:
     """Judges a result by the given thresholds (else the station's) and logs it:
     (record id, verdict, thresholds used)."""
-    from dotcal.accept import evaluate
+    from dotcal.calibration.accept import evaluate
 
     thresholds = store.resolve_thresholds(station, accept)
     verdict = evaluate(parse_accept(thresholds), result)

@@ -11,10 +11,11 @@ from datetime import UTC, date, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
-from dotcal.accept import Verdict, format_accept, parse_accept
+from dotcal.calibration.accept import Verdict, format_accept, parse_accept
+from dotcal.errors import DotcalError
 
 
-class StorageError(RuntimeError):
+class StorageError(DotcalError, RuntimeError):
     """The station log cannot be opened or holds something unexpected."""
 
 
@@ -278,7 +279,7 @@ def flash_row(
 ) -> Row:
     """The row of one calibration record written into a camera and read back: the
     exact bytes, with the serial, sequence and CRC they hold."""
-    from dotcal import protocol
+    from dotcal.device import protocol
 
     _need(station, "station id", "flash")
     if action not in FLASH_ACTIONS:

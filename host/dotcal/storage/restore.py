@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from dotcal.link import Session
+from dotcal.device.link import Session
 from dotcal.storage.base import SQLStore
 from dotcal.storage.common import StorageError
 
@@ -60,8 +60,8 @@ def restore(
     key: bytes | None = None,
 ) -> Restored:
     """Restores the camera on `session` (connected) from `store`; returns what it now holds."""
-    from dotcal import protocol
-    from dotcal.flash import flash_and_verify
+    from dotcal.device import protocol
+    from dotcal.device.flash import flash_and_verify
     from dotcal.storage.common import new_run_uuid
 
     info = session.hello()
