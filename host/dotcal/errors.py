@@ -15,4 +15,5 @@ class DotcalError(Exception):
 
 
 class CalibrationError(DotcalError, ValueError):
-    """The views cannot be solved as given (too few, different sizes, degenerate)."""
+    """The views cannot be solved as given (too few, of different sizes), or the solved
+    model cannot be flashed (its distortion cannot be undone over the whole image)."""

@@ -28,6 +28,7 @@ import numpy as np
 from dotcal import _native
 from dotcal.calibration.detect import Detection, detect_images
 from dotcal.calibration.uncertainty import model_uncertainty
+from dotcal.errors import CalibrationError
 
 FIX_CHOICES = ("aspect", "skew", "principal", "tangential", "k3")
 MODELS = ("opencv5", "rational8")
@@ -129,18 +130,20 @@ def solve_detections(
     """Solve from the views where the board was found; returns the issue's JSON shape."""
     found = [d for d in detections if d.found and d.view is not None]
     if not detections:
-        raise ValueError("no images given")
+        raise CalibrationError("no images given")
     sizes = {(d.width, d.height) for d in detections}
     if len(sizes) != 1:
         first = {}
         for d in detections:
             first.setdefault((d.width, d.height), Path(d.file).name)
         listed = ", ".join(f"{w}x{h} ({name})" for (w, h), name in sorted(first.items()))
-        raise ValueError(f"images of different sizes: {listed}; one calibration set needs one camera mode")
+        raise CalibrationError(
+            f"images of different sizes: {listed}; one calibration set needs one camera mode"
+        )
     width, height = sizes.pop()
     if len(found) < 3:
         missing = "; ".join(f"{Path(d.file).name}: {d.reason}" for d in detections if not d.found)
-        raise ValueError(
+        raise CalibrationError(
             f"fewer than 3 usable views: the board was found in {len(found)} of {len(detections)} images"
             + (f" ({missing})" if missing else "")
         )

@@ -18,6 +18,7 @@ import numpy as np
 
 from dotcal.camera import Camera
 from dotcal.device import protocol
+from dotcal.errors import CalibrationError
 
 TABLE_MAX_NODES = 16384
 Pose = tuple[np.ndarray, np.ndarray]  # R (plane -> camera), t (mm)
@@ -43,7 +44,7 @@ def undistortion_table(camera: Camera | Mapping[str, Any], step: int | None = No
     rays, valid = cam.rays(nodes)
     if not valid.all():
         bad = nodes[int(np.argmin(valid))]
-        raise ValueError(
+        raise CalibrationError(
             f"the distortion model cannot be inverted over the whole image (pixel {bad[0]:.0f}, {bad[1]:.0f})"
         )
     ideal = cam.without_distortion().project(rays)
