@@ -20,7 +20,8 @@ HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES) $(PY_M
 ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
 
-# The hal/linux tests that firmware/firmware.mk builds: $(1) build folder, $(2) runner.
+# The tests of the Linux back-ends and the programs' shared start-up (tests/c/linux),
+# which firmware/firmware.mk builds: $(1) build folder, $(2) runner.
 define run_linux_tests
 	@n=0; for t in $(1)/tests/linux/test_*; do case $$t in *.d) continue;; esac; \
 	  echo "== $$t"; $(2) $$t || exit 1; n=$$((n+1)); done; \
@@ -36,7 +37,7 @@ help:
 	@echo "make fuzz          run each fuzz target FUZZ_SECONDS (default 60) s, merge the corpus"
 	@echo "make test-arm64    cross-build common/ and firmware/vision/ for aarch64"
 	@echo "                   (-mgeneral-regs-only) and run their tests under qemu, with"
-	@echo "                   the app/store and hal/linux tests; builds build/arm64/bin/dotcamd"
+	@echo "                   the app, Linux back-end and program tests; builds build/arm64/bin/dotcamd"
 	@echo "make ARCH=arm64 firmware  build/arm64/bin/dotcamd for aarch64 boards (make deps-arm64 first)"
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
@@ -92,8 +93,7 @@ c-build: build/.deps-host
 build: deps c-build native firmware
 
 firmware: build/.deps-host $(if $(filter arm64,$(ARCH)),build/.deps-arm64)
-	@if [ -f firmware/firmware.mk ]; then $(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=$(ARCH); \
-	 else echo "firmware: dotcamd and dotcam-emu are not built yet (issue: the camera program and emulator)"; fi
+	@$(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=$(ARCH)
 
 # ---- tests ------------------------------------------------------------------
 c-test: build/.deps-host
@@ -109,8 +109,8 @@ py-test: deps native firmware wheel
 	$(VPY) -m pytest -q tests/py
 
 lint: deps
-	$(VENV)/bin/ruff check host tests
-	$(VENV)/bin/ruff format --check host tests
+	$(VENV)/bin/ruff check host tests scripts
+	$(VENV)/bin/ruff format --check host tests scripts
 
 test: deps
 	@$(MAKE) --no-print-directory c-test
@@ -143,11 +143,7 @@ test-arm64: deps-arm64
 
 # ---- the main job -------------------------------------------------------------
 demo: build
-	@if [ -x build/bin/dotcam-emu ] && [ -f scripts/demo.sh ]; then scripts/demo.sh; \
-	 else echo "demo: the emulator (dotcam-emu) is not built yet, so there is no camera to calibrate."; \
-	      echo "demo: what works today:"; \
-	      $(VENV)/bin/dotcal --help; \
-	 fi
+	scripts/demo.sh
 
 bench-detect: build
 	$(VPY) tests/bench/bench_detect.py

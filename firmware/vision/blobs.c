@@ -25,7 +25,7 @@
 #define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
 /* Mean bend per px^2 above which (flatter peaks: a magnitude profile wider
  * than sigma ~1.9 px, i.e. image blur over ~1.15 px) two-step samples
- * locate the edge better: the crossover measured on the issue's renders
+ * locate the edge better: the crossover measured on the benchmark renders (tests/bench/bench_detect.py)
  * with blur 0.5 to 3 px (mean bends -1.16 at 0.5 px, -0.99 at 0.8, -0.80
  * at 1.15, -0.44 at 2). */
 #define BLURRED_BEND_Q16 (-4 * 65536 / 5)

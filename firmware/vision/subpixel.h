@@ -5,7 +5,7 @@
  * parabola's vertex along that step. The point lies on the edge curve
  * whichever line crosses it; sampling along the diagonals (rather than
  * Devernay's x or y only) keeps the samples near the edge's normal, which
- * measured 4% lower centre RMS on the issue's renders.
+ * measured 4% lower centre RMS on the benchmark renders.
  *
  * Two choices differ from the textbook version, both measured on renders:
  * - The parabola is fitted to log |g| rather than |g|: across a blurred
@@ -24,7 +24,7 @@
  * - The gradient here is recomputed from the source pixels, and for dots
  *   large enough with wider 9-tap binomial kernels (smoothing sigma^2 = 2)
  *   than the streaming canny pass uses: edges are sparse, and the wider
- *   support averages more of the noise (on the issue's renders the centre
+ *   support averages more of the noise (on the benchmark renders the centre
  *   RMS drops by ~10%). The vertex may then lie up to one pixel from the
  *   canny pixel. Dots narrower than ~10 px would feel their opposite edge
  *   through 9 taps, so they keep the 5-tap kernels of sobel.h; edges

@@ -191,7 +191,7 @@ class Camera:
         )
 
     def difference(self, other: Camera, step: int = 16) -> dict[str, float]:
-        """How far `other` puts this camera's rays, over this camera's image (see dotcal.modeldiff)."""
+        """How far `other` puts this camera's rays, over this camera's image (see model_difference below)."""
         return _native.model_difference(self._native_dict, Camera.coerce(other)._native_dict, step)
 
 

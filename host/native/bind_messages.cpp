@@ -362,7 +362,7 @@ void dotcal::bind_messages(py::module_ &m)
         naks[dc_nak_code_name(static_cast<uint16_t>(i))] = i;
     m.attr("NAK_CODES") = naks;
     m.def("encode_message", &encode_message, py::arg("type"), py::arg("fields"),
-          "Payload bytes of a message given as a dict (keys: see dotcal.protocol). ValueError names the error.");
+          "Payload bytes of a message given as a dict (keys: see dotcal.device.protocol). ValueError names the error.");
     m.def("decode_message", &decode_message, py::arg("type"), py::arg("payload"),
           "Dict of a message payload; ValueError names the error.");
 }

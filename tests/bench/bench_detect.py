@@ -1,7 +1,7 @@
 """`make bench-detect`: dotcal's detector against OpenCV on the same images in
 the same run, single-threaded.
 
-Image sets: the issue's renders at 1280x960 and 2592x1944 (noise 2, blur 0.8,
+Image sets: renders at 1280x960 and 2592x1944 (noise 2, blur 0.8,
 uneven light, dot radius 8-40 px, tilts to 50 degrees, k1 = -0.3), the same
 poses with coded boards (whole), coded boards larger than the frame at close
 range (partial views, dotcal alone: OpenCV has no partial grids), and the
@@ -406,7 +406,7 @@ def main() -> None:
                 view = sim.render_view(rig.camera, rig.target, pose, seed=i + 1)
                 images.append((view.image, rig.target, view.truth))
             stats = bench_images(images)
-            title = f"dotcal.sim.detector_rig {width}x{height}: {len(images)} views of {rig.target}"
+            title = f"sim.detector_rig {width}x{height}: {len(images)} views of {rig.target}"
             print_table(console, title, stats, width, height)
     for folder, pattern, spec in REAL_SETS:
         files = sorted((REAL / folder).glob(pattern))

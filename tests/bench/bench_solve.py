@@ -8,7 +8,7 @@ detector and prints:
 - solve time, median of repeats, single thread (cv2.setNumThreads(1)): dotcal
   (bias correction and uncertainty included) and cv2.calibrateCamera with the
   same 5-coefficient model on the same points, and their ratio;
-- accuracy against the renderer's camera (dotcal.modeldiff; plain, and with the
+- accuracy against the renderer's camera (dotcal.camera.model_difference; plain, and with the
   best-fitting rotation removed) for dotcal with and without bias correction,
   cv2.calibrateCamera on dotcal's points, OpenCV's own pipeline
   (findCirclesGrid + calibrateCamera), and the solver floor on perfect
@@ -16,8 +16,8 @@ detector and prints:
 - the seed paper's report figures on the seed replica;
 - the same accuracy over several pose/noise seeds of each rig (mean +- sd and
   worst), next to the error the solver's covariance predicts
-  (dotcal.uncertainty), for dotcal plain, dotcal with per-dot weights
-  (calibrate.detection_weights) and cv2.calibrateCamera on the same points;
+  (dotcal.calibration.uncertainty), for dotcal plain, dotcal with per-dot weights
+  (dotcal.calibration.detect.detection_weights) and cv2.calibrateCamera on the same points;
 - the information limit of the renders (tests/bench/crb.py): the Cramér-Rao
   bound on each dot's centre from the noise-free render itself, next to the
   detector's error, and the model error the solver reaches when fed the truth
@@ -345,7 +345,7 @@ def main() -> None:
             "'noise part': noisy minus noise-free detection of the same dot; 'noise-free': the "
             "detector's error on the noise-free render (its bias). Model error at the bound: the "
             "truth contour centres and ellipses plus N(0, F^-1) per dot, bias-corrected solve; "
-            "'predicted' is dotcal.uncertainty on those solves."
+            "'predicted' is dotcal.calibration.uncertainty on those solves."
         )
     if seeds > 0:
         console.print(seed_table(seeds, with_crb=args.crb_draws > 0))

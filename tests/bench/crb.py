@@ -237,7 +237,7 @@ def model_error_at_crb(
     weighted: bool = False,
 ) -> np.ndarray:
     """draws x 3, px: plain and rotation-compensated model RMS error of bias-corrected solves on
-    CRB noise, and the plain RMS error the solve's covariance predicts (dotcal.uncertainty)."""
+    CRB noise, and the plain RMS error the solve's covariance predicts (dotcal.calibration.uncertainty)."""
     cam = rig.camera.to_dict()
     rng = np.random.default_rng(seed)
     out = []

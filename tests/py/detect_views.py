@@ -1,4 +1,4 @@
-"""Rendered detector views of the issue's kind, shared by the detector tests
+"""Rendered detector views (the benchmark's kind), shared by the detector tests
 and tests/bench/bench_detect.py: noise sigma 2, blur 0.8 px, uneven light,
 dot radius 8 to 40 px, tilts up to 50 degrees, barrel distortion k1 = -0.3,
 the whole board in view. Poses are drawn from a seeded generator, so every
@@ -107,7 +107,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
             continue
         if uv[:, 0].max() > width - 1 - margin or uv[:, 1].max() > height - 1 - margin:
             continue
-        # keep the issue's radius range after perspective and distortion
+        # keep the radius range (8-40 px) after perspective and distortion
         truth = _render.ideal_contour_centres(camera, spec, rvec, t)
         if not truth["visible"].all():
             continue
@@ -118,7 +118,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
 
 
 def render(view: View) -> tuple[np.ndarray, dict]:
-    """The issue's render conditions: noise 2, blur 0.8, uneven light."""
+    """The benchmark's render conditions: noise 2, blur 0.8, uneven light."""
     return _render.render_board(
         view.camera,
         view.target,

@@ -22,7 +22,7 @@ from dotcal import _native, _render
 from dotcal.camera import Camera
 from dotcal.geometry import rotation_matrix, rotation_vector
 
-#: Render settings of the issues' accuracy tests.
+#: Render settings of the accuracy tests.
 DEFAULT_NOISE = 2.0
 DEFAULT_BLUR = 0.8
 DEFAULT_LIGHT = 0.3

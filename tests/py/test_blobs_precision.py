@@ -1,5 +1,5 @@
 """Dot candidates (dc_find_blobs through _native.find_blobs) against the
-renderer's ground truth on the issue's renders: noise sigma 2, blur 0.8 px,
+renderer's ground truth on the benchmark renders: noise sigma 2, blur 0.8 px,
 uneven light, dot radius 8 to 40 px, tilts up to 50 degrees, k1 = -0.3.
 
 The reference is the centre of the ellipse fitted to each dot's exact
@@ -9,7 +9,7 @@ perspective bias correction, so that is what its ellipse centre estimates.
 Bounds, measured over 30 view sets of each size (make_views seeds 31, 2024 and
 100-127 at 1280x960, 20 views each; 32, 77 and 200-227 at 2592x1944, 3 views each):
 - centre RMS 0.0062-0.0074 px at 1280 (mean 0.0067, sd 0.0003) and 0.0037-0.0059 px
-  at 2592: the bound 0.008 px is the issue's figure, 4 sd of the seed-to-seed spread
+  at 2592: the bound 0.008 px is the detector's specified figure, 4 sd of the seed-to-seed spread
   above the 1280 mean;
 - the worst dot 0.019-0.043 px at 1280 and 0.008-0.019 px at 2592: bound 0.06 px
   (the former 0.04 held on the default seed but not on seed 122);

@@ -1,4 +1,4 @@
-"""`dotcal detect`: image loading, the JSON shape of the issue, tables and
+"""`dotcal detect`: image loading, the JSON shape of `--json`, tables and
 clear errors."""
 
 from __future__ import annotations

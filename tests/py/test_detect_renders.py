@@ -1,4 +1,4 @@
-"""The detector on the issue's renders: every view with the whole board in
+"""The detector on the benchmark renders: every view with the whole board in
 sight is found, and each dot gets the board position the renderer put there
 (up to the board's own symmetry for boards that have one, and then by the
 upright convention), never a mirrored ordering."""
@@ -69,7 +69,7 @@ def test_render_2592_found_and_ordered(view) -> None:
 
 
 def test_views_cover_the_issue_range() -> None:
-    """The generated views do span what the issue asks for."""
+    """The generated views do span the specified range (radii, tilts, distortion)."""
     tilts = [v.tilt_deg for v in VIEWS_1280]
     assert max(tilts) == 50.0
     radii = []
@@ -124,4 +124,4 @@ def test_working_memory_at_2592x1944() -> None:
     res = _native.detect(image, spec)
     assert res["found"]
     assert 0 < res["arena_peak"] <= res["arena_bytes"] == budget
-    assert res["arena_peak"] <= 8 * 2**20  # issue: <= 8 MiB beyond the frame
+    assert res["arena_peak"] <= 8 * 2**20  # the arena budget: <= 8 MiB beyond the frame

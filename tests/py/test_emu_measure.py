@@ -79,7 +79,7 @@ def test_measure_mode_against_truth(tmp_path: Path) -> None:
         f"radius error mean {radius.mean() * 1000:+.2f} um, std {radius.std() * 1000:.2f} um"
     )
     assert len(centre) == 2 * (hold - 1) * 48
-    assert centre.mean() <= 0.005  # the bound; the paper reports 0.0329 mm
+    assert centre.mean() <= 0.005  # the specified bound; the paper reports 0.0329 mm
     assert centre.max() < 0.03
     assert abs(radius.mean()) < 0.02
 

@@ -1,4 +1,4 @@
-"""Still-frame averaging in the live capture (dotcal.live.AutoCapture): a view
+"""Still-frame averaging in the live capture (dotcal.live.capture.AutoCapture): a view
 takes the mean of its still spell, so its noise falls as 1/sqrt(N); a board
 that drifts or moves ends the spell and is not smeared into the mean."""
 

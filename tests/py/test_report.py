@@ -121,7 +121,7 @@ def test_marker_is_found_from_the_dot_sizes(result) -> None:
 
 def test_report_command_with_acceptance_and_minimal_result(tmp_path) -> None:
     result = rs.make_result("rational8", n_views=3)
-    # The minimal shape of the issue: no per-dot vectors, no poses, no optional figures.
+    # The minimal result shape: no per-dot vectors, no poses, no optional figures.
     for d in result["dots"]:
         for key in (
             "residual_u",

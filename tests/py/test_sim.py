@@ -1,5 +1,5 @@
 """Test rigs: poses keep the board in view and spread as promised; the named rigs
-have the cameras and image scales the issues rely on."""
+have the cameras and image scales the accuracy tests rely on."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ rig meets it plain, and the seed replica does not hold it even rotation-compensa
 every seed: 20 (12) views at the detector's noise do not carry that much information
 (the Cramér-Rao bound of these renders leaves 0.010 +- 0.005 px wide, 0.040 +- 0.020 px
 seed replica plain, tests/bench/crb.py). So the bounds are the solver's own predicted
-spread (dotcal.uncertainty, from its covariance) and the spread measured over seeds.
+spread (dotcal.calibration.uncertainty, from its covariance) and the spread measured over seeds.
 
 Where they come from: `python tests/bench/bench_solve.py --seeds 40 --crb-draws 0`
 (pose seeds 7, 101, ..., 3939, each rendered with noise seeds 1000 * seed + 1 on) and a

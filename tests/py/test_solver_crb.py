@@ -9,7 +9,7 @@ dotcal's detector sits between the bound and twice it (1.29x on the default
 seed: 0.0035 px against a bound of 0.0027 px RMS; 1.29-1.31x on pose seeds
 101, 202, 303 as well) and that the solver fed the truth plus noise at the bound
 still misses 0.01 px plain model error on average (measured 0.040 +- 0.020 px
-over 32 draws): the issue's 0.01 px is beyond any unbiased detector on these
+over 32 draws): a 0.01 px plain target is beyond any unbiased detector on these
 views. The test's 8 draws: over 40 draw seeds their mean plain error was
 0.022-0.061 px (bound: above 0.01 px), and the mean predicted error 0.68-1.90x
 the mean actual one (bound 0.5-2.5x; 8 draws of an error dominated by one
@@ -79,7 +79,7 @@ def test_seed_rig_detector_is_near_the_bound_and_the_bound_misses_the_target() -
     assert limit < detector < 2.0 * limit
     errors = crb.model_error_at_crb(rig, bound, draws=8)
     # the mean plain error of the best unbiased detector: ~0.04 px, four times the
-    # issue's 0.01 px (the lowest 8-draw mean of 40 was 0.022 px)
+    # the 0.01 px target (the lowest 8-draw mean of 40 was 0.022 px)
     assert errors[:, 0].mean() > 0.01
     # and the solver's covariance agrees with what the draws give
     assert 0.5 < errors[:, 2].mean() / errors[:, 0].mean() < 2.5

@@ -1,4 +1,4 @@
-"""The expected model error (dotcal.uncertainty, from the solver's covariance) matches the
+"""The expected model error (dotcal.calibration.uncertainty, from the solver's covariance) matches the
 actual model error against the truth over repeated noisy solves of the two acceptance rigs.
 
 Observations: the ideal contour centres of sim's rigs plus Gaussian noise at the
@@ -7,7 +7,7 @@ RMS): wide plain 0.0219 vs 0.0207, rot-comp 0.0072 vs 0.0068; seed plain 0.072 v
 0.063, rot-comp 0.0087 vs 0.0087 px. On the detector's own points over 12 render
 seeds: wide 0.025 vs 0.019 (rot-comp 0.0082 vs 0.0069), seed 0.052 vs 0.049
 (0.0059 vs 0.0042) - the detector's errors are not quite independent, see
-calibrate.detection_weights.
+dotcal.calibration.detect.detection_weights.
 """
 
 from __future__ import annotations

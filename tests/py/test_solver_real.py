@@ -45,7 +45,7 @@ def _boofcv_points(dets) -> tuple[list[np.ndarray], list[np.ndarray]]:
 
 
 def test_boofcv_photos_contradict_the_other_boards_702_px(boofcv) -> None:
-    """The issue asks for fx within 1% of 702, the value this camera's OTHER
+    """One could expect fx within 1% of 702, the value this camera's OTHER
     boards give. These photos fit fx ~456 (OpenCV too, above; k1 ~ 0 where
     the other boards give -0.25), and holding fx = fy = 702 leaves residuals
     many times the free fit's: another zoom setting, not a solver error."""

@@ -1,6 +1,6 @@
 """Golden byte vectors (tests/vectors/) through the host codec.
 
-The messages are described here as dotcal.protocol's dicts, apart from the C
+The messages are described here as dotcal.device.protocol's dicts, apart from the C
 description in tests/c/common/golden.h: both must produce the committed
 bytes. These checks run through dotcal._native, that is the C codec itself;
 the check that does not is tests/py/test_wire_reference.py, against a

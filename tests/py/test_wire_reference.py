@@ -7,7 +7,7 @@ requires:
 - the reference decodes it, field by field, to the description written out
   below (the values of tests/vectors/README.md and tests/c/common/golden.h),
   and encodes that description back to the identical bytes;
-- the host codec (dotcal.protocol, the C codec through dotcal._native)
+- the host codec (dotcal.device.protocol, the C codec through dotcal._native)
   decodes the file to the same values and encodes the reference's
   description to the file's bytes;
 - the C vector program accepts the bytes the reference writes;
@@ -282,7 +282,7 @@ def reference_check(name: str, data: bytes) -> str | None:
 
 
 # ---- the host's view of a reference description --------------------------------------
-# dotcal.protocol names some fields differently (auth_tag, measure/partial
+# dotcal.device.protocol names some fields differently (auth_tag, measure/partial
 # booleans, numbers for enumerations) and leaves out what follows from
 # others; these functions translate, so both codecs can be compared.
 

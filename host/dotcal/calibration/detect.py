@@ -67,7 +67,7 @@ def detect_images(paths: Sequence[str | Path], target: str, polarity: str = "any
 
 
 def detect_file(path: str, target: str, polarity: str) -> dict[str, Any]:
-    """Detects the board in one image file; the JSON record of the issue."""
+    """Detects the board in one image file; its record in `dotcal detect --json`."""
     record: dict[str, Any] = {
         "file": path,
         "width": None,

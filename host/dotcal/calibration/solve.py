@@ -1,6 +1,6 @@
 """Calibration from images: detect each image's dots with the camera's own
 detector (through the native module), solve, and shape the result as the
-issue's JSON.
+JSON of `dotcal calibrate --json`.
 
 The JSON shape (stable; add keys, never rename):
 
@@ -67,7 +67,7 @@ def worst_views(result: dict[str, Any], files: Sequence[str], count: int = 3) ->
 
 
 def to_json(result: dict[str, Any], files: Sequence[str]) -> dict:
-    """The issue's JSON shape from the native result; files name the solver's views in order."""
+    """The result JSON (module docstring) from the native result; files name the solver's views in order."""
     views = []
     for name, view in zip(files, result["views"], strict=True):
         views.append(
@@ -104,7 +104,7 @@ def to_json(result: dict[str, Any], files: Sequence[str]) -> dict:
         "radius_mean_mm": _finite(result["radius_mean_mm"]),
         "radius_std_mm": _finite(result["radius_std_mm"]),
         "distortion_pct": result["distortion_pct"],
-        # expected model error over the image, from the covariance (dotcal.uncertainty)
+        # expected model error over the image, from the covariance (dotcal.calibration.uncertainty)
         "model_uncertainty_px": {
             k: _finite(v)
             for k, v in model_uncertainty(cam, result["free_parameters"], result["covariance"]).items()
@@ -127,7 +127,7 @@ def solve_detections(
     robust: str | None = None,
     robust_px: float = 1.0,
 ) -> dict[str, Any]:
-    """Solve from the views where the board was found; returns the issue's JSON shape."""
+    """Solve from the views where the board was found; returns the result JSON."""
     found = [d for d in detections if d.found and d.view is not None]
     if not detections:
         raise CalibrationError("no images given")

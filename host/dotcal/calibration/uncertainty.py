@@ -1,6 +1,6 @@
 """The model error a calibration should expect, from its own parameter covariance.
 
-`modeldiff.model_difference` measures how far a recovered model is from the
+`camera.model_difference` measures how far a recovered model is from the
 true one when the truth is known (renders). With real images it is not, but
 the solver's covariance of the intrinsics (sigma^2 (J^T J)^-1 over the free
 parameters) says how far the model is likely to be from the one the same rig

@@ -3,7 +3,7 @@
 
 1. Streams DOTS and shows progress and coverage (rich, on stderr).
 2. Captures a view when the board is still and its pose is new
-   (dotcal.live.AutoCapture: near-duplicates are rejected).
+   (dotcal.live.capture.AutoCapture: near-duplicates are rejected).
 3. Stops at N views, or when coverage is sufficient (with >= 10 views).
 4. Solves with the native solver; the JSON is the `--images` one (views
    are named "frame <id>").
@@ -11,7 +11,7 @@
    measure mode; the work plane from the last view when plane_view is set),
    reads it back and compares the CRC and the values.
 
-A `cancel` event (set on Ctrl-C) ends the run early with dotcal.live.Interrupted:
+A `cancel` event (set on Ctrl-C) ends the run early with dotcal.live.capture.Interrupted:
 within a frame's wait while collecting (the stream is stopped), after the
 solve, and before flashing; a flash already under way is finished (the
 camera's store is power-safe, but a verified write is better than a
