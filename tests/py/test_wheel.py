@@ -33,7 +33,8 @@ def test_wheel_holds_the_native_module_and_no_test_data() -> None:
     assert any(n.startswith("dotcal/_native") and n.endswith(".so") for n in names)
     # the ground-truth renderer (the tests' oracle) stays out of the product
     assert not any(n.startswith("dotcal/_render") for n in names), names
-    assert "dotcal/cli.py" in names
+    source = {str(p.relative_to(ROOT / "host")) for p in (ROOT / "host" / "dotcal").rglob("*.py")}
+    assert source <= set(names), sorted(source - set(names))
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     data = [n for n in names if n.startswith("tests/") or n.endswith((".png", ".jpg", ".bin", ".pgm"))]
     assert data == []
