@@ -25,6 +25,9 @@ LIB_VARIANT := CC=$(CC) LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0
 PROGRAMS := $(BIN)/dotcamd
 DEV_ARCH := :arm64
 DEPS_SET := arm64
+# Cross-built tests run under qemu-user, which does not translate the
+# termios line-speed ioctls: the tests leave the line speed to the native run.
+LINUX_TEST_DEFS := -DDC_TEST_UNDER_QEMU_USER
 else
 CC ?= cc
 CXX ?= c++
@@ -35,6 +38,7 @@ LIB_VARIANT :=
 PROGRAMS := $(BIN)/dotcam-emu $(BIN)/dotcamd
 DEV_ARCH :=
 DEPS_SET := host
+LINUX_TEST_DEFS :=
 endif
 # A build that quietly left dotcamd out would let its tests pass unbuilt.
 ifneq ($(filter-out $(BIN)/dotcam-emu,$(or $(MAKECMDGOALS),all)),)
@@ -93,8 +97,8 @@ $(BIN)/dotcamd: $(LINUX_OBJ) $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(
 
 $(OUT)/tests/linux/%: tests/c/linux/%.c $(LINUX_TEST_HELPERS) tests/c/test_util.h $(LINUX_TEST_OBJ) $(TEST_LIBS)
 	@mkdir -p $(dir $@)
-	$(CC) $(FW_CFLAGS) -Wno-strict-prototypes -MMD -MP $< $(LINUX_TEST_HELPERS) $(LINUX_TEST_OBJ) \
-	  $(TEST_LIBS) -lcmocka -o $@
+	$(CC) $(FW_CFLAGS) $(LINUX_TEST_DEFS) -Wno-strict-prototypes -MMD -MP $< $(LINUX_TEST_HELPERS) \
+	  $(LINUX_TEST_OBJ) $(TEST_LIBS) -lcmocka -o $@
 
 $(OUT)/obj/firmware/programs/%.o: firmware/programs/%.c
 	@mkdir -p $(dir $@)

@@ -1,6 +1,11 @@
 /* The termios link on a pty: raw bytes both ways, a rate without a Bxxx
  * constant, writes that never block, and a missing device named. Every test
- * runs: a pty from posix_openpt works, or the test fails. */
+ * runs: a pty from posix_openpt works, or the test fails.
+ *
+ * Built for qemu-user (DC_TEST_UNDER_QEMU_USER, set by firmware.mk for the
+ * cross-built arm64 tests) the line speed is left out: qemu-user does not
+ * translate the termios speed ioctls, so neither the rate the link sets nor
+ * the one the kernel holds can be seen there. The native run checks both. */
 #define _GNU_SOURCE /* posix_openpt, ptsname_r */
 #include "tests/c/test_util.h"
 
@@ -12,6 +17,12 @@
 
 #include "firmware/hal/linux/linux.h"
 #include "tests/c/linux/tty_speed.h"
+
+#ifdef DC_TEST_UNDER_QEMU_USER
+#define LINE_SPEED_VISIBLE 0
+#else
+#define LINE_SPEED_VISIBLE 1
+#endif
 
 /* The slave is left as the kernel makes it (cooked, echoing): making it raw
  * is the link's job, and the round trip shows whether it did. */
@@ -74,9 +85,10 @@ static void round_trip(uint32_t baud, speed_t bxxx)
     assert_int_equal(t.c_lflag & (ICANON | ECHO | ISIG), 0);
     assert_int_equal(t.c_oflag & OPOST, 0);
     /* The rate the kernel holds is the one asked for: a Bxxx rate as glibc
-     * reads it, any other through termios2 (qemu-user does not translate
-     * termios2: there this case fails, saying so, rather than pass unseen). */
-    if (bxxx != 0) {
+     * reads it, any other through termios2. */
+    if (!LINE_SPEED_VISIBLE) {
+        (void)bxxx;
+    } else if (bxxx != 0) {
         assert_int_equal(cfgetospeed(&t), bxxx);
         assert_int_equal(cfgetispeed(&t), bxxx);
     } else {
@@ -98,11 +110,13 @@ static void test_round_trip_standard_rate(void **state)
     round_trip(921600, B921600);
 }
 
+#if LINE_SPEED_VISIBLE
 static void test_round_trip_any_rate(void **state)
 {
     (void)state;
     round_trip(250000, 0); /* DMX-style rate: no B250000, goes through BOTHER */
 }
+#endif
 
 static void test_writes_never_block(void **state)
 {
@@ -146,9 +160,15 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_round_trip_standard_rate),
+#if LINE_SPEED_VISIBLE
         cmocka_unit_test(test_round_trip_any_rate),
+#endif
         cmocka_unit_test(test_writes_never_block),
         cmocka_unit_test(test_missing_device_and_bad_rate_named),
     };
+#if !LINE_SPEED_VISIBLE
+    printf("test_link_termios: built for qemu-user: the line speed (and the rate without a Bxxx "
+           "constant, which only the speed ioctls set) is checked by the native run\n");
+#endif
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
