@@ -147,6 +147,7 @@ py::dict board_pose_py(const py::object &camera, const std::string &spec, const 
         o.row.push_back(r);
         o.col.push_back(c);
         o.board.emplace_back(x_um / 1000.0, y_um / 1000.0);
+        o.diameter.push_back(nominal_diameter_mm(t, r, c));
         o.pixel.emplace_back(u[i], v[i]);
     }
     if (f.given("major") && f.given("minor")) {

@@ -13,6 +13,7 @@
 #include "solver/calibrate.hpp"
 #include "solver/circle_bias.hpp"
 #include "solver/param_map.hpp"
+#include "solver/pose.hpp"
 
 namespace py = pybind11;
 using namespace dotcal::solver;
@@ -51,6 +52,7 @@ ViewObservations view_from_dict(const py::handle &h, size_t v, const dc_target &
         o.row.push_back(int(row[i]));
         o.col.push_back(int(col[i]));
         o.board.emplace_back(x_um / 1000.0, y_um / 1000.0);
+        o.diameter.push_back(nominal_diameter_mm(t, o.row.back(), o.col.back()));
         o.pixel.emplace_back(u[i], vv[i]);
     }
     o.major = major;

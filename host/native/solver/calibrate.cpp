@@ -135,6 +135,107 @@ bool sweep_focal_length(const std::vector<ViewObservations> &views, const std::v
     return std::isfinite(best);
 }
 
+
+// How far a view's dots reach across the board in its narrower direction: the
+// standard deviation of their board positions along the minor axis of their
+// scatter, mm. A whole board reaches its full height; a view of a corner, a
+// strip or a few dots much less, and its homography then says little about
+// the camera (a patch of a distorting lens is nearly affine and bent).
+double narrow_spread_mm(const ViewObservations &o)
+{
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (const auto &b : o.board)
+        mean += b;
+    mean /= double(o.board.size());
+    Eigen::Matrix2d c = Eigen::Matrix2d::Zero();
+    for (const auto &b : o.board)
+        c += (b - mean) * (b - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(c / double(o.board.size()));
+    return std::sqrt(std::max(eig.eigenvalues()[0], 0.0));
+}
+
+// The views Zhang's closed form starts from: those whose dots span at least
+// half the board the widest view spans, in both directions (all of them when
+// every view shows the whole board), and at least 3, taken in order of their
+// spread. The rest join once the intrinsics exist.
+std::vector<size_t> initialisation_views(const std::vector<ViewObservations> &views)
+{
+    std::vector<double> spread;
+    for (const auto &v : views)
+        spread.push_back(narrow_spread_mm(v));
+    std::vector<size_t> order(views.size());
+    for (size_t i = 0; i < order.size(); i++)
+        order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return spread[a] > spread[b]; });
+    const double widest = spread[order[0]];
+    std::vector<size_t> out;
+    for (size_t i : order)
+        if (out.size() < 3 || spread[i] >= 0.5 * widest)
+            out.push_back(i);
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+template <typename T> std::vector<T> pick(const std::vector<T> &all, const std::vector<size_t> &which)
+{
+    std::vector<T> out;
+    for (size_t i : which)
+        out.push_back(all[i]);
+    return out;
+}
+
+// Zhang's closed form on the homographies (with k1 k2 from the poses), else the
+// focal-length sweep; false when both fail, with Zhang's cause in *err.
+bool initialise(const std::vector<ViewObservations> &views, const std::vector<Eigen::Matrix3d> &hs, int width,
+                int height, const SolveOptions &opt, Intrinsics *k, std::vector<Pose> *poses, std::string *err,
+                std::vector<std::string> *notes)
+{
+    poses->clear();
+    if (zhang_intrinsics(hs, width, height, opt.fix, k, err)) {
+        for (const auto &h : hs)
+            poses->push_back(pose_from_homography(*k, h));
+        estimate_radial_distortion(views, *poses, k);
+        return true;
+    }
+    if (!sweep_focal_length(views, hs, width, height, opt, k, poses))
+        return false;
+    notes->push_back("Zhang's closed form failed (views of similar tilt); started from a focal-length sweep");
+    return true;
+}
+
+// Refines the start to the centre model (no bias offsets): straight to the
+// full model, or, if that fails, eased in through pinhole + k1 k2.
+BundleStats first_refinement(const std::vector<ViewObservations> &views, const ParamMap &map, const SolveOptions &opt,
+                             Intrinsics *k, std::vector<Pose> *poses, std::vector<std::string> *notes)
+{
+    std::vector<std::vector<Eigen::Vector2d>> offsets;
+    for (const auto &v : views)
+        offsets.emplace_back(v.board.size(), Eigen::Vector2d::Zero());
+    const Intrinsics k_init = *k;
+    const std::vector<Pose> poses_init = *poses;
+    SolveOptions coarse = opt;
+    coarse.relative_tolerance = 1e-4;
+    coarse.initial_lambda = 1e-6; // Zhang's start is close enough for nearly Gauss-Newton steps
+    BundleStats st = bundle_adjust(views, &offsets, map, coarse, k, poses);
+    if (!st.converged || !k->allFinite() || !((*k)[FX] > 0) || !((*k)[FY] > 0) ||
+        std::sqrt(st.squared_sum / std::max<double>(1, double(count_dots(views)))) > 5.0 ||
+        widest_normal_angle_deg(*poses) < 2.0) {
+        *k = k_init;
+        *poses = poses_init;
+        const double k1 = (*k)[K1];
+        k->segment<8>(K1).setZero();
+        (*k)[K1] = k1;
+        FixOptions f = opt.fix;
+        f.tangential = f.k3 = true;
+        SolveOptions pinhole = opt;
+        pinhole.relative_tolerance = 1e-6;
+        pinhole.max_iterations = 30;
+        bundle_adjust(views, &offsets, ParamMap(Model::OpenCV5, f), pinhole, k, poses);
+        st = bundle_adjust(views, &offsets, map, coarse, k, poses);
+        notes->push_back("needed the pinhole start");
+    }
+    return st;
+}
 } // namespace
 
 Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
@@ -172,47 +273,63 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     check_not_parallel(hs, in.width, in.height);
     normalise_weights(&views);
 
+    // Zhang's closed form from the views that show much of the board; the
+    // others (a coded board's partial views) join from their own poses once
+    // the first refinement has the intrinsics.
+    const std::vector<size_t> first = initialisation_views(views);
+    const std::vector<ViewObservations> first_views = pick(views, first);
     Intrinsics k = Intrinsics::Zero();
     std::string err;
-    std::vector<Pose> poses;
-    if (zhang_intrinsics(hs, in.width, in.height, opt.fix, &k, &err)) {
-        for (const auto &h : hs)
-            poses.push_back(pose_from_homography(k, h));
-        estimate_radial_distortion(views, poses, &k);
-    } else if (!sweep_focal_length(views, hs, in.width, in.height, opt, &k, &poses)) {
+    std::vector<Pose> first_poses;
+    if (!initialise(first_views, pick(hs, first), in.width, in.height, opt, &k, &first_poses, &err, &c.notes) &&
+        (first.size() == views.size() ||
+         !initialise(views, hs, in.width, in.height, opt, &k, &first_poses, &err, &c.notes)))
         throw std::invalid_argument(err);
-    } else {
-        c.notes.push_back("Zhang's closed form failed (views of similar tilt); started from a focal-length sweep");
-    }
+    const bool from_subset = first_poses.size() == first.size() && first.size() < views.size();
     clock.lap("zhang");
 
     const ParamMap map(opt.model, opt.fix);
-    std::vector<std::vector<Eigen::Vector2d>> offsets;
-    for (const auto &v : views)
-        offsets.emplace_back(v.board.size(), Eigen::Vector2d::Zero());
-    // Straight to the full model; if that fails, ease in through pinhole + k1 k2.
-    const Intrinsics k_init = k;
-    const std::vector<Pose> poses_init = poses;
-    SolveOptions coarse = opt;
-    coarse.relative_tolerance = 1e-4;
-    coarse.initial_lambda = 1e-6; // Zhang's start is close enough for nearly Gauss-Newton steps
-    BundleStats st = bundle_adjust(views, &offsets, map, coarse, &k, &poses);
-    if (!st.converged || !k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0) ||
-        std::sqrt(st.squared_sum / std::max<double>(1, double(count_dots(views)))) > 5.0 ||
-        widest_normal_angle_deg(poses) < 2.0) {
-        k = k_init;
-        poses = poses_init;
-        const double k1 = k[K1];
-        k.segment<8>(K1).setZero();
-        k[K1] = k1;
-        FixOptions f = opt.fix;
-        f.tangential = f.k3 = true;
-        SolveOptions pinhole = opt;
-        pinhole.relative_tolerance = 1e-6;
-        pinhole.max_iterations = 30;
-        bundle_adjust(views, &offsets, ParamMap(Model::OpenCV5, f), pinhole, &k, &poses);
-        st = bundle_adjust(views, &offsets, map, coarse, &k, &poses);
-        c.notes.push_back("needed the pinhole start");
+    std::vector<Pose> poses;
+    BundleStats st;
+    if (!from_subset) {
+        poses = first_poses;
+        st = first_refinement(views, map, opt, &k, &poses, &c.notes);
+    } else {
+        st = first_refinement(first_views, map, opt, &k, &first_poses, &c.notes);
+        if (!k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0))
+            throw std::invalid_argument("the refinement diverged: the views do not determine the camera");
+        PoseOptions po;
+        po.bias_correction = false;
+        std::vector<int> kept_used;
+        std::vector<ViewObservations> kept_views;
+        size_t next = 0, joined = 0;
+        for (size_t v = 0; v < views.size(); v++) {
+            Pose p;
+            if (next < first.size() && first[next] == v) {
+                p = first_poses[next++];
+            } else {
+                try {
+                    p = solve_board_pose(k, views[v].board, views[v].pixel, {}, po).pose;
+                    joined++;
+                } catch (const std::invalid_argument &e) {
+                    c.views[size_t(used[v])].used = false;
+                    c.views[size_t(used[v])].reason = std::string("no pose from the first model: ") + e.what();
+                    continue;
+                }
+            }
+            poses.push_back(p);
+            kept_used.push_back(used[v]);
+            kept_views.push_back(views[v]);
+        }
+        used = kept_used;
+        views = kept_views;
+        std::ostringstream m;
+        m << "Zhang's initialisation used the " << first.size() << " views that show the most of the board; "
+          << joined << " more joined the refinement from their own poses";
+        c.notes.push_back(m.str());
+        const int first_iterations = st.iterations;
+        st = first_refinement(views, map, opt, &k, &poses, &c.notes);
+        st.iterations += first_iterations;
     }
     if (!k.allFinite() || !(k[FX] > 0) || !(k[FY] > 0))
         throw std::invalid_argument("the refinement diverged: the views do not determine the camera");
@@ -248,6 +365,9 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     // lens converge too.
     SolveOptions fine = opt;
     fine.initial_lambda = 1e-8;
+    std::vector<std::vector<Eigen::Vector2d>> offsets;
+    for (const auto &v : views)
+        offsets.emplace_back(v.board.size(), Eigen::Vector2d::Zero());
     st = bundle_adjust(views, &offsets, map, fine, &k, &poses, c.bias_corrected ? update : nullptr);
     c.iterations += st.iterations;
     c.bias_rounds = rounds;

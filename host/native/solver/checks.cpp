@@ -46,7 +46,7 @@ void check_input(const CalibrationInput &in, std::vector<ViewReport> *views)
         const size_t n = o.board.size();
         if (o.row.size() != n || o.col.size() != n || o.pixel.size() != n ||
             (!o.major.empty() && o.major.size() != n) || (!o.minor.empty() && o.minor.size() != n) ||
-            (!o.weight.empty() && o.weight.size() != n)) {
+            (!o.weight.empty() && o.weight.size() != n) || (!o.diameter.empty() && o.diameter.size() != n)) {
             std::ostringstream m;
             m << "view " << v << ": mismatched counts (row " << o.row.size() << ", col " << o.col.size() << ", u/v "
               << o.pixel.size() << ", board " << n << ")";

@@ -119,9 +119,18 @@ bool back_project(const Intrinsics &k, const Pose &p, const Eigen::Vector2d &uv,
     return true;
 }
 
+double nominal_diameter_mm(const dc_target &t, int row, int col)
+{
+    return dc_target_dot_diameter_um(&t, row, col) / 1000.0;
+}
+
 std::vector<double> dot_radii(const ViewObservations &o, double radius_mm, bool has_marker)
 {
     std::vector<double> r(o.board.size(), radius_mm);
+    if (o.diameter.size() == o.board.size())
+        for (size_t i = 0; i < r.size(); i++)
+            if (o.diameter[i] > 0)
+                r[i] = 0.5 * o.diameter[i];
     if (!has_marker || o.major.size() != o.board.size() || o.minor.size() != o.board.size())
         return r;
     std::vector<double> sizes;
@@ -140,7 +149,7 @@ std::vector<double> dot_radii(const ViewObservations &o, double radius_mm, bool 
     if (typical > 0)
         for (size_t i = 0; i < o.board.size(); i++)
             if (o.row[i] == 0 && o.col[i] == 0)
-                r[i] = radius_mm * marker / typical;
+                r[i] *= marker / typical;
     return r;
 }
 

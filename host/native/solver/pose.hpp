@@ -7,6 +7,10 @@
 
 #include "solver/types.hpp"
 
+extern "C" {
+#include "common/target.h"
+}
+
 namespace dotcal::solver {
 
 struct PoseOptions {
@@ -41,9 +45,16 @@ PoseResult solve_board_pose(const Intrinsics &k, const std::vector<Eigen::Vector
 // Intersection of the ray through pixel uv with the board plane, in board mm.
 bool back_project(const Intrinsics &k, const Pose &p, const Eigen::Vector2d &uv, Eigen::Vector2d *board);
 
-// Each dot's radius: the nominal one, except an enlarged marker dot (row 0,
-// col 0 when has_marker), whose size is taken relative to the others from the
-// detected ellipses (major, minor; nominal when they are not given).
+// Dot (row, col)'s diameter on the target in mm, 0 when the spec gives none:
+// common/target.c's rule (dc_target_dot_diameter_um: DIAMETER, a coded board's
+// big dots 3/2 of it), the one every stage and binding uses.
+double nominal_diameter_mm(const dc_target &t, int row, int col);
+
+// Each dot's radius: half its own diameter (o.diameter) where it is known,
+// else radius_mm; an enlarged marker dot (row 0, col 0 when has_marker) is
+// sized relative to the others from the detected ellipses (major, minor;
+// nominal when they are not given), since a printed marker's size is not in
+// the spec.
 std::vector<double> dot_radii(const ViewObservations &o, double radius_mm, bool has_marker);
 
 } // namespace dotcal::solver

@@ -88,7 +88,12 @@ void fill_report(const CalibrationInput &in, const std::vector<int> &used, const
                 const double det = std::fabs((jx * p.rotation.leftCols<2>()).determinant());
                 d.radius_px = 0.5 * std::sqrt(std::max(o.major[i] * o.minor[i], 0.0));
                 d.radius_mm = det > 0 ? d.radius_px / std::sqrt(det) : NAN;
-                if (!(in.has_marker && d.row == 0 && d.col == 0) && std::isfinite(d.radius_mm)) {
+                // The spread of the radius is the seed paper's figure for one dot size:
+                // a marker and a coded board's big dots are left out of it.
+                const bool other_size = (in.has_marker && d.row == 0 && d.col == 0) ||
+                                        (o.diameter.size() == o.board.size() && o.diameter[i] > 0 &&
+                                         std::fabs(o.diameter[i] - in.diameter_mm) > 1e-9);
+                if (!other_size && std::isfinite(d.radius_mm)) {
                     r_px.push_back(d.radius_px);
                     r_mm.push_back(d.radius_mm);
                 }

@@ -45,6 +45,9 @@ struct ViewObservations {
     std::vector<Eigen::Vector2d> board; // dot centre on the board, mm
     std::vector<Eigen::Vector2d> pixel; // observed contour centre, px
     std::vector<double> major, minor;   // detected ellipse diameters, px (may be empty)
+    // Each dot's diameter on the target, mm (nominal_diameter_mm; a coded board's big
+    // dots are larger). Empty, or 0 for a dot: the calibration's one diameter.
+    std::vector<double> diameter;
     // Relative inverse variance of each dot's centre (empty: all 1). Scaled so the
     // mean over all dots is 1, sigma_px is then the error of an average dot.
     std::vector<double> weight;
