@@ -29,7 +29,7 @@ define run_linux_tests
 endef
 
 .PHONY: help deps deps-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-render bench-emu bench-db clean fuzz fuzz-replay
+        firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-db clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -43,6 +43,7 @@ help:
 	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera, and the information limit (Cramér-Rao bound)"
+	@echo "make bench-coded   the coded board's whole-image rig: model error with and without its partial views"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make bench-emu     emulator frame rate, rendering included"
 	@echo "make bench-db      station log: rows/s logged and history-by-serial time on 100,000 rows, SQLite and PostgreSQL"
@@ -150,6 +151,9 @@ bench-detect: build
 
 bench-solve: build
 	$(VPY) tests/bench/bench_solve.py
+
+bench-coded: build
+	$(VPY) tests/bench/bench_coded.py
 
 bench-render: build
 	$(VPY) tests/bench/bench_render.py

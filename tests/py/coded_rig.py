@@ -5,12 +5,15 @@ A wide-angle camera (sim.wide_angle_rig's: 1280x960, k1 = -0.30, k2 0.12, k3 -0.
 tangential) and a coded board of 24x16 dots, 20 mm pitch, 9 mm dots (460 x 300 mm between
 the outer dots), in 30 views:
 
-- 16 whole views at 450-1000 mm, the board anywhere in the frame (sim.random_board_poses:
-  tilts stratified over 0-50 degrees, aimed over a 3x3 grid of image regions);
+- 16 whole views at 450-700 mm, the board anywhere in the frame (sim.random_board_poses:
+  tilts stratified over 0-50 degrees, aimed over a 3x3 grid of image regions). Farther,
+  a 50-degree view near a corner of this lens shrinks the dots to 2 px across and the
+  detector (rightly) calls the code ambiguous;
 - 14 close views at 250-400 mm, aimed at the four corners of the frame in turn, every third
   at 50 degrees of tilt, turned by a random quarter turn plus up to 20 degrees: the board
   is larger than the field there and runs off the image, so only part of it is seen, and
-  the corners of the image are full of dots.
+  the corners of the image are full of dots. A draw that the corner's line of sight meets
+  at more than MAX_OBLIQUITY_DEG from the board's normal is drawn again.
 
 Every view is rendered (noise 2, blur 0.8, uneven light: the accuracy tests' conditions)
 and detected with partial views allowed; each dot's (row, col) is checked against the
@@ -137,6 +140,11 @@ def detector_rms_px(dets: list[Detected]) -> float:
     """RMS of the detector's true centre error over the dots of dets (the renderer's truth)."""
     e = np.concatenate([d.error for d in dets])
     return float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
+
+
+def without_partial(dets: list[Detected]) -> list[Detected]:
+    """The views that show the whole board: the acceptance's "before"."""
+    return [d for d in dets if d.status != "partial"]
 
 
 def solver_view(det: Detected) -> dict[str, np.ndarray]:

@@ -1,0 +1,79 @@
+"""Acceptance 1, the coded board on renders: tests/py/coded_rig.py's wide-angle rig
+(1280x960, k1 -0.30, tilts to 50 degrees, 30 views of dots:24x16:20:d9:coded, 14 of them
+close and partial, aimed at the image corners), rendered and detected by dotcal's detector.
+
+What it asserts, on three pose seeds:
+- every view is located, with no dot at a wrong (row, col) and none off the truth;
+- at least 10 views are partial, and their located dots reach every corner of the image
+  (within 10 % of its width and height);
+- the camera from all 30 views is within 0.01 px RMS and 0.05 px max of the renderer's,
+  rotation-compensated, over the whole image (every 16 px and the last row and column,
+  corners included): the acceptance's own figures;
+- the partial views add what the whole ones lack, at the corners: over the seeds, the
+  rotation-compensated error at the four image corners (RMS of the 12 values) from all
+  views is below that from the same views less the partial ones.
+
+Where the margins come from: `python tests/bench/bench_coded.py --seeds 30` (the seeds
+here are among them). Over pose seeds 1-30 every view was located with no wrong index; all
+views: rot-comp RMS at most 0.0061 px (seed 20), max at most 0.027 px (seed 12); without
+the partial views up to 0.0088 px RMS and 0.049 px max. Over the image as a whole the
+whole views already do well (pooled rot-comp RMS 0.0027 px with the partial views, 0.0032
+without); at the corners the partial views halve the error (corner RMS pooled over the 30
+seeds 0.0082 px with them, 0.0160 without; per seed the max is lower with them on 27 of
+30). Seeds 12 and 20 are the worst of the 30 on the two figures, so the bounds hold with a
+1.6-1.8x margin at worst, not fitted to a lucky draw.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import coded_rig as cr
+
+SEEDS = (2, 12, 20)
+MAX_ROT_RMS_PX = 0.01
+MAX_ROT_MAX_PX = 0.05
+MIN_PARTIAL = 10
+
+
+@functools.cache
+def rig(seed: int) -> tuple[list[cr.Detected], cr.ErrorMap, cr.ErrorMap]:
+    cam = cr.camera()
+    dets = [cr.detect(v, cam) for v in cr.views(seed)]
+    with_partial = cr.error_map(cam, cr.solve(dets, cam)["camera"])
+    without = cr.error_map(cam, cr.solve(cr.without_partial(dets), cam)["camera"])
+    return dets, with_partial, without
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_every_view_located_with_true_indices(seed: int) -> None:
+    dets, _, _ = rig(seed)
+    assert len(dets) == cr.WHOLE_VIEWS + cr.CLOSE_VIEWS == 30
+    assert [d.status for d in dets if d.status not in ("found", "partial")] == []
+    assert sum(d.wrong for d in dets) == 0
+    assert sum(d.unmatched for d in dets) == 0
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_partial_views_reach_every_corner(seed: int) -> None:
+    dets, _, _ = rig(seed)
+    partial = [d for d in dets if d.status == "partial"]
+    assert len(partial) >= MIN_PARTIAL
+    assert cr.dots_near_corners(partial, cr.camera()) == (True, True, True, True)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_model_error_over_the_whole_image(seed: int) -> None:
+    _, em, _ = rig(seed)
+    assert em.rms_rot <= MAX_ROT_RMS_PX
+    assert em.max_rot <= MAX_ROT_MAX_PX
+    assert max(em.corners_rot) <= MAX_ROT_MAX_PX
+
+
+def test_partial_views_improve_the_corners() -> None:
+    with_partial = np.sqrt(np.mean([np.square(rig(s)[1].corners_rot) for s in SEEDS]))
+    without = np.sqrt(np.mean([np.square(rig(s)[2].corners_rot) for s in SEEDS]))
+    assert with_partial < without
