@@ -8,7 +8,8 @@ the outer dots), in 30 views:
 - 16 whole views at 450-700 mm, the board anywhere in the frame (sim.random_board_poses:
   tilts stratified over 0-50 degrees, aimed over a 3x3 grid of image regions). Farther,
   a 50-degree view near a corner of this lens shrinks the dots to 2 px across and the
-  detector (rightly) calls the code ambiguous;
+  detector (rightly) calls the code ambiguous. A draw that sees a corner of the board more
+  than MAX_WHOLE_OBLIQUITY_DEG from its normal is drawn again (_whole_poses);
 - 14 close views at 250-400 mm, aimed at the four corners of the frame in turn, every third
   at 50 degrees of tilt, turned by a random quarter turn plus up to 20 degrees: the board
   is larger than the field there and runs off the image, so only part of it is seen, and
@@ -36,7 +37,8 @@ TARGET = "dots:24x16:20:d9:coded"
 WHOLE_VIEWS = 16
 CLOSE_VIEWS = 14
 DEFAULT_SEED = 7
-MAX_OBLIQUITY_DEG = 60.0
+MAX_OBLIQUITY_DEG = 60.0  # close views, at the aimed board point
+MAX_WHOLE_OBLIQUITY_DEG = 70.0  # whole views, at the board's corners
 WHOLE_DISTANCE_MM = (450.0, 700.0)
 
 
@@ -91,14 +93,45 @@ def _close_pose(cam: Camera, rng: np.random.Generator, k: int) -> sim.Pose:
     return sim.Pose(rotation_vector(rot), z * ray - rot @ p0)
 
 
+def obliquity_deg(pose: sim.Pose, board_mm: np.ndarray) -> float:
+    """The largest angle between the board's normal and the line of sight to the board
+    points board_mm (N x 2): how edge-on the camera sees the board there."""
+    rot = rotation_matrix(pose.rvec)
+    p = np.column_stack([board_mm, np.zeros(len(board_mm))]) @ rot.T + pose.tvec
+    cos = np.abs(p @ rot[:, 2]) / np.linalg.norm(p, axis=1)
+    return float(np.degrees(np.arccos(np.clip(cos.min(), 0.0, 1.0))))
+
+
+def _whole_poses(cam: Camera, rng: np.random.Generator) -> list[sim.Pose]:
+    """sim.random_board_poses's stratified whole views, each slot drawn again while a
+    corner of the board is seen more than MAX_WHOLE_OBLIQUITY_DEG from its normal. A
+    50-degree tilt to the optical axis is up to 75 degrees to the line of sight at the
+    edge of this lens, where the big dots come out 4:1 and 4 px across, close to their
+    neighbours, and the detector's centres are off by up to 0.6 px (renderer's truth)."""
+    centres, _ = sim.board_geometry(TARGET)
+    corners = np.array(
+        [
+            [x, y]
+            for x in (centres[:, 0].min(), centres[:, 0].max())
+            for y in (centres[:, 1].min(), centres[:, 1].max())
+        ]
+    )
+    out: list[sim.Pose | None] = [None] * WHOLE_VIEWS
+    while any(p is None for p in out):
+        draw = sim.random_board_poses(
+            cam, TARGET, WHOLE_VIEWS, distance_mm=WHOLE_DISTANCE_MM, max_tilt_deg=50.0, rng=rng
+        )
+        for k, pose in enumerate(draw):
+            if out[k] is None and obliquity_deg(pose, corners) <= MAX_WHOLE_OBLIQUITY_DEG:
+                out[k] = pose
+    return out
+
+
 def views(seed: int = DEFAULT_SEED) -> list[RigView]:
     """The rig's 30 views: whole first, then close."""
     cam = camera()
     rng = np.random.default_rng(seed)
-    whole = sim.random_board_poses(
-        cam, TARGET, WHOLE_VIEWS, distance_mm=WHOLE_DISTANCE_MM, max_tilt_deg=50.0, rng=rng
-    )
-    out = [RigView(p, False, int(rng.integers(1, 2**31))) for p in whole]
+    out = [RigView(p, False, int(rng.integers(1, 2**31))) for p in _whole_poses(cam, rng)]
     for k in range(CLOSE_VIEWS):
         pose = _close_pose(cam, rng, k)
         out.append(RigView(pose, True, int(rng.integers(1, 2**31))))

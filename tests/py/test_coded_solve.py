@@ -10,15 +10,17 @@ model is right, what is left in the residuals is that error (less the few degree
 freedom the fit takes).
 
 Figures over pose seeds 1-12 (scratch runs of the functions below):
-- calibrate: corrected residual RMS / detector error RMS 0.977-0.992 with the coded spec;
-  the same detections solved as `dots:24x16:20:d9` (one diameter, the product owner's
-  experiment) give 0.026-0.035 px residual RMS, 1.78-4.34x the detector's error.
-- board_pose with the true camera, per partial view: 0.913-0.997 with the coded spec; with
-  the one-diameter spec the ratio's median per seed is 5.4-7.1 (a view with few big dots
-  goes down to 1.02, so that side is pooled).
+- calibrate: corrected residual RMS 0.0079-0.0095 px, 0.983-0.990 of the detector's error
+  RMS, with the coded spec; the same detections solved as `dots:24x16:20:d9` (one
+  diameter, the product owner's experiment) leave 0.026-0.035 px, 2.8-4.3x the detector's
+  error.
+- board_pose with the true camera, per partial view (seeds 1-8): 0.913-0.996 of the view's
+  detector error with the coded spec; with the one-diameter spec at least 2.6x, the median
+  per seed 5.5-7.1x.
 Bounds: coded at most 1.02 (a systematic residual a quarter of the detector's error, added
-in quadrature, would already pass it), one diameter at least 1.5 pooled for calibrate and
-at least 2 pooled for the poses: both sides fail if the per-dot diameters are lost.
+in quadrature, would already break it) and at least 0.9 (the fit takes ~1.5 % of the
+degrees of freedom); one diameter at least 2x pooled, for calibrate and for the poses:
+both sides fail if the per-dot diameters are lost.
 """
 
 from __future__ import annotations
@@ -35,8 +37,7 @@ ONE_DIAMETER = "dots:24x16:20:d9"  # the coded board's spec without :coded
 SEEDS = (4, 12, 21)
 CODED_MAX_RATIO = 1.02
 CODED_MIN_RATIO = 0.9
-ONE_DIAMETER_MIN_RATIO = 1.5
-POSE_ONE_DIAMETER_MIN_RATIO = 2.0
+ONE_DIAMETER_MIN_RATIO = 2.0
 
 
 @functools.cache
@@ -81,5 +82,5 @@ def test_single_view_pose_uses_each_dots_diameter(seed: int) -> None:
         one_sq += one["rms_px"] ** 2 * k
         det_sq += detector**2 * k
         n += k
-    assert np.sqrt(one_sq / n) >= POSE_ONE_DIAMETER_MIN_RATIO * np.sqrt(det_sq / n)
+    assert np.sqrt(one_sq / n) >= ONE_DIAMETER_MIN_RATIO * np.sqrt(det_sq / n)
     assert np.sqrt(coded_sq / n) <= CODED_MAX_RATIO * np.sqrt(det_sq / n)
