@@ -190,9 +190,13 @@ class Camera:
             bias_rounds=r["bias_rounds"],
         )
 
-    def difference(self, other: Camera, step: int = 16) -> dict[str, float]:
-        """How far `other` puts this camera's rays, over this camera's image (see model_difference below)."""
-        return _native.model_difference(self._native_dict, Camera.coerce(other)._native_dict, step)
+    def difference(self, other: Camera, step: int = 16, per_pixel: bool = False) -> dict[str, Any]:
+        """How far `other` puts this camera's rays, over this camera's image (see model_difference
+        below); per_pixel adds the grid (pixels) and each pixel's plain_px and
+        rotation_compensated_px, for a map."""
+        return _native.model_difference(
+            self._native_dict, Camera.coerce(other)._native_dict, step, per_pixel=per_pixel
+        )
 
 
 def _rows(values: Any, cols: int, name: str) -> np.ndarray:

@@ -175,7 +175,7 @@ py::dict board_pose_py(const py::object &camera, const std::string &spec, const 
     return d;
 }
 
-py::dict model_difference_py(const py::object &reference, const py::object &estimate, int step)
+py::dict model_difference_py(const py::object &reference, const py::object &estimate, int step, bool per_pixel)
 {
     cv::Camera ref;
     const Intrinsics kr = model_of(reference, &ref);
@@ -194,6 +194,17 @@ py::dict model_difference_py(const py::object &reference, const py::object &esti
     d["max_rotation_compensated_px"] = md.max_rotation_compensated_px;
     d["rotation_deg"] = md.rotation_deg;
     d["samples"] = md.samples;
+    if (per_pixel) {
+        py::array_t<double> px({py::ssize_t(md.samples), py::ssize_t(2)});
+        auto w = px.mutable_unchecked<2>();
+        for (int i = 0; i < md.samples; i++) {
+            w(i, 0) = md.pixels[size_t(i)].x();
+            w(i, 1) = md.pixels[size_t(i)].y();
+        }
+        d["pixels"] = px;
+        d["plain_px"] = py::array_t<double>(py::ssize_t(md.samples), md.plain_px.data());
+        d["rotation_compensated_px"] = py::array_t<double>(py::ssize_t(md.samples), md.compensated_px.data());
+    }
     return d;
 }
 
@@ -222,8 +233,9 @@ void dotcal::bind_camera(py::module_ &m)
           "board_mm (N x 2 each), rms_px, iterations, bias_rounds. ValueError naming the cause for "
           "degenerate input.");
     m.def("model_difference", &model_difference_py, py::arg("reference"), py::arg("estimate"),
-          py::arg("step") = 16,
+          py::arg("step") = 16, py::arg("per_pixel") = false,
           "How far the estimate puts the reference's rays, over a grid of the reference's image every "
           "step px: dict rms_px, max_px, rms_rotation_compensated_px, max_rotation_compensated_px, "
-          "rotation_deg, samples.");
+          "rotation_deg, samples; with per_pixel also pixels (N x 2), plain_px and "
+          "rotation_compensated_px (N each).");
 }

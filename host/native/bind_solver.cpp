@@ -114,6 +114,10 @@ py::dict result_dict(const Calibration &c, double solve_ms)
     r["std"] = camera_dict(c, c.std, false);
     r["free_parameters"] = c.free_names;
     r["covariance"] = c.covariance;
+    if (c.covariance_views.size() > 0)
+        r["covariance_views"] = c.covariance_views;
+    else
+        r["covariance_views"] = py::none();
     r["rms_px"] = c.rms_px;
     r["rms_raw_px"] = c.rms_raw_px;
     r["sigma_px"] = c.sigma_px;

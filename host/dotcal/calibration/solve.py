@@ -11,6 +11,9 @@ The JSON shape (stable; add keys, never rename):
      "physical_error_mm": {"mean", "rms", "max"},
      "radius_std_px", "radius_std_mm", "distortion_pct",
      "model_uncertainty_px": {"rms", "max", "rms_rotation_compensated", "max_rotation_compensated"},
+     "uncertainty": {"extrapolated_fraction", "extrapolated_spacing_px",
+                     "extrapolated_model_uncertainty_px": {...}, "noise_model": {...}},
+     "covariance": {"free_parameters", "independent", "per_view"},
      "dots": [{"view", "row", "col", "u", "v", "u_corrected", "v_corrected", "radius_px",
                "radius_mm", "x_mm", "y_mm", "residual_px", ...}]}
 """
@@ -27,7 +30,7 @@ import numpy as np
 
 from dotcal import _native
 from dotcal.calibration.detect import Detection, detect_images
-from dotcal.calibration.uncertainty import model_uncertainty
+from dotcal.calibration.uncertainty import honest_summary
 from dotcal.errors import CalibrationError
 
 FIX_CHOICES = ("aspect", "skew", "principal", "tangential", "k3")
@@ -104,18 +107,46 @@ def to_json(result: dict[str, Any], files: Sequence[str]) -> dict:
         "radius_mean_mm": _finite(result["radius_mean_mm"]),
         "radius_std_mm": _finite(result["radius_std_mm"]),
         "distortion_pct": result["distortion_pct"],
-        # expected model error over the image, from the covariance (dotcal.calibration.uncertainty)
-        "model_uncertainty_px": {
-            k: _finite(v)
-            for k, v in model_uncertainty(cam, result["free_parameters"], result["covariance"]).items()
-        },
-        "notes": result["notes"],
+        "notes": list(result["notes"]),
         "solve_ms": result["solve_ms"],
         "dots": dots_table(result["dots"]),
     }
     for d in out["dots"]:
         d["file"] = files[d["view"]]
+    # what the result says of its own accuracy (dotcal.calibration.uncertainty)
+    used = [d for d in out["dots"] if not d["outlier"]]
+    honest = honest_summary(
+        cam,
+        result["free_parameters"],
+        result["covariance"],
+        result.get("covariance_views"),
+        np.array([[d["u"], d["v"]] for d in used], dtype=float).reshape(-1, 2),
+        np.array([d["view"] for d in used], dtype=int),
+    )
+    out["model_uncertainty_px"] = {k: _finite(v) for k, v in honest["model_uncertainty_px"].items()}
+    if "extrapolated" in honest:
+        out["uncertainty"] = {
+            "extrapolated_fraction": honest["extrapolated"]["fraction"],
+            "extrapolated_spacing_px": _finite(honest["extrapolated"]["spacing_px"]),
+            "extrapolated_model_uncertainty_px": {
+                k: _finite(v) for k, v in honest["extrapolated"]["model_uncertainty_px"].items()
+            },
+            "noise_model": {k: _finite(v) for k, v in honest["noise_model"].items()},
+        }
+    out["notes"] += honest["notes"]
+    out["covariance"] = {
+        "free_parameters": list(result["free_parameters"]),
+        "independent": _matrix(result["covariance"]),
+        "per_view": _matrix(result.get("covariance_views")),
+    }
     return out
+
+
+def _matrix(m: Any) -> list[list[float]] | None:
+    if m is None:
+        return None
+    a = np.asarray(m, dtype=float)
+    return None if a.size == 0 or not np.all(np.isfinite(a)) else a.tolist()
 
 
 def solve_detections(
@@ -194,7 +225,20 @@ def calibrate_images(
     bias_correction: bool = True,
     robust: str | None = None,
     robust_px: float = 1.0,
+    cross_validate: bool = False,
 ) -> CalibrationRun:
+    """Detects, solves, and with cross_validate adds result["cross_validation"]
+    (dotcal.calibration.crossval: the halves of the found views solved alike)."""
     detections = detect_images(paths, target)
     result = solve_detections(detections, target, model, fix, bias_correction, robust, robust_px)
+    if cross_validate:
+        from dotcal.calibration.crossval import cross_validate as halves
+
+        found = [d for d in detections if d.found and d.view is not None]
+
+        def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+            views = [found[i] for i in indices]
+            return solve_detections(views, target, lens_model, fix, bias_correction, robust, robust_px)
+
+        result["cross_validation"] = halves(len(found), solve, model)
     return CalibrationRun(detections, result)

@@ -2,10 +2,10 @@
 
 `camera.model_difference` measures how far a recovered model is from the
 true one when the truth is known (renders). With real images it is not, but
-the solver's covariance of the intrinsics (sigma^2 (J^T J)^-1 over the free
-parameters) says how far the model is likely to be from the one the same rig
-would give without noise. Propagated to the projection of rays over the
-image, it gives the same two figures as `model_difference`:
+the solver's covariance of the intrinsics says how far the model is likely to
+be from the one the same rig would give without noise. Propagated to the
+projection of rays over the image, it gives the same two figures as
+`model_difference`:
 
 - plain: the error of the projection of a fixed camera-frame ray;
 - rotation-compensated: what is left after removing the best-fitting small
@@ -15,15 +15,30 @@ image, it gives the same two figures as `model_difference`:
 Both are to first order: the projection is linearised in the intrinsics and in
 the rotation. ``rms`` is sqrt(E[mean over the image of |error|^2]); ``max`` is
 the largest per-pixel sqrt(E[|error|^2]) (the worst pixel's RMS over noise
-draws, not the expected worst pixel of one draw, which is larger).
-The figures are only as good as the noise model behind the covariance: the
-residuals are taken as independent with one sigma (or the per-dot sigmas the
-solver was given).
+draws).
+
+Two noise models stand behind the covariance, and every figure takes, pixel by
+pixel, the larger of the two, so that neither can make it optimistic:
+
+- independent: every residual independent with one sigma (sigma^2 (J^T J)^-1),
+  right for a detector whose errors are noise;
+- per view: the views independent, the dots of one view not (the cluster-robust
+  covariance S^-1 (sum of each view's score outer product) S^-1). Real dot
+  boards give residuals that are smooth fields over a view (a bowed sheet,
+  blur, lighting), which the first model counts as a hundred independent
+  observations when they are a few. With fewer than 6 views this one is not
+  estimated and the report says so.
+
+Where no dot was ever seen the figures are extrapolations of the lens model:
+right only if the lens follows the model there. `extrapolated_mask` marks that
+region (farther from every observed dot than the dots' own spacing), and the
+result names its fraction of the image.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,6 +49,9 @@ from dotcal.camera import CameraLike, as_camera, pixel_grid
 #: "f" is fx = fy (--fix aspect)
 _NAMES = ("fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
 _INDEX = {name: i for i, name in enumerate(_NAMES)}
+#: Where the per-view model is this many times the independent one (RMS, rotation
+#: removed) or more, the report says the residuals are correlated within views.
+CORRELATED_RATIO = 1.5
 
 
 def _direction(name: str) -> np.ndarray:
@@ -75,22 +93,159 @@ def _per_pixel(jac: np.ndarray, covariance: np.ndarray) -> np.ndarray:
     return spread.reshape(-1, 2).sum(axis=1)
 
 
-def model_uncertainty(
-    camera: CameraLike, free_names: Sequence[str], covariance: Any, step: int = 32
-) -> dict[str, float]:
-    """Expected model error over the image, px: rms / max plain and rotation-compensated."""
+def _usable(covariance: Any, k: int) -> np.ndarray | None:
+    if covariance is None:
+        return None
     cov = np.asarray(covariance, dtype=float)
-    if cov.shape != (len(free_names), len(free_names)) or not np.all(np.isfinite(cov)):
-        nan = float("nan")
-        return {"rms": nan, "max": nan, "rms_rotation_compensated": nan, "max_rotation_compensated": nan}
-    _, j_theta, j_rot = projection_jacobians(camera, free_names, step)
-    plain = _per_pixel(j_theta, cov)
+    return cov if cov.shape == (k, k) and np.all(np.isfinite(cov)) else None
+
+
+@dataclass(frozen=True)
+class UncertaintyMap:
+    """Expected model error at each pixel of a grid over the image, px (RMS over noise draws)."""
+
+    pixels: np.ndarray  # N x 2
+    plain: np.ndarray  # N: the larger of the two noise models
+    rotation_compensated: np.ndarray  # N
+    plain_independent: np.ndarray  # N: the independent-noise model alone
+    rotation_compensated_independent: np.ndarray
+    per_view: bool  # whether the per-view model took part
+
+    def summary(self, mask: np.ndarray | None = None) -> dict[str, float]:
+        """rms / max, plain and rotation-compensated, over the whole grid or a part of it."""
+        keep = np.ones(len(self.pixels), bool) if mask is None else np.asarray(mask, bool)
+        if not keep.any():
+            nan = float("nan")
+            return {"rms": nan, "max": nan, "rms_rotation_compensated": nan, "max_rotation_compensated": nan}
+        plain, comp = self.plain[keep], self.rotation_compensated[keep]
+        return {
+            "rms": float(np.sqrt(np.mean(plain**2))),
+            "max": float(plain.max()),
+            "rms_rotation_compensated": float(np.sqrt(np.mean(comp**2))),
+            "max_rotation_compensated": float(comp.max()),
+        }
+
+
+def uncertainty_map(
+    camera: CameraLike,
+    free_names: Sequence[str],
+    covariance: Any,
+    covariance_views: Any = None,
+    step: int = 32,
+) -> UncertaintyMap | None:
+    """The map of both noise models (module docstring); None when the covariance is unusable."""
+    k = len(free_names)
+    independent = _usable(covariance, k)
+    if independent is None:
+        return None
+    views = _usable(covariance_views, k)
+    pixels, j_theta, j_rot = projection_jacobians(camera, free_names, step)
     # The best rotation w = -(Jw^T Jw)^-1 Jw^T J dtheta removes the rotation-like part of the error.
     q, _ = np.linalg.qr(j_rot)
-    compensated = _per_pixel(j_theta - q @ (q.T @ j_theta), cov)
+    j_comp = j_theta - q @ (q.T @ j_theta)
+    plain_i, comp_i = _per_pixel(j_theta, independent), _per_pixel(j_comp, independent)
+    plain, comp = plain_i, comp_i
+    if views is not None:
+        plain = np.maximum(plain, _per_pixel(j_theta, views))
+        comp = np.maximum(comp, _per_pixel(j_comp, views))
+    # A variance a few ulps below zero (rounding, where the rotation takes out almost all) is zero.
+    def root(v: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.maximum(v, 0.0))
+
+    return UncertaintyMap(pixels, root(plain), root(comp), root(plain_i), root(comp_i), views is not None)
+
+
+def model_uncertainty(
+    camera: CameraLike,
+    free_names: Sequence[str],
+    covariance: Any,
+    step: int = 32,
+    covariance_views: Any = None,
+) -> dict[str, float]:
+    """Expected model error over the image, px: rms / max plain and rotation-compensated."""
+    m = uncertainty_map(camera, free_names, covariance, covariance_views, step)
+    if m is None:
+        nan = float("nan")
+        return {"rms": nan, "max": nan, "rms_rotation_compensated": nan, "max_rotation_compensated": nan}
+    return m.summary()
+
+
+def observed_spacing_px(observed: np.ndarray, views: np.ndarray) -> float:
+    """The dots' own spacing in the image: the median distance from a dot to its nearest
+    neighbour in the same view."""
+    nearest = []
+    for v in np.unique(views):
+        pts = observed[views == v]
+        if len(pts) < 2:
+            continue
+        d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
+        np.fill_diagonal(d, np.inf)
+        nearest.append(d.min(axis=1))
+    return float(np.median(np.concatenate(nearest))) if nearest else float("nan")
+
+
+def extrapolated_mask(pixels: np.ndarray, observed: np.ndarray, spacing_px: float) -> np.ndarray:
+    """True where a pixel is farther from every observed dot than the dots' spacing: the model
+    there rests on no observation of its own."""
+    if len(observed) == 0 or not np.isfinite(spacing_px):
+        return np.ones(len(pixels), bool)
+    nearest = np.full(len(pixels), np.inf)
+    for start in range(0, len(observed), 2048):
+        chunk = observed[start : start + 2048]
+        d = np.linalg.norm(pixels[:, None, :] - chunk[None, :, :], axis=2).min(axis=1)
+        nearest = np.minimum(nearest, d)
+    return nearest > spacing_px
+
+
+def honest_summary(
+    camera: CameraLike,
+    free_names: Sequence[str],
+    covariance: Any,
+    covariance_views: Any,
+    observed: np.ndarray,
+    views: np.ndarray,
+    step: int = 16,
+) -> dict[str, Any]:
+    """What a result states about its own accuracy: the expected error over the image (the
+    larger noise model at each pixel), over the extrapolated region alone, the fraction of the
+    image that region takes, and which noise model ruled, with a note for the report."""
+    m = uncertainty_map(camera, free_names, covariance, covariance_views, step)
+    if m is None:
+        return {"model_uncertainty_px": model_uncertainty(camera, free_names, covariance, step), "notes": []}
+    spacing = observed_spacing_px(observed, views)
+    outside = extrapolated_mask(m.pixels, observed, spacing)
+    independent = float(np.sqrt(np.mean(m.rotation_compensated_independent**2)))
+    ruling = float(np.sqrt(np.mean(m.rotation_compensated**2)))
+    inflation = ruling / independent if independent > 0 else float("nan")
+    notes = []
+    if not m.per_view:
+        notes.append(
+            "uncertainty from the independent-noise model only: fewer than 6 views, too few to "
+            "see whether a view's residuals are correlated"
+        )
+    elif inflation >= CORRELATED_RATIO:
+        notes.append(
+            f"residuals are correlated within views: the uncertainty is {inflation:.1f}x what independent "
+            "noise would give (the per-view noise model)"
+        )
+    fraction = float(outside.mean())
+    if fraction > 0.0:
+        notes.append(
+            f"{fraction:.0%} of the image has no dot near it: the model there is extrapolated, and "
+            "its uncertainty holds only if the lens follows the model outside the data; "
+            "move the board into those parts (the uncertainty map marks them)"
+        )
     return {
-        "rms": float(np.sqrt(plain.mean())),
-        "max": float(np.sqrt(plain.max())),
-        "rms_rotation_compensated": float(np.sqrt(compensated.mean())),
-        "max_rotation_compensated": float(np.sqrt(compensated.max())),
+        "model_uncertainty_px": m.summary(),
+        "extrapolated": {
+            "fraction": fraction,
+            "spacing_px": spacing,
+            "model_uncertainty_px": m.summary(outside),
+        },
+        "noise_model": {
+            "per_view": m.per_view,
+            "inflation": inflation,
+            "independent_rms_rotation_compensated_px": independent,
+        },
+        "notes": notes,
     }

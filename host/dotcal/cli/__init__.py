@@ -15,6 +15,7 @@ import click
 
 from dotcal import __version__, _native
 from dotcal.cli.calibrate import calibrate_command
+from dotcal.cli.compare import compare_command
 from dotcal.cli.detect import detect_command
 from dotcal.cli.export import export_command
 from dotcal.cli.history import history_command
@@ -62,6 +63,7 @@ main.add_command(detect_command)
 main.add_command(calibrate_command)
 main.add_command(export_command)
 main.add_command(report_command)
+main.add_command(compare_command)
 main.add_command(history_command)
 main.add_command(info_command)
 main.add_command(read_command)

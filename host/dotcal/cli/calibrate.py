@@ -123,6 +123,13 @@ def parse_fix(text: str) -> list[str]:
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), help="Write the JSON result here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON result instead of tables.")
 @click.option("--dots", "show_dots", is_flag=True, help="Also print the per-dot table.")
+@click.option(
+    "--cross-validate",
+    is_flag=True,
+    help="Also solve two disjoint halves of the views (four fixed splits) and compare them with what "
+    "their uncertainty predicts: a ratio near 1 is honest, far above 1 names the cause (noise or lens "
+    "model). Needs 12 views or more.",
+)
 def calibrate_command(
     images: tuple[str, ...],
     more_images: tuple[str, ...],
@@ -150,6 +157,7 @@ def calibrate_command(
     out_file: str | None,
     as_json: bool,
     show_dots: bool,
+    cross_validate: bool,
 ) -> None:
     """Calibrate a camera from photos of a dot board, or live over its serial port.
 
@@ -198,6 +206,8 @@ def calibrate_command(
         raise click.UsageError("the same --port is given twice")
     if len(ports) > 1 and flash and not yes:
         raise click.UsageError("with several cameras, --flash needs --yes (there is no prompt per camera)")
+    if cross_validate and ports:
+        raise click.UsageError("--cross-validate works on --images; save a live run's views as images first")
     if (flash or yes or force) and not ports:
         raise click.UsageError("--flash, --yes and --force need a camera (--port)")
     if accept_text is not None:
@@ -218,7 +228,9 @@ def calibrate_command(
             with ctrl_c:
                 result = calibrate_camera(ports[0], job, ask=_prompt(ctrl_c), cancel=ctrl_c.event)
         else:
-            result = calibrate_images(paths, target, model, fix, bias, robust, robust_px).result
+            result = calibrate_images(
+                paths, target, model, fix, bias, robust, robust_px, cross_validate
+            ).result
             result["target"] = target
             judge(result, serial or "unknown", None)
     except Interrupted as exc:

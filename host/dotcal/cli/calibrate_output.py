@@ -88,6 +88,8 @@ def print_summary(console: Console, result: dict[str, Any], pixel_um: float | No
         )
     for note in result["notes"]:
         console.print(f"[yellow]note:[/yellow] {note}")
+    if result.get("cross_validation"):
+        print_cross_validation(console, result["cross_validation"])
 
 
 def print_dots(console: Console, result: dict[str, Any]) -> None:
@@ -113,6 +115,33 @@ def print_dots(console: Console, result: dict[str, Any]) -> None:
             num(d["residual_px"], 4),
         )
     console.print(t)
+
+
+def print_cross_validation(console: Console, cv: dict[str, Any]) -> None:
+    """The halves of each split against both predictions, and the verdict."""
+    t = Table(title="cross-validation: two disjoint halves of the views (rotation removed, px)")
+    for col in ("split", "views", "fx", "diff RMS", "noise says", "ratio", "reported", "ratio"):
+        t.add_column(col, justify="right", no_wrap=True)
+
+    def num(x: Any, digits: int = 4) -> str:
+        return "-" if x is None else f"{x:.{digits}f}"
+
+    for r in cv["splits"]:
+        t.add_row(
+            r["split"],
+            f"{r['views'][0]} + {r['views'][1]}",
+            f"{r['fx'][0]:.1f} / {r['fx'][1]:.1f}",
+            num(r["difference_rms_rotation_compensated_px"]),
+            num(r["predicted_independent_px"]),
+            num(r["ratio"], 2),
+            num(r["predicted_reported_px"]),
+            num(r["ratio_reported"], 2),
+        )
+    t.add_row("median", "", "", "", "", num(cv["ratio"], 2), "", num(cv["ratio_reported"], 2))
+    t.add_row("pooled", "", "", "", "", num(cv["pooled_ratio"], 2), "", num(cv["pooled_ratio_reported"], 2))
+    console.print(t)
+    colour = "green" if cv["cause"] is None else "yellow"
+    console.print(f"[{colour}]cross-validation:[/{colour}] {cv['verdict']}")
 
 
 def print_outcome(console: Console, result: dict[str, Any], report_dir: str | None) -> None:

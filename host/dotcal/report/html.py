@@ -35,6 +35,7 @@ from dotcal.calibration.accept import Verdict
 from dotcal.calibration.result_file import DIST_NAMES, validate_result
 from dotcal.camera import Camera
 from dotcal.geometry import rotation_matrix
+from dotcal.report.maps import plot_uncertainty
 
 WORST_VIEWS = 3
 PLOT_FILES = (
@@ -518,6 +519,7 @@ def _summary_html(result: dict[str, Any], table: DotTableSummary, verdict: Verdi
         ],
         ["dots", f"{table.rows} ({sum(1 for d in result.get('dots', []) if d.get('outlier'))} outliers)"],
     ]
+    figures += _uncertainty_rows(result)
     parts.append("<h2>Fit</h2>")
     parts.append(_table(["figure", "value"], figures))
     worst = worst_views(result)
@@ -527,6 +529,32 @@ def _summary_html(result: dict[str, Any], table: DotTableSummary, verdict: Verdi
     for note in result.get("notes") or []:
         parts.append(f'<p class="note">Note: {html.escape(str(note))}</p>')
     return "\n".join(parts)
+
+
+def _uncertainty_rows(result: dict[str, Any]) -> list[list[str]]:
+    """What the result says of its own accuracy: the expected model error over the image, and
+    over the part of it no dot was near."""
+    unc = result.get("model_uncertainty_px") or {}
+    if unc.get("rms") is None:
+        return []
+
+    def pair(u: dict[str, Any]) -> str:
+        return (
+            f"{_num(u.get('rms'))} / {_num(u.get('max'))} "
+            f"({_num(u.get('rms_rotation_compensated'))} / {_num(u.get('max_rotation_compensated'))})"
+        )
+
+    rows = [["expected model error over the image, RMS / max (rotation removed), px", pair(unc)]]
+    extra = result.get("uncertainty") or {}
+    if extra.get("extrapolated_fraction") is not None:
+        rows.append(
+            [
+                "image with no dot near (extrapolated)",
+                f"{extra['extrapolated_fraction']:.1%}, expected error there "
+                + pair(extra.get("extrapolated_model_uncertainty_px") or {}),
+            ]
+        )
+    return rows
 
 
 def _views_html(result: dict[str, Any]) -> str:
@@ -627,6 +655,9 @@ def write_report(
     plot_histogram(out_dir / "residual_hist.png", dots)
     plot_view_rms(out_dir / "view_rms.png", result)
     plot_distortion(out_dir / "distortion.png", cam)
+    plots = list(PLOT_FILES)
+    if plot_uncertainty(out_dir / "uncertainty.png", result):
+        plots.append("uncertainty.png")
 
     table = dot_table_summary(result, dots)
     heading = title or "dotcal calibration report" + (f": {result['serial']}" if result.get("serial") else "")
@@ -638,11 +669,14 @@ def write_report(
         "residual_hist.png": "Residual lengths, raw and bias-corrected.",
         "view_rms.png": "RMS residual per view; the worst views are named.",
         "distortion.png": "How far the lens moves each image point (px), from the calibrated distortion.",
+        "uncertainty.png": "Expected model error over the image (px), plain and with the camera-frame "
+        "rotation removed, from the larger of the independent and per-view noise models; the dots "
+        "used are drawn, and the hatched region had no dot near it (the model is extrapolated there).",
     }
     figures = "\n".join(
         f'<figure><img src="{name}" alt="{name}">'
         f"<figcaption>{html.escape(captions[name])}</figcaption></figure>"
-        for name in PLOT_FILES
+        for name in plots
     )
     meta = [
         f"{html.escape(k)}: {html.escape(str(result[k]))}"

@@ -264,9 +264,19 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     c.free_names = map.names;
     Eigen::FullPivLU<Eigen::MatrixXd> lu(st.information);
     if (lu.isInvertible()) {
-        c.covariance = sigma2 * lu.inverse();
-        const Eigen::MatrixXd full = map.p * c.covariance * map.p.transpose();
-        c.std = full.diagonal().cwiseMax(0.0).cwiseSqrt();
+        const Eigen::MatrixXd s_inv = lu.inverse();
+        c.covariance = sigma2 * s_inv;
+        Eigen::VectorXd variance = c.covariance.diagonal();
+        const int g = int(views.size());
+        if (g >= kMinViewsForViewCovariance) {
+            // Cluster-robust (by view): the views as independent draws, their
+            // dots not (lm.hpp: the leverage-corrected spread of their scores).
+            c.covariance_views = s_inv * st.view_score_spread * s_inv;
+            variance = variance.cwiseMax(c.covariance_views.diagonal());
+        }
+        // A parameter's std is the larger of the two: never the more optimistic.
+        const Eigen::MatrixXd full = map.p * variance.cwiseMax(0.0).asDiagonal() * map.p.transpose();
+        c.std = full.diagonal().cwiseSqrt();
     } else {
         c.std.setConstant(NAN);
         c.notes.push_back("the information matrix is singular: some parameters are not determined");

@@ -45,6 +45,9 @@ struct Calibration {
     Intrinsics k = Intrinsics::Zero(), std = Intrinsics::Zero();
     std::vector<std::string> free_names;
     Eigen::MatrixXd covariance; // over the free parameters, in free_names order
+    // The same from how much the views disagree (residuals correlated within a
+    // view allowed); empty with fewer than kMinViewsForViewCovariance views.
+    Eigen::MatrixXd covariance_views;
     double rms_px = 0.0, rms_raw_px = 0.0, sigma_px = 0.0;
     int dof = 0, iterations = 0, bias_rounds = 0;
     bool converged = false, bias_corrected = false;
@@ -56,6 +59,10 @@ struct Calibration {
     double distortion_pct = 0.0;
     std::vector<std::string> notes;
 };
+
+// Below this many views the spread of the views' scores says too little to
+// stand for a covariance.
+constexpr int kMinViewsForViewCovariance = 6;
 
 // Throws std::invalid_argument naming the cause for degenerate input.
 Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt);

@@ -43,6 +43,8 @@ double dot_weight(const ViewObservations &view, size_t i)
 struct Normals {
     MatCC u;
     VecC gc;
+    std::vector<VecC> gc_view; // each view's share of gc
+    std::vector<MatCC> u_view; // and of u
     std::vector<Mat66> v;
     std::vector<MatC6> w;
     std::vector<Vec6> gp;
@@ -84,6 +86,8 @@ void linearise_n(const std::vector<ViewObservations> &views, const std::vector<s
     n->v.assign(views.size(), Mat66::Zero());
     n->w.assign(views.size(), MatC6::Zero());
     n->gp.assign(views.size(), Vec6::Zero());
+    n->gc_view.assign(views.size(), VecC::Zero());
+    n->u_view.assign(views.size(), MatCC::Zero());
     n->cost = n->squared = 0.0;
     n->residuals = 0;
     JacIntrinsics jc_full;
@@ -96,6 +100,8 @@ void linearise_n(const std::vector<ViewObservations> &views, const std::vector<s
         Mat66 v = Mat66::Zero();
         Eigen::Matrix<double, NC, 6> w = Eigen::Matrix<double, NC, 6>::Zero();
         Vec6 gp = Vec6::Zero();
+        Eigen::Matrix<double, NC, 1> gc_view = Eigen::Matrix<double, NC, 1>::Zero();
+        Eigen::Matrix<double, NC, NC> u_view = Eigen::Matrix<double, NC, NC>::Zero();
         for (size_t i = 0; i < view.board.size(); i++) {
             const Eigen::Vector3d rx = poses[vi].rotation * Eigen::Vector3d(view.board[i].x(), view.board[i].y(), 0.0);
             const Eigen::Vector3d pc = rx + poses[vi].translation;
@@ -112,8 +118,8 @@ void linearise_n(const std::vector<ViewObservations> &views, const std::vector<s
             n->cost += robust_loss(opt, r2);
             const Eigen::Matrix<double, 2, NC> wjc = wt * jc;
             const Eigen::Matrix<double, 2, 6> wjp = wt * jp;
-            u.noalias() += wjc.transpose() * jc;
-            gc.noalias() += wjc.transpose() * r;
+            u_view.noalias() += wjc.transpose() * jc;
+            gc_view.noalias() += wjc.transpose() * r;
             v.noalias() += wjp.transpose() * jp;
             w.noalias() += wjc.transpose() * jp;
             gp.noalias() += wjp.transpose() * r;
@@ -121,6 +127,10 @@ void linearise_n(const std::vector<ViewObservations> &views, const std::vector<s
         n->v[vi] = v;
         n->w[vi].template topRows<NC>() = w;
         n->gp[vi] = gp;
+        n->gc_view[vi].template head<NC>() = gc_view;
+        n->u_view[vi].template topLeftCorner<NC, NC>() = u_view;
+        gc += gc_view;
+        u += u_view;
     }
     n->u.template topLeftCorner<NC, NC>() = u;
     n->gc.template head<NC>() = gc;
@@ -163,6 +173,36 @@ Eigen::MatrixXd reduced_system(const Normals &n, const ParamMap &map, double lam
         rhs->noalias() -= wv * n.gp[i];
     }
     return s;
+}
+
+// The CR2 spread of the views' scores (lm.hpp, BundleStats::view_score_spread).
+Eigen::MatrixXd view_score_spread(const Normals &n, const ParamMap &map, const Eigen::MatrixXd &information,
+                                  const std::vector<Mat66> &v_inv)
+{
+    const Eigen::MatrixXd &p = map.p;
+    const int m = map.free_count();
+    Eigen::MatrixXd spread = Eigen::MatrixXd::Zero(m, m);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> whole(information);
+    if (whole.info() != Eigen::Success || whole.eigenvalues().minCoeff() <= 0.0)
+        return spread;
+    const Eigen::VectorXd root = whole.eigenvalues().cwiseSqrt();
+    const Eigen::MatrixXd half = whole.eigenvectors() * root.asDiagonal() * whole.eigenvectors().transpose();
+    const Eigen::MatrixXd half_inv = whole.eigenvectors() * root.cwiseInverse().asDiagonal() * whole.eigenvectors().transpose();
+    // A view can pull a direction of the fit all the way to itself; capping its
+    // leverage at 0.99 bounds the correction at 10x.
+    constexpr double kMaxLeverage = 0.99;
+    for (size_t i = 0; i < n.v.size(); i++) {
+        const Eigen::MatrixXd wf = p.transpose() * n.w[i];
+        const Eigen::MatrixXd own = p.transpose() * n.u_view[i] * p - wf * v_inv[i] * wf.transpose();
+        const Eigen::VectorXd e = p.transpose() * n.gc_view[i] - wf * (v_inv[i] * n.gp[i]);
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> lev(half_inv * own * half_inv);
+        const Eigen::VectorXd factor =
+            (Eigen::VectorXd::Ones(m) - lev.eigenvalues().cwiseMax(0.0).cwiseMin(kMaxLeverage)).cwiseSqrt().cwiseInverse();
+        const Eigen::VectorXd corrected =
+            half * (lev.eigenvectors() * (factor.asDiagonal() * (lev.eigenvectors().transpose() * (half_inv * e))));
+        spread.noalias() += corrected * corrected.transpose();
+    }
+    return spread;
 }
 
 } // namespace
@@ -234,6 +274,7 @@ BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
     st.cost = n.cost;
     st.squared_sum = n.squared;
     st.information = reduced_system(n, map, 0.0, &rhs, &v_inv);
+    st.view_score_spread = view_score_spread(n, map, st.information, v_inv);
     Eigen::FullPivLU<Eigen::MatrixXd> lu(st.information);
     if (lu.isInvertible()) {
         const Eigen::MatrixXd s_inv = lu.inverse();

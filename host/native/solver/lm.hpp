@@ -19,6 +19,16 @@ struct BundleStats {
     double squared_sum = 0.0;   // sum of squared residuals at the end, px^2
     bool converged = false;
     Eigen::MatrixXd information; // undamped Schur complement over the free intrinsics
+    // Sum over views of e e^T, e the view's score for the free intrinsics with
+    // its own pose eliminated (g_c - W V^-1 g_p), each corrected for the view's
+    // own leverage (Bell and McCaffrey's CR2: e <- S^1/2 (I - M)^-1/2 S^-1/2 e,
+    // M = S^-1/2 S_view S^-1/2, S_view the view's share of the information):
+    // how much the views disagree about the intrinsics. S^-1 (this) S^-1 is the
+    // covariance that holds however a view's residuals are correlated among
+    // themselves, as long as the views are independent; the correction keeps it
+    // from being optimistic with few views, each of which pulled the fit to
+    // itself.
+    Eigen::MatrixXd view_score_spread;
     // Per view, the pose block of (J^T J)^-1 (rotation about the camera axes in
     // rad, then translation in mm), exact for the arrow-shaped normal matrix:
     // V^-1 + V^-1 W^T S^-1 W V^-1. Multiply by sigma^2 for the covariance.

@@ -48,10 +48,13 @@ ModelDifference model_difference(const Intrinsics &reference, const Intrinsics &
     ModelDifference d;
     d.samples = int(n);
     double sum = 0.0;
+    d.plain_px.resize(n);
+    d.compensated_px.resize(n);
     for (size_t i = 0; i < n; i++) {
         const double e = (project(estimate, rays[i]) - pixels[i]).norm();
         sum += e * e;
         d.max_px = std::max(d.max_px, e);
+        d.plain_px[i] = e;
     }
     d.rms_px = std::sqrt(sum / double(n));
 
@@ -85,9 +88,11 @@ ModelDifference model_difference(const Intrinsics &reference, const Intrinsics &
         const double e = (project(estimate, rot * rays[i]) - pixels[i]).norm();
         sum += e * e;
         d.max_rotation_compensated_px = std::max(d.max_rotation_compensated_px, e);
+        d.compensated_px[i] = e;
     }
     d.rms_rotation_compensated_px = std::sqrt(sum / double(n));
     d.rotation_deg = Eigen::AngleAxisd(rot).angle() * 180.0 / M_PI;
+    d.pixels = std::move(pixels);
     return d;
 }
 

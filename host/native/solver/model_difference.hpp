@@ -15,6 +15,9 @@ struct ModelDifference {
     double rms_rotation_compensated_px = 0.0, max_rotation_compensated_px = 0.0;
     double rotation_deg = 0.0; // size of the removed rotation
     int samples = 0;           // pixels compared: where the reference model is invertible
+    // Per compared pixel, for maps: the pixel and its two differences.
+    std::vector<Eigen::Vector2d> pixels;
+    std::vector<double> plain_px, compensated_px;
 };
 
 // Pixels every step px along both axes, the last row and column included, so
