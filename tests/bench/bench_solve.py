@@ -49,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import crb
 import sim
-from dotcal import _native, _render
+from dotcal import _native
 from dotcal.calibration.detect import detection_to_view, detection_weights
 from dotcal.calibration.uncertainty import model_uncertainty
 from dotcal.camera import model_difference
@@ -123,23 +123,6 @@ def timed_pair(fn_a, fn_b, repeats: int = REPEATS) -> tuple[float, object, float
         times_a.append((t1 - t0) * 1e3)
         times_b.append((t2 - t1) * 1e3)
     return statistics.median(times_a), out_a, statistics.median(times_b), out_b
-
-
-def perfect_views(rig, which: str) -> list[dict]:
-    cam = rig.camera.to_dict()
-    out = []
-    for pose in rig.poses:
-        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        ok = t["visible"] > 0
-        out.append(
-            {
-                "row": t["row"][ok],
-                "col": t["col"][ok],
-                "u": t[f"u_{which}"][ok],
-                "v": t[f"v_{which}"][ok],
-            }
-        )
-    return out
 
 
 def main() -> None:
@@ -268,8 +251,8 @@ def main() -> None:
         )
         ocv_cam, ocv_views = opencv_pipeline(rig, renders)
         rows.append(("cv2.findCirclesGrid + cv2.calibrateCamera", ocv_views, ocv_cam))
-        floor_c = _native.calibrate(perfect_views(rig, "contour"), rig.target, w, h)
-        floor_p = _native.calibrate(perfect_views(rig, "centre"), rig.target, w, h, bias_correction=False)
+        floor_c = _native.calibrate(sim.truth_views(rig, "contour"), rig.target, w, h)
+        floor_p = _native.calibrate(sim.truth_views(rig, "centre"), rig.target, w, h, bias_correction=False)
         rows.append(
             (
                 "floor: ideal contour centres, bias-corrected",

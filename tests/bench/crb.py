@@ -164,28 +164,9 @@ def crb_sd(crbs: list[ViewCrb]) -> np.ndarray:
     return np.concatenate([np.sqrt(np.trace(c.covariance, axis1=1, axis2=2)) for c in crbs])
 
 
-def detector_offsets(
-    rig: sim.Rig, detections: list[dict[str, Any]]
-) -> dict[tuple[int, int, int], np.ndarray]:
-    """(view, row, col) -> detected centre minus the renderer's truth contour centre, px."""
-    cam = rig.camera.to_dict()
-    out = {}
-    for k, (pose, det) in enumerate(zip(rig.poses, detections, strict=True)):
-        if not det["found"]:
-            continue
-        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
-        for dot in det["dots"]:
-            i = where[(int(dot["row"]), int(dot["col"]))]
-            out[(k, int(dot["row"]), int(dot["col"]))] = np.array(
-                [dot["u"] - t["u_contour"][i], dot["v"] - t["v_contour"][i]]
-            )
-    return out
-
-
 def detector_errors(rig: sim.Rig, detections: list[dict[str, Any]]) -> np.ndarray:
     """Distance of each detected dot's centre from the renderer's truth contour centre, px."""
-    return np.array([float(np.hypot(*e)) for e in detector_offsets(rig, detections).values()])
+    return np.array([float(np.hypot(*e)) for e in sim.detector_offsets(rig, detections).values()])
 
 
 def detector_noise_errors(
@@ -193,7 +174,7 @@ def detector_noise_errors(
 ) -> np.ndarray:
     """Distance between each dot's centre detected on the noisy render and on the noise-free one, px:
     the part of the detector's error the noise causes (the noise-free error is its bias)."""
-    a, b = detector_offsets(rig, noisy), detector_offsets(rig, clean)
+    a, b = sim.detector_offsets(rig, noisy), sim.detector_offsets(rig, clean)
     return np.array([float(np.hypot(*(a[key] - b[key]))) for key in a if key in b])
 
 

@@ -149,6 +149,27 @@ def random_board_poses(
     return poses
 
 
+def _rig(
+    camera: Camera,
+    target: str,
+    n_views: int,
+    seed: int,
+    *,
+    distance_mm: tuple[float, float],
+    max_tilt_deg: float,
+) -> Rig:
+    """A named rig: n_views poses drawn by random_board_poses from a generator seeded with seed."""
+    poses = random_board_poses(
+        camera,
+        target,
+        n_views,
+        distance_mm=distance_mm,
+        max_tilt_deg=max_tilt_deg,
+        rng=np.random.default_rng(seed),
+    )
+    return Rig(camera, target, poses)
+
+
 def wide_angle_rig(n_views: int = 20, seed: int = 7) -> Rig:
     """1280x960 camera with strong barrel distortion, board dots:9x7:30:d16, tilts up to 50 deg."""
     camera = Camera(
@@ -160,16 +181,7 @@ def wide_angle_rig(n_views: int = 20, seed: int = 7) -> Rig:
         cy=487.9,
         dist=(-0.30, 0.12, 0.0008, -0.0005, -0.025),
     )
-    target = "dots:9x7:30:d16"
-    poses = random_board_poses(
-        camera,
-        target,
-        n_views,
-        distance_mm=(200.0, 1000.0),
-        max_tilt_deg=50.0,
-        rng=np.random.default_rng(seed),
-    )
-    return Rig(camera, target, poses)
+    return _rig(camera, "dots:9x7:30:d16", n_views, seed, distance_mm=(200.0, 1000.0), max_tilt_deg=50.0)
 
 
 def seed_rig(
@@ -201,16 +213,7 @@ def seed_rig(
         cy=955.033,
         dist=(-0.0105, 0.0, 0.0, 0.0, 0.0),
     )
-    target = "dots:8x6:24:d9.6"
-    poses = random_board_poses(
-        camera,
-        target,
-        n_views,
-        distance_mm=distance_mm,
-        max_tilt_deg=max_tilt_deg,
-        rng=np.random.default_rng(seed),
-    )
-    return Rig(camera, target, poses)
+    return _rig(camera, "dots:8x6:24:d9.6", n_views, seed, distance_mm=distance_mm, max_tilt_deg=max_tilt_deg)
 
 
 def detector_rig(width: int = 1280, height: int = 960, n_views: int = 10, seed: int = 3) -> Rig:
@@ -229,16 +232,7 @@ def detector_rig(width: int = 1280, height: int = 960, n_views: int = 10, seed: 
         cy=(height - 1) / 2.0 - 2.3 * scale,
         dist=(-0.08, 0.02, 0.0, 0.0, 0.0),
     )
-    target = "dots:8x6:24:d9.6"
-    poses = random_board_poses(
-        camera,
-        target,
-        n_views,
-        distance_mm=(260.0, 700.0),
-        max_tilt_deg=45.0,
-        rng=np.random.default_rng(seed),
-    )
-    return Rig(camera, target, poses)
+    return _rig(camera, "dots:8x6:24:d9.6", n_views, seed, distance_mm=(260.0, 700.0), max_tilt_deg=45.0)
 
 
 def render_view(
@@ -274,3 +268,41 @@ def render_rig(rig: Rig, **options: Any) -> list[View]:
         render_view(rig.camera, rig.target, pose, seed=(k + 1 if seed is None else seed + k), **options)
         for k, pose in enumerate(rig.poses)
     ]
+
+
+def truth_views(rig: Rig, which: str) -> list[dict[str, np.ndarray]]:
+    """Solver views of a rig's visible dots at the renderer's exact positions: `which` is
+    "contour" (the imaged rim's centre, what a perfect detector reports) or "centre" (the
+    projection of the dot's centre)."""
+    cam = rig.camera.to_dict()
+    views = []
+    for pose in rig.poses:
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        ok = t["visible"] > 0
+        views.append(
+            {
+                "row": t["row"][ok],
+                "col": t["col"][ok],
+                "u": t[f"u_{which}"][ok],
+                "v": t[f"v_{which}"][ok],
+            }
+        )
+    return views
+
+
+def detector_offsets(rig: Rig, detections: list[dict[str, Any]]) -> dict[tuple[int, int, int], np.ndarray]:
+    """(view, row, col) -> detected centre minus the renderer's truth contour centre, px,
+    over the views where the board was found."""
+    cam = rig.camera.to_dict()
+    out = {}
+    for k, (pose, det) in enumerate(zip(rig.poses, detections, strict=True)):
+        if not det["found"]:
+            continue
+        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
+        where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
+        for dot in det["dots"]:
+            i = where[(int(dot["row"]), int(dot["col"]))]
+            out[(k, int(dot["row"]), int(dot["col"]))] = np.array(
+                [dot["u"] - t["u_contour"][i], dot["v"] - t["v_contour"][i]]
+            )
+    return out

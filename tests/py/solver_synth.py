@@ -200,16 +200,7 @@ def seed_detections(rig_name: str, seed: int):
 
 def detector_error_rms(rig, detections) -> float:
     """RMS over the found dots of the distance from the renderer's contour centre, px."""
-    from dotcal import _render
+    import sim
 
-    cam = rig.camera.to_dict()
-    squares = []
-    for pose, det in zip(rig.poses, detections, strict=True):
-        if not det["found"]:
-            continue
-        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        where = {(int(r), int(c)): i for i, (r, c) in enumerate(zip(t["row"], t["col"], strict=True))}
-        for dot in det["dots"]:
-            i = where[(int(dot["row"]), int(dot["col"]))]
-            squares.append((dot["u"] - t["u_contour"][i]) ** 2 + (dot["v"] - t["v_contour"][i]) ** 2)
+    squares = [du**2 + dv**2 for du, dv in sim.detector_offsets(rig, detections).values()]
     return float(np.sqrt(np.mean(squares)))

@@ -13,23 +13,6 @@ from dotcal.camera import model_difference
 FLOOR_PX = 1e-4
 
 
-def truth_views(rig, which: str) -> list[dict[str, np.ndarray]]:
-    cam = rig.camera.to_dict()
-    views = []
-    for pose in rig.poses:
-        t = _render.ideal_contour_centres(cam, rig.target, pose.rvec, pose.tvec)
-        ok = t["visible"] > 0
-        views.append(
-            {
-                "row": t["row"][ok],
-                "col": t["col"][ok],
-                "u": t[f"u_{which}"][ok],
-                "v": t[f"v_{which}"][ok],
-            }
-        )
-    return views
-
-
 @pytest.fixture(scope="module", params=["wide_angle", "seed"])
 def rig(request):
     return sim.wide_angle_rig() if request.param == "wide_angle" else sim.seed_rig()
@@ -37,7 +20,7 @@ def rig(request):
 
 def test_renderer_contour_centres_with_bias_correction_reach_the_floor(rig) -> None:
     cam = rig.camera.to_dict()
-    r = _native.calibrate(truth_views(rig, "contour"), rig.target, cam["width"], cam["height"])
+    r = _native.calibrate(sim.truth_views(rig, "contour"), rig.target, cam["width"], cam["height"])
     assert r["bias_corrected"]
     d = model_difference(cam, r["camera"])
     assert d.rms_px <= FLOOR_PX and d.max_px <= FLOOR_PX
@@ -47,7 +30,7 @@ def test_renderer_contour_centres_with_bias_correction_reach_the_floor(rig) -> N
 
 def test_centre_projections_without_bias_correction_reach_the_floor(rig) -> None:
     cam = rig.camera.to_dict()
-    views = truth_views(rig, "centre")
+    views = sim.truth_views(rig, "centre")
     r = _native.calibrate(views, rig.target, cam["width"], cam["height"], bias_correction=False)
     d = model_difference(cam, r["camera"])
     assert d.rms_px <= FLOOR_PX and d.max_px <= FLOOR_PX
@@ -57,7 +40,7 @@ def test_centre_projections_without_bias_correction_reach_the_floor(rig) -> None
 def test_contour_centres_read_as_centres_are_biased() -> None:
     rig = sim.wide_angle_rig()
     cam = rig.camera.to_dict()
-    views = truth_views(rig, "contour")
+    views = sim.truth_views(rig, "contour")
     r = _native.calibrate(views, rig.target, cam["width"], cam["height"], bias_correction=False)
     assert model_difference(cam, r["camera"]).rms_px > 100 * FLOOR_PX
 
