@@ -28,8 +28,8 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 
-from detect_views import TARGETS, board_symmetries, make_views, match_to_truth, render
-from dotcal import _native, _render
+from detect_views import TARGETS, board_symmetries, make_views, match_to_truth, render, render_pose
+from dotcal import _native
 from dotcal.images import load_grey
 
 REAL = Path(__file__).resolve().parents[1] / "data" / "real"
@@ -270,16 +270,7 @@ def bench_coded(console: Console, width: int, height: int, seed: int, count: int
             cspec = coded_spec(v.target)
             plain = cspec.replace(":coded", "")
             spec = cspec if kind == "coded" else plain
-            image, truth = _render.render_board(
-                v.camera,
-                spec,
-                v.rvec,
-                v.tvec,
-                noise=2.0,
-                blur=0.8,
-                light=0.3,
-                seed=v.seed,
-            )
+            image, truth = render_pose(v.camera, spec, v.rvec, v.tvec, v.seed)
             runs = [_native.detect(image, spec) for _ in range(REPEATS)]
             d_ms.append(statistics.median(r["detect_ms"] for r in runs))
             res = runs[-1]

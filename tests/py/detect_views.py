@@ -117,24 +117,26 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
     return views
 
 
-def render(view: View) -> tuple[np.ndarray, dict]:
+def render_pose(
+    camera: dict, target: str, rvec: np.ndarray, tvec: np.ndarray, seed: int
+) -> tuple[np.ndarray, dict]:
     """The benchmark's render conditions: noise 2, blur 0.8, uneven light."""
-    return _render.render_board(
-        view.camera,
-        view.target,
-        view.rvec,
-        view.tvec,
-        noise=2.0,
-        blur=0.8,
-        light=0.3,
-        seed=view.seed,
-    )
+    return _render.render_board(camera, target, rvec, tvec, noise=2.0, blur=0.8, light=0.3, seed=seed)
+
+
+def render(view: View) -> tuple[np.ndarray, dict]:
+    """(image, truth) of a view, rendered as render_pose does."""
+    return render_pose(view.camera, view.target, view.rvec, view.tvec, view.seed)
 
 
 def match_to_truth(dots: list[dict], truth: dict, max_px: float = 2.0) -> np.ndarray:
     """Index of the truth dot nearest to each detected dot (-1 if none is
     within max_px of its ideal contour centre)."""
-    tu, tv = np.asarray(truth["u_contour"]), np.asarray(truth["v_contour"])
+    return nearest(dots, np.asarray(truth["u_contour"]), np.asarray(truth["v_contour"]), max_px)
+
+
+def nearest(dots: list[dict], tu: np.ndarray, tv: np.ndarray, max_px: float) -> np.ndarray:
+    """Index of the point (tu, tv) nearest to each detected dot, -1 when none is within max_px."""
     out = np.full(len(dots), -1)
     for i, d in enumerate(dots):
         dist = np.hypot(tu - d["u"], tv - d["v"])

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from detect_views import _rotation, _rvec, camera_for, make_views, render
+from detect_views import _rotation, _rvec, camera_for, make_views, nearest, render, render_pose
 from dotcal import _native, _render
 
 SPEC = "dots:30x20:20:d9:coded"  # 580 x 380 mm between the outer dots
@@ -57,16 +57,7 @@ def corner_views(count: int, seed: int) -> list[CodedView]:
 
 
 def render_view(view: CodedView, spec: str = SPEC) -> tuple[np.ndarray, dict]:
-    return _render.render_board(
-        camera_for(W, H),
-        spec,
-        view.rvec,
-        view.tvec,
-        noise=2.0,
-        blur=0.8,
-        light=0.3,
-        seed=view.seed,
-    )
+    return render_pose(camera_for(W, H), spec, view.rvec, view.tvec, view.seed)
 
 
 def truth_of(dots: list[dict], truth: dict, max_px: float = 1.0) -> np.ndarray:
@@ -75,13 +66,7 @@ def truth_of(dots: list[dict], truth: dict, max_px: float = 1.0) -> np.ndarray:
     have no contour (NaN) and are never nearest."""
     tu = np.nan_to_num(np.asarray(truth["u_contour"]), nan=1e9)
     tv = np.nan_to_num(np.asarray(truth["v_contour"]), nan=1e9)
-    out = np.full(len(dots), -1)
-    for i, d in enumerate(dots):
-        dist = np.hypot(tu - d["u"], tv - d["v"])
-        j = int(np.argmin(dist))
-        if dist[j] <= max_px:
-            out[i] = j
-    return out
+    return nearest(dots, tu, tv, max_px)
 
 
 def wrong_indices(dots: list[dict], truth: dict) -> list:
@@ -277,16 +262,7 @@ def test_dots_cut_by_the_frame_edge_are_never_reported() -> None:
     for view in [*views, coded]:
         for to_u in (0.0, W - 1.0):
             rvec, tvec = _off_the_edge(view, to_u)
-            image, truth = _render.render_board(
-                view.camera,
-                view.target,
-                rvec,
-                tvec,
-                noise=2.0,
-                blur=0.8,
-                light=0.3,
-                seed=view.seed,
-            )
+            image, truth = render_pose(view.camera, view.target, rvec, tvec, view.seed)
             cut = [
                 j
                 for j in range(len(truth["row"]))
