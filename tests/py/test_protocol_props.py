@@ -218,20 +218,8 @@ MESSAGES: dict[T, st.SearchStrategy[dict[str, Any]]] = {
                 "detect_max_us": st.just(mx),
                 "rate_mfps": u32,
                 "uptime_ms": u64,
-                "link": st.fixed_dictionaries(
-                    {
-                        k: u32
-                        for k in (
-                            "frames",
-                            "cobs_errors",
-                            "crc_errors",
-                            "oversize",
-                            "too_short",
-                            "bad_version",
-                            "bad_length",
-                        )
-                    }
-                ),
+                # the camera's receive counters: the receiver's own (PROTOCOL.md 3.5)
+                "link": st.fixed_dictionaries({k: u32 for k in _native.FrameDecoder().stats}),
             }
         )
     ),

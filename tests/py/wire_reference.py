@@ -37,7 +37,7 @@ import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 PROTOCOL_VERSION = 1
 RECORD_VERSION = 1
@@ -132,6 +132,19 @@ def cobs_decode(chunk: bytes) -> bytes:
     return bytes(out)
 
 
+#: The receiver's counters, in the order of section 1's table (STATS carries
+#: the camera's in this order too, section 3.5).
+COUNTERS = (
+    "frames",
+    "cobs_errors",
+    "crc_errors",
+    "oversize",
+    "too_short",
+    "bad_version",
+    "bad_length",
+)
+
+
 # ---- field codecs ------------------------------------------------------------
 
 
@@ -177,44 +190,57 @@ class Field(Protocol):
 
 
 @dataclass(frozen=True)
-class Int:
-    """An integer (struct code B H I Q h i q), optionally in [lo, hi]."""
+class _Scalar:
+    """One integer on the wire (struct code ``fmt``) that stands for one
+    description value; a subclass says which values are allowed and how
+    each one is described."""
 
     name: str
     fmt: str
-    lo: int | None = None
-    hi: int | None = None
 
-    def _check(self, v: int) -> None:
-        if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
-            raise WireError(f"{self.name} = {v} outside {self.lo or ''}..{self.hi or ''}")
+    def _value(self, raw: int) -> Any:
+        """The description value of a raw integer read; WireError if it is not allowed."""
+        return raw
+
+    def _raw(self, value: Any) -> Any:
+        """The raw integer of a description value; WireError if it has none."""
+        return value
 
     def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        self._check(v)
-        out[self.name] = v
+        out[self.name] = self._value(r.unpack(self.fmt, self.name))
 
     def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        w += _pack(self.fmt, desc[self.name], self.name)
+        w += _pack(self.fmt, self._raw(desc[self.name]), self.name)
 
 
 @dataclass(frozen=True)
-class Bool:
+class Int(_Scalar):
+    """An integer (struct code B H I Q h i q), optionally in [lo, hi]."""
+
+    lo: int | None = None
+    hi: int | None = None
+
+    def _value(self, raw: int) -> int:
+        if (self.lo is not None and raw < self.lo) or (self.hi is not None and raw > self.hi):
+            raise WireError(f"{self.name} = {raw} outside {self.lo or ''}..{self.hi or ''}")
+        return raw
+
+
+@dataclass(frozen=True)
+class Bool(_Scalar):
     """A u8 that is 0 or 1."""
 
-    name: str
+    fmt: str = "B"
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack("B", self.name)
-        if v > 1:
-            raise WireError(f"{self.name} = {v}, not 0 or 1")
-        out[self.name] = v == 1
+    def _value(self, raw: int) -> bool:
+        if raw > 1:
+            raise WireError(f"{self.name} = {raw}, not 0 or 1")
+        return raw == 1
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        v = desc[self.name]
-        if not isinstance(v, bool):
-            raise WireError(f"{self.name}: {v!r} is not a bool")
-        w.append(int(v))
+    def _raw(self, value: Any) -> int:
+        if not isinstance(value, bool):
+            raise WireError(f"{self.name}: {value!r} is not a bool")
+        return int(value)
 
 
 def _to_raw(value: Any, frac: int, what: str) -> int:
@@ -265,24 +291,21 @@ class Fixed:
 
 
 @dataclass(frozen=True)
-class Enum:
+class Enum(_Scalar):
     """An integer that must be one of ``names``' keys; described by its name."""
 
-    name: str
-    fmt: str
     names: Mapping[int, str]
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        if v not in self.names:
-            raise WireError(f"{self.name} = {v} is not one of {dict(self.names)}")
-        out[self.name] = self.names[v]
+    def _value(self, raw: int) -> Any:
+        if raw not in self.names:
+            raise WireError(f"{self.name} = {raw} is not one of {dict(self.names)}")
+        return self.names[raw]
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+    def _raw(self, value: Any) -> int:
         by_name = {n: k for k, n in self.names.items()}
-        if desc[self.name] not in by_name:
-            raise WireError(f"{self.name}: {desc[self.name]!r} is not one of {sorted(by_name)}")
-        w += _pack(self.fmt, by_name[desc[self.name]], self.name)
+        if value not in by_name:
+            raise WireError(f"{self.name}: {value!r} is not one of {sorted(by_name)}")
+        return by_name[value]
 
 
 @dataclass(frozen=True)
@@ -290,43 +313,37 @@ class OpenEnum(Enum):
     """An Enum whose list may grow without a version bump: any nonzero value
     it cannot name is taken both ways, described by its number."""
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        if v == 0:
+    def _value(self, raw: int) -> Any:
+        if raw == 0:
             raise WireError(f"{self.name} = 0 is reserved")
-        out[self.name] = self.names.get(v, v)
+        return self.names.get(raw, raw)
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        value = desc[self.name]
+    def _raw(self, value: Any) -> int:
         if isinstance(value, int) and not isinstance(value, bool) and value not in self.names:
             if value == 0:
                 raise WireError(f"{self.name} = 0 is reserved")
-            w += _pack(self.fmt, value, self.name)
-            return
-        super().write(w, desc, ctx)
+            return value
+        return super()._raw(value)
 
 
 @dataclass(frozen=True)
-class Flags:
+class Flags(_Scalar):
     """A bit field: ``bits`` maps bit numbers to names; any other bit is an error."""
 
-    name: str
-    fmt: str
     bits: Mapping[int, str]
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        undefined = v & ~sum(1 << b for b in self.bits)
+    def _value(self, raw: int) -> frozenset[str]:
+        undefined = raw & ~sum(1 << b for b in self.bits)
         if undefined:
             raise WireError(f"{self.name}: undefined bits 0x{undefined:x} set")
-        out[self.name] = frozenset(n for b, n in self.bits.items() if v >> b & 1)
+        return frozenset(n for b, n in self.bits.items() if raw >> b & 1)
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+    def _raw(self, value: Any) -> int:
         by_name = {n: b for b, n in self.bits.items()}
-        names = set(desc[self.name])
+        names = set(value)
         if not names <= set(by_name):
             raise WireError(f"{self.name}: unknown flags {sorted(names - set(by_name))}")
-        w += _pack(self.fmt, sum(1 << by_name[n] for n in names), self.name)
+        return sum(1 << by_name[n] for n in names)
 
 
 @dataclass(frozen=True)
@@ -345,57 +362,69 @@ class Reserved:
 
 
 @dataclass(frozen=True)
-class Const:
+class _Hidden:
+    """One integer on the wire that is not in the description (a constant, a
+    length, a value the enclosing structure computes); ``what`` names it in
+    errors and keys it in ctx."""
+
+    what: str
+    fmt: str
+    name: ClassVar[None] = None
+
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        """Checks the integer read (WireError) and keeps in ctx what others need of it."""
+
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        """The integer to write."""
+        raise NotImplementedError
+
+    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
+        self._took(r.unpack(self.fmt, self.what), ctx)
+
+    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+        w += _pack(self.fmt, self._giving(desc, ctx), self.what)
+
+
+@dataclass(frozen=True)
+class Const(_Hidden):
     """A field with one allowed value (magic, version)."""
 
-    what: str
-    fmt: str
     value: int
-    name: None = None
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.what)
-        if v != self.value:
-            raise WireError(f"{self.what} is 0x{v:x}, not 0x{self.value:x}")
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        if raw != self.value:
+            raise WireError(f"{self.what} is 0x{raw:x}, not 0x{self.value:x}")
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        w += _pack(self.fmt, self.value, self.what)
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        return self.value
 
 
 @dataclass(frozen=True)
-class Count:
+class Count(_Hidden):
     """The length of the list field ``of`` (at most ``hi``); kept in ctx."""
 
-    what: str
-    fmt: str
     of: str
     hi: int
-    name: None = None
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        n = r.unpack(self.fmt, self.what)
-        if n > self.hi:
-            raise WireError(f"{self.what} = {n} over {self.hi}")
-        ctx[self.what] = n
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        if raw > self.hi:
+            raise WireError(f"{self.what} = {raw} over {self.hi}")
+        ctx[self.what] = raw
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
         ctx[self.what] = len(desc[self.of])
-        w += _pack(self.fmt, ctx[self.what], self.what)
+        return ctx[self.what]
 
 
 @dataclass(frozen=True)
-class Derived:
+class Derived(_Hidden):
     """A value the enclosing structure computes (total_length); kept in ctx."""
 
-    what: str
-    fmt: str
-    name: None = None
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        ctx[self.what] = raw
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        ctx[self.what] = r.unpack(self.fmt, self.what)
-
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        w += _pack(self.fmt, ctx[self.what], self.what)
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        return ctx[self.what]
 
 
 def _utf8(raw: bytes, what: str) -> str:
@@ -747,21 +776,7 @@ MESSAGES: dict[str, Message] = {
                 Int("detect_max_us", "I"),
                 Int("rate_mfps", "I"),
                 Int("uptime_ms", "Q"),
-                Group(
-                    "link",
-                    tuple(
-                        Int(n, "I")
-                        for n in (
-                            "frames",
-                            "cobs_errors",
-                            "crc_errors",
-                            "oversize",
-                            "too_short",
-                            "bad_version",
-                            "bad_length",
-                        )
-                    ),
-                ),
+                Group("link", tuple(Int(n, "I") for n in COUNTERS)),
             ),
             (_stats_rules,),
         ),
@@ -852,17 +867,6 @@ def decode_frame(data: bytes) -> Frame:
     type_number, seq, payload = open_block(cobs_decode(data[1:-1]))
     m = _message(type_number)
     return Frame(m.name, seq, decode_payload(m.type, payload))
-
-
-COUNTERS = (
-    "frames",
-    "cobs_errors",
-    "crc_errors",
-    "oversize",
-    "too_short",
-    "bad_version",
-    "bad_length",
-)
 
 
 def decode_stream(
