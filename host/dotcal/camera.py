@@ -29,6 +29,9 @@ from dotcal import _native
 
 MODELS = ("opencv5", "rational8")
 
+#: The camera's numbers before dist, in the order of its dict shape.
+_SCALARS = ("width", "height", "fx", "fy", "cx", "cy", "skew")
+
 
 class BoardPose(NamedTuple):
     """A view's board pose and how well the model explains the view."""
@@ -64,16 +67,8 @@ class Camera:
     model: str = ""
 
     def __post_init__(self) -> None:
-        raw: dict[str, Any] = {
-            "width": self.width,
-            "height": self.height,
-            "fx": self.fx,
-            "fy": self.fy,
-            "cx": self.cx,
-            "cy": self.cy,
-            "skew": self.skew,
-            "dist": list(self.dist) if isinstance(self.dist, tuple | list | np.ndarray) else self.dist,
-        }
+        raw: dict[str, Any] = {k: getattr(self, k) for k in _SCALARS}
+        raw["dist"] = list(self.dist) if isinstance(self.dist, tuple | list | np.ndarray) else self.dist
         if self.model:
             raw["model"] = self.model
         checked = _native.camera_check(raw)
@@ -98,17 +93,7 @@ class Camera:
 
     def as_dict(self) -> dict[str, Any]:
         """model, width, height, fx, fy, cx, cy, skew, dist (a list): the result files' camera."""
-        return {
-            "model": self.model,
-            "width": self.width,
-            "height": self.height,
-            "fx": self.fx,
-            "fy": self.fy,
-            "cx": self.cx,
-            "cy": self.cy,
-            "skew": self.skew,
-            "dist": list(self.dist),
-        }
+        return {"model": self.model} | {k: getattr(self, k) for k in _SCALARS} | {"dist": list(self.dist)}
 
     def to_dict(self) -> dict[str, Any]:
         """as_dict without "model" (the simulator's older shape: callers that swap in
@@ -178,17 +163,7 @@ class Camera:
             if dots.get(k) is not None:
                 view[k] = np.asarray(dots[k], dtype=float)
         r = _native.board_pose(self._native_dict, target, view, bias_correction=bias_correction)
-        return BoardPose(
-            rotation=r["rotation"],
-            translation=r["translation"],
-            rvec=r["rvec"],
-            residuals=r["residuals"],
-            offsets=r["offsets"],
-            board_mm=r["board_mm"],
-            rms_px=r["rms_px"],
-            iterations=r["iterations"],
-            bias_rounds=r["bias_rounds"],
-        )
+        return BoardPose(**{k: r[k] for k in BoardPose._fields})
 
     def difference(self, other: Camera, step: int = 16) -> dict[str, float]:
         """How far `other` puts this camera's rays, over this camera's image (see model_difference below)."""
