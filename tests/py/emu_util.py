@@ -1,4 +1,5 @@
-"""Starts build/bin/dotcam-emu for end-to-end tests and stops it again.
+"""Starts build/bin/dotcam-emu for end-to-end tests and stops it again; the
+scenario's true camera and the `dotcal` command lines those tests share.
 
 A test that needs a program `make firmware` builds and finds it missing fails
 with the path; it never skips, so a build that lost a program cannot pass."""
@@ -48,6 +49,26 @@ TEST_SCENARIO: dict[str, Any] = {
 #: a calibration): they only bound a hang, so a loaded machine never reaches them.
 EVENT_TIMEOUT_S = 60.0
 COLLECT_TIMEOUT_S = 600.0
+
+
+def scenario_camera(scenario: dict[str, Any]) -> dict[str, Any]:
+    """The camera a scenario renders with, as a solver camera (the emulator's has no skew)."""
+    cam = scenario["camera"]
+    return {k: cam[k] for k in ("width", "height", "fx", "fy", "cx", "cy")} | {
+        "skew": 0.0,
+        "dist": cam["dist"],
+    }
+
+
+def live_calibrate_args(*ports: str, views: int, target: str = TEST_SCENARIO["target"]) -> list[str]:
+    """`dotcal calibrate` over these cameras' ports, as CliRunner arguments to add options to."""
+    port_args = [arg for port in ports for arg in ("--port", port)]
+    return ["calibrate", *port_args, "--target", target, "--views", str(views)]
+
+
+def cli_stdout(result: Any) -> str:
+    """A CliRunner result's standard output alone, where click keeps it apart from stderr."""
+    return getattr(result, "stdout", result.output)
 
 
 def built(program: Path) -> str:

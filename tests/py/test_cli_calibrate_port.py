@@ -12,26 +12,12 @@ from click.testing import CliRunner
 from dotcal.camera import model_difference
 from dotcal.cli import main
 from dotcal.device.link import Session
-from emu_util import TEST_SCENARIO, Emulator
-
-
-def _true_camera() -> dict:
-    cam = TEST_SCENARIO["camera"]
-    keys = ("width", "height", "fx", "fy", "cx", "cy", "dist")
-    return {"skew": 0.0, **{k: cam[k] for k in keys}}
+from emu_util import TEST_SCENARIO, Emulator, live_calibrate_args, scenario_camera
 
 
 def _calibrate(port: str, db: Path, *extra: str) -> dict:
-    args = [
-        "calibrate",
-        "--port",
-        port,
-        "--target",
-        TEST_SCENARIO["target"],
-        "--views",
-        "12",
-    ]
-    result = CliRunner().invoke(main, [*args, "--db", str(db), "--json", *extra])
+    args = [*live_calibrate_args(port, views=12), "--db", str(db), "--json", *extra]
+    result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     return json.loads(result.output[result.output.index("{") :])
 
@@ -51,7 +37,7 @@ def test_pass_is_flashed_and_logged(tmp_path: Path) -> None:
         )
         assert out["acceptance"]["passed"]
         assert out["flash"]["written"] and out["flash"]["verified"]
-        assert model_difference(_true_camera(), out["camera"]).rms_px <= 0.02
+        assert model_difference(scenario_camera(TEST_SCENARIO), out["camera"]).rms_px <= 0.02
         with Session(emu.port) as s:
             info = s.hello()
         assert info["calib_present"] and f"{info['calib_crc']:08x}" == out["flash"]["crc"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -16,22 +17,29 @@ from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import Session
 from dotcal.device.protocol import DetectStatus
 from dotcal.device.record import calibration_record, plane_pose
-from dotcal.live.capture import collect_views, views_for_solver
+from dotcal.live.capture import AutoCapture, collect_views, views_for_solver
 from emu_util import (
     COLLECT_TIMEOUT_S,
     DEFAULT_SCENARIO,
     EVENT_TIMEOUT_S,
     TEST_SCENARIO,
     Emulator,
+    scenario_camera,
 )
 
 
-def true_camera(scenario: dict) -> dict:
-    cam = scenario["camera"]
-    return {k: cam[k] for k in ("width", "height", "fx", "fy", "cx", "cy")} | {
-        "skew": 0.0,
-        "dist": cam["dist"],
-    }
+def collect_and_solve(s: Session, target: str) -> tuple[dict[str, Any], AutoCapture, dict[str, Any]]:
+    """12 views captured from the camera's stream and solved: (its INFO, the capture, the solve)."""
+    info = s.hello()
+    auto = collect_views(
+        s,
+        target,
+        12,
+        width=info["width"],
+        height=info["height"],
+        timeout_s=COLLECT_TIMEOUT_S,
+    )
+    return info, auto, _native.calibrate(views_for_solver(auto), target, info["width"], info["height"])
 
 
 def test_live_calibration_flash_and_restart(tmp_path: Path) -> None:
@@ -39,22 +47,13 @@ def test_live_calibration_flash_and_restart(tmp_path: Path) -> None:
     target = TEST_SCENARIO["target"]
     with Emulator(tmp_path / "a", store) as emu:
         with Session(emu.port) as s:
-            info = s.hello()
-            auto = collect_views(
-                s,
-                target,
-                12,
-                width=info["width"],
-                height=info["height"],
-                timeout_s=COLLECT_TIMEOUT_S,
-            )
+            info, auto, result = collect_and_solve(s, target)
             assert len(auto.views) == 12
             truth = emu.truth()
             for v in auto.views:
                 assert truth[v.frame_id]["still"]  # captured only while the board was held
             assert len({truth[v.frame_id]["view"] for v in auto.views}) == 12  # no duplicates
-            result = _native.calibrate(views_for_solver(auto), target, info["width"], info["height"])
-            diff = model_difference(true_camera(TEST_SCENARIO), result["camera"])
+            diff = model_difference(scenario_camera(TEST_SCENARIO), result["camera"])
             print(
                 f"\nlive calibration, 800x600 k1=-0.22: model error {diff.rms_px:.4f} px RMS,"
                 f" {diff.max_px:.4f} max"
@@ -81,18 +80,9 @@ def test_measure_mode_with_the_solved_model(tmp_path: Path) -> None:
         Emulator(tmp_path / "e", tmp_path / "store", DEFAULT_SCENARIO) as emu,
         Session(emu.port) as s,
     ):
-        info = s.hello()
-        auto = collect_views(
-            s,
-            target,
-            12,
-            width=info["width"],
-            height=info["height"],
-            timeout_s=COLLECT_TIMEOUT_S,
-        )
-        result = _native.calibrate(views_for_solver(auto), target, info["width"], info["height"])
+        info, auto, result = collect_and_solve(s, target)
         camera = result["camera"]
-        diff = model_difference(true_camera(scenario), camera)
+        diff = model_difference(scenario_camera(scenario), camera)
         used = {emu.truth()[v.frame_id]["view"] for v in auto.views}
         # Step frame by frame to the first still frame of a view not used above.
         s.start_stream("single")
@@ -142,7 +132,7 @@ def test_calibrate_over_port_with_flash(tmp_path: Path) -> None:
         )
         assert asked and TEST_SCENARIO["serial"] in asked[0]
         assert result["flash"]["verified"] and result["flash"]["sequence"] == 1
-        diff = model_difference(true_camera(TEST_SCENARIO), result["camera"])
+        diff = model_difference(scenario_camera(TEST_SCENARIO), result["camera"])
         assert diff.rms_px <= 0.02
         assert len(result["views"]) >= 10 and all(v["file"].startswith("frame ") for v in result["views"])
         with Session(emu.port) as s:

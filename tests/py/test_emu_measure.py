@@ -18,20 +18,15 @@ from dotcal.cli import main
 from dotcal.device.link import Session
 from dotcal.device.protocol import DetectStatus
 from dotcal.device.record import calibration_record
-from emu_util import DEFAULT_SCENARIO, EVENT_TIMEOUT_S, Emulator
+from emu_util import DEFAULT_SCENARIO, EVENT_TIMEOUT_S, Emulator, scenario_camera
 
 
 def measure_record(
     scenario: dict[str, Any], serial: str, sequence: int, truth_frame: dict[str, Any]
 ) -> bytes:
     """The true model, and the true board plane of one frame as the work plane."""
-    cam = scenario["camera"]
-    camera = {k: cam[k] for k in ("width", "height", "fx", "fy", "cx", "cy")} | {
-        "skew": 0.0,
-        "dist": cam["dist"],
-    }
     pose = (np.array(truth_frame["R"]).reshape(3, 3), np.array(truth_frame["t"]))
-    return calibration_record(camera, serial, sequence, pose=pose)
+    return calibration_record(scenario_camera(scenario), serial, sequence, pose=pose)
 
 
 def test_measure_mode_against_truth(tmp_path: Path) -> None:

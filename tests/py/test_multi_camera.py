@@ -15,7 +15,7 @@ from click.testing import CliRunner
 from dotcal.camera import model_difference
 from dotcal.cli import main
 from dotcal.device.ports import discover_ports, parse_usb_id
-from emu_util import TEST_SCENARIO, Emulator
+from emu_util import TEST_SCENARIO, Emulator, cli_stdout, live_calibrate_args, scenario_camera
 
 
 def _second_scenario() -> dict[str, Any]:
@@ -26,18 +26,6 @@ def _second_scenario() -> dict[str, Any]:
     return sc
 
 
-def _camera(scenario: dict[str, Any]) -> dict[str, Any]:
-    cam = scenario["camera"]
-    return {
-        "skew": 0.0,
-        **{k: cam[k] for k in ("width", "height", "fx", "fy", "cx", "cy", "dist")},
-    }
-
-
-def _stdout(result: Any) -> str:
-    return getattr(result, "stdout", result.output)
-
-
 def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
     scenarios = [TEST_SCENARIO, _second_scenario()]
@@ -45,18 +33,8 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
         Emulator(tmp_path / "a", tmp_path / "store_a", scenarios[0]) as a,
         Emulator(tmp_path / "b", tmp_path / "store_b", scenarios[1]) as b,
     ):
-        args = [
-            "calibrate",
-            "--port",
-            a.port,
-            "--port",
-            b.port,
-            "--target",
-            TEST_SCENARIO["target"],
-        ]
+        args = live_calibrate_args(a.port, b.port, views=12)
         args += [
-            "--views",
-            "12",
             "--flash",
             "--yes",
             "--accept",
@@ -69,7 +47,7 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
         ]
         result = CliRunner().invoke(main, args)
         assert result.exit_code == 0, result.output
-        out = json.loads(_stdout(result))
+        out = json.loads(cli_stdout(result))
         assert [r["port"] for r in out] == [a.port, b.port]
         for r, sc in zip(out, scenarios, strict=True):
             assert r["camera_serial"] == sc["serial"]
@@ -78,7 +56,7 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
             # one report folder per camera, named by its serial
             report = tmp_path / "reports" / sc["serial"] / "report.html"
             assert r["report"] == str(report) and "PASS" in report.read_text()
-            diff = model_difference(_camera(sc), r["camera"])
+            diff = model_difference(scenario_camera(sc), r["camera"])
             # within the solver's own predicted model error (covariance), and small
             predicted = r["model_uncertainty_px"]["rms"]
             assert diff.rms_px <= max(0.02, 2.0 * predicted), (
@@ -90,7 +68,7 @@ def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
     assert rows == [("EMU-TEST-42",), ("EMU-TEST-43",)]
     history = CliRunner().invoke(main, ["history", "--db", str(db), "--format", "json"])
     assert history.exit_code == 0, history.output
-    listed = json.loads(_stdout(history))
+    listed = json.loads(cli_stdout(history))
     assert sorted(r["serial"] for r in listed) == ["EMU-TEST-42", "EMU-TEST-43"]
     assert all(r["result"] == "PASS" for r in listed)
 
@@ -99,19 +77,10 @@ def test_one_camera_missing_fails_the_run_but_not_the_other(tmp_path: Path) -> N
     db = tmp_path / "station.db"
     missing = str(tmp_path / "no-such-port")
     with Emulator(tmp_path / "a", tmp_path / "store_a") as a:
-        args = [
-            "calibrate",
-            "--port",
-            a.port,
-            "--port",
-            missing,
-            "--target",
-            TEST_SCENARIO["target"],
-        ]
-        args += ["--views", "8", "--db", str(db), "--json"]
+        args = [*live_calibrate_args(a.port, missing, views=8), "--db", str(db), "--json"]
         result = CliRunner().invoke(main, args)
     assert result.exit_code == 1
-    out = json.loads(_stdout(result)[: _stdout(result).rindex("]") + 1])
+    out = json.loads(cli_stdout(result)[: cli_stdout(result).rindex("]") + 1])
     assert out[0]["acceptance"]["passed"] and "error" not in out[0]
     assert missing in out[1]["error"] and "no such port" in out[1]["error"]
     assert missing in result.output and "did not PASS" in result.output

@@ -19,13 +19,9 @@ from dotcal.cli import main
 from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import Session
 from dotcal.device.record import calibration_record
-from emu_util import TEST_SCENARIO, Emulator
+from emu_util import TEST_SCENARIO, Emulator, cli_stdout, live_calibrate_args
 
 TARGET = TEST_SCENARIO["target"]
-
-
-def _stdout(result: Any) -> str:
-    return getattr(result, "stdout", result.output)
 
 
 def _verify(port: str, db: Path, *extra: str) -> tuple[int, dict[str, Any]]:
@@ -42,7 +38,7 @@ def _verify(port: str, db: Path, *extra: str) -> tuple[int, dict[str, Any]]:
     ]
     result = CliRunner().invoke(main, args)
     assert result.exit_code in (0, 1), result.output
-    return result.exit_code, json.loads(_stdout(result))
+    return result.exit_code, json.loads(cli_stdout(result))
 
 
 def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
@@ -52,20 +48,10 @@ def test_verify_passes_after_good_calibration_and_fails_after_wrong_fx(
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
         before = CliRunner().invoke(main, ["verify", "--port", emu.port, "--target", TARGET, "--db", str(db)])
         assert before.exit_code == 1 and "holds no calibration" in before.output and emu.port in before.output
-        args = [
-            "calibrate",
-            "--port",
-            emu.port,
-            "--target",
-            TARGET,
-            "--views",
-            "12",
-            "--flash",
-            "--yes",
-        ]
+        args = [*live_calibrate_args(emu.port, views=12, target=TARGET), "--flash", "--yes"]
         cal = CliRunner().invoke(main, [*args, "--db", str(db), "--json"])
         assert cal.exit_code == 0, cal.output
-        camera = json.loads(_stdout(cal))["camera"]
+        camera = json.loads(cli_stdout(cal))["camera"]
 
         code, good = _verify(emu.port, db, "--views", "2")
         assert code == 0 and good["acceptance"]["passed"], good["acceptance"]
@@ -99,21 +85,11 @@ def test_station_thresholds_split_between_calibrate_and_verify(tmp_path: Path) -
     )
     assert setting.exit_code == 0, setting.output
     with Emulator(tmp_path / "emu", tmp_path / "store") as emu:
-        args = [
-            "calibrate",
-            "--port",
-            emu.port,
-            "--target",
-            TARGET,
-            "--views",
-            "10",
-            "--flash",
-            "--yes",
-        ]
+        args = [*live_calibrate_args(emu.port, views=10, target=TARGET), "--flash", "--yes"]
         cal = CliRunner().invoke(main, [*args, *station, "--json"])
         assert cal.exit_code == 0, cal.output
         # verify_rms is not a calibration's term: calibrate ignores it
-        assert json.loads(_stdout(cal))["acceptance"]["passed"]
+        assert json.loads(cli_stdout(cal))["acceptance"]["passed"]
         code, out = _verify(emu.port, db, "--station", "line-3")
     # 0.001 px is below this camera's detection noise: the station's verify term applies, and fails
     assert out["acceptance"]["thresholds"] == "verify_rms<0.001"

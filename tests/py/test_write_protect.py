@@ -21,7 +21,7 @@ from dotcal.cli import main
 from dotcal.device import protocol
 from dotcal.device.link import Session
 from dotcal.device.protocol import MessageType, NakCode
-from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator
+from emu_util import EVENT_TIMEOUT_S, Emulator, live_calibrate_args
 from test_emu_store import record, slot_files, stored_crc
 
 OLD = record(4)
@@ -145,16 +145,8 @@ def test_calibrate_flash_reports_write_protect_and_keeps_the_store(
             s.write_calib(OLD)
         files = slot_files(store)
         emu.set_write_protect(True)
-        args = [
-            "calibrate",
-            "--port",
-            emu.port,
-            "--target",
-            TEST_SCENARIO["target"],
-            "--views",
-            "12",
-        ]
-        result = CliRunner().invoke(main, [*args, "--db", str(tmp_path / "db"), "--flash", "--yes"])
+        args = [*live_calibrate_args(emu.port, views=12), "--db", str(tmp_path / "db"), "--flash", "--yes"]
+        result = CliRunner().invoke(main, args)
         assert result.exit_code != 0
         assert "WRITE_PROTECTED" in result.output and "write-protect asserted" in result.output
         assert slot_files(store) == files
