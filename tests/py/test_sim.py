@@ -91,22 +91,18 @@ def test_random_poses_keep_the_board_in_view_and_spread() -> None:
 
 def test_random_poses_are_deterministic() -> None:
     cam = sim.Camera(640, 480, 600.0, 600.0, 320.0, 240.0)
-    a = sim.random_board_poses(
-        cam,
-        "dots:4x3:20",
-        5,
-        distance_mm=(300, 600),
-        max_tilt_deg=30,
-        rng=np.random.default_rng(9),
-    )
-    b = sim.random_board_poses(
-        cam,
-        "dots:4x3:20",
-        5,
-        distance_mm=(300, 600),
-        max_tilt_deg=30,
-        rng=np.random.default_rng(9),
-    )
+
+    def draw() -> list[sim.Pose]:
+        return sim.random_board_poses(
+            cam,
+            "dots:4x3:20",
+            5,
+            distance_mm=(300, 600),
+            max_tilt_deg=30,
+            rng=np.random.default_rng(9),
+        )
+
+    a, b = draw(), draw()
     assert all(
         np.array_equal(p.rvec, q.rvec) and np.array_equal(p.tvec, q.tvec) for p, q in zip(a, b, strict=True)
     )

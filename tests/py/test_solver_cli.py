@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 from PIL import Image
 
 import solver_synth as ss
@@ -24,22 +24,14 @@ def image_files(tmp_path_factory):
     return rig, paths
 
 
+def _calibrate(paths: list[str], target: str, *options: str) -> Result:
+    return CliRunner().invoke(main, ["calibrate", "--images", *paths, "--target", target, *options])
+
+
 def test_calibrate_json_and_out(image_files, tmp_path) -> None:
     rig, paths = image_files
     out = tmp_path / "cal.json"
-    res = CliRunner().invoke(
-        main,
-        [
-            "calibrate",
-            "--images",
-            *paths,
-            "--target",
-            rig.target,
-            "--json",
-            "--out",
-            str(out),
-        ],
-    )
+    res = _calibrate(paths, rig.target, "--json", "--out", str(out))
     assert res.exit_code == 0, res.output
     printed = json.loads(res.output)
     written = json.loads(out.read_text())
@@ -63,21 +55,7 @@ def test_calibrate_json_and_out(image_files, tmp_path) -> None:
 
 def test_calibrate_table_names_the_figures(image_files) -> None:
     rig, paths = image_files
-    res = CliRunner().invoke(
-        main,
-        [
-            "calibrate",
-            "--images",
-            *paths[:5],
-            "--target",
-            rig.target,
-            "--fix",
-            "k3",
-            "--pixel-um",
-            "2.2",
-            "--dots",
-        ],
-    )
+    res = _calibrate(paths[:5], rig.target, "--fix", "k3", "--pixel-um", "2.2", "--dots")
     assert res.exit_code == 0, res.output
     for text in (
         "fx",
@@ -91,24 +69,23 @@ def test_calibrate_table_names_the_figures(image_files) -> None:
 
 def test_calibrate_rejects_too_few_images(image_files) -> None:
     rig, paths = image_files
-    res = CliRunner().invoke(main, ["calibrate", "--images", *paths[:2], "--target", rig.target])
+    res = _calibrate(paths[:2], rig.target)
     assert res.exit_code != 0
     assert "fewer than 3 usable views" in res.output
 
 
 def test_calibrate_rejects_unknown_fix(image_files) -> None:
     rig, paths = image_files
-    res = CliRunner().invoke(main, ["calibrate", "--images", *paths, "--target", rig.target, "--fix", "k9"])
+    res = _calibrate(paths, rig.target, "--fix", "k9")
     assert res.exit_code != 0
     assert "unknown item" in res.output
 
 
 def test_skew_stays_fixed_with_other_fix_items_unless_freed(image_files) -> None:
     rig, paths = image_files
-    base = ["calibrate", "--images", *paths, "--target", rig.target, "--json"]
-    held = json.loads(CliRunner().invoke(main, [*base, "--fix", "k3"]).output)
+    held = json.loads(_calibrate(paths, rig.target, "--json", "--fix", "k3").output)
     assert held["camera"]["skew"] == 0.0 and held["camera"]["dist"][4] == 0.0
     assert "skew" not in held["free_parameters"]
-    freed = json.loads(CliRunner().invoke(main, [*base, "--free-skew"]).output)
+    freed = json.loads(_calibrate(paths, rig.target, "--json", "--free-skew").output)
     assert "skew" in freed["free_parameters"]
     assert abs(freed["camera"]["skew"]) < 0.05  # the renderer's camera has none
