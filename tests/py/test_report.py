@@ -175,3 +175,25 @@ def test_coverage_grid_counts_dots_in_their_cells() -> None:
     assert counts.shape == (12, 16)  # square 80 px cells
     assert u_edges[0] == -0.5 and v_edges[-1] == 959.5
     assert counts[0, 0] == 3 and counts[-1, -1] == 1 and counts.sum() == 4
+
+
+def test_uncertainty_map_and_rows_when_the_result_has_its_covariance(tmp_path) -> None:
+    """A result from the solver carries its covariance: the report draws the uncertainty map
+    and states the expected error and the extrapolated part with the JSON's figures."""
+    import sim
+    from dotcal import _native
+    from dotcal.calibration.detect import Detection, detection_to_view
+    from dotcal.calibration.solve import solve_detections
+
+    rig = sim.wide_angle_rig(n_views=8)
+    dets = [_native.detect(v.image, rig.target) for v in sim.render_rig(rig)]
+    views = [Detection(f"v{k}.png", 1280, 960, True, None, detection_to_view(d)) for k, d in enumerate(dets)]
+    result = solve_detections(views, rig.target)
+    page = write_report(result, tmp_path).read_text()
+    assert 'src="uncertainty.png"' in page
+    with Image.open(tmp_path / "uncertainty.png") as im:
+        assert im.width >= 400 and len(im.convert("RGB").getcolors(maxcolors=1 << 20) or []) > 50
+    fraction = result["uncertainty"]["extrapolated_fraction"]
+    assert f"{fraction:.1%}" in page
+    unc = result["model_uncertainty_px"]
+    assert f"{unc['rms']:.4f} / {unc['max']:.4f}" in page

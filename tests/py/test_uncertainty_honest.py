@@ -1,0 +1,252 @@
+"""What a calibration says of its own accuracy holds: against the renderer's truth, and, where
+there is no truth, between two calibrations from disjoint views (dotcal.calibration.uncertainty
+and dotcal.calibration.crossval).
+
+Where the bounds come from:
+- 0.5x to 2x, for the reported uncertainty against the measured error and for the
+  cross-validation ratio of a right lens model: the product's promise (README "Accuracy and
+  uncertainty"). The measured figure is the RMS over noise seeds of one draw each; the
+  reported one is their mean. Measured when written: whole-board wide rig, 6 noise seeds,
+  measured/reported plain RMS 0.93, max 0.85, rotation-compensated RMS 0.92, max 0.67, the
+  unobserved region's plain RMS 0.93; with errors shared within each view, 1.07 (the
+  independent-noise model alone: 7.8);
+  cross-validation ratio (median of four splits) 0.55-1.48 over pose seeds 1-7.
+- above 3 for a lens the model cannot follow, and the cause named: the same promise.
+  Measured: 13.8, rational8 fitting the views with 0.0073 px RMS against 0.0237 px.
+- the real photographs: median over the four splits of the halves' difference over the
+  root-sum-square of their reported uncertainty between 0.5 and 2. Measured 1.58 (the
+  independent-noise prediction alone gives 6.6: the residuals of these photos are correlated
+  within a view, which the per-view noise model accounts for).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+import sim
+from dotcal import _native, _render
+from dotcal.calibration.crossval import cross_validate, split
+from dotcal.calibration.detect import Detection, detect_images, detection_to_view
+from dotcal.calibration.solve import solve_detections
+from dotcal.calibration.uncertainty import extrapolated_mask, observed_spacing_px
+from dotcal.camera import Camera, as_camera, model_difference
+from dotcal.cli import main
+from real_data import RCT_FILES, RCT_SPEC, require
+
+NOISE_SEEDS = 6
+#: A lens opencv5 cannot follow: the rational model's denominator (k4..k6) at work.
+RATIONAL_DIST = (1.5, 0.3, 0.0008, -0.0005, 0.0, 2.0, 0.8, 0.1)
+#: fx of the full ROS-Industrial set before the per-view noise model (README of the set);
+#: the noise model changes the uncertainty, never the fit.
+RCT_FX_BEFORE = 543.52
+
+
+def _detections(rig: sim.Rig, noise_seed: int) -> list[Detection]:
+    w, h = rig.camera.width, rig.camera.height
+    found = []
+    for k, view in enumerate(sim.render_rig(rig, seed=noise_seed)):
+        d = _native.detect(view.image, rig.target)
+        if d["found"]:
+            found.append(Detection(f"view{k:02d}", w, h, True, None, detection_to_view(d)))
+    return found
+
+
+def _ratio(measured: list[float], reported: list[float]) -> float:
+    return float(np.sqrt(np.mean(np.square(measured))) / np.mean(reported))
+
+
+def test_reported_uncertainty_matches_the_truth_over_noise_seeds() -> None:
+    rig = sim.wide_angle_rig(n_views=20)
+    keys = ("rms", "max", "rms_rotation_compensated", "max_rotation_compensated")
+    measured: dict[str, list[float]] = {k: [] for k in keys}
+    reported: dict[str, list[float]] = {k: [] for k in keys}
+    outside_measured, outside_reported = [], []
+    for noise_seed in range(NOISE_SEEDS):
+        r = solve_detections(_detections(rig, 1000 * noise_seed + 1), rig.target)
+        truth = model_difference(rig.camera, r["camera"])
+        got = {
+            "rms": truth.rms_px,
+            "max": truth.max_px,
+            "rms_rotation_compensated": truth.rms_rotation_compensated_px,
+            "max_rotation_compensated": truth.max_rotation_compensated_px,
+        }
+        for k in keys:
+            measured[k].append(got[k])
+            reported[k].append(r["model_uncertainty_px"][k])
+        # The part of the image no dot reached, measured where the report draws it.
+        per_pixel = as_camera(rig.camera).difference(as_camera(r["camera"]), 16, per_pixel=True)
+        dots = [d for d in r["dots"] if not d["outlier"]]
+        observed = np.array([[d["u"], d["v"]] for d in dots])
+        views = np.array([d["view"] for d in dots])
+        outside = extrapolated_mask(
+            np.asarray(per_pixel["pixels"]), observed, observed_spacing_px(observed, views)
+        )
+        assert r["uncertainty"]["extrapolated_fraction"] == pytest.approx(outside.mean(), abs=0.05)
+        if outside.any():
+            outside_measured.append(
+                float(np.sqrt(np.mean(np.square(np.asarray(per_pixel["plain_px"])[outside]))))
+            )
+            outside_reported.append(r["uncertainty"]["extrapolated_model_uncertainty_px"]["rms"])
+    for k in keys:
+        ratio = _ratio(measured[k], reported[k])
+        assert 0.5 <= ratio <= 2.0, (k, ratio, measured[k], reported[k])
+    assert outside_measured, "the rig leaves no part of the image unobserved: the check below tests nothing"
+    assert _ratio(outside_measured, outside_reported) <= 2.0, (outside_measured, outside_reported)
+
+
+def _ideal_views(rig: sim.Rig) -> list[dict]:
+    cam = rig.camera.to_dict()
+    return [_render.ideal_contour_centres(cam, rig.target, p.rvec, p.tvec) for p in rig.poses]
+
+
+def test_per_view_noise_model_covers_errors_shared_within_a_view() -> None:
+    """Each view's dots move together (a smooth field: a shift and a small stretch per view)
+    on top of independent noise, as a bowed sheet or blur does on real boards. The
+    independent-noise uncertainty is then far too small; the reported one, with the per-view
+    model, matches the measured error (0.5x-2x, over 24 draws)."""
+    rig = sim.wide_angle_rig(n_views=20)
+    ideal = _ideal_views(rig)
+    rng = np.random.default_rng(11)
+    measured, reported, independent = [], [], []
+    for _ in range(24):
+        dets = []
+        for k, t in enumerate(ideal):
+            u, v = t["u_contour"], t["v_contour"]
+            shift = rng.normal(0.0, 0.08, 2)
+            stretch = rng.normal(0.0, 0.08, (2, 2)) / 640.0
+            centred = np.stack([u - 640.0, v - 480.0])
+            field = shift[:, None] + stretch @ centred
+            view = {
+                "row": t["row"],
+                "col": t["col"],
+                "u": u + field[0] + rng.normal(0.0, 0.01, len(u)),
+                "v": v + field[1] + rng.normal(0.0, 0.01, len(v)),
+            }
+            dets.append(Detection(f"v{k}", 1280, 960, True, None, view))
+        r = solve_detections(dets, rig.target, bias_correction=False)
+        measured.append(model_difference(rig.camera, r["camera"]).rms_rotation_compensated_px)
+        reported.append(r["model_uncertainty_px"]["rms_rotation_compensated"])
+        independent.append(r["uncertainty"]["noise_model"]["independent_rms_rotation_compensated_px"])
+        assert r["uncertainty"]["noise_model"]["per_view"]
+    assert 0.5 <= _ratio(measured, reported) <= 2.0, (measured, reported)
+    assert _ratio(measured, independent) > 3.0, "the independent model alone should miss this noise"
+
+
+def _write_images(rig: sim.Rig, folder: Path) -> list[str]:
+    paths = []
+    for k, view in enumerate(sim.render_rig(rig, seed=5)):
+        path = folder / f"view{k:02d}.png"
+        Image.fromarray(view.image).save(path)
+        paths.append(str(path))
+    return paths
+
+
+def _cross_validate_cli(rig: sim.Rig, folder: Path) -> dict:
+    paths = _write_images(rig, folder)
+    res = CliRunner().invoke(
+        main, ["calibrate", "--images", *paths, "--target", rig.target, "--cross-validate", "--json"]
+    )
+    assert res.exit_code == 0, res.output
+    return json.loads(res.output)["cross_validation"]
+
+
+def test_cross_validation_of_a_lens_the_model_follows(tmp_path) -> None:
+    cv = _cross_validate_cli(sim.wide_angle_rig(n_views=24), tmp_path)
+    assert [s["split"] for s in cv["splits"]] == ["alternate", "pairs", "halves", "shuffle"]
+    assert all(s["views"] == [12, 12] for s in cv["splits"])
+    assert 0.5 <= cv["ratio"] <= 2.0, cv
+    assert cv["cause"] is None, cv["verdict"]
+
+
+def test_cross_validation_names_a_lens_the_model_cannot_follow(tmp_path) -> None:
+    rig = sim.wide_angle_rig(n_views=24)
+    c = rig.camera
+    rational = Camera(c.width, c.height, c.fx, c.fy, c.cx, c.cy, 0.0, RATIONAL_DIST)
+    cv = _cross_validate_cli(rig._replace(camera=rational), tmp_path)
+    assert cv["ratio"] > 3.0, cv
+    assert cv["cause"] == "lens model"
+    assert "--model rational8" in cv["verdict"]
+    assert cv["residual_rms_px"]["rational8"] < 0.8 * cv["residual_rms_px"]["opencv5"]
+
+
+def test_cross_validation_needs_two_halves_of_six_views(tmp_path) -> None:
+    paths = _write_images(sim.wide_angle_rig(n_views=10), tmp_path)
+    rig = sim.wide_angle_rig(n_views=10)
+    res = CliRunner().invoke(
+        main, ["calibrate", "--images", *paths, "--target", rig.target, "--cross-validate"]
+    )
+    assert res.exit_code != 0
+    assert "cross-validation needs at least 12 views" in res.output and "has 10" in res.output
+
+
+def test_splits_are_disjoint_halves_and_fixed() -> None:
+    for name in ("alternate", "pairs", "halves", "shuffle"):
+        a, b = split(15, name)
+        assert sorted(a + b) == list(range(15)) and not set(a) & set(b)
+        assert abs(len(a) - len(b)) <= 1
+        assert split(15, name) == (a, b)
+    assert split(6, "pairs") == ([0, 1, 4, 5], [2, 3])
+    with pytest.raises(ValueError, match="unknown split"):
+        split(10, "random")
+
+
+def test_real_photos_halves_differ_by_what_they_report() -> None:
+    """ROS-Industrial 10x10, the 15 photos in numeric order, default options."""
+    dets = detect_images(require(RCT_FILES), RCT_SPEC)
+    found = [d for d in dets if d.found]
+    full = solve_detections(dets, RCT_SPEC)
+    assert full["camera"]["fx"] == pytest.approx(RCT_FX_BEFORE, rel=0.005)
+    cv = cross_validate(
+        len(found), lambda ix, model: solve_detections([found[i] for i in ix], RCT_SPEC, model)
+    )
+    assert 0.5 <= cv["ratio_reported"] <= 2.0, cv["splits"]
+    # What the report says of these photos: correlated within views, and which part is unobserved.
+    assert cv["cause"] == "noise model"
+    assert full["uncertainty"]["noise_model"]["inflation"] > 1.5
+    assert any("correlated within views" in n for n in full["notes"])
+    assert 0.0 < full["uncertainty"]["extrapolated_fraction"] < 1.0
+
+
+def test_compare_two_results(tmp_path) -> None:
+    rig = sim.wide_angle_rig(n_views=12)
+    a = solve_detections(_detections(rig, 1), rig.target)
+    b = solve_detections(_detections(rig, 2001), rig.target)
+    files = []
+    for name, r in (("a.json", a), ("b.json", b)):
+        (tmp_path / name).write_text(json.dumps(r))
+        files.append(str(tmp_path / name))
+    plot = tmp_path / "diff.png"
+    res = CliRunner().invoke(main, ["compare", *files, "--json", "--plot", str(plot)])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    expected = model_difference(a["camera"], b["camera"])
+    assert out["difference_px"]["rms_rotation_compensated_px"] == pytest.approx(
+        expected.rms_rotation_compensated_px
+    )
+    assert out["difference_px"]["max_px"] == pytest.approx(expected.max_px)
+    ua, ub = (
+        a["model_uncertainty_px"]["rms_rotation_compensated"],
+        b["model_uncertainty_px"]["rms_rotation_compensated"],
+    )
+    assert out["predicted_px"]["rms_rotation_compensated"] == pytest.approx(np.hypot(ua, ub))
+    assert Image.open(plot).size[0] > 400
+    table = CliRunner().invoke(main, ["compare", *files])
+    assert table.exit_code == 0 and "rotation removed" in table.output
+
+
+def test_compare_refuses_two_image_sizes(tmp_path) -> None:
+    rig = sim.wide_angle_rig(n_views=8)
+    a = solve_detections(_detections(rig, 1), rig.target)
+    b = json.loads(json.dumps(a))
+    b["camera"]["width"] = 640
+    for name, r in (("a.json", a), ("b.json", b)):
+        (tmp_path / name).write_text(json.dumps(r))
+    res = CliRunner().invoke(main, ["compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")])
+    assert res.exit_code != 0
+    assert "different image sizes" in res.output
