@@ -148,6 +148,7 @@ def uncertainty_map(
     if views is not None:
         plain = np.maximum(plain, _per_pixel(j_theta, views))
         comp = np.maximum(comp, _per_pixel(j_comp, views))
+
     # A variance a few ulps below zero (rounding, where the rotation takes out almost all) is zero.
     def root(v: np.ndarray) -> np.ndarray:
         return np.sqrt(np.maximum(v, 0.0))
