@@ -47,3 +47,46 @@ int dc_cli_long(const char *value, long lo, long hi, long *out)
     *out = v;
     return 0;
 }
+
+int dc_cli_double(const char *value, double lo, double hi, double *out)
+{
+    char *end = NULL;
+    double v = strtod(value, &end);
+    if (*value == '\0' || *end != '\0' || !(v >= lo && v <= hi))
+        return -1;
+    *out = v;
+    return 0;
+}
+
+/* Stores value where option o puts it; 0, or -1 after o's message. */
+static int take_value(const dc_cli_args *c, const dc_cli_option *o, const char *value)
+{
+    if (o->text != NULL) {
+        *o->text = value;
+        return 0;
+    }
+    int ok = o->whole != NULL ? dc_cli_long(value, (long)o->lo, (long)o->hi, o->whole) == 0
+                              : dc_cli_double(value, o->lo, o->hi, o->real) == 0;
+    if (ok)
+        return 0;
+    fprintf(stderr, "%s: ", c->prog);
+    fprintf(stderr, o->bad, value);
+    fputc('\n', stderr);
+    return -1;
+}
+
+dc_cli_step dc_cli_read(dc_cli_args *c, const dc_cli_option *options, size_t n)
+{
+    const char *name, *value;
+    dc_cli_step step;
+    while ((step = dc_cli_next(c, &name, &value)) == DC_CLI_OPTION) {
+        size_t k = 0;
+        while (k < n && strcmp(name, options[k].name) != 0)
+            k++;
+        if (k == n)
+            return dc_cli_unknown(c, name);
+        if (take_value(c, &options[k], value) != 0)
+            return DC_CLI_ERROR;
+    }
+    return step;
+}

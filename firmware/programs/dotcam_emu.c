@@ -42,29 +42,18 @@ static dc_store_status save_or_die(void *ctx, const uint8_t *rec, size_t len, ui
     return s;
 }
 
-/* The emulated hardware; what is open is what close_rig closes. */
+/* The emulated hardware. */
 typedef struct {
     const char *store_dir, *link_path, *gpio_path, *truth_path;
     long power_cut;
     dc_emu_scenario scenario;
     dc_emu_cam cam;
-    int cam_open;
     dc_emu_gpio gpio;
     dc_emu_pty pty;
-    int pty_open;
 } rig;
 
-static void close_rig(void *ctx, dc_program *p)
-{
-    rig *r = ctx;
-    (void)p;
-    if (r->pty_open && r->link_path != NULL)
-        unlink(r->link_path);
-    r->pty_open = 0;
-    if (r->cam_open)
-        dc_emu_cam_destroy(&r->cam);
-    r->cam_open = 0;
-}
+static void destroy_cam(void *cam) { dc_emu_cam_destroy(cam); }
+static void remove_link(void *ctx) { unlink(((rig *)ctx)->link_path); }
 
 /* The stores first (the power cut applies to the calibration's), then
  * camera, GPIO and the pty. */
@@ -84,16 +73,16 @@ static int open_rig(void *ctx, dc_program *p, dc_app_config *cfg)
         fprintf(stderr, "dotcam-emu: camera: %s\n", err);
         return -1;
     }
-    r->cam_open = 1;
+    dc_program_on_close(p, destroy_cam, &r->cam);
     cfg->camera = dc_emu_cam_hal(&r->cam);
     dc_emu_gpio_init(&r->gpio, &r->scenario, r->gpio_path, clock);
     cfg->gpio = dc_emu_gpio_hal(&r->gpio);
     if (dc_emu_pty_open(&r->pty, r->link_path, err, sizeof err) != 0) {
         fprintf(stderr, "dotcam-emu: link: %s\n", err);
-        close_rig(r, p);
         return -1;
     }
-    r->pty_open = 1;
+    if (r->link_path != NULL)
+        dc_program_on_close(p, remove_link, r);
     cfg->link = dc_emu_pty_hal(&r->pty);
     cfg->serial = r->scenario.serial;
     cfg->board = r->scenario.board;
@@ -116,31 +105,18 @@ int main(int argc, char **argv)
 {
     static rig r;
     const char *scenario_path = NULL;
+    const dc_cli_option options[] = {
+        DC_CLI_TEXT("--scenario", &scenario_path),
+        DC_CLI_TEXT("--store", &r.store_dir),
+        DC_CLI_TEXT("--link", &r.link_path),
+        DC_CLI_TEXT("--gpio", &r.gpio_path),
+        DC_CLI_TEXT("--truth", &r.truth_path),
+        DC_CLI_WHOLE("--power-cut-after", &r.power_cut, 1, 1000000,
+                     "--power-cut-after needs a whole number 1..1000000, got '%s'"),
+    };
     dc_cli_args cli;
     dc_cli_args_init(&cli, "dotcam-emu", usage, argc, argv);
-    const char *a, *v;
-    dc_cli_step step;
-    while ((step = dc_cli_next(&cli, &a, &v)) == DC_CLI_OPTION) {
-        if (strcmp(a, "--scenario") == 0)
-            scenario_path = v;
-        else if (strcmp(a, "--store") == 0)
-            r.store_dir = v;
-        else if (strcmp(a, "--link") == 0)
-            r.link_path = v;
-        else if (strcmp(a, "--gpio") == 0)
-            r.gpio_path = v;
-        else if (strcmp(a, "--truth") == 0)
-            r.truth_path = v;
-        else if (strcmp(a, "--power-cut-after") == 0) {
-            if (dc_cli_long(v, 1, 1000000, &r.power_cut) != 0) {
-                fprintf(stderr, "dotcam-emu: --power-cut-after needs a whole number 1..1000000, got '%s'\n", v);
-                return DC_PROGRAM_EXIT_START;
-            }
-        } else {
-            step = dc_cli_unknown(&cli, a);
-            break;
-        }
-    }
+    dc_cli_step step = dc_cli_read(&cli, options, sizeof options / sizeof options[0]);
     if (step != DC_CLI_END)
         return step == DC_CLI_HELP ? DC_PROGRAM_EXIT_OK : DC_PROGRAM_EXIT_START;
     if (r.store_dir == NULL) {
@@ -156,8 +132,7 @@ int main(int argc, char **argv)
         return DC_PROGRAM_EXIT_START;
     }
 
-    static const dc_program_def def = {"dotcam-emu", "app: ", dc_emu_gpio_on_sigusr1, &r, open_rig, announce,
-                                       close_rig};
+    static const dc_program_def def = {"dotcam-emu", "app: ", dc_emu_gpio_on_sigusr1, &r, open_rig, announce};
     static dc_program program;
     return dc_program_main(&program, &def);
 }

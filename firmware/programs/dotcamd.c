@@ -71,33 +71,21 @@ static int strobed_capture(void *ctx, dc_camera_frame *frame)
     return r;
 }
 
-/* The board's back-ends; what is open is what close_board closes. */
+/* The board's back-ends. */
 typedef struct {
     dc_board_conf conf;
     const char *write_protect_file;
     dc_linux_files_cam files;
-    int files_open;
     dc_libcamera *libcam;
     dc_linux_serial link;
     dc_gpiod gpiod;
-    int gpiod_open;
     dc_linux_gpio value_gpio;
     strobed_camera strobed;
 } board;
 
-static void close_board(void *ctx, dc_program *p)
-{
-    board *b = ctx;
-    (void)p;
-    dc_libcamera_close(b->libcam);
-    b->libcam = NULL;
-    if (b->gpiod_open)
-        dc_gpiod_close(&b->gpiod);
-    b->gpiod_open = 0;
-    if (b->files_open)
-        dc_linux_files_cam_close(&b->files);
-    b->files_open = 0;
-}
+static void close_files(void *files) { dc_linux_files_cam_close(files); }
+static void close_libcamera(void *libcam) { dc_libcamera_close(libcam); }
+static void close_gpiod(void *gpiod) { dc_gpiod_close(gpiod); }
 
 /* Camera, serial link, GPIO, then the stores: each one missing or busy
  * stops the program with a line that names it. */
@@ -114,7 +102,7 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
             fprintf(stderr, "dotcamd: camera: %s\n", err);
             return -1;
         }
-        b->files_open = 1;
+        dc_program_on_close(p, close_files, &b->files);
         cfg->camera = dc_linux_files_cam_hal(&b->files);
     } else {
         dc_libcamera_config lc = {conf->camera_id, conf->width,       conf->height,
@@ -124,11 +112,12 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
             fprintf(stderr, "dotcamd: camera: %s\n", err);
             return -1;
         }
+        dc_program_on_close(p, close_libcamera, b->libcam);
         cfg->camera = dc_libcamera_hal(b->libcam);
     }
     if (dc_linux_serial_open(&b->link, conf->serial_device, conf->baud, clock, err, sizeof err) != 0) {
         fprintf(stderr, "dotcamd: link: %s\n", err);
-        goto fail;
+        return -1;
     }
     cfg->link = dc_linux_serial_hal(&b->link);
     if (conf->gpio_chip[0] != '\0') {
@@ -137,9 +126,9 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
                               conf->write_protect_active_low, conf->debounce_us};
         if (dc_gpiod_open(&b->gpiod, &gc, err, sizeof err) != 0) {
             fprintf(stderr, "dotcamd: gpio: %s\n", err);
-            goto fail;
+            return -1;
         }
-        b->gpiod_open = 1;
+        dc_program_on_close(p, close_gpiod, &b->gpiod);
         cfg->gpio = dc_gpiod_hal(&b->gpiod);
         if (conf->strobe_line[0] != '\0') {
             b->strobed.inner = cfg->camera;
@@ -153,18 +142,15 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
     if (dc_program_open_stores(p, cfg, conf->store,
                                " (check 'store' in the board file and that the folder is writable)",
                                " (check 'store' in the board file)") != 0)
-        goto fail;
+        return -1;
     if (strcmp(conf->serial, "auto") == 0 && serial_from_device_tree(conf->serial, sizeof conf->serial) != 0) {
         fprintf(stderr, "dotcamd: serial = auto, but this board has no device-tree serial number; "
                         "set 'serial' in the board file or pass --serial\n");
-        goto fail;
+        return -1;
     }
     cfg->serial = conf->serial;
     cfg->board = conf->name;
     return 0;
-fail:
-    close_board(b, p);
-    return -1;
 }
 
 static void announce(void *ctx, const dc_program *p)
@@ -181,40 +167,19 @@ int main(int argc, char **argv)
     const char *port = NULL, *store_dir = NULL, *images = NULL, *serial = NULL, *board_file = NULL;
     double fps = 0;
     long baud = 0;
+    const dc_cli_option options[] = {
+        DC_CLI_TEXT("--port", &port),
+        DC_CLI_TEXT("--store", &store_dir),
+        DC_CLI_TEXT("--images", &images),
+        DC_CLI_TEXT("--serial", &serial),
+        DC_CLI_TEXT("--board", &board_file),
+        DC_CLI_TEXT("--write-protect-file", &b.write_protect_file),
+        DC_CLI_REAL("--fps", &fps, 0.1, 1000, "--fps '%s': give frames per second from 0.1 to 1000"),
+        DC_CLI_WHOLE("--baud", &baud, 50, 20000000, "--baud '%s': give a rate in bit/s from 50 to 20000000"),
+    };
     dc_cli_args cli;
     dc_cli_args_init(&cli, "dotcamd", usage, argc, argv);
-    const char *a, *v;
-    dc_cli_step step;
-    while ((step = dc_cli_next(&cli, &a, &v)) == DC_CLI_OPTION) {
-        if (strcmp(a, "--port") == 0)
-            port = v;
-        else if (strcmp(a, "--store") == 0)
-            store_dir = v;
-        else if (strcmp(a, "--images") == 0)
-            images = v;
-        else if (strcmp(a, "--serial") == 0)
-            serial = v;
-        else if (strcmp(a, "--board") == 0)
-            board_file = v;
-        else if (strcmp(a, "--write-protect-file") == 0)
-            b.write_protect_file = v;
-        else if (strcmp(a, "--fps") == 0) {
-            char *end = NULL;
-            fps = strtod(v, &end);
-            if (*v == '\0' || *end != '\0' || !(fps >= 0.1 && fps <= 1000)) {
-                fprintf(stderr, "dotcamd: --fps '%s': give frames per second from 0.1 to 1000\n", v);
-                return DC_PROGRAM_EXIT_START;
-            }
-        } else if (strcmp(a, "--baud") == 0) {
-            if (dc_cli_long(v, 50, 20000000, &baud) != 0) {
-                fprintf(stderr, "dotcamd: --baud '%s': give a rate in bit/s from 50 to 20000000\n", v);
-                return DC_PROGRAM_EXIT_START;
-            }
-        } else {
-            step = dc_cli_unknown(&cli, a);
-            break;
-        }
-    }
+    dc_cli_step step = dc_cli_read(&cli, options, sizeof options / sizeof options[0]);
     if (step != DC_CLI_END)
         return step == DC_CLI_HELP ? DC_PROGRAM_EXIT_OK : DC_PROGRAM_EXIT_START;
     char err[700];
@@ -250,8 +215,7 @@ int main(int argc, char **argv)
     if (baud > 0)
         conf->baud = (uint32_t)baud;
 
-    static const dc_program_def def = {"dotcamd", "", dc_linux_gpio_on_sigusr1, &b, open_board, announce,
-                                       close_board};
+    static const dc_program_def def = {"dotcamd", "", dc_linux_gpio_on_sigusr1, &b, open_board, announce};
     static dc_program program;
     return dc_program_main(&program, &def);
 }

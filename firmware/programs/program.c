@@ -13,6 +13,23 @@ static void on_stop(int sig)
     stop_requested = 1;
 }
 
+void dc_program_on_close(dc_program *p, void (*close_fn)(void *obj), void *obj)
+{
+    if (p->closer_count == DC_PROGRAM_MAX_CLOSERS) {
+        fprintf(stderr, "%s: more than %d back-ends to close\n", p->def->name, DC_PROGRAM_MAX_CLOSERS);
+        abort();
+    }
+    p->closers[p->closer_count++] = (dc_program_closer){close_fn, obj};
+}
+
+static void run_closers(dc_program *p)
+{
+    while (p->closer_count > 0) {
+        const dc_program_closer *c = &p->closers[--p->closer_count];
+        c->close_fn(c->obj);
+    }
+}
+
 int dc_program_open_stores(dc_program *p, dc_app_config *cfg, const char *dir, const char *store_hint,
                            const char *key_store_hint)
 {
@@ -77,9 +94,7 @@ int dc_program_main(dc_program *p, const dc_program_def *def)
     stop_requested = 0;
     dc_app_config cfg;
     memset(&cfg, 0, sizeof cfg);
-    if (def->open(def->ctx, p, &cfg) != 0)
-        return DC_PROGRAM_EXIT_START;
-    int started = start_app(p, &cfg) == 0;
+    int started = def->open(def->ctx, p, &cfg) == 0 && start_app(p, &cfg) == 0;
     if (started) {
         install_signals(def->on_trigger_signal);
         if (def->announce != NULL)
@@ -87,8 +102,7 @@ int dc_program_main(dc_program *p, const dc_program_def *def)
         while (!stop_requested)
             dc_app_step(&p->app);
     }
-    if (def->close != NULL)
-        def->close(def->ctx, p);
+    run_closers(p);
     free(p->mem);
     p->mem = NULL;
     return started ? DC_PROGRAM_EXIT_OK : DC_PROGRAM_EXIT_START;

@@ -3,7 +3,9 @@
  * the signal handlers, announce, run dc_app_step until SIGTERM or SIGINT,
  * then close. A program supplies only its back-ends, through the hooks of a
  * dc_program_def; everything around them happens here, in one order, so the
- * two programs cannot drift apart in how they start, run and stop.
+ * two programs cannot drift apart in how they start, run and stop. What a
+ * program opens it hands over with dc_program_on_close, so that one place
+ * closes it, whether the program then ran or failed part-way through open.
  *
  * Signals: SIGTERM and SIGINT end the loop after the current step (exit 0);
  * SIGUSR1 goes to the back-end's trigger handler (one edge each); SIGPIPE is
@@ -35,16 +37,21 @@ typedef struct {
     void *ctx; /* the program's own state, handed to every hook */
     /* Opens the back-ends, and the stores with dc_program_open_stores at the
      * point of the program's choosing, and fills cfg's camera, link, gpio,
-     * clock, serial and board. On failure it has printed what failed, closed
-     * what it had opened, and returns -1. */
+     * clock, serial and board. Each back-end it opens it registers with
+     * dc_program_on_close. On failure it has printed what failed and returns
+     * -1 (what it registered so far is closed all the same). */
     int (*open)(void *ctx, dc_program *p, dc_app_config *cfg);
     /* The start-up line(s), once the app runs and the signals are in place.
      * May be NULL. */
     void (*announce)(void *ctx, const dc_program *p);
-    /* Closes what open opened. Called once after every successful open,
-     * whether the app then started or not. May be NULL. */
-    void (*close)(void *ctx, dc_program *p);
 } dc_program_def;
+
+#define DC_PROGRAM_MAX_CLOSERS 8
+
+typedef struct {
+    void (*close_fn)(void *obj);
+    void *obj;
+} dc_program_closer;
 
 struct dc_program {
     const dc_program_def *def;
@@ -54,7 +61,15 @@ struct dc_program {
     size_t mem_bytes;      /* the app's one memory block, allocated once for the program's life */
     void *mem;
     dc_app app;
+    dc_program_closer closers[DC_PROGRAM_MAX_CLOSERS]; /* registered by open, run last first */
+    int closer_count;
 };
+
+/* close_fn(obj) is to run once when the program ends: after the loop, after an
+ * app that did not start, or after open failed later on. Closers run in the
+ * reverse order of registration. More than DC_PROGRAM_MAX_CLOSERS is a
+ * program's bug: it is reported and the process aborts. */
+void dc_program_on_close(dc_program *p, void (*close_fn)(void *obj), void *obj);
 
 /* Opens the calibration store in dir and the station key's store in dir/key
  * (both created when missing) and puts them into cfg. On failure prints

@@ -4,7 +4,7 @@
  * and the messages of each way it can fail to start. The signals are real:
  * the fake link raises them from inside the loop, where a host's SIGTERM
  * would land while the app sleeps in the link's wait. */
-#include "tests/c/test_util.h"
+#include "tests/c/linux/capture_stderr.h"
 
 #include <dirent.h>
 #include <signal.h>
@@ -26,6 +26,7 @@ static char scratch_base[256]; /* the test program's own folder, in the build tr
 typedef struct {
     /* script */
     int fail_open;             /* open prints nothing and returns -1 */
+    int fail_open_late;        /* the same, once it has registered its closers */
     int no_stores;             /* open skips dc_program_open_stores */
     int32_t cam_w, cam_h;      /* the mode the camera reports */
     const char *store_dir;
@@ -36,6 +37,7 @@ typedef struct {
     /* record */
     int opens, announces, closes, waits;
     int waits_at_announce, waits_at_close;
+    char close_order[8]; /* the closers' marks, in the order they ran */
     int sigterm_handled_at_announce; /* the stop handler was in place by then */
     size_t calib_len_at_announce;
     size_t mem_bytes;
@@ -125,6 +127,19 @@ static uint64_t clock_now(void *ctx)
     return FK.now;
 }
 
+static void fake_close(void *ctx)
+{
+    fake *f = ctx;
+    f->closes++;
+    f->waits_at_close = f->waits;
+    f->close_order[strlen(f->close_order)] = 'F';
+}
+
+static void mark_closed(void *mark)
+{
+    FK.close_order[strlen(FK.close_order)] = *(const char *)mark;
+}
+
 static int fake_open(void *ctx, dc_program *p, dc_app_config *cfg)
 {
     fake *f = ctx;
@@ -132,6 +147,12 @@ static int fake_open(void *ctx, dc_program *p, dc_app_config *cfg)
     if (f->fail_open)
         return -1;
     if (!f->no_stores && dc_program_open_stores(p, cfg, f->store_dir, " (hint for the store)", NULL) != 0)
+        return -1;
+    static char marks[] = "12";
+    dc_program_on_close(p, mark_closed, &marks[0]);
+    dc_program_on_close(p, fake_close, f);
+    dc_program_on_close(p, mark_closed, &marks[1]);
+    if (f->fail_open_late)
         return -1;
     cfg->camera = (dc_camera){NULL, cam_info, cam_capture};
     cfg->link = (dc_link){NULL, link_read, link_write, link_wait};
@@ -154,15 +175,7 @@ static void fake_announce(void *ctx, const dc_program *p)
     f->sigterm_handled_at_announce = sa.sa_handler != SIG_DFL && sa.sa_handler != SIG_IGN;
 }
 
-static void fake_close(void *ctx, dc_program *p)
-{
-    fake *f = ctx;
-    (void)p;
-    f->closes++;
-    f->waits_at_close = f->waits;
-}
-
-static const dc_program_def DEF = {"test-prog", "app: ", on_trigger, &FK, fake_open, fake_announce, fake_close};
+static const dc_program_def DEF = {"test-prog", "app: ", on_trigger, &FK, fake_open, fake_announce};
 static dc_program PROG;
 
 /* ---- helpers ------------------------------------------------------------------- */
@@ -248,33 +261,6 @@ static dc_msg_info host_reads_info(void)
     dc_msg_info none;
     memset(&none, 0, sizeof none);
     return none;
-}
-
-/* stderr into a temporary file while the program runs. */
-static int saved_stderr = -1;
-static FILE *captured;
-
-static void capture_stderr(void)
-{
-    fflush(stderr);
-    captured = tmpfile();
-    assert_non_null(captured);
-    saved_stderr = dup(2);
-    assert_true(saved_stderr >= 0);
-    assert_true(dup2(fileno(captured), 2) >= 0);
-}
-
-static const char *captured_stderr(void)
-{
-    static char text[2048];
-    fflush(stderr);
-    dup2(saved_stderr, 2);
-    close(saved_stderr);
-    rewind(captured);
-    size_t n = fread(text, 1, sizeof text - 1, captured);
-    text[n] = '\0';
-    fclose(captured);
-    return text;
 }
 
 /* ---- tests --------------------------------------------------------------------- */
@@ -386,8 +372,27 @@ static void test_a_failed_open_exits_2_and_starts_nothing(void **state)
     assert_int_equal(dc_program_main(&PROG, &DEF), DC_PROGRAM_EXIT_START);
     assert_int_equal(FK.opens, 1);
     assert_int_equal(FK.announces, 0);
-    assert_int_equal(FK.closes, 0); /* open closed its own part */
+    assert_int_equal(FK.closes, 0); /* it had registered nothing */
     assert_int_equal(FK.waits, 0);
+}
+
+static void test_the_back_ends_close_last_opened_first(void **state)
+{
+    (void)state;
+    raise_at(0, 2, SIGTERM);
+    assert_int_equal(dc_program_main(&PROG, &DEF), DC_PROGRAM_EXIT_OK);
+    assert_string_equal(FK.close_order, "2F1");
+    assert_int_equal(PROG.closer_count, 0);
+}
+
+static void test_what_a_failed_open_had_opened_is_closed(void **state)
+{
+    (void)state;
+    FK.fail_open_late = 1;
+    assert_int_equal(dc_program_main(&PROG, &DEF), DC_PROGRAM_EXIT_START);
+    assert_int_equal(FK.announces, 0);
+    assert_int_equal(FK.waits, 0);
+    assert_string_equal(FK.close_order, "2F1");
 }
 
 static void test_an_unusable_store_is_named_with_the_programs_hint(void **state)
@@ -475,6 +480,8 @@ int main(int argc, char **argv)
         cmocka_unit_test_setup_teardown(test_sigusr1_is_a_trigger_edge_and_sigpipe_is_ignored, setup, teardown),
         cmocka_unit_test_setup_teardown(test_the_stores_are_the_apps, setup, teardown),
         cmocka_unit_test_setup_teardown(test_a_failed_open_exits_2_and_starts_nothing, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_the_back_ends_close_last_opened_first, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_what_a_failed_open_had_opened_is_closed, setup, teardown),
         cmocka_unit_test_setup_teardown(test_an_unusable_store_is_named_with_the_programs_hint, setup, teardown),
         cmocka_unit_test_setup_teardown(test_an_unusable_key_store_is_named, setup, teardown),
         cmocka_unit_test_setup_teardown(test_an_app_that_cannot_start_is_reported_and_the_back_ends_closed, setup,
