@@ -24,6 +24,22 @@ typedef enum {
  * src and dst must not overlap. */
 dc_cobs_status dc_cobs_encode(const uint8_t *src, size_t len, uint8_t *dst, size_t cap, size_t *written);
 
+/* The same encoding of a block given in pieces (a frame's header, payload
+ * and CRC), without joining them first: dc_cobs_begin, dc_cobs_put for each
+ * piece in order, then dc_cobs_end for the length. After an error the
+ * encoder is spent. */
+typedef struct {
+    uint8_t *dst;
+    size_t cap;
+    size_t len;     /* bytes of dst used */
+    size_t code_at; /* where the open group's code byte goes */
+    uint8_t code;   /* the open group's code so far; 0 when the last group is full and closed */
+} dc_cobs_encoder;
+
+dc_cobs_status dc_cobs_begin(dc_cobs_encoder *e, uint8_t *dst, size_t cap);
+dc_cobs_status dc_cobs_put(dc_cobs_encoder *e, const uint8_t *src, size_t len);
+size_t dc_cobs_end(dc_cobs_encoder *e);
+
 /* Decodes one encoded block (without its delimiter). */
 dc_cobs_status dc_cobs_decode(const uint8_t *src, size_t len, uint8_t *dst, size_t cap, size_t *written);
 

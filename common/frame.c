@@ -1,6 +1,7 @@
 #include "common/frame.h"
 
 #include "common/bytes.h"
+#include "common/cobs.h"
 #include "common/crc32c.h"
 
 dc_frame_status dc_frame_encode(uint8_t type, uint16_t seq, const uint8_t *payload, size_t payload_len,
@@ -13,7 +14,7 @@ dc_frame_status dc_frame_encode(uint8_t type, uint16_t seq, const uint8_t *paylo
     if (cap < 2)
         return DC_FRAME_E_SPACE;
     /* COBS runs over header || payload || crc without copying them into one
-     * block: the three pieces are encoded as one logical stream. */
+     * block: the three pieces are encoded as one stream. */
     uint8_t head[DC_FRAME_HEADER_SIZE];
     head[0] = DC_PROTOCOL_VERSION;
     head[1] = type;
@@ -24,37 +25,12 @@ dc_frame_status dc_frame_encode(uint8_t type, uint16_t seq, const uint8_t *paylo
     uint8_t tail[DC_FRAME_CRC_SIZE];
     dc_put_u32le(tail, crc);
 
-    const uint8_t *piece[3] = {head, payload, tail};
-    size_t piece_len[3] = {sizeof head, payload_len, sizeof tail};
-    size_t total = sizeof head + payload_len + sizeof tail;
-    size_t at = 0;
-    out[at++] = 0x00;
-    size_t code_at = at++;
-    uint8_t code = 1;
-    size_t seen = 0;
-    for (int k = 0; k < 3; k++) {
-        for (size_t i = 0; i < piece_len[k]; i++) {
-            uint8_t b = piece[k][i];
-            seen++;
-            if (at >= cap)
-                return DC_FRAME_E_SPACE;
-            if (b == 0) {
-                out[code_at] = code;
-                code_at = at++;
-                code = 1;
-                continue;
-            }
-            out[at++] = b;
-            if (++code == 0xFF && seen < total) {
-                out[code_at] = code;
-                if (at >= cap)
-                    return DC_FRAME_E_SPACE;
-                code_at = at++;
-                code = 1;
-            }
-        }
-    }
-    out[code_at] = code;
+    out[0] = 0x00;
+    dc_cobs_encoder e;
+    if (dc_cobs_begin(&e, out + 1, cap - 1) != DC_COBS_OK || dc_cobs_put(&e, head, sizeof head) != DC_COBS_OK ||
+        dc_cobs_put(&e, payload, payload_len) != DC_COBS_OK || dc_cobs_put(&e, tail, sizeof tail) != DC_COBS_OK)
+        return DC_FRAME_E_SPACE;
+    size_t at = 1 + dc_cobs_end(&e);
     if (at >= cap)
         return DC_FRAME_E_SPACE;
     out[at++] = 0x00;

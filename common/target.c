@@ -115,6 +115,31 @@ static int fail_unexpected(cursor *c, const char *context)
     return fail(c, what, context);
 }
 
+/* The option word (marker or coded) at the cursor, which must end the spec;
+ * both ask for a symmetric grid and exclude each other (other: the one
+ * already given). 1 when taken into *flag, 0 when the text there is not the
+ * word (or the word runs on), -1 after the error. */
+static int take_word_option(cursor *c, const char *word, dc_grid_kind kind, uint8_t other, uint8_t *flag)
+{
+    size_t n = strlen(word), left = c->len - c->pos;
+    if (left < n || memcmp(c->s + c->pos, word, n) != 0 || (left > n && c->s[c->pos + n] != ':'))
+        return 0;
+    char quoted[12] = "'";
+    size_t at = 1;
+    copy_text(quoted, sizeof quoted, &at, word);
+    copy_text(quoted, sizeof quoted, &at, "'");
+    quoted[at] = '\0';
+    if (left > n)
+        return fail(c, quoted, "must be the last option");
+    if (kind != DC_GRID_SYMMETRIC)
+        return fail(c, quoted, "is only for symmetric 'dots:' grids");
+    if (other)
+        return fail(c, "'coded' and 'marker' cannot be combined", NULL);
+    *flag = 1;
+    c->pos += n;
+    return 1;
+}
+
 int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, size_t err_cap)
 {
     cursor c = {spec, len, 0, err, err_cap};
@@ -151,8 +176,6 @@ int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, siz
         if (peek(&c) != ':')
             return fail_unexpected(&c, after);
         c.pos++;
-        int marker = len - c.pos >= 6 && memcmp(spec + c.pos, "marker", 6) == 0;
-        int coded = len - c.pos >= 5 && memcmp(spec + c.pos, "coded", 5) == 0;
         if (peek(&c) == 'd') {
             if (t.diameter_um != 0)
                 return fail(&c, "diameter given twice", NULL);
@@ -160,27 +183,15 @@ int dc_target_parse(const char *spec, size_t len, dc_target *out, char *err, siz
             if (parse_length_um(&c, "DIAMETER", "after 'd'", &t.diameter_um) != 0)
                 return -1;
             after = "after DIAMETER";
-        } else if (marker && len - c.pos > 6 && spec[c.pos + 6] == ':') {
-            return fail(&c, "'marker' must be the last option", NULL);
-        } else if (marker && len - c.pos == 6) {
-            if (t.kind != DC_GRID_SYMMETRIC)
-                return fail(&c, "'marker' is only for symmetric 'dots:' grids", NULL);
-            if (t.coded)
-                return fail(&c, "'coded' and 'marker' cannot be combined", NULL);
-            t.has_marker = 1;
-            c.pos += 6;
-        } else if (coded && len - c.pos > 5 && spec[c.pos + 5] == ':') {
-            return fail(&c, "'coded' must be the last option", NULL);
-        } else if (coded && len - c.pos == 5) {
-            if (t.kind != DC_GRID_SYMMETRIC)
-                return fail(&c, "'coded' is only for symmetric 'dots:' grids", NULL);
-            if (t.has_marker)
-                return fail(&c, "'coded' and 'marker' cannot be combined", NULL);
-            t.coded = 1;
-            c.pos += 5;
-        } else {
-            return fail(&c, "expected 'dDIAMETER' or 'marker' or 'coded' after ':'", NULL);
+            continue;
         }
+        int taken = take_word_option(&c, "marker", t.kind, t.coded, &t.has_marker);
+        if (taken == 0)
+            taken = take_word_option(&c, "coded", t.kind, t.has_marker, &t.coded);
+        if (taken < 0)
+            return -1;
+        if (taken == 0)
+            return fail(&c, "expected 'dDIAMETER' or 'marker' or 'coded' after ':'", NULL);
     }
     if (t.diameter_um != 0 && t.diameter_um >= t.pitch_um)
         return fail(&c, "DIAMETER must be smaller than PITCH", NULL);
@@ -221,29 +232,6 @@ int dc_target_validate(const dc_target *t)
     return 0;
 }
 
-/* Appends v (micrometres) as millimetres without trailing zeros. */
-static void append_mm(char *buf, size_t *at, int32_t um)
-{
-    char digits[24];
-    int n = 0;
-    int32_t whole = um / 1000, frac = um % 1000;
-    do {
-        digits[n++] = (char)('0' + whole % 10);
-        whole /= 10;
-    } while (whole > 0);
-    while (n > 0)
-        buf[(*at)++] = digits[--n];
-    if (frac != 0) {
-        buf[(*at)++] = '.';
-        int32_t scale = 100;
-        while (frac != 0) {
-            buf[(*at)++] = (char)('0' + frac / scale);
-            frac %= scale;
-            scale /= 10;
-        }
-    }
-}
-
 static void append_uint(char *buf, size_t *at, uint32_t v)
 {
     char digits[12];
@@ -254,6 +242,22 @@ static void append_uint(char *buf, size_t *at, uint32_t v)
     } while (v > 0);
     while (n > 0)
         buf[(*at)++] = digits[--n];
+}
+
+/* Appends um (micrometres, >= 0) as millimetres without trailing zeros. */
+static void append_mm(char *buf, size_t *at, int32_t um)
+{
+    int32_t frac = um % 1000;
+    append_uint(buf, at, (uint32_t)(um / 1000));
+    if (frac != 0) {
+        buf[(*at)++] = '.';
+        int32_t scale = 100;
+        while (frac != 0) {
+            buf[(*at)++] = (char)('0' + frac / scale);
+            frac %= scale;
+            scale /= 10;
+        }
+    }
 }
 
 int dc_target_format(const dc_target *t, char *buf, size_t cap)

@@ -61,33 +61,25 @@ int dc_store_ab_open_in(dc_store_ab *s, const char *parent, const char *name)
 
 void dc_store_ab_cut_power_after(dc_store_ab *s, uint32_t n) { s->cut_after = n; }
 
-static int read_full(int fd, uint8_t *buf, size_t len)
+/* Moves all len bytes between fd and one of the buffers: read into in, or
+ * (in NULL) write out. Short transfers and EINTR go on; an error or the
+ * end of the file is -1. */
+static int transfer_full(int fd, uint8_t *in, const uint8_t *out, size_t len)
 {
-    size_t got = 0;
-    while (got < len) {
-        ssize_t r = read(fd, buf + got, len - got);
+    size_t done = 0;
+    while (done < len) {
+        ssize_t r = in != NULL ? read(fd, in + done, len - done) : write(fd, out + done, len - done);
         if (r < 0 && errno == EINTR)
             continue;
         if (r <= 0)
             return -1;
-        got += (size_t)r;
+        done += (size_t)r;
     }
     return 0;
 }
 
-static int write_full(int fd, const uint8_t *buf, size_t len)
-{
-    size_t put = 0;
-    while (put < len) {
-        ssize_t r = write(fd, buf + put, len - put);
-        if (r < 0 && errno == EINTR)
-            continue;
-        if (r <= 0)
-            return -1;
-        put += (size_t)r;
-    }
-    return 0;
-}
+static int read_full(int fd, uint8_t *buf, size_t len) { return transfer_full(fd, buf, NULL, len); }
+static int write_full(int fd, const uint8_t *buf, size_t len) { return transfer_full(fd, NULL, buf, len); }
 
 /* Checks one slot by streaming its CRC; on success *generation and
  * *record_len describe it. When buf is given the record is copied there. */

@@ -201,36 +201,31 @@ int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, co
     return 1;
 }
 
-/* Placements of the whole board on the lattice; returns how many (<= cap). */
-uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
-                                      uint32_t cap)
+/* The placements, over every rotation, that pass the smoothness check and
+ * either give every board dot a node (full) or put every lattice node on the
+ * board; writes the first cap and returns how many passed. A full placement
+ * keeps the board's box inside the lattice's, a partial one the lattice's
+ * inside the board's: the same translation bounds, swapped. */
+static uint32_t find_placements(const dc_grid_lattice *lat, const dc_target *tg, int full, dc_grid_placement *out,
+                                uint32_t cap)
 {
     uint32_t n = 0;
     for (int32_t rot = 0; rot < MATRIX_COUNT; rot++) {
         int32_t smin, smax, tmin, tmax;
         rotated_bbox(tg, rot, &smin, &smax, &tmin, &tmax);
-        for (int32_t ts = lat->smin - smin; ts <= lat->smax - smax; ts++)
-            for (int32_t tt = lat->tmin - tmin; tt <= lat->tmax - tmax; tt++) {
+        int32_t s_lo = lat->smin - smin, s_hi = lat->smax - smax, t_lo = lat->tmin - tmin, t_hi = lat->tmax - tmax;
+        if (!full) {
+            int32_t s = s_lo, t = t_lo;
+            s_lo = s_hi;
+            s_hi = s;
+            t_lo = t_hi;
+            t_hi = t;
+        }
+        for (int32_t ts = s_lo; ts <= s_hi; ts++)
+            for (int32_t tt = t_lo; tt <= t_hi; tt++) {
                 dc_grid_placement p = {rot, ts, tt};
-                if (board_covered(lat, tg, &p) && dc_grid_placement_smooth(lat, tg, &p) && n < cap)
-                    out[n++] = p;
-            }
-    }
-    return n;
-}
-
-/* Placements that put every lattice node on the board; returns how many. */
-uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
-                                         uint32_t cap)
-{
-    uint32_t n = 0;
-    for (int32_t rot = 0; rot < MATRIX_COUNT; rot++) {
-        int32_t smin, smax, tmin, tmax;
-        rotated_bbox(tg, rot, &smin, &smax, &tmin, &tmax);
-        for (int32_t ts = lat->smax - smax; ts <= lat->smin - smin; ts++)
-            for (int32_t tt = lat->tmax - tmax; tt <= lat->tmin - tmin; tt++) {
-                dc_grid_placement p = {rot, ts, tt};
-                if (dc_grid_placement_inside(lat, tg, &p) && dc_grid_placement_smooth(lat, tg, &p)) {
+                int fits = full ? board_covered(lat, tg, &p) : dc_grid_placement_inside(lat, tg, &p);
+                if (fits && dc_grid_placement_smooth(lat, tg, &p)) {
                     if (n < cap)
                         out[n] = p;
                     n++;
@@ -238,4 +233,17 @@ uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_ta
             }
     }
     return n;
+}
+
+uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
+                                      uint32_t cap)
+{
+    uint32_t n = find_placements(lat, tg, 1, out, cap);
+    return n < cap ? n : cap;
+}
+
+uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
+                                         uint32_t cap)
+{
+    return find_placements(lat, tg, 0, out, cap);
 }

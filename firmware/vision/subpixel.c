@@ -90,7 +90,23 @@ static inline int32_t deriv9(int32_t a0, int32_t a1, int32_t a2, int32_t a3, int
 #define SMOOTH9(v, k) smooth9(v[k], v[k + 1], v[k + 2], v[k + 3], v[k + 4], v[k + 5], v[k + 6], v[k + 7], v[k + 8])
 #define DERIV9(v, k) deriv9(v[k], v[k + 1], v[k + 2], v[k + 3], v[k + 5], v[k + 6], v[k + 7], v[k + 8])
 
+/* The 5-tap pair (blur + Sobel, sobel.h): smoothing [1 4 6 4 1] and
+ * derivative [-1 -2 0 2 1]. */
+#define SMOOTH5(v, k) ((v)[(k)] + (v)[(k) + 4] + 4 * ((v)[(k) + 1] + (v)[(k) + 3]) + 6 * (v)[(k) + 2])
+#define DERIV5(v, k) (2 * ((v)[(k) + 3] - (v)[(k) + 1]) + ((v)[(k) + 4] - (v)[(k)]))
+
 static uint64_t mag2_of(int32_t gx, int32_t gy) { return (uint64_t)((int64_t)gx * gx + (int64_t)gy * gy); }
+
+/* Keeps gradient c of the three across the edge: its squared magnitude, and
+ * the components of the middle one. */
+static inline void keep_gradient(int32_t c, int32_t hx, int32_t hy, uint64_t mag2[3], int32_t *gx, int32_t *gy)
+{
+    mag2[c] = mag2_of(hx, hy);
+    if (c == 1) {
+        *gx = hx;
+        *gy = hy;
+    }
+}
 
 /* Smoothing and derivative sums across 9 rows, for n consecutive columns;
  * inlined with a constant n, so gcc vectorises it. The smoothing sum fits
@@ -129,14 +145,8 @@ static void gradients_along_x(const dc_image *img, int32_t x, int32_t y, uint64_
 {
     int32_t s[11], d[11];
     column_sums(img, x - 5, y - 4, 11, s, d);
-    for (int32_t c = 0; c < 3; c++) {
-        int32_t hx = DERIV9(s, c), hy = SMOOTH9(d, c);
-        mag2[c] = mag2_of(hx, hy);
-        if (c == 1) {
-            *gx = hx;
-            *gy = hy;
-        }
-    }
+    for (int32_t c = 0; c < 3; c++)
+        keep_gradient(c, DERIV9(s, c), SMOOTH9(d, c), mag2, gx, gy);
 }
 
 /* The same along y, from the row sums of a 9x11 window. */
@@ -149,14 +159,8 @@ static void gradients_along_y(const dc_image *img, int32_t x, int32_t y, uint64_
         s[j] = SMOOTH9(r, 0);
         d[j] = DERIV9(r, 0);
     }
-    for (int32_t c = 0; c < 3; c++) {
-        int32_t hx = SMOOTH9(d, c), hy = DERIV9(s, c);
-        mag2[c] = mag2_of(hx, hy);
-        if (c == 1) {
-            *gx = hx;
-            *gy = hy;
-        }
-    }
+    for (int32_t c = 0; c < 3; c++)
+        keep_gradient(c, SMOOTH9(d, c), DERIV9(s, c), mag2, gx, gy);
 }
 
 /* The 5-tap (blur + Sobel, sobel.h) counterparts, for dots too small for
@@ -171,16 +175,8 @@ static void narrow_along_x(const dc_image *img, int32_t x, int32_t y, uint64_t m
         s[i] = r0[i] + r4[i] + 4 * (r1[i] + r3[i]) + 6 * r2[i];
         d[i] = 2 * (r3[i] - r1[i]) + (r4[i] - r0[i]);
     }
-    for (int32_t c = 0; c < 3; c++) {
-        const int32_t *sc = s + c, *dc = d + c;
-        int32_t hx = 2 * (sc[3] - sc[1]) + (sc[4] - sc[0]);
-        int32_t hy = dc[0] + dc[4] + 4 * (dc[1] + dc[3]) + 6 * dc[2];
-        mag2[c] = mag2_of(hx, hy);
-        if (c == 1) {
-            *gx = hx;
-            *gy = hy;
-        }
-    }
+    for (int32_t c = 0; c < 3; c++)
+        keep_gradient(c, DERIV5(s, c), SMOOTH5(d, c), mag2, gx, gy);
 }
 
 /* ... and row sums of a 5x7 window along y. */
@@ -189,19 +185,11 @@ static void narrow_along_y(const dc_image *img, int32_t x, int32_t y, uint64_t m
     int32_t s[7], d[7];
     for (int32_t j = 0; j < 7; j++) {
         const uint8_t *r = dc_image_row(img, y - 3 + j) + x - 2;
-        s[j] = r[0] + r[4] + 4 * (r[1] + r[3]) + 6 * r[2];
-        d[j] = 2 * (r[3] - r[1]) + (r[4] - r[0]);
+        s[j] = SMOOTH5(r, 0);
+        d[j] = DERIV5(r, 0);
     }
-    for (int32_t c = 0; c < 3; c++) {
-        const int32_t *sc = s + c, *dc = d + c;
-        int32_t hy = 2 * (sc[3] - sc[1]) + (sc[4] - sc[0]);
-        int32_t hx = dc[0] + dc[4] + 4 * (dc[1] + dc[3]) + 6 * dc[2];
-        mag2[c] = mag2_of(hx, hy);
-        if (c == 1) {
-            *gx = hx;
-            *gy = hy;
-        }
-    }
+    for (int32_t c = 0; c < 3; c++)
+        keep_gradient(c, SMOOTH5(d, c), DERIV5(s, c), mag2, gx, gy);
 }
 
 static uint64_t mag2_at(const dc_image *img, int32_t x, int32_t y, int wide, int32_t *gx, int32_t *gy)

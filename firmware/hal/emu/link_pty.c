@@ -58,10 +58,10 @@ int dc_emu_pty_open(dc_emu_pty *p, const char *link_path, char *err, size_t err_
     return 0;
 }
 
-static int32_t pty_read(void *ctx, uint8_t *buf, size_t cap)
+/* A read's or write's result as the link reports it: the count, 0 when the
+ * pty would block or a signal came first, -1 on an error. */
+static int32_t link_result(ssize_t r)
 {
-    dc_emu_pty *p = ctx;
-    ssize_t r = read(p->master, buf, cap);
     if (r >= 0)
         return (int32_t)r;
     if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)
@@ -69,15 +69,16 @@ static int32_t pty_read(void *ctx, uint8_t *buf, size_t cap)
     return -1;
 }
 
+static int32_t pty_read(void *ctx, uint8_t *buf, size_t cap)
+{
+    const dc_emu_pty *p = ctx;
+    return link_result(read(p->master, buf, cap));
+}
+
 static int32_t pty_write(void *ctx, const uint8_t *buf, size_t len)
 {
-    dc_emu_pty *p = ctx;
-    ssize_t r = write(p->master, buf, len);
-    if (r >= 0)
-        return (int32_t)r;
-    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)
-        return 0;
-    return -1;
+    const dc_emu_pty *p = ctx;
+    return link_result(write(p->master, buf, len));
 }
 
 static void pty_wait(void *ctx, uint32_t timeout_us, int want_write)

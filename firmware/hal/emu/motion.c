@@ -5,20 +5,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "firmware/hal/emu/render/splitmix.h"
+
 #define PI 3.14159265358979323846
 #define MARGIN_PX 10.0
 #define OUTLINE_POINTS 16
 #define MAX_TRIES 2000
-
-static uint64_t splitmix(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-static double uniform(uint64_t *s) { return (double)(splitmix(s) >> 11) * (1.0 / 9007199254740992.0); }
 
 static void quat_axis_angle(const double axis[3], double angle, double q[4])
 {
@@ -120,9 +112,9 @@ int dc_emu_motion_create(dc_emu_motion *m, const dc_emu_scenario *s, const dc_em
     for (uint32_t k = 0; k < s->views; k++) {
         /* Tilt and depth are stratified so every run has frontal and steep,
          * near and far views; depths visit the strata in a shuffled order. */
-        double tilt_goal = s->tilt_deg * (k + uniform(&rng)) / s->views;
+        double tilt_goal = s->tilt_deg * (k + dc_splitmix_uniform(&rng)) / s->views;
         uint32_t depth_slot = (uint32_t)(((uint64_t)k * 7919u) % s->views);
-        double depth_goal = lo + (hi - lo) * (depth_slot + uniform(&rng)) / s->views;
+        double depth_goal = lo + (hi - lo) * (depth_slot + dc_splitmix_uniform(&rng)) / s->views;
         uint32_t cell = (k * 4u) % 9u;
         int placed = 0;
         for (int attempt = 0; attempt < MAX_TRIES && !placed; attempt++) {
@@ -130,18 +122,19 @@ int dc_emu_motion_create(dc_emu_motion *m, const dc_emu_scenario *s, const dc_em
             if (ease > 1)
                 ease = 1;
             double tilt = (tilt_goal * (1 - 0.5 * ease)) * PI / 180;
-            double axis_angle = 2 * PI * uniform(&rng);
+            double axis_angle = 2 * PI * dc_splitmix_uniform(&rng);
             double axis[3] = {cos(axis_angle), sin(axis_angle), 0};
             double z[3] = {0, 0, 1};
-            double roll = (2 * uniform(&rng) - 1) * s->roll_deg * PI / 180;
+            double roll = (2 * dc_splitmix_uniform(&rng) - 1) * s->roll_deg * PI / 180;
             double qt[4], qr[4], q[4];
             quat_axis_angle(axis, tilt, qt);
             quat_axis_angle(z, roll, qr);
             quat_mul(qt, qr, q);
-            double fu = ((cell % 3) + uniform(&rng)) / 3, fv = ((cell / 3) + uniform(&rng)) / 3;
+            double fu = ((cell % 3) + dc_splitmix_uniform(&rng)) / 3;
+            double fv = ((cell / 3) + dc_splitmix_uniform(&rng)) / 3;
             fu = 0.5 + (fu - 0.5) * (1 - ease);
             fv = 0.5 + (fv - 0.5) * (1 - ease);
-            double depth = depth_goal + (hi - depth_goal) * ease * uniform(&rng);
+            double depth = depth_goal + (hi - depth_goal) * ease * dc_splitmix_uniform(&rng);
             double rx, ry;
             if (dc_emu_camera_undistort(cam, -0.5 + fu * cam->width, -0.5 + fv * cam->height, &rx, &ry) < 0)
                 continue;

@@ -107,18 +107,16 @@ static const char *conf_apply(dc_board_conf *c, const char *key, const char *v, 
         *(key[0] == 'w' ? &c->width : &c->height) = (int32_t)u;
         return NULL;
     }
-    if (strcmp(key, "fps") == 0)
-        return parse_milli(v, 100, 1000000, &c->fps_milli) ? "must be 0.1..1000 frames per second" : NULL;
-    if (strcmp(key, "exposure_us") == 0)
-        return parse_uint(v, 0, 10000000, &c->exposure_us) ? "must be 0 (auto) or 1..10000000 us" : NULL;
-    if (strcmp(key, "gain") == 0)
-        return parse_milli(v, 0, 64000, &c->gain_milli) ? "must be 0 (auto) or 1.0..64.0" : NULL;
-    if (strcmp(key, "baud") == 0)
-        return parse_uint(v, 50, 12000000, &c->baud) ? "must be a whole number, 50..12000000" : NULL;
-    if (strcmp(key, "debounce_us") == 0)
-        return parse_uint(v, 0, 1000000, &c->debounce_us) ? "must be 0..1000000 us" : NULL;
-    if (strcmp(key, "pixel_um") == 0)
-        return parse_milli(v, 1, 100000, &c->pixel_nm) ? "must be a pitch in um, e.g. 1.55" : NULL;
+#define NUM(k, parse, lo, hi, field, why)                                                                      \
+    if (strcmp(key, k) == 0)                                                                                   \
+        return parse(v, lo, hi, &c->field) ? why : NULL;
+    NUM("fps", parse_milli, 100, 1000000, fps_milli, "must be 0.1..1000 frames per second")
+    NUM("exposure_us", parse_uint, 0, 10000000, exposure_us, "must be 0 (auto) or 1..10000000 us")
+    NUM("gain", parse_milli, 0, 64000, gain_milli, "must be 0 (auto) or 1.0..64.0")
+    NUM("baud", parse_uint, 50, 12000000, baud, "must be a whole number, 50..12000000")
+    NUM("debounce_us", parse_uint, 0, 1000000, debounce_us, "must be 0..1000000 us")
+    NUM("pixel_um", parse_milli, 1, 100000, pixel_nm, "must be a pitch in um, e.g. 1.55")
+#undef NUM
     if (strcmp(key, "write_protect_active_low") == 0) {
         if (strcmp(v, "0") != 0 && strcmp(v, "1") != 0)
             return "must be 0 or 1";

@@ -44,6 +44,28 @@ static int request_failed(const char *role, const char *name, char *err, size_t 
 
 static int has(const char *s) { return s != NULL && s[0] != '\0'; }
 
+typedef enum { LINE_RISING_EDGES, LINE_OUTPUT, LINE_INPUT } line_use;
+
+/* Finds the line named name (an offset or a name; none given is no line)
+ * and requests it for use: 0 with *out set (NULL when not given), or -1
+ * with err saying why and *out untouched. */
+static int request_line(dc_gpiod *g, const char *chip, const char *name, const char *role, line_use use, int flags,
+                        struct gpiod_line **out, char *err, size_t err_cap)
+{
+    if (!has(name))
+        return 0;
+    struct gpiod_line *line = find_line(g, chip, name, role, err, err_cap);
+    if (line == NULL)
+        return -1;
+    int rc = use == LINE_RISING_EDGES ? gpiod_line_request_rising_edge_events(line, GPIOD_CONSUMER)
+             : use == LINE_OUTPUT     ? gpiod_line_request_output(line, GPIOD_CONSUMER, 0)
+                                      : gpiod_line_request_input_flags(line, GPIOD_CONSUMER, flags);
+    if (rc != 0)
+        return request_failed(role, name, err, err_cap);
+    *out = line;
+    return 0;
+}
+
 int dc_gpiod_open(dc_gpiod *g, const dc_gpiod_config *cfg, char *err, size_t err_cap)
 {
     memset(g, 0, sizeof *g);
@@ -60,36 +82,13 @@ int dc_gpiod_open(dc_gpiod *g, const dc_gpiod_config *cfg, char *err, size_t err
                  cfg->chip, strerror(errno));
         return -1;
     }
-    if (has(cfg->trigger)) {
-        g->trigger = find_line(g, cfg->chip, cfg->trigger, "trigger", err, err_cap);
-        if (g->trigger == NULL || gpiod_line_request_rising_edge_events(g->trigger, GPIOD_CONSUMER) != 0) {
-            if (g->trigger != NULL)
-                request_failed("trigger", cfg->trigger, err, err_cap);
-            g->trigger = NULL;
-            dc_gpiod_close(g);
-            return -1;
-        }
-    }
-    if (has(cfg->strobe)) {
-        g->strobe = find_line(g, cfg->chip, cfg->strobe, "strobe", err, err_cap);
-        if (g->strobe == NULL || gpiod_line_request_output(g->strobe, GPIOD_CONSUMER, 0) != 0) {
-            if (g->strobe != NULL)
-                request_failed("strobe", cfg->strobe, err, err_cap);
-            g->strobe = NULL;
-            dc_gpiod_close(g);
-            return -1;
-        }
-    }
-    if (has(cfg->write_protect)) {
-        g->write_protect = find_line(g, cfg->chip, cfg->write_protect, "write-protect", err, err_cap);
-        int flags = cfg->write_protect_active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
-        if (g->write_protect == NULL || gpiod_line_request_input_flags(g->write_protect, GPIOD_CONSUMER, flags) != 0) {
-            if (g->write_protect != NULL)
-                request_failed("write-protect", cfg->write_protect, err, err_cap);
-            g->write_protect = NULL;
-            dc_gpiod_close(g);
-            return -1;
-        }
+    int wp_flags = cfg->write_protect_active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
+    if (request_line(g, cfg->chip, cfg->trigger, "trigger", LINE_RISING_EDGES, 0, &g->trigger, err, err_cap) != 0 ||
+        request_line(g, cfg->chip, cfg->strobe, "strobe", LINE_OUTPUT, 0, &g->strobe, err, err_cap) != 0 ||
+        request_line(g, cfg->chip, cfg->write_protect, "write-protect", LINE_INPUT, wp_flags, &g->write_protect, err,
+                     err_cap) != 0) {
+        dc_gpiod_close(g);
+        return -1;
     }
     return 0;
 }

@@ -5,6 +5,18 @@
 #define NCOEF 5
 #define DC_PI 3.14159265358979323846
 
+/* x[from..n) -= 2 (w.x / |w|^2) w: the Householder reflection of x in w
+ * (w's entries before from are not used). */
+static void reflect(const double *w, double wnorm2, double *x, size_t from, size_t n)
+{
+    double dot = 0.0;
+    for (size_t i = from; i < n; i++)
+        dot += w[i] * x[i];
+    double f = 2.0 * dot / wnorm2;
+    for (size_t i = from; i < n; i++)
+        x[i] -= f * w[i];
+}
+
 /* Solves min |M c - b| for an n x 5 matrix (column-major, overwritten) by
  * Householder QR. Returns 0, or -1 when M is rank deficient. */
 static int solve_least_squares(double *m, double *b, size_t n, double c[NCOEF])
@@ -26,21 +38,9 @@ static int solve_least_squares(double *m, double *b, size_t n, double c[NCOEF])
         double wnorm2 = 0.0;
         for (size_t i = (size_t)j; i < n; i++)
             wnorm2 += col[i] * col[i];
-        for (int k = j + 1; k < NCOEF; k++) {
-            double *other = m + (size_t)k * n;
-            double dot = 0.0;
-            for (size_t i = (size_t)j; i < n; i++)
-                dot += col[i] * other[i];
-            double f = 2.0 * dot / wnorm2;
-            for (size_t i = (size_t)j; i < n; i++)
-                other[i] -= f * col[i];
-        }
-        double dot = 0.0;
-        for (size_t i = (size_t)j; i < n; i++)
-            dot += col[i] * b[i];
-        double f = 2.0 * dot / wnorm2;
-        for (size_t i = (size_t)j; i < n; i++)
-            b[i] -= f * col[i];
+        for (int k = j + 1; k < NCOEF; k++)
+            reflect(col, wnorm2, m + (size_t)k * n, (size_t)j, n);
+        reflect(col, wnorm2, b, (size_t)j, n);
         diag[j] = alpha;
     }
     for (int j = NCOEF - 1; j >= 0; j--) {

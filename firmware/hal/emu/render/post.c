@@ -3,18 +3,9 @@
 #include <string.h>
 
 #include "firmware/hal/emu/render/render_internal.h"
+#include "firmware/hal/emu/render/splitmix.h"
 
 #define DC_PI 3.14159265358979323846
-
-static uint64_t splitmix64(uint64_t *state)
-{
-    uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-static double uniform01(uint64_t *state) { return (double)(splitmix64(state) >> 11) * (1.0 / 9007199254740992.0); }
 
 /* Antiderivative of the standard normal cdf: Psi(z) = z Phi(z) + phi(z). */
 static double psi(double z)
@@ -256,6 +247,24 @@ static int tile_needs_blur(const dc_renderer *r, int32_t tx, int32_t ty, int32_t
     return 0;
 }
 
+/* The next run [*tx0, *tx1) of neighbouring tiles of tile row ty that need
+ * the blur, searched from *tx1 on: 1, or 0 when the row has no more. Start
+ * with *tx1 = 0. */
+static int next_blur_run(const dc_renderer *r, int32_t ty, int32_t rad, int32_t *tx0, int32_t *tx1)
+{
+    int32_t ptx = r->rays.ptx, tx = *tx1;
+    while (tx < ptx && !tile_needs_blur(r, tx, ty, rad))
+        tx++;
+    if (tx >= ptx)
+        return 0;
+    int32_t end = tx + 1;
+    while (end < ptx && tile_needs_blur(r, end, ty, rad))
+        end++;
+    *tx0 = tx;
+    *tx1 = end;
+    return 1;
+}
+
 /* o[0..n) += w k[0..n), four at a time so that it vectorises. */
 static inline void axpy_n(float *restrict o, float w, const float *restrict k, int32_t n)
 {
@@ -284,22 +293,15 @@ void dc_render_blur(dc_renderer *r)
     if (rad == 0)
         return;
     const float *k = r->blur_pixel;
-    int32_t w = r->cam.width, h = r->cam.height, ptx = r->rays.ptx, pty = r->rays.pty;
+    int32_t w = r->cam.width, h = r->cam.height, pty = r->rays.pty;
     float *img = r->scene, *tmp = r->tmp, *corr = r->corr;
-    /* Vertical pass into tmp over each tile that needs it, widened by the
-     * radius so the horizontal pass finds its inputs; borders repeat the
-     * edge pixel. */
+    /* Vertical pass into tmp over each run of neighbouring tiles that need
+     * it, widened by the radius so the horizontal pass finds its inputs;
+     * borders repeat the edge pixel. */
     for (int32_t ty = 0; ty < pty; ty++)
-        for (int32_t tx = 0; tx < ptx; tx++) {
-            if (!tile_needs_blur(r, tx, ty, rad))
-                continue;
-            /* A run of neighbouring tiles at once. */
-            int32_t tx1 = tx + 1;
-            while (tx1 < ptx && tile_needs_blur(r, tx1, ty, rad))
-                tx1++;
+        for (int32_t tx = 0, tx1 = 0; next_blur_run(r, ty, rad, &tx, &tx1);) {
             int32_t x0 = clampi(tx * DC_RENDER_TILE - rad, 0, w), x1 = clampi(tx1 * DC_RENDER_TILE + rad, 0, w);
             int32_t y0 = ty * DC_RENDER_TILE, y1 = clampi(y0 + DC_RENDER_TILE, 0, h);
-            tx = tx1 - 1;
             for (int32_t y = y0; y < y1; y++) {
                 float *o = tmp + (size_t)y * w + x0;
                 for (int32_t x = 0; x < x1 - x0; x++)
@@ -314,16 +316,10 @@ void dc_render_blur(dc_renderer *r)
      * every tile is blurred). Runs of neighbouring tiles at once. */
     float *line = r->blur_line, *acc = r->blur_line + w + 2 * DC_BLUR_MAX_RADIUS;
     for (int32_t ty = 0; ty < pty; ty++)
-        for (int32_t tx = 0; tx < ptx; tx++) {
-            if (!tile_needs_blur(r, tx, ty, rad))
-                continue;
-            int32_t tx1 = tx + 1;
-            while (tx1 < ptx && tile_needs_blur(r, tx1, ty, rad))
-                tx1++;
+        for (int32_t tx = 0, tx1 = 0; next_blur_run(r, ty, rad, &tx, &tx1);) {
             int32_t x0 = tx * DC_RENDER_TILE, x1 = clampi(tx1 * DC_RENDER_TILE, 0, w), n = x1 - x0;
             int32_t y0 = ty * DC_RENDER_TILE, y1 = clampi(y0 + DC_RENDER_TILE, 0, h);
             int inner = x0 - rad >= 0 && x1 + rad <= w;
-            tx = tx1 - 1;
             for (int32_t y = y0; y < y1; y++) {
                 const float *src = tmp + (size_t)y * w, *in = src + (inner ? x0 - rad : 0);
                 if (!inner) { /* the row around the run, borders repeated */
@@ -352,8 +348,8 @@ void dc_render_fields(dc_renderer *r, const dc_render_params *p)
     uint64_t st = p->seed ^ 0x5DEECE66Dull;
     double wave[8], phase[8];
     for (int n = 0; n < 8; n++) {
-        wave[n] = 2.0 * DC_PI / (15.0 + 105.0 * uniform01(&st)); /* wavelengths 15..120 px */
-        phase[n] = 2.0 * DC_PI * uniform01(&st);
+        wave[n] = 2.0 * DC_PI / (15.0 + 105.0 * dc_splitmix_uniform(&st)); /* wavelengths 15..120 px */
+        phase[n] = 2.0 * DC_PI * dc_splitmix_uniform(&st);
     }
     double amp = p->texture * 0.3;
     for (int32_t i = 0; i < w; i++) {
@@ -366,7 +362,7 @@ void dc_render_fields(dc_renderer *r, const dc_render_params *p)
     }
     /* Light: gradient of +-light/2 across the image in a seeded direction,
      * vignetting falling to 1 - light/2 in the corners. */
-    double dir = 2.0 * DC_PI * uniform01(&st);
+    double dir = 2.0 * DC_PI * dc_splitmix_uniform(&st);
     double half = 0.5 * (w > h ? w : h);
     double gx = 0.5 * p->light * cos(dir) / half, gy = 0.5 * p->light * sin(dir) / half;
     double cu = 0.5 * (w - 1), cv = 0.5 * (h - 1);
@@ -395,7 +391,7 @@ void dc_render_finish(const dc_renderer *r, const dc_render_params *p, uint8_t *
         uint8_t *o = out + (size_t)j * stride;
         if (sigma > 0.0f) {
             for (int32_t i = 0; i < w; i += 4) {
-                uint64_t bits = splitmix64(&st);
+                uint64_t bits = dc_splitmix64(&st);
                 noise[i] = sigma * nt[bits & 0xFFFF];
                 noise[i + 1] = sigma * nt[(bits >> 16) & 0xFFFF];
                 noise[i + 2] = sigma * nt[(bits >> 32) & 0xFFFF];

@@ -3,14 +3,16 @@
 #include <math.h>
 #include <stdlib.h>
 
+/* Where a tile of size that starts at start ends, cut at limit. */
+static int32_t tile_end(int32_t start, int32_t size, int32_t limit)
+{
+    return start + size < limit ? start + size : limit;
+}
+
 static int fill_tile(dc_emu_raymap *map, const dc_emu_camera *cam, int32_t tx, int32_t ty)
 {
     int32_t k0 = tx * DC_EMU_RAYMAP_TILE, l0 = ty * DC_EMU_RAYMAP_TILE;
-    int32_t k1 = k0 + DC_EMU_RAYMAP_TILE, l1 = l0 + DC_EMU_RAYMAP_TILE;
-    if (k1 > map->cw)
-        k1 = map->cw;
-    if (l1 > map->ch)
-        l1 = map->ch;
+    int32_t k1 = tile_end(k0, DC_EMU_RAYMAP_TILE, map->cw), l1 = tile_end(l0, DC_EMU_RAYMAP_TILE, map->ch);
     for (int32_t l = l0; l < l1; l++) {
         double gx = 0.0, gy = 0.0;
         for (int32_t k = k0; k < k1; k++) {
@@ -110,11 +112,7 @@ int dc_emu_raymap_init(dc_emu_raymap *map, const dc_emu_camera *cam)
     for (int32_t ty = 0; ty < m.pty; ty++)
         for (int32_t tx = 0; tx < m.ptx; tx++) {
             int32_t x0 = tx * DC_RENDER_TILE, y0 = ty * DC_RENDER_TILE;
-            int32_t x1 = x0 + DC_RENDER_TILE, y1 = y0 + DC_RENDER_TILE;
-            if (x1 > cam->width)
-                x1 = cam->width;
-            if (y1 > cam->height)
-                y1 = cam->height;
+            int32_t x1 = tile_end(x0, DC_RENDER_TILE, cam->width), y1 = tile_end(y0, DC_RENDER_TILE, cam->height);
             double *box = m.tile_box + 4 * ((size_t)ty * m.ptx + tx);
             if (tile_box(cam, x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5, box) != 0) {
                 dc_emu_raymap_free(&m);
