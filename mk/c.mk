@@ -73,19 +73,12 @@ $(OUT)/obj/firmware/hal/emu/render/%.o: firmware/hal/emu/render/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
 
+# Each library is the archive of its objects.
 $(COMMON_LIB): $(call obj,$(COMMON_SRC))
-	@mkdir -p $(dir $@)
-	rm -f $@ && ar rcs $@ $^
-
 $(VISION_LIB): $(call obj,$(VISION_SRC))
-	@mkdir -p $(dir $@)
-	rm -f $@ && ar rcs $@ $^
-
 $(APP_LIB): $(call obj,$(APP_SRC))
-	@mkdir -p $(dir $@)
-	rm -f $@ && ar rcs $@ $^
-
 $(RENDER_LIB): $(call obj,$(RENDER_SRC))
+$(COMMON_LIB) $(VISION_LIB) $(APP_LIB) $(RENDER_LIB):
 	@mkdir -p $(dir $@)
 	rm -f $@ && ar rcs $@ $^
 

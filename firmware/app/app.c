@@ -131,8 +131,7 @@ void dc_app_send_reply(dc_app *app, const dc_msg *m, uint16_t seq)
 void dc_app_send_ack(dc_app *app, uint8_t type, uint16_t seq, uint32_t value)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_ACK;
+    dc_app_msg_init(&m, DC_MSG_ACK);
     m.u.ack.acked_type = type;
     m.u.ack.acked_seq = seq;
     m.u.ack.value = value;
@@ -142,8 +141,7 @@ void dc_app_send_ack(dc_app *app, uint8_t type, uint16_t seq, uint32_t value)
 void dc_app_send_nak(dc_app *app, uint8_t type, uint16_t seq, uint16_t code, const char *text)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_NAK;
+    dc_app_msg_init(&m, DC_MSG_NAK);
     m.u.nak.acked_type = type;
     m.u.nak.acked_seq = seq;
     m.u.nak.code = code;
@@ -155,8 +153,7 @@ void dc_app_send_nak(dc_app *app, uint8_t type, uint16_t seq, uint16_t code, con
 void dc_app_send_log(dc_app *app, uint8_t level, const char *text)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_LOG;
+    dc_app_msg_init(&m, DC_MSG_LOG);
     m.u.log.level = level;
     m.u.log.uptime_ms = (dc_app_now_us(app) - app->start_us) / 1000u;
     if (dc_wire_text_set(&m.u.log.text, text) != DC_WIRE_OK)
@@ -236,8 +233,7 @@ static void capture_and_detect(dc_app *app)
     note_rate(app, frame.timestamp_us);
 
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_DOTS;
+    dc_app_msg_init(&m, DC_MSG_DOTS);
     dc_msg_dots *d = &m.u.dots;
     d->frame_id = frame.sequence;
     d->timestamp_us = frame.timestamp_us;

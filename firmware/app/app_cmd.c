@@ -38,8 +38,7 @@ static void reload_from_store(dc_app *app)
 static void answer_hello(dc_app *app, uint16_t seq)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_INFO;
+    dc_app_msg_init(&m, DC_MSG_INFO);
     dc_msg_info *i = &m.u.info;
     (void)dc_wire_name_set(&i->serial, app->serial);
     (void)dc_wire_name_set(&i->firmware_version, DC_APP_FIRMWARE_VERSION);
@@ -217,8 +216,7 @@ static void answer_read_calib(dc_app *app, const dc_frame *f)
         return;
     }
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_CALIB;
+    dc_app_msg_init(&m, DC_MSG_CALIB);
     m.u.calib.record = rec;
     m.u.calib.record_len = (uint32_t)app->calib_len;
     m.u.calib.slot = app->calib_slot;
@@ -228,8 +226,7 @@ static void answer_read_calib(dc_app *app, const dc_frame *f)
 static void answer_stats(dc_app *app, const dc_frame *f)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_STATS;
+    dc_app_msg_init(&m, DC_MSG_STATS);
     dc_app_fill_stats(app, &m.u.stats);
     dc_app_send_reply(app, &m, f->seq);
 }

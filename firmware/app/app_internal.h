@@ -2,7 +2,16 @@
 #ifndef DC_APP_INTERNAL_H
 #define DC_APP_INTERNAL_H
 
+#include <string.h>
+
 #include "firmware/app/app.h"
+
+/* m all zero but for its type: how every message the app sends starts. */
+static inline void dc_app_msg_init(dc_msg *m, uint8_t type)
+{
+    memset(m, 0, sizeof *m);
+    m->type = type;
+}
 
 /* Encodes m and queues it as an answer frame with sequence seq. */
 void dc_app_send_reply(dc_app *app, const dc_msg *m, uint16_t seq);

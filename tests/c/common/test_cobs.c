@@ -77,6 +77,52 @@ static void test_round_trip_has_no_zero_and_respects_bound(void **state)
     }
 }
 
+/* Encodes raw cut into three pieces at a <= b with the streaming encoder. */
+static dc_cobs_status encode_in_pieces(const uint8_t *raw, size_t len, size_t a, size_t b, uint8_t *out, size_t cap,
+                                       size_t *n)
+{
+    dc_cobs_encoder e;
+    dc_cobs_status s = dc_cobs_begin(&e, out, cap);
+    if (s == DC_COBS_OK)
+        s = dc_cobs_put(&e, raw, a);
+    if (s == DC_COBS_OK)
+        s = dc_cobs_put(&e, raw + a, b - a);
+    if (s == DC_COBS_OK)
+        s = dc_cobs_put(&e, raw + b, len - b);
+    if (s == DC_COBS_OK)
+        *n = dc_cobs_end(&e);
+    return s;
+}
+
+static void test_pieces_encode_as_the_joined_block(void **state)
+{
+    (void)state;
+    /* Runs of non-zero bytes across the 254-byte group limit, zeros at and
+     * around the cuts, and a block that ends on a full group. */
+    static uint8_t raw[700], whole[DC_COBS_MAX_ENCODED(700)], pieces[DC_COBS_MAX_ENCODED(700)];
+    for (size_t i = 0; i < sizeof raw; i++)
+        raw[i] = (i % 300 == 299 || i == 508) ? 0 : (uint8_t)(i % 255 + 1);
+    const size_t lens[] = {0, 1, 254, 255, 508, 509, 700};
+    for (size_t l = 0; l < sizeof lens / sizeof lens[0]; l++) {
+        size_t len = lens[l], n = 0;
+        assert_int_equal(dc_cobs_encode(raw, len, whole, sizeof whole, &n), DC_COBS_OK);
+        for (size_t a = 0; a <= len; a += (len > 20 ? 127 : 1))
+            for (size_t b = a; b <= len; b += (len > 20 ? 61 : 1)) {
+                size_t m = 0;
+                assert_int_equal(encode_in_pieces(raw, len, a, b, pieces, sizeof pieces, &m), DC_COBS_OK);
+                assert_int_equal(m, n);
+                assert_memory_equal(pieces, whole, n);
+            }
+        /* room for exactly the encoding and no less */
+        for (size_t cap = 0; cap <= n; cap++) {
+            size_t m = 0;
+            dc_cobs_status want = cap < n ? DC_COBS_E_SPACE : DC_COBS_OK;
+            assert_int_equal(encode_in_pieces(raw, len, len / 3, len / 2, pieces, cap, &m), want);
+            assert_int_equal(dc_cobs_encode(raw, len, pieces, cap, &m), want);
+        }
+    }
+}
+
 static void test_rejects_malformed_and_small_buffers(void **state)
 {
     (void)state;
@@ -97,6 +143,7 @@ int main(void)
         cmocka_unit_test(test_published_examples),
         cmocka_unit_test(test_long_runs),
         cmocka_unit_test(test_round_trip_has_no_zero_and_respects_bound),
+        cmocka_unit_test(test_pieces_encode_as_the_joined_block),
         cmocka_unit_test(test_rejects_malformed_and_small_buffers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
