@@ -187,12 +187,10 @@ py::dict model_difference_py(const py::object &reference, const py::object &esti
         py::gil_scoped_release release;
         md = model_difference(kr, ke, ref.width, ref.height, step);
     }
-    py::dict d;
-    d["rms_px"] = md.rms_px;
-    d["max_px"] = md.max_px;
-    d["rms_rotation_compensated_px"] = md.rms_rotation_compensated_px;
-    d["max_rotation_compensated_px"] = md.max_rotation_compensated_px;
-    d["rotation_deg"] = md.rotation_deg;
+    using namespace py::literals;
+    py::dict d("rms_px"_a = md.rms_px, "max_px"_a = md.max_px,
+               "rms_rotation_compensated_px"_a = md.rms_rotation_compensated_px,
+               "max_rotation_compensated_px"_a = md.max_rotation_compensated_px, "rotation_deg"_a = md.rotation_deg);
     d["samples"] = md.samples;
     return d;
 }

@@ -49,6 +49,21 @@ py::str str_of(const char *text, size_t len) { return py::str(text, len); }
 
 const char *const kModes[] = {"free_run", "trigger", "single"};
 
+// The Q16.16 fields of a DOTS dot, in their order in its dict: those of
+// every dot, and those a measured DOTS adds.
+struct Q16Field {
+    const char *key;
+    dc_q16 dc_wire_dot::*field;
+};
+constexpr Q16Field kDotShape[] = {{"u", &dc_wire_dot::u},
+                                  {"v", &dc_wire_dot::v},
+                                  {"major", &dc_wire_dot::major},
+                                  {"minor", &dc_wire_dot::minor},
+                                  {"angle_deg", &dc_wire_dot::angle_deg},
+                                  {"residual", &dc_wire_dot::residual}};
+constexpr Q16Field kDotMeasured[] = {
+    {"x_mm", &dc_wire_dot::x_mm}, {"y_mm", &dc_wire_dot::y_mm}, {"radius_mm", &dc_wire_dot::radius_mm}};
+
 struct MessageInput {
     dc_msg m;
     std::vector<dc_wire_dot> dots;
@@ -78,19 +93,13 @@ void dots_from_dict(Fields &f, dc_msg_dots &m, std::vector<dc_wire_dot> &dots)
         std::memset(&d, 0, sizeof d);
         d.row = static_cast<int16_t>(g.integer("row", INT16_MIN, INT16_MAX));
         d.col = static_cast<int16_t>(g.integer("col", INT16_MIN, INT16_MAX));
-        d.u = static_cast<dc_q16>(g.fixed("u", 16, 15));
-        d.v = static_cast<dc_q16>(g.fixed("v", 16, 15));
-        d.major = static_cast<dc_q16>(g.fixed("major", 16, 15));
-        d.minor = static_cast<dc_q16>(g.fixed("minor", 16, 15));
-        d.angle_deg = static_cast<dc_q16>(g.fixed("angle_deg", 16, 15));
-        d.residual = static_cast<dc_q16>(g.fixed("residual", 16, 15));
+        for (const Q16Field &q : kDotShape)
+            d.*q.field = static_cast<dc_q16>(g.fixed(q.key, 16, 15));
         d.contrast = static_cast<uint16_t>(g.integer("contrast", 0, UINT16_MAX));
         d.edge_points = static_cast<uint16_t>(g.integer("edge_points", 0, UINT16_MAX));
-        if (measured) {
-            d.x_mm = static_cast<dc_q16>(g.fixed("x_mm", 16, 15));
-            d.y_mm = static_cast<dc_q16>(g.fixed("y_mm", 16, 15));
-            d.radius_mm = static_cast<dc_q16>(g.fixed("radius_mm", 16, 15));
-        }
+        if (measured)
+            for (const Q16Field &q : kDotMeasured)
+                d.*q.field = static_cast<dc_q16>(g.fixed(q.key, 16, 15));
         g.finish();
     }
     m.dot_count = static_cast<uint16_t>(dots.size());
@@ -245,19 +254,13 @@ py::dict dots_to_dict(const dc_msg_dots &m)
         py::dict e;
         e["row"] = w.row;
         e["col"] = w.col;
-        e["u"] = q16_to_double(w.u);
-        e["v"] = q16_to_double(w.v);
-        e["major"] = q16_to_double(w.major);
-        e["minor"] = q16_to_double(w.minor);
-        e["angle_deg"] = q16_to_double(w.angle_deg);
-        e["residual"] = q16_to_double(w.residual);
+        for (const Q16Field &q : kDotShape)
+            e[q.key] = q16_to_double(w.*q.field);
         e["contrast"] = w.contrast;
         e["edge_points"] = w.edge_points;
-        if (measured) {
-            e["x_mm"] = q16_to_double(w.x_mm);
-            e["y_mm"] = q16_to_double(w.y_mm);
-            e["radius_mm"] = q16_to_double(w.radius_mm);
-        }
+        if (measured)
+            for (const Q16Field &q : kDotMeasured)
+                e[q.key] = q16_to_double(w.*q.field);
         dots.append(e);
     }
     d["dots"] = dots;

@@ -66,6 +66,25 @@ dc_emu_pose pose_from(const py::object &rvec, const py::object &tvec)
     return pose;
 }
 
+// What each rendering call is given: the camera, the board and its pose
+// (board -> camera), checked in that order.
+struct Scene {
+    dc_emu_camera cam;
+    dc_emu_board board;
+    dc_emu_pose pose;
+};
+
+Scene scene_from(const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec)
+{
+    return {camera_from_dict(camera), board_from_spec(target), pose_from(rvec, tvec)};
+}
+
+// An image of the camera's size, height x width.
+template <typename Pixel> py::array_t<Pixel> image_for(const dc_emu_camera &cam)
+{
+    return py::array_t<Pixel>({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+}
+
 bool same_camera(const dc_emu_camera &a, const dc_emu_camera &b)
 {
     if (a.width != b.width || a.height != b.height || a.dist_count != b.dist_count)
@@ -76,6 +95,24 @@ bool same_camera(const dc_emu_camera &a, const dc_emu_camera &b)
         if (a.dist[i] != b.dist[i])
             return false;
     return true;
+}
+
+// The N x 2 array of to_image(in, i, u, v) over the rows of in, NaN in the
+// rows where it returns false.
+template <typename ToImage> py::array_t<double> map_rows(const dotcal::convert::Array &in, ToImage to_image)
+{
+    const py::ssize_t n = in.shape(0);
+    py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
+    auto a = in.unchecked<2>();
+    auto o = out.mutable_unchecked<2>();
+    for (py::ssize_t i = 0; i < n; i++) {
+        double u, v;
+        if (!to_image(a, i, u, v))
+            u = v = NAN;
+        o(i, 0) = u;
+        o(i, 1) = v;
+    }
+    return out;
 }
 
 struct renderer_deleter {
@@ -168,18 +205,16 @@ void dotcal::bind_render(py::module_ &m)
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
            double noise, double blur, double light, uint64_t seed, int supersample, double dark, double bright,
            bool light_dots, double background, double texture, uint64_t noise_seed) {
-            dc_emu_camera cam = camera_from_dict(camera);
-            dc_emu_board board = board_from_spec(target);
-            dc_emu_pose pose = pose_from(rvec, tvec);
+            const Scene sc = scene_from(camera, target, rvec, tvec);
             dc_render_params p =
                 params_from(noise, blur, light, seed, supersample, dark, bright, light_dots, background, texture);
             p.noise_seed = noise_seed;
-            dc_renderer *r = renderer_for(cam);
-            py::array_t<uint8_t> image({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+            dc_renderer *r = renderer_for(sc.cam);
+            py::array_t<uint8_t> image = image_for<uint8_t>(sc.cam);
             char err[160];
-            if (dc_render_board(r, &board, &pose, &p, image.mutable_data(), cam.width, err, sizeof err) != 0)
+            if (dc_render_board(r, &sc.board, &sc.pose, &p, image.mutable_data(), sc.cam.width, err, sizeof err) != 0)
                 throw py::value_error(err);
-            return py::make_tuple(image, truth_dict(cam, board, pose));
+            return py::make_tuple(image, truth_dict(sc.cam, sc.board, sc.pose));
         },
         py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"), py::kw_only(),
         py::arg("noise") = 2.0, py::arg("blur") = 0.8, py::arg("light") = 0.3, py::arg("seed") = 1,
@@ -197,15 +232,13 @@ void dotcal::bind_render(py::module_ &m)
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
            double blur, double light, uint64_t seed, int supersample, double dark, double bright, bool light_dots,
            double background, double texture) {
-            dc_emu_camera cam = camera_from_dict(camera);
-            dc_emu_board board = board_from_spec(target);
-            dc_emu_pose pose = pose_from(rvec, tvec);
+            const Scene sc = scene_from(camera, target, rvec, tvec);
             dc_render_params p =
                 params_from(0.0, blur, light, seed, supersample, dark, bright, light_dots, background, texture);
-            dc_renderer *r = renderer_for(cam);
-            py::array_t<float> image({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+            dc_renderer *r = renderer_for(sc.cam);
+            py::array_t<float> image = image_for<float>(sc.cam);
             char err[160];
-            if (dc_render_board_float(r, &board, &pose, &p, image.mutable_data(), err, sizeof err) != 0)
+            if (dc_render_board_float(r, &sc.board, &sc.pose, &p, image.mutable_data(), err, sizeof err) != 0)
                 throw py::value_error(err);
             return image;
         },
@@ -219,17 +252,15 @@ void dotcal::bind_render(py::module_ &m)
         "render_radiance",
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec,
            int supersample, double dark, double bright, bool light_dots, double background) {
-            dc_emu_camera cam = camera_from_dict(camera);
-            dc_emu_board board = board_from_spec(target);
-            dc_emu_pose pose = pose_from(rvec, tvec);
+            const Scene sc = scene_from(camera, target, rvec, tvec);
             dc_render_params p =
                 params_from(0.0, 0.0, 0.0, 1, supersample, dark, bright, light_dots, background, 0.0);
-            dc_renderer *r = renderer_for(cam);
-            std::vector<uint8_t> scratch(static_cast<size_t>(cam.width) * cam.height);
+            dc_renderer *r = renderer_for(sc.cam);
+            std::vector<uint8_t> scratch(static_cast<size_t>(sc.cam.width) * sc.cam.height);
             char err[160];
-            if (dc_render_board(r, &board, &pose, &p, scratch.data(), cam.width, err, sizeof err) != 0)
+            if (dc_render_board(r, &sc.board, &sc.pose, &p, scratch.data(), sc.cam.width, err, sizeof err) != 0)
                 throw py::value_error(err);
-            py::array_t<float> out({static_cast<py::ssize_t>(cam.height), static_cast<py::ssize_t>(cam.width)});
+            py::array_t<float> out = image_for<float>(sc.cam);
             std::copy(dc_renderer_scene(r), dc_renderer_scene(r) + scratch.size(), out.mutable_data());
             return py::make_tuple(out, static_cast<int64_t>(dc_renderer_supersampled(r)));
         },
@@ -244,22 +275,13 @@ void dotcal::bind_render(py::module_ &m)
             dc_emu_camera cam = camera_from_dict(camera);
             dc_emu_pose pose = pose_from(rvec, tvec);
             const auto points = dotcal::convert::rows(points_obj, "points_mm", 3);
-            py::ssize_t n = points.shape(0);
-            py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
-            auto in = points.unchecked<2>();
-            auto o = out.mutable_unchecked<2>();
-            for (py::ssize_t i = 0; i < n; i++) {
+            return map_rows(points, [&](const auto &in, py::ssize_t i, double &u, double &v) {
                 double p[3];
                 for (int k = 0; k < 3; k++)
                     p[k] = pose.R[3 * k] * in(i, 0) + pose.R[3 * k + 1] * in(i, 1) + pose.R[3 * k + 2] * in(i, 2) +
                            pose.t[k];
-                double u, v;
-                if (dc_emu_camera_project(&cam, p, &u, &v) != 0)
-                    u = v = NAN;
-                o(i, 0) = u;
-                o(i, 1) = v;
-            }
-            return out;
+                return dc_emu_camera_project(&cam, p, &u, &v) == 0;
+            });
         },
         py::arg("camera"), py::arg("rvec"), py::arg("tvec"), py::arg("points_mm"),
         "Project N x 3 board-frame points (mm) to pixels with the renderer's camera model (OpenCV's); "
@@ -269,18 +291,9 @@ void dotcal::bind_render(py::module_ &m)
         [](const py::dict &camera, const py::object &pixels_obj) {
             dc_emu_camera cam = camera_from_dict(camera);
             const auto pixels = dotcal::convert::rows(pixels_obj, "pixels", 2);
-            py::ssize_t n = pixels.shape(0);
-            py::array_t<double> out({n, static_cast<py::ssize_t>(2)});
-            auto in = pixels.unchecked<2>();
-            auto o = out.mutable_unchecked<2>();
-            for (py::ssize_t i = 0; i < n; i++) {
-                double x, y;
-                if (dc_emu_camera_undistort(&cam, in(i, 0), in(i, 1), &x, &y) < 0)
-                    x = y = NAN;
-                o(i, 0) = x;
-                o(i, 1) = y;
-            }
-            return out;
+            return map_rows(pixels, [&](const auto &in, py::ssize_t i, double &x, double &y) {
+                return dc_emu_camera_undistort(&cam, in(i, 0), in(i, 1), &x, &y) >= 0;
+            });
         },
         py::arg("camera"), py::arg("pixels"),
         "Pixels (N x 2) -> normalised undistorted coordinates (x, y) by Newton iteration; NaN where the "
@@ -288,10 +301,8 @@ void dotcal::bind_render(py::module_ &m)
     m.def(
         "ideal_contour_centres",
         [](const py::dict &camera, const std::string &target, const py::object &rvec, const py::object &tvec) {
-            dc_emu_camera cam = camera_from_dict(camera);
-            dc_emu_board board = board_from_spec(target);
-            dc_emu_pose pose = pose_from(rvec, tvec);
-            return truth_dict(cam, board, pose);
+            const Scene sc = scene_from(camera, target, rvec, tvec);
+            return truth_dict(sc.cam, sc.board, sc.pose);
         },
         py::arg("camera"), py::arg("target"), py::arg("rvec"), py::arg("tvec"),
         "The render_board truth dict without rendering.");

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "bindings.hpp"
 #include "convert.hpp"
@@ -109,6 +110,7 @@ py::dict camera_dict(const Calibration &c, const Intrinsics &k, bool with_size)
 
 py::dict result_dict(const Calibration &c, double solve_ms)
 {
+    using namespace py::literals;
     py::dict r;
     r["camera"] = camera_dict(c, c.k, true);
     r["std"] = camera_dict(c, c.std, false);
@@ -139,16 +141,14 @@ py::dict result_dict(const Calibration &c, double solve_ms)
         views.append(d);
     }
     r["views"] = views;
-    py::dict phys;
-    phys["mean"] = c.phys_mean_mm;
-    phys["rms"] = c.phys_rms_mm;
-    phys["max"] = c.phys_max_mm;
-    r["physical_error_mm"] = phys;
-    r["radius_mean_px"] = c.radius_mean_px;
-    r["radius_std_px"] = c.radius_std_px;
-    r["radius_mean_mm"] = c.radius_mean_mm;
-    r["radius_std_mm"] = c.radius_std_mm;
-    r["distortion_pct"] = c.distortion_pct;
+    r["physical_error_mm"] = py::dict("mean"_a = c.phys_mean_mm, "rms"_a = c.phys_rms_mm, "max"_a = c.phys_max_mm);
+    const std::pair<const char *, double> dot_statistics[] = {{"radius_mean_px", c.radius_mean_px},
+                                                              {"radius_std_px", c.radius_std_px},
+                                                              {"radius_mean_mm", c.radius_mean_mm},
+                                                              {"radius_std_mm", c.radius_std_mm},
+                                                              {"distortion_pct", c.distortion_pct}};
+    for (const auto &[key, value] : dot_statistics)
+        r[key] = value;
     r["notes"] = c.notes;
 
     const size_t n = c.dots.size();

@@ -1,50 +1,36 @@
 #include "codec_common.hpp"
 
+#include <cstddef>
+#include <iterator>
+
 namespace dotcal::codec {
+
+namespace {
+
+// The codec's statuses count down from 0 without a gap, so -status indexes
+// their names.
+template <size_t N> const char *name_of(const char *const (&names)[N], int status)
+{
+    return status <= 0 && -status < static_cast<int>(N) ? names[-status] : "unknown";
+}
+
+} // namespace
 
 const char *wire_error_name(dc_wire_status s)
 {
-    switch (s) {
-    case DC_WIRE_OK: return "ok";
-    case DC_WIRE_E_ARG: return "arg";
-    case DC_WIRE_E_TYPE: return "type";
-    case DC_WIRE_E_SPACE: return "space";
-    case DC_WIRE_E_SHORT: return "short";
-    case DC_WIRE_E_TRAILING: return "trailing";
-    case DC_WIRE_E_STRING: return "string";
-    case DC_WIRE_E_RANGE: return "range";
-    case DC_WIRE_E_RESERVED: return "reserved";
-    case DC_WIRE_E_TARGET: return "target";
-    case DC_WIRE_E_COUNT: return "count";
-    case DC_WIRE_E_CALIB: return "calib";
-    }
-    return "unknown";
+    static const char *const names[] = {"ok",     "arg",   "type",     "space",  "short", "trailing",
+                                        "string", "range", "reserved", "target", "count", "calib"};
+    static_assert(std::size(names) == 1 - DC_WIRE_E_CALIB, "one name per dc_wire_status");
+    return name_of(names, s);
 }
 
 const char *calib_error_name(dc_calib_status s)
 {
-    switch (s) {
-    case DC_CALIB_OK: return "ok";
-    case DC_CALIB_E_ARG: return "arg";
-    case DC_CALIB_E_SPACE: return "space";
-    case DC_CALIB_E_SHORT: return "short";
-    case DC_CALIB_E_MAGIC: return "magic";
-    case DC_CALIB_E_VERSION: return "version";
-    case DC_CALIB_E_LENGTH: return "length";
-    case DC_CALIB_E_CRC: return "crc";
-    case DC_CALIB_E_RESERVED: return "reserved";
-    case DC_CALIB_E_SERIAL: return "serial";
-    case DC_CALIB_E_IMAGE_SIZE: return "image_size";
-    case DC_CALIB_E_MODEL: return "model";
-    case DC_CALIB_E_FOCAL: return "focal";
-    case DC_CALIB_E_PRINCIPAL: return "principal";
-    case DC_CALIB_E_SKEW: return "skew";
-    case DC_CALIB_E_DIST: return "dist";
-    case DC_CALIB_E_SECTION: return "section";
-    case DC_CALIB_E_POSE: return "pose";
-    case DC_CALIB_E_TABLE: return "table";
-    }
-    return "unknown";
+    static const char *const names[] = {"ok", "arg", "space", "short", "magic", "version", "length",
+                                        "crc", "reserved", "serial", "image_size", "model", "focal",
+                                        "principal", "skew", "dist", "section", "pose", "table"};
+    static_assert(std::size(names) == 1 - DC_CALIB_E_TABLE, "one name per dc_calib_status");
+    return name_of(names, s);
 }
 
 [[noreturn]] void throw_calib(dc_calib_status s)

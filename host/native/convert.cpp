@@ -219,20 +219,12 @@ Camera camera(const py::handle &obj, const std::string &what)
 
 py::dict camera_dict(const Camera &c)
 {
-    py::dict d;
-    d["width"] = c.width;
-    d["height"] = c.height;
-    d["fx"] = c.fx;
-    d["fy"] = c.fy;
-    d["cx"] = c.cx;
-    d["cy"] = c.cy;
-    d["skew"] = c.skew;
+    using namespace py::literals;
     py::list dist;
     for (double k : c.dist)
         dist.append(k);
-    d["dist"] = dist;
-    d["model"] = c.model;
-    return d;
+    return py::dict("width"_a = c.width, "height"_a = c.height, "fx"_a = c.fx, "fy"_a = c.fy, "cx"_a = c.cx,
+                    "cy"_a = c.cy, "skew"_a = c.skew, "dist"_a = dist, "model"_a = c.model);
 }
 
 solver::Intrinsics intrinsics(const Camera &c)

@@ -1,5 +1,7 @@
 #include "solver/param_map.hpp"
 
+#include <initializer_list>
+
 namespace dotcal::solver {
 
 const char *intrinsic_name(int index)
@@ -11,29 +13,21 @@ const char *intrinsic_name(int index)
 
 ParamMap::ParamMap(Model model, const FixOptions &fix)
 {
+    // One group of intrinsics per free parameter; a fixed aspect moves fx and fy as one, f.
     std::vector<std::vector<int>> groups;
     groups.push_back(fix.aspect ? std::vector<int>{FX, FY} : std::vector<int>{FX});
-    if (!fix.aspect)
-        groups.push_back({FY});
-    if (!fix.principal) {
-        groups.push_back({CX});
-        groups.push_back({CY});
-    }
-    if (!fix.skew)
-        groups.push_back({SKEW});
-    groups.push_back({K1});
-    groups.push_back({K2});
-    if (!fix.tangential) {
-        groups.push_back({P1});
-        groups.push_back({P2});
-    }
-    if (!fix.k3)
-        groups.push_back({K3});
-    if (model == Model::Rational8) {
-        groups.push_back({K4});
-        groups.push_back({K5});
-        groups.push_back({K6});
-    }
+    const auto each_free = [&groups](bool fixed, std::initializer_list<int> indices) {
+        if (!fixed)
+            for (int i : indices)
+                groups.push_back({i});
+    };
+    each_free(fix.aspect, {FY});
+    each_free(fix.principal, {CX, CY});
+    each_free(fix.skew, {SKEW});
+    each_free(false, {K1, K2});
+    each_free(fix.tangential, {P1, P2});
+    each_free(fix.k3, {K3});
+    each_free(model != Model::Rational8, {K4, K5, K6});
     p.setZero(kIntrinsicCount, Eigen::Index(groups.size()));
     for (size_t j = 0; j < groups.size(); j++) {
         for (int i : groups[j])
