@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from dotcal.device.protocol import DetectStatus, Message, MessageType
 from dotcal.live.capture import AutoCapture, LiveView
 from dotcal.live.display import MultiDisplay, SingleDisplay
 from dotcal.live.guidance import (
     block_map,
+    corner_counts,
+    corner_to_fill,
     coverage_grid,
     frame_sharpness,
     guidance_for,
@@ -185,3 +188,68 @@ def test_plain_lines_without_a_terminal() -> None:
         "A: collecting",
         line.replace("/dev/ttyACM0", "B"),
     ]
+
+
+def _frame(view: LiveView, status: int, frame_id: int, keep: np.ndarray | None = None) -> Message:
+    d = view.dots
+    idx = np.arange(len(d["u"])) if keep is None else np.flatnonzero(keep)
+    dots = [
+        {
+            k: (int(d[k][i]) if k in ("row", "col") else float(d[k][i]))
+            for k in ("row", "col", "u", "v", "major", "minor")
+        }
+        for i in idx
+    ]
+    fields = {"status": status, "frame_id": frame_id, "timestamp_us": frame_id * 66_000, "dots": dots}
+    return Message(MessageType.DOTS, frame_id, fields)
+
+
+def test_corners_are_asked_for_once_the_centre_has_dots() -> None:
+    centre = make_view(rect(300, 200, 500, 400))
+    left_half = make_view(rect(20, 20, 380, 380))  # reaches the top-left corner's square (90 px)
+    # Not yet the centre: no corner is asked for before the centre is covered ...
+    assert corner_to_fill([left_half.dots], W, H) is None
+    views = [centre, left_half]
+    counts = corner_counts([v.dots for v in views], W, H)
+    assert (
+        counts["top-left"] > 0 and counts["top-right"] == counts["bottom-right"] == counts["bottom-left"] == 0
+    )
+    # ... then the empty corner farthest from the dots seen, named, and marked on the map.
+    assert "bottom-right corner" in hint_of(views) and "as far in as the whole board" in hint_of(views)
+    grid = coverage_grid([v.dots for v in views], W, H)
+    assert corner_to_fill([v.dots for v in views], W, H) == "bottom-right"
+    assert block_map(grid, "bottom-right")[2].endswith("◎|")
+    assert "◎" not in "".join(block_map(grid, None))
+
+
+def test_a_corner_is_covered_only_by_dots_inside_it() -> None:
+    # A board whose outline spans the bottom-right corner's cell but whose dots stay out of the
+    # corner's square (the last dot at 700, 500: 100 px from both edges, the square is 90 px).
+    near = make_view(rect(300, 200, 700, 500))
+    assert corner_counts([near.dots], W, H)["bottom-right"] == 0
+    into = make_view(rect(500, 400, 790, 590))
+    assert corner_counts([into.dots], W, H)["bottom-right"] > 0
+
+
+def test_a_coded_board_takes_partial_views_and_their_corners() -> None:
+    coded = "dots:9x7:20:d8:coded"
+    auto = AutoCapture(coded, W, H, average_frames=1)
+    assert auto.partial
+    view = make_view(rect(100, 100, 700, 500))
+    part = (view.dots["row"] >= 2) & (view.dots["col"] >= 3)
+    for k in range(2):
+        got = auto.offer(_frame(view, DetectStatus.PARTIAL, k, part))
+    assert got is not None and len(got.dots["u"]) == int(part.sum())
+    # the part's own corners: dots (2,3), (2,8), (6,8), (6,3)
+    expected = [(r, c) for r, c in ((2, 3), (2, 8), (6, 8), (6, 3))]
+    for corner, (r, c) in zip(got.corners, expected, strict=True):
+        k = int(np.flatnonzero((view.dots["row"] == r) & (view.dots["col"] == c))[0])
+        assert corner == pytest.approx((view.dots["u"][k], view.dots["v"][k]))
+    assert "let the board run off the image" in next_hint(
+        [make_view(rect(300, 200, 500, 400)).dots], [got.corners], auto.coverage(), W, H, partial=True
+    )
+    # A whole-board target never takes a partial frame.
+    whole = AutoCapture(TARGET, W, H, average_frames=1)
+    assert not whole.partial
+    assert all(whole.offer(_frame(view, DetectStatus.PARTIAL, k, part)) is None for k in range(3))
+    assert not whole.views

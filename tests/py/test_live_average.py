@@ -134,7 +134,8 @@ class _Stream:
     def set_target(self, spec: str) -> None:
         pass
 
-    def start_stream(self, mode: str = "free_run") -> int:
+    def start_stream(self, mode: str = "free_run", *, partial: bool = False) -> int:
+        assert not partial, "a whole-board target asks for whole views only"
         return 15000
 
     def stop_stream(self) -> None:

@@ -114,6 +114,24 @@ static int get_name(ctx *c, const dc_json *obj, const char *parent, const char *
     return 0;
 }
 
+/* An optional [near, far] distance pair in mm. */
+static int get_range(ctx *c, const dc_json *j, const char *section, const char *key, double out[2])
+{
+    const dc_json *d = dc_json_get(j, key);
+    if (d == NULL)
+        return 0;
+    if (d->kind != DC_JSON_ARRAY || dc_json_count(d) != 2 || d->child->kind != DC_JSON_NUMBER ||
+        d->child->next->kind != DC_JSON_NUMBER || !(d->child->number > 0) ||
+        !(d->child->next->number >= d->child->number) || !(d->child->next->number < 1e6)) {
+        char path[64];
+        snprintf(path, sizeof path, "%s.%s", section, key);
+        return fail(c, path, d, "%s", "expected [near, far] with 0 < near <= far < 1e6");
+    }
+    out[0] = d->child->number;
+    out[1] = d->child->next->number;
+    return 0;
+}
+
 static void set_defaults(dc_emu_scenario *s)
 {
     memset(s, 0, sizeof *s);
@@ -215,24 +233,23 @@ static int parse_render(ctx *c, const dc_json *j, dc_emu_scenario *s)
 
 static int parse_motion(ctx *c, const dc_json *j, dc_emu_scenario *s)
 {
-    static const char *const keys[] = {"views", "distance_mm", "tilt_deg", "roll_deg", "hold_frames", "move_frames", NULL};
+    static const char *const keys[] = {"views",       "distance_mm",  "tilt_deg",           "roll_deg",
+                                       "hold_frames", "move_frames",  "corner_views",       "corner_distance_mm",
+                                       NULL};
     if (check_keys(c, "motion", j, keys) != 0)
         return -1;
     if (get_uint(c, j, "motion", "views", 1, 10000, &s->views) ||
         get_number(c, j, "motion", "tilt_deg", 0, 80, &s->tilt_deg) ||
         get_number(c, j, "motion", "roll_deg", 0, 180, &s->roll_deg) ||
         get_uint(c, j, "motion", "hold_frames", 1, 100000, &s->hold_frames) ||
-        get_uint(c, j, "motion", "move_frames", 0, 100000, &s->move_frames))
+        get_uint(c, j, "motion", "move_frames", 0, 100000, &s->move_frames) ||
+        get_uint(c, j, "motion", "corner_views", 0, 1000, &s->corner_views) ||
+        get_range(c, j, "motion", "distance_mm", s->distance_mm) ||
+        get_range(c, j, "motion", "corner_distance_mm", s->corner_distance_mm))
         return -1;
-    const dc_json *d = dc_json_get(j, "distance_mm");
-    if (d != NULL) {
-        if (d->kind != DC_JSON_ARRAY || dc_json_count(d) != 2 || d->child->kind != DC_JSON_NUMBER ||
-            d->child->next->kind != DC_JSON_NUMBER || !(d->child->number > 0) ||
-            !(d->child->next->number >= d->child->number) || !(d->child->next->number < 1e6))
-            return fail(c, "motion.distance_mm", d, "%s", "expected [near, far] with 0 < near <= far < 1e6");
-        s->distance_mm[0] = d->child->number;
-        s->distance_mm[1] = d->child->next->number;
-    }
+    if (dc_json_get(j, "corner_distance_mm") != NULL && s->corner_views == 0)
+        return fail(c, "motion.corner_distance_mm", dc_json_get(j, "corner_distance_mm"), "%s",
+                    "given without corner_views");
     return 0;
 }
 
@@ -310,6 +327,11 @@ int dc_emu_scenario_parse(const char *text, dc_emu_scenario *s, char *err, size_
         double span = board.x_max - board.x_min;
         s->distance_mm[0] = s->camera.fx * span / (0.8 * s->camera.width);
         s->distance_mm[1] = 2.0 * s->distance_mm[0];
+    }
+    if (s->corner_views > 0 && s->corner_distance_mm[0] == 0) {
+        /* Close enough that the board is larger than the image. */
+        s->corner_distance_mm[0] = 0.3 * s->distance_mm[0];
+        s->corner_distance_mm[1] = 0.5 * s->distance_mm[0];
     }
     return 0;
 }

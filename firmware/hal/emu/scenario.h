@@ -25,6 +25,8 @@ typedef struct {
     double roll_deg;         /* largest in-plane rotation */
     uint32_t hold_frames;    /* frames the board stays still at each pose */
     uint32_t move_frames;    /* frames of motion between two poses */
+    uint32_t corner_views;   /* poses per image corner where the board runs off the image */
+    double corner_distance_mm[2]; /* their board centre distance range */
     char serial[33];
     char board[33];
     int write_protect;       /* initial level of the write-protect line */

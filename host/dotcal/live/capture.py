@@ -1,11 +1,18 @@
 """Live view collection from a streaming camera, for `dotcal calibrate --port`.
 
 The camera streams DOTS frames while an operator moves the board. A view is
-captured automatically when the whole board has been found in consecutive
-frames that agree to within `still_px` (the board is still, so there is no
-motion blur and no rolling-shutter skew) and its pose is new: a view whose
-four corner dots all lie within `duplicate_frac` of the image diagonal of an
+captured automatically when the board has been found in consecutive frames
+that agree to within `still_px` (the board is still, so there is no motion
+blur and no rolling-shutter skew) and its pose is new: a view whose four
+corner dots all lie within `duplicate_frac` of the image diagonal of an
 already captured view's corners is a near-duplicate and is rejected.
+
+A coded board (`...:coded`) is located from any part of it, so its views may
+be partial (the camera's PARTIAL status: at least 20 dots, spanning 4 pitches
+both ways): the board can run off the image and put dots into its corners.
+A view's "corner dots" are then those of the part seen: the dots at the
+extremes of row + col and row - col, which for a whole board are its four
+corners.
 
 A captured view keeps averaging the frames of its still spell (up to
 `average_frames`, all within `still_px` of the spell's first frame): the
@@ -23,7 +30,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +41,10 @@ from dotcal.device.link import LinkError, Session
 from dotcal.device.protocol import DetectStatus, Message
 
 VIEW_KEYS = ("row", "col", "u", "v", "major", "minor")
+#: Each image corner's region: a square of this fraction of the image's shorter side.
+CORNER_FRAC = 0.15
+#: The corners in the order guidance names them among equals (clockwise from the top left).
+CORNER_NAMES = ("top-left", "top-right", "bottom-right", "bottom-left")
 
 
 @dataclass
@@ -61,6 +72,24 @@ class Coverage:
         return min(self.x, self.y, self.size, self.skew) >= level
 
 
+def corner_counts(
+    views: Sequence[dict[str, np.ndarray]], width: int, height: int, frac: float = CORNER_FRAC
+) -> dict[str, int]:
+    """Dots seen inside each image corner's square (CORNER_FRAC), summed over the views."""
+    side = frac * min(width, height)
+    counts = dict.fromkeys(CORNER_NAMES, 0)
+    for dots in views:
+        u = np.asarray(dots["u"], dtype=float)
+        v = np.asarray(dots["v"], dtype=float)
+        left, right = u < side - 0.5, u > width - 0.5 - side
+        top, bottom = v < side - 0.5, v > height - 0.5 - side
+        for name, inside in zip(
+            CORNER_NAMES, (top & left, top & right, bottom & right, bottom & left), strict=True
+        ):
+            counts[name] += int(np.count_nonzero(inside))
+    return counts
+
+
 @dataclass
 class AutoCapture:
     """Decides, frame by frame, which views to keep."""
@@ -83,6 +112,14 @@ class AutoCapture:
         t = _native.parse_target(self.target)
         self.cols, self.rows = int(t["cols"]), int(t["rows"])
         self.count = self.cols * self.rows
+        self.partial = bool(t.get("coded"))  # a coded board's partial views are views
+
+    def usable(self, fields: dict[str, Any]) -> bool:
+        """Whether a DOTS frame holds a view: the whole board, or part of a coded one."""
+        status, n = fields.get("status"), len(fields.get("dots") or [])
+        if status == DetectStatus.FOUND:
+            return n == self.count
+        return self.partial and status == DetectStatus.PARTIAL and n > 0
 
     @property
     def settling(self) -> bool:
@@ -92,7 +129,7 @@ class AutoCapture:
     def offer(self, msg: Message) -> LiveView | None:
         """Feeds one DOTS frame; returns the view when it was captured."""
         f = msg.fields
-        if f.get("status") != DetectStatus.FOUND or len(f["dots"]) != self.count:
+        if not self.usable(f):
             self._end_spell()
             self._previous = None
             return None
@@ -154,13 +191,18 @@ class AutoCapture:
     def _moved(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
         return float(np.max(np.hypot(b["u"] - a["u"], b["v"] - a["v"])))
 
-    def _corners(self, dots: dict[str, np.ndarray]) -> np.ndarray:
-        last_r, last_c = self.rows - 1, self.cols - 1
-        out = []
-        for r, c in ((0, 0), (0, last_c), (last_r, last_c), (last_r, 0)):
-            k = int(np.flatnonzero((dots["row"] == r) & (dots["col"] == c))[0])
-            out.append((dots["u"][k], dots["v"][k]))
-        return np.array(out)
+    @staticmethod
+    def _corners(dots: dict[str, np.ndarray]) -> np.ndarray:
+        """The corner dots of the part seen, in the board's order (0,0), (0,last), (last,last),
+        (last,0): the extremes of row + col and col - row."""
+        diagonal, anti = dots["row"] + dots["col"], dots["col"] - dots["row"]
+        picks = (np.argmin(diagonal), np.argmax(anti), np.argmax(diagonal), np.argmin(anti))
+        return np.array([(dots["u"][k], dots["v"][k]) for k in picks])
+
+    def corners_covered(self) -> bool:
+        """Whether dots have been seen in every image corner's square."""
+        counts = corner_counts([v.dots for v in self.views], self.width, self.height)
+        return all(n > 0 for n in counts.values())
 
     def coverage(self) -> Coverage:
         if not self.views:
@@ -230,7 +272,8 @@ def collect_views(
     cancel: threading.Event | None = None,
 ) -> AutoCapture:
     """Streams until `views` views are captured, or coverage is sufficient
-    with at least `min_views` (when stop_on_coverage), or no new pose has come
+    with at least `min_views` (when stop_on_coverage; for a coded board, dots in
+    every image corner too), or no new pose has come
     for `idle_stop_s` seconds with at least `min_views` (the operator has shown
     all the poses there are); raises LinkError when the camera stops sending
     or `timeout_s` passes with too few views (once all `views` are in, the
@@ -240,14 +283,16 @@ def collect_views(
     either way."""
     auto = AutoCapture(target, width, height, average_frames=average_frames)
     session.set_target(target)
-    session.start_stream("free_run")
+    session.start_stream("free_run", partial=auto.partial)
     deadline = time.monotonic() + timeout_s
     last_new = time.monotonic()
     try:
         while len(auto.views) < views or auto.settling:
             have = len(auto.views) >= min(min_views, views)
             enough = have and not auto.settling
-            if enough and stop_on_coverage and auto.coverage().sufficient():
+            # A coded board can reach the image corners, so its coverage includes them.
+            covered = auto.coverage().sufficient() and (not auto.partial or auto.corners_covered())
+            if enough and stop_on_coverage and covered:
                 break
             if enough and time.monotonic() - last_new > idle_stop_s:
                 break

@@ -35,8 +35,9 @@ def guidance_panel(port: str, g: Guidance) -> Table:
         t.add_row(name, bar(value), f"{value:.0%}")
     s = g.sharpness
     t.add_row("sharpness", f"contrast {s.contrast:.0f}, fit residual {s.residual_px:.3f} px", s.quality)
-    for i, line in enumerate(block_map(g.grid)):
+    for i, line in enumerate(block_map(g.grid, g.next_corner)):
         t.add_row("image" if i == 0 else "", line, "dots seen per region" if i == 0 else "")
+    t.add_row("corners", "  ".join(f"{name} {n}" for name, n in g.corners.items()), "dots in each corner")
     t.add_row("next", f"[bold]{g.hint}[/bold]", "")
     return t
 

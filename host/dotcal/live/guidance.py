@@ -6,6 +6,14 @@ Everything here works on image-space geometry only (the captured views'
 dots and corner quadrilaterals), so it is cheap enough to run on every frame
 and can be tested on synthetic views without a camera.
 
+The image corners hold most of what a lens model can get wrong, and a board
+whose dots must all be in view rarely reaches them. Once the centre of the
+image has dots, the hint asks for the corners one by one (BoofCV's corner
+"magnets"): each corner is a square of capture.CORNER_FRAC of the image's shorter
+side, covered only when dots have been seen inside it (capture.corner_counts). A coded board can run
+off the image there; a whole-board-only target is asked to go as far in as it
+can while it stays whole.
+
 Tilt is read from the corner quadrilateral in image space: the side of the
 board nearer the camera looks longer. "Tilt the board left" means: bring its
 left edge nearer the camera (turn it about the vertical axis), so the left
@@ -20,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from dotcal.live.capture import AutoCapture, Coverage
+from dotcal.live.capture import CORNER_NAMES, AutoCapture, Coverage, corner_counts
 
 GRID_COLS = 4
 GRID_ROWS = 3
@@ -50,6 +58,32 @@ def coverage_grid(
         ri = np.clip(((v[inside] + 0.5) * rows / height).astype(int), 0, rows - 1)
         np.add.at(grid, (ri, ci), 1)
     return grid
+
+
+def corner_to_fill(views: Sequence[dict[str, np.ndarray]], width: int, height: int) -> str | None:
+    """The corner the operator should fill next: None until the centre of the image (its
+    middle cells of the coverage grid) has dots, and once every corner has them; else the
+    empty corner farthest from the mean of the dots seen."""
+    grid = coverage_grid(views, width, height)
+    rows, cols = grid.shape
+    middle = grid[(rows - 1) // 2 : rows // 2 + 1, (cols - 1) // 2 : cols // 2 + 1]
+    counts = corner_counts(views, width, height)
+    empty = [name for name in CORNER_NAMES if counts[name] == 0]
+    if not empty or not (middle > 0).all():
+        return None
+    u = np.concatenate([np.asarray(d["u"], dtype=float) for d in views])
+    v = np.concatenate([np.asarray(d["v"], dtype=float) for d in views])
+    at = {
+        "top-left": (0.0, 0.0),
+        "top-right": (width - 1.0, 0.0),
+        "bottom-right": (width - 1.0, height - 1.0),
+        "bottom-left": (0.0, height - 1.0),
+    }
+    mean = (float(u.mean()), float(v.mean()))
+    return max(
+        empty,
+        key=lambda name: (round(float(np.hypot(*np.subtract(at[name], mean))), 6), -CORNER_NAMES.index(name)),
+    )
 
 
 def cell_name(row: int, col: int, rows: int = GRID_ROWS, cols: int = GRID_COLS) -> str:
@@ -119,16 +153,27 @@ def next_hint(
     coverage: Coverage,
     width: int,
     height: int,
+    partial: bool = False,
 ) -> str:
     """What the operator should do next, from what coverage is missing.
 
-    Order: get a first view; fill an empty image region (corners matter
-    most for distortion); show a tilt direction not yet seen; vary the size;
-    then the emptiest region; else the coverage is complete."""
+    Order: get a first view; once the centre has dots, each image corner
+    (corner_to_fill); fill an empty image region (corners first); show a tilt
+    direction not yet seen; vary the size; then the emptiest region; else the
+    coverage is complete. partial: the board is coded, and may run off the
+    image."""
     if not views:
         return "show the whole board to the camera and hold it still"
     grid = coverage_grid(views, width, height)
     rows, cols = grid.shape
+    corner = corner_to_fill(views, width, height)
+    if corner is not None:
+        how = (
+            "let the board run off the image there (a coded board is found from any part of it)"
+            if partial
+            else "as far in as the whole board stays in view"
+        )
+        return f"move the board into the {corner} corner of the image, {how}: no dots there yet"
     empty = [(r, c) for r in range(rows) for c in range(cols) if grid[r, c] == 0]
     if empty:
         # Corners first: they hold the distortion; then edges, then the
@@ -182,16 +227,27 @@ def _size(corners: np.ndarray, width: int, height: int) -> float:
     return float(np.sqrt(area) / np.hypot(width, height))
 
 
-def block_map(grid: np.ndarray) -> list[str]:
-    """The coverage grid as lines of blocks: ' ' none, then light to full."""
+def block_map(grid: np.ndarray, next_corner: str | None = None) -> list[str]:
+    """The coverage grid as lines of blocks: ' ' none, then light to full; the corner to fill
+    next (corner_to_fill) is marked with a ◎ at its outer side."""
     shades = " ░▒▓█"
     peak = max(int(grid.max()), 1)
+    rows, cols = grid.shape
+    marked = {
+        "top-left": (0, 0),
+        "top-right": (0, cols - 1),
+        "bottom-right": (rows - 1, cols - 1),
+        "bottom-left": (rows - 1, 0),
+    }.get(next_corner or "")
     lines = []
-    for row in grid:
+    for r, row in enumerate(grid):
         cells = []
-        for n in row:
+        for c, n in enumerate(row):
             level = 0 if n == 0 else 1 + min(3, int(3 * n / peak))
-            cells.append(shades[level] * 3)
+            cell = shades[level] * 3
+            if (r, c) == marked:
+                cell = "◎" + cell[1:] if c == 0 else cell[:-1] + "◎"
+            cells.append(cell)
         lines.append("|" + "".join(cells) + "|")
     return lines
 
@@ -207,6 +263,8 @@ class Guidance:
     sharpness: Sharpness
     found: bool
     hint: str
+    corners: dict[str, int]  # dots seen in each image corner's square
+    next_corner: str | None  # the corner the hint asks for, if any
 
 
 def guidance_for(auto: AutoCapture, fields: dict[str, Any], target_views: int) -> Guidance:
@@ -219,8 +277,10 @@ def guidance_for(auto: AutoCapture, fields: dict[str, Any], target_views: int) -
         coverage=cov,
         grid=coverage_grid(dots, auto.width, auto.height),
         sharpness=frame_sharpness(fields),
-        found=len(fields.get("dots") or []) == auto.count,
-        hint=next_hint(dots, corners, cov, auto.width, auto.height),
+        found=auto.usable(fields),
+        hint=next_hint(dots, corners, cov, auto.width, auto.height, auto.partial),
+        corners=corner_counts(dots, auto.width, auto.height),
+        next_corner=corner_to_fill(dots, auto.width, auto.height),
     )
 
 
