@@ -35,7 +35,7 @@ from dotcal.calibration.accept import Verdict
 from dotcal.calibration.result_file import DIST_NAMES, validate_result
 from dotcal.camera import Camera
 from dotcal.geometry import rotation_matrix
-from dotcal.report.maps import plot_uncertainty
+from dotcal.report.maps import corner_note, plot_uncertainty
 
 WORST_VIEWS = 3
 PLOT_FILES = (
@@ -193,14 +193,8 @@ def plot_coverage(path: Path, cam: dict[str, Any], dots: DotArrays) -> None:
     counts, u_edges, v_edges = coverage_grid(cam, dots.u[~dots.outlier], dots.v[~dots.outlier])
     mesh = ax.pcolormesh(u_edges, v_edges, counts, cmap="viridis", shading="flat")
     fig.colorbar(mesh, ax=ax, label="dots per cell")
-    ax.text(
-        0.01,
-        0.01,
-        f"{int(counts.sum())} dots; {int((counts == 0).sum())} of {counts.size} cells empty",
-        transform=ax.transAxes,
-        color="white",
-        fontsize=9,
-        va="bottom",
+    corner_note(
+        ax, f"{int(counts.sum())} dots; {int((counts == 0).sum())} of {counts.size} cells empty", "white"
     )
     fig.savefig(path)
 
@@ -244,14 +238,7 @@ def plot_residuals(
             ax.plot(dots.u[dots.outlier], dots.v[dots.outlier], "x", color="tab:red", label="outlier")
             ax.legend(loc="upper right")
         rms = float(np.sqrt(np.mean(np.sum(vectors[keep] ** 2, axis=1)))) if keep.any() else float("nan")
-        ax.text(
-            0.01,
-            0.01,
-            f"arrows x{scale:g}; RMS {rms:.4f} px",
-            transform=ax.transAxes,
-            fontsize=9,
-            va="bottom",
-        )
+        corner_note(ax, f"arrows x{scale:g}; RMS {rms:.4f} px")
     fig.savefig(path)
 
 

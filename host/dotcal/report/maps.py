@@ -27,6 +27,11 @@ from dotcal.camera import CameraLike, as_camera
 STEP_PX = 16
 
 
+def corner_note(ax: Any, text: str, color: str = "black", fontsize: int = 9) -> None:
+    """A plot's note in its lower-left corner."""
+    ax.text(0.01, 0.01, text, transform=ax.transAxes, color=color, fontsize=fontsize, va="bottom")
+
+
 def _grid_shape(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.unique(pixels[:, 0]), np.unique(pixels[:, 1])
 
@@ -91,15 +96,7 @@ def plot_uncertainty(path: Path, result: dict[str, Any]) -> bool:
         us, vs, hatch = _on_grid(m.pixels, np.where(outside, 1.0, np.nan))
         if outside.any():
             ax.contourf(us, vs, hatch.filled(0.0), levels=[0.5, 1.5], colors="none", hatches=["///"])
-        ax.text(
-            0.01,
-            0.01,
-            f"hatched: no dot near ({outside.mean():.0%} of the image, extrapolated)",
-            transform=ax.transAxes,
-            color="white",
-            fontsize=8,
-            va="bottom",
-        )
+        corner_note(ax, f"hatched: no dot near ({outside.mean():.0%} of the image, extrapolated)", "white", 8)
     fig.savefig(path)
     return True
 
