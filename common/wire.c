@@ -361,6 +361,8 @@ dc_wire_status dc_wire_encode(const dc_msg *m, uint8_t *out, size_t cap, size_t 
     case DC_MSG_LOG: s = log_encode(&m->u.log, &w); break;
     case DC_MSG_STATS: s = stats_encode(&m->u.stats, &w); break;
     case DC_MSG_PROVISION_KEY: s = dc_wire_provision_key_encode(&m->u.provision_key, &w); break;
+    case DC_MSG_PREVIEW: s = dc_wire_preview_encode(&m->u.preview, &w); break;
+    case DC_MSG_PREVIEW_CHUNK: s = dc_wire_preview_chunk_encode(&m->u.preview_chunk, &w); break;
     default: return DC_WIRE_E_TYPE;
     }
     if (s != DC_WIRE_OK)
@@ -399,6 +401,8 @@ dc_wire_status dc_wire_decode(uint8_t type, const uint8_t *payload, size_t len, 
     case DC_MSG_LOG: s = log_decode(&m->u.log, &r); break;
     case DC_MSG_STATS: s = stats_decode(&m->u.stats, &r); break;
     case DC_MSG_PROVISION_KEY: s = dc_wire_provision_key_decode(&m->u.provision_key, &r); break;
+    case DC_MSG_PREVIEW: s = dc_wire_preview_decode(&m->u.preview, &r); break;
+    case DC_MSG_PREVIEW_CHUNK: s = dc_wire_preview_chunk_decode(&m->u.preview_chunk, &r); break;
     default: return DC_WIRE_E_TYPE;
     }
     if (s != DC_WIRE_OK)
@@ -427,6 +431,8 @@ size_t dc_wire_max_payload(uint8_t type)
     case DC_MSG_LOG: return 9 + 1 + DC_WIRE_TEXT_MAX;
     case DC_MSG_STATS: return 56;
     case DC_MSG_PROVISION_KEY: return 1 + DC_WIRE_KEY_MAX + 1 + DC_WIRE_AUTH_TAG_MAX;
+    case DC_MSG_PREVIEW: return DC_PREVIEW_SIZE;
+    case DC_MSG_PREVIEW_CHUNK: return DC_PREVIEW_CHUNK_FIXED_SIZE + DC_PREVIEW_MAX_CHUNK;
     default: return 0;
     }
 }
@@ -437,7 +443,7 @@ const char *dc_wire_type_name(uint8_t type)
                                         "START_STREAM", "STOP_STREAM", "CAPTURE",     "DOTS",
                                         "WRITE_CALIB",  "READ_CALIB",  "CALIB",       "ACK",
                                         "NAK",          "LOG",         "GET_STATS",   "STATS",
-                                        "PROVISION_KEY"};
+                                        "PROVISION_KEY", "PREVIEW",    "PREVIEW_CHUNK"};
     return type_known(type) ? names[type] : NULL;
 }
 
@@ -465,6 +471,6 @@ const char *dc_nak_code_name(uint16_t code)
     static const char *const names[] = {NULL,           "BAD_FRAME",      "UNKNOWN_TYPE",   "BAD_TARGET",
                                         "BAD_STATE",    "NO_TARGET",      "NO_CALIB",       "CALIB_INVALID",
                                         "CALIB_MISMATCH", "STORE_FAILED", "AUTH_FAILED",    "BUSY",
-                                        "INTERNAL",       "WRITE_PROTECTED"};
+                                        "INTERNAL",       "WRITE_PROTECTED", "BAD_PREVIEW"};
     return code >= 1 && code <= DC_NAK_CODE_MAX ? names[code] : NULL;
 }

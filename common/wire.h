@@ -29,10 +29,12 @@ typedef enum {
     DC_MSG_GET_STATS = 0x0E,    /* host -> camera */
     DC_MSG_STATS = 0x0F,        /* camera -> host, answers GET_STATS */
     DC_MSG_PROVISION_KEY = 0x10, /* host -> camera: set the station key */
+    DC_MSG_PREVIEW = 0x11,       /* host -> camera: ask for downscaled frames, or stop them */
+    DC_MSG_PREVIEW_CHUNK = 0x12, /* camera -> host: a piece of one downscaled frame */
 } dc_msg_type;
 
 #define DC_MSG_TYPE_FIRST DC_MSG_HELLO
-#define DC_MSG_TYPE_LAST DC_MSG_PROVISION_KEY
+#define DC_MSG_TYPE_LAST DC_MSG_PREVIEW_CHUNK
 
 typedef enum {
     DC_WIRE_OK = 0,
@@ -167,6 +169,38 @@ typedef struct {
     uint8_t auth_tag[DC_WIRE_AUTH_TAG_MAX];
 } dc_msg_provision_key;
 
+/* PREVIEW limits (PROTOCOL.md 3.7). The smallest width keeps the scale
+ * factor at most 8192 / 16 = 512, so a box of 512 x 512 grey levels sums
+ * in a uint32. */
+#define DC_PREVIEW_MIN_WIDTH 16
+#define DC_PREVIEW_MAX_WIDTH 1024
+#define DC_PREVIEW_MAX_HEIGHT 1024
+#define DC_PREVIEW_MIN_CHUNK 64
+#define DC_PREVIEW_MAX_CHUNK 4096
+#define DC_PREVIEW_MAX_RATE_MFPS 10000u
+#define DC_PREVIEW_SIZE 8
+#define DC_PREVIEW_CHUNK_FIXED_SIZE 20
+
+/* PREVIEW: all three 0 turns previews off; otherwise each is in its range. */
+typedef struct {
+    uint16_t max_width;     /* DC_PREVIEW_MIN_WIDTH..DC_PREVIEW_MAX_WIDTH px */
+    uint16_t max_chunk;     /* pixel bytes per PREVIEW_CHUNK, DC_PREVIEW_MIN_CHUNK..DC_PREVIEW_MAX_CHUNK */
+    uint32_t max_rate_mfps; /* previews per second x 1000, 1..DC_PREVIEW_MAX_RATE_MFPS */
+} dc_msg_preview;
+
+/* PREVIEW_CHUNK: pixels offset .. offset + length - 1 of a width x height
+ * 8-bit frame, row-major; preview pixel (x, y) is the rounded mean of the
+ * scale x scale sensor pixels from (x * scale, y * scale). The wire's
+ * total_size is width x height; it is not a field here. */
+typedef struct {
+    uint32_t frame_id; /* the DOTS frame_id of the frame it shows */
+    uint16_t width, height; /* 1..DC_PREVIEW_MAX_WIDTH / _HEIGHT */
+    uint16_t scale;         /* >= 1; width and height x scale <= 8192 */
+    uint32_t offset;
+    uint16_t length;        /* 1..DC_PREVIEW_MAX_CHUNK, offset + length <= width x height */
+    const uint8_t *data;    /* length bytes; on decode borrowed from the payload */
+} dc_msg_preview_chunk;
+
 typedef struct {
     uint8_t acked_type;
     uint16_t acked_seq;
@@ -187,9 +221,10 @@ typedef enum {
     DC_NAK_BUSY = 11,          /* try again later */
     DC_NAK_INTERNAL = 12,      /* anything else; see the text */
     DC_NAK_WRITE_PROTECTED = 13, /* the board's write-protect line is asserted */
+    DC_NAK_BAD_PREVIEW = 14,     /* PREVIEW outside its limits, or one this sensor cannot make */
 } dc_nak_code;
 
-#define DC_NAK_CODE_MAX 13
+#define DC_NAK_CODE_MAX 14
 
 typedef struct {
     uint8_t acked_type;
@@ -230,6 +265,8 @@ typedef struct {
         dc_msg_log log;
         dc_msg_stats stats;
         dc_msg_provision_key provision_key;
+        dc_msg_preview preview;
+        dc_msg_preview_chunk preview_chunk;
     } u;
     /* When a decode fails with DC_WIRE_E_CALIB: the record's own status. */
     dc_calib_status calib_status;

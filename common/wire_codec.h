@@ -10,5 +10,9 @@ dc_wire_status dc_wire_dots_encode(const dc_msg_dots *m, dc_writer *w);
 dc_wire_status dc_wire_dots_decode(dc_msg_dots *m, dc_reader *r);
 dc_wire_status dc_wire_provision_key_encode(const dc_msg_provision_key *m, dc_writer *w);
 dc_wire_status dc_wire_provision_key_decode(dc_msg_provision_key *m, dc_reader *r);
+dc_wire_status dc_wire_preview_encode(const dc_msg_preview *m, dc_writer *w);
+dc_wire_status dc_wire_preview_decode(dc_msg_preview *m, dc_reader *r);
+dc_wire_status dc_wire_preview_chunk_encode(const dc_msg_preview_chunk *m, dc_writer *w);
+dc_wire_status dc_wire_preview_chunk_decode(dc_msg_preview_chunk *m, dc_reader *r);
 
 #endif
