@@ -33,7 +33,8 @@ size_t dc_app_memory_bytes(int32_t width, int32_t height)
 {
     return align16(APP_RX_CAP) + align16(APP_PAYLOAD_CAP) + align16(APP_REPLY_CAP) + 2 * align16(APP_DOTS_FRAME_CAP) +
            2 * align16(DC_CALIB_MAX_SIZE) + align16(DC_TARGET_MAX_DOTS * sizeof(dc_dot)) +
-           align16(DC_TARGET_MAX_DOTS * sizeof(dc_wire_dot)) + align16(detect_scratch_bytes(width, height)) + 64;
+           align16(DC_TARGET_MAX_DOTS * sizeof(dc_wire_dot)) + align16(detect_scratch_bytes(width, height)) +
+           dc_app_preview_bytes(width, height) + 64;
 }
 
 uint64_t dc_app_now_us(const dc_app *app) { return app->cfg.clock.now_us(app->cfg.clock.ctx); }
@@ -105,6 +106,10 @@ int dc_app_init(dc_app *app, const dc_app_config *cfg, void *mem, size_t mem_byt
     dc_arena_init(&app->arena, detect_mem, scratch);
     dc_frame_decoder_init(&app->rx, rx, APP_RX_CAP);
     dc_outbox_init(&app->out, reply, APP_REPLY_CAP, d0, d1, APP_DOTS_FRAME_CAP);
+    if (dc_app_preview_init(app, &carve) != 0) {
+        snprintf(err, err_cap, "memory block too small");
+        return -1;
+    }
     app->start_us = dc_app_now_us(app);
     load_calibration(app);
     dc_app_load_station_key(app);
@@ -273,6 +278,8 @@ static void capture_and_detect(dc_app *app)
     }
     app->tx_seq++;
     dc_outbox_dots_commit(&app->out, written);
+    /* After the DOTS, which the outbox sends before any preview chunk. */
+    dc_app_preview_frame(app, &frame.image, frame.sequence, frame.timestamp_us);
 }
 
 /* Whether a frame is due now; otherwise *wait_us says how long to sleep. */
@@ -344,6 +351,7 @@ void dc_app_step(dc_app *app)
     if (due)
         capture_and_detect(app);
     int more = dc_outbox_pump(&app->out, &app->cfg.link);
+    more = dc_app_preview_send(app, more);
     if (!due)
         app->cfg.link.wait(app->cfg.link.ctx, wait_us, more);
 }

@@ -49,6 +49,26 @@ typedef struct {
     uint32_t rate_mfps; /* last measured rate, kept after the stream stops */
 } dc_app_counters;
 
+/* Previews (preview.c, PROTOCOL.md 3.7): one downscaled frame at a time,
+ * cut into chunks as the link takes them. */
+typedef struct {
+    int on;
+    uint16_t max_chunk;
+    uint16_t scale, width, height; /* fixed by the request */
+    uint64_t period_us;            /* 1 / the requested rate */
+    uint64_t next_due_us;          /* capture time from which the next frame is previewed */
+    uint8_t *pixels;               /* the preview, width x height; from the memory block */
+    size_t pixels_cap;
+    uint32_t *sums;                /* one box sum per preview column */
+    int sending;                   /* pixels[queued..] still to be cut into chunks */
+    uint32_t frame_id;
+    uint32_t queued;
+    uint32_t dropped_in_row;
+    int warned; /* the slow-link LOG went out for this request */
+    /* since the request: for the LOG line when previews are turned off */
+    uint32_t made, dropped;
+} dc_app_preview;
+
 typedef struct {
     dc_app_config cfg;
     dc_camera_info cam;
@@ -90,6 +110,8 @@ typedef struct {
     /* station key (HMAC-SHA-256); never sent anywhere, see PROTOCOL.md */
     uint8_t station_key[DC_WIRE_KEY_MAX];
     uint8_t station_key_len; /* 0: none provisioned, writes need no tag */
+
+    dc_app_preview preview;
 
     /* statistics */
     dc_app_counters n;

@@ -246,7 +246,8 @@ void dc_app_handle_frame(dc_app *app, const dc_frame *f)
         return;
     }
     int tolerated = (f->type == DC_MSG_SET_TARGET && ws == DC_WIRE_E_TARGET) ||
-                    (f->type == DC_MSG_WRITE_CALIB && ws == DC_WIRE_E_CALIB);
+                    (f->type == DC_MSG_WRITE_CALIB && ws == DC_WIRE_E_CALIB) ||
+                    (f->type == DC_MSG_PREVIEW && ws == DC_WIRE_E_RANGE);
     if (ws != DC_WIRE_OK && !tolerated) {
         dc_app_send_nak(app, f->type, f->seq, DC_NAK_BAD_FRAME, dc_wire_status_text(ws));
         return;
@@ -265,6 +266,7 @@ void dc_app_handle_frame(dc_app *app, const dc_frame *f)
     case DC_MSG_READ_CALIB: answer_read_calib(app, f); break;
     case DC_MSG_GET_STATS: answer_stats(app, f); break;
     case DC_MSG_PROVISION_KEY: dc_app_answer_provision_key(app, f, &m.u.provision_key); break;
+    case DC_MSG_PREVIEW: dc_app_answer_preview(app, f, &m, ws); break;
     default:
         /* Messages a camera sends, never receives. */
         dc_app_send_nak(app, f->type, f->seq, DC_NAK_UNKNOWN_TYPE, "not a command the camera handles");

@@ -18,6 +18,17 @@ void dc_app_load_station_key(dc_app *app);
 int dc_app_write_authorised(const dc_app *app, const dc_msg_calib *c);
 void dc_app_answer_provision_key(dc_app *app, const dc_frame *f, const dc_msg_provision_key *k);
 
+/* Previews (preview.c). Bytes of the memory block they need for this
+ * sensor, and the carving of it. */
+size_t dc_app_preview_bytes(int32_t width, int32_t height);
+int dc_app_preview_init(dc_app *app, dc_arena *carve);
+void dc_app_answer_preview(dc_app *app, const dc_frame *f, const dc_msg *m, dc_wire_status ws);
+/* After the frame's DOTS is queued: downscales it when a preview is due. */
+void dc_app_preview_frame(dc_app *app, const dc_image *img, uint32_t frame_id, uint64_t t_us);
+/* Queues chunks while the link takes everything else; link_full is the
+ * last pump's answer. Returns 1 while chunks remain to be written. */
+int dc_app_preview_send(dc_app *app, int link_full);
+
 /* The store's record, or NULL when none. */
 static inline const uint8_t *dc_app_calib(const dc_app *app) { return app->calib_len ? app->calib : NULL; }
 

@@ -14,6 +14,29 @@ void dc_outbox_init(dc_outbox *o, uint8_t *reply, size_t reply_cap, uint8_t *dot
     o->pending = -1;
 }
 
+void dc_outbox_set_chunk_buffer(dc_outbox *o, uint8_t *chunk, size_t chunk_cap)
+{
+    o->chunk = chunk;
+    o->chunk_cap = chunk == NULL ? 0 : chunk_cap;
+    o->chunk_len = o->chunk_sent = 0;
+}
+
+uint8_t *dc_outbox_chunk_space(dc_outbox *o) { return o->chunk == NULL || o->chunk_len > 0 ? NULL : o->chunk; }
+
+void dc_outbox_chunk_commit(dc_outbox *o, size_t n)
+{
+    o->chunk_len = n;
+    o->chunk_sent = 0;
+}
+
+int dc_outbox_chunk_cancel(dc_outbox *o)
+{
+    if (o->chunk_len == 0 || o->chunk_sent > 0)
+        return 0;
+    o->chunk_len = 0;
+    return 1;
+}
+
 uint8_t *dc_outbox_reply_space(dc_outbox *o, size_t n)
 {
     if (o->reply_cap - o->reply_len < n && o->reply_sent > 0) {
@@ -62,10 +85,32 @@ static int write_some(const dc_link *link, const uint8_t *buf, size_t len, size_
     return 1;
 }
 
+/* The queued chunk: 1 when it is all out, 0 when the link is full, and on a
+ * link error it is thrown away like a DOTS (the next frame resynchronises). */
+static int pump_chunk(dc_outbox *o, const dc_link *link)
+{
+    int r = write_some(link, o->chunk, o->chunk_len, &o->chunk_sent);
+    if (r < 0) {
+        o->write_errors++;
+        o->chunk_len = o->chunk_sent = 0;
+        return -1;
+    }
+    if (r == 1)
+        o->chunk_len = o->chunk_sent = 0;
+    return r;
+}
+
 int dc_outbox_pump(dc_outbox *o, const dc_link *link)
 {
     for (;;) {
-        if (o->inflight >= 0) {
+        if (o->chunk_sent > 0) {
+            /* A chunk partly on the wire is finished first: frames stay whole. */
+            int r = pump_chunk(o, link);
+            if (r < 0)
+                return 0;
+            if (r == 0)
+                return 1;
+        } else if (o->inflight >= 0) {
             int r = write_some(link, o->dots[o->inflight], o->dots_len[o->inflight], &o->dots_sent);
             if (r < 0) {
                 /* The host went away mid-frame; its rest is worthless and the
@@ -92,6 +137,12 @@ int dc_outbox_pump(dc_outbox *o, const dc_link *link)
             o->inflight = o->pending;
             o->pending = -1;
             o->dots_sent = 0;
+        } else if (o->chunk_len > 0) {
+            int r = pump_chunk(o, link);
+            if (r < 0)
+                return 0;
+            if (r == 0)
+                return 1;
         } else {
             return 0;
         }

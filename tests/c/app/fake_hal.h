@@ -9,7 +9,9 @@
  * The link: the app reads what a test has put in F.in; its writes go to
  * F.out, at most F.budget bytes until its next wait, where the host takes
  * F.accept bytes again (0: a host that does not read). fail_writes makes
- * every write fail. Each capture takes 1 ms of the fake clock.
+ * every write fail. Each capture takes 1 ms of the fake clock; with
+ * F.paint set, it draws each frame's pixels from the frame's sequence
+ * number (the pixels are F.pixels otherwise).
  *
  * The stores: F.calib holds the calibration record, F.key the station key
  * (a test passes it as the key store only when it wants one). A store counts
@@ -51,6 +53,7 @@ static struct {
     int wp;
     uint32_t edges;
     blob_store calib, key;
+    void (*paint)(uint8_t *pixels, uint32_t sequence);
 } F;
 
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
@@ -100,9 +103,11 @@ static int cam_capture(void *ctx, dc_camera_frame *frame)
 {
     (void)ctx;
     F.now += 1000;
+    frame->sequence = ++F.seq;
+    if (F.paint != NULL)
+        F.paint(F.pixels, frame->sequence);
     dc_image_init(&frame->image, CAM_W, CAM_H, CAM_W, F.pixels);
     frame->timestamp_us = F.now;
-    frame->sequence = ++F.seq;
     return 0;
 }
 
