@@ -12,7 +12,9 @@
 #include "common/bytes.h"
 
 #define HOST_MAX_EVENTS 20000
-#define HOST_MAX_PREVIEWS 48
+#ifndef HOST_MAX_PREVIEWS
+#define HOST_MAX_PREVIEWS 48 /* whole previews kept; a test with a big sensor keeps fewer */
+#endif
 
 typedef struct {
     uint8_t type;
@@ -51,13 +53,13 @@ static struct {
     uint16_t seq;
 } H;
 
-static void host_reset(void)
+static inline void host_reset(void)
 {
     memset(&H, 0, sizeof H);
     dc_frame_decoder_init(&H.dec, H.buf, sizeof H.buf);
 }
 
-static uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
+static inline uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
 {
     size_t w = 0;
     H.seq++;
@@ -67,7 +69,7 @@ static uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n
     return H.seq;
 }
 
-static uint16_t host_send(const dc_msg *m)
+static inline uint16_t host_send(const dc_msg *m)
 {
     static uint8_t payload[DC_FRAME_MAX_PAYLOAD];
     size_t n = 0;
@@ -75,9 +77,9 @@ static uint16_t host_send(const dc_msg *m)
     return host_send_payload(m->type, payload, n);
 }
 
-static uint16_t host_send_empty(uint8_t type) { return host_send_payload(type, NULL, 0); }
+static inline uint16_t host_send_empty(uint8_t type) { return host_send_payload(type, NULL, 0); }
 
-static uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t rate_mfps)
+static inline uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t rate_mfps)
 {
     dc_msg m;
     memset(&m, 0, sizeof m);
@@ -88,7 +90,7 @@ static uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t rate_mf
     return host_send(&m);
 }
 
-static void set_target(const char *spec)
+static inline void set_target(const char *spec)
 {
     dc_msg m;
     memset(&m, 0, sizeof m);
@@ -98,7 +100,7 @@ static void set_target(const char *spec)
     host_send(&m);
 }
 
-static void start_stream(uint32_t max_rate)
+static inline void start_stream(uint32_t max_rate)
 {
     dc_msg m;
     memset(&m, 0, sizeof m);
@@ -108,7 +110,7 @@ static void start_stream(uint32_t max_rate)
     host_send(&m);
 }
 
-static void host_chunk(const dc_msg_preview_chunk *c)
+static inline void host_chunk(const dc_msg_preview_chunk *c)
 {
     if (c->length > H.max_chunk_seen)
         H.max_chunk_seen = c->length;
@@ -140,7 +142,7 @@ static void host_chunk(const dc_msg_preview_chunk *c)
 
 /* Decodes everything the app wrote since the last call; every whole frame
  * must decode. */
-static void host_read(void)
+static inline void host_read(void)
 {
     static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
     size_t off = 0;
@@ -184,7 +186,7 @@ static void host_read(void)
     assert_int_equal(H.dec.stats.crc_errors + H.dec.stats.cobs_errors + H.dec.stats.too_short, 0);
 }
 
-static void run(int steps)
+static inline void run(int steps)
 {
     for (int k = 0; k < steps; k++) {
         dc_app_step(&APP);
@@ -193,7 +195,7 @@ static void run(int steps)
 }
 
 /* Runs until the answer to seq arrives (a few passes at most). */
-static dc_msg answer_to(uint16_t seq)
+static inline dc_msg answer_to(uint16_t seq)
 {
     for (int k = 0; k < 10; k++) {
         run(1);
@@ -206,7 +208,7 @@ static dc_msg answer_to(uint16_t seq)
 
 /* The reference box filter, written out pixel by pixel: the rounded mean
  * of the f x f sensor pixels from (f x, f y). */
-static void reference_downscale(const uint8_t *img, int w_img, int f, int w, int h, uint8_t *out)
+static inline void reference_downscale(const uint8_t *img, int w_img, int f, int w, int h, uint8_t *out)
 {
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
