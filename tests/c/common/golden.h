@@ -77,13 +77,17 @@ static inline void golden_build_record(void)
 
 static dc_wire_dot golden_dot_array[3];
 
+/* The last 300 bytes of a 518 x 388 preview (2592 x 1944 at scale 5). */
+#define GOLDEN_PREVIEW_DATA 300
+static uint8_t golden_preview_data[GOLDEN_PREVIEW_DATA];
+
 typedef struct {
     const char *file;
     uint16_t seq;
     dc_msg msg;
 } golden_case;
 
-#define GOLDEN_COUNT 18
+#define GOLDEN_COUNT 20
 
 /* Fills cases[GOLDEN_COUNT]; call golden_build_record first. */
 static inline void golden_messages(golden_case *cases)
@@ -273,6 +277,31 @@ static inline void golden_messages(golden_case *cases)
         g->msg.u.provision_key.key[i] = (uint8_t)i;
     g->msg.u.provision_key.auth_tag_len = 32;
     memset(g->msg.u.provision_key.auth_tag, 0xA5, 32);
+
+    /* The host's default preview over USB: 640 px, 4096-byte chunks, 5 a second. */
+    g = &cases[n++];
+    g->file = "preview.bin";
+    g->seq = 11;
+    g->msg.type = DC_MSG_PREVIEW;
+    g->msg.u.preview.max_width = 640;
+    g->msg.u.preview.max_chunk = 4096;
+    g->msg.u.preview.max_rate_mfps = 5000;
+
+    /* Its last chunk: bytes 37 i + 11 (mod 256), zeros among them. */
+    g = &cases[n++];
+    g->file = "preview_chunk.bin";
+    g->seq = 0xBEF1;
+    g->msg.type = DC_MSG_PREVIEW_CHUNK;
+    dc_msg_preview_chunk *pc = &g->msg.u.preview_chunk;
+    pc->frame_id = 123456;
+    pc->width = 518;
+    pc->height = 388;
+    pc->scale = 5;
+    pc->offset = 518u * 388u - GOLDEN_PREVIEW_DATA;
+    pc->length = GOLDEN_PREVIEW_DATA;
+    for (int i = 0; i < GOLDEN_PREVIEW_DATA; i++)
+        golden_preview_data[i] = (uint8_t)(37 * i + 11);
+    pc->data = golden_preview_data;
 }
 
 /* Largest vector file; every golden frame and the record fit. */

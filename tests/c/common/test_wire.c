@@ -262,6 +262,111 @@ static void test_dots_checks(void **state)
     assert_int_equal(decode(DC_MSG_DOTS, payload, n, &m), DC_WIRE_E_TRAILING);
 }
 
+static void put_preview(uint8_t *p, uint16_t width, uint16_t chunk, uint32_t rate)
+{
+    dc_put_u16le(p, width);
+    dc_put_u16le(p + 2, chunk);
+    dc_put_u32le(p + 4, rate);
+}
+
+static void test_preview_request_limits(void **state)
+{
+    (void)state;
+    dc_msg m;
+    uint8_t p[DC_PREVIEW_SIZE];
+    const struct {
+        uint16_t width, chunk;
+        uint32_t rate;
+        dc_wire_status want;
+    } reqs[] = {
+        {0, 0, 0, DC_WIRE_OK},           {16, 64, 1, DC_WIRE_OK},           {1024, 4096, 10000, DC_WIRE_OK},
+        {640, 4096, 5000, DC_WIRE_OK},   {15, 64, 1, DC_WIRE_E_RANGE},      {1025, 64, 1, DC_WIRE_E_RANGE},
+        {16, 63, 1, DC_WIRE_E_RANGE},    {16, 4097, 1, DC_WIRE_E_RANGE},    {16, 64, 0, DC_WIRE_E_RANGE},
+        {16, 64, 10001, DC_WIRE_E_RANGE}, {0, 64, 0, DC_WIRE_E_RANGE},      {0, 0, 1, DC_WIRE_E_RANGE},
+    };
+    for (size_t i = 0; i < sizeof reqs / sizeof reqs[0]; i++) {
+        put_preview(p, reqs[i].width, reqs[i].chunk, reqs[i].rate);
+        assert_int_equal(decode(DC_MSG_PREVIEW, p, sizeof p, &m), reqs[i].want);
+        dc_msg out;
+        memset(&out, 0, sizeof out);
+        out.type = DC_MSG_PREVIEW;
+        out.u.preview.max_width = reqs[i].width;
+        out.u.preview.max_chunk = reqs[i].chunk;
+        out.u.preview.max_rate_mfps = reqs[i].rate;
+        size_t n = 0;
+        assert_int_equal(dc_wire_encode(&out, payload, sizeof payload, &n), reqs[i].want);
+        if (reqs[i].want == DC_WIRE_OK) {
+            assert_int_equal(n, DC_PREVIEW_SIZE);
+            assert_memory_equal(payload, p, n);
+            assert_int_equal(m.u.preview.max_width, reqs[i].width);
+            assert_int_equal(m.u.preview.max_chunk, reqs[i].chunk);
+            assert_int_equal(m.u.preview.max_rate_mfps, reqs[i].rate);
+        }
+    }
+}
+
+static void test_preview_chunk_rules(void **state)
+{
+    (void)state;
+    dc_msg m, c = find("preview_chunk.bin")->msg;
+    size_t n = encode(&c);
+    assert_int_equal(n, DC_PREVIEW_CHUNK_FIXED_SIZE + GOLDEN_PREVIEW_DATA);
+    assert_int_equal(dc_get_u32le(payload + 10), 518u * 388u); /* total_size on the wire */
+    assert_int_equal(decode(DC_MSG_PREVIEW_CHUNK, payload, n, &m), DC_WIRE_OK);
+    assert_int_equal(m.u.preview_chunk.frame_id, 123456);
+    assert_int_equal(m.u.preview_chunk.scale, 5);
+    assert_int_equal(m.u.preview_chunk.offset, 518u * 388u - GOLDEN_PREVIEW_DATA);
+    assert_ptr_equal(m.u.preview_chunk.data, payload + DC_PREVIEW_CHUNK_FIXED_SIZE); /* borrowed */
+    assert_memory_equal(m.u.preview_chunk.data, golden_preview_data, GOLDEN_PREVIEW_DATA);
+
+    /* total_size must be width x height */
+    dc_put_u32le(payload + 10, 518u * 388u + 1u);
+    assert_int_equal(decode(DC_MSG_PREVIEW_CHUNK, payload, n, &m), DC_WIRE_E_RANGE);
+    n = encode(&c);
+    dc_put_u16le(payload + 18, GOLDEN_PREVIEW_DATA - 1); /* one byte more than it says */
+    assert_int_equal(decode(DC_MSG_PREVIEW_CHUNK, payload, n, &m), DC_WIRE_E_TRAILING);
+    dc_put_u16le(payload + 18, GOLDEN_PREVIEW_DATA + 1); /* one byte fewer */
+    assert_int_equal(decode(DC_MSG_PREVIEW_CHUNK, payload, n, &m), DC_WIRE_E_RANGE); /* and past the end */
+    dc_msg t = c;
+    t.u.preview_chunk.offset -= 1; /* the same length, one pixel earlier: fine */
+    assert_int_equal(decode(DC_MSG_PREVIEW_CHUNK, payload, encode(&t), &m), DC_WIRE_OK);
+    t.u.preview_chunk.offset = 518u * 388u - GOLDEN_PREVIEW_DATA + 1; /* past total_size */
+    assert_int_equal(dc_wire_encode(&t, payload, sizeof payload, &n), DC_WIRE_E_RANGE);
+    t = c;
+    t.u.preview_chunk.length = 0;
+    assert_int_equal(dc_wire_encode(&t, payload, sizeof payload, &n), DC_WIRE_E_RANGE);
+    static uint8_t big[DC_PREVIEW_MAX_CHUNK + 1];
+    t.u.preview_chunk.data = big;
+    t.u.preview_chunk.offset = 0;
+    t.u.preview_chunk.length = DC_PREVIEW_MAX_CHUNK;
+    assert_int_equal(encode(&t), dc_wire_max_payload(DC_MSG_PREVIEW_CHUNK));
+    t.u.preview_chunk.length = DC_PREVIEW_MAX_CHUNK + 1;
+    assert_int_equal(dc_wire_encode(&t, payload, sizeof payload, &n), DC_WIRE_E_RANGE);
+    t = c;
+    t.u.preview_chunk.data = NULL;
+    assert_int_equal(dc_wire_encode(&t, payload, sizeof payload, &n), DC_WIRE_E_ARG);
+    /* sizes: 1..1024 each, and the frame shown at most 8192 px */
+    const struct {
+        uint16_t w, h, scale;
+        dc_wire_status want;
+    } sizes[] = {
+        {1024, 1024, 8, DC_WIRE_OK},    {1025, 1, 1, DC_WIRE_E_RANGE}, {1, 1025, 1, DC_WIRE_E_RANGE},
+        {0, 10, 1, DC_WIRE_E_RANGE},    {1024, 10, 9, DC_WIRE_E_RANGE}, {1, 1, 8192, DC_WIRE_OK},
+        {1, 2, 4097, DC_WIRE_E_RANGE},  {16, 16, 0, DC_WIRE_E_RANGE},
+    };
+    for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++) {
+        t = c;
+        t.u.preview_chunk.width = sizes[i].w;
+        t.u.preview_chunk.height = sizes[i].h;
+        t.u.preview_chunk.scale = sizes[i].scale;
+        t.u.preview_chunk.offset = 0;
+        t.u.preview_chunk.length = 1;
+        assert_int_equal(dc_wire_encode(&t, payload, sizeof payload, &n), sizes[i].want);
+    }
+    assert_string_equal(dc_wire_type_name(DC_MSG_PREVIEW_CHUNK), "PREVIEW_CHUNK");
+    assert_string_equal(dc_nak_code_name(DC_NAK_BAD_PREVIEW), "BAD_PREVIEW");
+}
+
 static void test_largest_messages_fit_a_frame(void **state)
 {
     (void)state;
@@ -349,6 +454,8 @@ int main(void)
         cmocka_unit_test(test_set_target_is_parsed),
         cmocka_unit_test(test_range_checks),
         cmocka_unit_test(test_dots_checks),
+        cmocka_unit_test(test_preview_request_limits),
+        cmocka_unit_test(test_preview_chunk_rules),
         cmocka_unit_test(test_largest_messages_fit_a_frame),
         cmocka_unit_test(test_bad_record_inside_write_calib),
         cmocka_unit_test(test_mutation_fuzz),
