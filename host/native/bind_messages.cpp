@@ -53,6 +53,7 @@ struct MessageInput {
     dc_msg m;
     std::vector<dc_wire_dot> dots;
     std::string record;
+    std::string pixels; // PREVIEW_CHUNK's data, borrowed by m
 };
 
 void dots_from_dict(Fields &f, dc_msg_dots &m, std::vector<dc_wire_dot> &dots)
@@ -174,6 +175,25 @@ void message_from_dict(uint8_t type, const py::dict &d, MessageInput &in)
         std::memcpy(m.u.provision_key.key, key.data(), key.size());
         m.u.provision_key.auth_tag_len = static_cast<uint8_t>(tag.size());
         std::memcpy(m.u.provision_key.auth_tag, tag.data(), tag.size());
+        break;
+    }
+    case DC_MSG_PREVIEW:
+        m.u.preview.max_width = static_cast<uint16_t>(f.integer("max_width", 0, UINT16_MAX));
+        m.u.preview.max_chunk = static_cast<uint16_t>(f.integer("max_chunk", 0, UINT16_MAX));
+        m.u.preview.max_rate_mfps = static_cast<uint32_t>(f.integer("max_rate_mfps", 0, UINT32_MAX));
+        break;
+    case DC_MSG_PREVIEW_CHUNK: {
+        dc_msg_preview_chunk &c = m.u.preview_chunk;
+        c.frame_id = static_cast<uint32_t>(f.integer("frame_id", 0, UINT32_MAX));
+        c.width = static_cast<uint16_t>(f.integer("width", 0, UINT16_MAX));
+        c.height = static_cast<uint16_t>(f.integer("height", 0, UINT16_MAX));
+        c.scale = static_cast<uint16_t>(f.integer("scale", 0, UINT16_MAX));
+        c.offset = static_cast<uint32_t>(f.integer("offset", 0, UINT32_MAX));
+        in.pixels = f.raw("data");
+        if (in.pixels.size() > DC_PREVIEW_MAX_CHUNK)
+            throw_wire(type, DC_WIRE_E_RANGE);
+        c.length = static_cast<uint16_t>(in.pixels.size());
+        c.data = reinterpret_cast<const uint8_t *>(in.pixels.data());
         break;
     }
     case DC_MSG_ACK:
@@ -316,6 +336,21 @@ py::dict decode_message(const py::object &type_obj, const py::bytes &payload)
         const dc_msg_provision_key &k = m.u.provision_key;
         d["key"] = py::bytes(reinterpret_cast<const char *>(k.key), k.key_len);
         d["auth_tag"] = py::bytes(reinterpret_cast<const char *>(k.auth_tag), k.auth_tag_len);
+        break;
+    }
+    case DC_MSG_PREVIEW:
+        d["max_width"] = m.u.preview.max_width;
+        d["max_chunk"] = m.u.preview.max_chunk;
+        d["max_rate_mfps"] = m.u.preview.max_rate_mfps;
+        break;
+    case DC_MSG_PREVIEW_CHUNK: {
+        const dc_msg_preview_chunk &c = m.u.preview_chunk;
+        d["frame_id"] = c.frame_id;
+        d["width"] = c.width;
+        d["height"] = c.height;
+        d["scale"] = c.scale;
+        d["offset"] = c.offset;
+        d["data"] = py::bytes(reinterpret_cast<const char *>(c.data), c.length);
         break;
     }
     case DC_MSG_ACK:

@@ -250,6 +250,35 @@ MESSAGES[T.CALIB] = record_messages(T.CALIB)
 MESSAGES[T.PROVISION_KEY] = st.fixed_dictionaries(
     {"key": st.binary(min_size=16, max_size=64), "auth_tag": st.binary(max_size=64)}
 )
+MESSAGES[T.PREVIEW] = st.one_of(
+    st.just({"max_width": 0, "max_chunk": 0, "max_rate_mfps": 0}),
+    st.fixed_dictionaries(
+        {
+            "max_width": st.integers(16, 1024),
+            "max_chunk": st.integers(64, 4096),
+            "max_rate_mfps": st.integers(1, 10000),
+        }
+    ),
+)
+
+
+@st.composite
+def preview_chunks(draw: st.DrawFn) -> dict[str, Any]:
+    width, height = draw(st.integers(1, 1024)), draw(st.integers(1, 1024))
+    scale = draw(st.integers(1, 8192 // max(width, height)))
+    data = draw(st.binary(min_size=1, max_size=min(4096, width * height)))
+    offset = draw(st.integers(0, width * height - len(data)))
+    return {
+        "frame_id": draw(u32),
+        "width": width,
+        "height": height,
+        "scale": scale,
+        "offset": offset,
+        "data": data,
+    }
+
+
+MESSAGES[T.PREVIEW_CHUNK] = preview_chunks()
 
 
 def test_every_type_has_a_strategy() -> None:

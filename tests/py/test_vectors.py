@@ -215,6 +215,25 @@ def golden_messages() -> list[tuple[str, T, int, dict[str, Any]]]:
             10,
             {"key": bytes(range(32)), "auth_tag": b"\xa5" * 32},
         ),
+        (
+            "preview.bin",
+            T.PREVIEW,
+            11,
+            {"max_width": 640, "max_chunk": 4096, "max_rate_mfps": 5000},
+        ),
+        (
+            "preview_chunk.bin",
+            T.PREVIEW_CHUNK,
+            0xBEF1,
+            {
+                "frame_id": 123456,
+                "width": 518,
+                "height": 388,
+                "scale": 5,
+                "offset": 518 * 388 - 300,
+                "data": bytes((37 * i + 11) & 0xFF for i in range(300)),
+            },
+        ),
     ]
 
 

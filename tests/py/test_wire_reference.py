@@ -138,6 +138,9 @@ DOTS = [
     },
 ]
 
+# The last chunk of a 518 x 388 preview: bytes 37 i + 11 (mod 256).
+PREVIEW_DATA = bytes((37 * i + 11) % 256 for i in range(300))
+
 # file -> (message type, seq, description)
 EXPECTED: dict[str, tuple[str, int, dict[str, Any]]] = {
     "hello.bin": ("HELLO", 1, {"host_version": "dotcal 0.1.0"}),
@@ -249,6 +252,19 @@ EXPECTED: dict[str, tuple[str, int, dict[str, Any]]] = {
         "PROVISION_KEY",
         10,
         {"key": bytes(range(32)), "tag": b"\xa5" * 32},
+    ),
+    "preview.bin": ("PREVIEW", 11, {"max_width": 640, "max_chunk": 4096, "max_rate_mfps": 5000}),
+    "preview_chunk.bin": (
+        "PREVIEW_CHUNK",
+        0xBEF1,
+        {
+            "frame_id": 123456,
+            "width": 518,
+            "height": 388,
+            "scale": 5,
+            "offset": 518 * 388 - 300,
+            "data": PREVIEW_DATA,
+        },
     ),
 }
 
@@ -600,7 +616,8 @@ EDGES: list[tuple[str, str, Change, bool]] = [
     ("stats.bin", "mean = max", msg(detect_mean_us=12050), True),
     ("stats.bin", "mean > max", msg(detect_mean_us=12051), False),
     ("ack.bin", "ACK of PROVISION_KEY", msg(acked_type=0x10), True),
-    ("ack.bin", "ACK of an unknown type", msg(acked_type=0x11), False),
+    ("ack.bin", "ACK of PREVIEW", msg(acked_type=0x11), True),
+    ("ack.bin", "ACK of an unknown type", msg(acked_type=0x13), False),
     ("nak.bin", "NAK of an unknown type", msg(acked_type=0xFF), True),
     ("log.bin", "a 255-byte text", msg(text="t" * 255), True),
     ("log.bin", "a text holding NUL", msg(text="a\0b"), False),
@@ -609,6 +626,36 @@ EDGES: list[tuple[str, str, Change, bool]] = [
     ("provision_key.bin", "a 16-byte key", msg(key=b"k" * 16), True),
     ("provision_key.bin", "a 15-byte key", msg(key=b"k" * 15), False),
     ("provision_key.bin", "a 65-byte key", msg(key=b"k" * 65), False),
+    ("preview.bin", "previews off", msg(max_width=0, max_chunk=0, max_rate_mfps=0), True),
+    ("preview.bin", "off with a rate", msg(max_width=0, max_chunk=0), False),
+    ("preview.bin", "off with a chunk size", msg(max_width=0, max_rate_mfps=0), False),
+    ("preview.bin", "max_width 16", msg(max_width=16), True),
+    ("preview.bin", "max_width 15", msg(max_width=15), False),
+    ("preview.bin", "max_width 1024", msg(max_width=1024), True),
+    ("preview.bin", "max_width 1025", msg(max_width=1025), False),
+    ("preview.bin", "max_chunk 64", msg(max_chunk=64), True),
+    ("preview.bin", "max_chunk 63", msg(max_chunk=63), False),
+    ("preview.bin", "max_chunk 4097", msg(max_chunk=4097), False),
+    ("preview.bin", "10 previews a second", msg(max_rate_mfps=10000), True),
+    ("preview.bin", "over 10 a second", msg(max_rate_mfps=10001), False),
+    ("preview.bin", "a rate of 0", msg(max_rate_mfps=0), False),
+    ("preview.bin", "one preview per 1000 s", msg(max_rate_mfps=1), True),
+    ("preview_chunk.bin", "the first chunk", msg(offset=0), True),
+    ("preview_chunk.bin", "a chunk past total_size", msg(offset=518 * 388 - 299), False),
+    ("preview_chunk.bin", "4096 bytes", msg(offset=0, data=b"\x01" * 4096), True),
+    ("preview_chunk.bin", "4097 bytes", msg(offset=0, data=b"\x01" * 4097), False),
+    ("preview_chunk.bin", "no bytes", msg(data=b""), False),
+    ("preview_chunk.bin", "1024 x 1024 at scale 8", msg(width=1024, height=1024, scale=8, offset=0), True),
+    ("preview_chunk.bin", "a frame over 8192 px", msg(width=1024, height=1024, scale=9, offset=0), False),
+    ("preview_chunk.bin", "height 1025", msg(width=1, height=1025, scale=1, offset=0), False),
+    ("preview_chunk.bin", "width 0", msg(width=0, offset=0), False),
+    ("preview_chunk.bin", "scale 0", msg(scale=0), False),
+    (
+        "preview_chunk.bin",
+        "1 x 1 at scale 8192",
+        msg(width=1, height=1, scale=8192, offset=0, data=b"\x07"),
+        True,
+    ),
 ]
 
 

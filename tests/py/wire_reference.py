@@ -51,6 +51,9 @@ TEXT_MAX = 255
 SPEC_MAX = 64
 TAG_MAX = 64
 KEY_MIN, KEY_MAX = 16, 64
+PREVIEW_WIDTH_MIN, PREVIEW_SIDE_MAX = 16, 1024
+PREVIEW_CHUNK_MIN, PREVIEW_CHUNK_MAX = 64, 4096
+PREVIEW_RATE_MAX_MFPS = 10000
 RECORD_MAGIC = 0x4C414344
 RECORD_FIXED_SIZE = 160
 RECORD_MAX_SIZE = 131320
@@ -384,6 +387,27 @@ class Count:
 
 
 @dataclass(frozen=True)
+class Product:
+    """A value that must be the product of two fields read before it
+    (total_size = width x height); not in the description."""
+
+    what: str
+    fmt: str
+    factors: tuple[str, str]
+    name: None = None
+
+    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
+        v = r.unpack(self.fmt, self.what)
+        a, b = (out[k] for k in self.factors)
+        if v != a * b:
+            raise WireError(f"{self.what} = {v}, not {self.factors[0]} x {self.factors[1]} = {a * b}")
+
+    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+        a, b = (desc[k] for k in self.factors)
+        w += _pack(self.fmt, a * b, self.what)
+
+
+@dataclass(frozen=True)
 class Derived:
     """A value the enclosing structure computes (total_length); kept in ctx."""
 
@@ -599,6 +623,7 @@ NAK_CODE = {
     11: "BUSY",
     12: "INTERNAL",
     13: "WRITE_PROTECTED",
+    14: "BAD_PREVIEW",
 }
 
 DOT = (
@@ -649,6 +674,25 @@ def _info_rules(m: Description) -> None:
 
 def _ack_rules(m: Description) -> None:
     _rule(m["acked_type"] in BY_TYPE, f"ACK of unknown type {m['acked_type']}")
+
+
+def _preview_rules(m: Description) -> None:
+    if m["max_width"] == 0:
+        _rule(
+            m["max_chunk"] == m["max_rate_mfps"] == 0, "previews off: max_chunk and max_rate_mfps must be 0"
+        )
+        return
+    _rule(PREVIEW_WIDTH_MIN <= m["max_width"] <= PREVIEW_SIDE_MAX, "max_width outside 16..1024")
+    _rule(PREVIEW_CHUNK_MIN <= m["max_chunk"] <= PREVIEW_CHUNK_MAX, "max_chunk outside 64..4096")
+    _rule(1 <= m["max_rate_mfps"] <= PREVIEW_RATE_MAX_MFPS, "max_rate_mfps outside 1..10000")
+
+
+def _preview_chunk_rules(m: Description) -> None:
+    _rule(
+        m["width"] * m["scale"] <= IMAGE_MAX and m["height"] * m["scale"] <= IMAGE_MAX,
+        "the frame shown is over 8192 px",
+    )
+    _rule(m["offset"] + len(m["data"]) <= m["width"] * m["height"], "the chunk ends past total_size")
 
 
 def _stats_rules(m: Description) -> None:
@@ -769,6 +813,26 @@ MESSAGES: dict[str, Message] = {
             0x10,
             "PROVISION_KEY",
             (Blob("key", "B", KEY_MIN, KEY_MAX), Blob("tag", "B", 0, TAG_MAX)),
+        ),
+        Message(
+            0x11,
+            "PREVIEW",
+            (Int("max_width", "H"), Int("max_chunk", "H"), Int("max_rate_mfps", "I")),
+            (_preview_rules,),
+        ),
+        Message(
+            0x12,
+            "PREVIEW_CHUNK",
+            (
+                Int("frame_id", "I"),
+                Int("width", "H", 1, PREVIEW_SIDE_MAX),
+                Int("height", "H", 1, PREVIEW_SIDE_MAX),
+                Int("scale", "H", 1),
+                Product("total_size", "I", ("width", "height")),
+                Int("offset", "I"),
+                Blob("data", "H", 1, PREVIEW_CHUNK_MAX),
+            ),
+            (_preview_chunk_rules,),
         ),
     )
 }

@@ -42,6 +42,11 @@ STATS          frames, dropped, detect_mean_us, detect_max_us, rate_mfps,
                bad_version, bad_length)
 PROVISION_KEY  key: bytes (16..64); auth_tag: bytes (<= 64; HMAC by the
                current key when one is set, else empty)
+PREVIEW        max_width: int (16..1024 px); max_chunk: int (64..4096 bytes);
+               max_rate_mfps: int (1..10000); all three 0 = previews off
+PREVIEW_CHUNK  frame_id: int (the DOTS frame it shows); width, height: int
+               (the preview's size); scale: int (sensor px per preview px);
+               offset: int (first pixel, row-major); data: bytes (grey levels)
 =============  ================================================================
 
 Calibration record dict (``encode_calib`` / ``decode_calib``): sequence: int;
@@ -84,6 +89,8 @@ class MessageType(enum.IntEnum):
     GET_STATS = 0x0E
     STATS = 0x0F
     PROVISION_KEY = 0x10
+    PREVIEW = 0x11
+    PREVIEW_CHUNK = 0x12
 
 
 class NakCode(enum.IntEnum):
@@ -100,6 +107,7 @@ class NakCode(enum.IntEnum):
     BUSY = 11
     INTERNAL = 12
     WRITE_PROTECTED = 13
+    BAD_PREVIEW = 14
 
 
 class LogLevel(enum.IntEnum):
