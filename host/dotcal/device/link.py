@@ -4,7 +4,10 @@
 path such as ``/dev/ttyACM0`` or the emulator's ``/dev/pts/N``, or a URL such
 as ``socket://host:port``), numbers every request, and waits for the answer
 with the same sequence number. DOTS and LOG frames that arrive meanwhile are
-kept for ``next_dots`` / ``logs``. Errors name the port and say what to do.
+kept for ``next_dots`` / ``logs``; PREVIEW_CHUNK frames are joined into
+whole previews (``request_preview``, ``next_preview``, ``latest_preview``),
+so a screen can show the newest preview beside the newest DOTS. Errors name
+the port and say what to do.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ except ImportError:  # not POSIX
     _IO_ERRORS = (serial.SerialException, OSError)
 
 from dotcal.device import protocol
+from dotcal.device.preview import OFF, Preview, PreviewAssembler, PreviewSettings
 from dotcal.device.protocol import Message, MessageType, NakCode
 from dotcal.errors import DotcalError
 
@@ -41,6 +45,7 @@ _ANSWERS: dict[MessageType, tuple[MessageType, ...]] = {
     MessageType.READ_CALIB: (MessageType.CALIB,),
     MessageType.GET_STATS: (MessageType.STATS,),
     MessageType.PROVISION_KEY: (MessageType.ACK,),
+    MessageType.PREVIEW: (MessageType.ACK,),
 }
 
 
@@ -106,6 +111,8 @@ class Session:
         self._pending: collections.deque[Message] = collections.deque()
         self.dots: collections.deque[Message] = collections.deque(maxlen=max_dots)
         self.logs: list[Message] = []
+        self.previews: collections.deque[Preview] = collections.deque(maxlen=4)
+        self.preview_frames = PreviewAssembler()
         self.bytes_received = 0
 
     def __enter__(self) -> Self:
@@ -158,6 +165,9 @@ class Session:
                 self.dots.append(m)
             elif m.type == MessageType.LOG and m.error is None:
                 self.logs.append(m)
+            elif m.type == MessageType.PREVIEW_CHUNK:
+                if m.error is None and (p := self.preview_frames.feed(m.fields)) is not None:
+                    self.previews.append(p)
             else:
                 self._pending.append(m)
 
@@ -201,6 +211,24 @@ class Session:
                 raise LinkError(f"{self.port}: no DOTS frame within the timeout (is the stream started?)")
             self._poll(min(left, 0.1))
         return self.dots.popleft()
+
+    def next_preview(self, timeout: float | None = None) -> Preview:
+        """The oldest whole preview not yet taken, waiting for one if needed."""
+        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+        while not self.previews:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise LinkError(
+                    f"{self.port}: no whole preview within the timeout (previews asked for, stream started, "
+                    "and a link fast enough for their size and rate?)"
+                )
+            self._poll(min(left, 0.1))
+        return self.previews.popleft()
+
+    @property
+    def latest_preview(self) -> Preview | None:
+        """The newest whole preview received (kept), or None."""
+        return self.previews[-1] if self.previews else None
 
     def drain(self, seconds: float = 0.0) -> None:
         """Reads and keeps (bounded) whatever arrives for `seconds`."""
@@ -252,6 +280,17 @@ class Session:
         auth_tag: the station key's tag (station_key.sign_record), if one is set."""
         fields = {"record": record, "auth_tag": auth_tag}
         return int(self.request(MessageType.WRITE_CALIB, fields, timeout).fields["value"])
+
+    def request_preview(self, settings: PreviewSettings) -> tuple[int, int]:
+        """Asks for previews (``preview.OFF`` stops them); returns the (width,
+        height) the camera will send, (0, 0) for off. NakError BAD_PREVIEW when
+        the camera refuses. Previews come with the stream's frames."""
+        value = int(self.request(MessageType.PREVIEW, settings.fields()).fields["value"])
+        self.previews.clear()
+        return value & 0xFFFF, value >> 16
+
+    def stop_preview(self) -> None:
+        self.request_preview(OFF)
 
     def provision_key(self, key: bytes, auth_tag: bytes = b"") -> None:
         """Sets the station key; auth_tag signs it with the current key, if any."""
