@@ -17,12 +17,13 @@
 static void usage(FILE *f)
 {
     fprintf(f, "usage: dotcam-emu [--scenario FILE.json] --store DIR [--link PATH] [--gpio FILE]\n"
-               "                  [--truth FILE.jsonl] [--power-cut-after N]\n"
+               "                  [--truth FILE.jsonl] [--frames DIR] [--power-cut-after N]\n"
                "  --scenario FILE     camera, board, rendering, motion (default: the seed paper's rig)\n"
                "  --store DIR         calibration store (two slot files, created when missing)\n"
                "  --link PATH         make PATH a symlink to the pty\n"
                "  --gpio FILE         control file; a line write_protect=1 asserts write-protect\n"
                "  --truth FILE        write each frame's pose and dot truth as one JSON line\n"
+               "  --frames DIR        write each rendered frame as DIR/FRAME_ID.pgm\n"
                "  --power-cut-after N cut the power after the N-th store step (write, fsync, rename,\n"
                "                      fsync dir; counted over all saves) and exit with status %d\n"
                "SIGUSR1 is one trigger edge. Prints 'serial port: /dev/pts/N' first, runs until killed.\n",
@@ -44,7 +45,7 @@ static dc_store_status save_or_die(void *ctx, const uint8_t *rec, size_t len, ui
 
 /* The emulated hardware; what is open is what close_rig closes. */
 typedef struct {
-    const char *store_dir, *link_path, *gpio_path, *truth_path;
+    const char *store_dir, *link_path, *gpio_path, *truth_path, *frames_dir;
     long power_cut;
     dc_emu_scenario scenario;
     dc_emu_cam cam;
@@ -85,6 +86,11 @@ static int open_rig(void *ctx, dc_program *p, dc_app_config *cfg)
         return -1;
     }
     r->cam_open = 1;
+    if (r->frames_dir != NULL && dc_emu_cam_save_frames(&r->cam, r->frames_dir, err, sizeof err) != 0) {
+        fprintf(stderr, "dotcam-emu: camera: %s\n", err);
+        close_rig(r, p);
+        return -1;
+    }
     cfg->camera = dc_emu_cam_hal(&r->cam);
     dc_emu_gpio_init(&r->gpio, &r->scenario, r->gpio_path, clock);
     cfg->gpio = dc_emu_gpio_hal(&r->gpio);
@@ -131,6 +137,8 @@ int main(int argc, char **argv)
             r.gpio_path = v;
         else if (strcmp(a, "--truth") == 0)
             r.truth_path = v;
+        else if (strcmp(a, "--frames") == 0)
+            r.frames_dir = v;
         else if (strcmp(a, "--power-cut-after") == 0) {
             if (dc_cli_long(v, 1, 1000000, &r.power_cut) != 0) {
                 fprintf(stderr, "dotcam-emu: --power-cut-after needs a whole number 1..1000000, got '%s'\n", v);

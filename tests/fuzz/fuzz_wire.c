@@ -10,9 +10,11 @@
  * maximum and re-encodes to the very same bytes, and one byte less of
  * output space is refused; strings come out terminated and UTF-8; DOTS
  * never writes past the caller's array; a DC_WIRE_E_CALIB names the
- * record's own error. */
+ * record's own error; a PREVIEW_CHUNK's pixels are the payload's last
+ * bytes and lie inside its frame; a PREVIEW is off or within every limit. */
 #include <string.h>
 
+#include "common/image.h"
 #include "common/wire.h"
 #include "tests/fuzz/fuzz_record.h"
 #include "tests/fuzz/fuzz_util.h"
@@ -30,8 +32,10 @@ static void check_name(const uint8_t len, const char *text, size_t max)
 #define CHECK_NAME(n) check_name((n).len, (n).text, DC_WIRE_NAME_MAX)
 #define CHECK_TEXT(n) check_name((n).len, (n).text, DC_WIRE_TEXT_MAX)
 
-static void check_fields(const dc_msg *m)
+static void check_fields(const dc_msg *m, const uint8_t *payload, size_t len)
 {
+    const dc_msg_preview *p = &m->u.preview;
+    const dc_msg_preview_chunk *c = &m->u.preview_chunk;
     switch (m->type) {
     case DC_MSG_HELLO: CHECK_NAME(m->u.hello.host_version); break;
     case DC_MSG_INFO:
@@ -52,6 +56,22 @@ static void check_fields(const dc_msg *m)
         FUZZ_CHECK(dc_calib_validate(m->u.calib.record, m->u.calib.record_len) == DC_CALIB_OK);
         break;
     case DC_MSG_NAK: CHECK_TEXT(m->u.nak.text); break;
+    case DC_MSG_PREVIEW:
+        if (p->max_width == 0)
+            FUZZ_CHECK(p->max_chunk == 0 && p->max_rate_mfps == 0);
+        else
+            FUZZ_CHECK(p->max_width >= DC_PREVIEW_MIN_WIDTH && p->max_width <= DC_PREVIEW_MAX_WIDTH &&
+                       p->max_chunk >= DC_PREVIEW_MIN_CHUNK && p->max_chunk <= DC_PREVIEW_MAX_CHUNK &&
+                       p->max_rate_mfps >= 1 && p->max_rate_mfps <= DC_PREVIEW_MAX_RATE_MFPS);
+        break;
+    case DC_MSG_PREVIEW_CHUNK:
+        FUZZ_CHECK(c->length >= 1 && c->length <= DC_PREVIEW_MAX_CHUNK);
+        FUZZ_CHECK(c->data == payload + len - c->length && len == DC_PREVIEW_CHUNK_FIXED_SIZE + (size_t)c->length);
+        FUZZ_CHECK((uint64_t)c->offset + c->length <= (uint64_t)c->width * c->height);
+        FUZZ_CHECK(c->width <= DC_PREVIEW_MAX_WIDTH && c->height <= DC_PREVIEW_MAX_HEIGHT);
+        FUZZ_CHECK((uint32_t)c->width * c->scale <= DC_IMAGE_MAX_WIDTH &&
+                   (uint32_t)c->height * c->scale <= DC_IMAGE_MAX_HEIGHT);
+        break;
     case DC_MSG_LOG: CHECK_TEXT(m->u.log.text); break;
     default: break;
     }
@@ -104,7 +124,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (s == DC_WIRE_OK) {
         FUZZ_CHECK(m.type == type);
         FUZZ_CHECK(len <= dc_wire_max_payload(type));
-        check_fields(&m);
+        check_fields(&m, payload, len);
         size_t written = 0;
         FUZZ_CHECK(dc_wire_encode(&m, out, sizeof out, &written) == DC_WIRE_OK);
         FUZZ_CHECK(written == len);

@@ -1,5 +1,8 @@
+#include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "firmware/hal/emu/emu.h"
 #include "firmware/hal/emu/render/truth.h"
@@ -49,6 +52,35 @@ void dc_emu_cam_destroy(dc_emu_cam *c)
     c->renderer = NULL;
     c->pixels = NULL;
     c->truth = NULL;
+}
+
+int dc_emu_cam_save_frames(dc_emu_cam *c, const char *dir, char *err, size_t err_cap)
+{
+    if (access(dir, W_OK | X_OK) != 0) {
+        snprintf(err, err_cap, "cannot write frames into %s: %s", dir, strerror(errno));
+        return -1;
+    }
+    c->frames_dir = dir;
+    return 0;
+}
+
+/* Written under a temporary name and renamed, so a reader never sees half a frame. */
+static void write_frame(const dc_emu_cam *c, uint32_t frame_id)
+{
+    char path[4096], tmp[4200];
+    int w = c->scenario->camera.width, h = c->scenario->camera.height;
+    if (snprintf(path, sizeof path, "%s/%u.pgm", c->frames_dir, frame_id) >= (int)sizeof path)
+        return;
+    snprintf(tmp, sizeof tmp, "%s.part", path);
+    FILE *f = fopen(tmp, "wb");
+    if (f == NULL)
+        return;
+    fprintf(f, "P5\n%d %d\n255\n", w, h);
+    size_t n = fwrite(c->pixels, 1, (size_t)w * (size_t)h, f);
+    if (fclose(f) == 0 && n == (size_t)w * (size_t)h)
+        rename(tmp, path);
+    else
+        unlink(tmp);
 }
 
 static void get_info(void *ctx, dc_camera_info *info)
@@ -107,6 +139,8 @@ static int capture(void *ctx, dc_camera_frame *frame)
     uint32_t id = (uint32_t)c->frames;
     if (c->truth != NULL)
         write_truth(c, id, view, still, &pose);
+    if (c->frames_dir != NULL)
+        write_frame(c, id);
     if (dc_image_init(&frame->image, s->camera.width, s->camera.height, s->camera.width, c->pixels) != 0)
         return -1;
     frame->timestamp_us = t;

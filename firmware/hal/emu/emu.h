@@ -29,11 +29,17 @@ typedef struct {
     dc_dot_truth *truth_dots; /* the last pose's truth, reused while the board is held */
     int truth_count;
     dc_emu_pose truth_pose;
+    const char *frames_dir; /* when not NULL, every rendered frame is written there */
 } dc_emu_cam;
 
 int dc_emu_cam_create(dc_emu_cam *c, const dc_emu_scenario *s, dc_clock clock, const char *truth_path, char *err,
                       size_t err_cap);
 void dc_emu_cam_destroy(dc_emu_cam *c);
+/* Writes every frame rendered from now on as DIR/FRAME_ID.pgm (binary PGM,
+ * FRAME_ID as in DOTS; each file appears whole, by rename), so tests can
+ * compare what the camera sent with the very pixels it saw. Returns 0, or
+ * -1 with a message when dir is not a writable folder. */
+int dc_emu_cam_save_frames(dc_emu_cam *c, const char *dir, char *err, size_t err_cap);
 dc_camera dc_emu_cam_hal(dc_emu_cam *c);
 
 /* ---- link: a pseudo-terminal ------------------------------------------------- */

@@ -102,7 +102,7 @@ class PreviewAssembler:
     """Joins PREVIEW_CHUNK fields into Previews by PROTOCOL.md 3.7's rule:
     a chunk at offset 0 starts a frame, a chunk at the next offset of the
     frame in progress continues it, anything else drops that frame.
-    ``completed`` and ``dropped`` count frames."""
+    ``completed`` and ``dropped`` count frames, ``chunks`` the chunks fed."""
 
     def __init__(self) -> None:
         self._key: tuple[int, int, int, int] | None = None
@@ -110,9 +110,11 @@ class PreviewAssembler:
         self._next = 0
         self.completed = 0
         self.dropped = 0
+        self.chunks = 0
 
     def feed(self, chunk: Mapping[str, Any]) -> Preview | None:
         """The preview this chunk completes, else None."""
+        self.chunks += 1
         key = (chunk["frame_id"], chunk["width"], chunk["height"], chunk["scale"])
         data: bytes = chunk["data"]
         offset: int = chunk["offset"]
