@@ -33,7 +33,8 @@ size_t dc_app_memory_bytes(int32_t width, int32_t height)
 {
     return align16(APP_RX_CAP) + align16(APP_PAYLOAD_CAP) + align16(APP_REPLY_CAP) + 2 * align16(APP_DOTS_FRAME_CAP) +
            2 * align16(DC_CALIB_MAX_SIZE) + align16(DC_TARGET_MAX_DOTS * sizeof(dc_dot)) +
-           align16(DC_TARGET_MAX_DOTS * sizeof(dc_wire_dot)) + align16(detect_scratch_bytes(width, height)) + 64;
+           align16(DC_TARGET_MAX_DOTS * sizeof(dc_wire_dot)) + align16(detect_scratch_bytes(width, height)) +
+           dc_app_preview_bytes(width, height) + 64;
 }
 
 uint64_t dc_app_now_us(const dc_app *app) { return app->cfg.clock.now_us(app->cfg.clock.ctx); }
@@ -105,6 +106,10 @@ int dc_app_init(dc_app *app, const dc_app_config *cfg, void *mem, size_t mem_byt
     dc_arena_init(&app->arena, detect_mem, scratch);
     dc_frame_decoder_init(&app->rx, rx, APP_RX_CAP);
     dc_outbox_init(&app->out, reply, APP_REPLY_CAP, d0, d1, APP_DOTS_FRAME_CAP);
+    if (dc_app_preview_init(app, &carve) != 0) {
+        snprintf(err, err_cap, "memory block too small");
+        return -1;
+    }
     app->start_us = dc_app_now_us(app);
     load_calibration(app);
     dc_app_load_station_key(app);
@@ -131,8 +136,7 @@ void dc_app_send_reply(dc_app *app, const dc_msg *m, uint16_t seq)
 void dc_app_send_ack(dc_app *app, uint8_t type, uint16_t seq, uint32_t value)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_ACK;
+    dc_app_msg_init(&m, DC_MSG_ACK);
     m.u.ack.acked_type = type;
     m.u.ack.acked_seq = seq;
     m.u.ack.value = value;
@@ -142,8 +146,7 @@ void dc_app_send_ack(dc_app *app, uint8_t type, uint16_t seq, uint32_t value)
 void dc_app_send_nak(dc_app *app, uint8_t type, uint16_t seq, uint16_t code, const char *text)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_NAK;
+    dc_app_msg_init(&m, DC_MSG_NAK);
     m.u.nak.acked_type = type;
     m.u.nak.acked_seq = seq;
     m.u.nak.code = code;
@@ -155,8 +158,7 @@ void dc_app_send_nak(dc_app *app, uint8_t type, uint16_t seq, uint16_t code, con
 void dc_app_send_log(dc_app *app, uint8_t level, const char *text)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_LOG;
+    dc_app_msg_init(&m, DC_MSG_LOG);
     m.u.log.level = level;
     m.u.log.uptime_ms = (dc_app_now_us(app) - app->start_us) / 1000u;
     if (dc_wire_text_set(&m.u.log.text, text) != DC_WIRE_OK)
@@ -236,8 +238,7 @@ static void capture_and_detect(dc_app *app)
     note_rate(app, frame.timestamp_us);
 
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_DOTS;
+    dc_app_msg_init(&m, DC_MSG_DOTS);
     dc_msg_dots *d = &m.u.dots;
     d->frame_id = frame.sequence;
     d->timestamp_us = frame.timestamp_us;
@@ -273,6 +274,8 @@ static void capture_and_detect(dc_app *app)
     }
     app->tx_seq++;
     dc_outbox_dots_commit(&app->out, written);
+    /* After the DOTS, which the outbox sends before any preview chunk. */
+    dc_app_preview_frame(app, &frame.image, frame.sequence, frame.timestamp_us);
 }
 
 /* Whether a frame is due now; otherwise *wait_us says how long to sleep. */
@@ -344,6 +347,7 @@ void dc_app_step(dc_app *app)
     if (due)
         capture_and_detect(app);
     int more = dc_outbox_pump(&app->out, &app->cfg.link);
+    more = dc_app_preview_send(app, more);
     if (!due)
         app->cfg.link.wait(app->cfg.link.ctx, wait_us, more);
 }

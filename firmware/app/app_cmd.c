@@ -38,8 +38,7 @@ static void reload_from_store(dc_app *app)
 static void answer_hello(dc_app *app, uint16_t seq)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_INFO;
+    dc_app_msg_init(&m, DC_MSG_INFO);
     dc_msg_info *i = &m.u.info;
     (void)dc_wire_name_set(&i->serial, app->serial);
     (void)dc_wire_name_set(&i->firmware_version, DC_APP_FIRMWARE_VERSION);
@@ -217,8 +216,7 @@ static void answer_read_calib(dc_app *app, const dc_frame *f)
         return;
     }
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_CALIB;
+    dc_app_msg_init(&m, DC_MSG_CALIB);
     m.u.calib.record = rec;
     m.u.calib.record_len = (uint32_t)app->calib_len;
     m.u.calib.slot = app->calib_slot;
@@ -228,8 +226,7 @@ static void answer_read_calib(dc_app *app, const dc_frame *f)
 static void answer_stats(dc_app *app, const dc_frame *f)
 {
     dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_STATS;
+    dc_app_msg_init(&m, DC_MSG_STATS);
     dc_app_fill_stats(app, &m.u.stats);
     dc_app_send_reply(app, &m, f->seq);
 }
@@ -246,7 +243,8 @@ void dc_app_handle_frame(dc_app *app, const dc_frame *f)
         return;
     }
     int tolerated = (f->type == DC_MSG_SET_TARGET && ws == DC_WIRE_E_TARGET) ||
-                    (f->type == DC_MSG_WRITE_CALIB && ws == DC_WIRE_E_CALIB);
+                    (f->type == DC_MSG_WRITE_CALIB && ws == DC_WIRE_E_CALIB) ||
+                    (f->type == DC_MSG_PREVIEW && ws == DC_WIRE_E_RANGE);
     if (ws != DC_WIRE_OK && !tolerated) {
         dc_app_send_nak(app, f->type, f->seq, DC_NAK_BAD_FRAME, dc_wire_status_text(ws));
         return;
@@ -265,6 +263,7 @@ void dc_app_handle_frame(dc_app *app, const dc_frame *f)
     case DC_MSG_READ_CALIB: answer_read_calib(app, f); break;
     case DC_MSG_GET_STATS: answer_stats(app, f); break;
     case DC_MSG_PROVISION_KEY: dc_app_answer_provision_key(app, f, &m.u.provision_key); break;
+    case DC_MSG_PREVIEW: dc_app_answer_preview(app, f, &m, ws); break;
     default:
         /* Messages a camera sends, never receives. */
         dc_app_send_nak(app, f->type, f->seq, DC_NAK_UNKNOWN_TYPE, "not a command the camera handles");
