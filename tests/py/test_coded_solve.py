@@ -21,6 +21,14 @@ Bounds: coded at most 1.02 (a systematic residual a quarter of the detector's er
 in quadrature, would already break it) and at least 0.9 (the fit takes ~1.5 % of the
 degrees of freedom); one diameter at least 2x pooled, for calibrate and for the poses:
 both sides fail if the per-dot diameters are lost.
+
+Views of any part of the board: the rig's close views cut down to the 4x4 window round
+their middle dot (16 dots, the least the detector locates a coded view from) cannot start
+Zhang's closed form and must join the refinement later. Over pose seeds 1-6, 11, 12, 21,
+23 every view was used, the model within 0.0050 px RMS and 0.020 px max of the truth
+(rotation-compensated, whole image) and each window view's pose within 0.089 mm and
+0.019 degrees of the renderer's; the test allows the acceptance's 0.01 / 0.05 px and
+0.25 mm / 0.05 degrees.
 """
 
 from __future__ import annotations
@@ -32,12 +40,15 @@ import pytest
 
 import coded_rig as cr
 from dotcal import _native
+from dotcal.geometry import rotation_matrix
 
 ONE_DIAMETER = "dots:24x16:20:d9"  # the coded board's spec without :coded
 SEEDS = (4, 12, 21)
 CODED_MAX_RATIO = 1.02
 CODED_MIN_RATIO = 0.9
 ONE_DIAMETER_MIN_RATIO = 2.0
+WINDOW_POSE_MM = 0.25
+WINDOW_POSE_DEG = 0.05
 
 
 @functools.cache
@@ -84,3 +95,30 @@ def test_single_view_pose_uses_each_dots_diameter(seed: int) -> None:
         n += k
     assert np.sqrt(one_sq / n) >= ONE_DIAMETER_MIN_RATIO * np.sqrt(det_sq / n)
     assert np.sqrt(coded_sq / n) <= CODED_MAX_RATIO * np.sqrt(det_sq / n)
+
+
+def _window(det: cr.Detected) -> cr.Detected:
+    """The detection cut down to the 4x4 dots round its middle one."""
+    r0 = int(np.median([d["row"] for d in det.dots]))
+    c0 = int(np.median([d["col"] for d in det.dots]))
+    dots = [d for d in det.dots if 0 <= d["row"] - r0 + 1 < 4 and 0 <= d["col"] - c0 + 1 < 4]
+    return cr.Detected(det.view, det.status, dots, det.wrong, det.unmatched, det.error)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_views_of_a_4x4_window_join_the_refinement(seed: int) -> None:
+    cam = cr.camera()
+    dets = [_window(d) if d.view.close else d for d in detections(seed)]
+    assert all(len(d.dots) == 16 for d in dets if d.view.close)
+    result = cr.solve(dets, cam)
+    assert [v["used"] for v in result["views"]] == [True] * len(dets)
+    em = cr.error_map(cam, result["camera"])
+    assert em.rms_rot <= 0.01
+    assert em.max_rot <= 0.05
+    for d, v in zip(dets, result["views"], strict=True):
+        if not d.view.close:
+            continue
+        truth = rotation_matrix(d.view.pose.rvec)
+        cos = (np.trace(truth.T @ rotation_matrix(np.asarray(v["rvec"]))) - 1.0) / 2.0
+        assert np.degrees(np.arccos(min(cos, 1.0))) <= WINDOW_POSE_DEG
+        assert np.linalg.norm(np.asarray(v["tvec"]) - d.view.pose.tvec) <= WINDOW_POSE_MM
