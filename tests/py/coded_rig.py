@@ -151,9 +151,13 @@ def _truth_index(dots: list[dict], truth: dict, max_px: float = 1.0) -> np.ndarr
     return out
 
 
+def render(view: RigView, cam: Camera | None = None) -> sim.View:
+    return sim.render_view(cam or camera(), TARGET, view.pose, seed=view.render_seed)
+
+
 def detect(view: RigView, cam: Camera | None = None) -> Detected:
     cam = cam or camera()
-    rendered = sim.render_view(cam, TARGET, view.pose, seed=view.render_seed)
+    rendered = render(view, cam)
     res = _native.detect(rendered.image, TARGET, allow_partial=True)
     idx = _truth_index(res["dots"], rendered.truth)
     rows, cols = rendered.truth["row"], rendered.truth["col"]

@@ -55,13 +55,15 @@ def detection_weights(detection: dict[str, Any]) -> np.ndarray:
 
 
 def detect_images(paths: Sequence[str | Path], target: str, polarity: str = "any") -> list[Detection]:
+    # A coded board's part-views carry their true (row, col), and the solver takes them.
+    partial = bool(_native.parse_target(target)["coded"])
     out = []
     for path in paths:
         image = load_grey(path)
-        det = _native.detect(image, target, polarity=polarity)
+        det = _native.detect(image, target, polarity=polarity, allow_partial=partial)
         height, width = image.shape[:2]
-        view = detection_to_view(det) if det["found"] else None
-        found = bool(det["found"])
+        found = det["status"] in ("found", "partial")
+        view = detection_to_view(det) if found else None
         out.append(Detection(str(path), width, height, found, det.get("reason"), view, det["detect_ms"]))
     return out
 
