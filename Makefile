@@ -16,6 +16,8 @@ PY_MODULE_LIST := $(shell mkdir -p build && find host/dotcal -name '*.py' | LC_A
   (cmp -s build/py-modules.new build/py-modules.txt || mv build/py-modules.new build/py-modules.txt); \
   rm -f build/py-modules.new; echo build/py-modules.txt)
 HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES) $(PY_MODULE_LIST)
+# A wheel copies the modules, so any change to one makes a new wheel.
+HOST_PY_SOURCES := $(shell find host/dotcal -name '*.py' 2>/dev/null)
 
 ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
@@ -79,7 +81,7 @@ native: $(VENV)/.native
 # A wheel of host/ with the native module inside, built in its own CMake
 # folder so it never disturbs the editable install's.
 wheel: build/dist/.wheel
-build/dist/.wheel: $(HOST_BUILD_INPUTS) $(VENV)/.deps
+build/dist/.wheel: $(HOST_BUILD_INPUTS) $(HOST_PY_SOURCES) $(VENV)/.deps
 	rm -rf build/dist && mkdir -p build/dist
 	flock build/.wheel.lock $(VPY) -m pip wheel --quiet --no-build-isolation --no-deps \
 	  -C build-dir=../build/wheel -C cmake.define.DOTCAL_WITH_RENDER=OFF -w build/dist ./host

@@ -26,7 +26,7 @@ CODED_SCENARIO = ROOT / "boards" / "emulator" / "scenario-coded.json"
 def test_live_calibration_with_partial_views_reaches_the_corners(tmp_path: Path) -> None:
     scenario = json.loads(CODED_SCENARIO.read_text())
     target = scenario["target"]
-    whole = len(_native.target_dots(target)["row"])
+    whole = len(_native.target_dots(target))
     with Emulator(tmp_path / "emu", tmp_path / "store", CODED_SCENARIO) as emu:
         res = CliRunner().invoke(
             main,
