@@ -17,28 +17,13 @@ from dotcal.calibration.accept import Verdict
 from dotcal.device import protocol
 from dotcal.storage import new_run_uuid, open_store
 from dotcal.storage.common import calibration_row, flash_row
+from record_synth import calib_record
 
 
 def station_record(station: str, i: int) -> bytes:
     """The record calibration i of a station flashes: the same bytes for the test that checks them."""
     digits = sum(ord(c) for c in station)
-    return protocol.encode_calib(
-        {
-            "sequence": i + 1,
-            "serial": f"{station}-CAM-{i % 5}",
-            "width": 800,
-            "height": 600,
-            "model": "opencv5",
-            "fx": 700.0 + i * 0.125 + digits * 1e-3,
-            "fy": 704.5,
-            "cx": 405.0,
-            "cy": 297.5,
-            "skew": 0.0,
-            "dist": [-0.22, 0.08, 0.0005, -0.0003, -0.01],
-            "pose": None,
-            "table": None,
-        }
-    )
+    return calib_record(f"{station}-CAM-{i % 5}", i + 1, fx=700.0 + i * 0.125 + digits * 1e-3)
 
 
 def station_result(station: str, i: int) -> dict[str, Any]:

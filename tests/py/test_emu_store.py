@@ -11,33 +11,18 @@ import pytest
 from click.testing import CliRunner
 
 from dotcal.cli import main
-from dotcal.device import protocol
 from dotcal.device.link import LinkError, NakError, Session
 from dotcal.device.protocol import NakCode
 from emu_util import EVENT_TIMEOUT_S, Emulator
+from record_synth import calib_record
 
 POWER_CUT_EXIT = 75
 SAVE_STEPS = ("write", "fsync", "rename", "fsync-dir")
 
 
 def record(sequence: int, fx: float = 701.25, serial: str = "EMU-TEST-42", width: int = 800) -> bytes:
-    return protocol.encode_calib(
-        {
-            "sequence": sequence,
-            "serial": serial,
-            "width": width,
-            "height": 600,
-            "model": "opencv5",
-            "fx": fx,
-            "fy": 704.5,
-            "cx": 405.0,
-            "cy": 297.5,
-            "skew": 0.0,
-            "dist": [-0.2201, 0.0799, 0.0005, -0.0003, -0.0101],
-            "pose": None,
-            "table": None,
-        }
-    )
+    dist = (-0.2201, 0.0799, 0.0005, -0.0003, -0.0101)
+    return calib_record(serial, sequence, fx=fx, width=width, dist=dist)
 
 
 def stored_crc(rec: bytes) -> int:

@@ -17,8 +17,9 @@ import result_synth as rs
 from dotcal.calibration.accept import Verdict, evaluate, parse_accept
 from dotcal.device import protocol
 from dotcal.storage import StorageError, new_run_uuid, open_store
-from dotcal.storage.export import export_history, history
+from dotcal.storage.export import export_history
 from pg_server import PgServer
+from record_synth import calib_record as record
 
 
 @pytest.fixture(scope="module")
@@ -26,26 +27,6 @@ def results() -> tuple[dict[str, Any], dict[str, Any]]:
     good = rs.make_result(n_views=3, noise_px=0.03, noisy_view=None, seed=1)
     bad = rs.make_result(n_views=3, noise_px=0.3, noisy_view=None, seed=2)
     return good, bad
-
-
-def record(serial: str, sequence: int, fx: float = 701.25) -> bytes:
-    return protocol.encode_calib(
-        {
-            "sequence": sequence,
-            "serial": serial,
-            "width": 800,
-            "height": 600,
-            "model": "opencv5",
-            "fx": fx,
-            "fy": 704.5,
-            "cx": 405.0,
-            "cy": 297.5,
-            "skew": 0.0,
-            "dist": [-0.22, 0.08, 0.0005, -0.0003, -0.01],
-            "pose": None,
-            "table": None,
-        }
-    )
 
 
 def verification(serial: str, sequence: int, crc: str) -> dict[str, Any]:
@@ -298,7 +279,7 @@ def test_history_filters(store_location: str, results: Any) -> None:
         _three_cameras(store, results)
 
         def pick(**filters: Any) -> list[tuple[str, str, str]]:
-            return [(r["serial"], r["station"], r["kind"]) for r in history(store, **filters)]
+            return [(r["serial"], r["station"], r["kind"]) for r in store.records(**filters)]
 
         assert pick(serial="CAM-1") == [
             ("CAM-1", "line1", "calibrate"),
@@ -325,9 +306,9 @@ def test_history_filters(store_location: str, results: Any) -> None:
         assert pick(verdict="PASS", kind="calibrate", station="line2") == [("CAM-3", "line2", "calibrate")]
         assert pick(serial="CAM-1", kind="verify", since="2025-01-08") == []
         with pytest.raises(StorageError, match="no time zone"):
-            history(store, since="2025-01-07T00:00:00")
+            store.records(since="2025-01-07T00:00:00")
         with pytest.raises(StorageError, match="unknown verdict"):
-            history(store, verdict="maybe")
+            store.records(verdict="maybe")
 
 
 def test_export_csv_and_json(store_location: str, results: Any) -> None:

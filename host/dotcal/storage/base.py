@@ -27,6 +27,7 @@ from dotcal.storage.common import (
     calibration_row,
     flash_row,
     thresholds_row,
+    time_bound,
     verification_row,
 )
 
@@ -152,14 +153,17 @@ class SQLStore(ABC):
         verdict: str | None = None,
     ) -> list[dict[str, Any]]:
         """Records, oldest first, optionally of one camera serial, one station, one kind
-        ("calibrate", "verify" or "restore"; all when None), from/until a UTC time
-        (inclusive, as the log writes them: '2025-01-06T07:58:12Z') and of one verdict
-        ("PASS" or "FAIL"). Every record has every RECORD_FIELDS key; those its kind
-        does not have are None."""
+        ("calibrate", "verify" or "restore"; all when None), since/until a date (its
+        whole day) or an ISO 8601 time with a zone (both ends included), and of one
+        verdict ("PASS" or "FAIL", either case). Every record has every RECORD_FIELDS
+        key; those its kind does not have are None."""
         if kind is not None and kind not in ALL_KINDS:
             raise StorageError(f"unknown record kind {kind!r}; choose from {', '.join(ALL_KINDS)}")
+        verdict = None if verdict is None else verdict.upper()
         if verdict is not None and verdict not in ("PASS", "FAIL"):
             raise StorageError(f"unknown verdict {verdict!r}; choose PASS or FAIL")
+        since = None if since is None else time_bound(since, end=False)
+        until = None if until is None else time_bound(until, end=True)
         where, args = [], []
         for column, op, value in (
             ("serial", "=", serial),

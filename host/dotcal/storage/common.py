@@ -9,10 +9,11 @@ import uuid
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, timedelta
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict, Unpack
 
 from dotcal.calibration.accept import Verdict, format_accept, parse_accept
 from dotcal.errors import DotcalError
+from dotcal.storage.schema import BY_KIND, FLASH_ACTIONS, SCHEMA_VERSION
 
 
 class StorageError(DotcalError, RuntimeError):
@@ -69,35 +70,12 @@ RECORD_FIELDS = (
 )
 
 #: The tables a run is logged in, by the kind of row (names in SQL come from here only).
-TABLES = {
-    "calibrate": "calibrations",
-    "verify": "verifications",
-    "flash": "flashes",
-    "thresholds": "station_settings",
-}
+TABLES = {kind: table.name for kind, table in BY_KIND.items()}
 
 #: Columns a row of each table carries from one store to another (everything but the local id).
 COLUMNS: dict[str, tuple[str, ...]] = {
-    "calibrate": (
-        "run_uuid", "serial", "time_utc", "station", "operator", "model", "width", "height",
-        "fx", "fy", "cx", "cy", "skew", "dist", "std", "rms_px", "rms_raw_px",
-        "physical_error_mean_mm", "views", "passed", "failures", "firmware", "thresholds",
-        "source", "result_json",
-    ),
-    "verify": (
-        "run_uuid", "serial", "time_utc", "station", "operator", "target", "calib_sequence",
-        "calib_crc", "model", "width", "height", "fx", "fy", "cx", "cy", "skew", "dist", "views",
-        "verify_rms_px", "verify_max_px", "verify_mean_mm", "verify_max_mm", "passed", "failures",
-        "firmware", "thresholds", "source", "result_json",
-    ),
-    "flash": (
-        "run_uuid", "serial", "time_utc", "station", "operator", "action", "calibration_uuid",
-        "restored_from", "sequence", "crc", "record", "firmware", "source",
-    ),
-    "thresholds": ("run_uuid", "station", "thresholds", "time_utc", "operator"),
-}  # fmt: skip
-
-FLASH_ACTIONS = ("calibrate", "restore")
+    kind: tuple(n for n in table.names(SCHEMA_VERSION) if n != "id") for kind, table in BY_KIND.items()
+}
 
 
 def default_db_path() -> Path:
@@ -162,6 +140,49 @@ def _need(value: str | None, what: str, kind: str) -> str:
     return value
 
 
+class RunFields(TypedDict, total=False):
+    """What a caller may say about any run it logs; what it leaves out is made up
+    (a new run key, the time now) or left empty."""
+
+    time_utc: str | None  # ISO 8601 with a zone
+    source: str | None  # where the run's input came from (a file, a port)
+    operator: str | None
+    run_uuid: str | None  # the key the station gave the run
+
+
+def _run(station: str, kind: str, run: RunFields) -> dict[str, Any]:
+    """Where, when, by whom and under which key a run was made: what every row has."""
+    when = run.get("time_utc")
+    return {
+        "run_uuid": run.get("run_uuid") or new_run_uuid(),
+        "time_utc": utc_time(when) if when else utc_now(),
+        "station": _need(station, "station id", kind),
+        "operator": run.get("operator") or None,
+    }
+
+
+def _camera(cam: dict[str, Any]) -> dict[str, Any]:
+    """The camera model a calibration produced or a verification checked."""
+    return {
+        "width": int(cam["width"]),
+        "height": int(cam["height"]),
+        **{k: float(cam[k]) for k in ("fx", "fy", "cx", "cy")},
+        "skew": float(cam.get("skew", 0.0)),
+        "dist": json.dumps(list(cam["dist"])),
+    }
+
+
+def _judged(result: dict[str, Any], verdict: Verdict, thresholds: str, source: str | None) -> dict[str, Any]:
+    """The verdict, the thresholds that decided it, and the whole result as JSON."""
+    return {
+        "passed": 1 if verdict.passed else 0,
+        "failures": json.dumps(verdict.failures),
+        "thresholds": format_accept(parse_accept(thresholds)),
+        "source": source,
+        "result_json": json.dumps(result, separators=(",", ":")),
+    }
+
+
 def calibration_row(
     result: dict[str, Any],
     *,
@@ -170,14 +191,10 @@ def calibration_row(
     verdict: Verdict,
     thresholds: str = "",
     firmware: str | None = None,
-    time_utc: str | None = None,
-    source: str | None = None,
-    operator: str | None = None,
-    run_uuid: str | None = None,
+    **run: Unpack[RunFields],
 ) -> Row:
     """The row of one calibration (a validated result dict), the whole result kept as JSON."""
     _need(serial, "camera serial", "calibration")
-    _need(station, "station id", "calibration")
     cam = result["camera"]
     std = result.get("std", {})
     phys = result.get("physical_error_mm") or {}
@@ -185,31 +202,17 @@ def calibration_row(
     return Row(
         "calibrate",
         {
-            "run_uuid": run_uuid or new_run_uuid(),
+            **_run(station, "calibration", run),
             "serial": serial,
-            "time_utc": utc_time(time_utc) if time_utc else utc_now(),
-            "station": station,
-            "operator": operator or None,
             "model": cam["model"],
-            "width": int(cam["width"]),
-            "height": int(cam["height"]),
-            "fx": float(cam["fx"]),
-            "fy": float(cam["fy"]),
-            "cx": float(cam["cx"]),
-            "cy": float(cam["cy"]),
-            "skew": float(cam.get("skew", 0.0)),
-            "dist": json.dumps(list(cam["dist"])),
+            **_camera(cam),
             "std": json.dumps({k: std.get(k) for k in ("fx", "fy", "cx", "cy", "skew", "dist")}),
             "rms_px": result.get("rms_px"),
             "rms_raw_px": result.get("rms_raw_px"),
             "physical_error_mean_mm": phys.get("mean"),
             "views": None if views is None else sum(1 for v in views if v.get("used", True)),
-            "passed": 1 if verdict.passed else 0,
-            "failures": json.dumps(verdict.failures),
             "firmware": firmware if firmware is not None else result.get("firmware"),
-            "thresholds": format_accept(parse_accept(thresholds)),
-            "source": source,
-            "result_json": json.dumps(result, separators=(",", ":")),
+            **_judged(result, verdict, thresholds, run.get("source")),
         },
     )
 
@@ -220,46 +223,28 @@ def verification_row(
     station: str,
     verdict: Verdict,
     thresholds: str = "",
-    time_utc: str | None = None,
-    source: str | None = None,
-    operator: str | None = None,
-    run_uuid: str | None = None,
+    **run: Unpack[RunFields],
 ) -> Row:
     """The row of one `dotcal verify` run (its result dict, kept whole as JSON)."""
     serial = _need(result.get("camera_serial") or "", "camera serial", "verification")
-    _need(station, "station id", "verification")
     calib = result["calibration"]
     return Row(
         "verify",
         {
-            "run_uuid": run_uuid or new_run_uuid(),
+            **_run(station, "verification", run),
             "serial": serial,
-            "time_utc": utc_time(time_utc) if time_utc else utc_now(),
-            "station": station,
-            "operator": operator or None,
             "target": result["target"],
             "calib_sequence": int(calib["sequence"]),
             "calib_crc": str(calib["crc"]),
             "model": calib.get("model"),
-            "width": int(calib["width"]),
-            "height": int(calib["height"]),
-            "fx": float(calib["fx"]),
-            "fy": float(calib["fy"]),
-            "cx": float(calib["cx"]),
-            "cy": float(calib["cy"]),
-            "skew": float(calib.get("skew", 0.0)),
-            "dist": json.dumps(list(calib["dist"])),
+            **_camera(calib),
             "views": len(result["views"]),
-            "verify_rms_px": float(result["verify_rms_px"]),
-            "verify_max_px": float(result["verify_max_px"]),
-            "verify_mean_mm": float(result["verify_mean_mm"]),
-            "verify_max_mm": float(result["verify_max_mm"]),
-            "passed": 1 if verdict.passed else 0,
-            "failures": json.dumps(verdict.failures),
+            **{
+                k: float(result[k])
+                for k in ("verify_rms_px", "verify_max_px", "verify_mean_mm", "verify_max_mm")
+            },
             "firmware": result.get("firmware"),
-            "thresholds": format_accept(parse_accept(thresholds)),
-            "source": source,
-            "result_json": json.dumps(result, separators=(",", ":")),
+            **_judged(result, verdict, thresholds, run.get("source")),
         },
     )
 
@@ -272,16 +257,13 @@ def flash_row(
     calibration_uuid: str | None = None,
     restored_from: str | None = None,
     firmware: str | None = None,
-    time_utc: str | None = None,
-    source: str | None = None,
-    operator: str | None = None,
-    run_uuid: str | None = None,
+    **run: Unpack[RunFields],
 ) -> Row:
     """The row of one calibration record written into a camera and read back: the
     exact bytes, with the serial, sequence and CRC they hold."""
     from dotcal.device import protocol
 
-    _need(station, "station id", "flash")
+    made = _run(station, "flash", run)
     if action not in FLASH_ACTIONS:
         raise StorageError(f"unknown flash action {action!r}; choose from {', '.join(FLASH_ACTIONS)}")
     record = bytes(record)
@@ -292,11 +274,8 @@ def flash_row(
     return Row(
         "flash",
         {
-            "run_uuid": run_uuid or new_run_uuid(),
+            **made,
             "serial": _need(fields["serial"], "camera serial", "flash"),
-            "time_utc": utc_time(time_utc) if time_utc else utc_now(),
-            "station": station,
-            "operator": operator or None,
             "action": action,
             "calibration_uuid": calibration_uuid,
             "restored_from": restored_from,
@@ -304,7 +283,7 @@ def flash_row(
             "crc": f"{int.from_bytes(record[-4:], 'little'):08x}",
             "record": record,
             "firmware": firmware,
-            "source": source,
+            "source": run.get("source"),
         },
     )
 
@@ -312,14 +291,10 @@ def flash_row(
 def thresholds_row(
     station: str, thresholds: str, *, operator: str | None = None, time_utc: str | None = None
 ) -> Row:
-    _need(station, "station id", "station")
     return Row(
         "thresholds",
         {
-            "run_uuid": new_run_uuid(),
-            "station": station,
+            **_run(station, "station", {"time_utc": time_utc, "operator": operator}),
             "thresholds": format_accept(parse_accept(thresholds)),
-            "time_utc": utc_time(time_utc) if time_utc else utc_now(),
-            "operator": operator or None,
         },
     )

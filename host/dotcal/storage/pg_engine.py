@@ -20,106 +20,32 @@ from typing import Any
 
 from dotcal.storage.base import SQLStore
 from dotcal.storage.common import StorageError, UnreachableError, utc_now
+from dotcal.storage.schema import (
+    CALIBRATIONS,
+    FLASHES,
+    SCHEMA_VERSION,
+    STATION_SETTINGS,
+    VERIFICATIONS,
+    create_indexes,
+    create_table,
+)
 from dotcal.storage.url import DatabaseURL
-
-SCHEMA_VERSION = 3
 
 #: Any fixed number: the key of the advisory lock that serialises migrations of one database.
 _MIGRATION_LOCK = 0x64_6F_74_63_61_6C  # "dotcal"
 
 _TABLES = ("calibrations", "verifications", "flashes", "station_settings", "dotcal_schema")
 
-_DOUBLE = "DOUBLE PRECISION"
-
 STEP_3 = [
     """CREATE FUNCTION dotcal_append_only() RETURNS trigger LANGUAGE plpgsql AS $$
 BEGIN
     RAISE EXCEPTION 'dotcal: % is append-only (% refused)', TG_TABLE_NAME, TG_OP;
 END $$""",
-    f"""CREATE TABLE calibrations (
-    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
-    run_uuid TEXT NOT NULL UNIQUE,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    operator TEXT,
-    model TEXT NOT NULL,
-    width INTEGER NOT NULL,
-    height INTEGER NOT NULL,
-    fx {_DOUBLE} NOT NULL, fy {_DOUBLE} NOT NULL, cx {_DOUBLE} NOT NULL, cy {_DOUBLE} NOT NULL,
-    skew {_DOUBLE} NOT NULL,
-    dist TEXT NOT NULL,
-    std TEXT NOT NULL,
-    rms_px {_DOUBLE},
-    rms_raw_px {_DOUBLE},
-    physical_error_mean_mm {_DOUBLE},
-    views INTEGER,
-    passed SMALLINT NOT NULL CHECK (passed IN (0, 1)),
-    failures TEXT NOT NULL,
-    firmware TEXT,
-    thresholds TEXT NOT NULL,
-    source TEXT,
-    result_json TEXT
-)""",
-    "CREATE INDEX calibrations_serial ON calibrations (serial, time_utc)",
-    "CREATE INDEX calibrations_station ON calibrations (station, time_utc)",
-    f"""CREATE TABLE verifications (
-    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
-    run_uuid TEXT NOT NULL UNIQUE,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    operator TEXT,
-    target TEXT NOT NULL,
-    calib_sequence BIGINT NOT NULL,
-    calib_crc TEXT NOT NULL,
-    model TEXT,
-    width INTEGER NOT NULL,
-    height INTEGER NOT NULL,
-    fx {_DOUBLE} NOT NULL, fy {_DOUBLE} NOT NULL, cx {_DOUBLE} NOT NULL, cy {_DOUBLE} NOT NULL,
-    skew {_DOUBLE} NOT NULL,
-    dist TEXT NOT NULL,
-    views INTEGER NOT NULL,
-    verify_rms_px {_DOUBLE} NOT NULL,
-    verify_max_px {_DOUBLE} NOT NULL,
-    verify_mean_mm {_DOUBLE} NOT NULL,
-    verify_max_mm {_DOUBLE} NOT NULL,
-    passed SMALLINT NOT NULL CHECK (passed IN (0, 1)),
-    failures TEXT NOT NULL,
-    firmware TEXT,
-    thresholds TEXT NOT NULL,
-    source TEXT,
-    result_json TEXT
-)""",
-    "CREATE INDEX verifications_serial ON verifications (serial, time_utc)",
-    "CREATE INDEX verifications_station ON verifications (station, time_utc)",
-    """CREATE TABLE flashes (
-    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
-    run_uuid TEXT NOT NULL UNIQUE,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    operator TEXT,
-    action TEXT NOT NULL CHECK (action IN ('calibrate', 'restore')),
-    calibration_uuid TEXT,
-    restored_from TEXT,
-    sequence BIGINT NOT NULL,
-    crc TEXT NOT NULL,
-    record BYTEA NOT NULL,
-    firmware TEXT,
-    source TEXT
-)""",
-    "CREATE INDEX flashes_serial ON flashes (serial, time_utc)",
-    "CREATE INDEX flashes_calibration ON flashes (calibration_uuid)",
-    """CREATE TABLE station_settings (
-    id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
-    run_uuid TEXT NOT NULL UNIQUE,
-    station TEXT NOT NULL,
-    thresholds TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    operator TEXT
-)""",
-    "CREATE INDEX station_settings_station ON station_settings (station, time_utc)",
+    *(
+        stmt
+        for table in (CALIBRATIONS, VERIFICATIONS, FLASHES, STATION_SETTINGS)
+        for stmt in (create_table(table, "postgresql", 3), *create_indexes(table, 3))
+    ),
     *(
         stmt
         for table in _TABLES

@@ -187,7 +187,11 @@ def sync(url: DatabaseURL, spool: Path | None = None, notify: Notify | None = No
     """Pushes the station's spool into the plant database now; UnreachableError (one line)
     if the server still cannot be reached."""
     path = spool or spool_path(url)
-    server = open_postgres(url)
+    try:
+        server = open_postgres(url)
+    except UnreachableError as exc:
+        kept = f"{path} keeps its runs for the next sync or run" if path.exists() else "there is no spool"
+        raise UnreachableError(f"{exc}; nothing pushed ({kept})") from None
     try:
         if not path.exists():
             return SyncResult(0, 0, path, url.redacted)

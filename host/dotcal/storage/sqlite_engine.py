@@ -28,68 +28,35 @@ from typing import Any
 
 from dotcal.storage.base import SQLStore
 from dotcal.storage.common import StorageError, utc_now
+from dotcal.storage.schema import (
+    CALIBRATIONS,
+    FLASHES,
+    SCHEMA_VERSION,
+    STATION_SETTINGS,
+    VERIFICATIONS,
+    Table,
+    create_indexes,
+    create_table,
+)
 
-SCHEMA_VERSION = 3
+
+def _script(*statements: str) -> str:
+    return "".join(f"{sql};\n" for sql in statements)
+
+
+def _table(table: Table, version: int) -> str:
+    """A table with its indexes, as schema `version` created it."""
+    return _script(create_table(table, "sqlite", version), *create_indexes(table, version))
+
 
 #: Schema 1: calibrations and station thresholds.
-SCHEMA_1 = """
-CREATE TABLE IF NOT EXISTS calibrations (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    model TEXT NOT NULL,
-    width INTEGER NOT NULL,
-    height INTEGER NOT NULL,
-    fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, skew REAL NOT NULL,
-    dist TEXT NOT NULL,
-    std TEXT NOT NULL,
-    rms_px REAL,
-    rms_raw_px REAL,
-    physical_error_mean_mm REAL,
-    views INTEGER,
-    passed INTEGER NOT NULL,
-    failures TEXT NOT NULL,
-    firmware TEXT,
-    thresholds TEXT NOT NULL,
-    source TEXT
-);
-CREATE INDEX IF NOT EXISTS calibrations_serial ON calibrations (serial, time_utc);
-CREATE TABLE IF NOT EXISTS stations (
-    station TEXT PRIMARY KEY,
-    thresholds TEXT NOT NULL,
-    updated_utc TEXT NOT NULL
-);
-"""
+SCHEMA_1 = _table(CALIBRATIONS, 1) + _script(
+    "CREATE TABLE IF NOT EXISTS stations (\n    station TEXT PRIMARY KEY,\n"
+    "    thresholds TEXT NOT NULL,\n    updated_utc TEXT NOT NULL\n)"
+)
 
 #: 1 -> 2: `dotcal verify` runs are logged.
-STEP_2 = """
-CREATE TABLE IF NOT EXISTS verifications (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    target TEXT NOT NULL,
-    calib_sequence INTEGER NOT NULL,
-    calib_crc TEXT NOT NULL,
-    model TEXT,
-    width INTEGER NOT NULL,
-    height INTEGER NOT NULL,
-    fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, skew REAL NOT NULL,
-    dist TEXT NOT NULL,
-    views INTEGER NOT NULL,
-    verify_rms_px REAL NOT NULL,
-    verify_max_px REAL NOT NULL,
-    verify_mean_mm REAL NOT NULL,
-    verify_max_mm REAL NOT NULL,
-    passed INTEGER NOT NULL,
-    failures TEXT NOT NULL,
-    firmware TEXT,
-    thresholds TEXT NOT NULL,
-    source TEXT
-);
-CREATE INDEX IF NOT EXISTS verifications_serial ON verifications (serial, time_utc);
-"""
+STEP_2 = _table(VERIFICATIONS, 2)
 
 #: A random (version 4) UUID in SQLite's own SQL, evaluated per row.
 _UUID = (
@@ -98,15 +65,6 @@ _UUID = (
     " || hex(randomblob(6)))"
 )
 
-_CAL_OLD = (
-    "serial, time_utc, station, model, width, height, fx, fy, cx, cy, skew, dist, std, rms_px,"
-    " rms_raw_px, physical_error_mean_mm, views, passed, failures, firmware, thresholds, source"
-)
-_VER_OLD = (
-    "serial, time_utc, station, target, calib_sequence, calib_crc, model, width, height, fx, fy, cx,"
-    " cy, skew, dist, views, verify_rms_px, verify_max_px, verify_mean_mm, verify_max_mm, passed,"
-    " failures, firmware, thresholds, source"
-)
 _APPEND_ONLY_TABLES = ("calibrations", "verifications", "flashes", "station_settings", "journal", "pushed")
 
 
@@ -118,100 +76,25 @@ def _append_only(table: str) -> str:
     )
 
 
-#: 2 -> 3: the storage package (see the module's text). The old tables are rebuilt
-#: with their ids and values, plus the new columns; nothing is rewritten in place.
-STEP_3 = f"""
-CREATE TABLE calibrations_v3 (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    model TEXT NOT NULL,
-    width INTEGER NOT NULL,
-    height INTEGER NOT NULL,
-    fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, skew REAL NOT NULL,
-    dist TEXT NOT NULL,
-    std TEXT NOT NULL,
-    rms_px REAL,
-    rms_raw_px REAL,
-    physical_error_mean_mm REAL,
-    views INTEGER,
-    passed INTEGER NOT NULL CHECK (passed IN (0, 1)),
-    failures TEXT NOT NULL,
-    firmware TEXT,
-    thresholds TEXT NOT NULL,
-    source TEXT,
-    run_uuid TEXT NOT NULL UNIQUE,
-    operator TEXT,
-    result_json TEXT
-);
-INSERT INTO calibrations_v3 (id, {_CAL_OLD}, run_uuid)
-    SELECT id, {_CAL_OLD}, {_UUID} FROM calibrations ORDER BY id;
-DROP TABLE calibrations;
-ALTER TABLE calibrations_v3 RENAME TO calibrations;
-CREATE INDEX calibrations_serial ON calibrations (serial, time_utc);
-CREATE INDEX calibrations_station ON calibrations (station, time_utc);
-CREATE TABLE verifications_v3 (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    target TEXT NOT NULL,
-    calib_sequence INTEGER NOT NULL,
-    calib_crc TEXT NOT NULL,
-    model TEXT,
-    width INTEGER NOT NULL,
-    height INTEGER NOT NULL,
-    fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, skew REAL NOT NULL,
-    dist TEXT NOT NULL,
-    views INTEGER NOT NULL,
-    verify_rms_px REAL NOT NULL,
-    verify_max_px REAL NOT NULL,
-    verify_mean_mm REAL NOT NULL,
-    verify_max_mm REAL NOT NULL,
-    passed INTEGER NOT NULL CHECK (passed IN (0, 1)),
-    failures TEXT NOT NULL,
-    firmware TEXT,
-    thresholds TEXT NOT NULL,
-    source TEXT,
-    run_uuid TEXT NOT NULL UNIQUE,
-    operator TEXT,
-    result_json TEXT
-);
-INSERT INTO verifications_v3 (id, {_VER_OLD}, run_uuid)
-    SELECT id, {_VER_OLD}, {_UUID} FROM verifications ORDER BY id;
-DROP TABLE verifications;
-ALTER TABLE verifications_v3 RENAME TO verifications;
-CREATE INDEX verifications_serial ON verifications (serial, time_utc);
-CREATE INDEX verifications_station ON verifications (station, time_utc);
-CREATE TABLE flashes (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    run_uuid TEXT NOT NULL UNIQUE,
-    serial TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    station TEXT NOT NULL,
-    operator TEXT,
-    action TEXT NOT NULL CHECK (action IN ('calibrate', 'restore')),
-    calibration_uuid TEXT,
-    restored_from TEXT,
-    sequence INTEGER NOT NULL,
-    crc TEXT NOT NULL,
-    record BLOB NOT NULL,
-    firmware TEXT,
-    source TEXT
-);
-CREATE INDEX flashes_serial ON flashes (serial, time_utc);
-CREATE INDEX flashes_calibration ON flashes (calibration_uuid);
-CREATE TABLE station_settings (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    run_uuid TEXT NOT NULL UNIQUE,
-    station TEXT NOT NULL,
-    thresholds TEXT NOT NULL,
-    time_utc TEXT NOT NULL,
-    operator TEXT
-);
-CREATE INDEX station_settings_station ON station_settings (station, time_utc);
-INSERT INTO station_settings (run_uuid, station, thresholds, time_utc)
+def _rebuilt(table: Table) -> str:
+    """A table of schema 2 rebuilt as schema 3 has it: the old rows with their ids and
+    values, each given a run key; nothing is rewritten in place."""
+    old = ", ".join(table.names(2)[1:])  # without the id
+    new = f"{table.name}_v3"
+    return _script(
+        create_table(table, "sqlite", 3, name=new),
+        f"INSERT INTO {new} (id, {old}, run_uuid)\n"
+        f"    SELECT id, {old}, {_UUID} FROM {table.name} ORDER BY id",
+        f"DROP TABLE {table.name}",
+        f"ALTER TABLE {new} RENAME TO {table.name}",
+        *create_indexes(table, 3),
+    )
+
+
+#: 2 -> 3: the storage package (see the module's text).
+STEP_3 = (
+    (_rebuilt(CALIBRATIONS) + _rebuilt(VERIFICATIONS) + _table(FLASHES, 3) + _table(STATION_SETTINGS, 3))
+    + f"""INSERT INTO station_settings (run_uuid, station, thresholds, time_utc)
     SELECT {_UUID}, station, thresholds, updated_utc FROM stations ORDER BY updated_utc, station;
 DROP TABLE stations;
 CREATE TABLE journal (
@@ -230,8 +113,8 @@ CREATE TABLE pushed (
     pushed_utc TEXT NOT NULL,
     PRIMARY KEY (run_uuid, target)
 );
-{"".join(_append_only(t) for t in _APPEND_ONLY_TABLES)}
-"""
+{"".join(_append_only(t) for t in _APPEND_ONLY_TABLES)}"""
+)
 
 #: What takes a file from schema version N-1 to N (run in one transaction): SQL, or a
 #: function of the connection.

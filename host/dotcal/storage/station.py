@@ -82,29 +82,17 @@ def log_calibration(
     station: str,
     accept: str | None = None,
     db_path: str | Path | None = None,
-    firmware: str | None = None,
-    source: str | None = None,
-    operator: str | None = None,
-    run_uuid: str | None = None,
+    **kw: Any,
 ) -> tuple[int, Verdict, str]:
     """Judges a result by the given thresholds (else the station's defaults) and logs it.
 
     Returns (record id, verdict, the thresholds used). This is what `calibrate`
     calls after a solve; the verdict decides whether the calibration is flashed.
-    Give the run's `run_uuid` (new_run_uuid()) to log the flash against it later.
+    Keywords as SQLStore.add_calibration (firmware, source, operator, ...); give the
+    run's `run_uuid` (new_run_uuid()) to log the flash against it later.
     """
     with station_db(db_path) as db:
-        return judge_and_log(
-            db,
-            result,
-            serial=serial,
-            station=station,
-            accept=accept,
-            firmware=firmware,
-            source=source,
-            operator=operator,
-            run_uuid=run_uuid,
-        )
+        return judge_and_log(db, result, serial=serial, station=station, accept=accept, **kw)
 
 
 def log_flash(
@@ -113,21 +101,14 @@ def log_flash(
     station: str,
     calibration_uuid: str | None,
     db_path: str | Path | None = None,
-    firmware: str | None = None,
-    operator: str | None = None,
-    source: str | None = None,
+    **kw: Any,
 ) -> int:
     """Logs the exact record a calibration run wrote into its camera once it read back
-    identical (`flash.flash_and_verify`); returns the flash's id."""
+    identical (`flash.flash_and_verify`); returns the flash's id. Keywords as
+    SQLStore.add_flash (firmware, operator, source, ...)."""
     with station_db(db_path) as db:
         return db.add_flash(
-            record,
-            station=station,
-            action="calibrate",
-            calibration_uuid=calibration_uuid,
-            firmware=firmware,
-            operator=operator,
-            source=source,
+            record, station=station, action="calibrate", calibration_uuid=calibration_uuid, **kw
         )
 
 
@@ -138,11 +119,9 @@ def log_verification(
     thresholds: str,
     verdict: Verdict,
     db_path: str | Path | None = None,
-    source: str | None = None,
-    operator: str | None = None,
+    **kw: Any,
 ) -> int:
-    """Logs one judged `dotcal verify` run; returns the record id."""
+    """Logs one judged `dotcal verify` run; returns the record id. Keywords as
+    SQLStore.add_verification (source, operator, ...)."""
     with station_db(db_path) as db:
-        return db.add_verification(
-            result, station=station, verdict=verdict, thresholds=thresholds, source=source, operator=operator
-        )
+        return db.add_verification(result, station=station, verdict=verdict, thresholds=thresholds, **kw)
