@@ -23,7 +23,9 @@ from dotcal.cli.measure import measure_command
 from dotcal.cli.provision import provision_command
 from dotcal.cli.read import read_command
 from dotcal.cli.report import report_command
+from dotcal.cli.restore import restore_command
 from dotcal.cli.station import station_command
+from dotcal.cli.sync import sync_command
 from dotcal.cli.target import target_command
 from dotcal.cli.verify import verify_command
 from dotcal.errors import DotcalError
@@ -54,6 +56,12 @@ def main() -> None:
 
     Targets are written as `dots:COLSxROWS:PITCH[:dDIAMETER][:marker]` or
     `adots:COLSxROWS:PITCH[:dDIAMETER]`, lengths in millimetres.
+
+    Every calibration, flash, verification and restore is kept in the station
+    log (--db or DOTCAL_DB): this station's SQLite file by default, or the
+    plant's PostgreSQL database (postgresql://...), which every station shares
+    and which `history --serial` reads across stations. While the plant
+    database cannot be reached, runs go into a local spool; `sync` pushes it.
     """
 
 
@@ -69,3 +77,5 @@ main.add_command(station_command)
 main.add_command(measure_command)
 main.add_command(verify_command)
 main.add_command(provision_command)
+main.add_command(restore_command)
+main.add_command(sync_command)

@@ -13,16 +13,16 @@ from dotcal.calibration.accept import AcceptError, parse_accept
 from dotcal.calibration.solve import FIX_CHOICES, MODELS, calibrate_images
 from dotcal.cli.calibrate_output import print_dots, print_outcome, print_several, print_summary
 from dotcal.cli.interrupt import CtrlC
-from dotcal.cli.options import db_option, station_option
+from dotcal.cli.options import db_option, operator_option, station_option
 from dotcal.device.ports import DEFAULT_USB_ID, discover_ports
 from dotcal.live.capture import Interrupted
 from dotcal.live.display import MultiDisplay
 from dotcal.live.several import (
     LiveJob,
+    StationLog,
     calibrate_camera,
     calibrate_several,
     interrupt_summary,
-    station_judge,
     verdict_of,
     write_reports,
 )
@@ -113,6 +113,7 @@ def parse_fix(text: str) -> list[str]:
     "`dotcal station --help` lists the metrics and units.",
 )
 @station_option
+@operator_option
 @click.option(
     "--serial", default=None, help="Camera serial for the station log (with --images; --port reads it)."
 )
@@ -144,6 +145,7 @@ def calibrate_command(
     pixel_um: float | None,
     accept_text: str | None,
     station: str,
+    operator: str,
     serial: str | None,
     db_path: str | None,
     report_dir: str | None,
@@ -156,8 +158,10 @@ def calibrate_command(
     Detects the dots with the camera's own detector, solves with Zhang's
     initialisation and Levenberg-Marquardt with the circle-centre bias
     correction, and reports the intrinsics with their uncertainty. Every
-    calibration is logged in the station database and judged PASS or FAIL
-    by --accept; only a PASS is flashed, unless --force.
+    calibration is logged in the station log (--db) and judged PASS or FAIL
+    by --accept; only a PASS is flashed, unless --force. A flash is logged
+    too, once the camera has read it back identical: the exact record bytes,
+    its sequence and CRC, the station and the operator.
 
     \b
     Examples:
@@ -206,10 +210,11 @@ def calibrate_command(
         except AcceptError as exc:
             raise click.BadParameter(str(exc), param_hint="--accept") from exc
     bias = not no_bias_correction
-    judge = station_judge(station, accept_text, db_path)
+    log = StationLog(station, accept_text, db_path, operator)
+    judge = log.judge
     ctrl_c = CtrlC()
     try:
-        job = LiveJob(target, views, average_frames, flash, yes, force, model, fix, bias, judge)
+        job = LiveJob(target, views, average_frames, flash, yes, force, model, fix, bias, judge, log.flashed)
         if len(ports) > 1:
             with ctrl_c:
                 _calibrate_several(list(ports), job, as_json, out_file, report_dir, pixel_um, ctrl_c)

@@ -3,6 +3,7 @@ defaults and help stay the same everywhere."""
 
 from __future__ import annotations
 
+import getpass
 from pathlib import Path
 
 import click
@@ -15,10 +16,35 @@ answer_timeout_option = click.option(
 )
 json_table_option = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 
-DB_HELP = f"Station database (SQLite file). Default: {default_db_path()}."
+DB_HELP = (
+    "The station log: a file path or sqlite:///FILE (this station's own; default "
+    f"{default_db_path()}), or postgresql://USER@HOST[:PORT]/DBNAME[?sslmode=...] (the plant's, "
+    "shared by every station; password from ~/.pgpass or PGPASSWORD rather than the URL). "
+    "Unreachable, runs go into a local spool that `dotcal sync` pushes."
+)
 
-#: The station log file: calibrate and verify write to it, history and station read it.
-db_option = click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None, help=DB_HELP)
+#: Where the log is (a file or a database URL): calibrate, verify and restore write to it,
+#: history and station read it, sync pushes into it.
+db_option = click.option("--db", "db_path", envvar="DOTCAL_DB", show_envvar=True, default=None, help=DB_HELP)
+
+
+def login_name() -> str:
+    """Whoever is logged in: the operator when none is named."""
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):  # no user name in the environment and no passwd entry
+        return "unknown"
+
+
+#: Who runs the command, as the log keeps it next to each calibration, verification and restore.
+operator_option = click.option(
+    "--operator",
+    envvar="DOTCAL_OPERATOR",
+    show_envvar=True,
+    default=login_name,
+    show_default="the login name",
+    help="Who runs this, as the station log records it with the run.",
+)
 
 #: The station a camera command runs at: its stored thresholds apply and the run is logged under it.
 station_option = click.option(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from dotcal.cli.options import db_option
+from dotcal.cli.options import db_option, operator_option
 from dotcal.storage.station import station_db
 
 
@@ -18,7 +18,10 @@ from dotcal.storage.station import station_db
     help="Store these as the station's default thresholds, e.g. 'rms<0.1,fx_std<0.5' "
     "(rms and *_std in px, physical_error_* in mm, views and dots as counts).",
 )
-def station_command(station_id: str | None, db_path: str | None, accept_text: str | None) -> None:
+@operator_option
+def station_command(
+    station_id: str | None, db_path: str | None, accept_text: str | None, operator: str
+) -> None:
     """Show or set the default acceptance thresholds of a station (all stations without STATION_ID).
 
     A calibration at the station is judged by these unless it is given --accept.
@@ -31,7 +34,7 @@ def station_command(station_id: str | None, db_path: str | None, accept_text: st
         raise click.UsageError("--accept needs the STATION_ID it is for")
     with station_db(db_path) as db:
         if accept_text is not None:
-            text = db.set_station_thresholds(station_id or "", accept_text)
+            text = db.set_station_thresholds(station_id or "", accept_text, operator=operator)
             click.echo(f"{station_id}: {text or '(no thresholds)'}")
             return
         stations = db.stations()

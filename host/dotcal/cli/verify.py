@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from dotcal.calibration.accept import AcceptError
-from dotcal.cli.options import db_option, port_option, station_option
+from dotcal.cli.options import db_option, operator_option, port_option, station_option
 from dotcal.live.verify import DEFAULT_VERIFY_ACCEPT, verify_and_log
 
 
@@ -32,6 +32,7 @@ from dotcal.live.verify import DEFAULT_VERIFY_ACCEPT, verify_and_log
     f"station's verify_* thresholds, else {DEFAULT_VERIFY_ACCEPT}.",
 )
 @station_option
+@operator_option
 @db_option
 @click.option("--timeout", default=60.0, show_default=True, help="Seconds to wait for a still board.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON result instead of a table.")
@@ -41,6 +42,7 @@ def verify_command(
     views: int,
     accept_text: str | None,
     station: str,
+    operator: str,
     db_path: str | None,
     timeout: float,
     as_json: bool,
@@ -50,11 +52,11 @@ def verify_command(
     The board's pose is estimated from one still view with the stored model;
     the error that remains, in px on the image and in mm on the board plane,
     is judged PASS or FAIL by the thresholds. Exits with status 1 on FAIL.
-    Every run that reaches a verdict is logged in the station database
-    (`dotcal history --kind verify` lists them).
+    Every run that reaches a verdict is logged in the station log (--db),
+    with the station and the operator (`dotcal history --kind verify` lists them).
     """
     try:
-        result = verify_and_log(port, target, views, timeout, accept_text, station, db_path)
+        result = verify_and_log(port, target, views, timeout, accept_text, station, db_path, operator)
     except AcceptError as exc:
         raise click.BadParameter(str(exc), param_hint="--accept") from exc
     if as_json:

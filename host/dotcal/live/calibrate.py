@@ -9,7 +9,11 @@
    are named "frame <id>").
 5. With flash: writes the calibration (with the undistortion table for
    measure mode; the work plane from the last view when plane_view is set),
-   reads it back and compares the CRC and the values.
+   reads it back and compares the CRC and the values; then `flashed` is given
+   the record (the station log files it). A write that is not proven (the
+   record read back differs, or its values are not the calibration's) raises
+   LinkError and `flashed` is not called: what the camera holds then is not
+   known, so it is never logged as what the camera carries.
 
 A `cancel` event (set on Ctrl-C) ends the run early with dotcal.live.capture.Interrupted:
 within a frame's wait while collecting (the stream is stopped), after the
@@ -45,6 +49,7 @@ def calibrate_over_port(
     *,
     flash: bool = False,
     confirm: Callable[[str, dict[str, Any]], bool] | None = None,
+    flashed: Callable[[dict[str, Any], bytes], None] | None = None,
     model: str = "opencv5",
     fix: Sequence[str] = ("skew",),
     bias_correction: bool = True,
@@ -128,15 +133,18 @@ def calibrate_over_port(
                 check("before flashing")
                 display.state(port, "flashing")
                 pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
-                result["flash"] = _write_and_verify(s, raw["camera"], info, pose)
+                result["flash"], record = _write_and_verify(s, raw["camera"], info, pose)
+                if flashed is not None:
+                    flashed(result, record)
         return result
 
 
 def _write_and_verify(
     s: Session, camera: dict[str, Any], info: dict[str, Any], pose: Pose | None
-) -> dict[str, Any]:
+) -> tuple[dict[str, Any], bytes]:
     """Writes the calibration (with the work plane's pose, if any) as the
-    camera's next sequence, reads it back and compares; the "flash" entry."""
+    camera's next sequence, reads it back and compares; the "flash" entry and
+    the record's bytes."""
     record = calibration_record(camera, info["serial"], info["calib_sequence"] + 1, pose=pose)
     stored = flash_and_verify(s, record)
     same = all(abs(stored[k] - camera[k]) < 1e-6 for k in ("fx", "fy", "cx", "cy")) and all(
@@ -151,4 +159,4 @@ def _write_and_verify(
         "crc": f"{stored['crc']:08x}",
         "record_bytes": len(record),
         "work_plane": "last view" if pose is not None else None,
-    }
+    }, record

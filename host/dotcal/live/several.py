@@ -21,7 +21,8 @@ from dotcal.calibration.accept import Verdict
 from dotcal.errors import DotcalError
 from dotcal.live.calibrate import Display, calibrate_over_port
 from dotcal.live.capture import Interrupted
-from dotcal.storage.station import log_calibration
+from dotcal.storage import StorageError, new_run_uuid
+from dotcal.storage.station import log_calibration, log_flash
 
 #: After a cancel, how long to wait for a camera that is not flashing to stop (it
 #: looks at the cancel event at least every dotcal.live.capture.CANCEL_POLL_S), and for
@@ -31,6 +32,9 @@ FLASH_GRACE_S = 20.0
 
 #: (result, camera serial, firmware version) -> the verdict, logged in the station log.
 Judge = Callable[[dict[str, Any], str, str | None], Verdict]
+#: (judged result, the record written into the camera and read back identical) -> None:
+#: logs what the camera now carries.
+Flashed = Callable[[dict[str, Any], bytes], None]
 #: (question, port) -> whether the operator agrees to the flash.
 Ask = Callable[[str, str], bool]
 
@@ -49,32 +53,58 @@ class LiveJob:
     fix: list[str]
     bias: bool
     judge: Judge
+    flashed: Flashed | None = None
 
 
-def station_judge(station: str, accept: str | None, db_path: str | None) -> Judge:
-    """A Judge that logs each calibration in the station log (one camera at a time, so
-    concurrent cameras share the file safely) and records the verdict in the result's
-    "acceptance" entry."""
-    lock = threading.Lock()
+class StationLog:
+    """How the cameras of one run are logged: each calibration when it is judged (its
+    verdict in the result's "acceptance" entry, its run key in "station_log"), and
+    each record flashed once it read back identical, filed under that run key. One
+    camera at a time, so concurrent cameras share a SQLite file safely."""
 
-    def judge(result: dict[str, Any], camera_serial: str, firmware: str | None) -> Verdict:
-        with lock:
-            _, verdict, thresholds = log_calibration(
+    def __init__(self, station: str, accept: str | None, db: str | None, operator: str | None = None) -> None:
+        self.station, self.accept, self.db, self.operator = station, accept, db, operator
+        self._lock = threading.Lock()
+
+    def judge(self, result: dict[str, Any], camera_serial: str, firmware: str | None) -> Verdict:
+        key = new_run_uuid()
+        with self._lock:
+            record, verdict, thresholds = log_calibration(
                 result,
                 serial=camera_serial,
-                station=station,
-                accept=accept,
-                db_path=db_path,
+                station=self.station,
+                accept=self.accept,
+                db_path=self.db,
                 firmware=firmware,
+                operator=self.operator,
+                run_uuid=key,
             )
         result["acceptance"] = {
             "passed": verdict.passed,
             "thresholds": thresholds,
             "failures": list(verdict.failures),
         }
+        result["station_log"] = {"station": self.station, "record": record, "run_uuid": key}
         return verdict
 
-    return judge
+    def flashed(self, result: dict[str, Any], record: bytes) -> None:
+        flash = result["flash"]
+        try:
+            with self._lock:
+                flash_id = log_flash(
+                    record,
+                    station=self.station,
+                    calibration_uuid=(result.get("station_log") or {}).get("run_uuid"),
+                    db_path=self.db,
+                    firmware=result.get("firmware"),
+                    operator=self.operator,
+                )
+        except StorageError as exc:
+            raise StorageError(
+                f"camera {result.get('camera_serial')} was flashed (sequence {flash['sequence']}, "
+                f"CRC {flash['crc']}, read back identical) but the flash could not be logged: {exc}"
+            ) from exc
+        flash["station_log"] = {"station": self.station, "record": flash_id}
 
 
 def verdict_of(result: dict[str, Any]) -> Verdict | None:
@@ -111,6 +141,7 @@ def calibrate_camera(
         job.views,
         flash=job.flash,
         confirm=decide,
+        flashed=job.flashed,
         model=job.model,
         fix=job.fix,
         bias_correction=job.bias,

@@ -149,6 +149,7 @@ def verify_and_log(
     accept: str | None,
     station: str,
     db_path: str | None,
+    operator: str | None = None,
 ) -> dict[str, Any]:
     """The whole verify run: thresholds (raises AcceptError or StationError before
     the camera is touched), the views, the verdict in result["acceptance"] and the
@@ -160,7 +161,12 @@ def verify_and_log(
     result["acceptance"] = {"passed": verdict.passed, "thresholds": thresholds, "failures": verdict.failures}
     try:
         record = log_verification(
-            result, station=station, thresholds=thresholds, verdict=verdict, db_path=db_path
+            result,
+            station=station,
+            thresholds=thresholds,
+            verdict=verdict,
+            db_path=db_path,
+            operator=operator,
         )
     except StationError as exc:
         raise StationError(f"{exc} (the verify result was {'PASS' if verdict.passed else 'FAIL'})") from exc
