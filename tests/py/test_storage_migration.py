@@ -118,3 +118,43 @@ def test_a_migrated_station_log_pushes_into_the_plant_database(old_file: Path, p
         {k: v for k, v in r.items() if k not in drop} for r in local
     ]
     assert set(COLUMNS["calibrate"]) >= {"run_uuid", "operator", "result_json"}
+
+
+def _shape(con: sqlite3.Connection) -> dict[str, Any]:
+    """Every table's columns (name, type, NOT NULL, default, key) and indexes, and every
+    table's SQL without its layout: what a migration step made, however it is written."""
+    tables = [
+        r[0]
+        for r in con.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table' AND name != 'sqlite_sequence'"
+        )
+    ]
+    shape: dict[str, Any] = {}
+    for t in sorted(tables):
+        indexes = {
+            r[1]: [c[2] for c in con.execute(f"PRAGMA index_info({r[1]})")]
+            for r in con.execute(f"PRAGMA index_list({t})")
+        }
+        shape[t] = ([tuple(r[1:]) for r in con.execute(f"PRAGMA table_info({t})")], indexes)
+    return shape
+
+
+def test_the_old_steps_still_make_the_tables_the_old_dotcal_made(old_file: Path) -> None:
+    """Schemas 1 and 2 are now written from the one table description (schema.py): a
+    new file at schema 2 has the very tables of the fixture, which that dotcal wrote."""
+    from dotcal.storage.sqlite_engine import SCHEMA_1, STEP_2
+
+    fresh = sqlite3.connect(":memory:")
+    fresh.executescript(SCHEMA_1 + STEP_2)
+    with sqlite3.connect(old_file) as old:
+        assert _shape(fresh) == _shape(old)
+        assert set(_shape(old)) == {"calibrations", "verifications", "stations"}
+
+
+def test_a_migrated_file_has_the_tables_of_a_new_one(old_file: Path, tmp_path: Path) -> None:
+    with open_store(old_file), open_store(tmp_path / "new.db"):
+        pass
+    with sqlite3.connect(old_file) as old, sqlite3.connect(tmp_path / "new.db") as new:
+        assert _shape(old) == _shape(new)
+        triggers = "SELECT name FROM sqlite_master WHERE type = 'trigger' ORDER BY name"
+        assert old.execute(triggers).fetchall() == new.execute(triggers).fetchall() != []
