@@ -119,6 +119,25 @@ def test_a_calibration_keeps_everything_it_left_behind(store_location: str, resu
     assert [(h["thresholds"], h["operator"]) for h in history_of] == [("rms<0.1,fx_std<0.5", "kim")]
 
 
+def test_a_calibration_flashed_twice_is_one_record_with_its_last_flash(
+    store_location: str, results: Any
+) -> None:
+    """A camera flashed again with the same calibration (a second --flash of one run): the
+    history lists the calibration once, as the record it was flashed as last."""
+    good, _ = results
+    with open_store(store_location) as store:
+        key = _calibrate(store, good, "CAM-8", "line1-st3", "2025-02-03T08:00:00Z")
+        other = _calibrate(store, good, "CAM-9", "line1-st3", "2025-02-03T08:00:30Z")
+        store.add_flash(record("CAM-9", 4), station="line1-st3", calibration_uuid=other)
+        for sequence in (1, 2):
+            store.add_flash(record("CAM-8", sequence), station="line1-st3", calibration_uuid=key)
+        recs = store.records("CAM-8")
+        everyone = store.records()
+    assert [(r["run_uuid"], r["calib_sequence"]) for r in recs] == [(key, 2)]
+    assert recs[0]["calib_crc"] == f"{protocol.crc32c(record('CAM-8', 2)[:-4]):08x}"
+    assert [(r["serial"], r["calib_sequence"]) for r in everyone] == [("CAM-8", 2), ("CAM-9", 4)]
+
+
 def test_thresholds_are_a_history_and_the_latest_is_in_force(
     store_location: str,
 ) -> None:

@@ -31,14 +31,18 @@ from dotcal.storage.common import (
     verification_row,
 )
 
-#: Columns of a calibrate record as stored; calib_* come from the flash that carried it.
+#: Columns of a calibrate record as stored; calib_* come from the last flash that carried
+#: it. The flash is joined on its indexed columns and the later ones ruled out row by row:
+#: joined on a subquery's MAX(id), PostgreSQL hashes the whole flashes table for every history.
 _CALIBRATE = (
     "SELECT c.id, c.serial, c.time_utc, c.station, c.passed, c.model, c.width, c.height, c.fx, c.fy,"
     " c.cx, c.cy, c.skew, c.dist, c.std, c.rms_px, c.rms_raw_px, c.physical_error_mean_mm, c.views,"
     " c.failures, c.firmware, c.thresholds, c.source, c.run_uuid, c.operator,"
     " f.sequence AS calib_sequence, f.crc AS calib_crc"
-    " FROM calibrations c LEFT JOIN flashes f ON f.id = (SELECT MAX(g.id) FROM flashes g"
-    " WHERE g.calibration_uuid = c.run_uuid AND g.serial = c.serial AND g.action = 'calibrate')"
+    " FROM calibrations c LEFT JOIN flashes f ON f.calibration_uuid = c.run_uuid AND f.serial = c.serial"
+    " AND f.action = 'calibrate' AND NOT EXISTS (SELECT 1 FROM flashes g"
+    " WHERE g.calibration_uuid = f.calibration_uuid AND g.serial = f.serial AND g.action = 'calibrate'"
+    " AND g.id > f.id)"
 )
 _VERIFY = (
     "SELECT c.id, c.serial, c.time_utc, c.station, c.passed, c.model, c.width, c.height, c.fx, c.fy,"
