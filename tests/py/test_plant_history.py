@@ -163,3 +163,24 @@ def test_a_station_log_joins_the_plant_database(pg_url: str, tmp_path: Path) -> 
     remote = _json("--db", pg_url)
     assert [r["run_uuid"] for r in remote] == [r["run_uuid"] for r in local] and len(local) == 6
     assert [(r["serial"], r["result"]) for r in remote][:2] == [("CAM-0001", "PASS"), ("CAM-0002", "FAIL")]
+
+
+def test_the_operator_is_the_login_name_unless_named(tmp_path: Path) -> None:
+    """--operator, else DOTCAL_OPERATOR, else whoever is logged in, as the log keeps it."""
+    db = str(tmp_path / "station.db")
+    login = {"LOGNAME": "pat", "USER": "pat", "DOTCAL_OPERATOR": None}
+    runner = CliRunner()
+    for accept, extra, env in (
+        ("rms<1", [], login),
+        ("rms<0.5", [], {**login, "DOTCAL_OPERATOR": "lee"}),
+        ("rms<0.2", ["--operator", "kim"], {**login, "DOTCAL_OPERATOR": "lee"}),
+    ):
+        res = runner.invoke(main, ["station", "st1", "--accept", accept, "--db", db, *extra], env=env)
+        assert res.exit_code == 0, res.output
+    with open_store(db) as store:
+        history = store.station_history("st1")
+    assert [(h["thresholds"], h["operator"]) for h in history] == [
+        ("rms<1", "pat"),
+        ("rms<0.5", "lee"),
+        ("rms<0.2", "kim"),
+    ]
