@@ -27,17 +27,22 @@ from dotcal.storage.common import (
     calibration_row,
     flash_row,
     thresholds_row,
+    time_bound,
     verification_row,
 )
 
-#: Columns of a calibrate record as stored; calib_* come from the flash that carried it.
+#: Columns of a calibrate record as stored; calib_* come from the last flash that carried
+#: it. The flash is joined on its indexed columns and the later ones ruled out row by row:
+#: joined on a subquery's MAX(id), PostgreSQL hashes the whole flashes table for every history.
 _CALIBRATE = (
     "SELECT c.id, c.serial, c.time_utc, c.station, c.passed, c.model, c.width, c.height, c.fx, c.fy,"
     " c.cx, c.cy, c.skew, c.dist, c.std, c.rms_px, c.rms_raw_px, c.physical_error_mean_mm, c.views,"
     " c.failures, c.firmware, c.thresholds, c.source, c.run_uuid, c.operator,"
     " f.sequence AS calib_sequence, f.crc AS calib_crc"
-    " FROM calibrations c LEFT JOIN flashes f ON f.id = (SELECT MAX(g.id) FROM flashes g"
-    " WHERE g.calibration_uuid = c.run_uuid AND g.serial = c.serial AND g.action = 'calibrate')"
+    " FROM calibrations c LEFT JOIN flashes f ON f.calibration_uuid = c.run_uuid AND f.serial = c.serial"
+    " AND f.action = 'calibrate' AND NOT EXISTS (SELECT 1 FROM flashes g"
+    " WHERE g.calibration_uuid = f.calibration_uuid AND g.serial = f.serial AND g.action = 'calibrate'"
+    " AND g.id > f.id)"
 )
 _VERIFY = (
     "SELECT c.id, c.serial, c.time_utc, c.station, c.passed, c.model, c.width, c.height, c.fx, c.fy,"
@@ -152,14 +157,17 @@ class SQLStore(ABC):
         verdict: str | None = None,
     ) -> list[dict[str, Any]]:
         """Records, oldest first, optionally of one camera serial, one station, one kind
-        ("calibrate", "verify" or "restore"; all when None), from/until a UTC time
-        (inclusive, as the log writes them: '2025-01-06T07:58:12Z') and of one verdict
-        ("PASS" or "FAIL"). Every record has every RECORD_FIELDS key; those its kind
-        does not have are None."""
+        ("calibrate", "verify" or "restore"; all when None), since/until a date (its
+        whole day) or an ISO 8601 time with a zone (both ends included), and of one
+        verdict ("PASS" or "FAIL", either case). Every record has every RECORD_FIELDS
+        key; those its kind does not have are None."""
         if kind is not None and kind not in ALL_KINDS:
             raise StorageError(f"unknown record kind {kind!r}; choose from {', '.join(ALL_KINDS)}")
+        verdict = None if verdict is None else verdict.upper()
         if verdict is not None and verdict not in ("PASS", "FAIL"):
             raise StorageError(f"unknown verdict {verdict!r}; choose PASS or FAIL")
+        since = None if since is None else time_bound(since, end=False)
+        until = None if until is None else time_bound(until, end=True)
         where, args = [], []
         for column, op, value in (
             ("serial", "=", serial),
