@@ -68,3 +68,6 @@ def test_live_calibration_with_partial_views_reaches_the_corners(tmp_path: Path)
     assert diff.rms_rotation_compensated_px <= 0.01, diff.as_dict()
     flashed = result["flash"]
     assert flashed["written"] and flashed["verified"]
+    # The halves of the live views, solved before the flash: the emulator's lens is opencv5.
+    cv = result["cross_validation"]
+    assert len(cv["splits"]) == 4 and cv["cause"] != "lens model", cv["verdict"]

@@ -248,9 +248,15 @@ def test_bad_scenarios_are_refused(tmp_path: Path) -> None:
         ({"target": "dots:9x"}, "target"),
         ({"motion": {"distance_mm": [500, 100]}}, "motion.distance_mm"),
         ({"motion": {"corner_views": 2, "corner_distance_mm": [0, 100]}}, "motion.corner_distance_mm"),
-        ({"motion": {"corner_distance_mm": [100, 200]}}, "motion.corner_distance_mm (line 1): given without corner_views"),
+        (
+            {"motion": {"corner_distance_mm": [100, 200]}},
+            "motion.corner_distance_mm (line 1): given without corner_views",
+        ),
         # a board too small to put 30 whole dots into a corner
-        ({"target": "dots:5x4:20:d8", "motion": {"corner_views": 1}}, "cannot put 30 whole dots into image corner"),
+        (
+            {"target": "dots:5x4:20:d8", "motion": {"corner_views": 1}},
+            "cannot put 30 whole dots into image corner",
+        ),
         ({"render": {"noise": "a lot"}}, "render.noise (line 1): expected a number"),
     ]
     for k, (scenario, message) in enumerate(cases):

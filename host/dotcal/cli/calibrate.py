@@ -210,8 +210,6 @@ def calibrate_command(
         raise click.UsageError("the same --port is given twice")
     if len(ports) > 1 and flash and not yes:
         raise click.UsageError("with several cameras, --flash needs --yes (there is no prompt per camera)")
-    if cross_validate and ports:
-        raise click.UsageError("--cross-validate works on --images; save a live run's views as images first")
     if (flash or yes or force) and not ports:
         raise click.UsageError("--flash, --yes and --force need a camera (--port)")
     if accept_text is not None:
@@ -224,7 +222,20 @@ def calibrate_command(
     judge = log.judge
     ctrl_c = CtrlC()
     try:
-        job = LiveJob(target, views, average_frames, flash, yes, force, model, fix, bias, judge, log.flashed)
+        job = LiveJob(
+            target,
+            views,
+            average_frames,
+            flash,
+            yes,
+            force,
+            model,
+            fix,
+            bias,
+            judge,
+            log.flashed,
+            cross_validate,
+        )
         if len(ports) > 1:
             with ctrl_c:
                 _calibrate_several(list(ports), job, as_json, out_file, report_dir, pixel_um, ctrl_c)

@@ -6,7 +6,7 @@
    (dotcal.live.capture.AutoCapture: near-duplicates are rejected).
 3. Stops at N views, or when coverage is sufficient (with >= 10 views).
 4. Solves with the native solver; the JSON is the `--images` one (views
-   are named "frame <id>").
+   are named "frame <id>"); with cross_validate, also the halves of the views.
 5. With flash: writes the calibration (with the undistortion table for
    measure mode; the work plane from the last view when plane_view is set),
    reads it back and compares the CRC and the values; then `flashed` is given
@@ -32,11 +32,14 @@ from typing import Any
 from rich.console import Console
 
 from dotcal import _native
+from dotcal.calibration import crossval
+from dotcal.calibration.crossval import Solve
 from dotcal.calibration.solve import to_json
 from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import LinkError, Session
 from dotcal.device.protocol import Message
 from dotcal.device.record import Pose, calibration_record, plane_pose
+from dotcal.errors import CalibrationError
 from dotcal.live.capture import AutoCapture, Interrupted, collect_views, views_for_solver
 from dotcal.live.display import Display, SingleDisplay
 from dotcal.live.guidance import guidance_for
@@ -59,8 +62,11 @@ def calibrate_over_port(
     console: Console | None = None,
     display: Display | None = None,
     cancel: threading.Event | None = None,
+    cross_validate: bool = False,
 ) -> dict[str, Any]:
-    """Collects, solves and (optionally) flashes; returns the JSON dict.
+    """Collects, solves and (optionally) flashes; returns the JSON dict. With
+    cross_validate, the halves of the views are solved and compared before the flash
+    (result["cross_validation"], dotcal.calibration.crossval).
 
     Progress goes to `display` when given (several cameras share one),
     else to a SingleDisplay on `console` (stderr by default). Raises
@@ -106,23 +112,36 @@ def calibrate_over_port(
             if len(auto.views) < 3:
                 raise LinkError(f"{port}: only {len(auto.views)} views captured")
             display.state(port, f"solving with {len(auto.views)} views")
-            raw = _native.calibrate(
-                views_for_solver(auto),
-                target,
-                width,
-                height,
-                model=model,
-                fix=list(fix),
-                bias_correction=bias_correction,
-            )
+            solver_views = views_for_solver(auto)
+            names = [f"frame {v.frame_id}" for v in auto.views]
+
+            def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+                part = [solver_views[i] for i in indices]
+                raw_part = _native.calibrate(
+                    part,
+                    target,
+                    width,
+                    height,
+                    model=lens_model,
+                    fix=list(fix),
+                    bias_correction=bias_correction,
+                )
+                return to_json(raw_part, [names[i] for i in indices]) | {"raw": raw_part}
+
+            solved = solve(range(len(solver_views)), model)
+            raw = solved.pop("raw")
             check("after solving")
-            result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
+            result = solved
             for entry, v in zip(result["views"], auto.views, strict=True):
                 entry["frames_averaged"] = v.frames
             result["port"] = port
             result["camera_serial"] = info["serial"]
             result["firmware"] = info.get("firmware_version")
             result["coverage"] = auto.coverage().as_dict()
+            if cross_validate:
+                display.state(port, "cross-validating: solving halves of the views")
+                _cross_validate(result, len(solver_views), solve, model)
+                check("after cross-validating")
             if flash:
                 # confirm sees the solved result, so the caller can judge it
                 # (acceptance thresholds) as well as ask the operator
@@ -137,6 +156,15 @@ def calibrate_over_port(
                 if flashed is not None:
                     flashed(result, record)
         return result
+
+
+def _cross_validate(result: dict[str, Any], n_views: int, solve: Solve, model: str) -> None:
+    """result["cross_validation"], or a note saying why there is none: the run's calibration
+    is never lost to a check of it."""
+    try:
+        result["cross_validation"] = crossval.cross_validate(n_views, solve, model)
+    except CalibrationError as exc:
+        result["notes"].append(f"no cross-validation: {exc}")
 
 
 def _write_and_verify(

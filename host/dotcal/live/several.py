@@ -54,6 +54,7 @@ class LiveJob:
     bias: bool
     judge: Judge
     flashed: Flashed | None = None
+    cross_validate: bool = False
 
 
 class StationLog:
@@ -148,6 +149,7 @@ def calibrate_camera(
         average_frames=job.average_frames,
         display=display,
         cancel=cancel,
+        cross_validate=job.cross_validate,
     )
     result["target"] = job.target
     if "acceptance" not in result:  # not flashing: judge and log all the same
