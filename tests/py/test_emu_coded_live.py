@@ -28,21 +28,8 @@ def test_live_calibration_with_partial_views_reaches_the_corners(tmp_path: Path)
     target = scenario["target"]
     whole = len(_native.target_dots(target))
     with Emulator(tmp_path / "emu", tmp_path / "store", CODED_SCENARIO) as emu:
-        res = CliRunner().invoke(
-            main,
-            [
-                "calibrate",
-                "--port",
-                emu.port,
-                "--target",
-                target,
-                "--views",
-                "28",
-                "--flash",
-                "--yes",
-                "--json",
-            ],
-        )
+        args = ["calibrate", "--port", emu.port, "--target", target, "--views", "28", "--flash", "--yes"]
+        res = CliRunner().invoke(main, [*args, "--json", "--cross-validate"])
         assert res.exit_code == 0, res.output
         result = json.loads(cli_stdout(res))
         truth = emu.truth()

@@ -100,6 +100,8 @@ def calibrate_over_port(
                     height=height,
                     timeout_s=timeout_s,
                     stop_on_coverage=True,
+                    # two halves, each with enough views for its own per-view uncertainty
+                    min_views=max(10, 2 * crossval.MIN_VIEWS) if cross_validate else 10,
                     average_frames=average_frames,
                     on_progress=show,
                     cancel=cancel,
