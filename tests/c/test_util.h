@@ -12,6 +12,15 @@
 
 #include <cmocka.h>
 
+/* Most test programs' main() only lists their tests, run as one group with
+ * no group setup: DC_TEST_MAIN(cmocka_unit_test(a), cmocka_unit_test(b)). */
+#define DC_TEST_MAIN(...)                                                                                      \
+    int main(void)                                                                                             \
+    {                                                                                                          \
+        const struct CMUnitTest tests[] = {__VA_ARGS__};                                                       \
+        return cmocka_run_group_tests(tests, NULL, NULL);                                                      \
+    }
+
 /* Reads a whole file of at most cap bytes; returns its length or -1. The
  * path is relative to $DOTCAL_VECTORS (default tests/vectors). */
 static inline long dc_test_read_vector(const char *name, uint8_t *buf, size_t cap)

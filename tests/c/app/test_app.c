@@ -403,17 +403,12 @@ static void test_write_and_read_calibration(void **state)
     assert_int_equal(a.last.u.info.calib_crc, dc_calib_stored_crc(older, n_new));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_hello_answers_info, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_stream_needs_target_and_valid_spec, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_free_run_streams_dots, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_host_never_reads, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_slow_host_gets_whole_frames, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_garbage_and_reconnect, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_trigger_and_single_modes, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_write_and_read_calibration, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_hello_answers_info, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_stream_needs_target_and_valid_spec, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_free_run_streams_dots, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_host_never_reads, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_slow_host_gets_whole_frames, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_garbage_and_reconnect, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_trigger_and_single_modes, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_write_and_read_calibration, setup, teardown))

@@ -208,12 +208,7 @@ static void test_refusals(void **state)
     assert_int_equal(dc_measure_dot(&none, &e, &a, &b, &r), -1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_points_back_project),
-        cmocka_unit_test(test_dot_centre_is_the_circle_centre),
-        cmocka_unit_test(test_refusals),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_points_back_project),
+    cmocka_unit_test(test_dot_centre_is_the_circle_centre),
+    cmocka_unit_test(test_refusals))

@@ -244,14 +244,9 @@ static void test_no_key_store_no_key(void **state)
     assert_int_equal(F.key.saves, 0);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_no_key_writes_as_before, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_key_gates_writes, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_rekeying_needs_the_current_key, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_key_survives_restart_and_store_failure, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_no_key_store_no_key, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_no_key_writes_as_before, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_key_gates_writes, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_rekeying_needs_the_current_key, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_key_survives_restart_and_store_failure, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_no_key_store_no_key, setup, teardown))

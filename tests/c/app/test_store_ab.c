@@ -145,14 +145,9 @@ static void test_bad_arguments(void **state)
     assert_int_equal(dc_store_ab_save(&s, NULL, 4, &slot), DC_STORE_E_ARG);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        DC_TEST_WITH_TMPDIR(test_empty_store),
-        DC_TEST_WITH_TMPDIR(test_alternating_slots),
-        DC_TEST_WITH_TMPDIR(test_corrupt_newest_falls_back),
-        DC_TEST_WITH_TMPDIR(test_power_cut_every_step),
-        DC_TEST_WITH_TMPDIR(test_bad_arguments),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    DC_TEST_WITH_TMPDIR(test_empty_store),
+    DC_TEST_WITH_TMPDIR(test_alternating_slots),
+    DC_TEST_WITH_TMPDIR(test_corrupt_newest_falls_back),
+    DC_TEST_WITH_TMPDIR(test_power_cut_every_step),
+    DC_TEST_WITH_TMPDIR(test_bad_arguments))

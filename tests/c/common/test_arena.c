@@ -71,12 +71,7 @@ static void test_overflowing_requests(void **state)
     assert_null(dc_arena_alloc(&a, 1));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_alignment_and_bounds),
-        cmocka_unit_test(test_mark_release_and_peak),
-        cmocka_unit_test(test_overflowing_requests),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_alignment_and_bounds),
+    cmocka_unit_test(test_mark_release_and_peak),
+    cmocka_unit_test(test_overflowing_requests))

@@ -70,13 +70,8 @@ static void test_utf8_rules(void **state)
     assert_int_equal(dc_utf8_valid(NULL, 0), 1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_little_endian_layout),
-        cmocka_unit_test(test_writer_is_sticky_on_overflow),
-        cmocka_unit_test(test_reader_is_sticky_on_overrun),
-        cmocka_unit_test(test_utf8_rules),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_little_endian_layout),
+    cmocka_unit_test(test_writer_is_sticky_on_overflow),
+    cmocka_unit_test(test_reader_is_sticky_on_overrun),
+    cmocka_unit_test(test_utf8_rules))

@@ -250,17 +250,12 @@ static void test_status_texts_are_distinct(void **state)
             assert_string_not_equal(dc_calib_status_text((dc_calib_status)a), dc_calib_status_text((dc_calib_status)b));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_round_trip_keeps_every_field),
-        cmocka_unit_test(test_optional_sections_are_optional),
-        cmocka_unit_test(test_header_errors),
-        cmocka_unit_test(test_range_errors),
-        cmocka_unit_test(test_pose_errors),
-        cmocka_unit_test(test_table_and_section_errors),
-        cmocka_unit_test(test_undistort_is_exact_for_affine_fields),
-        cmocka_unit_test(test_status_texts_are_distinct),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_round_trip_keeps_every_field),
+    cmocka_unit_test(test_optional_sections_are_optional),
+    cmocka_unit_test(test_header_errors),
+    cmocka_unit_test(test_range_errors),
+    cmocka_unit_test(test_pose_errors),
+    cmocka_unit_test(test_table_and_section_errors),
+    cmocka_unit_test(test_undistort_is_exact_for_affine_fields),
+    cmocka_unit_test(test_status_texts_are_distinct))

@@ -137,14 +137,9 @@ static void test_rejects_malformed_and_small_buffers(void **state)
     assert_int_equal(dc_cobs_encode(NULL, 4, out, sizeof out, &n), DC_COBS_E_ARG);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_published_examples),
-        cmocka_unit_test(test_long_runs),
-        cmocka_unit_test(test_round_trip_has_no_zero_and_respects_bound),
-        cmocka_unit_test(test_pieces_encode_as_the_joined_block),
-        cmocka_unit_test(test_rejects_malformed_and_small_buffers),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_published_examples),
+    cmocka_unit_test(test_long_runs),
+    cmocka_unit_test(test_round_trip_has_no_zero_and_respects_bound),
+    cmocka_unit_test(test_pieces_encode_as_the_joined_block),
+    cmocka_unit_test(test_rejects_malformed_and_small_buffers))

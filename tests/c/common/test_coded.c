@@ -160,15 +160,10 @@ static void test_dot_diameters(void **state)
     assert_false(dc_target_dot_is_big(&t, 0, 0));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_every_accepted_size_has_the_properties),
-        cmocka_unit_test(test_rotation_is_a_quarter_turn),
-        cmocka_unit_test(test_golden_bits),
-        cmocka_unit_test(test_table_finds_every_window_and_rotation),
-        cmocka_unit_test(test_master_follows_its_definition),
-        cmocka_unit_test(test_dot_diameters),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_every_accepted_size_has_the_properties),
+    cmocka_unit_test(test_rotation_is_a_quarter_turn),
+    cmocka_unit_test(test_golden_bits),
+    cmocka_unit_test(test_table_finds_every_window_and_rotation),
+    cmocka_unit_test(test_master_follows_its_definition),
+    cmocka_unit_test(test_dot_diameters))

@@ -53,13 +53,8 @@ static void test_every_single_bit_flip_changes_it(void **state)
     }
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_check_value),
-        cmocka_unit_test(test_rfc3720_vectors),
-        cmocka_unit_test(test_incremental_equals_one_shot),
-        cmocka_unit_test(test_every_single_bit_flip_changes_it),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_check_value),
+    cmocka_unit_test(test_rfc3720_vectors),
+    cmocka_unit_test(test_incremental_equals_one_shot),
+    cmocka_unit_test(test_every_single_bit_flip_changes_it))

@@ -202,14 +202,9 @@ static void test_cos_sin_against_reference(void **state)
     assert_true(worst < 1e-7);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_isqrt_is_floor_sqrt),
-        cmocka_unit_test(test_q16_arithmetic),
-        cmocka_unit_test(test_q16_sqrt),
-        cmocka_unit_test(test_atan2_against_reference),
-        cmocka_unit_test(test_cos_sin_against_reference),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_isqrt_is_floor_sqrt),
+    cmocka_unit_test(test_q16_arithmetic),
+    cmocka_unit_test(test_q16_sqrt),
+    cmocka_unit_test(test_atan2_against_reference),
+    cmocka_unit_test(test_cos_sin_against_reference))

@@ -320,15 +320,10 @@ static void test_feed_stops_after_each_frame(void **state)
     assert_memory_equal(f.payload, "yz", 2);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_encode_layout),
-        cmocka_unit_test(test_encode_limits),
-        cmocka_unit_test(test_round_trip_group_boundaries),
-        cmocka_unit_test(test_stream_with_every_kind_of_damage),
-        cmocka_unit_test(test_empty_frames_and_null_input),
-        cmocka_unit_test(test_feed_stops_after_each_frame),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_encode_layout),
+    cmocka_unit_test(test_encode_limits),
+    cmocka_unit_test(test_round_trip_group_boundaries),
+    cmocka_unit_test(test_stream_with_every_kind_of_damage),
+    cmocka_unit_test(test_empty_frames_and_null_input),
+    cmocka_unit_test(test_feed_stops_after_each_frame))

@@ -115,14 +115,9 @@ static void test_hmac_equal(void **state)
     assert_false(dc_hmac_equal(a, b, 32));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_sha256_fips_examples),
-        cmocka_unit_test(test_sha256_million_a_in_odd_pieces),
-        cmocka_unit_test(test_sha256_padding_boundaries_match_one_shot),
-        cmocka_unit_test(test_hmac_rfc4231),
-        cmocka_unit_test(test_hmac_equal),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_sha256_fips_examples),
+    cmocka_unit_test(test_sha256_million_a_in_odd_pieces),
+    cmocka_unit_test(test_sha256_padding_boundaries_match_one_shot),
+    cmocka_unit_test(test_hmac_rfc4231),
+    cmocka_unit_test(test_hmac_equal))

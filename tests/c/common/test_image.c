@@ -49,12 +49,7 @@ static void test_stride_addressing(void **state)
     assert_ptr_equal(dc_image_row(&img, 2), px + 10);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_init_rejects_bad_views),
-        cmocka_unit_test(test_valid_checks_hand_made_views),
-        cmocka_unit_test(test_stride_addressing),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_init_rejects_bad_views),
+    cmocka_unit_test(test_valid_checks_hand_made_views),
+    cmocka_unit_test(test_stride_addressing))

@@ -202,16 +202,11 @@ static void test_validate_rejects_broken_structs(void **state)
     assert_int_equal(dc_target_validate(&t), -1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_design_examples),
-        cmocka_unit_test(test_object_points),
-        cmocka_unit_test(test_errors_name_the_bad_part),
-        cmocka_unit_test(test_length_is_respected_and_err_is_bounded),
-        cmocka_unit_test(test_format_round_trips),
-        cmocka_unit_test(test_validate_rejects_broken_structs),
-        cmocka_unit_test(test_coded_boards_parse),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_design_examples),
+    cmocka_unit_test(test_object_points),
+    cmocka_unit_test(test_errors_name_the_bad_part),
+    cmocka_unit_test(test_length_is_respected_and_err_is_bounded),
+    cmocka_unit_test(test_format_round_trips),
+    cmocka_unit_test(test_validate_rejects_broken_structs),
+    cmocka_unit_test(test_coded_boards_parse))

@@ -79,12 +79,7 @@ static void test_encoder_refuses_what_the_decoder_would(void **state)
     assert_string_equal(dc_nak_code_name(DC_NAK_WRITE_PROTECTED), "WRITE_PROTECTED");
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_good_payload_decodes_and_reencodes),
-        cmocka_unit_test(test_bad_lengths_are_refused),
-        cmocka_unit_test(test_encoder_refuses_what_the_decoder_would),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_good_payload_decodes_and_reencodes),
+    cmocka_unit_test(test_bad_lengths_are_refused),
+    cmocka_unit_test(test_encoder_refuses_what_the_decoder_would))

@@ -214,12 +214,7 @@ static void test_blur_keeps_light_and_centres_it(void **state)
     dc_renderer_destroy(r);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_pixel_kernel_sums_to_one_is_symmetric_and_integrates_b),
-        cmocka_unit_test(test_straight_edge_matches_continuous_blur),
-        cmocka_unit_test(test_blur_keeps_light_and_centres_it),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_pixel_kernel_sums_to_one_is_symmetric_and_integrates_b),
+    cmocka_unit_test(test_straight_edge_matches_continuous_blur),
+    cmocka_unit_test(test_blur_keeps_light_and_centres_it))

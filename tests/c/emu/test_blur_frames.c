@@ -193,11 +193,6 @@ static void test_edge_across_the_border_matches_the_inside(void **state)
     dc_renderer_destroy(r);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_frame_depends_on_its_parameters_only),
-        cmocka_unit_test(test_edge_across_the_border_matches_the_inside),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_frame_depends_on_its_parameters_only),
+    cmocka_unit_test(test_edge_across_the_border_matches_the_inside))

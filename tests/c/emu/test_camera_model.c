@@ -179,17 +179,12 @@ static void test_truth_fronto_parallel(void **state)
     assert_int_equal(out[3].visible, 1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_rodrigues_quarter_turn),
-        cmocka_unit_test(test_rodrigues_is_a_rotation),
-        cmocka_unit_test(test_pinhole_projection),
-        cmocka_unit_test(test_distortion_jacobian_matches_differences),
-        cmocka_unit_test(test_undistort_round_trip),
-        cmocka_unit_test(test_validate_rejects_bad_cameras),
-        cmocka_unit_test(test_ellipse_fit_recovers_ellipse),
-        cmocka_unit_test(test_truth_fronto_parallel),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_rodrigues_quarter_turn),
+    cmocka_unit_test(test_rodrigues_is_a_rotation),
+    cmocka_unit_test(test_pinhole_projection),
+    cmocka_unit_test(test_distortion_jacobian_matches_differences),
+    cmocka_unit_test(test_undistort_round_trip),
+    cmocka_unit_test(test_validate_rejects_bad_cameras),
+    cmocka_unit_test(test_ellipse_fit_recovers_ellipse),
+    cmocka_unit_test(test_truth_fronto_parallel))

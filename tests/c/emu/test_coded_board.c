@@ -79,11 +79,6 @@ static void test_rendered_dots_have_their_own_sizes(void **state)
     dc_renderer_destroy(r);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_coded_board_radii),
-        cmocka_unit_test(test_rendered_dots_have_their_own_sizes),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_coded_board_radii),
+    cmocka_unit_test(test_rendered_dots_have_their_own_sizes))

@@ -201,12 +201,7 @@ static void test_bad_parameters_are_refused(void **state)
     assert_null(dc_renderer_create(&folded, err, sizeof err));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_sample_points_match_exact_mapping),
-        cmocka_unit_test(test_coverage_matches_brute_force),
-        cmocka_unit_test(test_bad_parameters_are_refused),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_sample_points_match_exact_mapping),
+    cmocka_unit_test(test_coverage_matches_brute_force),
+    cmocka_unit_test(test_bad_parameters_are_refused))

@@ -102,12 +102,7 @@ static void test_shipped_boards_load(void **state)
     assert_non_null(strstr(err, "cannot open board file boards/no-such-board/board.conf"));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_values_and_comments),
-        cmocka_unit_test(test_bad_inputs_are_named),
-        cmocka_unit_test(test_shipped_boards_load),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_values_and_comments),
+    cmocka_unit_test(test_bad_inputs_are_named),
+    cmocka_unit_test(test_shipped_boards_load))

@@ -91,11 +91,6 @@ static void test_file_camera_replays_and_rejects(void **state)
     assert_non_null(strstr(err, "/nonexistent/frames"));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_pgm_headers),
-        DC_TEST_WITH_TMPDIR(test_file_camera_replays_and_rejects),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_pgm_headers),
+    DC_TEST_WITH_TMPDIR(test_file_camera_replays_and_rejects))

@@ -154,15 +154,10 @@ static void test_a_bad_option_stops_the_reading_with_its_message(void **state)
     assert_int_equal(usage_calls, 1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_options_come_in_name_value_pairs),
-        cmocka_unit_test(test_help_and_a_missing_value),
-        cmocka_unit_test(test_whole_numbers_in_range),
-        cmocka_unit_test(test_decimal_numbers_in_range),
-        cmocka_unit_test(test_a_table_of_options_is_read_into_place),
-        cmocka_unit_test(test_a_bad_option_stops_the_reading_with_its_message),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_options_come_in_name_value_pairs),
+    cmocka_unit_test(test_help_and_a_missing_value),
+    cmocka_unit_test(test_whole_numbers_in_range),
+    cmocka_unit_test(test_decimal_numbers_in_range),
+    cmocka_unit_test(test_a_table_of_options_is_read_into_place),
+    cmocka_unit_test(test_a_bad_option_stops_the_reading_with_its_message))

@@ -116,14 +116,9 @@ static void test_missing_chip_line_and_busy_line_are_named(void **state)
     assert_int_equal(fake_chip.open, 0);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_lines_found_by_name_and_requested),
-        cmocka_unit_test(test_offset_instead_of_name),
-        cmocka_unit_test(test_debounce_counts_rising_edges_once),
-        cmocka_unit_test(test_write_protect_active_low_and_unreadable),
-        cmocka_unit_test(test_missing_chip_line_and_busy_line_are_named),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_lines_found_by_name_and_requested),
+    cmocka_unit_test(test_offset_instead_of_name),
+    cmocka_unit_test(test_debounce_counts_rising_edges_once),
+    cmocka_unit_test(test_write_protect_active_low_and_unreadable),
+    cmocka_unit_test(test_missing_chip_line_and_busy_line_are_named))

@@ -291,15 +291,10 @@ static void arena_fits_the_budget_and_the_largest_frames(void **state)
     frame_close(&f);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(every_dot_is_found_to_a_few_hundredths),
-        cmocka_unit_test(polarity_is_measured_and_filtered),
-        cmocka_unit_test(size_limits_and_the_output_cap_hold),
-        cmocka_unit_test(a_dot_of_radius_150_is_found),
-        cmocka_unit_test(bad_frames_get_a_clear_answer),
-        cmocka_unit_test(arena_fits_the_budget_and_the_largest_frames),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(every_dot_is_found_to_a_few_hundredths),
+    cmocka_unit_test(polarity_is_measured_and_filtered),
+    cmocka_unit_test(size_limits_and_the_output_cap_hold),
+    cmocka_unit_test(a_dot_of_radius_150_is_found),
+    cmocka_unit_test(bad_frames_get_a_clear_answer),
+    cmocka_unit_test(arena_fits_the_budget_and_the_largest_frames))

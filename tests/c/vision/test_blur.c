@@ -76,13 +76,8 @@ static void image_blur_preserves_flat_and_spreads_an_impulse(void **state)
         assert_int_equal(dst[i], 77);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(column_pass_weights_rows_1_4_6_4_1),
-        cmocka_unit_test(column_pass_keeps_full_scale_without_overflow),
-        cmocka_unit_test(row_pass_impulse_response_and_borders),
-        cmocka_unit_test(image_blur_preserves_flat_and_spreads_an_impulse),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(column_pass_weights_rows_1_4_6_4_1),
+    cmocka_unit_test(column_pass_keeps_full_scale_without_overflow),
+    cmocka_unit_test(row_pass_impulse_response_and_borders),
+    cmocka_unit_test(image_blur_preserves_flat_and_spreads_an_impulse))

@@ -197,15 +197,10 @@ static void tiny_frames_get_an_empty_map(void **state)
     assert_int_equal(dc_canny_edges(&img, &th, &tiny, big_edges, big_active), -1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(direction_buckets_split_at_22_5_degrees),
-        cmocka_unit_test(thresholds_follow_the_noise_level),
-        cmocka_unit_test(disc_edges_are_thin_and_on_the_circle),
-        cmocka_unit_test(noise_alone_makes_almost_no_strong_edges),
-        cmocka_unit_test(hysteresis_promotes_connected_weak_pixels_only),
-        cmocka_unit_test(tiny_frames_get_an_empty_map),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(direction_buckets_split_at_22_5_degrees),
+    cmocka_unit_test(thresholds_follow_the_noise_level),
+    cmocka_unit_test(disc_edges_are_thin_and_on_the_circle),
+    cmocka_unit_test(noise_alone_makes_almost_no_strong_edges),
+    cmocka_unit_test(hysteresis_promotes_connected_weak_pixels_only),
+    cmocka_unit_test(tiny_frames_get_an_empty_map))

@@ -114,12 +114,7 @@ static void inactive_blocks_are_skipped(void **state)
     assert_int_equal(dc_contour_y(dc_contour_pack(4095, 8191)), 8191);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(components_come_back_whole_and_in_raster_order),
-        cmocka_unit_test(long_components_are_truncated_and_the_rest_returned_later),
-        cmocka_unit_test(inactive_blocks_are_skipped),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(components_come_back_whole_and_in_raster_order),
+    cmocka_unit_test(long_components_are_truncated_and_the_rest_returned_later),
+    cmocka_unit_test(inactive_blocks_are_skipped))

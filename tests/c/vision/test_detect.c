@@ -296,19 +296,14 @@ static void test_coded_boards_fit_the_largest_boards_arena(void **state)
     }
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_drawn_board_is_found_at_the_drawn_centres),
-        cmocka_unit_test(test_frame_without_board),
-        cmocka_unit_test(test_half_a_board),
-        cmocka_unit_test(test_blank_and_saturated_frames),
-        cmocka_unit_test(test_small_board_between_the_blank_check_samples),
-        cmocka_unit_test(test_one_pixel_frame),
-        cmocka_unit_test(test_frame_wider_than_the_arena),
-        cmocka_unit_test(test_invalid_arguments),
-        cmocka_unit_test(test_coded_boards_fit_the_largest_boards_arena),
-        cmocka_unit_test(test_random_frames_get_a_status),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_drawn_board_is_found_at_the_drawn_centres),
+    cmocka_unit_test(test_frame_without_board),
+    cmocka_unit_test(test_half_a_board),
+    cmocka_unit_test(test_blank_and_saturated_frames),
+    cmocka_unit_test(test_small_board_between_the_blank_check_samples),
+    cmocka_unit_test(test_one_pixel_frame),
+    cmocka_unit_test(test_frame_wider_than_the_arena),
+    cmocka_unit_test(test_invalid_arguments),
+    cmocka_unit_test(test_coded_boards_fit_the_largest_boards_arena),
+    cmocka_unit_test(test_random_frames_get_a_status))

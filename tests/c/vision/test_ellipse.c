@@ -158,14 +158,9 @@ static void solver_handles_pivoting_and_singularity(void **state)
     assert_int_equal(dc_ellipse_solve(big, big_rhs, 7, x), -1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(exact_points_give_the_ellipse_back),
-        cmocka_unit_test(noisy_points_keep_the_centre_within_the_noise_average),
-        cmocka_unit_test(many_points_are_subsampled),
-        cmocka_unit_test(degenerate_input_is_rejected),
-        cmocka_unit_test(solver_handles_pivoting_and_singularity),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(exact_points_give_the_ellipse_back),
+    cmocka_unit_test(noisy_points_keep_the_centre_within_the_noise_average),
+    cmocka_unit_test(many_points_are_subsampled),
+    cmocka_unit_test(degenerate_input_is_rejected),
+    cmocka_unit_test(solver_handles_pivoting_and_singularity))

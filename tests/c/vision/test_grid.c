@@ -723,27 +723,22 @@ static void test_coded_off_by_one_is_caught(void **state)
     }
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_upright_symmetric_follows_convention),
-        cmocka_unit_test(test_upside_down_symmetric_is_reordered_upright),
-        cmocka_unit_test(test_portrait_and_rolled_boards_keep_one_convention),
-        cmocka_unit_test(test_strong_tilt_and_barrel_distortion),
-        cmocka_unit_test(test_marker_fixes_orientation),
-        cmocka_unit_test(test_asymmetric_staggering_fixes_orientation),
-        cmocka_unit_test(test_mirrored_asymmetric_board_is_not_ordered),
-        cmocka_unit_test(test_mirrored_marker_board_stays_right_handed),
-        cmocka_unit_test(test_clutter_and_second_board_are_rejected),
-        cmocka_unit_test(test_two_identical_boards_give_one_whole_board),
-        cmocka_unit_test(test_missing_dot_gives_partial_only_when_asked),
-        cmocka_unit_test(test_half_board_needs_the_marker),
-        cmocka_unit_test(test_bad_inputs),
-        cmocka_unit_test(test_random_candidates_are_safe),
-        cmocka_unit_test(test_coded_partial_views_at_all_rotations),
-        cmocka_unit_test(test_coded_one_misread_dot_does_not_relocate),
-        cmocka_unit_test(test_coded_too_few_dots_give_no_view),
-        cmocka_unit_test(test_coded_off_by_one_is_caught),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_upright_symmetric_follows_convention),
+    cmocka_unit_test(test_upside_down_symmetric_is_reordered_upright),
+    cmocka_unit_test(test_portrait_and_rolled_boards_keep_one_convention),
+    cmocka_unit_test(test_strong_tilt_and_barrel_distortion),
+    cmocka_unit_test(test_marker_fixes_orientation),
+    cmocka_unit_test(test_asymmetric_staggering_fixes_orientation),
+    cmocka_unit_test(test_mirrored_asymmetric_board_is_not_ordered),
+    cmocka_unit_test(test_mirrored_marker_board_stays_right_handed),
+    cmocka_unit_test(test_clutter_and_second_board_are_rejected),
+    cmocka_unit_test(test_two_identical_boards_give_one_whole_board),
+    cmocka_unit_test(test_missing_dot_gives_partial_only_when_asked),
+    cmocka_unit_test(test_half_board_needs_the_marker),
+    cmocka_unit_test(test_bad_inputs),
+    cmocka_unit_test(test_random_candidates_are_safe),
+    cmocka_unit_test(test_coded_partial_views_at_all_rotations),
+    cmocka_unit_test(test_coded_one_misread_dot_does_not_relocate),
+    cmocka_unit_test(test_coded_too_few_dots_give_no_view),
+    cmocka_unit_test(test_coded_off_by_one_is_caught))

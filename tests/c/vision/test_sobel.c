@@ -90,12 +90,7 @@ static void extreme_steps_stay_within_the_bound(void **state)
     assert_int_equal(py, 0);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(ramps_give_gain_128_along_their_direction),
-        cmocka_unit_test(row_and_point_versions_agree),
-        cmocka_unit_test(extreme_steps_stay_within_the_bound),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(ramps_give_gain_128_along_their_direction),
+    cmocka_unit_test(row_and_point_versions_agree),
+    cmocka_unit_test(extreme_steps_stay_within_the_bound))

@@ -357,16 +357,11 @@ static void unlock_is_defined_over_the_whole_int32_range(void **state)
         }
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(log2_matches_reference_within_a_q16_step),
-        cmocka_unit_test(vertex_of_a_gaussian_is_exact),
-        cmocka_unit_test(straight_edges_are_located_to_a_few_hundredths),
-        cmocka_unit_test(gradient_kernels_have_the_documented_gain),
-        cmocka_unit_test(unlock_removes_the_pixel_locking_of_sharp_edges),
-        cmocka_unit_test(unlock_leaves_what_it_does_not_model),
-        cmocka_unit_test(unlock_is_defined_over_the_whole_int32_range),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(log2_matches_reference_within_a_q16_step),
+    cmocka_unit_test(vertex_of_a_gaussian_is_exact),
+    cmocka_unit_test(straight_edges_are_located_to_a_few_hundredths),
+    cmocka_unit_test(gradient_kernels_have_the_documented_gain),
+    cmocka_unit_test(unlock_removes_the_pixel_locking_of_sharp_edges),
+    cmocka_unit_test(unlock_leaves_what_it_does_not_model),
+    cmocka_unit_test(unlock_is_defined_over_the_whole_int32_range))
