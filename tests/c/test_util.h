@@ -12,6 +12,8 @@
 
 #include <cmocka.h>
 
+#include "tests/c/test_file.h"
+
 /* Most test programs' main() only lists their tests, run as one group with
  * no group setup: DC_TEST_MAIN(cmocka_unit_test(a), cmocka_unit_test(b)). */
 #define DC_TEST_MAIN(...)                                                                                      \
@@ -28,13 +30,8 @@ static inline long dc_test_read_vector(const char *name, uint8_t *buf, size_t ca
     const char *dir = getenv("DOTCAL_VECTORS");
     char path[512];
     snprintf(path, sizeof path, "%s/%s", dir ? dir : "tests/vectors", name);
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return -1;
-    size_t n = fread(buf, 1, cap, f);
-    int more = fgetc(f) != EOF;
-    fclose(f);
-    return more ? -1 : (long)n;
+    long n = dc_test_read_file(path, buf, cap);
+    return n < 0 ? -1 : n;
 }
 
 #endif

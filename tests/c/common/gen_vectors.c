@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "tests/c/common/golden.h"
+#include "tests/c/test_file.h"
 
 static int path_of(char *path, size_t cap, const char *dir, const char *name)
 {
@@ -39,13 +40,7 @@ static long read_file(const char *dir, const char *name, uint8_t *buf, size_t ca
     char path[1024];
     if (path_of(path, sizeof path, dir, name) != 0)
         return -1;
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return -1;
-    size_t n = fread(buf, 1, cap, f);
-    int more = fgetc(f) != EOF;
-    fclose(f);
-    return more ? -2 : (long)n;
+    return dc_test_read_file(path, buf, cap);
 }
 
 static void describe_change(const char *dir, const char *name, const uint8_t *bytes, size_t len)

@@ -54,6 +54,18 @@ static inline double syn_sin(double v)
 
 static inline double syn_cos(double v) { return syn_sin(v + SYN_PI / 2); }
 static inline double syn_abs(double v) { return v < 0 ? -v : v; }
+
+/* How far apart two ellipse angles are, in degrees: an ellipse turned by
+ * 180 degrees is the same ellipse. */
+static inline double syn_angle_error(double got, double want)
+{
+    double d = got - want;
+    while (d > 90)
+        d -= 180;
+    while (d < -90)
+        d += 180;
+    return syn_abs(d);
+}
 static inline double syn_floor(double v)
 {
     double t = (double)(long long)v;
@@ -96,6 +108,23 @@ static inline int syn_inside(const syn_ellipse *e, double c, double s, double px
     double dx = px - e->cx, dy = py - e->cy;
     double u = dx * c + dy * s, v = -dx * s + dy * c;
     return (u * u) / (e->a * e->a) + (v * v) / (e->b * e->b) <= 1.0;
+}
+
+/* One pass of the separable blur, along x or (along_y) y: out = in
+ * convolved with kern (2 r + 1 taps), the edge pixels repeated beyond it. */
+static inline void syn_blur_pass(const double *in, double *out, int w, int h, int along_y, const double *kern, int r)
+{
+    int n = along_y ? h : w;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            int at = along_y ? y : x;
+            double a = 0;
+            for (int i = -r; i <= r; i++) {
+                int j = at + i < 0 ? 0 : (at + i >= n ? n - 1 : at + i);
+                a += kern[i + r] * in[along_y ? (long)j * w + x : (long)y * w + j];
+            }
+            out[(long)y * w + x] = a;
+        }
 }
 
 /* Renders into img (w x h, stride w). Returns 0, or -1 when out of memory. */
@@ -150,24 +179,8 @@ static inline int syn_render(uint8_t *img, int w, int h, const syn_ellipse *ell,
             sum += kern[i + r] = syn_exp(-(double)(i * i) / (2 * sc->blur_sigma * sc->blur_sigma));
         for (int i = 0; i <= 2 * r; i++)
             kern[i] /= sum;
-        for (int y = 0; y < h; y++)
-            for (int x = 0; x < w; x++) {
-                double a = 0;
-                for (int i = -r; i <= r; i++) {
-                    int xx = x + i < 0 ? 0 : (x + i >= w ? w - 1 : x + i);
-                    a += kern[i + r] * f[(long)y * w + xx];
-                }
-                t[(long)y * w + x] = a;
-            }
-        for (int y = 0; y < h; y++)
-            for (int x = 0; x < w; x++) {
-                double a = 0;
-                for (int i = -r; i <= r; i++) {
-                    int yy = y + i < 0 ? 0 : (y + i >= h ? h - 1 : y + i);
-                    a += kern[i + r] * t[(long)yy * w + x];
-                }
-                f[(long)y * w + x] = a;
-            }
+        syn_blur_pass(f, t, w, h, 0, kern, r);
+        syn_blur_pass(t, f, w, h, 1, kern, r);
     }
     syn_rng rng = {sc->seed * 2654435761u + 1};
     for (int y = 0; y < h; y++)

@@ -50,16 +50,6 @@ static int nearest(const dc_blob *b, int n, double u, double v, double *dist)
     return best;
 }
 
-static double angle_error(double got, double want)
-{
-    double d = got - want;
-    while (d > 90)
-        d -= 180;
-    while (d < -90)
-        d += 180;
-    return syn_abs(d);
-}
-
 /* Dots of radius 4 to 40 px, tilted (axis ratio down to 0.6) and turned,
  * under blur 0.8, noise sigma 2 and uneven light. */
 static int board_scene(syn_ellipse *e, int w, int h)
@@ -122,7 +112,7 @@ static void every_dot_is_found_to_a_few_hundredths(void **state)
         assert_true(b->major / 65536.0 < 2 * e[k].a);
         assert_true(b->major >= b->minor);
         if (e[k].b < 0.9 * e[k].a && e[k].a >= 8)
-            assert_true(angle_error(b->angle_deg / 65536.0, e[k].theta * 180 / SYN_PI) < 3.0);
+            assert_true(syn_angle_error(b->angle_deg / 65536.0, e[k].theta * 180 / SYN_PI) < 3.0);
         /* 170 grey levels under +-15% light, less for the smallest dots' blurred cores. */
         assert_true(b->contrast > 110 && b->contrast < 200);
         assert_true(b->residual < 65536 / 10);

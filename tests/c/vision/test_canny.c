@@ -56,6 +56,24 @@ static void thresholds_follow_the_noise_level(void **state)
     assert_int_equal(dc_canny_thresholds_estimate(&img, &tiny, &th), -1);
 }
 
+/* The edges of a rendered scene, found as the detector finds them: the
+ * thresholds estimated from the image, then the edge map, every byte of
+ * which must be written (it starts as 0xEE), and the arena left as it was. */
+static void edges_of_scene(uint8_t *img_px, int w, int h, const syn_ellipse *e, int n, const syn_scene *sc,
+                           uint8_t *edges, uint8_t *active)
+{
+    assert_int_equal(syn_render(img_px, w, h, e, n, sc), 0);
+    dc_image img;
+    assert_int_equal(dc_image_init(&img, w, h, w, img_px), 0);
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
+    dc_canny_thresholds th;
+    assert_int_equal(dc_canny_thresholds_estimate(&img, &arena, &th), 0);
+    memset(edges, 0xEE, (size_t)w * (size_t)h);
+    assert_int_equal(dc_canny_edges(&img, &th, &arena, edges, active), 0);
+    assert_int_equal(arena.used, 0);
+}
+
 static void disc_edges_are_thin_and_on_the_circle(void **state)
 {
     (void)state;
@@ -64,16 +82,7 @@ static void disc_edges_are_thin_and_on_the_circle(void **state)
     static uint8_t active[((W + 31) / 32) * H];
     syn_ellipse e = {47.3, 46.6, 20, 20, 0};
     syn_scene sc = {200, 50, 0.8, 0, 0, 1};
-    assert_int_equal(syn_render(img_px, W, H, &e, 1, &sc), 0);
-    dc_image img;
-    assert_int_equal(dc_image_init(&img, W, H, W, img_px), 0);
-    dc_arena arena;
-    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
-    dc_canny_thresholds th;
-    assert_int_equal(dc_canny_thresholds_estimate(&img, &arena, &th), 0);
-    memset(edges, 0xEE, sizeof edges); /* every byte must be written */
-    assert_int_equal(dc_canny_edges(&img, &th, &arena, edges, active), 0);
-    assert_int_equal(arena.used, 0);
+    edges_of_scene(img_px, W, H, &e, 1, &sc, edges, active);
     int edge_count = 0;
     for (int y = 0; y < H; y++) {
         for (int x = 0; x < W; x++) {
@@ -115,14 +124,7 @@ static void noise_alone_makes_almost_no_strong_edges(void **state)
     static uint8_t img_px[W * H], edges[W * H];
     static uint8_t active[((W + 31) / 32) * H];
     syn_scene sc = {100, 100, 0, 8, 0.5, 11};
-    assert_int_equal(syn_render(img_px, W, H, NULL, 0, &sc), 0);
-    dc_image img;
-    assert_int_equal(dc_image_init(&img, W, H, W, img_px), 0);
-    dc_arena arena;
-    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
-    dc_canny_thresholds th;
-    assert_int_equal(dc_canny_thresholds_estimate(&img, &arena, &th), 0);
-    assert_int_equal(dc_canny_edges(&img, &th, &arena, edges, active), 0);
+    edges_of_scene(img_px, W, H, NULL, 0, &sc, edges, active);
     int strong = 0;
     for (int i = 0; i < W * H; i++)
         strong += (edges[i] & DC_EDGE_CLASS_MASK) == DC_EDGE_STRONG;

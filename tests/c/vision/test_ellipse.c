@@ -30,16 +30,6 @@ static void make_points(int n, double cx, double cy, double a, double b, double 
     }
 }
 
-static double angle_error(double got, double want)
-{
-    double d = got - want;
-    while (d > 90)
-        d -= 180;
-    while (d < -90)
-        d += 180;
-    return syn_abs(d);
-}
-
 static void exact_points_give_the_ellipse_back(void **state)
 {
     (void)state;
@@ -60,7 +50,7 @@ static void exact_points_give_the_ellipse_back(void **state)
         assert_true(syn_abs(dbl(e.major) - 2 * c[2]) < 2 * tol);
         assert_true(syn_abs(dbl(e.minor) - 2 * c[3]) < 2 * tol);
         if (c[2] != c[3])
-            assert_true(angle_error(dbl(e.angle_deg), c[4]) < 0.05);
+            assert_true(syn_angle_error(dbl(e.angle_deg), c[4]) < 0.05);
         assert_true(e.angle_deg >= 0 && e.angle_deg < 180 * 65536);
         assert_true(dbl(e.residual) < 0.002);
         assert_int_equal(e.used, (uint32_t)c[5]);
