@@ -149,22 +149,23 @@ static void gradients_along_x(const dc_image *img, int32_t x, int32_t y, uint64_
         keep_gradient(c, DERIV9(s, c), SMOOTH9(d, c), mag2, gx, gy);
 }
 
-/* The same along y, from the row sums of a 9x11 window. */
-static void gradients_along_y(const dc_image *img, int32_t x, int32_t y, uint64_t mag2[3], int32_t *gx,
+/* The same along y, from the row sums of a 9x11 window, or (narrow) of a
+ * 5x7 window with the 5-tap kernels. */
+static void gradients_along_y(const dc_image *img, int32_t x, int32_t y, int wide, uint64_t mag2[3], int32_t *gx,
                               int32_t *gy)
 {
-    int32_t s[11], d[11];
-    for (int32_t j = 0; j < 11; j++) {
-        const uint8_t *r = dc_image_row(img, y - 5 + j) + x - 4;
-        s[j] = SMOOTH9(r, 0);
-        d[j] = DERIV9(r, 0);
+    int32_t half = wide ? 4 : 2, s[11], d[11];
+    for (int32_t j = 0; j < 2 * half + 3; j++) {
+        const uint8_t *r = dc_image_row(img, y - half - 1 + j) + x - half;
+        s[j] = wide ? SMOOTH9(r, 0) : SMOOTH5(r, 0);
+        d[j] = wide ? DERIV9(r, 0) : DERIV5(r, 0);
     }
     for (int32_t c = 0; c < 3; c++)
-        keep_gradient(c, SMOOTH9(d, c), DERIV9(s, c), mag2, gx, gy);
+        keep_gradient(c, wide ? SMOOTH9(d, c) : SMOOTH5(d, c), wide ? DERIV9(s, c) : DERIV5(s, c), mag2, gx, gy);
 }
 
-/* The 5-tap (blur + Sobel, sobel.h) counterparts, for dots too small for
- * the 9-tap support: column sums of a 7x5 window along x ... */
+/* The 5-tap (blur + Sobel, sobel.h) counterpart along x, for dots too
+ * small for the 9-tap support: column sums of a 7x5 window. */
 static void narrow_along_x(const dc_image *img, int32_t x, int32_t y, uint64_t mag2[3], int32_t *gx, int32_t *gy)
 {
     int32_t s[7], d[7];
@@ -177,19 +178,6 @@ static void narrow_along_x(const dc_image *img, int32_t x, int32_t y, uint64_t m
     }
     for (int32_t c = 0; c < 3; c++)
         keep_gradient(c, DERIV5(s, c), SMOOTH5(d, c), mag2, gx, gy);
-}
-
-/* ... and row sums of a 5x7 window along y. */
-static void narrow_along_y(const dc_image *img, int32_t x, int32_t y, uint64_t mag2[3], int32_t *gx, int32_t *gy)
-{
-    int32_t s[7], d[7];
-    for (int32_t j = 0; j < 7; j++) {
-        const uint8_t *r = dc_image_row(img, y - 3 + j) + x - 2;
-        s[j] = SMOOTH5(r, 0);
-        d[j] = DERIV5(r, 0);
-    }
-    for (int32_t c = 0; c < 3; c++)
-        keep_gradient(c, SMOOTH5(d, c), DERIV5(s, c), mag2, gx, gy);
 }
 
 static uint64_t mag2_at(const dc_image *img, int32_t x, int32_t y, int wide, int32_t *gx, int32_t *gy)
@@ -224,10 +212,7 @@ void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, uint32_t dir, d
         else
             narrow_along_x(img, x, y, m, &gx, &gy);
     } else if (reach == 1 && dir == DC_DIR_Y) {
-        if (wide)
-            gradients_along_y(img, x, y, m, &gx, &gy);
-        else
-            narrow_along_y(img, x, y, m, &gx, &gy);
+        gradients_along_y(img, x, y, wide, m, &gx, &gy);
     } else { /* diagonal or two-step samples share no kernel sums */
         int32_t ux, uy;
         m[0] = mag2_at(img, x - reach * dx, y - reach * dy, wide, &ux, &uy);
