@@ -104,14 +104,7 @@ static void test_straight_edge_matches_continuous_blur(void **state)
                 /* The edge's image position along the axis across it. */
                 double edge = axis == 0 ? flat.cx + flat.fx * (bd.x_max + tv[0]) / tv[2]
                                         : flat.cy + flat.fy * (bd.y_max + tv[1]) / tv[2];
-                dc_render_params p;
-                dc_render_params_default(&p);
-                p.noise_sigma = 0.0;
-                p.light = 0.0;
-                p.blur_sigma = s;
-                p.dark = 0.0;
-                p.bright = 255.0;
-                p.background = 0.0;
+                dc_render_params p = emu_test_step_params(s);
                 assert_int_equal(dc_render_board(r, &bd, &pose, &p, img, flat.width, err, sizeof err), 0);
                 const float *sc = dc_renderer_scene(r);
                 int32_t c0 = (int32_t)edge - 8, c1 = (int32_t)edge + 9;
@@ -170,11 +163,7 @@ static void test_blur_keeps_light_and_centres_it(void **state)
         double tv[3] = {-120.0 + 7.3 * view, -90.0 + 3.1 * view, 420.0 + 40.0 * view};
         dc_emu_pose pose;
         dc_emu_pose_from_rvec(rv, tv, &pose);
-        dc_render_params p;
-        dc_render_params_default(&p);
-        p.noise_sigma = 0.0;
-        p.light = 0.0;
-        p.blur_sigma = 0.0;
+        dc_render_params p = emu_test_clean_params(0.0);
         assert_int_equal(dc_render_board(r, &bd, &pose, &p, img, cam.width, err, sizeof err), 0);
         memcpy(sharp, dc_renderer_scene(r), sizeof(float) * px);
         p.blur_sigma = 0.8;

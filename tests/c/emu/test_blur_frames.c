@@ -131,15 +131,8 @@ static void test_edge_across_the_border_matches_the_inside(void **state)
                 double rv[3] = {0.0, 0.0, 0.0}, tv[3] = {-85.0, -80.0 + n * 0.137, 500.0};
                 dc_emu_pose pose;
                 dc_emu_pose_from_rvec(rv, tv, &pose);
-                dc_render_params p;
-                dc_render_params_default(&p);
-                p.noise_sigma = 0.0;
-                p.light = 0.0;
-                p.blur_sigma = sigmas[si];
+                dc_render_params p = emu_test_step_params(sigmas[si]);
                 p.supersample = sss[qi];
-                p.dark = 0.0;
-                p.bright = 255.0;
-                p.background = 0.0;
                 assert_int_equal(dc_render_board(r, &bd, &pose, &p, img, flat.width, err, sizeof err), 0);
                 const float *sc = dc_renderer_scene(r);
                 double edge = flat.cy + flat.fy * (bd.y_max + tv[1]) / tv[2];

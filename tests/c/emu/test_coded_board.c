@@ -54,11 +54,7 @@ static void test_rendered_dots_have_their_own_sizes(void **state)
     double rv[3] = {0, 0, 0}, tv[3] = {-110.0, -80.0, 400.0};
     dc_emu_pose pose;
     dc_emu_pose_from_rvec(rv, tv, &pose);
-    dc_render_params p;
-    dc_render_params_default(&p);
-    p.blur_sigma = 0;
-    p.light = 0;
-    p.noise_sigma = 0;
+    dc_render_params p = emu_test_clean_params(0.0);
     static float img[W * H];
     char err[160];
     assert_int_equal(dc_render_board_float(r, &bd, &pose, &p, img, err, sizeof err), 0);

@@ -139,11 +139,7 @@ static void test_coverage_matches_brute_force(void **state)
     dc_emu_board bd;
     emu_test_board("dots:9x7:30:d16:marker", &bd);
     dc_emu_pose pose = tilted_pose();
-    dc_render_params p;
-    dc_render_params_default(&p);
-    p.noise_sigma = 0.0;
-    p.blur_sigma = 0.0;
-    p.light = 0.0;
+    dc_render_params p = emu_test_clean_params(0.0);
     p.dark = 0.0;
     p.bright = 100.0;
     p.background = 200.0;
