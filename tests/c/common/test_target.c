@@ -161,45 +161,32 @@ static void test_coded_boards_parse(void **state)
     assert_string_equal(buf, "dots:12x9:15.5:d7:coded");
 }
 
+/* base with one field set to value must fail validation; a macro, as the
+ * field is a name. */
+#define ASSERT_INVALID_WITH(base, field, value)                                                                \
+    do {                                                                                                       \
+        dc_target broken_ = (base);                                                                            \
+        broken_.field = (value);                                                                               \
+        assert_int_equal(dc_target_validate(&broken_), -1);                                                    \
+    } while (0)
+
 static void test_validate_rejects_broken_structs(void **state)
 {
     (void)state;
-    dc_target good = parse_ok("dots:8x6:24:d9.6"), t;
-    t = good;
-    t.kind = (dc_grid_kind)7;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = good;
-    t.cols = 1;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = good;
-    t.pitch_um = 0;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = good;
-    t.diameter_um = t.pitch_um;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = parse_ok("adots:4x11:20");
-    t.has_marker = 1;
-    assert_int_equal(dc_target_validate(&t), -1);
+    const dc_target good = parse_ok("dots:8x6:24:d9.6");
+    ASSERT_INVALID_WITH(good, kind, (dc_grid_kind)7);
+    ASSERT_INVALID_WITH(good, cols, 1);
+    ASSERT_INVALID_WITH(good, pitch_um, 0);
+    ASSERT_INVALID_WITH(good, diameter_um, good.pitch_um);
+    ASSERT_INVALID_WITH(parse_ok("adots:4x11:20"), has_marker, 1);
     assert_int_equal(dc_target_validate(NULL), -1);
-    dc_target coded = parse_ok("dots:8x6:20:d9:coded");
-    t = coded;
-    t.coded = 2;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = coded;
-    t.diameter_um = 0;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = coded;
-    t.has_marker = 1;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = coded;
-    t.cols = 31;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = coded;
-    t.diameter_um = 9334;
-    assert_int_equal(dc_target_validate(&t), -1);
-    t = coded;
-    t.kind = DC_GRID_ASYMMETRIC;
-    assert_int_equal(dc_target_validate(&t), -1);
+    const dc_target coded = parse_ok("dots:8x6:20:d9:coded");
+    ASSERT_INVALID_WITH(coded, coded, 2);
+    ASSERT_INVALID_WITH(coded, diameter_um, 0);
+    ASSERT_INVALID_WITH(coded, has_marker, 1);
+    ASSERT_INVALID_WITH(coded, cols, 31);
+    ASSERT_INVALID_WITH(coded, diameter_um, 9334);
+    ASSERT_INVALID_WITH(coded, kind, DC_GRID_ASYMMETRIC);
 }
 
 DC_TEST_MAIN(

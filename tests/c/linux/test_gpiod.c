@@ -12,14 +12,20 @@ static dc_gpiod_config board(void)
     return c;
 }
 
+/* g open on a fake chip that has just been reset to the board's lines. */
+static void open_board(dc_gpiod *g)
+{
+    fake_gpiod_reset("pinctrl-rp1", names);
+    char err[300];
+    dc_gpiod_config c = board();
+    assert_int_equal(dc_gpiod_open(g, &c, err, sizeof err), 0);
+}
+
 static void test_lines_found_by_name_and_requested(void **state)
 {
     (void)state;
-    fake_gpiod_reset("pinctrl-rp1", names);
     dc_gpiod g;
-    char err[300];
-    dc_gpiod_config c = board();
-    assert_int_equal(dc_gpiod_open(&g, &c, err, sizeof err), 0);
+    open_board(&g);
     assert_int_equal(fake_chip.lines[2].use, FAKE_EDGES);
     assert_int_equal(fake_chip.lines[3].use, FAKE_OUTPUT);
     assert_int_equal(fake_chip.lines[4].use, FAKE_INPUT);
@@ -49,11 +55,8 @@ static void test_offset_instead_of_name(void **state)
 static void test_debounce_counts_rising_edges_once(void **state)
 {
     (void)state;
-    fake_gpiod_reset("pinctrl-rp1", names);
     dc_gpiod g;
-    char err[300];
-    dc_gpiod_config c = board();
-    assert_int_equal(dc_gpiod_open(&g, &c, err, sizeof err), 0);
+    open_board(&g);
     dc_gpio hal = dc_gpiod_hal(&g);
     assert_int_equal(hal.trigger_edges(hal.ctx), 0);
     const uint64_t ms = 1000000u;
@@ -74,11 +77,8 @@ static void test_debounce_counts_rising_edges_once(void **state)
 static void test_write_protect_active_low_and_unreadable(void **state)
 {
     (void)state;
-    fake_gpiod_reset("pinctrl-rp1", names);
     dc_gpiod g;
-    char err[300];
-    dc_gpiod_config c = board();
-    assert_int_equal(dc_gpiod_open(&g, &c, err, sizeof err), 0);
+    open_board(&g);
     dc_gpio hal = dc_gpiod_hal(&g);
     fake_chip.lines[4].value = 1; /* switch open, pull-up high: not protected */
     assert_int_equal(hal.write_protected(hal.ctx), 0);

@@ -165,6 +165,16 @@ static void shuffle(scene *sc)
     }
 }
 
+/* A scene of board t alone, seen as vw, its dots in random order. */
+static scene *shuffled_board(const dc_target *t, const view *vw, double pitch)
+{
+    scene *sc = calloc(1, sizeof *sc);
+    assert_non_null(sc);
+    add_board(sc, t, vw, pitch, 0, 0, NULL, 0);
+    shuffle(sc);
+    return sc;
+}
+
 static dc_grid_status run(const scene *sc, const dc_target *t, int partial, int32_t *map, dc_grid_result *res)
 {
     dc_arena arena;
@@ -226,9 +236,7 @@ static void test_upright_symmetric_follows_convention(void **state)
 {
     (void)state;
     dc_target t = parse("dots:10x8:25");
-    scene *sc = calloc(1, sizeof *sc);
-    add_board(sc, &t, &upright, 25, 0, 0, NULL, 0);
-    shuffle(sc);
+    scene *sc = shuffled_board(&t, &upright, 25);
     int32_t map[80];
     dc_grid_result res;
     assert_int_equal(run(sc, &t, 0, map, &res), DC_GRID_FOUND);
@@ -296,10 +304,8 @@ static void test_strong_tilt_and_barrel_distortion(void **state)
     const double axes[] = {0, 45, 90, 135};
     for (size_t i = 0; i < sizeof spins / sizeof spins[0]; i++)
         for (size_t j = 0; j < sizeof axes / sizeof axes[0]; j++) {
-            scene *sc = calloc(1, sizeof *sc);
             view vw = {900, 640, 480, -0.3, 50, axes[j], spins[i], 420, 0};
-            add_board(sc, &t, &vw, 25, 0, 0, NULL, 0);
-            shuffle(sc);
+            scene *sc = shuffled_board(&t, &vw, 25);
             int32_t map[80];
             dc_grid_status st = run(sc, &t, 0, map, NULL);
             if (st != DC_GRID_FOUND)
@@ -315,10 +321,8 @@ static void test_marker_fixes_orientation(void **state)
     (void)state;
     dc_target t = parse("dots:10x10:25.4:marker");
     for (int spin = 0; spin < 360; spin += 45) {
-        scene *sc = calloc(1, sizeof *sc);
         view vw = {800, 320, 240, -0.1, 35, 20, spin, 900, 0};
-        add_board(sc, &t, &vw, 25.4, 0, 0, NULL, 0);
-        shuffle(sc);
+        scene *sc = shuffled_board(&t, &vw, 25.4);
         int32_t map[100];
         assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
         assert_int_equal(match_truth(sc, &t, map), 0); /* exactly the truth, marker at (0, 0) */
@@ -331,10 +335,8 @@ static void test_asymmetric_staggering_fixes_orientation(void **state)
     (void)state;
     dc_target t = parse("adots:4x11:20");
     for (int spin = 0; spin < 360; spin += 40) {
-        scene *sc = calloc(1, sizeof *sc);
         view vw = {1000, 640, 480, -0.2, 40, 60, spin, 500, 0};
-        add_board(sc, &t, &vw, 20, 0, 0, NULL, 0);
-        shuffle(sc);
+        scene *sc = shuffled_board(&t, &vw, 20);
         int32_t map[44];
         assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
         assert_int_equal(match_truth(sc, &t, map), 0);
