@@ -12,6 +12,7 @@
 #define CAM_H 120
 
 #include "tests/c/app/fake_hal.h"
+#include "tests/c/calib_fixture.h"
 
 static void start_app(void)
 {
@@ -139,17 +140,7 @@ static void start_stream(uint8_t mode, uint32_t max_rate)
 
 static size_t make_record(uint8_t *out, uint32_t sequence, const char *serial, uint16_t w, uint16_t h)
 {
-    dc_calib c;
-    memset(&c, 0, sizeof c);
-    c.sequence = sequence;
-    strcpy(c.serial, serial);
-    c.width = w;
-    c.height = h;
-    c.model = DC_CALIB_MODEL_OPENCV5;
-    c.fx = (int64_t)200 << 32;
-    c.fy = (int64_t)201 << 32;
-    c.cx = (int64_t)80 << 32;
-    c.cy = (int64_t)60 << 32;
+    dc_calib c = dc_test_calib(sequence, serial, w, h, 200, 201, 80, 60);
     c.dist[0] = -((int64_t)1 << 44) * (int64_t)sequence; /* differs per sequence */
     size_t n = 0;
     assert_int_equal(dc_calib_encode(&c, out, DC_CALIB_MAX_SIZE, &n), DC_CALIB_OK);

@@ -14,6 +14,7 @@
 #define CAM_H 48
 
 #include "tests/c/app/fake_hal.h"
+#include "tests/c/calib_fixture.h"
 
 static void start_app(int with_key_store)
 {
@@ -69,16 +70,7 @@ static uint8_t REC[DC_CALIB_MAX_SIZE];
 
 static size_t make_record(uint32_t sequence)
 {
-    dc_calib c;
-    memset(&c, 0, sizeof c);
-    c.sequence = sequence;
-    strcpy(c.serial, "KEY-1");
-    c.width = CAM_W;
-    c.height = CAM_H;
-    c.model = DC_CALIB_MODEL_OPENCV5;
-    c.fx = c.fy = (int64_t)90 << 32;
-    c.cx = (int64_t)32 << 32;
-    c.cy = (int64_t)24 << 32;
+    dc_calib c = dc_test_calib(sequence, "KEY-1", CAM_W, CAM_H, 90, 90, 32, 24);
     size_t n = 0;
     assert_int_equal(dc_calib_encode(&c, REC, sizeof REC, &n), DC_CALIB_OK);
     return n;

@@ -15,6 +15,7 @@
 #include "common/frame.h"
 #include "common/wire.h"
 #include "firmware/programs/program.h"
+#include "tests/c/calib_fixture.h"
 
 #define CAM_W 64
 #define CAM_H 48
@@ -332,16 +333,7 @@ static void test_the_stores_are_the_apps(void **state)
 {
     (void)state;
     /* A calibration and a station key stored by an earlier run. */
-    dc_calib c;
-    memset(&c, 0, sizeof c);
-    c.sequence = 9;
-    strcpy(c.serial, "PROG-1");
-    c.width = CAM_W;
-    c.height = CAM_H;
-    c.model = DC_CALIB_MODEL_OPENCV5;
-    c.fx = c.fy = (int64_t)100 << 32;
-    c.cx = (int64_t)32 << 32;
-    c.cy = (int64_t)24 << 32;
+    dc_calib c = dc_test_calib(9, "PROG-1", CAM_W, CAM_H, 100, 100, 32, 24);
     static uint8_t rec[DC_CALIB_MAX_SIZE];
     size_t rec_len = 0;
     assert_int_equal(dc_calib_encode(&c, rec, sizeof rec, &rec_len), DC_CALIB_OK);
