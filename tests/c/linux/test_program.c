@@ -387,21 +387,35 @@ static void test_what_a_failed_open_had_opened_is_closed(void **state)
     assert_string_equal(FK.close_order, "2F1");
 }
 
-static void test_an_unusable_store_is_named_with_the_programs_hint(void **state)
+/* Runs the program, which must exit before it starts; what it said on
+ * stderr. */
+static const char *stderr_of_a_failed_start(void)
 {
-    (void)state;
-    char file[400];
-    snprintf(file, sizeof file, "%s/not-a-folder", store_dir);
-    FILE *f = fopen(file, "w");
-    assert_non_null(f);
-    fclose(f);
-    char inside[500];
-    snprintf(inside, sizeof inside, "%s/store", file);
-    FK.store_dir = inside;
     capture_stderr();
     int rc = dc_program_main(&PROG, &DEF);
     const char *err = captured_stderr();
     assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    return err;
+}
+
+/* An empty file store_dir/name, where the program will want a folder. */
+static void empty_file(char *path, size_t cap, const char *name)
+{
+    snprintf(path, cap, "%s/%s", store_dir, name);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fclose(f);
+}
+
+static void test_an_unusable_store_is_named_with_the_programs_hint(void **state)
+{
+    (void)state;
+    char file[400];
+    empty_file(file, sizeof file, "not-a-folder");
+    char inside[500];
+    snprintf(inside, sizeof inside, "%s/store", file);
+    FK.store_dir = inside;
+    const char *err = stderr_of_a_failed_start();
     assert_non_null(strstr(err, "test-prog: store: "));
     assert_non_null(strstr(err, "not-a-folder"));
     assert_non_null(strstr(err, " (hint for the store)\n"));
@@ -414,14 +428,8 @@ static void test_an_unusable_key_store_is_named(void **state)
     (void)state;
     /* A file where the key's folder would be. */
     char key[400];
-    snprintf(key, sizeof key, "%s/key", store_dir);
-    FILE *f = fopen(key, "w");
-    assert_non_null(f);
-    fclose(f);
-    capture_stderr();
-    int rc = dc_program_main(&PROG, &DEF);
-    const char *err = captured_stderr();
-    assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    empty_file(key, sizeof key, "key");
+    const char *err = stderr_of_a_failed_start();
     assert_non_null(strstr(err, "test-prog: key store: "));
     assert_null(strstr(err, "hint")); /* this program gave none for the key store */
     assert_int_equal(FK.closes, 0);
@@ -432,10 +440,7 @@ static void test_an_app_that_cannot_start_is_reported_and_the_back_ends_closed(v
     (void)state;
     FK.cam_w = 0;
     FK.cam_h = 0;
-    capture_stderr();
-    int rc = dc_program_main(&PROG, &DEF);
-    const char *err = captured_stderr();
-    assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    const char *err = stderr_of_a_failed_start();
     assert_string_equal(err, "test-prog: app: camera reports an unusable mode 0x0\n");
     assert_int_equal(FK.announces, 0);
     assert_int_equal(FK.closes, 1);
@@ -447,10 +452,7 @@ static void test_an_open_without_stores_is_an_incomplete_hal(void **state)
 {
     (void)state;
     FK.no_stores = 1;
-    capture_stderr();
-    int rc = dc_program_main(&PROG, &DEF);
-    const char *err = captured_stderr();
-    assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    const char *err = stderr_of_a_failed_start();
     assert_string_equal(err, "test-prog: app: incomplete HAL\n");
     assert_int_equal(FK.closes, 1);
 }
