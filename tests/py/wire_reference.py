@@ -37,7 +37,7 @@ import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 PROTOCOL_VERSION = 1
 RECORD_VERSION = 1
@@ -51,6 +51,9 @@ TEXT_MAX = 255
 SPEC_MAX = 64
 TAG_MAX = 64
 KEY_MIN, KEY_MAX = 16, 64
+PREVIEW_WIDTH_MIN, PREVIEW_SIDE_MAX = 16, 1024
+PREVIEW_CHUNK_MIN, PREVIEW_CHUNK_MAX = 64, 4096
+PREVIEW_RATE_MAX_MFPS = 10000
 RECORD_MAGIC = 0x4C414344
 RECORD_FIXED_SIZE = 160
 RECORD_MAX_SIZE = 131320
@@ -132,6 +135,19 @@ def cobs_decode(chunk: bytes) -> bytes:
     return bytes(out)
 
 
+#: The receiver's counters, in the order of section 1's table (STATS carries
+#: the camera's in this order too, section 3.5).
+COUNTERS = (
+    "frames",
+    "cobs_errors",
+    "crc_errors",
+    "oversize",
+    "too_short",
+    "bad_version",
+    "bad_length",
+)
+
+
 # ---- field codecs ------------------------------------------------------------
 
 
@@ -177,44 +193,57 @@ class Field(Protocol):
 
 
 @dataclass(frozen=True)
-class Int:
-    """An integer (struct code B H I Q h i q), optionally in [lo, hi]."""
+class _Scalar:
+    """One integer on the wire (struct code ``fmt``) that stands for one
+    description value; a subclass says which values are allowed and how
+    each one is described."""
 
     name: str
     fmt: str
-    lo: int | None = None
-    hi: int | None = None
 
-    def _check(self, v: int) -> None:
-        if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
-            raise WireError(f"{self.name} = {v} outside {self.lo or ''}..{self.hi or ''}")
+    def _value(self, raw: int) -> Any:
+        """The description value of a raw integer read; WireError if it is not allowed."""
+        return raw
+
+    def _raw(self, value: Any) -> Any:
+        """The raw integer of a description value; WireError if it has none."""
+        return value
 
     def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        self._check(v)
-        out[self.name] = v
+        out[self.name] = self._value(r.unpack(self.fmt, self.name))
 
     def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        w += _pack(self.fmt, desc[self.name], self.name)
+        w += _pack(self.fmt, self._raw(desc[self.name]), self.name)
 
 
 @dataclass(frozen=True)
-class Bool:
+class Int(_Scalar):
+    """An integer (struct code B H I Q h i q), optionally in [lo, hi]."""
+
+    lo: int | None = None
+    hi: int | None = None
+
+    def _value(self, raw: int) -> int:
+        if (self.lo is not None and raw < self.lo) or (self.hi is not None and raw > self.hi):
+            raise WireError(f"{self.name} = {raw} outside {self.lo or ''}..{self.hi or ''}")
+        return raw
+
+
+@dataclass(frozen=True)
+class Bool(_Scalar):
     """A u8 that is 0 or 1."""
 
-    name: str
+    fmt: str = "B"
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack("B", self.name)
-        if v > 1:
-            raise WireError(f"{self.name} = {v}, not 0 or 1")
-        out[self.name] = v == 1
+    def _value(self, raw: int) -> bool:
+        if raw > 1:
+            raise WireError(f"{self.name} = {raw}, not 0 or 1")
+        return raw == 1
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        v = desc[self.name]
-        if not isinstance(v, bool):
-            raise WireError(f"{self.name}: {v!r} is not a bool")
-        w.append(int(v))
+    def _raw(self, value: Any) -> int:
+        if not isinstance(value, bool):
+            raise WireError(f"{self.name}: {value!r} is not a bool")
+        return int(value)
 
 
 def _to_raw(value: Any, frac: int, what: str) -> int:
@@ -265,24 +294,21 @@ class Fixed:
 
 
 @dataclass(frozen=True)
-class Enum:
+class Enum(_Scalar):
     """An integer that must be one of ``names``' keys; described by its name."""
 
-    name: str
-    fmt: str
     names: Mapping[int, str]
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        if v not in self.names:
-            raise WireError(f"{self.name} = {v} is not one of {dict(self.names)}")
-        out[self.name] = self.names[v]
+    def _value(self, raw: int) -> Any:
+        if raw not in self.names:
+            raise WireError(f"{self.name} = {raw} is not one of {dict(self.names)}")
+        return self.names[raw]
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+    def _raw(self, value: Any) -> int:
         by_name = {n: k for k, n in self.names.items()}
-        if desc[self.name] not in by_name:
-            raise WireError(f"{self.name}: {desc[self.name]!r} is not one of {sorted(by_name)}")
-        w += _pack(self.fmt, by_name[desc[self.name]], self.name)
+        if value not in by_name:
+            raise WireError(f"{self.name}: {value!r} is not one of {sorted(by_name)}")
+        return by_name[value]
 
 
 @dataclass(frozen=True)
@@ -290,43 +316,37 @@ class OpenEnum(Enum):
     """An Enum whose list may grow without a version bump: any nonzero value
     it cannot name is taken both ways, described by its number."""
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        if v == 0:
+    def _value(self, raw: int) -> Any:
+        if raw == 0:
             raise WireError(f"{self.name} = 0 is reserved")
-        out[self.name] = self.names.get(v, v)
+        return self.names.get(raw, raw)
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        value = desc[self.name]
+    def _raw(self, value: Any) -> int:
         if isinstance(value, int) and not isinstance(value, bool) and value not in self.names:
             if value == 0:
                 raise WireError(f"{self.name} = 0 is reserved")
-            w += _pack(self.fmt, value, self.name)
-            return
-        super().write(w, desc, ctx)
+            return value
+        return super()._raw(value)
 
 
 @dataclass(frozen=True)
-class Flags:
+class Flags(_Scalar):
     """A bit field: ``bits`` maps bit numbers to names; any other bit is an error."""
 
-    name: str
-    fmt: str
     bits: Mapping[int, str]
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        v = r.unpack(self.fmt, self.name)
-        undefined = v & ~sum(1 << b for b in self.bits)
+    def _value(self, raw: int) -> frozenset[str]:
+        undefined = raw & ~sum(1 << b for b in self.bits)
         if undefined:
             raise WireError(f"{self.name}: undefined bits 0x{undefined:x} set")
-        out[self.name] = frozenset(n for b, n in self.bits.items() if v >> b & 1)
+        return frozenset(n for b, n in self.bits.items() if raw >> b & 1)
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+    def _raw(self, value: Any) -> int:
         by_name = {n: b for b, n in self.bits.items()}
-        names = set(desc[self.name])
+        names = set(value)
         if not names <= set(by_name):
             raise WireError(f"{self.name}: unknown flags {sorted(names - set(by_name))}")
-        w += _pack(self.fmt, sum(1 << by_name[n] for n in names), self.name)
+        return sum(1 << by_name[n] for n in names)
 
 
 @dataclass(frozen=True)
@@ -345,57 +365,87 @@ class Reserved:
 
 
 @dataclass(frozen=True)
-class Const:
-    """A field with one allowed value (magic, version)."""
+class _Hidden:
+    """One integer on the wire that is not in the description (a constant, a
+    length, a value the enclosing structure computes); ``what`` names it in
+    errors and keys it in ctx."""
 
     what: str
     fmt: str
+    name: ClassVar[None] = None
+
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        """Checks the integer read (WireError) and keeps in ctx what others need of it."""
+
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        """The integer to write."""
+        raise NotImplementedError
+
+    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
+        self._took(r.unpack(self.fmt, self.what), ctx)
+
+    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
+        w += _pack(self.fmt, self._giving(desc, ctx), self.what)
+
+
+@dataclass(frozen=True)
+class Const(_Hidden):
+    """A field with one allowed value (magic, version)."""
+
     value: int
-    name: None = None
+
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        if raw != self.value:
+            raise WireError(f"{self.what} is 0x{raw:x}, not 0x{self.value:x}")
+
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        return self.value
+
+
+@dataclass(frozen=True)
+class Count(_Hidden):
+    """The length of the list field ``of`` (at most ``hi``); kept in ctx."""
+
+    of: str
+    hi: int
+
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        if raw > self.hi:
+            raise WireError(f"{self.what} = {raw} over {self.hi}")
+        ctx[self.what] = raw
+
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        ctx[self.what] = len(desc[self.of])
+        return ctx[self.what]
+
+
+@dataclass(frozen=True)
+class Product(_Hidden):
+    """A value that must be the product of two fields read before it
+    (total_size = width x height); not in the description."""
+
+    factors: tuple[str, str]
 
     def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
         v = r.unpack(self.fmt, self.what)
-        if v != self.value:
-            raise WireError(f"{self.what} is 0x{v:x}, not 0x{self.value:x}")
+        a, b = (out[k] for k in self.factors)
+        if v != a * b:
+            raise WireError(f"{self.what} = {v}, not {self.factors[0]} x {self.factors[1]} = {a * b}")
 
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        w += _pack(self.fmt, self.value, self.what)
-
-
-@dataclass(frozen=True)
-class Count:
-    """The length of the list field ``of`` (at most ``hi``); kept in ctx."""
-
-    what: str
-    fmt: str
-    of: str
-    hi: int
-    name: None = None
-
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        n = r.unpack(self.fmt, self.what)
-        if n > self.hi:
-            raise WireError(f"{self.what} = {n} over {self.hi}")
-        ctx[self.what] = n
-
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        ctx[self.what] = len(desc[self.of])
-        w += _pack(self.fmt, ctx[self.what], self.what)
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        a, b = (desc[k] for k in self.factors)
+        return a * b
 
 
 @dataclass(frozen=True)
-class Derived:
+class Derived(_Hidden):
     """A value the enclosing structure computes (total_length); kept in ctx."""
 
-    what: str
-    fmt: str
-    name: None = None
+    def _took(self, raw: int, ctx: dict[str, Any]) -> None:
+        ctx[self.what] = raw
 
-    def read(self, r: _Reader, out: Description, ctx: dict[str, Any]) -> None:
-        ctx[self.what] = r.unpack(self.fmt, self.what)
-
-    def write(self, w: bytearray, desc: Mapping[str, Any], ctx: dict[str, Any]) -> None:
-        w += _pack(self.fmt, ctx[self.what], self.what)
+    def _giving(self, desc: Mapping[str, Any], ctx: dict[str, Any]) -> int:
+        return ctx[self.what]
 
 
 def _utf8(raw: bytes, what: str) -> str:
@@ -599,6 +649,7 @@ NAK_CODE = {
     11: "BUSY",
     12: "INTERNAL",
     13: "WRITE_PROTECTED",
+    14: "BAD_PREVIEW",
 }
 
 DOT = (
@@ -649,6 +700,25 @@ def _info_rules(m: Description) -> None:
 
 def _ack_rules(m: Description) -> None:
     _rule(m["acked_type"] in BY_TYPE, f"ACK of unknown type {m['acked_type']}")
+
+
+def _preview_rules(m: Description) -> None:
+    if m["max_width"] == 0:
+        _rule(
+            m["max_chunk"] == m["max_rate_mfps"] == 0, "previews off: max_chunk and max_rate_mfps must be 0"
+        )
+        return
+    _rule(PREVIEW_WIDTH_MIN <= m["max_width"] <= PREVIEW_SIDE_MAX, "max_width outside 16..1024")
+    _rule(PREVIEW_CHUNK_MIN <= m["max_chunk"] <= PREVIEW_CHUNK_MAX, "max_chunk outside 64..4096")
+    _rule(1 <= m["max_rate_mfps"] <= PREVIEW_RATE_MAX_MFPS, "max_rate_mfps outside 1..10000")
+
+
+def _preview_chunk_rules(m: Description) -> None:
+    _rule(
+        m["width"] * m["scale"] <= IMAGE_MAX and m["height"] * m["scale"] <= IMAGE_MAX,
+        "the frame shown is over 8192 px",
+    )
+    _rule(m["offset"] + len(m["data"]) <= m["width"] * m["height"], "the chunk ends past total_size")
 
 
 def _stats_rules(m: Description) -> None:
@@ -747,21 +817,7 @@ MESSAGES: dict[str, Message] = {
                 Int("detect_max_us", "I"),
                 Int("rate_mfps", "I"),
                 Int("uptime_ms", "Q"),
-                Group(
-                    "link",
-                    tuple(
-                        Int(n, "I")
-                        for n in (
-                            "frames",
-                            "cobs_errors",
-                            "crc_errors",
-                            "oversize",
-                            "too_short",
-                            "bad_version",
-                            "bad_length",
-                        )
-                    ),
-                ),
+                Group("link", tuple(Int(n, "I") for n in COUNTERS)),
             ),
             (_stats_rules,),
         ),
@@ -769,6 +825,26 @@ MESSAGES: dict[str, Message] = {
             0x10,
             "PROVISION_KEY",
             (Blob("key", "B", KEY_MIN, KEY_MAX), Blob("tag", "B", 0, TAG_MAX)),
+        ),
+        Message(
+            0x11,
+            "PREVIEW",
+            (Int("max_width", "H"), Int("max_chunk", "H"), Int("max_rate_mfps", "I")),
+            (_preview_rules,),
+        ),
+        Message(
+            0x12,
+            "PREVIEW_CHUNK",
+            (
+                Int("frame_id", "I"),
+                Int("width", "H", 1, PREVIEW_SIDE_MAX),
+                Int("height", "H", 1, PREVIEW_SIDE_MAX),
+                Int("scale", "H", 1),
+                Product("total_size", "I", ("width", "height")),
+                Int("offset", "I"),
+                Blob("data", "H", 1, PREVIEW_CHUNK_MAX),
+            ),
+            (_preview_chunk_rules,),
         ),
     )
 }
@@ -852,17 +928,6 @@ def decode_frame(data: bytes) -> Frame:
     type_number, seq, payload = open_block(cobs_decode(data[1:-1]))
     m = _message(type_number)
     return Frame(m.name, seq, decode_payload(m.type, payload))
-
-
-COUNTERS = (
-    "frames",
-    "cobs_errors",
-    "crc_errors",
-    "oversize",
-    "too_short",
-    "bad_version",
-    "bad_length",
-)
 
 
 def decode_stream(
