@@ -22,7 +22,9 @@
 #include "tests/c/test_util.h"
 
 #include "common/calib.h"
+#include "common/frame.h"
 #include "common/image.h"
+#include "common/wire.h"
 #include "firmware/app/app.h"
 
 #if !defined(CAM_W) || !defined(CAM_H)
@@ -192,6 +194,30 @@ static int teardown(void **state)
     free(MEM);
     MEM = NULL;
     return 0;
+}
+
+/* The host's reading: what the app wrote since the last call, fed through
+ * dec (a frame the link cut in two is joined when the test keeps dec across
+ * calls); each whole frame must decode, and goes to on_message. */
+static inline void fake_host_read(dc_frame_decoder *dec, void (*on_message)(void *ctx, const dc_frame *f, dc_msg *m),
+                                  void *ctx)
+{
+    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
+    size_t off = 0;
+    while (off < F.out_len) {
+        dc_frame f;
+        int got = 0;
+        off += dc_frame_decoder_feed(dec, F.out + off, F.out_len - off, &f, &got);
+        if (!got)
+            continue;
+        dc_msg m;
+        memset(&m, 0, sizeof m);
+        m.u.dots.dots = dots;
+        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
+        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
+        on_message(ctx, &f, &m);
+    }
+    F.out_len = 0;
 }
 
 #endif

@@ -140,48 +140,39 @@ static inline void host_chunk(const dc_msg_preview_chunk *c)
     }
 }
 
+static inline void host_record(void *ctx, const dc_frame *f, dc_msg *m)
+{
+    (void)ctx;
+    assert_true(H.n_ev < HOST_MAX_EVENTS);
+    host_event *e = &H.ev[H.n_ev++];
+    memset(e, 0, sizeof *e);
+    e->type = f->type;
+    e->seq = f->seq;
+    if (f->type == DC_MSG_DOTS) {
+        e->frame_id = m->u.dots.frame_id;
+        e->timestamp_us = m->u.dots.timestamp_us;
+        H.dots++;
+    } else if (f->type == DC_MSG_PREVIEW_CHUNK) {
+        e->frame_id = m->u.preview_chunk.frame_id;
+        e->offset = m->u.preview_chunk.offset;
+        e->length = m->u.preview_chunk.length;
+        H.chunks++;
+        host_chunk(&m->u.preview_chunk);
+    } else if (f->type == DC_MSG_LOG) {
+        H.last_log = *m;
+        H.logs++;
+        H.warn_logs += m->u.log.level == DC_LOG_WARN;
+    } else {
+        H.last = *m;
+        H.last_seq = f->seq;
+    }
+}
+
 /* Decodes everything the app wrote since the last call; every whole frame
  * must decode. */
 static inline void host_read(void)
 {
-    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
-    size_t off = 0;
-    while (off < F.out_len) {
-        dc_frame f;
-        int got = 0;
-        off += dc_frame_decoder_feed(&H.dec, F.out + off, F.out_len - off, &f, &got);
-        if (!got)
-            continue;
-        dc_msg m;
-        memset(&m, 0, sizeof m);
-        m.u.dots.dots = dots;
-        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
-        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
-        assert_true(H.n_ev < HOST_MAX_EVENTS);
-        host_event *e = &H.ev[H.n_ev++];
-        memset(e, 0, sizeof *e);
-        e->type = f.type;
-        e->seq = f.seq;
-        if (f.type == DC_MSG_DOTS) {
-            e->frame_id = m.u.dots.frame_id;
-            e->timestamp_us = m.u.dots.timestamp_us;
-            H.dots++;
-        } else if (f.type == DC_MSG_PREVIEW_CHUNK) {
-            e->frame_id = m.u.preview_chunk.frame_id;
-            e->offset = m.u.preview_chunk.offset;
-            e->length = m.u.preview_chunk.length;
-            H.chunks++;
-            host_chunk(&m.u.preview_chunk);
-        } else if (f.type == DC_MSG_LOG) {
-            H.last_log = m;
-            H.logs++;
-            H.warn_logs += m.u.log.level == DC_LOG_WARN;
-        } else {
-            H.last = m;
-            H.last_seq = f.seq;
-        }
-    }
-    F.out_len = 0;
+    fake_host_read(&H.dec, host_record, NULL);
     /* Nothing the app wrote was noise. */
     assert_int_equal(H.dec.stats.crc_errors + H.dec.stats.cobs_errors + H.dec.stats.too_short, 0);
 }

@@ -64,41 +64,32 @@ typedef struct {
     size_t calib_len;
 } answers;
 
+static void take_answer(void *ctx, const dc_frame *f, dc_msg *m)
+{
+    answers *a = ctx;
+    a->count++;
+    if (f->type == DC_MSG_DOTS) {
+        assert_true(m->u.dots.frame_id > a->last_frame_id); /* rising, gaps allowed */
+        a->last_frame_id = m->u.dots.frame_id;
+        a->dots++;
+    } else {
+        a->last = *m;
+        a->last_seq = f->seq;
+        if (f->type == DC_MSG_CALIB) {
+            memcpy(a->calib, m->u.calib.record, m->u.calib.record_len);
+            a->calib_len = m->u.calib.record_len;
+        }
+    }
+}
+
 /* Decodes everything the app wrote since the last call. */
 static void host_read(answers *a)
 {
     static uint8_t buf[DC_FRAME_DECODED_SIZE(DC_FRAME_MAX_PAYLOAD)];
-    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
     dc_frame_decoder d;
     dc_frame_decoder_init(&d, buf, sizeof buf);
     memset(a, 0, sizeof *a);
-    size_t off = 0;
-    while (off < F.out_len) {
-        dc_frame f;
-        int got = 0;
-        off += dc_frame_decoder_feed(&d, F.out + off, F.out_len - off, &f, &got);
-        if (!got)
-            continue;
-        dc_msg m;
-        memset(&m, 0, sizeof m);
-        m.u.dots.dots = dots;
-        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
-        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
-        a->count++;
-        if (f.type == DC_MSG_DOTS) {
-            assert_true(m.u.dots.frame_id > a->last_frame_id); /* rising, gaps allowed */
-            a->last_frame_id = m.u.dots.frame_id;
-            a->dots++;
-        } else {
-            a->last = m;
-            a->last_seq = f.seq;
-            if (f.type == DC_MSG_CALIB) {
-                memcpy(a->calib, m.u.calib.record, m.u.calib.record_len);
-                a->calib_len = m.u.calib.record_len;
-            }
-        }
-    }
-    F.out_len = 0;
+    fake_host_read(&d, take_answer, a);
 }
 
 static void run(int steps)

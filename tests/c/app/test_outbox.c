@@ -132,14 +132,9 @@ static void test_dots_in_flight_before_chunk(void **state)
     expect_out("ddddeeecc");
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_order_answers_dots_chunk, setup, NULL),
-        cmocka_unit_test_setup_teardown(test_unstarted_chunk_yields, setup, NULL),
-        cmocka_unit_test_setup_teardown(test_started_chunk_finishes_first, setup, NULL),
-        cmocka_unit_test_setup_teardown(test_cancel_forgets_an_unstarted_chunk, setup, NULL),
-        cmocka_unit_test_setup_teardown(test_dots_in_flight_before_chunk, setup, NULL),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_order_answers_dots_chunk, setup, NULL),
+    cmocka_unit_test_setup_teardown(test_unstarted_chunk_yields, setup, NULL),
+    cmocka_unit_test_setup_teardown(test_started_chunk_finishes_first, setup, NULL),
+    cmocka_unit_test_setup_teardown(test_cancel_forgets_an_unstarted_chunk, setup, NULL),
+    cmocka_unit_test_setup_teardown(test_dots_in_flight_before_chunk, setup, NULL))

@@ -345,18 +345,13 @@ static void test_off_stops_chunks_after_its_ack(void **state)
     assert_int_equal(H.last_log.u.log.level, DC_LOG_INFO);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_off_unless_asked, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_size_follows_the_width_limit, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_chunks_reassemble_to_the_downscaled_frame, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_rate_is_honoured, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_slow_link_drops_previews_not_dots, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_dots_unchanged_and_first, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_answers_go_before_chunks, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_bad_requests_are_refused, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_off_stops_chunks_after_its_ack, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_off_unless_asked, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_size_follows_the_width_limit, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_chunks_reassemble_to_the_downscaled_frame, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_rate_is_honoured, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_slow_link_drops_previews_not_dots, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_dots_unchanged_and_first, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_answers_go_before_chunks, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_bad_requests_are_refused, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_off_stops_chunks_after_its_ack, setup, teardown))

@@ -63,10 +63,5 @@ static void test_height_limits_the_scale(void **state)
     assert_true(APP.preview.pixels_cap >= 100u * 700u);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_height_limits_the_scale, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_height_limits_the_scale, setup, teardown))
