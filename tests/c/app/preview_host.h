@@ -59,6 +59,17 @@ static inline void host_reset(void)
     dc_frame_decoder_init(&H.dec, H.buf, sizeof H.buf);
 }
 
+/* A fresh app whose camera draws each frame with paint, over a link that
+ * takes everything at once, and a host that has read nothing yet. */
+static inline void host_start_app(const char *serial, void (*paint)(uint8_t *pixels, uint32_t sequence))
+{
+    memset(&F, 0, sizeof F);
+    F.paint = paint;
+    F.accept = F.budget = 1u << 20;
+    fake_start_app(serial, 0);
+    host_reset();
+}
+
 static inline uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
 {
     size_t w = 0;

@@ -25,11 +25,7 @@ static void paint(uint8_t *px, uint32_t sequence)
 static int setup(void **state)
 {
     (void)state;
-    memset(&F, 0, sizeof F);
-    F.paint = paint;
-    F.accept = F.budget = 1u << 20;
-    fake_start_app("PREVIEW-TALL", 0);
-    host_reset();
+    host_start_app("PREVIEW-TALL", paint);
     return 0;
 }
 
