@@ -56,6 +56,7 @@ static struct {
     uint32_t edges;
     blob_store calib, key;
     void (*paint)(uint8_t *pixels, uint32_t sequence);
+    uint16_t host_seq; /* the host's last frame number */
 } F;
 
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
@@ -194,6 +195,55 @@ static int teardown(void **state)
     free(MEM);
     MEM = NULL;
     return 0;
+}
+
+/* The host's sending: frames into F.in, numbered on from F.host_seq; each
+ * returns its frame's number. */
+static inline uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
+{
+    size_t w = 0;
+    F.host_seq++;
+    assert_int_equal(dc_frame_encode(type, F.host_seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
+                     DC_FRAME_OK);
+    F.in_len += w;
+    return F.host_seq;
+}
+
+static inline uint16_t host_send(const dc_msg *m)
+{
+    static uint8_t payload[DC_FRAME_MAX_PAYLOAD];
+    size_t n = 0;
+    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
+    return host_send_payload(m->type, payload, n);
+}
+
+/* A message of the type with every field zero or empty. */
+static inline uint16_t host_send_empty(uint8_t type)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = type;
+    return host_send(&m);
+}
+
+static inline void set_target(const char *spec)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_SET_TARGET;
+    m.u.set_target.spec_len = (uint8_t)strlen(spec);
+    strcpy(m.u.set_target.spec, spec);
+    host_send(&m);
+}
+
+static inline void start_stream(uint8_t mode, uint32_t max_rate)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_START_STREAM;
+    m.u.start_stream.mode = mode;
+    m.u.start_stream.max_rate_mfps = max_rate;
+    host_send(&m);
 }
 
 /* The host's reading: what the app wrote since the last call, fed through

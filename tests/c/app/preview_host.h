@@ -50,7 +50,6 @@ static struct {
     int n_done;      /* whole previews kept (the first HOST_MAX_PREVIEWS) */
     int n_complete;  /* whole previews seen */
     int n_broken;    /* frames whose chunks stopped short or skipped */
-    uint16_t seq;
 } H;
 
 static inline void host_reset(void)
@@ -70,26 +69,6 @@ static inline void host_start_app(const char *serial, void (*paint)(uint8_t *pix
     host_reset();
 }
 
-static inline uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
-{
-    size_t w = 0;
-    H.seq++;
-    assert_int_equal(dc_frame_encode(type, H.seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
-                     DC_FRAME_OK);
-    F.in_len += w;
-    return H.seq;
-}
-
-static inline uint16_t host_send(const dc_msg *m)
-{
-    static uint8_t payload[DC_FRAME_MAX_PAYLOAD];
-    size_t n = 0;
-    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
-    return host_send_payload(m->type, payload, n);
-}
-
-static inline uint16_t host_send_empty(uint8_t type) { return host_send_payload(type, NULL, 0); }
-
 static inline uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t rate_mfps)
 {
     dc_msg m;
@@ -99,26 +78,6 @@ static inline uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t 
     m.u.preview.max_chunk = chunk;
     m.u.preview.max_rate_mfps = rate_mfps;
     return host_send(&m);
-}
-
-static inline void set_target(const char *spec)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_SET_TARGET;
-    m.u.set_target.spec_len = (uint8_t)strlen(spec);
-    strcpy(m.u.set_target.spec, spec);
-    host_send(&m);
-}
-
-static inline void start_stream(uint32_t max_rate)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_START_STREAM;
-    m.u.start_stream.mode = DC_STREAM_FREE_RUN;
-    m.u.start_stream.max_rate_mfps = max_rate;
-    host_send(&m);
 }
 
 static inline void host_chunk(const dc_msg_preview_chunk *c)

@@ -31,29 +31,6 @@ static int setup(void **state)
 }
 
 /* ---- host side -------------------------------------------------------------------- */
-static uint16_t host_seq;
-
-static uint16_t host_send(const dc_msg *m)
-{
-    static uint8_t payload[4 + DC_CALIB_MAX_SIZE + 80];
-    size_t n = 0;
-    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
-    size_t w = 0;
-    host_seq++;
-    assert_int_equal(dc_frame_encode(m->type, host_seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
-                     DC_FRAME_OK);
-    F.in_len += w;
-    return host_seq;
-}
-
-static uint16_t host_send_empty(uint8_t type)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = type;
-    return host_send(&m);
-}
-
 typedef struct {
     int count;
     int dots;
@@ -109,26 +86,6 @@ static void expect_nak(uint8_t type, uint16_t code)
     assert_true(a.last.u.nak.text.len > 0);
 }
 
-static void set_target(const char *spec)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_SET_TARGET;
-    m.u.set_target.spec_len = (uint8_t)strlen(spec);
-    strcpy(m.u.set_target.spec, spec);
-    host_send(&m);
-}
-
-static void start_stream(uint8_t mode, uint32_t max_rate)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_START_STREAM;
-    m.u.start_stream.mode = mode;
-    m.u.start_stream.max_rate_mfps = max_rate;
-    host_send(&m);
-}
-
 static size_t make_record(uint8_t *out, uint32_t sequence, const char *serial, uint16_t w, uint16_t h)
 {
     dc_calib c = dc_test_calib(sequence, serial, w, h, 200, 201, 80, 60);
@@ -159,7 +116,7 @@ static void test_hello_answers_info(void **state)
     host_read(&a);
     /* HELLO needs a host_version string; the empty one is still valid. */
     assert_int_equal(a.last.type, DC_MSG_INFO);
-    assert_int_equal(a.last_seq, host_seq);
+    assert_int_equal(a.last_seq, F.host_seq);
     assert_string_equal(a.last.u.info.serial.text, "TEST-7");
     assert_string_equal(a.last.u.info.sensor.text, "fake-sensor");
     assert_int_equal(a.last.u.info.width, CAM_W);

@@ -77,7 +77,7 @@ static void test_off_unless_asked(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     run(300);
     assert_true(H.dots > 20);
     assert_int_equal(H.chunks, 0);
@@ -91,7 +91,7 @@ static void test_size_follows_the_width_limit(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     const int limits[] = {16, 17, 50, 67, 68, 101, 202, 203, 640, 1024};
     for (size_t i = 0; i < sizeof limits / sizeof limits[0]; i++) {
         int f = expected_scale(limits[i]);
@@ -117,7 +117,7 @@ static void test_chunks_reassemble_to_the_downscaled_frame(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     const uint16_t chunks[] = {64, 100, 1000, 4096};
     const uint16_t widths[] = {203, 67, 101, 40};
     for (size_t i = 0; i < 4; i++) {
@@ -158,7 +158,7 @@ static void test_rate_is_honoured(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     int frames, previews;
     count_previews(2000, &frames, &previews); /* one per 5 frames */
     assert_true(frames > 300);
@@ -175,7 +175,7 @@ static void test_slow_link_drops_previews_not_dots(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     run(5);
     answer_to(request_preview(1024, 4096, 10000)); /* 203 x 151 = 30 653 bytes, 10 a second */
     F.accept = 3000; /* per wait of at most 20 ms: ~15 KB per frame */
@@ -216,7 +216,7 @@ static void test_dots_unchanged_and_first(void **state)
     for (int pass = 0; pass < 2; pass++) {
         setup(NULL);
         set_target("dots:8x6:24");
-        start_stream(0);
+        start_stream(DC_STREAM_FREE_RUN, 0);
         if (pass == 1)
             request_preview(101, 512, 10000);
         run(1500);
@@ -252,7 +252,7 @@ static void test_answers_go_before_chunks(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     answer_to(request_preview(1024, 1000, 10000));
     F.accept = 2500;
     int tried = 0;
@@ -281,7 +281,7 @@ static void test_bad_requests_are_refused(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     struct {
         uint16_t width, chunk;
         uint32_t rate;
@@ -318,7 +318,7 @@ static void test_off_stops_chunks_after_its_ack(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     answer_to(request_preview(1024, 700, 10000));
     F.accept = 5000;
     for (int k = 0; k < 200 && !(APP.out.chunk_sent > 0 && APP.preview.sending); k++)

@@ -33,7 +33,7 @@ static void test_height_limits_the_scale(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     /* width limit -> (scale, width, height): 1024 and 300 leave the width
      * alone but 2100 rows need a factor of 3; 64 needs 5 for the width. */
     const int cases[][4] = {{1024, 3, 100, 700}, {300, 3, 100, 700}, {100, 3, 100, 700}, {99, 4, 75, 525},
