@@ -49,12 +49,16 @@ py::str str_of(const char *text, size_t len) { return py::str(text, len); }
 
 const char *const kModes[] = {"free_run", "trigger", "single"};
 
+// A field of a C struct and its key in the message's dict, for the fields
+// that encoding and decoding treat alike.
+template <typename Struct, typename T> struct Field {
+    const char *key;
+    T Struct::*field;
+};
+
 // The Q16.16 fields of a DOTS dot, in their order in its dict: those of
 // every dot, and those a measured DOTS adds.
-struct Q16Field {
-    const char *key;
-    dc_q16 dc_wire_dot::*field;
-};
+using Q16Field = Field<dc_wire_dot, dc_q16>;
 constexpr Q16Field kDotShape[] = {{"u", &dc_wire_dot::u},
                                   {"v", &dc_wire_dot::v},
                                   {"major", &dc_wire_dot::major},
@@ -63,6 +67,14 @@ constexpr Q16Field kDotShape[] = {{"u", &dc_wire_dot::u},
                                   {"residual", &dc_wire_dot::residual}};
 constexpr Q16Field kDotMeasured[] = {
     {"x_mm", &dc_wire_dot::x_mm}, {"y_mm", &dc_wire_dot::y_mm}, {"radius_mm", &dc_wire_dot::radius_mm}};
+
+// STATS' 32-bit counters, in their order in its dict.
+using StatsCounter = Field<dc_msg_stats, uint32_t>;
+constexpr StatsCounter kStatsCounters[] = {{"frames", &dc_msg_stats::frames},
+                                           {"dropped", &dc_msg_stats::dropped},
+                                           {"detect_mean_us", &dc_msg_stats::detect_mean_us},
+                                           {"detect_max_us", &dc_msg_stats::detect_max_us},
+                                           {"rate_mfps", &dc_msg_stats::rate_mfps}};
 
 struct MessageInput {
     dc_msg m;
@@ -223,11 +235,8 @@ void message_from_dict(uint8_t type, const py::dict &d, MessageInput &in)
         break;
     case DC_MSG_STATS: {
         dc_msg_stats &s = m.u.stats;
-        s.frames = static_cast<uint32_t>(f.integer("frames", 0, UINT32_MAX));
-        s.dropped = static_cast<uint32_t>(f.integer("dropped", 0, UINT32_MAX));
-        s.detect_mean_us = static_cast<uint32_t>(f.integer("detect_mean_us", 0, UINT32_MAX));
-        s.detect_max_us = static_cast<uint32_t>(f.integer("detect_max_us", 0, UINT32_MAX));
-        s.rate_mfps = static_cast<uint32_t>(f.integer("rate_mfps", 0, UINT32_MAX));
+        for (const StatsCounter &q : kStatsCounters)
+            s.*q.field = static_cast<uint32_t>(f.integer(q.key, 0, UINT32_MAX));
         s.uptime_ms = f.u64("uptime_ms");
         py::dict link = py::cast<py::dict>(f.get("link"));
         Fields l(link, "STATS link");
@@ -300,6 +309,7 @@ py::dict decode_message(const py::object &type_obj, const py::bytes &payload)
     dc_wire_status s = dc_wire_decode(type, p, bytes.size(), &m);
     if (s != DC_WIRE_OK)
         throw_wire(type, s, m.calib_status);
+    using namespace py::literals;
     py::dict d;
     switch (type) {
     case DC_MSG_HELLO: d["host_version"] = str_of(m.u.hello.host_version.text, m.u.hello.host_version.len); break;
@@ -342,42 +352,30 @@ py::dict decode_message(const py::object &type_obj, const py::bytes &payload)
         break;
     }
     case DC_MSG_PREVIEW:
-        d["max_width"] = m.u.preview.max_width;
-        d["max_chunk"] = m.u.preview.max_chunk;
-        d["max_rate_mfps"] = m.u.preview.max_rate_mfps;
+        d = py::dict("max_width"_a = m.u.preview.max_width, "max_chunk"_a = m.u.preview.max_chunk,
+                     "max_rate_mfps"_a = m.u.preview.max_rate_mfps);
         break;
     case DC_MSG_PREVIEW_CHUNK: {
         const dc_msg_preview_chunk &c = m.u.preview_chunk;
-        d["frame_id"] = c.frame_id;
-        d["width"] = c.width;
-        d["height"] = c.height;
-        d["scale"] = c.scale;
-        d["offset"] = c.offset;
-        d["data"] = py::bytes(reinterpret_cast<const char *>(c.data), c.length);
+        d = py::dict("frame_id"_a = c.frame_id, "width"_a = c.width, "height"_a = c.height, "scale"_a = c.scale,
+                     "offset"_a = c.offset, "data"_a = py::bytes(reinterpret_cast<const char *>(c.data), c.length));
         break;
     }
     case DC_MSG_ACK:
-        d["acked_type"] = m.u.ack.acked_type;
-        d["acked_seq"] = m.u.ack.acked_seq;
-        d["value"] = m.u.ack.value;
+        d = py::dict("acked_type"_a = m.u.ack.acked_type, "acked_seq"_a = m.u.ack.acked_seq,
+                     "value"_a = m.u.ack.value);
         break;
     case DC_MSG_NAK:
-        d["acked_type"] = m.u.nak.acked_type;
-        d["acked_seq"] = m.u.nak.acked_seq;
-        d["code"] = m.u.nak.code;
-        d["text"] = str_of(m.u.nak.text.text, m.u.nak.text.len);
+        d = py::dict("acked_type"_a = m.u.nak.acked_type, "acked_seq"_a = m.u.nak.acked_seq, "code"_a = m.u.nak.code,
+                     "text"_a = str_of(m.u.nak.text.text, m.u.nak.text.len));
         break;
     case DC_MSG_LOG:
-        d["level"] = m.u.log.level;
-        d["uptime_ms"] = m.u.log.uptime_ms;
-        d["text"] = str_of(m.u.log.text.text, m.u.log.text.len);
+        d = py::dict("level"_a = m.u.log.level, "uptime_ms"_a = m.u.log.uptime_ms,
+                     "text"_a = str_of(m.u.log.text.text, m.u.log.text.len));
         break;
     case DC_MSG_STATS:
-        d["frames"] = m.u.stats.frames;
-        d["dropped"] = m.u.stats.dropped;
-        d["detect_mean_us"] = m.u.stats.detect_mean_us;
-        d["detect_max_us"] = m.u.stats.detect_max_us;
-        d["rate_mfps"] = m.u.stats.rate_mfps;
+        for (const StatsCounter &q : kStatsCounters)
+            d[q.key] = m.u.stats.*q.field;
         d["uptime_ms"] = m.u.stats.uptime_ms;
         d["link"] = link_to_dict(m.u.stats.link);
         break;
