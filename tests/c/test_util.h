@@ -23,6 +23,18 @@
         return cmocka_run_group_tests(tests, NULL, NULL);                                                      \
     }
 
+/* A fake link's read: up to cap bytes of what a test queued in in[0..len),
+ * from *pos on; how many. */
+static inline int32_t dc_test_link_take(const uint8_t *in, size_t len, size_t *pos, uint8_t *buf, size_t cap)
+{
+    size_t n = len - *pos;
+    if (n > cap)
+        n = cap;
+    memcpy(buf, in + *pos, n);
+    *pos += n;
+    return (int32_t)n;
+}
+
 /* Reads a whole file of at most cap bytes; returns its length or -1. The
  * path is relative to $DOTCAL_VECTORS (default tests/vectors). */
 static inline long dc_test_read_vector(const char *name, uint8_t *buf, size_t cap)

@@ -62,12 +62,7 @@ static struct {
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
 {
     (void)ctx;
-    size_t n = F.in_len - F.in_pos;
-    if (n > cap)
-        n = cap;
-    memcpy(buf, F.in + F.in_pos, n);
-    F.in_pos += n;
-    return (int32_t)n;
+    return dc_test_link_take(F.in, F.in_len, &F.in_pos, buf, cap);
 }
 
 static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)

@@ -79,12 +79,7 @@ static int cam_capture(void *ctx, dc_camera_frame *frame)
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
 {
     (void)ctx;
-    size_t n = FK.in_len - FK.in_pos;
-    if (n > cap)
-        n = cap;
-    memcpy(buf, FK.in + FK.in_pos, n);
-    FK.in_pos += n;
-    return (int32_t)n;
+    return dc_test_link_take(FK.in, FK.in_len, &FK.in_pos, buf, cap);
 }
 
 static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)
