@@ -22,7 +22,9 @@
 #include "tests/c/test_util.h"
 
 #include "common/calib.h"
+#include "common/frame.h"
 #include "common/image.h"
+#include "common/wire.h"
 #include "firmware/app/app.h"
 
 #if !defined(CAM_W) || !defined(CAM_H)
@@ -54,17 +56,13 @@ static struct {
     uint32_t edges;
     blob_store calib, key;
     void (*paint)(uint8_t *pixels, uint32_t sequence);
+    uint16_t host_seq; /* the host's last frame number */
 } F;
 
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
 {
     (void)ctx;
-    size_t n = F.in_len - F.in_pos;
-    if (n > cap)
-        n = cap;
-    memcpy(buf, F.in + F.in_pos, n);
-    F.in_pos += n;
-    return (int32_t)n;
+    return dc_test_link_take(F.in, F.in_len, &F.in_pos, buf, cap);
 }
 
 static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)
@@ -192,6 +190,79 @@ static int teardown(void **state)
     free(MEM);
     MEM = NULL;
     return 0;
+}
+
+/* The host's sending: frames into F.in, numbered on from F.host_seq; each
+ * returns its frame's number. */
+static inline uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
+{
+    size_t w = 0;
+    F.host_seq++;
+    assert_int_equal(dc_frame_encode(type, F.host_seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
+                     DC_FRAME_OK);
+    F.in_len += w;
+    return F.host_seq;
+}
+
+static inline uint16_t host_send(const dc_msg *m)
+{
+    static uint8_t payload[DC_FRAME_MAX_PAYLOAD];
+    size_t n = 0;
+    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
+    return host_send_payload(m->type, payload, n);
+}
+
+/* A message of the type with every field zero or empty. */
+static inline uint16_t host_send_empty(uint8_t type)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = type;
+    return host_send(&m);
+}
+
+static inline void set_target(const char *spec)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_SET_TARGET;
+    m.u.set_target.spec_len = (uint8_t)strlen(spec);
+    strcpy(m.u.set_target.spec, spec);
+    host_send(&m);
+}
+
+static inline void start_stream(uint8_t mode, uint32_t max_rate)
+{
+    dc_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = DC_MSG_START_STREAM;
+    m.u.start_stream.mode = mode;
+    m.u.start_stream.max_rate_mfps = max_rate;
+    host_send(&m);
+}
+
+/* The host's reading: what the app wrote since the last call, fed through
+ * dec (a frame the link cut in two is joined when the test keeps dec across
+ * calls); each whole frame must decode, and goes to on_message. */
+static inline void fake_host_read(dc_frame_decoder *dec, void (*on_message)(void *ctx, const dc_frame *f, dc_msg *m),
+                                  void *ctx)
+{
+    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
+    size_t off = 0;
+    while (off < F.out_len) {
+        dc_frame f;
+        int got = 0;
+        off += dc_frame_decoder_feed(dec, F.out + off, F.out_len - off, &f, &got);
+        if (!got)
+            continue;
+        dc_msg m;
+        memset(&m, 0, sizeof m);
+        m.u.dots.dots = dots;
+        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
+        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
+        on_message(ctx, &f, &m);
+    }
+    F.out_len = 0;
 }
 
 #endif

@@ -50,7 +50,6 @@ static struct {
     int n_done;      /* whole previews kept (the first HOST_MAX_PREVIEWS) */
     int n_complete;  /* whole previews seen */
     int n_broken;    /* frames whose chunks stopped short or skipped */
-    uint16_t seq;
 } H;
 
 static inline void host_reset(void)
@@ -59,25 +58,16 @@ static inline void host_reset(void)
     dc_frame_decoder_init(&H.dec, H.buf, sizeof H.buf);
 }
 
-static inline uint16_t host_send_payload(uint8_t type, const uint8_t *payload, size_t n)
+/* A fresh app whose camera draws each frame with paint, over a link that
+ * takes everything at once, and a host that has read nothing yet. */
+static inline void host_start_app(const char *serial, void (*paint)(uint8_t *pixels, uint32_t sequence))
 {
-    size_t w = 0;
-    H.seq++;
-    assert_int_equal(dc_frame_encode(type, H.seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
-                     DC_FRAME_OK);
-    F.in_len += w;
-    return H.seq;
+    memset(&F, 0, sizeof F);
+    F.paint = paint;
+    F.accept = F.budget = 1u << 20;
+    fake_start_app(serial, 0);
+    host_reset();
 }
-
-static inline uint16_t host_send(const dc_msg *m)
-{
-    static uint8_t payload[DC_FRAME_MAX_PAYLOAD];
-    size_t n = 0;
-    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
-    return host_send_payload(m->type, payload, n);
-}
-
-static inline uint16_t host_send_empty(uint8_t type) { return host_send_payload(type, NULL, 0); }
 
 static inline uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t rate_mfps)
 {
@@ -88,26 +78,6 @@ static inline uint16_t request_preview(uint16_t width, uint16_t chunk, uint32_t 
     m.u.preview.max_chunk = chunk;
     m.u.preview.max_rate_mfps = rate_mfps;
     return host_send(&m);
-}
-
-static inline void set_target(const char *spec)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_SET_TARGET;
-    m.u.set_target.spec_len = (uint8_t)strlen(spec);
-    strcpy(m.u.set_target.spec, spec);
-    host_send(&m);
-}
-
-static inline void start_stream(uint32_t max_rate)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_START_STREAM;
-    m.u.start_stream.mode = DC_STREAM_FREE_RUN;
-    m.u.start_stream.max_rate_mfps = max_rate;
-    host_send(&m);
 }
 
 static inline void host_chunk(const dc_msg_preview_chunk *c)
@@ -140,48 +110,39 @@ static inline void host_chunk(const dc_msg_preview_chunk *c)
     }
 }
 
+static inline void host_record(void *ctx, const dc_frame *f, dc_msg *m)
+{
+    (void)ctx;
+    assert_true(H.n_ev < HOST_MAX_EVENTS);
+    host_event *e = &H.ev[H.n_ev++];
+    memset(e, 0, sizeof *e);
+    e->type = f->type;
+    e->seq = f->seq;
+    if (f->type == DC_MSG_DOTS) {
+        e->frame_id = m->u.dots.frame_id;
+        e->timestamp_us = m->u.dots.timestamp_us;
+        H.dots++;
+    } else if (f->type == DC_MSG_PREVIEW_CHUNK) {
+        e->frame_id = m->u.preview_chunk.frame_id;
+        e->offset = m->u.preview_chunk.offset;
+        e->length = m->u.preview_chunk.length;
+        H.chunks++;
+        host_chunk(&m->u.preview_chunk);
+    } else if (f->type == DC_MSG_LOG) {
+        H.last_log = *m;
+        H.logs++;
+        H.warn_logs += m->u.log.level == DC_LOG_WARN;
+    } else {
+        H.last = *m;
+        H.last_seq = f->seq;
+    }
+}
+
 /* Decodes everything the app wrote since the last call; every whole frame
  * must decode. */
 static inline void host_read(void)
 {
-    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
-    size_t off = 0;
-    while (off < F.out_len) {
-        dc_frame f;
-        int got = 0;
-        off += dc_frame_decoder_feed(&H.dec, F.out + off, F.out_len - off, &f, &got);
-        if (!got)
-            continue;
-        dc_msg m;
-        memset(&m, 0, sizeof m);
-        m.u.dots.dots = dots;
-        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
-        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
-        assert_true(H.n_ev < HOST_MAX_EVENTS);
-        host_event *e = &H.ev[H.n_ev++];
-        memset(e, 0, sizeof *e);
-        e->type = f.type;
-        e->seq = f.seq;
-        if (f.type == DC_MSG_DOTS) {
-            e->frame_id = m.u.dots.frame_id;
-            e->timestamp_us = m.u.dots.timestamp_us;
-            H.dots++;
-        } else if (f.type == DC_MSG_PREVIEW_CHUNK) {
-            e->frame_id = m.u.preview_chunk.frame_id;
-            e->offset = m.u.preview_chunk.offset;
-            e->length = m.u.preview_chunk.length;
-            H.chunks++;
-            host_chunk(&m.u.preview_chunk);
-        } else if (f.type == DC_MSG_LOG) {
-            H.last_log = m;
-            H.logs++;
-            H.warn_logs += m.u.log.level == DC_LOG_WARN;
-        } else {
-            H.last = m;
-            H.last_seq = f.seq;
-        }
-    }
-    F.out_len = 0;
+    fake_host_read(&H.dec, host_record, NULL);
     /* Nothing the app wrote was noise. */
     assert_int_equal(H.dec.stats.crc_errors + H.dec.stats.cobs_errors + H.dec.stats.too_short, 0);
 }

@@ -12,6 +12,7 @@
 #define CAM_H 120
 
 #include "tests/c/app/fake_hal.h"
+#include "tests/c/calib_fixture.h"
 
 static void start_app(void)
 {
@@ -30,29 +31,6 @@ static int setup(void **state)
 }
 
 /* ---- host side -------------------------------------------------------------------- */
-static uint16_t host_seq;
-
-static uint16_t host_send(const dc_msg *m)
-{
-    static uint8_t payload[4 + DC_CALIB_MAX_SIZE + 80];
-    size_t n = 0;
-    assert_int_equal(dc_wire_encode(m, payload, sizeof payload, &n), DC_WIRE_OK);
-    size_t w = 0;
-    host_seq++;
-    assert_int_equal(dc_frame_encode(m->type, host_seq, payload, n, F.in + F.in_len, sizeof F.in - F.in_len, &w),
-                     DC_FRAME_OK);
-    F.in_len += w;
-    return host_seq;
-}
-
-static uint16_t host_send_empty(uint8_t type)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = type;
-    return host_send(&m);
-}
-
 typedef struct {
     int count;
     int dots;
@@ -63,41 +41,32 @@ typedef struct {
     size_t calib_len;
 } answers;
 
+static void take_answer(void *ctx, const dc_frame *f, dc_msg *m)
+{
+    answers *a = ctx;
+    a->count++;
+    if (f->type == DC_MSG_DOTS) {
+        assert_true(m->u.dots.frame_id > a->last_frame_id); /* rising, gaps allowed */
+        a->last_frame_id = m->u.dots.frame_id;
+        a->dots++;
+    } else {
+        a->last = *m;
+        a->last_seq = f->seq;
+        if (f->type == DC_MSG_CALIB) {
+            memcpy(a->calib, m->u.calib.record, m->u.calib.record_len);
+            a->calib_len = m->u.calib.record_len;
+        }
+    }
+}
+
 /* Decodes everything the app wrote since the last call. */
 static void host_read(answers *a)
 {
     static uint8_t buf[DC_FRAME_DECODED_SIZE(DC_FRAME_MAX_PAYLOAD)];
-    static dc_wire_dot dots[DC_TARGET_MAX_DOTS];
     dc_frame_decoder d;
     dc_frame_decoder_init(&d, buf, sizeof buf);
     memset(a, 0, sizeof *a);
-    size_t off = 0;
-    while (off < F.out_len) {
-        dc_frame f;
-        int got = 0;
-        off += dc_frame_decoder_feed(&d, F.out + off, F.out_len - off, &f, &got);
-        if (!got)
-            continue;
-        dc_msg m;
-        memset(&m, 0, sizeof m);
-        m.u.dots.dots = dots;
-        m.u.dots.dots_cap = DC_TARGET_MAX_DOTS;
-        assert_int_equal(dc_wire_decode(f.type, f.payload, f.payload_len, &m), DC_WIRE_OK);
-        a->count++;
-        if (f.type == DC_MSG_DOTS) {
-            assert_true(m.u.dots.frame_id > a->last_frame_id); /* rising, gaps allowed */
-            a->last_frame_id = m.u.dots.frame_id;
-            a->dots++;
-        } else {
-            a->last = m;
-            a->last_seq = f.seq;
-            if (f.type == DC_MSG_CALIB) {
-                memcpy(a->calib, m.u.calib.record, m.u.calib.record_len);
-                a->calib_len = m.u.calib.record_len;
-            }
-        }
-    }
-    F.out_len = 0;
+    fake_host_read(&d, take_answer, a);
 }
 
 static void run(int steps)
@@ -117,39 +86,9 @@ static void expect_nak(uint8_t type, uint16_t code)
     assert_true(a.last.u.nak.text.len > 0);
 }
 
-static void set_target(const char *spec)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_SET_TARGET;
-    m.u.set_target.spec_len = (uint8_t)strlen(spec);
-    strcpy(m.u.set_target.spec, spec);
-    host_send(&m);
-}
-
-static void start_stream(uint8_t mode, uint32_t max_rate)
-{
-    dc_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = DC_MSG_START_STREAM;
-    m.u.start_stream.mode = mode;
-    m.u.start_stream.max_rate_mfps = max_rate;
-    host_send(&m);
-}
-
 static size_t make_record(uint8_t *out, uint32_t sequence, const char *serial, uint16_t w, uint16_t h)
 {
-    dc_calib c;
-    memset(&c, 0, sizeof c);
-    c.sequence = sequence;
-    strcpy(c.serial, serial);
-    c.width = w;
-    c.height = h;
-    c.model = DC_CALIB_MODEL_OPENCV5;
-    c.fx = (int64_t)200 << 32;
-    c.fy = (int64_t)201 << 32;
-    c.cx = (int64_t)80 << 32;
-    c.cy = (int64_t)60 << 32;
+    dc_calib c = dc_test_calib(sequence, serial, w, h, 200, 201, 80, 60);
     c.dist[0] = -((int64_t)1 << 44) * (int64_t)sequence; /* differs per sequence */
     size_t n = 0;
     assert_int_equal(dc_calib_encode(&c, out, DC_CALIB_MAX_SIZE, &n), DC_CALIB_OK);
@@ -177,7 +116,7 @@ static void test_hello_answers_info(void **state)
     host_read(&a);
     /* HELLO needs a host_version string; the empty one is still valid. */
     assert_int_equal(a.last.type, DC_MSG_INFO);
-    assert_int_equal(a.last_seq, host_seq);
+    assert_int_equal(a.last_seq, F.host_seq);
     assert_string_equal(a.last.u.info.serial.text, "TEST-7");
     assert_string_equal(a.last.u.info.sensor.text, "fake-sensor");
     assert_int_equal(a.last.u.info.width, CAM_W);
@@ -403,17 +342,12 @@ static void test_write_and_read_calibration(void **state)
     assert_int_equal(a.last.u.info.calib_crc, dc_calib_stored_crc(older, n_new));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_hello_answers_info, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_stream_needs_target_and_valid_spec, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_free_run_streams_dots, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_host_never_reads, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_slow_host_gets_whole_frames, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_garbage_and_reconnect, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_trigger_and_single_modes, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_write_and_read_calibration, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_hello_answers_info, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_stream_needs_target_and_valid_spec, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_free_run_streams_dots, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_host_never_reads, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_slow_host_gets_whole_frames, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_garbage_and_reconnect, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_trigger_and_single_modes, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_write_and_read_calibration, setup, teardown))

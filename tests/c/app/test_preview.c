@@ -32,11 +32,7 @@ static void paint(uint8_t *px, uint32_t sequence)
 static int setup(void **state)
 {
     (void)state;
-    memset(&F, 0, sizeof F);
-    F.paint = paint;
-    F.accept = F.budget = 1u << 20;
-    fake_start_app("PREVIEW-1", 0);
-    host_reset();
+    host_start_app("PREVIEW-1", paint);
     return 0;
 }
 
@@ -81,7 +77,7 @@ static void test_off_unless_asked(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     run(300);
     assert_true(H.dots > 20);
     assert_int_equal(H.chunks, 0);
@@ -95,7 +91,7 @@ static void test_size_follows_the_width_limit(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     const int limits[] = {16, 17, 50, 67, 68, 101, 202, 203, 640, 1024};
     for (size_t i = 0; i < sizeof limits / sizeof limits[0]; i++) {
         int f = expected_scale(limits[i]);
@@ -121,7 +117,7 @@ static void test_chunks_reassemble_to_the_downscaled_frame(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     const uint16_t chunks[] = {64, 100, 1000, 4096};
     const uint16_t widths[] = {203, 67, 101, 40};
     for (size_t i = 0; i < 4; i++) {
@@ -162,7 +158,7 @@ static void test_rate_is_honoured(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     int frames, previews;
     count_previews(2000, &frames, &previews); /* one per 5 frames */
     assert_true(frames > 300);
@@ -179,7 +175,7 @@ static void test_slow_link_drops_previews_not_dots(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     run(5);
     answer_to(request_preview(1024, 4096, 10000)); /* 203 x 151 = 30 653 bytes, 10 a second */
     F.accept = 3000; /* per wait of at most 20 ms: ~15 KB per frame */
@@ -220,7 +216,7 @@ static void test_dots_unchanged_and_first(void **state)
     for (int pass = 0; pass < 2; pass++) {
         setup(NULL);
         set_target("dots:8x6:24");
-        start_stream(0);
+        start_stream(DC_STREAM_FREE_RUN, 0);
         if (pass == 1)
             request_preview(101, 512, 10000);
         run(1500);
@@ -256,7 +252,7 @@ static void test_answers_go_before_chunks(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     answer_to(request_preview(1024, 1000, 10000));
     F.accept = 2500;
     int tried = 0;
@@ -285,7 +281,7 @@ static void test_bad_requests_are_refused(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     struct {
         uint16_t width, chunk;
         uint32_t rate;
@@ -322,7 +318,7 @@ static void test_off_stops_chunks_after_its_ack(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     answer_to(request_preview(1024, 700, 10000));
     F.accept = 5000;
     for (int k = 0; k < 200 && !(APP.out.chunk_sent > 0 && APP.preview.sending); k++)
@@ -345,18 +341,13 @@ static void test_off_stops_chunks_after_its_ack(void **state)
     assert_int_equal(H.last_log.u.log.level, DC_LOG_INFO);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_off_unless_asked, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_size_follows_the_width_limit, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_chunks_reassemble_to_the_downscaled_frame, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_rate_is_honoured, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_slow_link_drops_previews_not_dots, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_dots_unchanged_and_first, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_answers_go_before_chunks, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_bad_requests_are_refused, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_off_stops_chunks_after_its_ack, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_off_unless_asked, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_size_follows_the_width_limit, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_chunks_reassemble_to_the_downscaled_frame, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_rate_is_honoured, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_slow_link_drops_previews_not_dots, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_dots_unchanged_and_first, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_answers_go_before_chunks, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_bad_requests_are_refused, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_off_stops_chunks_after_its_ack, setup, teardown))

@@ -25,11 +25,7 @@ static void paint(uint8_t *px, uint32_t sequence)
 static int setup(void **state)
 {
     (void)state;
-    memset(&F, 0, sizeof F);
-    F.paint = paint;
-    F.accept = F.budget = 1u << 20;
-    fake_start_app("PREVIEW-TALL", 0);
-    host_reset();
+    host_start_app("PREVIEW-TALL", paint);
     return 0;
 }
 
@@ -37,7 +33,7 @@ static void test_height_limits_the_scale(void **state)
 {
     (void)state;
     set_target("dots:8x6:24");
-    start_stream(0);
+    start_stream(DC_STREAM_FREE_RUN, 0);
     /* width limit -> (scale, width, height): 1024 and 300 leave the width
      * alone but 2100 rows need a factor of 3; 64 needs 5 for the width. */
     const int cases[][4] = {{1024, 3, 100, 700}, {300, 3, 100, 700}, {100, 3, 100, 700}, {99, 4, 75, 525},
@@ -63,10 +59,5 @@ static void test_height_limits_the_scale(void **state)
     assert_true(APP.preview.pixels_cap >= 100u * 700u);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_height_limits_the_scale, setup, teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test_setup_teardown(test_height_limits_the_scale, setup, teardown))

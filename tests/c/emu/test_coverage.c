@@ -139,11 +139,7 @@ static void test_coverage_matches_brute_force(void **state)
     dc_emu_board bd;
     emu_test_board("dots:9x7:30:d16:marker", &bd);
     dc_emu_pose pose = tilted_pose();
-    dc_render_params p;
-    dc_render_params_default(&p);
-    p.noise_sigma = 0.0;
-    p.blur_sigma = 0.0;
-    p.light = 0.0;
+    dc_render_params p = emu_test_clean_params(0.0);
     p.dark = 0.0;
     p.bright = 100.0;
     p.background = 200.0;
@@ -201,12 +197,7 @@ static void test_bad_parameters_are_refused(void **state)
     assert_null(dc_renderer_create(&folded, err, sizeof err));
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_sample_points_match_exact_mapping),
-        cmocka_unit_test(test_coverage_matches_brute_force),
-        cmocka_unit_test(test_bad_parameters_are_refused),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(test_sample_points_match_exact_mapping),
+    cmocka_unit_test(test_coverage_matches_brute_force),
+    cmocka_unit_test(test_bad_parameters_are_refused))
