@@ -4,6 +4,7 @@ clear errors."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -174,7 +175,8 @@ def test_table_output(board_png: Path) -> None:
     assert code == 0
     assert "board.png" in out and "1280x960" in out
     board = _native.parse_target(VIEW.target)
-    assert f"{board['cols'] * board['rows']} dots" in out
+    # rich may wrap the title on a narrow console (it does not always see COLUMNS)
+    assert re.search(rf"\b{board['cols'] * board['rows']}\s+dots", out), out
     _, js = run("--target", VIEW.target, "--json", str(board_png))
     first = json.loads(js)["images"][0]["dots"][0]
     assert f"{first['u']:.3f}" in out and f"{first['v']:.3f}" in out
