@@ -9,7 +9,9 @@ Where the bounds come from:
   reported one is their mean. Measured when written: whole-board wide rig, 6 noise seeds,
   measured/reported plain RMS 0.93, max 0.85, rotation-compensated RMS 0.92, max 0.67, the
   unobserved region's plain RMS 0.93; with errors shared within each view, 1.07 (the
-  independent-noise model alone: 7.8);
+  independent-noise model alone: 7.8); the coded whole-image rig (coded_rig), plain RMS 0.78,
+  max 1.32, rotation-compensated RMS 1.05, max 1.41 (pose seed 7; seed 3 gave 0.97, 1.53,
+  1.23, 1.56);
   cross-validation ratio (median of four splits) 0.55-1.48 over pose seeds 1-7.
 - above 3 for a lens the model cannot follow, and the cause named: the same promise.
   Measured: 13.8, rational8 fitting the views with 0.0073 px RMS against 0.0237 px.
@@ -21,6 +23,7 @@ Where the bounds come from:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -29,6 +32,7 @@ import pytest
 from click.testing import CliRunner
 from PIL import Image
 
+import coded_rig
 import sim
 from dotcal import _native, _render
 from dotcal.calibration.crossval import cross_validate, split
@@ -98,6 +102,42 @@ def test_reported_uncertainty_matches_the_truth_over_noise_seeds() -> None:
         assert 0.5 <= ratio <= 2.0, (k, ratio, measured[k], reported[k])
     assert outside_measured, "the rig leaves no part of the image unobserved: the check below tests nothing"
     assert _ratio(outside_measured, outside_reported) <= 2.0, (outside_measured, outside_reported)
+
+
+def test_reported_uncertainty_matches_the_truth_on_the_coded_rig() -> None:
+    """coded_rig's wide-angle rig (30 views, 14 of them partial and reaching every corner),
+    the views rendered with 6 noise seeds. Measured when written (pose seed 7), measured over
+    reported: plain RMS 0.78, max 1.32, rotation-compensated RMS 1.05, max 1.41."""
+    cam = coded_rig.camera()
+    base = coded_rig.views()
+    keys = ("rms", "max", "rms_rotation_compensated", "max_rotation_compensated")
+    measured: dict[str, list[float]] = {k: [] for k in keys}
+    reported: dict[str, list[float]] = {k: [] for k in keys}
+    for noise_seed in range(NOISE_SEEDS):
+        dets = [
+            coded_rig.detect(dataclasses.replace(v, render_seed=v.render_seed + 7919 * noise_seed), cam)
+            for v in base
+        ]
+        views = [
+            Detection(f"view{k:02d}", cam.width, cam.height, True, None, coded_rig.solver_view(d))
+            for k, d in enumerate(dets)
+            if d.status in ("found", "partial")
+        ]
+        assert sum(d.status == "partial" for d in dets) >= 10
+        r = solve_detections(views, coded_rig.TARGET)
+        truth = model_difference(cam, r["camera"])
+        got = (
+            truth.rms_px,
+            truth.max_px,
+            truth.rms_rotation_compensated_px,
+            truth.max_rotation_compensated_px,
+        )
+        for k, value in zip(keys, got, strict=True):
+            measured[k].append(value)
+            reported[k].append(r["model_uncertainty_px"][k])
+    for k in keys:
+        ratio = _ratio(measured[k], reported[k])
+        assert 0.5 <= ratio <= 2.0, (k, ratio, measured[k], reported[k])
 
 
 def _ideal_views(rig: sim.Rig) -> list[dict]:
