@@ -12,7 +12,8 @@ Where the bounds come from:
   independent-noise model alone: 7.8); the coded whole-image rig (coded_rig), plain RMS 0.78,
   max 1.32, rotation-compensated RMS 1.05, max 1.41 (pose seed 7; seed 3 gave 0.97, 1.53,
   1.23, 1.56);
-  cross-validation ratio (median of four splits) 0.55-1.48 over pose seeds 1-7.
+  cross-validation ratio (median of four splits) 0.55-1.48 over pose seeds 1-7 of the
+  whole-board rig, 0.56-1.22 over three of the coded rig.
 - above 3 for a lens the model cannot follow, and the cause named: the same promise.
   Measured: 13.8, rational8 fitting the views with 0.0073 px RMS against 0.0237 px.
 - the real photographs: median over the four splits of the halves' difference over the
@@ -213,6 +214,25 @@ def test_cross_validation_names_a_lens_the_model_cannot_follow(tmp_path) -> None
     assert cv["cause"] == "lens model"
     assert "--model rational8" in cv["verdict"]
     assert cv["residual_rms_px"]["rational8"] < 0.8 * cv["residual_rms_px"]["opencv5"]
+
+
+@pytest.mark.parametrize("pose_seed", [7, 11])
+def test_cross_validation_on_the_coded_rig(pose_seed: int) -> None:
+    """The coded whole-image rig's 30 views, whole and partial, the lens model right.
+    Measured when written, median ratio over the four splits: 0.56 (pose seed 7), 1.22 (3),
+    0.75 (11); seed 7 is the lowest seen and is tested."""
+    cam = coded_rig.camera()
+    dets = [coded_rig.detect(v, cam) for v in coded_rig.views(pose_seed)]
+    views = [
+        Detection(f"view{k:02d}", cam.width, cam.height, True, None, coded_rig.solver_view(d))
+        for k, d in enumerate(dets)
+        if d.status in ("found", "partial")
+    ]
+    cv = cross_validate(
+        len(views), lambda ix, model: solve_detections([views[i] for i in ix], coded_rig.TARGET, model)
+    )
+    assert 0.5 <= cv["ratio"] <= 2.0, cv["splits"]
+    assert cv["cause"] is None, cv["verdict"]
 
 
 def test_cross_validation_needs_two_halves_of_six_views(tmp_path) -> None:
