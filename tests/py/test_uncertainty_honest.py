@@ -9,8 +9,11 @@ Where the bounds come from:
   reported one is their mean. Measured when written: whole-board wide rig, 6 noise seeds,
   measured/reported plain RMS 0.93, max 0.85, rotation-compensated RMS 0.92, max 0.67, the
   unobserved region's plain RMS 0.93; with errors shared within each view, 1.07 (the
-  independent-noise model alone: 7.8);
-  cross-validation ratio (median of four splits) 0.55-1.48 over pose seeds 1-7.
+  independent-noise model alone: 7.8); the coded whole-image rig (coded_rig), plain RMS 0.78,
+  max 1.32, rotation-compensated RMS 1.05, max 1.41 (pose seed 7; seed 3 gave 0.97, 1.53,
+  1.23, 1.56);
+  cross-validation ratio (median of four splits) 0.55-1.48 over pose seeds 1-7 of the
+  whole-board rig, 0.56-1.22 over three of the coded rig.
 - above 3 for a lens the model cannot follow, and the cause named: the same promise.
   Measured: 13.8, rational8 fitting the views with 0.0073 px RMS against 0.0237 px.
 - the real photographs: median over the four splits of the halves' difference over the
@@ -21,6 +24,7 @@ Where the bounds come from:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -29,6 +33,7 @@ import pytest
 from click.testing import CliRunner
 from PIL import Image
 
+import coded_rig
 import sim
 from dotcal import _native, _render
 from dotcal.calibration.crossval import cross_validate, split
@@ -98,6 +103,42 @@ def test_reported_uncertainty_matches_the_truth_over_noise_seeds() -> None:
         assert 0.5 <= ratio <= 2.0, (k, ratio, measured[k], reported[k])
     assert outside_measured, "the rig leaves no part of the image unobserved: the check below tests nothing"
     assert _ratio(outside_measured, outside_reported) <= 2.0, (outside_measured, outside_reported)
+
+
+def test_reported_uncertainty_matches_the_truth_on_the_coded_rig() -> None:
+    """coded_rig's wide-angle rig (30 views, 14 of them partial and reaching every corner),
+    the views rendered with 6 noise seeds. Measured when written (pose seed 7), measured over
+    reported: plain RMS 0.78, max 1.32, rotation-compensated RMS 1.05, max 1.41."""
+    cam = coded_rig.camera()
+    base = coded_rig.views()
+    keys = ("rms", "max", "rms_rotation_compensated", "max_rotation_compensated")
+    measured: dict[str, list[float]] = {k: [] for k in keys}
+    reported: dict[str, list[float]] = {k: [] for k in keys}
+    for noise_seed in range(NOISE_SEEDS):
+        dets = [
+            coded_rig.detect(dataclasses.replace(v, render_seed=v.render_seed + 7919 * noise_seed), cam)
+            for v in base
+        ]
+        views = [
+            Detection(f"view{k:02d}", cam.width, cam.height, True, None, coded_rig.solver_view(d))
+            for k, d in enumerate(dets)
+            if d.status in ("found", "partial")
+        ]
+        assert sum(d.status == "partial" for d in dets) >= 10
+        r = solve_detections(views, coded_rig.TARGET)
+        truth = model_difference(cam, r["camera"])
+        got = (
+            truth.rms_px,
+            truth.max_px,
+            truth.rms_rotation_compensated_px,
+            truth.max_rotation_compensated_px,
+        )
+        for k, value in zip(keys, got, strict=True):
+            measured[k].append(value)
+            reported[k].append(r["model_uncertainty_px"][k])
+    for k in keys:
+        ratio = _ratio(measured[k], reported[k])
+        assert 0.5 <= ratio <= 2.0, (k, ratio, measured[k], reported[k])
 
 
 def _ideal_views(rig: sim.Rig) -> list[dict]:
@@ -173,6 +214,25 @@ def test_cross_validation_names_a_lens_the_model_cannot_follow(tmp_path) -> None
     assert cv["cause"] == "lens model"
     assert "--model rational8" in cv["verdict"]
     assert cv["residual_rms_px"]["rational8"] < 0.8 * cv["residual_rms_px"]["opencv5"]
+
+
+@pytest.mark.parametrize("pose_seed", [7, 11])
+def test_cross_validation_on_the_coded_rig(pose_seed: int) -> None:
+    """The coded whole-image rig's 30 views, whole and partial, the lens model right.
+    Measured when written, median ratio over the four splits: 0.56 (pose seed 7), 1.22 (3),
+    0.75 (11); seed 7 is the lowest seen and is tested."""
+    cam = coded_rig.camera()
+    dets = [coded_rig.detect(v, cam) for v in coded_rig.views(pose_seed)]
+    views = [
+        Detection(f"view{k:02d}", cam.width, cam.height, True, None, coded_rig.solver_view(d))
+        for k, d in enumerate(dets)
+        if d.status in ("found", "partial")
+    ]
+    cv = cross_validate(
+        len(views), lambda ix, model: solve_detections([views[i] for i in ix], coded_rig.TARGET, model)
+    )
+    assert 0.5 <= cv["ratio"] <= 2.0, cv["splits"]
+    assert cv["cause"] is None, cv["verdict"]
 
 
 def test_cross_validation_needs_two_halves_of_six_views(tmp_path) -> None:

@@ -6,10 +6,14 @@
    (dotcal.live.capture.AutoCapture: near-duplicates are rejected).
 3. Stops at N views, or when coverage is sufficient (with >= 10 views).
 4. Solves with the native solver; the JSON is the `--images` one (views
-   are named "frame <id>").
+   are named "frame <id>"); with cross_validate, also the halves of the views.
 5. With flash: writes the calibration (with the undistortion table for
    measure mode; the work plane from the last view when plane_view is set),
-   reads it back and compares the CRC and the values.
+   reads it back and compares the CRC and the values; then `flashed` is given
+   the record (the station log files it). A write that is not proven (the
+   record read back differs, or its values are not the calibration's) raises
+   LinkError and `flashed` is not called: what the camera holds then is not
+   known, so it is never logged as what the camera carries.
 
 A `cancel` event (set on Ctrl-C) ends the run early with dotcal.live.capture.Interrupted:
 within a frame's wait while collecting (the stream is stopped), after the
@@ -28,11 +32,14 @@ from typing import Any
 from rich.console import Console
 
 from dotcal import _native
+from dotcal.calibration import crossval
+from dotcal.calibration.crossval import Solve
 from dotcal.calibration.solve import to_json
 from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import LinkError, Session
 from dotcal.device.protocol import Message
 from dotcal.device.record import Pose, calibration_record, plane_pose
+from dotcal.errors import CalibrationError
 from dotcal.live.capture import AutoCapture, Interrupted, collect_views, views_for_solver
 from dotcal.live.display import Display, SingleDisplay
 from dotcal.live.guidance import guidance_for
@@ -45,6 +52,7 @@ def calibrate_over_port(
     *,
     flash: bool = False,
     confirm: Callable[[str, dict[str, Any]], bool] | None = None,
+    flashed: Callable[[dict[str, Any], bytes], None] | None = None,
     model: str = "opencv5",
     fix: Sequence[str] = ("skew",),
     bias_correction: bool = True,
@@ -54,8 +62,11 @@ def calibrate_over_port(
     console: Console | None = None,
     display: Display | None = None,
     cancel: threading.Event | None = None,
+    cross_validate: bool = False,
 ) -> dict[str, Any]:
-    """Collects, solves and (optionally) flashes; returns the JSON dict.
+    """Collects, solves and (optionally) flashes; returns the JSON dict. With
+    cross_validate, the halves of the views are solved and compared before the flash
+    (result["cross_validation"], dotcal.calibration.crossval).
 
     Progress goes to `display` when given (several cameras share one),
     else to a SingleDisplay on `console` (stderr by default). Raises
@@ -89,6 +100,8 @@ def calibrate_over_port(
                     height=height,
                     timeout_s=timeout_s,
                     stop_on_coverage=True,
+                    # two halves, each with enough views for its own per-view uncertainty
+                    min_views=max(10, 2 * crossval.MIN_VIEWS) if cross_validate else 10,
                     average_frames=average_frames,
                     on_progress=show,
                     cancel=cancel,
@@ -101,23 +114,36 @@ def calibrate_over_port(
             if len(auto.views) < 3:
                 raise LinkError(f"{port}: only {len(auto.views)} views captured")
             display.state(port, f"solving with {len(auto.views)} views")
-            raw = _native.calibrate(
-                views_for_solver(auto),
-                target,
-                width,
-                height,
-                model=model,
-                fix=list(fix),
-                bias_correction=bias_correction,
-            )
+            solver_views = views_for_solver(auto)
+            names = [f"frame {v.frame_id}" for v in auto.views]
+
+            def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+                part = [solver_views[i] for i in indices]
+                raw_part = _native.calibrate(
+                    part,
+                    target,
+                    width,
+                    height,
+                    model=lens_model,
+                    fix=list(fix),
+                    bias_correction=bias_correction,
+                )
+                return to_json(raw_part, [names[i] for i in indices]) | {"raw": raw_part}
+
+            solved = solve(range(len(solver_views)), model)
+            raw = solved.pop("raw")
             check("after solving")
-            result = to_json(raw, [f"frame {v.frame_id}" for v in auto.views])
+            result = solved
             for entry, v in zip(result["views"], auto.views, strict=True):
                 entry["frames_averaged"] = v.frames
             result["port"] = port
             result["camera_serial"] = info["serial"]
             result["firmware"] = info.get("firmware_version")
             result["coverage"] = auto.coverage().as_dict()
+            if cross_validate:
+                display.state(port, "cross-validating: solving halves of the views")
+                _cross_validate(result, len(solver_views), solve, model)
+                check("after cross-validating")
             if flash:
                 # confirm sees the solved result, so the caller can judge it
                 # (acceptance thresholds) as well as ask the operator
@@ -128,15 +154,27 @@ def calibrate_over_port(
                 check("before flashing")
                 display.state(port, "flashing")
                 pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
-                result["flash"] = _write_and_verify(s, raw["camera"], info, pose)
+                result["flash"], record = _write_and_verify(s, raw["camera"], info, pose)
+                if flashed is not None:
+                    flashed(result, record)
         return result
+
+
+def _cross_validate(result: dict[str, Any], n_views: int, solve: Solve, model: str) -> None:
+    """result["cross_validation"], or a note saying why there is none: the run's calibration
+    is never lost to a check of it."""
+    try:
+        result["cross_validation"] = crossval.cross_validate(n_views, solve, model)
+    except CalibrationError as exc:
+        result["notes"].append(f"no cross-validation: {exc}")
 
 
 def _write_and_verify(
     s: Session, camera: dict[str, Any], info: dict[str, Any], pose: Pose | None
-) -> dict[str, Any]:
+) -> tuple[dict[str, Any], bytes]:
     """Writes the calibration (with the work plane's pose, if any) as the
-    camera's next sequence, reads it back and compares; the "flash" entry."""
+    camera's next sequence, reads it back and compares; the "flash" entry and
+    the record's bytes."""
     record = calibration_record(camera, info["serial"], info["calib_sequence"] + 1, pose=pose)
     stored = flash_and_verify(s, record)
     same = all(abs(stored[k] - camera[k]) < 1e-6 for k in ("fx", "fy", "cx", "cy")) and all(
@@ -151,4 +189,4 @@ def _write_and_verify(
         "crc": f"{stored['crc']:08x}",
         "record_bytes": len(record),
         "work_plane": "last view" if pose is not None else None,
-    }
+    }, record

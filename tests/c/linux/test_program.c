@@ -15,6 +15,7 @@
 #include "common/frame.h"
 #include "common/wire.h"
 #include "firmware/programs/program.h"
+#include "tests/c/calib_fixture.h"
 
 #define CAM_W 64
 #define CAM_H 48
@@ -78,12 +79,7 @@ static int cam_capture(void *ctx, dc_camera_frame *frame)
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
 {
     (void)ctx;
-    size_t n = FK.in_len - FK.in_pos;
-    if (n > cap)
-        n = cap;
-    memcpy(buf, FK.in + FK.in_pos, n);
-    FK.in_pos += n;
-    return (int32_t)n;
+    return dc_test_link_take(FK.in, FK.in_len, &FK.in_pos, buf, cap);
 }
 
 static int32_t link_write(void *ctx, const uint8_t *buf, size_t len)
@@ -332,16 +328,7 @@ static void test_the_stores_are_the_apps(void **state)
 {
     (void)state;
     /* A calibration and a station key stored by an earlier run. */
-    dc_calib c;
-    memset(&c, 0, sizeof c);
-    c.sequence = 9;
-    strcpy(c.serial, "PROG-1");
-    c.width = CAM_W;
-    c.height = CAM_H;
-    c.model = DC_CALIB_MODEL_OPENCV5;
-    c.fx = c.fy = (int64_t)100 << 32;
-    c.cx = (int64_t)32 << 32;
-    c.cy = (int64_t)24 << 32;
+    dc_calib c = dc_test_calib(9, "PROG-1", CAM_W, CAM_H, 100, 100, 32, 24);
     static uint8_t rec[DC_CALIB_MAX_SIZE];
     size_t rec_len = 0;
     assert_int_equal(dc_calib_encode(&c, rec, sizeof rec, &rec_len), DC_CALIB_OK);
@@ -395,21 +382,35 @@ static void test_what_a_failed_open_had_opened_is_closed(void **state)
     assert_string_equal(FK.close_order, "2F1");
 }
 
-static void test_an_unusable_store_is_named_with_the_programs_hint(void **state)
+/* Runs the program, which must exit before it starts; what it said on
+ * stderr. */
+static const char *stderr_of_a_failed_start(void)
 {
-    (void)state;
-    char file[400];
-    snprintf(file, sizeof file, "%s/not-a-folder", store_dir);
-    FILE *f = fopen(file, "w");
-    assert_non_null(f);
-    fclose(f);
-    char inside[500];
-    snprintf(inside, sizeof inside, "%s/store", file);
-    FK.store_dir = inside;
     capture_stderr();
     int rc = dc_program_main(&PROG, &DEF);
     const char *err = captured_stderr();
     assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    return err;
+}
+
+/* An empty file store_dir/name, where the program will want a folder. */
+static void empty_file(char *path, size_t cap, const char *name)
+{
+    snprintf(path, cap, "%s/%s", store_dir, name);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fclose(f);
+}
+
+static void test_an_unusable_store_is_named_with_the_programs_hint(void **state)
+{
+    (void)state;
+    char file[400];
+    empty_file(file, sizeof file, "not-a-folder");
+    char inside[500];
+    snprintf(inside, sizeof inside, "%s/store", file);
+    FK.store_dir = inside;
+    const char *err = stderr_of_a_failed_start();
     assert_non_null(strstr(err, "test-prog: store: "));
     assert_non_null(strstr(err, "not-a-folder"));
     assert_non_null(strstr(err, " (hint for the store)\n"));
@@ -422,14 +423,8 @@ static void test_an_unusable_key_store_is_named(void **state)
     (void)state;
     /* A file where the key's folder would be. */
     char key[400];
-    snprintf(key, sizeof key, "%s/key", store_dir);
-    FILE *f = fopen(key, "w");
-    assert_non_null(f);
-    fclose(f);
-    capture_stderr();
-    int rc = dc_program_main(&PROG, &DEF);
-    const char *err = captured_stderr();
-    assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    empty_file(key, sizeof key, "key");
+    const char *err = stderr_of_a_failed_start();
     assert_non_null(strstr(err, "test-prog: key store: "));
     assert_null(strstr(err, "hint")); /* this program gave none for the key store */
     assert_int_equal(FK.closes, 0);
@@ -440,10 +435,7 @@ static void test_an_app_that_cannot_start_is_reported_and_the_back_ends_closed(v
     (void)state;
     FK.cam_w = 0;
     FK.cam_h = 0;
-    capture_stderr();
-    int rc = dc_program_main(&PROG, &DEF);
-    const char *err = captured_stderr();
-    assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    const char *err = stderr_of_a_failed_start();
     assert_string_equal(err, "test-prog: app: camera reports an unusable mode 0x0\n");
     assert_int_equal(FK.announces, 0);
     assert_int_equal(FK.closes, 1);
@@ -455,10 +447,7 @@ static void test_an_open_without_stores_is_an_incomplete_hal(void **state)
 {
     (void)state;
     FK.no_stores = 1;
-    capture_stderr();
-    int rc = dc_program_main(&PROG, &DEF);
-    const char *err = captured_stderr();
-    assert_int_equal(rc, DC_PROGRAM_EXIT_START);
+    const char *err = stderr_of_a_failed_start();
     assert_string_equal(err, "test-prog: app: incomplete HAL\n");
     assert_int_equal(FK.closes, 1);
 }

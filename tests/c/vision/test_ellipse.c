@@ -30,16 +30,6 @@ static void make_points(int n, double cx, double cy, double a, double b, double 
     }
 }
 
-static double angle_error(double got, double want)
-{
-    double d = got - want;
-    while (d > 90)
-        d -= 180;
-    while (d < -90)
-        d += 180;
-    return syn_abs(d);
-}
-
 static void exact_points_give_the_ellipse_back(void **state)
 {
     (void)state;
@@ -60,7 +50,7 @@ static void exact_points_give_the_ellipse_back(void **state)
         assert_true(syn_abs(dbl(e.major) - 2 * c[2]) < 2 * tol);
         assert_true(syn_abs(dbl(e.minor) - 2 * c[3]) < 2 * tol);
         if (c[2] != c[3])
-            assert_true(angle_error(dbl(e.angle_deg), c[4]) < 0.05);
+            assert_true(syn_angle_error(dbl(e.angle_deg), c[4]) < 0.05);
         assert_true(e.angle_deg >= 0 && e.angle_deg < 180 * 65536);
         assert_true(dbl(e.residual) < 0.002);
         assert_int_equal(e.used, (uint32_t)c[5]);
@@ -158,14 +148,9 @@ static void solver_handles_pivoting_and_singularity(void **state)
     assert_int_equal(dc_ellipse_solve(big, big_rhs, 7, x), -1);
 }
 
-int main(void)
-{
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(exact_points_give_the_ellipse_back),
-        cmocka_unit_test(noisy_points_keep_the_centre_within_the_noise_average),
-        cmocka_unit_test(many_points_are_subsampled),
-        cmocka_unit_test(degenerate_input_is_rejected),
-        cmocka_unit_test(solver_handles_pivoting_and_singularity),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
-}
+DC_TEST_MAIN(
+    cmocka_unit_test(exact_points_give_the_ellipse_back),
+    cmocka_unit_test(noisy_points_keep_the_centre_within_the_noise_average),
+    cmocka_unit_test(many_points_are_subsampled),
+    cmocka_unit_test(degenerate_input_is_rejected),
+    cmocka_unit_test(solver_handles_pivoting_and_singularity))
