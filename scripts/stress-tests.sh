@@ -18,6 +18,8 @@ if [ ${#modules[@]} -eq 0 ]; then
     tests/py/test_multi_camera.py tests/py/test_live_average.py tests/py/test_cli_calibrate_port.py
     tests/py/test_verify.py tests/py/test_verify_log.py tests/py/test_write_protect.py
     tests/py/test_emu_store.py tests/py/test_emu_measure.py tests/py/test_station_key.py
+    tests/py/test_emu_coded_live.py tests/py/test_preview.py tests/py/test_plant_restore.py
+    tests/py/test_plant_several.py tests/py/test_plant_offline.py
   )
 fi
 busy_count=${BUSY:-2}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 from click.testing import CliRunner
 from PIL import Image
 
@@ -37,3 +38,24 @@ def test_calibrate_images_uses_the_partial_views(tmp_path) -> None:
     em = cr.error_map(cam, printed["camera"])
     assert em.rms_rot <= 0.01
     assert em.max_rot <= 0.05
+
+
+def test_detect_reports_a_part_of_a_coded_board_with_its_true_indices(tmp_path) -> None:
+    cam = cr.camera()
+    close = next(v for v in cr.views(SEED) if v.close)
+    rendered = cr.render(close, cam)
+    path = tmp_path / "part.png"
+    Image.fromarray(rendered.image).save(path)
+    res = CliRunner().invoke(main, ["detect", "--target", cr.TARGET, "--json", str(path)])
+    assert res.exit_code == 0, res.output
+    record = json.loads(res.output)["images"][0]
+    assert record["found"] and record["partial"]
+    whole = len(rendered.truth["row"])
+    assert 20 <= len(record["dots"]) < whole
+    truth = rendered.truth
+    for d in record["dots"]:
+        j = int(np.nanargmin(np.hypot(truth["u_contour"] - d["u"], truth["v_contour"] - d["v"])))
+        assert (d["row"], d["col"]) == (int(truth["row"][j]), int(truth["col"][j]))
+        assert np.hypot(truth["u_contour"][j] - d["u"], truth["v_contour"][j] - d["v"]) < 0.5
+    table = CliRunner().invoke(main, ["detect", "--target", cr.TARGET, str(path)], env={"COLUMNS": "300"})
+    assert table.exit_code == 0 and "part of the board" in table.output

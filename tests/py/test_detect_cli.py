@@ -30,7 +30,7 @@ DOT_KEYS = {
     "contrast",
     "residual",
 }
-IMAGE_KEYS = {"file", "width", "height", "found", "detect_ms", "dots", "error"}
+IMAGE_KEYS = {"file", "width", "height", "found", "partial", "detect_ms", "dots", "error"}
 
 
 def run(*args: str) -> tuple[int, str]:

@@ -54,9 +54,13 @@ def detection_weights(detection: dict[str, Any]) -> np.ndarray:
     return np.maximum(edge, 1.0) * np.maximum(contrast, 1.0) ** 2
 
 
+def allows_partial(target: str) -> bool:
+    """A coded board's part-views carry their true (row, col): they are views like any other."""
+    return bool(_native.parse_target(target)["coded"])
+
+
 def detect_images(paths: Sequence[str | Path], target: str, polarity: str = "any") -> list[Detection]:
-    # A coded board's part-views carry their true (row, col), and the solver takes them.
-    partial = bool(_native.parse_target(target)["coded"])
+    partial = allows_partial(target)
     out = []
     for path in paths:
         image = load_grey(path)
@@ -76,6 +80,7 @@ def detect_file(path: str, target: str, polarity: str) -> dict[str, Any]:
         "height": None,
         "found": False,
         "detect_ms": None,
+        "partial": False,
         "dots": [],
         "error": None,
     }
@@ -86,13 +91,14 @@ def detect_file(path: str, target: str, polarity: str) -> dict[str, Any]:
         return record
     record["height"], record["width"] = (int(n) for n in grey.shape)
     try:
-        result = _native.detect(grey, target, polarity=polarity)
+        result = _native.detect(grey, target, polarity=polarity, allow_partial=allows_partial(target))
     except ValueError as exc:  # e.g. a frame over the detector's size limit
         record["error"] = f"{path}: {exc}"
         return record
-    record["found"] = bool(result["found"])
+    record["found"] = result["status"] in ("found", "partial")
+    record["partial"] = result["status"] == "partial"
     record["detect_ms"] = round(float(result["detect_ms"]), 3)
-    if result["found"]:
+    if record["found"]:
         record["dots"] = [_dot_record(d) for d in result["dots"]]
     else:
         record["error"] = f"board not found: {result['reason']}"

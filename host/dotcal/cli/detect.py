@@ -25,7 +25,8 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
         console.print(f"[bold]{head}[/bold]: [yellow]{record['error']}[/yellow]")
         return
     table = Table(
-        title=f"{head}  {len(record['dots'])} dots (u, v, axes, residual in px; angle in deg)",
+        title=f"{head}  {len(record['dots'])} dots{' (part of the board)' if record['partial'] else ''} "
+        "(u, v, axes, residual in px; angle in deg)",
         title_justify="left",
         box=box.SIMPLE_HEAD,
     )
@@ -60,7 +61,8 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
     "as_json",
     is_flag=True,
     help='Print one JSON document {"images": [...]} instead of tables: per image the file, size, '
-    "found, detect_ms and the dots (u, v, major, minor in px, angle_deg in degrees), or the error.",
+    "found, partial (a coded board seen in part), detect_ms and the dots (u, v, major, minor in px, "
+    "angle_deg in degrees), or the error.",
 )
 @click.option(
     "--polarity",
