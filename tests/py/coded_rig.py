@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import sim
+from detect_views import nearest
 from dotcal import _native, _render
 from dotcal.camera import Camera, model_difference
 from dotcal.geometry import rotation_matrix, rotation_vector
@@ -142,13 +143,7 @@ def _truth_index(dots: list[dict], truth: dict, max_px: float = 1.0) -> np.ndarr
     """The truth dot whose ideal contour centre is nearest each detected dot (-1: none within max_px)."""
     tu = np.nan_to_num(np.asarray(truth["u_contour"], dtype=float), nan=1e9)
     tv = np.nan_to_num(np.asarray(truth["v_contour"], dtype=float), nan=1e9)
-    out = np.full(len(dots), -1)
-    for i, d in enumerate(dots):
-        dist = np.hypot(tu - d["u"], tv - d["v"])
-        j = int(np.argmin(dist))
-        if dist[j] <= max_px:
-            out[i] = j
-    return out
+    return nearest(dots, tu, tv, max_px)
 
 
 def render(view: RigView, cam: Camera | None = None) -> sim.View:

@@ -19,6 +19,9 @@ from typing import Any, Self
 
 import pytest
 
+from dotcal import _native
+from dotcal.device.protocol import MessageType
+
 ROOT = Path(__file__).resolve().parents[2]
 EMU = ROOT / "build" / "bin" / "dotcam-emu"
 DOTCAMD = ROOT / "build" / "bin" / "dotcamd"
@@ -273,3 +276,16 @@ def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
         view = view[os.write(fd, view) :]
+
+
+def raw_answer(session: Any, msg_type: Any, seq: int, payload: bytes) -> dict[str, Any]:
+    """Sends one message with this payload as is (no host-side checks) and waits for the
+    camera's ACK or NAK to that seq; returns its fields with its "type"."""
+    session.send_raw(_native.frame_encode(msg_type, seq, payload))
+    end = time.monotonic() + EVENT_TIMEOUT_S
+    while time.monotonic() < end:
+        session._poll(0.1)
+        for m in session._pending:
+            if m.seq == seq and m.type in (MessageType.NAK, MessageType.ACK):
+                return {"type": m.type, **m.fields}
+    raise AssertionError(f"no answer to {msg_type} seq {seq}")

@@ -13,11 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dotcal import _native
 from dotcal.device.link import Session
 from dotcal.device.preview import Preview, PreviewSettings
 from dotcal.device.protocol import MessageType, NakCode
-from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator
+from emu_util import EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator, raw_answer
 
 TARGET = TEST_SCENARIO["target"]
 W, H = TEST_SCENARIO["camera"]["width"], TEST_SCENARIO["camera"]["height"]
@@ -144,14 +143,7 @@ def test_off_request_stops_previews(emu: Emulator) -> None:
 
 def raw_preview(s: Session, payload: bytes, seq: int) -> dict:
     """Sends PREVIEW with this payload as is; the camera's ACK or NAK fields."""
-    s.send_raw(_native.frame_encode(int(MessageType.PREVIEW), seq, payload))
-    end = time.monotonic() + EVENT_TIMEOUT_S
-    while time.monotonic() < end:
-        s._poll(0.1)
-        for m in s._pending:
-            if m.seq == seq and m.type in (MessageType.NAK, MessageType.ACK):
-                return {"type": m.type, **m.fields}
-    raise AssertionError(f"no answer to PREVIEW seq {seq}")
+    return raw_answer(s, int(MessageType.PREVIEW), seq, payload)
 
 
 BAD_REQUESTS = [

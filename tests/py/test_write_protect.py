@@ -9,19 +9,17 @@ from __future__ import annotations
 
 import math
 import struct
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
 
-from dotcal import _native
 from dotcal.cli import main
 from dotcal.device import protocol
 from dotcal.device.link import Session
 from dotcal.device.protocol import MessageType, NakCode
-from emu_util import EVENT_TIMEOUT_S, Emulator, live_calibrate_args
+from emu_util import Emulator, live_calibrate_args, raw_answer
 from test_emu_store import record, slot_files, stored_crc
 
 OLD = record(4)
@@ -44,16 +42,8 @@ def with_crc(rec: bytearray) -> bytes:
 
 def raw_write_calib(port: str, rec: bytes, seq: int) -> dict:
     """Sends WRITE_CALIB with `rec` as is; returns the camera's NAK or ACK fields."""
-    payload = struct.pack("<I", len(rec)) + rec + b"\x00"
     with Session(port) as s:
-        s.send_raw(_native.frame_encode("WRITE_CALIB", seq, payload))
-        end = time.monotonic() + EVENT_TIMEOUT_S
-        while time.monotonic() < end:
-            s._poll(0.1)
-            for m in s._pending:
-                if m.seq == seq and m.type in (MessageType.NAK, MessageType.ACK):
-                    return {"type": m.type, **m.fields}
-    raise AssertionError("no answer to WRITE_CALIB")
+        return raw_answer(s, "WRITE_CALIB", seq, struct.pack("<I", len(rec)) + rec + b"\x00")
 
 
 def patch_i64(rec: bytes, offset: int, value: int) -> bytes:
