@@ -254,8 +254,13 @@ def test_bad_scenarios_are_refused(tmp_path: Path) -> None:
         ),
         # a board too small to put 30 whole dots into a corner
         (
-            {"target": "dots:5x4:20:d8", "motion": {"corner_views": 1}},
+            {"target": "dots:5x4:20:d8:coded", "motion": {"corner_views": 1}},
             "cannot put 30 whole dots into image corner",
+        ),
+        # a board that is not found from part of it
+        (
+            {"target": "dots:9x7:20:d8", "motion": {"corner_views": 1}},
+            "motion.corner_views needs a coded target",
         ),
         ({"render": {"noise": "a lot"}}, "render.noise (line 1): expected a number"),
     ]

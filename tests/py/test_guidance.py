@@ -253,3 +253,17 @@ def test_a_coded_board_takes_partial_views_and_their_corners() -> None:
     assert not whole.partial
     assert all(whole.offer(_frame(view, DetectStatus.PARTIAL, k, part)) is None for k in range(3))
     assert not whole.views
+
+
+def test_a_part_seen_as_a_diamond_has_four_distinct_corners() -> None:
+    """A coded board turned 45 degrees, seen in part: the dots inside |r| + |c| <= 3. Its sides
+    run along the lattice diagonals, where the extremes tie; the corners are still its four
+    tips, so a frontal view does not read as tilted."""
+    rr, cc = np.mgrid[-3:4, -3:4]
+    keep = (np.abs(rr) + np.abs(cc)) <= 3
+    row, col = rr[keep] + 5.0, cc[keep] + 5.0
+    dots = {"row": row, "col": col, "u": 300 + 20 * (col - row), "v": 300 + 20 * (col + row - 10)}
+    corners = AutoCapture._corners(dots)
+    assert len({tuple(c) for c in corners}) == 4
+    h, v = view_tilt(corners)
+    assert abs(h) < 0.01 and abs(v) < 0.01

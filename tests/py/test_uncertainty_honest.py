@@ -235,14 +235,19 @@ def test_cross_validation_on_the_coded_rig(pose_seed: int) -> None:
     assert cv["cause"] is None, cv["verdict"]
 
 
-def test_cross_validation_needs_two_halves_of_six_views(tmp_path) -> None:
-    paths = _write_images(sim.wide_angle_rig(n_views=10), tmp_path)
+def test_cross_validation_needs_two_halves_of_six_views_and_never_costs_the_result(tmp_path) -> None:
     rig = sim.wide_angle_rig(n_views=10)
-    res = CliRunner().invoke(
-        main, ["calibrate", "--images", *paths, "--target", rig.target, "--cross-validate"]
-    )
-    assert res.exit_code != 0
-    assert "cross-validation needs at least 12 views" in res.output and "has 10" in res.output
+    paths = _write_images(rig, tmp_path)
+    out = tmp_path / "cal.json"
+    args = ["calibrate", "--images", *paths, "--target", rig.target, "--cross-validate", "--out", str(out)]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    result = json.loads(out.read_text())
+    assert "cross_validation" not in result
+    assert model_difference(rig.camera, result["camera"]).rms_rotation_compensated_px < 0.05
+    note = next(n for n in result["notes"] if n.startswith("no cross-validation"))
+    assert "needs at least 12 views" in note and "has 10" in note
+    assert "no cross-validation" in res.output
 
 
 def test_splits_are_disjoint_halves_and_fixed() -> None:
@@ -310,3 +315,16 @@ def test_compare_refuses_two_image_sizes(tmp_path) -> None:
     res = CliRunner().invoke(main, ["compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")])
     assert res.exit_code != 0
     assert "different image sizes" in res.output
+
+
+def test_extrapolated_mask_is_the_nearest_dot_rule() -> None:
+    """The blockwise squared distances give what the plain rule does: farther from every
+    observed dot than the spacing."""
+    rng = np.random.default_rng(4)
+    pixels = rng.uniform(0, 640, (500, 2))
+    observed = rng.uniform(100, 400, (3000, 2))
+    nearest = np.min(np.linalg.norm(pixels[:, None, :] - observed[None, :, :], axis=2), axis=1)
+    for spacing in (5.0, 20.0, 80.0):
+        mask = extrapolated_mask(pixels, observed, spacing)
+        assert np.array_equal(mask, nearest > spacing)
+        assert 0 < mask.sum() < len(mask)

@@ -328,6 +328,11 @@ int dc_emu_scenario_parse(const char *text, dc_emu_scenario *s, char *err, size_
         s->distance_mm[0] = s->camera.fx * span / (0.8 * s->camera.width);
         s->distance_mm[1] = 2.0 * s->distance_mm[0];
     }
+    if (s->corner_views > 0 && !s->target.coded) {
+        /* only a coded board is found from part of it: other corner views would never detect */
+        snprintf(err, err_cap, "motion.corner_views needs a coded target ('%s' is not)", s->target_spec);
+        return -1;
+    }
     if (s->corner_views > 0 && s->corner_distance_mm[0] == 0) {
         /* Close enough that the board is larger than the image. */
         s->corner_distance_mm[0] = 0.3 * s->distance_mm[0];

@@ -240,5 +240,10 @@ def calibrate_images(
             views = [found[i] for i in indices]
             return solve_detections(views, target, lens_model, fix, bias_correction, robust, robust_px)
 
-        result["cross_validation"] = halves(len(found), solve, model)
+        # A check of the calibration never costs the calibration: a set too small to split,
+        # or a half the solver refuses, leaves a note instead.
+        try:
+            result["cross_validation"] = halves(len(found), solve, model)
+        except ValueError as exc:
+            result["notes"].append(f"no cross-validation: {exc}")
     return CalibrationRun(detections, result)

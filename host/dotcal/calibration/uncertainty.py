@@ -190,12 +190,18 @@ def extrapolated_mask(pixels: np.ndarray, observed: np.ndarray, spacing_px: floa
     there rests on no observation of its own."""
     if len(observed) == 0 or not np.isfinite(spacing_px):
         return np.ones(len(pixels), bool)
-    nearest = np.full(len(pixels), np.inf)
-    for start in range(0, len(observed), 2048):
-        chunk = observed[start : start + 2048]
-        d = np.linalg.norm(pixels[:, None, :] - chunk[None, :, :], axis=2).min(axis=1)
-        nearest = np.minimum(nearest, d)
-    return nearest > spacing_px
+    pixels = np.asarray(pixels, dtype=float)
+    observed = np.asarray(observed, dtype=float)
+    # Squared distances a block of dots at a time, the block sized so that one pixels x block
+    # matrix stays near 2 M doubles (16 MB) whatever the image and the number of dots.
+    block = max(1, 2_000_000 // max(len(pixels), 1))
+    pixel_sq = (pixels**2).sum(axis=1)
+    nearest_sq = np.full(len(pixels), np.inf)
+    for start in range(0, len(observed), block):
+        chunk = observed[start : start + block]
+        d2 = pixel_sq[:, None] + (chunk**2).sum(axis=1)[None, :] - 2.0 * pixels @ chunk.T
+        nearest_sq = np.minimum(nearest_sq, d2.min(axis=1))
+    return nearest_sq > spacing_px**2
 
 
 def honest_summary(

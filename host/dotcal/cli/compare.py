@@ -51,7 +51,8 @@ def compare_command(first: str, second: str, plot_file: str | None, step: int, a
     if plot_file:
         from dotcal.report.maps import plot_difference
 
-        plot_difference(Path(plot_file), a["camera"], b["camera"], (Path(first).name, Path(second).name))
+        names = (Path(first).name, Path(second).name)
+        plot_difference(Path(plot_file), a["camera"], b["camera"], names, step)
         out["plot"] = plot_file
     if as_json:
         click.echo(json.dumps(out, indent=1))

@@ -39,7 +39,6 @@ from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import LinkError, Session
 from dotcal.device.protocol import Message
 from dotcal.device.record import Pose, calibration_record, plane_pose
-from dotcal.errors import CalibrationError
 from dotcal.live.capture import AutoCapture, Interrupted, collect_views, views_for_solver
 from dotcal.live.display import Display, SingleDisplay
 from dotcal.live.guidance import guidance_for
@@ -165,7 +164,7 @@ def _cross_validate(result: dict[str, Any], n_views: int, solve: Solve, model: s
     is never lost to a check of it."""
     try:
         result["cross_validation"] = crossval.cross_validate(n_views, solve, model)
-    except CalibrationError as exc:
+    except ValueError as exc:  # CalibrationError is one; the solver's own refusals are the rest
         result["notes"].append(f"no cross-validation: {exc}")
 
 

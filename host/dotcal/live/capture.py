@@ -195,8 +195,17 @@ class AutoCapture:
     def _corners(dots: dict[str, np.ndarray]) -> np.ndarray:
         """The corner dots of the part seen, in the board's order (0,0), (0,last), (last,last),
         (last,0): the extremes of row + col and col - row."""
-        diagonal, anti = dots["row"] + dots["col"], dots["col"] - dots["row"]
-        picks = (np.argmin(diagonal), np.argmax(anti), np.argmax(diagonal), np.argmin(anti))
+        row, col = dots["row"], dots["col"]
+        diagonal, anti = row + col, col - row
+        # Ties (a part seen as a diamond, whose sides run along the diagonals) are broken
+        # each towards the next corner clockwise, so that no two corners are one dot;
+        # lexsort's last key is the primary one.
+        picks = (
+            np.lexsort((row, diagonal))[0],  # least row + col, then least row
+            np.lexsort((-col, -anti))[0],  # most col - row, then most col
+            np.lexsort((-row, -diagonal))[0],  # most row + col, then most row
+            np.lexsort((col, anti))[0],  # least col - row, then least col
+        )
         return np.array([(dots["u"][k], dots["v"][k]) for k in picks])
 
     def corners_covered(self) -> bool:

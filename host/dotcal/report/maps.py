@@ -107,8 +107,10 @@ def difference_map(reference: CameraLike, other: CameraLike, step: int = STEP_PX
     return as_camera(reference).difference(as_camera(other), step, per_pixel=True)
 
 
-def plot_difference(path: Path, reference: CameraLike, other: CameraLike, labels: tuple[str, str]) -> None:
-    d = difference_map(reference, other)
+def plot_difference(
+    path: Path, reference: CameraLike, other: CameraLike, labels: tuple[str, str], step: int = STEP_PX
+) -> None:
+    d = difference_map(reference, other, step)
     cam = as_camera(reference)
     fig = _new_figure()
     _panel(fig, 1, cam, d["pixels"], d["plain_px"], f"{labels[1]} vs {labels[0]}: plain")

@@ -388,7 +388,7 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
         c.covariance = sigma2 * s_inv;
         Eigen::VectorXd variance = c.covariance.diagonal();
         const int g = int(views.size());
-        if (g >= kMinViewsForViewCovariance) {
+        if (g >= kMinViewsForViewCovariance && st.view_score_spread.size() > 0) {
             // Cluster-robust (by view): the views as independent draws, their
             // dots not (lm.hpp: the leverage-corrected spread of their scores).
             c.covariance_views = s_inv * st.view_score_spread * s_inv;

@@ -183,8 +183,9 @@ Eigen::MatrixXd view_score_spread(const Normals &n, const ParamMap &map, const E
     const int m = map.free_count();
     Eigen::MatrixXd spread = Eigen::MatrixXd::Zero(m, m);
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> whole(information);
+    // Not estimable: empty, never a zero spread that would read as "no correlation".
     if (whole.info() != Eigen::Success || whole.eigenvalues().minCoeff() <= 0.0)
-        return spread;
+        return Eigen::MatrixXd();
     const Eigen::VectorXd root = whole.eigenvalues().cwiseSqrt();
     const Eigen::MatrixXd half = whole.eigenvectors() * root.asDiagonal() * whole.eigenvectors().transpose();
     const Eigen::MatrixXd half_inv = whole.eigenvectors() * root.cwiseInverse().asDiagonal() * whole.eigenvectors().transpose();

@@ -28,7 +28,7 @@ struct BundleStats {
     // themselves, as long as the views are independent; the correction keeps it
     // from being optimistic with few views, each of which pulled the fit to
     // itself.
-    Eigen::MatrixXd view_score_spread;
+    Eigen::MatrixXd view_score_spread; // empty when it cannot be estimated
     // Per view, the pose block of (J^T J)^-1 (rotation about the camera axes in
     // rad, then translation in mm), exact for the arrow-shaped normal matrix:
     // V^-1 + V^-1 W^T S^-1 W V^-1. Multiply by sigma^2 for the covariance.
