@@ -116,9 +116,9 @@ def calibrate_over_port(
             solver_views = views_for_solver(auto)
             names = [f"frame {v.frame_id}" for v in auto.views]
 
-            def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+            def solve_raw(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
                 part = [solver_views[i] for i in indices]
-                raw_part = _native.calibrate(
+                return _native.calibrate(
                     part,
                     target,
                     width,
@@ -127,12 +127,13 @@ def calibrate_over_port(
                     fix=list(fix),
                     bias_correction=bias_correction,
                 )
-                return to_json(raw_part, [names[i] for i in indices]) | {"raw": raw_part}
 
-            solved = solve(range(len(solver_views)), model)
-            raw = solved.pop("raw")
+            def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+                return to_json(solve_raw(indices, lens_model), [names[i] for i in indices])
+
+            raw = solve_raw(range(len(solver_views)), model)
             check("after solving")
-            result = solved
+            result = to_json(raw, names)
             for entry, v in zip(result["views"], auto.views, strict=True):
                 entry["frames_averaged"] = v.frames
             result["port"] = port
