@@ -31,7 +31,7 @@ define run_linux_tests
 endef
 
 .PHONY: help deps deps-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-db clean fuzz fuzz-replay
+        firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-station bench-db clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -48,6 +48,7 @@ help:
 	@echo "make bench-coded   the coded board's whole-image rig: model error with and without its partial views"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
 	@echo "make bench-emu     emulator frame rate, rendering included"
+	@echo "make bench-station camera frame rate with previews off and on, preview latency, beside OpenCV"
 	@echo "make bench-db      station log: rows/s logged and history-by-serial time on 100,000 rows, SQLite and PostgreSQL"
 	@echo "make deps          install missing system and Python packages"
 	@echo "make vectors       rewrite tests/vectors/ from golden.h, showing what changes (format changes only)"
@@ -162,6 +163,9 @@ bench-render: build
 
 bench-emu: build
 	$(VPY) tests/bench/bench_emu.py
+
+bench-station: build
+	$(VPY) tests/bench/bench_station.py
 
 bench-db: build
 	$(VPY) tests/bench/bench_db.py
