@@ -10,14 +10,14 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 C_SOURCES := $(shell find common firmware host/native -name '*.[ch]' -o -name '*.cpp' -o -name '*.hpp' 2>/dev/null)
 # The editable install maps the package's modules when it is made, so a module
-# added, moved or removed needs a new install: build/py-modules.txt changes
-# exactly then.
-PY_MODULE_LIST := $(shell mkdir -p build && find host/dotcal -name '*.py' | LC_ALL=C sort > build/py-modules.new && \
+# (or page asset) added, moved or removed needs a new install: build/py-modules.txt
+# changes exactly then.
+PY_MODULE_LIST := $(shell mkdir -p build && find host/dotcal -name '*.py' -o -path '*/static/*' -type f | LC_ALL=C sort > build/py-modules.new && \
   (cmp -s build/py-modules.new build/py-modules.txt || mv build/py-modules.new build/py-modules.txt); \
   rm -f build/py-modules.new; echo build/py-modules.txt)
 HOST_BUILD_INPUTS := host/pyproject.toml host/CMakeLists.txt $(C_SOURCES) $(PY_MODULE_LIST)
-# A wheel copies the modules, so any change to one makes a new wheel.
-HOST_PY_SOURCES := $(shell find host/dotcal -name '*.py' 2>/dev/null)
+# A wheel copies the modules (and the station page's assets), so any change to one makes a new wheel.
+HOST_PY_SOURCES := $(shell find host/dotcal -name '*.py' -o -path '*/static/*' -type f 2>/dev/null)
 
 ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu

@@ -33,7 +33,8 @@ apt_install() {
 host_packages=(build-essential pkg-config cmake ninja-build libeigen3-dev libcmocka-dev
   libcamera-dev libgpiod-dev gpiod python3-dev python3-venv clang libclang-rt-14-dev
   postgresql util-linux  # the storage tests start a throw-away server (initdb, pg_ctl; setpriv under root)
-  librsvg2-bin)  # rsvg-convert: the printable-board tests rasterise `dotcal target --svg` with it
+  librsvg2-bin  # rsvg-convert: the printable-board tests rasterise `dotcal target --svg` with it
+  chromium)  # the browser station's tests drive it with Playwright (its own browser download is not used)
 
 case "${1:-host}" in
   host)

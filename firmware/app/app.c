@@ -339,6 +339,30 @@ static void poll_link(dc_app *app)
     }
 }
 
+/* A camera that has fallen behind its sensor has a frame due at every pass and never
+ * waits, so without this the link would be written once per frame, as much as its
+ * buffer takes, and a preview would never finish. It gets a slice of each frame's time
+ * while output is pending: 1/LINK_SLICE_DIV of the period, so detection slows by that
+ * much at most, and only while the link has something to carry. */
+#define LINK_SLICE_DIV 16u
+#define LINK_SLICE_TRIGGERED_US 2000u
+
+static void give_link_a_slice(dc_app *app, int more)
+{
+    uint64_t slice = app->mode == DC_STREAM_FREE_RUN ? app->period_us / LINK_SLICE_DIV : LINK_SLICE_TRIGGERED_US;
+    if (slice > APP_IDLE_WAIT_US)
+        slice = APP_IDLE_WAIT_US;
+    uint64_t start = dc_app_now_us(app);
+    while (more) {
+        uint64_t spent = dc_app_now_us(app) - start;
+        if (spent >= slice)
+            return;
+        app->cfg.link.wait(app->cfg.link.ctx, (uint32_t)(slice - spent), 1);
+        more = dc_outbox_pump(&app->out, &app->cfg.link);
+        more = dc_app_preview_send(app, more);
+    }
+}
+
 void dc_app_step(dc_app *app)
 {
     poll_link(app);
@@ -350,4 +374,6 @@ void dc_app_step(dc_app *app)
     more = dc_app_preview_send(app, more);
     if (!due)
         app->cfg.link.wait(app->cfg.link.ctx, wait_us, more);
+    else if (more)
+        give_link_a_slice(app, more);
 }

@@ -452,8 +452,25 @@ def opencv_section(b: Bench) -> None:
     b.console.print(t)
 
 
+def page_latency_section(b: Bench) -> None:
+    """Request to pixels in the page: `dotcal ui` and chromium on the default camera."""
+    from station_latency import page_latency_rows
+
+    t = Table(title="dotcal ui: the preview in the browser (default camera, FAST_LINK, one panel)")
+    t.add_column("measured", justify="left")
+    t.add_column("", justify="right")
+    for name, value in page_latency_rows():
+        t.add_row(name, value)
+    b.console.print(t)
+
+
 #: The bench's sections in order; each takes the shared Bench.
-SECTIONS: list[Callable[[Bench], None]] = [frame_rate_section, host_latency_section, opencv_section]
+SECTIONS: list[Callable[[Bench], None]] = [
+    frame_rate_section,
+    host_latency_section,
+    opencv_section,
+    page_latency_section,
+]
 
 
 def main() -> None:

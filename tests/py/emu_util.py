@@ -48,6 +48,16 @@ TEST_SCENARIO: dict[str, Any] = {
     "board": "emulator-test",
 }
 
+
+def second_scenario() -> dict[str, Any]:
+    """A second camera beside TEST_SCENARIO's: another lens, noise and serial."""
+    sc = json.loads(json.dumps(TEST_SCENARIO))
+    sc["camera"].update(fx=760.0, fy=758.0, cx=396.0, cy=305.5, dist=[-0.12, 0.03, -0.0004, 0.0002, 0.0])
+    sc["render"]["seed"] = 11
+    sc["serial"] = "EMU-TEST-43"
+    return sc
+
+
 #: Deadlines for events (a first line, an answer, a frame; all the views of
 #: a calibration): they only bound a hang, so a loaded machine never reaches them.
 EVENT_TIMEOUT_S = 60.0

@@ -3,11 +3,9 @@ once, each judged, flashed and logged on its own; `--all` discovery."""
 
 from __future__ import annotations
 
-import copy
 import json
 import sqlite3
 from pathlib import Path
-from typing import Any
 
 import pytest
 from click.testing import CliRunner
@@ -15,20 +13,19 @@ from click.testing import CliRunner
 from dotcal.camera import model_difference
 from dotcal.cli import main
 from dotcal.device.ports import discover_ports, parse_usb_id
-from emu_util import TEST_SCENARIO, Emulator, cli_stdout, live_calibrate_args, scenario_camera
-
-
-def _second_scenario() -> dict[str, Any]:
-    sc = copy.deepcopy(TEST_SCENARIO)
-    sc["camera"].update(fx=760.0, fy=758.0, cx=396.0, cy=305.5, dist=[-0.12, 0.03, -0.0004, 0.0002, 0.0])
-    sc["render"]["seed"] = 11
-    sc["serial"] = "EMU-TEST-43"
-    return sc
+from emu_util import (
+    TEST_SCENARIO,
+    Emulator,
+    cli_stdout,
+    live_calibrate_args,
+    scenario_camera,
+    second_scenario,
+)
 
 
 def test_two_cameras_at_once_pass_flash_and_log(tmp_path: Path) -> None:
     db = tmp_path / "station.db"
-    scenarios = [TEST_SCENARIO, _second_scenario()]
+    scenarios = [TEST_SCENARIO, second_scenario()]
     with (
         Emulator(tmp_path / "a", tmp_path / "store_a", scenarios[0]) as a,
         Emulator(tmp_path / "b", tmp_path / "store_b", scenarios[1]) as b,

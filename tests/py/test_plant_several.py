@@ -11,10 +11,9 @@ from pathlib import Path
 
 from dotcal.device.link import Session
 from dotcal.storage import open_store
-from emu_util import EMU, TEST_SCENARIO, Emulator, built
+from emu_util import EMU, TEST_SCENARIO, Emulator, built, second_scenario
 from pg_server import PgServer
 from plant_station import Station
-from test_multi_camera import _second_scenario
 
 TARGET = TEST_SCENARIO["target"]
 
@@ -24,7 +23,7 @@ def test_two_cameras_flashed_at_once_each_log_their_own_record(pg_server: PgServ
     url = pg_server.url(pg_server.create_database())
     line = Station(tmp_path / "line5", "line5-st2", "ana", url)
     checker = Station(tmp_path / "qa", "line5-qa", "kim", url, by_environment=True)
-    good, refusing = TEST_SCENARIO, _second_scenario()
+    good, refusing = TEST_SCENARIO, second_scenario()
     with (
         Emulator(tmp_path / "a", tmp_path / "store_a", good) as a,
         Emulator(tmp_path / "b", tmp_path / "store_b", refusing) as b,

@@ -1,7 +1,8 @@
 """The host tool installs like any Python tool: the wheel that `make wheel`
 writes into build/dist/ holds the native module and no test data, and once
 installed into a fresh virtual environment, outside the source tree, it runs
-`dotcal --version` and `dotcal detect` on a vendored photograph."""
+`dotcal --version` and `dotcal detect` on a vendored photograph, and `dotcal ui`
+serves its page and script from the installed package."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import urllib.request
 import venv
 import zipfile
 from pathlib import Path
@@ -35,6 +37,11 @@ def test_wheel_holds_the_native_module_and_no_test_data() -> None:
     assert not any(n.startswith("dotcal/_render") for n in names), names
     source = {str(p.relative_to(ROOT / "host")) for p in (ROOT / "host" / "dotcal").rglob("*.py")}
     assert source <= set(names), sorted(source - set(names))
+    # the browser station's page is served from the package (it must work with no internet)
+    static = {
+        str(p.relative_to(ROOT / "host")) for p in (ROOT / "host" / "dotcal" / "ui" / "static").iterdir()
+    }
+    assert static and static <= set(names), sorted(static - set(names))
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     data = [n for n in names if n.startswith("tests/") or n.endswith((".png", ".jpg", ".bin", ".pgm"))]
     assert data == []
@@ -115,3 +122,38 @@ def test_installed_wheel_detects_a_vendored_photo(installed: Path, tmp_path: Pat
     assert image["found"] is True
     assert len(image["dots"]) == 100
     assert sys.executable not in done.stdout
+
+
+def test_installed_wheel_serves_the_station_page(installed: Path, tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    args = [
+        str(installed / "bin" / "dotcal"),
+        "ui",
+        "--port",
+        str(tmp_path / "none"),
+        "--target",
+        "dots:9x7:20",
+    ]
+    proc = subprocess.Popen(
+        [*args, "--no-browser", "--http-port", "0", "--db", str(tmp_path / "log.db")],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        assert line.startswith("dotcal ui: http://127.0.0.1:"), (line, proc.stderr and proc.stderr.read())
+        base = line.split()[2].rstrip("/")
+        for path, needle in (
+            ("/", "dotcal-csrf"),
+            ("/static/station.js", "WebSocket"),
+            ("/static/station.css", "panel"),
+        ):
+            with urllib.request.urlopen(base + path, timeout=30) as answer:
+                assert answer.status == 200 and needle in answer.read().decode(), path
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)

@@ -28,6 +28,7 @@ from dotcal.cli.restore import restore_command
 from dotcal.cli.station import station_command
 from dotcal.cli.sync import sync_command
 from dotcal.cli.target import target_command
+from dotcal.cli.ui import ui_command
 from dotcal.cli.verify import verify_command
 from dotcal.errors import DotcalError
 
@@ -81,3 +82,4 @@ main.add_command(verify_command)
 main.add_command(provision_command)
 main.add_command(restore_command)
 main.add_command(sync_command)
+main.add_command(ui_command)

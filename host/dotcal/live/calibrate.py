@@ -27,6 +27,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
+from dataclasses import dataclass
 from typing import Any
 
 from rich.console import Console
@@ -113,36 +114,14 @@ def calibrate_over_port(
             if len(auto.views) < 3:
                 raise LinkError(f"{port}: only {len(auto.views)} views captured")
             display.state(port, f"solving with {len(auto.views)} views")
-            solver_views = views_for_solver(auto)
-            names = [f"frame {v.frame_id}" for v in auto.views]
-
-            def solve_raw(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
-                part = [solver_views[i] for i in indices]
-                return _native.calibrate(
-                    part,
-                    target,
-                    width,
-                    height,
-                    model=lens_model,
-                    fix=list(fix),
-                    bias_correction=bias_correction,
-                )
-
-            def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
-                return to_json(solve_raw(indices, lens_model), [names[i] for i in indices])
-
-            raw = solve_raw(range(len(solver_views)), model)
+            solved = solve_views(
+                auto, target, info, port, model=model, fix=fix, bias_correction=bias_correction
+            )
             check("after solving")
-            result = to_json(raw, names)
-            for entry, v in zip(result["views"], auto.views, strict=True):
-                entry["frames_averaged"] = v.frames
-            result["port"] = port
-            result["camera_serial"] = info["serial"]
-            result["firmware"] = info.get("firmware_version")
-            result["coverage"] = auto.coverage().as_dict()
+            raw, result = solved.raw, solved.result
             if cross_validate:
                 display.state(port, "cross-validating: solving halves of the views")
-                _cross_validate(result, len(solver_views), solve, model)
+                _cross_validate(result, len(auto.views), solved.solve, model)
                 check("after cross-validating")
             if flash:
                 # confirm sees the solved result, so the caller can judge it
@@ -154,10 +133,56 @@ def calibrate_over_port(
                 check("before flashing")
                 display.state(port, "flashing")
                 pose = plane_pose(raw["camera"], target, auto.views[-1].dots) if plane_view else None
-                result["flash"], record = _write_and_verify(s, raw["camera"], info, pose)
+                result["flash"], record = write_and_verify(s, raw["camera"], info, pose)
                 if flashed is not None:
                     flashed(result, record)
         return result
+
+
+@dataclass
+class Solved:
+    """A live solve: the solver's own result (its camera is what a flash writes), the
+    JSON dict the CLI prints, and how to solve any subset of the views again."""
+
+    raw: dict[str, Any]
+    result: dict[str, Any]
+    solve: Solve
+
+
+def solve_views(
+    auto: AutoCapture,
+    target: str,
+    info: dict[str, Any],
+    port: str,
+    *,
+    model: str = "opencv5",
+    fix: Sequence[str] = ("skew",),
+    bias_correction: bool = True,
+) -> Solved:
+    """Solves the captured views (named "frame <id>") of the camera `info` (its HELLO
+    answer) describes; the result carries the port, serial, firmware and coverage."""
+    solver_views = views_for_solver(auto)
+    names = [f"frame {v.frame_id}" for v in auto.views]
+    width, height = info["width"], info["height"]
+
+    def solve_raw(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+        part = [solver_views[i] for i in indices]
+        return _native.calibrate(
+            part, target, width, height, model=lens_model, fix=list(fix), bias_correction=bias_correction
+        )
+
+    def solve(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
+        return to_json(solve_raw(indices, lens_model), [names[i] for i in indices])
+
+    raw = solve_raw(range(len(solver_views)), model)
+    result = to_json(raw, names)
+    for entry, v in zip(result["views"], auto.views, strict=True):
+        entry["frames_averaged"] = v.frames
+    result["port"] = port
+    result["camera_serial"] = info["serial"]
+    result["firmware"] = info.get("firmware_version")
+    result["coverage"] = auto.coverage().as_dict()
+    return Solved(raw, result, solve)
 
 
 def _cross_validate(result: dict[str, Any], n_views: int, solve: Solve, model: str) -> None:
@@ -169,7 +194,7 @@ def _cross_validate(result: dict[str, Any], n_views: int, solve: Solve, model: s
         result["notes"].append(f"no cross-validation: {exc}")
 
 
-def _write_and_verify(
+def write_and_verify(
     s: Session, camera: dict[str, Any], info: dict[str, Any], pose: Pose | None
 ) -> tuple[dict[str, Any], bytes]:
     """Writes the calibration (with the work plane's pose, if any) as the

@@ -147,6 +147,28 @@ def frame_sharpness(fields: dict[str, Any]) -> Sharpness:
     return Sharpness(contrast, residual, len(dots))
 
 
+def next_empty_cell(grid: np.ndarray) -> tuple[int, int] | None:
+    """The coverage-grid cell (row, col) to fill next, or None when none is empty.
+    Corners first (they hold the distortion), then edges, then the centre; among equals
+    the one farthest from where the dots have been."""
+    rows, cols = grid.shape
+    empty = [(r, c) for r in range(rows) for c in range(cols) if grid[r, c] == 0]
+    if not empty:
+        return None
+    ys, xs = np.nonzero(grid)
+    weights = grid[ys, xs]
+    mean_r, mean_c = (rows - 1) / 2.0, (cols - 1) / 2.0
+    if weights.sum() > 0:
+        mean_r, mean_c = float(np.average(ys, weights=weights)), float(np.average(xs, weights=weights))
+
+    def rank(rc: tuple[int, int]) -> tuple[int, float, int, int]:
+        r, c = rc
+        border = int(r in (0, rows - 1)) + int(c in (0, cols - 1))
+        return (-border, -round(np.hypot(r - mean_r, c - mean_c), 6), r, c)
+
+    return sorted(empty, key=rank)[0]
+
+
 def next_hint(
     views: Sequence[dict[str, np.ndarray]],
     corners: Sequence[np.ndarray],
@@ -174,23 +196,9 @@ def next_hint(
             else "as far in as the whole board stays in view"
         )
         return f"move the board into the {corner} corner of the image, {how}: no dots there yet"
-    empty = [(r, c) for r in range(rows) for c in range(cols) if grid[r, c] == 0]
-    if empty:
-        # Corners first: they hold the distortion; then edges, then the
-        # centre; among equals the one farthest from where the dots have been.
-        ys, xs = np.nonzero(grid)
-        weights = grid[ys, xs]
-        mean_r, mean_c = (rows - 1) / 2.0, (cols - 1) / 2.0
-        if weights.sum() > 0:
-            mean_r, mean_c = float(np.average(ys, weights=weights)), float(np.average(xs, weights=weights))
-
-        def rank(rc: tuple[int, int]) -> tuple[int, float, int, int]:
-            r, c = rc
-            border = int(r in (0, rows - 1)) + int(c in (0, cols - 1))
-            return (-border, -round(np.hypot(r - mean_r, c - mean_c), 6), r, c)
-
-        r, c = sorted(empty, key=rank)[0]
-        return f"move the board towards the {cell_name(r, c, rows, cols)} of the image (no dots there yet)"
+    cell = next_empty_cell(grid)
+    if cell is not None:
+        return f"move the board towards the {cell_name(*cell, rows, cols)} of the image (no dots there yet)"
     tilts = [view_tilt(c) for c in corners]
     h = [t[0] for t in tilts]
     v = [t[1] for t in tilts]

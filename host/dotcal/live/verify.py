@@ -92,24 +92,30 @@ def stored_camera(calib: dict[str, Any]) -> dict[str, Any]:
 
 def verify_port(port: str, target: str, views: int, timeout_s: float) -> dict[str, Any]:
     with Session(port) as s:
-        info = s.hello()
-        try:
-            record = bytes(s.read_calib()["record"])
-        except NakError as exc:
-            if exc.code == NakCode.NO_CALIB:
-                raise LinkError(
-                    f"{port}: camera {info['serial']} holds no calibration; "
-                    "run `dotcal calibrate --port ... --flash` first"
-                ) from None
-            raise
-        calib = protocol.decode_calib(record)
-        camera = stored_camera(calib)
-        if (camera["width"], camera["height"]) != (info["width"], info["height"]):
+        return verify_session(s, target, views, timeout_s)
+
+
+def verify_session(s: Session, target: str, views: int, timeout_s: float) -> dict[str, Any]:
+    """verify_port on a link already open (a front end that keeps its camera's port)."""
+    port = s.port
+    info = s.hello()
+    try:
+        record = bytes(s.read_calib()["record"])
+    except NakError as exc:
+        if exc.code == NakCode.NO_CALIB:
             raise LinkError(
-                f"{port}: the stored calibration is for {camera['width']}x{camera['height']} but the "
-                f"camera streams {info['width']}x{info['height']}; calibrate again"
-            )
-        captured = capture_views(s, target, info["width"], info["height"], views, timeout_s)
+                f"{port}: camera {info['serial']} holds no calibration; "
+                "run `dotcal calibrate --port ... --flash` first"
+            ) from None
+        raise
+    calib = protocol.decode_calib(record)
+    camera = stored_camera(calib)
+    if (camera["width"], camera["height"]) != (info["width"], info["height"]):
+        raise LinkError(
+            f"{port}: the stored calibration is for {camera['width']}x{camera['height']} but the "
+            f"camera streams {info['width']}x{info['height']}; calibrate again"
+        )
+    captured = capture_views(s, target, info["width"], info["height"], views, timeout_s)
     per_view = [view_errors(camera, target, v.dots) | {"frame_id": v.frame_id} for v in captured]
     rms = math.sqrt(sum(v["rms_px"] ** 2 * v["dots"] for v in per_view) / sum(v["dots"] for v in per_view))
     return {
@@ -150,13 +156,17 @@ def verify_and_log(
     station: str,
     db_path: str | None,
     operator: str | None = None,
+    session: Session | None = None,
 ) -> dict[str, Any]:
-    """The whole verify run: thresholds (raises AcceptError or StationError before
-    the camera is touched), the views, the verdict in result["acceptance"] and the
-    station log row in result["station_log"]."""
+    """The whole verify run (on `session` when the caller keeps the port open):
+    thresholds (raises AcceptError or StationError before the camera is touched), the
+    views, the verdict in result["acceptance"] and the station log row in result["station_log"]."""
     thresholds = verify_thresholds(accept, station, db_path)
     parsed = parse_accept(thresholds)
-    result = verify_port(port, target, views, timeout_s)
+    if session is None:
+        result = verify_port(port, target, views, timeout_s)
+    else:
+        result = verify_session(session, target, views, timeout_s)
     verdict = evaluate(parsed, result)
     result["acceptance"] = {"passed": verdict.passed, "thresholds": thresholds, "failures": verdict.failures}
     try:

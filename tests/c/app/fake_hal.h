@@ -9,7 +9,8 @@
  * The link: the app reads what a test has put in F.in; its writes go to
  * F.out, at most F.budget bytes until its next wait, where the host takes
  * F.accept bytes again (0: a host that does not read). fail_writes makes
- * every write fail. Each capture takes 1 ms of the fake clock; with
+ * every write fail. Each capture takes 1 ms of the fake clock (F.capture_us,
+ * when set); with
  * F.paint set, it draws each frame's pixels from the frame's sequence
  * number (the pixels are F.pixels otherwise).
  *
@@ -50,6 +51,7 @@ static struct {
     size_t budget;
     int fail_writes;
     uint64_t now;
+    uint64_t capture_us; /* what a capture costs on the clock; 0 = 1 ms */
     uint8_t pixels[CAM_W * CAM_H];
     uint32_t seq;
     int wp;
@@ -100,7 +102,7 @@ static void cam_info(void *ctx, dc_camera_info *info)
 static int cam_capture(void *ctx, dc_camera_frame *frame)
 {
     (void)ctx;
-    F.now += 1000;
+    F.now += F.capture_us ? F.capture_us : 1000;
     frame->sequence = ++F.seq;
     if (F.paint != NULL)
         F.paint(F.pixels, frame->sequence);

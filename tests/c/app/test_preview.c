@@ -171,6 +171,31 @@ static void test_rate_is_honoured(void **state)
     assert_int_equal(previews, 1);
 }
 
+/* A camera slower than its sensor (150 ms a frame, sensor at 10 fps) has a frame due at
+ * every pass and never waits for one; the link still gets its slice of each frame, so
+ * every preview finishes, and detection is slowed by 1/16 of the period at most. */
+static void test_a_camera_behind_its_sensor_still_sends_whole_previews(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_FREE_RUN, 0);
+    answer_to(request_preview(1024, 4096, 10000)); /* every frame's preview: 30 653 bytes */
+    F.capture_us = 150000;
+    F.accept = 40000; /* what the host takes while the app waits once */
+    run(3);
+    uint64_t t0 = F.now;
+    uint32_t frames0 = APP.n.frames;
+    int complete0 = H.n_complete;
+    H.n_done = 0;
+    run(200);
+    uint32_t frames = APP.n.frames - frames0;
+    assert_true(frames >= 190);
+    assert_true(H.n_complete - complete0 + 2 >= (int)frames);
+    assert_true((F.now - t0) / frames <= 150000u + 100000u / 16u);
+    for (int k = 0; k < H.n_done; k++)
+        expect_preview_is_its_frame(&H.done[k]);
+}
+
 static void test_slow_link_drops_previews_not_dots(void **state)
 {
     (void)state;
@@ -346,6 +371,7 @@ DC_TEST_MAIN(
     cmocka_unit_test_setup_teardown(test_size_follows_the_width_limit, setup, teardown),
     cmocka_unit_test_setup_teardown(test_chunks_reassemble_to_the_downscaled_frame, setup, teardown),
     cmocka_unit_test_setup_teardown(test_rate_is_honoured, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_a_camera_behind_its_sensor_still_sends_whole_previews, setup, teardown),
     cmocka_unit_test_setup_teardown(test_slow_link_drops_previews_not_dots, setup, teardown),
     cmocka_unit_test_setup_teardown(test_dots_unchanged_and_first, setup, teardown),
     cmocka_unit_test_setup_teardown(test_answers_go_before_chunks, setup, teardown),

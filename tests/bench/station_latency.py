@@ -1,0 +1,87 @@
+"""The preview's latency to the operator's eyes, for `make bench-station`: `dotcal ui` on
+one emulated camera, its page in Debian's chromium, and the wall-clock times the page
+keeps for every preview it paints (window.dotcalStation.paints) beside the host's times
+for the same frame: the preview asked for (PREVIEW sent), the frame's DOTS taken off the
+link, the preview handed to the web server. Host and browser share this machine's clock.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
+
+from emu_util import DEFAULT_SCENARIO, Emulator  # noqa: E402
+from station_browser import StationServer, browser_page  # noqa: E402
+
+PAINTS = 60
+
+
+def _percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+
+
+def measure(scenario_path: Path = DEFAULT_SCENARIO, paints: int = PAINTS) -> dict[str, Any]:
+    """Latencies (ms) and the painted preview rate of one camera's panel."""
+    scenario = json.loads(scenario_path.read_text())
+    with tempfile.TemporaryDirectory(prefix="bench-station-") as tmp:
+        work = Path(tmp)
+        with Emulator(work / "emu", work / "store", scenario_path) as emu:
+            server = StationServer(
+                ["--port", emu.port, "--target", scenario["target"], "--db", str(work / "log.db")]
+                + ["--report-dir", str(work / "reports")]
+            )
+            try:
+                with browser_page() as (page, errors):
+                    page.goto(server.url)
+                    page.wait_for_function(f"() => window.dotcalStation.paints.length >= {paints + 1}")
+                    got = page.evaluate("() => window.dotcalStation.paints.slice()")
+                    drawn = page.evaluate("() => window.dotcalStation.drawn[0]")
+            finally:
+                server.stop()
+    first, rest = got[0], got[1 : paints + 1]
+    span_s = (rest[-1]["painted_ms"] - rest[0]["painted_ms"]) / 1000.0
+    link = [p["painted_ms"] - p["dots_at_ms"] for p in rest if p["dots_at_ms"] is not None]
+    server_to_page = [p["painted_ms"] - p["sent_at_ms"] for p in rest]
+    return {
+        "preview": f"{drawn['width']} x {drawn['height']} (1/{drawn['scale']} of "
+        f"{scenario['camera']['width']} x {scenario['camera']['height']})",
+        "request_to_first_pixels_ms": first["painted_ms"] - first["requested_at_ms"],
+        "dots_to_pixels_ms": (statistics.median(link), _percentile(link, 0.95)),
+        "server_to_pixels_ms": (statistics.median(server_to_page), _percentile(server_to_page, 0.95)),
+        "painted_per_s": (len(rest) - 1) / span_s if span_s > 0 else float("nan"),
+        "console_errors": len(errors),
+    }
+
+
+def page_latency_rows() -> list[tuple[str, str]]:
+    """The bench's rows: what is measured, and its figure."""
+    m = measure()
+    return [
+        ("preview size", m["preview"]),
+        ("PREVIEW request to first pixels in the page", f"{m['request_to_first_pixels_ms']:.0f} ms"),
+        (
+            "frame's DOTS on the host to its preview's pixels in the page (median / p95)",
+            "{:.0f} / {:.0f} ms".format(*m["dots_to_pixels_ms"]),
+        ),
+        (
+            "preview handed to the server to pixels in the page (median / p95)",
+            "{:.1f} / {:.1f} ms".format(*m["server_to_pixels_ms"]),
+        ),
+        ("previews painted per second", f"{m['painted_per_s']:.2f}"),
+        ("console errors in the page", str(m["console_errors"])),
+    ]
+
+
+if __name__ == "__main__":
+    t0 = time.monotonic()
+    for name, value in page_latency_rows():
+        print(f"{name:80s} {value}")
+    print(f"({time.monotonic() - t0:.0f} s)")
