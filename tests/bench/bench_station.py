@@ -304,6 +304,7 @@ class Bench:
     tmp: Path
     console: Console
     scenarios: dict[str, dict[str, Any]]
+    failures: list[str] = field(default_factory=list)  # acceptance lines that FAILed
 
     @cached_property
     def runs(self) -> list[Run]:
@@ -349,6 +350,8 @@ def frame_rate_section(b: Bench) -> None:
             drop = 1 - fps / off
             host_s = sum(r.host_s for r in rs)
             verdict = "-" if setting == "off" else ("PASS" if drop <= MAX_DROP else "FAIL")
+            if verdict == "FAIL":
+                b.failures.append(f"{name}, {setting}: detection {drop:.1%} slower with previews")
             w, h = rs[0].size
             asked = SETTINGS[setting].max_rate_mfps / 1000
             got = sum(r.previews for r in rs) / host_s
@@ -498,6 +501,8 @@ def main() -> None:
         bench = Bench(args, Path(tmp), console, scenarios)
         for section in SECTIONS:
             section(bench)
+    if bench.failures:  # a bench that FAILs its acceptance says so in its exit status too
+        sys.exit("FAIL: " + "; ".join(bench.failures))
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ import pytest
 from rich.console import Console
 
 from dotcal.device.protocol import DetectStatus, Message, MessageType
-from dotcal.live.capture import AutoCapture, LiveView
+from dotcal.live.capture import AutoCapture, LiveView, board_corners
 from dotcal.live.display import MultiDisplay, SingleDisplay
 from dotcal.live.guidance import (
     block_map,
@@ -263,7 +263,7 @@ def test_a_part_seen_as_a_diamond_has_four_distinct_corners() -> None:
     keep = (np.abs(rr) + np.abs(cc)) <= 3
     row, col = rr[keep] + 5.0, cc[keep] + 5.0
     dots = {"row": row, "col": col, "u": 300 + 20 * (col - row), "v": 300 + 20 * (col + row - 10)}
-    corners = AutoCapture._corners(dots)
+    corners = board_corners(dots)
     assert len({tuple(c) for c in corners}) == 4
     h, v = view_tilt(corners)
     assert abs(h) < 0.01 and abs(v) < 0.01

@@ -193,3 +193,39 @@ def test_options_that_cannot_work_are_refused_before_starting(tmp_path: Path) ->
         assert result.exit_code != 0 and text in result.output, (extra, result.output)
     result = CliRunner().invoke(main, ["ui", "--target", TARGET, "--no-browser"])
     assert result.exit_code == 2 and "--port" in result.output
+
+
+def test_every_answer_forbids_framing_and_reports_stay_in_their_folder(
+    guarded: tuple[StationServer, Path],
+) -> None:
+    server, _ = guarded
+    token = {"X-Dotcal-Token": TOKEN}
+    host, port = server.base.removeprefix("http://").rsplit(":", 1)
+    for path in ("/", "/static/station.js", "/api/history", "/reports/x/report.html"):
+        conn = http.client.HTTPConnection(host, int(port), timeout=30)
+        conn.request("GET", path, headers=token)
+        answer = conn.getresponse()
+        answer.read()
+        conn.close()
+        assert answer.getheader("X-Frame-Options") == "DENY", path
+        assert "frame-ancestors 'none'" in (answer.getheader("Content-Security-Policy") or ""), path
+        assert answer.getheader("Referrer-Policy") == "no-referrer", path
+    for path in ("/reports/../station.db", "/reports/%2e%2e/station.db", "/reports/a/..%2fstation.db"):
+        assert ask(server, "GET", path, token)[0] == 404, path
+
+
+def test_what_needs_the_camera_is_refused_while_it_is_away(guarded: tuple[StationServer, Path]) -> None:
+    server, _ = guarded
+    good = {"X-Dotcal-Token": TOKEN, "X-Dotcal-CSRF": csrf_of(server), "Content-Type": "application/json"}
+    for action in ("flash", "verify", "calibrate"):
+        status, text = ask(server, "POST", f"/api/cameras/0/{action}", good, {})
+        assert status == 409 and "not connected" in text, (action, status, text)
+    # a preview outside the protocol's limits is refused before the camera is asked
+    for body, word in (
+        ({"width": 5000, "rate_mfps": 1000}, "width"),
+        ({"width": 320, "rate_mfps": 0}, "rate"),
+    ):
+        status, text = ask(server, "POST", "/api/cameras/0/preview", good, body)
+        assert status == 400 and word in text, (body, status, text)
+    assert ask(server, "POST", "/api/cameras/7/flash", good, {})[0] == 404
+    assert ask(server, "POST", "/api/cameras/0/format", good, {})[0] == 404

@@ -122,17 +122,25 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
                     change = np.abs(np.subtract(later["pixels"], first["pixels"], dtype=float)).mean()
                     assert change > 1.0, f"camera {cam}: the preview did not change as the board moved"
                 shot(page, "01-live")
+                # the operator picks a smaller preview; the camera sends that size
+                page.select_option("#cam1-preview", label="small (160 px, 1/s)")
+                page.wait_for_function("() => window.dotcalStation.drawn[1]?.width <= 160")
+                check_overlay(snapshot(page, 1))
+                page.select_option("#cam1-preview", label="large (640 px, 5/s)")
+                page.wait_for_function("() => window.dotcalStation.drawn[1]?.width > 160")
 
                 # views are captured, with thumbnails; one is deleted from the keyboard
                 page.wait_for_function(
                     "() => [0, 1].every(c => [...document.querySelectorAll(`#cam${c} ol.thumbs img`)]"
                     ".filter(i => i.complete && i.naturalWidth > 0).length >= 10)"
                 )
-                doomed = page.get_attribute("#cam0 ol.thumbs button", "data-frame")
-                press_with_keyboard(page, f'#cam0 ol.thumbs button[data-frame="{doomed}"]')
+                doomed = page.get_attribute("#cam0 ol.thumbs button", "data-view")
+                press_with_keyboard(page, f'#cam0 ol.thumbs button[data-view="{doomed}"]')
                 page.wait_for_function(
-                    f"() => !document.querySelector('#cam0 button[data-frame=\"{doomed}\"]')"
+                    "v => !document.querySelector(`#cam0 button[data-view='${v}']`)", arg=doomed
                 )
+                # the focus stays in the strip, on the view that took its place
+                assert page.evaluate("() => document.activeElement.closest('#cam0 ol.thumbs') !== null")
                 shot(page, "02-views")
 
                 # Calibrate solves off the request path: the results page, with the report's figures
@@ -150,6 +158,14 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
                     assert "rms<0.05" in panel_text(page, cam, ".results table")
                     assert page.locator(f"#cam{cam} .results .figures img[alt='uncertainty']").count() == 1
                 shot(page, "03-results")
+                # from now on the live dots carry their residual under the new calibration,
+                # which the renderer's camera keeps small
+                page.wait_for_function(
+                    "() => [0, 1].every(c => window.dotcalStation.drawn[c]?.residuals?.length === 63)"
+                )
+                for cam in (0, 1):
+                    residuals = snapshot(page, cam)["residuals"]
+                    assert float(np.median(residuals)) < 0.1, residuals
 
                 # Accept each, Flash both after the page's confirmation; the read-back is shown
                 for cam in (0, 1):
@@ -193,10 +209,18 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
                     seen = wait_drawn(page, 1, seen)["frame_id"]
                 assert "disconnected" in page.inner_text("#cam0 .banner")
                 shot(page, "08-unplugged")
-                page.click("#history-refresh")
-                page.wait_for_function("() => document.querySelectorAll('#history tbody tr').length >= 2")
-                history = page.inner_text("#history")
-                assert "EMU-TEST-42" in history and "EMU-TEST-43" in history
+                # the station log: both calibrations, the verify, and the three flashes that took
+                press_with_keyboard(page, "#history-refresh")
+                page.wait_for_function("() => document.querySelectorAll('#history tbody tr').length >= 6")
+                rows = [r.split("\t") for r in page.inner_text("#history tbody").splitlines()]
+                assert sorted((r[1], r[2]) for r in rows) == [
+                    ("calibrate", "EMU-TEST-42"),
+                    ("calibrate", "EMU-TEST-43"),
+                    ("flash", "EMU-TEST-42"),
+                    ("flash", "EMU-TEST-42"),
+                    ("flash", "EMU-TEST-43"),
+                    ("verify", "EMU-TEST-42"),
+                ], rows
                 assert errors == [], errors
         finally:
             assert server.stop() == 0, server.stderr

@@ -138,7 +138,7 @@ def ui_command(
             parse_accept(accept_text)
         except AcceptError as exc:
             raise click.BadParameter(str(exc), param_hint="--accept") from exc
-    preview = _preview_settings(preview_width, preview_rate)
+    width, rate_mfps = _preview_settings(preview_width, preview_rate)
     if token == "new":
         token = secrets.token_urlsafe(18)
     job = StationJob(
@@ -147,7 +147,8 @@ def ui_command(
         log=StationLog(station, accept_text, db_path, operator),
         report_dir=Path(report_dir),
         average_frames=average_frames,
-        preview=preview,
+        preview_width=width,
+        preview_rate_mfps=rate_mfps,
     )
     try:
         station_app = Station(ports, job, host=address, token=token)
@@ -156,15 +157,15 @@ def ui_command(
     asyncio.run(_run(station_app, http_port, not no_browser))
 
 
-def _preview_settings(width: int | None, rate: float | None) -> PreviewSettings | None:
-    if width is None and rate is None:
-        return None
+def _preview_settings(width: int | None, rate: float | None) -> tuple[int | None, int | None]:
+    """--preview-width and --preview-rate (mfps), checked against the protocol's limits; the
+    one not given stays each port's default."""
+    rate_mfps = None if rate is None else round(1000 * rate)
     try:
-        return PreviewSettings(
-            width if width is not None else 640, round(1000 * (rate if rate is not None else 5.0))
-        )
+        PreviewSettings(640 if width is None else width, 5000 if rate_mfps is None else rate_mfps)
     except PreviewError as exc:
         raise click.BadParameter(str(exc)) from exc
+    return width, rate_mfps
 
 
 async def _run(station: Station, http_port: int, open_browser: bool) -> None:

@@ -90,6 +90,23 @@ def corner_counts(
     return counts
 
 
+def board_corners(dots: dict[str, np.ndarray]) -> np.ndarray:
+    """The corner dots (4 x 2, image px) of the part of the board seen, in the board's order
+    (0,0), (0,last), (last,last), (last,0): the extremes of row + col and col - row."""
+    row, col = dots["row"], dots["col"]
+    diagonal, anti = row + col, col - row
+    # Ties (a part seen as a diamond, whose sides run along the diagonals) are broken
+    # each towards the next corner clockwise, so that no two corners are one dot;
+    # lexsort's last key is the primary one.
+    picks = (
+        np.lexsort((row, diagonal))[0],  # least row + col, then least row
+        np.lexsort((-col, -anti))[0],  # most col - row, then most col
+        np.lexsort((-row, -diagonal))[0],  # most row + col, then most row
+        np.lexsort((col, anti))[0],  # least col - row, then least col
+    )
+    return np.array([(dots["u"][k], dots["v"][k]) for k in picks])
+
+
 @dataclass
 class AutoCapture:
     """Decides, frame by frame, which views to keep."""
@@ -151,7 +168,7 @@ class AutoCapture:
             return None
         if self._still_run != self.still_frames:
             return None
-        corners = self._corners(dots)
+        corners = board_corners(dots)
         diag = math.hypot(self.width, self.height)
         for v in self.views:
             if float(np.max(np.linalg.norm(v.corners - corners, axis=1))) < self.duplicate_frac * diag:
@@ -176,7 +193,7 @@ class AutoCapture:
         spell = self._spell[: self.average_frames]
         view.dots = {k: np.mean([d[k] for d in spell], axis=0) for k in VIEW_KEYS}
         view.frames = len(spell)
-        view.corners = self._corners(view.dots)
+        view.corners = board_corners(view.dots)
         if len(spell) >= self.average_frames:
             self._open = None
 
@@ -190,23 +207,6 @@ class AutoCapture:
     @staticmethod
     def _moved(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
         return float(np.max(np.hypot(b["u"] - a["u"], b["v"] - a["v"])))
-
-    @staticmethod
-    def _corners(dots: dict[str, np.ndarray]) -> np.ndarray:
-        """The corner dots of the part seen, in the board's order (0,0), (0,last), (last,last),
-        (last,0): the extremes of row + col and col - row."""
-        row, col = dots["row"], dots["col"]
-        diagonal, anti = row + col, col - row
-        # Ties (a part seen as a diamond, whose sides run along the diagonals) are broken
-        # each towards the next corner clockwise, so that no two corners are one dot;
-        # lexsort's last key is the primary one.
-        picks = (
-            np.lexsort((row, diagonal))[0],  # least row + col, then least row
-            np.lexsort((-col, -anti))[0],  # most col - row, then most col
-            np.lexsort((-row, -diagonal))[0],  # most row + col, then most row
-            np.lexsort((col, anti))[0],  # least col - row, then least col
-        )
-        return np.array([(dots["u"][k], dots["v"][k]) for k in picks])
 
     def corners_covered(self) -> bool:
         """Whether dots have been seen in every image corner's square."""

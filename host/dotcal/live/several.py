@@ -237,6 +237,11 @@ def _join(threads: list[threading.Thread], cancel: threading.Event, display: _Tr
             t.join(0.05)
 
 
+def report_folder_name(serial: str) -> str:
+    """A camera serial as a folder name: anything but letters, digits and -_. becomes _."""
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in serial)
+
+
 def write_reports(results: Sequence[dict[str, Any]], report_dir: str, pixel_um: float | None) -> None:
     """One report folder per judged camera, named by its serial; sets result["report"]."""
     from dotcal.report.html import write_report
@@ -244,7 +249,7 @@ def write_reports(results: Sequence[dict[str, Any]], report_dir: str, pixel_um: 
     for r in results:
         if r.get("acceptance") is None:
             continue
-        name = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in r.get("camera_serial", r["port"]))
+        name = report_folder_name(r.get("camera_serial", r["port"]))
         r["report"] = str(write_report(r, Path(report_dir) / name, verdict=verdict_of(r), pixel_um=pixel_um))
 
 

@@ -2,10 +2,11 @@
 
 The thread streams DOTS with previews, captures views (dotcal.live.capture.AutoCapture,
 as `calibrate --port` does), works out the guidance, and runs what the page asks for
-(delete a view, calibrate, flash, verify) between frames, so the port is only ever used
-from this one thread. The solve runs on a thread of its own: the preview keeps moving
-while it does. A link that fails leaves the panel "disconnected" and the thread tries
-the port again every RECONNECT_S, with the views it had kept.
+(delete a view, calibrate, flash, verify, another preview size) between frames, so the
+port is only ever used from this one thread. The solve runs on a thread of its own: the
+preview keeps moving while it does. A link that fails leaves the panel "disconnected"
+and the thread tries the port again every RECONNECT_S, keeping the views it had; what
+was asked of the camera while it was away is dropped, never carried out later.
 
 What the page sees is published as two kinds of event through `publish`: the panel's
 state (a JSON-able dict, sent whenever it changes) and each preview with the dots of
@@ -16,10 +17,13 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import itertools
 import math
 import queue
+import sys
 import threading
 import time
+import traceback
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,17 +39,31 @@ from dotcal.device.protocol import Message
 from dotcal.device.record import plane_pose
 from dotcal.errors import DotcalError
 from dotcal.live.calibrate import Solved, solve_views, write_and_verify
-from dotcal.live.capture import CORNER_FRAC, AutoCapture, LiveView
+from dotcal.live.capture import CORNER_FRAC, AutoCapture, LiveView, board_corners
 from dotcal.live.guidance import guidance_for, next_empty_cell
-from dotcal.live.several import StationLog, verdict_of
+from dotcal.live.several import StationLog, report_folder_name, verdict_of
 from dotcal.live.verify import verify_and_log
 
 RECONNECT_S = 1.0
 #: Views below this make no calibration (the solver needs them for its uncertainty).
 MIN_VIEWS = 3
 THUMB_WIDTH = 160
+VERIFY_TIMEOUT_S = 60.0
 #: DOTS frames kept to meet their previews (a preview follows its frame's DOTS).
 _FRAMES_KEPT = 8
+#: Statuses in which the camera's port is open and idle enough to take a command.
+LIVE_STATUSES = (
+    "streaming",
+    "solving",
+    "solved",
+    "solve failed",
+    "flashed",
+    "flash failed",
+    "verified",
+    "verify failed",
+    "error",
+)
+_VIEW_KEYS = ("row", "col", "u", "v", "major", "minor")
 
 
 @dataclass(frozen=True)
@@ -60,8 +78,18 @@ class StationJob:
     fix: tuple[str, ...] = ("skew",)
     bias: bool = True
     average_frames: int = 8
-    preview: PreviewSettings | None = None  # None: the default for each port's link
+    preview_width: int | None = None  # None: the default of each port's link
+    preview_rate_mfps: int | None = None
     verify_views: int = 3
+
+    def preview_for(self, port: str) -> PreviewSettings:
+        """The port's default preview (a UART's is smaller and slower), with what was given."""
+        d = defaults_for_port(port)
+        return PreviewSettings(
+            self.preview_width if self.preview_width is not None else d.max_width,
+            self.preview_rate_mfps if self.preview_rate_mfps is not None else d.max_rate_mfps,
+            d.max_chunk,
+        )
 
 
 @dataclass(frozen=True)
@@ -81,7 +109,7 @@ class _Run:
     """The calibration of the views as they were when Calibrate was pressed."""
 
     solved: Solved | None = None
-    result: dict[str, Any] | None = None
+    result: dict[str, Any] | None = None  # set last: a run with a result is complete
     report: Path | None = None
     accepted: bool = False
     started: float = field(default_factory=time.monotonic)
@@ -89,24 +117,27 @@ class _Run:
 
 class CameraPanel:
     """One camera's thread and the state its panel shows; `command` is called from any
-    thread (the web server's), the rest runs on the camera's thread."""
+    thread (the web server's), the rest runs on the camera's thread, except the solve,
+    which only hands back its outcome (under the lock that guards `state`)."""
 
     def __init__(self, index: int, port: str, job: StationJob, publish: Publish) -> None:
         self.index, self.port, self.job, self._publish = index, port, job, publish
-        self.settings = job.preview or defaults_for_port(port)
+        self.settings = job.preview_for(port)
         self._commands: queue.Queue[tuple[str, dict[str, Any]]] = queue.Queue()
         self._stop = threading.Event()
+        self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._main, daemon=True, name=f"camera {port}")
         self.info: dict[str, Any] | None = None
         self.auto: AutoCapture | None = None
+        self._view_ids: dict[int, int] = {}  # id(LiveView) -> the view's number in this panel
+        self._next_view = itertools.count(1)
         self.thumbs: dict[int, bytes] = {}
-        self._want_thumb: set[int] = set()
+        self._want_thumb: dict[int, int] = {}  # view number -> the frame it was captured at
         self._frames: OrderedDict[int, tuple[Message, float]] = OrderedDict()  # with when it came (ms)
-        self._requested_at_ms = 0.0
         self._last_fields: dict[str, Any] = {}
+        self._requested_at_ms = 0.0
         self.run: _Run | None = None
         self.state: dict[str, Any] = {"camera": index, "port": port, "status": "connecting", "message": ""}
-        self.previews_sent = 0
 
     # ---- from the web server ------------------------------------------------------------
     def start(self) -> None:
@@ -116,16 +147,22 @@ class CameraPanel:
         self._stop.set()
         self._thread.join(timeout)
 
+    @property
+    def live(self) -> bool:
+        return self.state.get("status") in LIVE_STATUSES
+
     def command(self, name: str, **args: Any) -> None:
-        """Queues a request of the page's (delete_view, clear, calibrate, accept, flash, verify)."""
+        """Queues a request of the page's (delete_view, clear, calibrate, accept, flash,
+        verify, preview)."""
         self._commands.put((name, args))
 
-    def thumbnail(self, frame_id: int) -> bytes | None:
-        return self.thumbs.get(frame_id)
+    def thumbnail(self, view: int) -> bytes | None:
+        return self.thumbs.get(view)
 
     # ---- the camera's thread --------------------------------------------------------------
     def _main(self) -> None:
         while not self._stop.is_set():
+            self._drop_commands()  # asked while the camera was away: not done behind anyone's back
             try:
                 with Session(self.port) as s:
                     self._stream(s)
@@ -133,13 +170,26 @@ class CameraPanel:
                 self._set(status="disconnected", message=str(exc))
             except DotcalError as exc:  # a refusal while starting (a target the camera rejects)
                 self._set(status="error", message=str(exc))
+            except Exception as exc:  # a defect: said in the panel and on stderr, and tried again
+                traceback.print_exc(file=sys.stderr)
+                self._set(status="error", message=f"internal error: {type(exc).__name__}: {exc}")
             self._stop.wait(RECONNECT_S)
+
+    def _drop_commands(self) -> None:
+        dropped = []
+        while True:
+            try:
+                dropped.append(self._commands.get_nowait()[0])
+            except queue.Empty:
+                break
+        if dropped:
+            self._set(message=f"not done while the camera was not connected: {', '.join(dropped)}")
 
     def _stream(self, s: Session) -> None:
         info = s.hello()
         if self.info is not None and info["serial"] != self.info["serial"]:
-            self.auto = None  # another camera on this port: the views were of the old one
-            self.run = None
+            self._forget_views()  # another camera on this port: the views were of the old one
+            self.auto, self.run = None, None
         self.info = info
         if self.auto is None:
             self.auto = AutoCapture(
@@ -162,7 +212,9 @@ class CameraPanel:
                 full = len(self.auto.views) >= self.job.views and not self.auto.settling
                 view = None if full else self.auto.offer(msg)
                 if view is not None:
-                    self._want_thumb.add(view.frame_id)
+                    number = next(self._next_view)
+                    self._view_ids[id(view)] = number
+                    self._want_thumb[number] = view.frame_id
                     changed = True
                 self._last_fields = msg.fields
             while s.previews:
@@ -188,6 +240,7 @@ class CameraPanel:
             "target": self.job.target,
             "target_views": self.job.views,
             "corner_frac": CORNER_FRAC,
+            "preview": self.settings.fields(),
         }
 
     def _guidance(self) -> dict[str, Any]:
@@ -211,32 +264,37 @@ class CameraPanel:
         }
 
     def _view_entry(self, v: LiveView) -> dict[str, Any]:
+        number = self._view_ids.get(id(v), 0)
         return {
+            "id": number,
             "frame_id": v.frame_id,
             "dots": len(v.dots["u"]),
             "frames": v.frames,
-            "thumb": v.frame_id in self.thumbs,
+            "thumb": number in self.thumbs,
         }
+
+    def _forget_views(self) -> None:
+        self._view_ids.clear()
+        self.thumbs.clear()
+        self._want_thumb.clear()
 
     def _send_preview(self, p: Preview) -> bool:
         """Publishes one preview with its frame's overlay; True when it gave a view its thumbnail."""
         msg, dots_at_ms = self._frames.get(p.frame_id, (None, None))
         dots = (msg.fields.get("dots") or []) if msg is not None else []
-        overlay = [list(p.from_sensor(d["u"], d["v"])) for d in dots]
-        residuals = self._residuals(dots) if msg is not None else None
         outline: list[list[float]] = []
         if msg is not None and self.auto is not None and self.auto.usable(msg.fields):
             arrays = {k: np.array([d[k] for d in dots], dtype=float) for k in ("row", "col", "u", "v")}
-            outline = [list(p.from_sensor(u, v)) for u, v in AutoCapture._corners(arrays)]
+            outline = [list(p.from_sensor(u, v)) for u, v in board_corners(arrays)]
         header = {
             "camera": self.index,
             "frame_id": p.frame_id,
             "width": p.width,
             "height": p.height,
             "scale": p.scale,
-            "dots": overlay,
+            "dots": [list(p.from_sensor(d["u"], d["v"])) for d in dots],
             "sensor_dots": [[d["u"], d["v"]] for d in dots],
-            "residuals": residuals,
+            "residuals": self._residuals(dots),
             "outline": outline,
             "status": msg.fields.get("status") if msg is not None else None,
             # wall-clock times (ms) for the latency bench: the preview asked for, this frame's
@@ -245,11 +303,12 @@ class CameraPanel:
             "dots_at_ms": dots_at_ms,
             "sent_at_ms": time.time() * 1000.0,
         }
-        thumbs = [f for f in self._want_thumb if f <= p.frame_id]  # the board is still: it shows the view
-        for frame_id in thumbs:
-            self.thumbs[frame_id] = _png(p.image, THUMB_WIDTH)
-            self._want_thumb.discard(frame_id)
-        self.previews_sent += 1
+        # The board is still from a view's capture on: a preview of that frame or a later
+        # one shows the view (a camera that restarted counts its frames from 1 again).
+        thumbs = [n for n, f in self._want_thumb.items() if f <= p.frame_id or p.frame_id < f - 1000]
+        for number in thumbs:
+            self.thumbs[number] = _png(p.image, THUMB_WIDTH)
+            del self._want_thumb[number]
         self._publish(self.index, PreviewEvent(self.index, header, p.image.tobytes()))
         return bool(thumbs)
 
@@ -257,11 +316,9 @@ class CameraPanel:
         """Each dot's residual (px) under the calibration just solved, from this frame's own
         board pose; None without a calibration or when the pose cannot be found."""
         run = self.run
-        if run is None or run.solved is None or len(dots) < 6:
+        if run is None or run.result is None or run.solved is None or len(dots) < 6:
             return None
-        view = {
-            k: np.array([d[k] for d in dots], dtype=float) for k in ("row", "col", "u", "v", "major", "minor")
-        }
+        view = {k: np.array([d[k] for d in dots], dtype=float) for k in _VIEW_KEYS}
         try:
             pose = Camera.from_dict(run.solved.raw["camera"]).board_pose(self.job.target, view)
         except ValueError:
@@ -277,34 +334,42 @@ class CameraPanel:
                 return
             try:
                 getattr(self, f"_do_{name}")(s, **args)
-            except NakError as exc:
-                self._refused(name, exc)
-            except LinkError:
-                if name == "flash" and self.state.get("status") == "flash failed":
-                    continue  # shown as failed; the link itself still works
-                raise
+            except NakError as exc:  # refused: the link itself is fine
+                self._set(status="error", message=str(exc))
             except (DotcalError, ValueError) as exc:
+                if isinstance(exc, LinkError) and not self._link_works(s):
+                    raise
                 self._set(status="error", message=f"{name}: {exc}")
 
-    def _refused(self, name: str, exc: NakError) -> None:
-        if name == "flash":
-            self._set(status="flash failed", flash={"written": False, "error": str(exc)})
-        else:
-            self._set(status="error", message=str(exc))
+    @staticmethod
+    def _link_works(s: Session) -> bool:
+        """Whether the camera still answers (a command that failed may have failed on its own)."""
+        try:
+            s.stats()
+        except LinkError:
+            return False
+        return True
 
-    def _do_delete_view(self, s: Session, frame_id: int) -> None:
+    def _do_preview(self, s: Session, width: int, rate_mfps: int) -> None:
+        self.settings = PreviewSettings(width, rate_mfps, self.settings.max_chunk)
+        self._requested_at_ms = time.time() * 1000.0
+        s.request_preview(self.settings)
+        self._set(**self._camera_fields())
+
+    def _do_delete_view(self, s: Session, view: int) -> None:
         auto = self.auto
         assert auto is not None
         auto.close()  # a view still averaging is finished before any is removed
-        auto.views = [v for v in auto.views if v.frame_id != frame_id]
-        self.thumbs.pop(frame_id, None)
+        auto.views = [v for v in auto.views if self._view_ids.get(id(v)) != view]
+        self.thumbs.pop(view, None)
+        self._want_thumb.pop(view, None)
         self._set(**self._guidance())
 
     def _do_clear(self, s: Session) -> None:
         assert self.auto is not None
         self.auto = dataclasses.replace(self.auto, views=[], rejected_duplicates=0)
         self.auto.close()
-        self.thumbs.clear()
+        self._forget_views()
         self.run = None
         self._set(status="streaming", message="", result=None, flash=None, **self._guidance())
 
@@ -312,7 +377,8 @@ class CameraPanel:
         auto, info = self.auto, self.info
         assert auto is not None and info is not None
         if self.run is not None and self.run.result is None:
-            return  # a solve is already running
+            self._set(message="calibrate: the last solve is still running")
+            return
         auto.close()
         if len(auto.views) < MIN_VIEWS:
             self._set(message=f"calibrate: {len(auto.views)} views captured, at least {MIN_VIEWS} are needed")
@@ -336,17 +402,20 @@ class CameraPanel:
             result = solved.result
             result["target"] = job.target
             job.log.judge(result, info["serial"], info.get("firmware_version"))
-            stamp = time.strftime("%Y%m%dT%H%M%S")
-            safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in info["serial"])
-            report = write_report(result, job.report_dir / f"{safe}-{stamp}", verdict=verdict_of(result))
-        except (DotcalError, ValueError, OSError) as exc:
+            stamp = time.strftime("%Y%m%dT%H%M%S") + f"-{time.time_ns() // 1000 % 1000000:06d}"
+            folder = job.report_dir / f"{report_folder_name(info['serial'])}-{stamp}"
+            report = write_report(result, folder, verdict=verdict_of(result))
+        except Exception as exc:  # every failure ends the solve: the panel must not stay "solving"
+            if not isinstance(exc, (DotcalError, ValueError, OSError)):
+                traceback.print_exc(file=sys.stderr)
             if self.run is run:
                 self.run = None
                 self._set(status="solve failed", message=str(exc))
             return
         if self.run is not run:  # cleared meanwhile
             return
-        run.solved, run.result, run.report = solved, result, report
+        run.solved, run.report = solved, report
+        run.result = result
         self._set(status="solved", message="", result=self._result_summary(run))
 
     def _result_summary(self, run: _Run) -> dict[str, Any]:
@@ -354,7 +423,6 @@ class CameraPanel:
         assert r is not None and run.report is not None
         cam = r["camera"]
         acc = r.get("acceptance") or {}
-        figures = [p.name for p in sorted(run.report.parent.glob("*.png"))]
         return {
             "views": len(r["views"]),
             "rms_px": r.get("rms_px"),
@@ -364,7 +432,7 @@ class CameraPanel:
             "failures": acc.get("failures", []),
             "thresholds": acc.get("thresholds"),
             "report": run.report.parent.name,
-            "figures": figures,
+            "figures": [p.name for p in sorted(run.report.parent.glob("*.png"))],
             "accepted": run.accepted,
             "seconds": round(time.monotonic() - run.started, 1),
             "station_record": (r.get("station_log") or {}).get("record"),
@@ -379,51 +447,65 @@ class CameraPanel:
             self._set(message="accept: this calibration FAILs the station's thresholds and cannot be flashed")
             return
         run.accepted = True
-        self._set(result=self._result_summary(run))
+        self._set(message="", result=self._result_summary(run))
 
     def _do_flash(self, s: Session) -> None:
         run = self.run
         if run is None or run.solved is None or run.result is None or not run.accepted:
             self._set(message="flash: accept a calibration first")
             return
-        self._set(status="flashing", flash=None)
-        s.stop_stream()
+        self._set(status="flashing", message="", flash=None)
         try:
+            s.stop_stream()
             info = s.hello()  # the sequence the camera holds now (it may have been flashed meanwhile)
-            views = run.solved.result["views"]
             last = self.auto.views[-1] if self.auto and self.auto.views else None
-            pose = (
-                plane_pose(run.solved.raw["camera"], self.job.target, last.dots) if last and views else None
+            pose = plane_pose(run.solved.raw["camera"], self.job.target, last.dots) if last else None
+            flash, record = write_and_verify(s, run.solved.raw["camera"], info, pose)
+        except NakError as exc:  # refused: the store is as it was
+            self._set(status="flash failed", flash={"written": False, "error": str(exc)})
+        except LinkError as exc:  # the write may have landed: what the camera holds is not known
+            self._set(
+                status="flash failed",
+                flash={
+                    "written": False,
+                    "unknown": True,
+                    "error": f"{exc}; press Verify stored to see what it holds",
+                },
             )
-            try:
-                flash, record = write_and_verify(s, run.solved.raw["camera"], info, pose)
-            except LinkError as exc:  # refused, or not read back identical: never shown as written
-                self._set(status="flash failed", flash={"written": False, "error": str(exc)})
+            if not self._link_works(s):
                 raise
+        else:
             run.result["flash"] = flash
-            self._set(status="flashed", flash=flash | {"serial": info["serial"]})
-            self.job.log.flashed(run.result, record)
-            self._set(flash=run.result["flash"] | {"serial": info["serial"]})
-        finally:
-            self._start(s)
+            try:
+                self.job.log.flashed(run.result, record)
+            except DotcalError as exc:  # written and read back, but not logged: say both
+                self._set(status="flashed", message=str(exc), flash=flash | {"serial": info["serial"]})
+            else:
+                self._set(status="flashed", flash=run.result["flash"] | {"serial": info["serial"]})
+        self._start(s)
 
     def _do_verify(self, s: Session) -> None:
         log = self.job.log
-        self._set(status="verifying", verify=None)
-        s.stop_preview()
-        s.stop_stream()
+        self._set(status="verifying", message="", verify=None)
         try:
+            s.stop_preview()
+            s.stop_stream()
             result = verify_and_log(
                 self.port,
                 self.job.target,
                 self.job.verify_views,
-                60.0,
-                None,  # the station's verify thresholds, else the default
-                log.station,
-                log.db,
-                log.operator,
+                VERIFY_TIMEOUT_S,
+                accept=None,  # the station's verify_* thresholds, else the default (as `dotcal verify`)
+                station=log.station,
+                db_path=log.db,
+                operator=log.operator,
                 session=s,
             )
+        except DotcalError as exc:
+            self._set(status="verify failed", message=str(exc))
+            if isinstance(exc, LinkError) and not self._link_works(s):
+                raise
+        else:
             acc = result["acceptance"]
             self._set(
                 status="verified",
@@ -435,12 +517,13 @@ class CameraPanel:
                     "sequence": result["calibration"]["sequence"],
                 },
             )
-        finally:
-            self._start(s)
+        self._start(s)
 
     def _set(self, **changes: Any) -> None:
-        self.state = self.state | changes
-        self._publish(self.index, dict(self.state))
+        with self._lock:  # the solve thread sets its outcome too
+            self.state = self.state | changes
+            snapshot = dict(self.state, live=self.state.get("status") in LIVE_STATUSES)
+        self._publish(self.index, snapshot)
 
 
 def _png(image: np.ndarray, width: int) -> bytes:

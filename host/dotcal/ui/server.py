@@ -33,11 +33,23 @@ from urllib.parse import quote
 
 from aiohttp import WSMsgType, web
 
+from dotcal.device.preview import MAX_CHUNK, OFF, PreviewError, PreviewSettings
 from dotcal.storage import StorageError
 from dotcal.storage.station import station_db
 from dotcal.ui.camera import CameraPanel, PreviewEvent, StationJob
 
-_ACTIONS = ("calibrate", "accept", "flash", "verify", "clear", "delete_view")
+_ACTIONS = ("calibrate", "accept", "flash", "verify", "clear", "delete_view", "preview")
+#: Actions that need the camera there: asked of an absent camera, they are refused, not kept.
+_NEEDS_CAMERA = ("flash", "verify", "preview", "calibrate")
+#: Sent with every answer: the page is never framed by another site (whose clicks would be
+#: same-origin to us), loads nothing from elsewhere, and its URLs (the token) go nowhere.
+_SECURITY_HEADERS = {
+    "X-Frame-Options": "DENY",
+    "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; connect-src 'self'; "
+    "frame-ancestors 'none'; base-uri 'none'; form-action 'self'",
+    "Referrer-Policy": "no-referrer",
+    "X-Content-Type-Options": "nosniff",
+}
 _REPORT_FILE = re.compile(r"^[A-Za-z0-9_.-]+\.(png|html)$")
 _LOOPBACK = ("127.0.0.1", "localhost", "[::1]", "::1")
 HISTORY_ROWS = 50
@@ -90,7 +102,7 @@ class Station:
         app.router.add_get("/", self._index)
         app.router.add_get("/static/{name}", self._static)
         app.router.add_get("/ws", self._websocket)
-        app.router.add_get("/api/cameras/{camera}/views/{frame_id}.png", self._thumbnail)
+        app.router.add_get("/api/cameras/{camera}/views/{view}.png", self._thumbnail)
         app.router.add_post("/api/cameras/{camera}/{action}", self._act)
         app.router.add_get("/api/station", self._get_station)
         app.router.add_post("/api/station", self._set_station)
@@ -110,6 +122,15 @@ class Station:
 
     @web.middleware
     async def _guard(self, request: web.Request, handler: Any) -> web.StreamResponse:
+        try:
+            response = await self._checked(request, handler)
+        except web.HTTPException as exc:
+            response = exc
+        if not response.prepared:  # a websocket has sent its headers long before it ends
+            response.headers.update(_SECURITY_HEADERS)
+        return response
+
+    async def _checked(self, request: web.Request, handler: Any) -> web.StreamResponse:
         host = request.host.rsplit(":", 1)[0] if not request.host.endswith("]") else request.host
         if self.host in _LOOPBACK and host not in _LOOPBACK:  # DNS rebinding: a page of host's
             return _error(403, f"this station answers to {self.host}, not {host}")
@@ -155,10 +176,10 @@ class Station:
 
     async def _thumbnail(self, request: web.Request) -> web.Response:
         try:
-            frame_id = int(request.match_info["frame_id"])
+            view = int(request.match_info["view"])
         except ValueError:
             raise web.HTTPNotFound() from None
-        png = self._panel(request).thumbnail(frame_id)
+        png = self._panel(request).thumbnail(view)
         if png is None:
             raise web.HTTPNotFound(text="no thumbnail for that view")
         return web.Response(body=png, content_type="image/png")
@@ -169,12 +190,24 @@ class Station:
         if action not in _ACTIONS:
             return _error(404, f"unknown action {action!r}; one of {', '.join(_ACTIONS)}")
         args: dict[str, Any] = {}
+        body = await _json_body(request)
         if action == "delete_view":
-            body = await _json_body(request)
-            frame_id = body.get("frame_id")
-            if isinstance(frame_id, bool) or not isinstance(frame_id, int):
-                return _error(400, 'delete_view needs a JSON body {"frame_id": N}')
-            args["frame_id"] = frame_id
+            view = body.get("view")
+            if isinstance(view, bool) or not isinstance(view, int):
+                return _error(400, 'delete_view needs a JSON body {"view": N}')
+            args["view"] = view
+        if action == "preview":
+            try:
+                settings = PreviewSettings(body.get("width"), body.get("rate_mfps"), MAX_CHUNK)
+            except PreviewError as exc:
+                return _error(400, str(exc))
+            if settings == OFF:
+                return _error(400, "a preview of width 0 is off: the station always shows one")
+            args = {"width": settings.max_width, "rate_mfps": settings.max_rate_mfps}
+        if action in _NEEDS_CAMERA and not panel.live:
+            return _error(
+                409, f"{action}: camera {panel.index + 1} is {panel.state.get('status')}, not connected"
+            )
         panel.command(action, **args)
         return web.json_response({"queued": action, "camera": panel.index})
 
@@ -218,8 +251,17 @@ class Station:
         log = self.job.log
 
         def read() -> list[dict[str, Any]]:
+            """The station's runs and what it flashed into their cameras, newest first."""
             with station_db(log.db) as db:
-                return db.records(station=log.station)[-HISTORY_ROWS:]
+                rows = db.records(station=log.station)[-HISTORY_ROWS:]
+                for serial in sorted({r["serial"] for r in rows}):
+                    rows += [
+                        f | {"kind": "flash", "result": f"read back identical, CRC {f['crc']}"}
+                        for f in db.flashes(serial)
+                        if f["station"] == log.station
+                    ]
+            rows.sort(key=lambda r: (r["time_utc"], r["kind"] == "flash"), reverse=True)
+            return rows[:HISTORY_ROWS]
 
         try:
             rows = await asyncio.to_thread(read)
@@ -227,7 +269,7 @@ class Station:
             return _error(503, str(exc))
         keys = ("time_utc", "kind", "serial", "result", "rms_px", "sequence", "operator", "failures")
         return web.json_response(
-            {"station": log.station, "rows": [{k: r.get(k) for k in keys} for r in rows][::-1]}
+            {"station": log.station, "rows": [{k: r.get(k) for k in keys} for r in rows]}
         )
 
     async def _report_file(self, request: web.Request) -> web.FileResponse:

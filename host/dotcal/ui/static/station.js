@@ -6,6 +6,12 @@ const csrf = document.querySelector('meta[name="dotcal-csrf"]').content;
 const token = new URLSearchParams(location.search).get("token");
 const query = token ? `?token=${encodeURIComponent(token)}` : "";
 const GOOD_PX = 0.1;
+// What the operator can pick per panel; the station starts each camera at its link's default.
+const PREVIEW_SIZES = {
+  "large (640 px, 5/s)": { width: 640, rate_mfps: 5000 },
+  "medium (320 px, 2/s)": { width: 320, rate_mfps: 2000 },
+  "small (160 px, 1/s)": { width: 160, rate_mfps: 1000 },
+};
 const FAIR_PX = 0.3;
 
 // What the page drew, for anyone checking it (the browser tests, the latency bench): per
@@ -87,6 +93,10 @@ class Panel {
       verify: el("button", { type: "button", "data-action": "verify", onclick: () => this.act("verify") },
         "Verify stored"),
     };
+    this.previewChoice = el("select", { id: `${id}-preview`,
+      onchange: () => this.act("preview", PREVIEW_SIZES[this.previewChoice.value]) },
+      ...Object.keys(PREVIEW_SIZES).map((k) => el("option", { value: k, text: k })));
+    this.previewLabel = el("label", { for: `${id}-preview`, text: "preview " });
     this.viewsTitle = el("h3", { text: "Views" });
     this.thumbs = el("ol", { class: "thumbs", "aria-label": `camera ${index + 1}: views captured` });
     this.results = el("section", { class: "results", hidden: "", "aria-label": `camera ${index + 1}: results` });
@@ -100,7 +110,7 @@ class Panel {
       this.hint,
       bars,
       this.corners,
-      el("div", { class: "toolbar" }, ...Object.values(this.buttons)),
+      el("div", { class: "toolbar" }, ...Object.values(this.buttons), this.previewLabel, this.previewChoice),
       this.verifyBox,
       this.viewsTitle,
       this.thumbs,
@@ -125,7 +135,7 @@ class Panel {
     this.badge.textContent = state.status;
     this.badge.className = `status ${String(state.status).replace(/\s+/g, "-")}`;
     this.message.textContent = state.message ?? "";
-    const live = state.status !== "disconnected" && state.status !== "connecting";
+    const live = Boolean(state.live);
     this.view.classList.toggle("off", !live);
     this.banner.textContent = live ? "" : state.status;
     const g = state.guidance;
@@ -147,28 +157,35 @@ class Panel {
     this.buttons.calibrate.disabled = !live || busy || views.length < 3;
     this.buttons.clear.disabled = !live || busy || views.length === 0;
     this.buttons.verify.disabled = !live || busy;
+    this.previewChoice.disabled = !live || busy;
+    const size = Object.entries(PREVIEW_SIZES).find(([, p]) => p.width === state.preview?.max_width &&
+      p.rate_mfps === state.preview?.max_rate_mfps);
+    if (size && document.activeElement !== this.previewChoice) this.previewChoice.value = size[0];
     this.renderVerify(state.verify);
     this.renderResults(state);
   }
 
   renderThumbs(views) {
-    const key = views.map((v) => `${v.frame_id}:${v.thumb}`).join(",");
+    const key = views.map((v) => `${v.id}:${v.thumb}`).join(",");
     if (key === this.thumbKey) return;
     this.thumbKey = key;
-    const focused = document.activeElement?.dataset?.frame;
+    const buttons = [...this.thumbs.querySelectorAll("button")];
+    const focused = buttons.indexOf(document.activeElement);
     this.thumbs.replaceChildren(
       ...views.map((v, i) => {
         const picture = v.thumb
-          ? el("img", { src: `/api/cameras/${this.index}/views/${v.frame_id}.png${query}`,
+          ? el("img", { src: `/api/cameras/${this.index}/views/${v.id}.png${query}`,
             alt: `view ${i + 1}, frame ${v.frame_id}` })
           : el("div", { class: "nothumb", role: "img", "aria-label": `view ${i + 1}` });
-        const remove = el("button", { type: "button", "data-frame": v.frame_id,
+        const remove = el("button", { type: "button", "data-view": v.id,
           "aria-label": `delete view ${i + 1} (frame ${v.frame_id})`,
-          onclick: () => this.act("delete_view", { frame_id: v.frame_id }) }, "delete");
+          onclick: () => this.act("delete_view", { view: v.id }) }, "delete");
         return el("li", {}, picture, el("span", { text: `${i + 1}: ${v.dots} dots` }), remove);
       }),
     );
-    if (focused) this.thumbs.querySelector("button")?.focus();
+    // the focus stays in this strip, on the view that took the deleted one's place
+    const now = this.thumbs.querySelectorAll("button");
+    if (focused >= 0 && now.length) now[Math.min(focused, now.length - 1)].focus();
   }
 
   renderVerify(v) {
@@ -198,9 +215,10 @@ class Panel {
       this.resultKey = "";
       return;
     }
-    const key = JSON.stringify([r, state.flash, state.status]);
+    const key = JSON.stringify([r, state.flash, state.status, state.live]);
     if (key === this.resultKey) return;
     this.resultKey = key;
+    const hadFocus = this.results.contains(document.activeElement) ? document.activeElement.dataset.action ?? "" : null;
     this.results.hidden = false;
     const std = r.std ?? {};
     const row = (name, value) => el("tr", {}, el("th", { scope: "row", text: name }), el("td", { text: value }));
@@ -227,7 +245,7 @@ class Panel {
     accept.disabled = r.accepted || !r.passed;
     const flash = el("button", { type: "button", class: "danger", "data-action": "flash",
       onclick: () => this.confirmFlash() }, "Flash…");
-    flash.disabled = !r.accepted || ["flashing", "disconnected"].includes(state.status);
+    flash.disabled = !r.accepted || !state.live || state.status === "flashing";
     const firstShown = this.results.hidden || !this.results.querySelector(".verdict");
     this.results.replaceChildren(
       el("h3", { id: `cam${this.index}-results`, tabindex: "-1" }, `Results: `, verdict),
@@ -240,7 +258,13 @@ class Panel {
       el("div", { class: "toolbar" }, accept, flash),
       this.flashState(state),
     );
-    if (firstShown && !this.root.contains(document.activeElement)) this.results.scrollIntoView({ block: "nearest" });
+    if (hadFocus !== null) {
+      // a re-render must not drop the keyboard's place: back to the same control, else the heading
+      const again = hadFocus && this.results.querySelector(`[data-action="${hadFocus}"]`);
+      (again && !again.disabled ? again : this.results.querySelector("h3")).focus();
+    } else if (firstShown && !this.root.contains(document.activeElement)) {
+      this.results.scrollIntoView({ block: "nearest" });
+    }
   }
 
   flashState(state) {
@@ -252,7 +276,8 @@ class Panel {
       return el("p", { class: "flash-state ok", role: "status" },
         `Flashed: read back identical from camera ${f.serial}: sequence ${f.sequence}, CRC ${f.crc}${row}`);
     }
-    return el("p", { class: "flash-state failed", role: "alert" }, `Flash did not take: ${f.error ?? "not written"}`);
+    const what = f.unknown ? "Flash not proven (the camera may hold it or not)" : "Flash did not take";
+    return el("p", { class: "flash-state failed", role: "alert" }, `${what}: ${f.error ?? "not written"}`);
   }
 
   confirmFlash() {
@@ -294,8 +319,8 @@ class Panel {
     });
     const painted = performance.timeOrigin + performance.now();
     drawn[this.index] = { frame_id: header.frame_id, width: w, height: h, scale: header.scale,
-      centres, sensor_dots: header.sensor_dots };
-    paints.push({ camera: this.index, frame_id: header.frame_id, painted_ms: painted,
+      centres, sensor_dots: header.sensor_dots, residuals: header.residuals };
+    paints.push({ camera: this.index, frame_id: header.frame_id, width: w, painted_ms: painted,
       requested_at_ms: header.requested_at_ms, dots_at_ms: header.dots_at_ms, sent_at_ms: header.sent_at_ms });
     if (paints.length > PAINTS_KEPT) paints.splice(0, paints.length - PAINTS_KEPT);
     this.frame = header.frame_id;
@@ -359,8 +384,12 @@ function confirmDialog(text, onFlash) {
   document.getElementById("confirm-cancel").focus();
 }
 
+function flashable() {
+  return [...panels.values()].filter((p) => p.state.result?.accepted && p.state.live);
+}
+
 function updateToolbar() {
-  const accepted = [...panels.values()].filter((p) => p.state.result?.accepted);
+  const accepted = flashable();
   const flashAll = document.getElementById("flash-all");
   flashAll.disabled = accepted.length === 0;
   flashAll.textContent = `Flash all accepted (${accepted.length})…`;
@@ -402,7 +431,9 @@ function connect() {
   };
   socket.onclose = () => {
     linkState.textContent = "the station is not answering (is dotcal ui still running?); retrying…";
-    for (const p of panels.values()) p.update({ ...p.state, status: "disconnected", message: "no link to the station" });
+    for (const p of panels.values()) {
+      p.update({ ...p.state, status: "disconnected", live: false, message: "no link to the station" });
+    }
     setTimeout(connect, 2000);
   };
 }
@@ -445,7 +476,7 @@ document.getElementById("calibrate-all").addEventListener("click", () => {
   for (const p of panels.values()) if (!p.buttons.calibrate.disabled) p.act("calibrate");
 });
 document.getElementById("flash-all").addEventListener("click", () => {
-  const accepted = [...panels.values()].filter((p) => p.state.result?.accepted);
+  const accepted = flashable();
   const names = accepted.map((p) => `${p.state.serial} on ${p.state.port}`).join(", ");
   confirmDialog(`Write the accepted calibrations into ${accepted.length} camera(s): ${names}?`, () => {
     for (const p of accepted) p.act("flash");
