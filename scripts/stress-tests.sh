@@ -20,6 +20,7 @@ if [ ${#modules[@]} -eq 0 ]; then
     tests/py/test_emu_store.py tests/py/test_emu_measure.py tests/py/test_station_key.py
     tests/py/test_emu_coded_live.py tests/py/test_preview.py tests/py/test_plant_restore.py
     tests/py/test_plant_several.py tests/py/test_plant_offline.py
+    tests/py/test_station_ui.py tests/py/test_station_guard.py tests/py/test_station_coded.py
   )
 fi
 busy_count=${BUSY:-2}

@@ -319,7 +319,8 @@ class Panel {
     });
     const painted = performance.timeOrigin + performance.now();
     drawn[this.index] = { frame_id: header.frame_id, width: w, height: h, scale: header.scale,
-      centres, sensor_dots: header.sensor_dots, residuals: header.residuals };
+      centres, sensor_dots: header.sensor_dots, residuals: header.residuals, outline: header.outline,
+      status: header.status };
     paints.push({ camera: this.index, frame_id: header.frame_id, width: w, painted_ms: painted,
       requested_at_ms: header.requested_at_ms, dots_at_ms: header.dots_at_ms, sent_at_ms: header.sent_at_ms });
     if (paints.length > PAINTS_KEPT) paints.splice(0, paints.length - PAINTS_KEPT);
