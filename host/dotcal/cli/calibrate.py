@@ -13,8 +13,15 @@ from dotcal.calibration.accept import AcceptError, parse_accept
 from dotcal.calibration.solve import FIX_CHOICES, MODELS, calibrate_images
 from dotcal.cli.calibrate_output import print_dots, print_outcome, print_several, print_summary
 from dotcal.cli.interrupt import CtrlC
-from dotcal.cli.options import db_option, operator_option, station_option
-from dotcal.device.ports import DEFAULT_USB_ID, discover_ports
+from dotcal.cli.options import (
+    average_option,
+    cameras_given,
+    db_option,
+    operator_option,
+    station_option,
+    target_option,
+    usb_id_option,
+)
 from dotcal.live.capture import Interrupted
 from dotcal.live.display import MultiDisplay
 from dotcal.live.several import (
@@ -61,14 +68,8 @@ def parse_fix(text: str) -> list[str]:
     is_flag=True,
     help="Calibrate every attached dotcal camera: the serial ports whose USB VID:PID is --usb-id.",
 )
-@click.option(
-    "--usb-id",
-    envvar="DOTCAL_USB_ID",
-    default=DEFAULT_USB_ID,
-    show_default=True,
-    help="USB VID:PID (hex) that --all looks for; also read from $DOTCAL_USB_ID.",
-)
-@click.option("--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6 (lengths in mm).")
+@usb_id_option
+@target_option
 @click.option(
     "--views",
     type=click.IntRange(3, 500),
@@ -76,15 +77,7 @@ def parse_fix(text: str) -> list[str]:
     show_default=True,
     help="With --port: views to collect.",
 )
-@click.option(
-    "--average",
-    "average_frames",
-    type=click.IntRange(1, 100),
-    default=8,
-    show_default=True,
-    help="With --port: still frames averaged into each view (the board held still); "
-    "N frames have 1/sqrt(N) of one frame's detector noise. 1 takes single frames.",
-)
+@average_option
 @click.option(
     "--flash", is_flag=True, help="With --port: write the calibration into the camera and verify it."
 )
@@ -192,22 +185,9 @@ def calibrate_command(
     if not free_skew and "skew" not in fix:
         fix.append("skew")
     paths = list(images) + list(more_images)
-    if all_ports:
-        if ports:
-            raise click.UsageError("give --port or --all, not both")
-        try:
-            ports = tuple(discover_ports(usb_id))
-        except ValueError as exc:
-            raise click.BadParameter(str(exc), param_hint="--usb-id") from exc
-        if not ports:
-            raise click.ClickException(
-                f"--all: no serial port with USB id {usb_id} is attached; plug the cameras in, check "
-                "`python -m serial.tools.list_ports -v`, or give --usb-id / --port"
-            )
+    ports = cameras_given(ports, all_ports, usb_id)
     if bool(paths) == bool(ports):
         raise click.UsageError("give either image files (--images) or a camera (--port), not both or neither")
-    if len(set(ports)) != len(ports):
-        raise click.UsageError("the same --port is given twice")
     if len(ports) > 1 and flash and not yes:
         raise click.UsageError("with several cameras, --flash needs --yes (there is no prompt per camera)")
     if (flash or yes or force) and not ports:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from dotcal.device.ports import DEFAULT_USB_ID, discover_ports
 from dotcal.storage.station import default_db_path
 
 port_option = click.option("--port", required=True, help="Serial device or pyserial URL of the camera.")
@@ -65,3 +66,47 @@ def write_or_echo(text: str, out_file: str | None) -> None:
         Path(out_file).write_text(text)
     except OSError as exc:
         raise click.ClickException(f"{out_file}: cannot write: {exc.strerror or exc}") from exc
+
+
+target_option = click.option(
+    "--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6 (lengths in mm)."
+)
+
+#: --all's cameras: the serial ports of this USB id.
+usb_id_option = click.option(
+    "--usb-id",
+    envvar="DOTCAL_USB_ID",
+    default=DEFAULT_USB_ID,
+    show_default=True,
+    help="USB VID:PID (hex) that --all looks for; also read from $DOTCAL_USB_ID.",
+)
+
+#: How many still frames a live view averages (calibrate --port, ui).
+average_option = click.option(
+    "--average",
+    "average_frames",
+    type=click.IntRange(1, 100),
+    default=8,
+    show_default=True,
+    help="With --port: still frames averaged into each view (the board held still); "
+    "N frames have 1/sqrt(N) of one frame's detector noise. 1 takes single frames.",
+)
+
+
+def cameras_given(ports: tuple[str, ...], all_ports: bool, usb_id: str) -> tuple[str, ...]:
+    """The cameras a command is given: its --port values, or with --all every attached one."""
+    if all_ports:
+        if ports:
+            raise click.UsageError("give --port or --all, not both")
+        try:
+            ports = tuple(discover_ports(usb_id))
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--usb-id") from exc
+        if not ports:
+            raise click.ClickException(
+                f"--all: no serial port with USB id {usb_id} is attached; plug the cameras in, check "
+                "`python -m serial.tools.list_ports -v`, or give --usb-id / --port"
+            )
+    if len(set(ports)) != len(ports):
+        raise click.UsageError("the same --port is given twice")
+    return ports

@@ -13,8 +13,15 @@ from typing import TYPE_CHECKING
 import click
 
 from dotcal.calibration.accept import AcceptError, parse_accept
-from dotcal.cli.options import db_option, operator_option, station_option
-from dotcal.device.ports import DEFAULT_USB_ID, discover_ports
+from dotcal.cli.options import (
+    average_option,
+    cameras_given,
+    db_option,
+    operator_option,
+    station_option,
+    target_option,
+    usb_id_option,
+)
 from dotcal.device.preview import PreviewError, PreviewSettings
 from dotcal.live.several import StationLog
 
@@ -29,24 +36,12 @@ DEFAULT_HTTP_PORT = 8620
     "--port", "ports", multiple=True, help="A camera's serial port or pyserial URL; repeat for several."
 )
 @click.option("--all", "all_ports", is_flag=True, help="Every attached dotcal camera (USB VID:PID --usb-id).")
-@click.option(
-    "--usb-id",
-    envvar="DOTCAL_USB_ID",
-    default=DEFAULT_USB_ID,
-    show_default=True,
-    help="What --all looks for.",
-)
-@click.option("--target", required=True, help="Target spec, e.g. dots:8x6:24:d9.6 (lengths in mm).")
+@usb_id_option
+@target_option
 @click.option(
     "--views", type=click.IntRange(3, 200), default=20, show_default=True, help="Views to aim for per camera."
 )
-@click.option(
-    "--average-frames",
-    type=click.IntRange(1, 64),
-    default=8,
-    show_default=True,
-    help="Still frames averaged into each view.",
-)
+@average_option
 @station_option
 @click.option(
     "--accept",
@@ -122,16 +117,9 @@ def ui_command(
     from dotcal.ui.camera import StationJob
     from dotcal.ui.server import Station
 
-    if all_ports:
-        if ports:
-            raise click.UsageError("give --port or --all, not both")
-        ports = tuple(discover_ports(usb_id))
-        if not ports:
-            raise click.ClickException(f"--all: no serial port with USB id {usb_id} is attached; give --port")
+    ports = cameras_given(ports, all_ports, usb_id)
     if not ports:
         raise click.UsageError("give a camera: --port PORT (repeat for several) or --all")
-    if len(set(ports)) != len(ports):
-        raise click.UsageError("the same --port is given twice")
     _native.parse_target(target)  # a bad spec is refused here, not in every panel
     if accept_text is not None:
         try:
