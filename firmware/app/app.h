@@ -59,7 +59,7 @@ typedef struct {
     uint64_t next_due_us;          /* capture time from which the next frame is previewed */
     uint8_t *pixels;               /* the preview, width x height; from the memory block */
     size_t pixels_cap;
-    uint32_t *sums;                /* one box sum per preview column */
+    uint32_t *sums;                /* one sum of f rows per sensor column */
     int sending;                   /* pixels[queued..] still to be cut into chunks */
     uint32_t frame_id;
     uint32_t queued;

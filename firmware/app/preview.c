@@ -34,7 +34,7 @@ static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
 size_t dc_app_preview_bytes(int32_t width, int32_t height)
 {
-    return align16(largest_preview(width, height)) + align16(DC_PREVIEW_MAX_WIDTH * sizeof(uint32_t)) +
+    return align16(largest_preview(width, height)) + align16((size_t)width * sizeof(uint32_t)) +
            align16(PREVIEW_CHUNK_FRAME_CAP);
 }
 
@@ -44,7 +44,7 @@ int dc_app_preview_init(dc_app *app, dc_arena *carve)
     memset(p, 0, sizeof *p);
     p->pixels_cap = largest_preview(app->cam.width, app->cam.height);
     p->pixels = dc_arena_alloc(carve, p->pixels_cap);
-    p->sums = dc_arena_alloc_array(carve, DC_PREVIEW_MAX_WIDTH, sizeof(uint32_t));
+    p->sums = dc_arena_alloc_array(carve, (size_t)app->cam.width, sizeof(uint32_t));
     uint8_t *chunk = dc_arena_alloc(carve, PREVIEW_CHUNK_FRAME_CAP);
     if (p->pixels == NULL || p->sums == NULL || chunk == NULL)
         return -1;
@@ -53,25 +53,30 @@ int dc_app_preview_init(dc_app *app, dc_arena *carve)
 }
 
 /* Box filter over f x f: the mean rounded half up. With f <= 512 (widths
- * >= 16 of at most 8192 px) a box sums to at most 512^2 x 255 < 2^32. */
-static void downscale(const dc_image *img, uint32_t f, uint32_t w, uint32_t h, uint32_t *sums, uint8_t *out)
+ * >= 16 of at most 8192 px) a box sums to at most 512^2 x 255 < 2^32.
+ * Whole rows are added first into one sum per sensor column, then each box's
+ * f columns: a pass over the frame is then one long, simple loop instead of a
+ * short one per box, which on a 5 MP frame is several times faster. */
+static void downscale(const dc_image *img, uint32_t f, uint32_t w, uint32_t h, uint32_t *cols, uint8_t *out)
 {
-    const uint32_t area = f * f, half = area / 2u;
+    const uint32_t area = f * f, half = area / 2u, span = w * f;
     for (uint32_t y = 0; y < h; y++) {
-        memset(sums, 0, w * sizeof *sums);
-        for (uint32_t k = 0; k < f; k++) {
-            const uint8_t *row = dc_image_row(img, (int32_t)(y * f + k));
-            for (uint32_t x = 0; x < w; x++) {
-                const uint8_t *q = row + x * f;
-                uint32_t s = 0;
-                for (uint32_t j = 0; j < f; j++)
-                    s += q[j];
-                sums[x] += s;
-            }
+        const uint8_t *row = dc_image_row(img, (int32_t)(y * f));
+        for (uint32_t x = 0; x < span; x++)
+            cols[x] = row[x];
+        for (uint32_t k = 1; k < f; k++) {
+            row = dc_image_row(img, (int32_t)(y * f + k));
+            for (uint32_t x = 0; x < span; x++)
+                cols[x] += row[x];
         }
         uint8_t *o = out + (size_t)y * w;
-        for (uint32_t x = 0; x < w; x++)
-            o[x] = (uint8_t)((sums[x] + half) / area);
+        for (uint32_t x = 0; x < w; x++) {
+            const uint32_t *c = cols + (size_t)x * f;
+            uint32_t sum = 0;
+            for (uint32_t j = 0; j < f; j++)
+                sum += c[j];
+            o[x] = (uint8_t)((sum + half) / area);
+        }
     }
 }
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -172,6 +173,7 @@ def measure_scenario(
 ) -> list[Run]:
     runs: list[Run] = []
     with Emulator(workdir, workdir / "store", scenario) as emu, Session(emu.port) as s:
+        pinned = pin_apart(emu.proc.pid)
         tap = Tap(s)
         s.set_target(scenario["target"])
         s.start_stream(max_rate_mfps=stream_mfps)
@@ -184,7 +186,23 @@ def measure_scenario(
                 runs.append(one_run(s, tap, name, setting, rnd, frames))
         s.stop_preview()
         s.stop_stream()
+    if pinned:
+        os.sched_setaffinity(0, pinned)
     return runs
+
+
+def pin_apart(camera_pid: int) -> set[int] | None:
+    """The emulated camera on a core of its own and this host on the others, as a real
+    camera has its own processor: otherwise the host's reading of the previews (and the
+    pty's kernel work) takes its time from the camera's core, and the bench measures this
+    machine's sharing rather than the camera. Returns the host's former cores (None when
+    there is only one core: nothing to pin)."""
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        return None
+    os.sched_setaffinity(camera_pid, {cores[-1]})
+    os.sched_setaffinity(0, set(cores[:-1]))
+    return set(cores)
 
 
 def pct(values: list[float], q: float) -> float:
@@ -478,8 +496,13 @@ SECTIONS: list[Callable[[Bench], None]] = [
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=150, help="frames counted per run")
-    ap.add_argument("--rounds", type=int, default=3, help="rounds of off / FAST_LINK / UART_921600")
+    ap.add_argument("--frames", type=int, default=60, help="frames counted per run")
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=7,
+        help="rounds of off / FAST_LINK / UART_921600 (short runs, many rounds: this machine's load drifts)",
+    )
     ap.add_argument("--shots", type=int, default=5, help="frames captured for the OpenCV section")
     ap.add_argument("--only", choices=["default", "test"], help="one scenario instead of both")
     ap.add_argument(
