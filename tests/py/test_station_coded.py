@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from dotcal import _native
 from dotcal.camera import model_difference
 from dotcal.device.protocol import DetectStatus
+from dotcal.live.capture import CORNER_FRAC
 from dotcal.storage import open_store
 from emu_util import ROOT, Emulator, scenario_camera
 from station_browser import StationServer, browser_page, press_with_keyboard, shot
@@ -20,6 +22,24 @@ from test_station_ui import OVERLAY_PX, snapshot
 
 CODED_SCENARIO = ROOT / "boards" / "emulator" / "scenario-coded.json"
 VIEWS = 28
+
+
+def check_corner_drawn(page: Any) -> None:
+    """The corner the hint names is outlined on the preview where that corner's square
+    (CORNER_FRAC of the image's shorter side) lies, and the image regions with dots are tinted."""
+    page.wait_for_function("() => window.dotcalStation.drawn[0]?.last_targeted?.here")
+    drawn = page.evaluate("() => window.dotcalStation.drawn[0].last_targeted.here")  # with its guidance
+    corner = drawn["guidance"]["next_corner"]
+    width, height = drawn["sensor"]
+    side = CORNER_FRAC * min(width, height)
+    left = 0.0 if corner.endswith("left") else width - side
+    top = 0.0 if corner.startswith("top") else height - side
+    sx, sy = drawn["width"] / width, drawn["height"] / height
+    box = drawn["target"]
+    assert np.allclose(
+        [box["x"], box["y"], box["w"], box["h"]], [left * sx, top * sy, side * sx, side * sy], atol=1.0
+    )
+    assert drawn["tinted"] == int(np.count_nonzero(drawn["guidance"]["grid"])) > 0
 
 
 def test_station_with_a_coded_board_fills_the_image_corners(tmp_path: Path) -> None:
@@ -41,6 +61,7 @@ def test_station_with_a_coded_board_fills_the_image_corners(tmp_path: Path) -> N
                     ".test(document.querySelector('#cam0 .hint')?.textContent)"
                 )
                 shot(page, "10-coded-corner-asked")
+                check_corner_drawn(page)
                 # a part of the board, found from its codes, drawn with its outline
                 page.wait_for_function(
                     "([partial, whole]) => { const d = window.dotcalStation.drawn[0];"

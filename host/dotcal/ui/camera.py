@@ -49,6 +49,10 @@ RECONNECT_S = 1.0
 MIN_VIEWS = 3
 THUMB_WIDTH = 160
 VERIFY_TIMEOUT_S = 60.0
+#: How often the preview's size is judged against what the link carries, and the smallest
+#: width it is cut to.
+FIT_WINDOW_S = 2.0
+SMALLEST_FIT_WIDTH = 160
 #: DOTS frames kept to meet their previews (a preview follows its frame's DOTS).
 _FRAMES_KEPT = 8
 #: Statuses in which the camera's port is open and idle enough to take a command.
@@ -136,6 +140,7 @@ class CameraPanel:
         self._frames: OrderedDict[int, tuple[Message, float]] = OrderedDict()  # with when it came (ms)
         self._last_fields: dict[str, Any] = {}
         self._requested_at_ms = 0.0
+        self._fit_since: tuple[float, int, int] | None = None  # (when, completed, dropped)
         self.run: _Run | None = None
         self.state: dict[str, Any] = {"camera": index, "port": port, "status": "connecting", "message": ""}
 
@@ -220,15 +225,41 @@ class CameraPanel:
             while s.previews:
                 changed |= self._send_preview(s.previews.popleft())
             now = time.monotonic()
+            self._fit_preview_to_link(s, now)
             if changed or now - last_state > 0.5:
                 last_state = now
                 self._set(**self._guidance())
+
+    def _fit_preview_to_link(self, s: Session, now: float) -> None:
+        """Halves the preview's width when most previews of the last FIT_WINDOW_S broke off
+        (the camera drops one the link has not carried before the next is due, so a link
+        too slow for the size shows nothing at all): a smaller preview that arrives beats a
+        large one that never does. The panel says so; the operator can pick another size."""
+        frames = s.preview_frames
+        if self._fit_since is None or now - self._fit_since[0] < FIT_WINDOW_S:
+            if self._fit_since is None:
+                self._fit_since = (now, frames.completed, frames.dropped)
+            return
+        _, completed0, dropped0 = self._fit_since
+        completed, dropped = frames.completed - completed0, frames.dropped - dropped0
+        self._fit_since = (now, frames.completed, frames.dropped)
+        width = self.settings.max_width
+        if dropped >= 2 and completed < dropped and width // 2 >= SMALLEST_FIT_WIDTH:
+            self.settings = PreviewSettings(width // 2, self.settings.max_rate_mfps, self.settings.max_chunk)
+            self._requested_at_ms = time.time() * 1000.0
+            s.request_preview(self.settings)
+            self._set(
+                message=f"preview made {width // 2} px wide to fit the link: {completed} of "
+                f"{completed + dropped} previews arrived whole in the last {FIT_WINDOW_S:.0f} s",
+                **self._camera_fields(),
+            )
 
     def _start(self, s: Session) -> None:
         s.set_target(self.job.target)
         s.start_stream("free_run", partial=self.auto.partial if self.auto else False)
         self._requested_at_ms = time.time() * 1000.0
         s.request_preview(self.settings)
+        self._fit_since = None
 
     def _camera_fields(self) -> dict[str, Any]:
         info = self.info or {}
@@ -351,6 +382,7 @@ class CameraPanel:
         return True
 
     def _do_preview(self, s: Session, width: int, rate_mfps: int) -> None:
+        self._fit_since = None  # the operator's choice is judged afresh
         self.settings = PreviewSettings(width, rate_mfps, self.settings.max_chunk)
         self._requested_at_ms = time.time() * 1000.0
         s.request_preview(self.settings)

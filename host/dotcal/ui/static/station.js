@@ -299,7 +299,7 @@ class Panel {
       image.data[j + 3] = 255;
     }
     ctx.putImageData(image, 0, 0);
-    this.drawGuidance(ctx, header);
+    const guidance = this.drawGuidance(ctx, header);
     if (header.outline.length === 4) {
       ctx.strokeStyle = "#00d0ff";
       ctx.lineWidth = 1.5;
@@ -320,7 +320,15 @@ class Panel {
     const painted = performance.timeOrigin + performance.now();
     drawn[this.index] = { frame_id: header.frame_id, width: w, height: h, scale: header.scale,
       centres, sensor_dots: header.sensor_dots, residuals: header.residuals, outline: header.outline,
-      status: header.status };
+      status: header.status, tinted: guidance.tinted, targets: guidance.targets };
+    // per kind of place ("here": a corner, "next": a region), the last preview it was drawn on,
+    // with the guidance it was drawn from
+    this.lastTargeted ??= {};
+    for (const t of guidance.targets) {
+      this.lastTargeted[t.label] = { frame_id: header.frame_id, width: w, height: h, target: t,
+        tinted: guidance.tinted, guidance: this.state.guidance, sensor: [this.state.width, this.state.height] };
+    }
+    drawn[this.index].last_targeted = this.lastTargeted;
     paints.push({ camera: this.index, frame_id: header.frame_id, width: w, painted_ms: painted,
       requested_at_ms: header.requested_at_ms, dots_at_ms: header.dots_at_ms, sent_at_ms: header.sent_at_ms });
     if (paints.length > PAINTS_KEPT) paints.splice(0, paints.length - PAINTS_KEPT);
@@ -331,7 +339,8 @@ class Panel {
     const g = this.state.guidance;
     const W = this.state.width;
     const H = this.state.height;
-    if (!g || !W || !H) return;
+    const drew = { tinted: 0, targets: [] };
+    if (!g || !W || !H) return drew;
     const sx = header.width / W;
     const sy = header.height / H;
     const rows = g.grid.length;
@@ -347,8 +356,11 @@ class Panel {
         if (n > 0) {
           ctx.fillStyle = `rgba(40, 200, 90, ${0.12 + 0.25 * (n / peak)})`;
           ctx.fillRect(x0, y0, cw, ch);
+          drew.tinted += 1;
         }
-        if (g.next_cell && g.next_cell[0] === r && g.next_cell[1] === c) this.target(ctx, x0, y0, cw, ch, "next");
+        if (g.next_cell && g.next_cell[0] === r && g.next_cell[1] === c) {
+          drew.targets.push(this.target(ctx, x0, y0, cw, ch, "next"));
+        }
       }
     }
     if (g.next_corner) {
@@ -357,8 +369,9 @@ class Panel {
         "top-left": [0, 0], "top-right": [W - side, 0],
         "bottom-right": [W - side, H - side], "bottom-left": [0, H - side],
       }[g.next_corner];
-      this.target(ctx, at[0] * sx, at[1] * sy, side * sx, side * sy, "here");
+      drew.targets.push(this.target(ctx, at[0] * sx, at[1] * sy, side * sx, side * sy, "here"));
     }
+    return drew;
   }
 
   target(ctx, x, y, w, h, label) {
@@ -371,6 +384,7 @@ class Panel {
     ctx.font = "bold 14px system-ui, sans-serif";
     ctx.fillText(label, x + 6, y + 18);
     ctx.restore();
+    return { label, x, y, w, h };
   }
 }
 
