@@ -52,6 +52,22 @@ def wait_drawn(
     return snapshot(page, camera)
 
 
+def moving_previews(page: Any, camera: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Two previews of one size, the board moved between them, each with its overlay checked.
+    (On a loaded machine the panel may make its previews smaller to fit the link meanwhile:
+    then the pair is looked for again at the new size.)"""
+    first = wait_drawn(page, camera)
+    while True:
+        check_overlay(first)
+        later = wait_drawn(
+            page, camera, first["frame_id"], moved_from=tuple(np.mean(first["centres"], axis=0))
+        )
+        check_overlay(later)
+        if (later["width"], later["height"]) == (first["width"], first["height"]):
+            return first, later
+        first = later
+
+
 def check_overlay(d: dict[str, Any]) -> None:
     """The dots drawn are where the camera reported them (PROTOCOL.md 3.7: sensor (u, v)
     is preview ((u - (f-1)/2) / f, (v - (f-1)/2) / f), whose pixel centres the canvas has
@@ -114,11 +130,7 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
                 page.goto(server.url)
                 # the previews follow the board, with the dots on them
                 for cam in (0, 1):
-                    first = wait_drawn(page, cam)
-                    check_overlay(first)
-                    mean = tuple(np.mean(first["centres"], axis=0))
-                    later = wait_drawn(page, cam, first["frame_id"], moved_from=mean)
-                    check_overlay(later)
+                    first, later = moving_previews(page, cam)
                     change = np.abs(np.subtract(later["pixels"], first["pixels"], dtype=float)).mean()
                     assert change > 1.0, f"camera {cam}: the preview did not change as the board moved"
                 shot(page, "01-live")
