@@ -1,5 +1,5 @@
 """The browser station under test: `dotcal ui` started as the operator starts it, and
-Debian's chromium driven by Playwright (its own browser download is not used).
+Debian's chromium (found on PATH) driven by Playwright (its own browser download is not used).
 
 A missing chromium fails the test naming it (`make deps` installs it); it never skips."""
 
@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import re
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,7 +22,9 @@ import pytest
 
 from emu_util import EVENT_TIMEOUT_S, ROOT
 
-CHROMIUM = Path("/usr/bin/chromium")
+#: The browser: $DOTCAL_CHROMIUM, else the `chromium` on PATH (Debian's package, which
+#: `make deps` installs).
+CHROMIUM_ENV = "DOTCAL_CHROMIUM"
 SHOTS = ROOT / "build" / "station-shots"
 #: Bounds on waits for the page (ms): they only catch a hang.
 PAGE_TIMEOUT_MS = 240_000
@@ -66,9 +69,13 @@ class StationServer:
 
 
 def chromium_path() -> str:
-    if not (CHROMIUM.is_file() and os.access(CHROMIUM, os.X_OK)):
-        pytest.fail(f"{CHROMIUM} is missing: run `make deps` (it installs Debian's chromium)", pytrace=False)
-    return str(CHROMIUM)
+    found = os.environ.get(CHROMIUM_ENV) or shutil.which("chromium")
+    if not found or not os.access(found, os.X_OK):
+        pytest.fail(
+            f"no chromium on PATH (nor ${CHROMIUM_ENV}): run `make deps` (it installs Debian's chromium)",
+            pytrace=False,
+        )
+    return found
 
 
 @contextmanager
