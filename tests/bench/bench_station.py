@@ -47,6 +47,7 @@ from dotcal import _native
 from dotcal.device.link import Session
 from dotcal.device.preview import FAST_LINK, OFF, UART_921600, Preview, PreviewSettings
 from emu_util import DEFAULT_SCENARIO, EMU, EVENT_TIMEOUT_S, TEST_SCENARIO, Emulator
+from station_latency import percentile
 from test_preview import box_downscale  # PROTOCOL.md 3.7's rule, with numpy
 
 #: The acceptance: previews may cost the detection rate this fraction at most.
@@ -205,12 +206,6 @@ def pin_apart(camera_pid: int) -> set[int] | None:
     return set(cores)
 
 
-def pct(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
-
-
-# ---- section 3: the same frames, on the host, beside OpenCV ------------------------------------
 def read_pgm(path: Path) -> np.ndarray:
     data = path.read_bytes()
     magic, dims, maxval, pixels = data.split(b"\n", 3)
@@ -428,7 +423,7 @@ def host_latency_section(b: Bench) -> None:
                 setting,
                 f"{statistics.median(first):.0f} (max {max(first):.0f}, n={len(first)})" if first else "none",
                 f"{statistics.median(lat):.1f}" if lat else "-",
-                f"{pct(lat, 0.95):.1f}" if lat else "-",
+                f"{percentile(lat, 0.95):.1f}" if lat else "-",
                 f"{max(lat):.1f}" if lat else "-",
                 str(len(lat)),
                 str(sum(r.previews_stopped_short for r in rs)),

@@ -26,7 +26,8 @@ SIZES = [("medium (320 px, 2/s)", 2592 // 9), ("large (640 px, 5/s)", 2592 // 5)
 ASKS = 3
 
 
-def _percentile(values: list[float], q: float) -> float:
+def percentile(values: list[float], q: float) -> float:
+    """The value at fraction q of the sorted values (nearest rank)."""
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
@@ -62,8 +63,8 @@ def measure(scenario_path: Path = DEFAULT_SCENARIO, paints: int = PAINTS) -> dic
         "preview": f"{drawn['width']} x {drawn['height']} (1/{drawn['scale']} of "
         f"{scenario['camera']['width']} x {scenario['camera']['height']})",
         "request_to_first_pixels_ms": first["painted_ms"] - first["requested_at_ms"],
-        "dots_to_pixels_ms": (statistics.median(link), _percentile(link, 0.95)),
-        "server_to_pixels_ms": (statistics.median(server_to_page), _percentile(server_to_page, 0.95)),
+        "dots_to_pixels_ms": (statistics.median(link), percentile(link, 0.95)),
+        "server_to_pixels_ms": (statistics.median(server_to_page), percentile(server_to_page, 0.95)),
         "painted_per_s": (len(rest) - 1) / span_s if span_s > 0 else float("nan"),
         "console_errors": len(errors),
     }

@@ -18,7 +18,7 @@ from dotcal.live.capture import CORNER_FRAC
 from dotcal.storage import open_store
 from emu_util import ROOT, Emulator, scenario_camera
 from station_browser import StationServer, browser_page, press_with_keyboard, shot
-from test_station_ui import OVERLAY_PX, snapshot
+from test_station_ui import check_drawn_where_reported, snapshot
 
 CODED_SCENARIO = ROOT / "boards" / "emulator" / "scenario-coded.json"
 VIEWS = 28
@@ -69,10 +69,7 @@ def test_station_with_a_coded_board_fills_the_image_corners(tmp_path: Path) -> N
                     " && d.centres.length >= 20 && d.centres.length < whole; }",
                     arg=[int(DetectStatus.PARTIAL), whole],
                 )
-                part = snapshot(page, 0)
-                f = part["scale"]
-                expected = (np.array(part["sensor_dots"]) - (f - 1) / 2) / f + 0.5
-                assert np.max(np.linalg.norm(np.array(part["centres"]) - expected, axis=1)) <= OVERLAY_PX
+                check_drawn_where_reported(snapshot(page, 0))
                 shot(page, "11-coded-partial")
                 # every image corner gets dots, and the page stops asking for them
                 page.wait_for_function(

@@ -68,17 +68,25 @@ def moving_previews(page: Any, camera: int) -> tuple[dict[str, Any], dict[str, A
         first = later
 
 
-def check_overlay(d: dict[str, Any]) -> None:
-    """The dots drawn are where the camera reported them (PROTOCOL.md 3.7: sensor (u, v)
-    is preview ((u - (f-1)/2) / f, (v - (f-1)/2) / f), whose pixel centres the canvas has
-    at +0.5), and on the dark dots of the preview's own pixels."""
-    f, w, h = d["scale"], d["width"], d["height"]
+def check_drawn_where_reported(d: dict[str, Any]) -> None:
+    """Every dot drawn within OVERLAY_PX of where the camera reported it: PROTOCOL.md 3.7 puts
+    sensor (u, v) at preview ((u - (f-1)/2) / f, (v - (f-1)/2) / f), whose pixel centres the
+    canvas has at +0.5."""
+    f = d["scale"]
     drawn = np.array(d["centres"], dtype=float)
     sensor = np.array(d["sensor_dots"], dtype=float)
-    assert drawn.shape == sensor.shape == (DOTS, 2)
-    expected = (sensor - (f - 1) / 2) / f + 0.5
-    worst = float(np.max(np.linalg.norm(drawn - expected, axis=1)))
+    assert drawn.shape == sensor.shape and len(drawn) > 0
+    worst = float(np.max(np.linalg.norm(drawn - ((sensor - (f - 1) / 2) / f + 0.5), axis=1)))
     assert worst <= OVERLAY_PX, f"a dot drawn {worst:.2f} preview px from where the camera reported it"
+
+
+def check_overlay(d: dict[str, Any]) -> None:
+    """The whole board's dots drawn where the camera reported them, and on the dark dots of
+    the preview's own pixels."""
+    w, h = d["width"], d["height"]
+    drawn = np.array(d["centres"], dtype=float)
+    assert drawn.shape == (DOTS, 2)
+    check_drawn_where_reported(d)
     image = np.array(d["pixels"], dtype=float).reshape(h, w)
     gaps = np.linalg.norm(drawn[:, None] - drawn[None], axis=2) + np.eye(len(drawn)) * 1e9
     for (x, y), pitch in zip(drawn - 0.5, gaps.min(axis=1), strict=True):

@@ -90,6 +90,11 @@ def corner_counts(
     return counts
 
 
+def view_arrays(dots: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """A DOTS message's dots as the solver's arrays (VIEW_KEYS), one entry a dot."""
+    return {k: np.array([d[k] for d in dots], dtype=float) for k in VIEW_KEYS}
+
+
 def board_corners(dots: dict[str, np.ndarray]) -> np.ndarray:
     """The corner dots (4 x 2, image px) of the part of the board seen, in the board's order
     (0,0), (0,last), (last,last), (last,0): the extremes of row + col and col - row."""
@@ -150,7 +155,7 @@ class AutoCapture:
             self._end_spell()
             self._previous = None
             return None
-        dots = {k: np.array([d[k] for d in f["dots"]], dtype=float) for k in VIEW_KEYS}
+        dots = view_arrays(f["dots"])
         prev, self._previous = self._previous, dots
         if prev is None or not self._same_dots(prev, dots) or self._moved(prev, dots) > self.still_px:
             self._end_spell()

@@ -39,7 +39,7 @@ from dotcal.device.protocol import Message
 from dotcal.device.record import plane_pose
 from dotcal.errors import DotcalError
 from dotcal.live.calibrate import Solved, solve_views, write_and_verify
-from dotcal.live.capture import CORNER_FRAC, AutoCapture, LiveView, board_corners
+from dotcal.live.capture import CORNER_FRAC, AutoCapture, LiveView, board_corners, view_arrays
 from dotcal.live.guidance import guidance_for, next_empty_cell
 from dotcal.live.several import StationLog, report_folder_name, verdict_of
 from dotcal.live.verify import verify_and_log
@@ -67,7 +67,6 @@ LIVE_STATUSES = (
     "verify failed",
     "error",
 )
-_VIEW_KEYS = ("row", "col", "u", "v", "major", "minor")
 
 
 @dataclass(frozen=True)
@@ -313,9 +312,9 @@ class CameraPanel:
         """Publishes one preview with its frame's overlay; True when it gave a view its thumbnail."""
         msg, dots_at_ms = self._frames.get(p.frame_id, (None, None))
         dots = (msg.fields.get("dots") or []) if msg is not None else []
+        arrays = view_arrays(dots)  # once, for the outline and the residuals
         outline: list[list[float]] = []
         if msg is not None and self.auto is not None and self.auto.usable(msg.fields):
-            arrays = {k: np.array([d[k] for d in dots], dtype=float) for k in ("row", "col", "u", "v")}
             outline = [list(p.from_sensor(u, v)) for u, v in board_corners(arrays)]
         header = {
             "camera": self.index,
@@ -325,7 +324,7 @@ class CameraPanel:
             "scale": p.scale,
             "dots": [list(p.from_sensor(d["u"], d["v"])) for d in dots],
             "sensor_dots": [[d["u"], d["v"]] for d in dots],
-            "residuals": self._residuals(dots),
+            "residuals": self._residuals(arrays),
             "outline": outline,
             "status": msg.fields.get("status") if msg is not None else None,
             # wall-clock times (ms) for the latency bench: the preview asked for, this frame's
@@ -343,13 +342,12 @@ class CameraPanel:
         self._publish(self.index, PreviewEvent(self.index, header, p.image.tobytes()))
         return bool(thumbs)
 
-    def _residuals(self, dots: list[dict[str, Any]]) -> list[float] | None:
+    def _residuals(self, view: dict[str, np.ndarray]) -> list[float] | None:
         """Each dot's residual (px) under the calibration just solved, from this frame's own
         board pose; None without a calibration or when the pose cannot be found."""
         run = self.run
-        if run is None or run.result is None or run.solved is None or len(dots) < 6:
+        if run is None or run.result is None or run.solved is None or len(view["u"]) < 6:
             return None
-        view = {k: np.array([d[k] for d in dots], dtype=float) for k in _VIEW_KEYS}
         try:
             pose = Camera.from_dict(run.solved.raw["camera"]).board_pose(self.job.target, view)
         except ValueError:
