@@ -40,6 +40,11 @@ DEV_ARCH :=
 DEPS_SET := host
 LINUX_TEST_DEFS :=
 endif
+# libgpiod's generation decides which back-end dotcamd links, gpio_gpiod_v1.c
+# (1.6, Debian 12) or gpio_gpiod_v2.c (2.x, Debian 13): one file each, never
+# #ifdefs in one.
+GPIOD_VERSION := $(shell $(PKG_CONFIG) --modversion libgpiod 2>/dev/null)
+GPIOD_MAJOR := $(firstword $(subst ., ,$(GPIOD_VERSION)))
 # A build that quietly left dotcamd out would let its tests pass unbuilt.
 ifneq ($(filter-out $(BIN)/dotcam-emu,$(or $(MAKECMDGOALS),all)),)
 ifeq ($(shell command -v pkg-config),)
@@ -51,6 +56,9 @@ MISSING_DEV := $(strip $(MISSING_DEV))
 ifneq ($(MISSING_DEV),)
 $(error firmware: dotcamd (ARCH=$(ARCH)) needs $(MISSING_DEV): run scripts/deps.sh $(DEPS_SET) (or apt-get install $(MISSING_DEV)))
 endif
+ifeq ($(filter 1 2,$(GPIOD_MAJOR)),)
+$(error firmware: libgpiod $(GPIOD_VERSION) (ARCH=$(ARCH)): dotcamd has back-ends for libgpiod 1.x and 2.x only)
+endif
 endif
 include mk/flags.mk
 FW_CFLAGS := $(DC_CFLAGS) -O2 -g
@@ -61,17 +69,26 @@ BOARD_LIBS = $(shell $(PKG_CONFIG) --libs libcamera libgpiod) -lpthread
 # What both programs share: start-up and loop, options, the monotonic clock.
 PROGRAM_SRC := firmware/programs/program.c firmware/programs/cli_args.c firmware/hal/clock_monotonic.c
 EMU_SRC := firmware/programs/dotcam_emu.c $(wildcard firmware/hal/emu/*.c) $(PROGRAM_SRC)
-LINUX_SRC := firmware/programs/dotcamd.c $(wildcard firmware/hal/linux/*.c) $(PROGRAM_SRC)
+LINUX_SRC := firmware/programs/dotcamd.c $(filter-out firmware/hal/linux/gpio_gpiod_v%.c,$(wildcard firmware/hal/linux/*.c)) \
+  firmware/hal/linux/gpio_gpiod_v$(GPIOD_MAJOR).c $(PROGRAM_SRC)
 LINUX_CXX_SRC := $(wildcard firmware/hal/linux/*.cpp)
 LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_render.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
 FW_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(EMU_SRC))
 LINUX_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)) $(patsubst %.cpp,$(OUT)/obj/%.o,$(LINUX_CXX_SRC))
-# The unit tests take the C parts without dotcamd's main and libgpiod: a
-# fake chip (tests/c/linux/fake_gpiod.c) stands behind the libgpiod calls.
-LINUX_TEST_OBJ := $(filter-out %/dotcamd.o %.cpp,$(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)))
+# The unit tests take the C parts without dotcamd's main and libgpiod.
+LINUX_TEST_OBJ := $(filter-out %/dotcamd.o %.cpp $(OUT)/obj/firmware/hal/linux/gpio_gpiod%,\
+  $(patsubst %.c,$(OUT)/obj/%.o,$(LINUX_SRC)))
 TEST_LIBS := $(OUT)/lib/libdc_app.a $(OUT)/lib/libdc_vision.a $(OUT)/lib/libdc_common.a
-LINUX_TESTS := $(patsubst tests/c/linux/%.c,$(OUT)/tests/linux/%,$(wildcard tests/c/linux/test_*.c))
-LINUX_TEST_HELPERS := tests/c/linux/fake_gpiod.c tests/c/linux/tty_speed.c
+# The libgpiod back-end's one test list (test_gpiod.c) is built once per
+# generation, each over its fake of the library (tests/c/linux/fake_gpiod*.c):
+# test_gpiod_v2 always (on a 1.6 host against tests/c/linux/gpiod2/gpiod.h,
+# the 2.x API declared; on a 2.x host against the real header), test_gpiod_v1
+# where the host's gpiod.h is 1.6.
+GPIOD_TESTS := $(OUT)/tests/linux/test_gpiod_v2 $(if $(filter 1,$(GPIOD_MAJOR)),$(OUT)/tests/linux/test_gpiod_v1)
+GPIOD2_INCLUDE := $(if $(filter 1,$(GPIOD_MAJOR)),-Itests/c/linux/gpiod2)
+LINUX_TESTS := $(patsubst tests/c/linux/%.c,$(OUT)/tests/linux/%,$(filter-out %/test_gpiod.c,\
+  $(wildcard tests/c/linux/test_*.c))) $(GPIOD_TESTS)
+LINUX_TEST_HELPERS := tests/c/linux/tty_speed.c
 
 .PHONY: all linux-tests
 # The libraries are mk/c.mk's: bring them up to date first, then link.
@@ -99,6 +116,16 @@ $(OUT)/tests/linux/%: tests/c/linux/%.c $(LINUX_TEST_HELPERS) tests/c/test_util.
 	@mkdir -p $(dir $@)
 	$(CC) $(FW_CFLAGS) $(LINUX_TEST_DEFS) -Wno-strict-prototypes -MMD -MP $< $(LINUX_TEST_HELPERS) \
 	  $(LINUX_TEST_OBJ) $(TEST_LIBS) -lcmocka -o $@
+
+# Its headers are named here: one compiler run over five sources keeps only
+# the last one's dependency file.
+$(OUT)/tests/linux/test_gpiod_v%: tests/c/linux/test_gpiod.c firmware/hal/linux/gpio_gpiod.c \
+  firmware/hal/linux/gpio_gpiod_v%.c tests/c/linux/fake_gpiod.c tests/c/linux/fake_gpiod_v%.c tests/c/test_util.h \
+  firmware/hal/linux/gpio_gpiod.h firmware/hal/linux/gpio_gpiod_lib.h tests/c/linux/fake_gpiod.h \
+  tests/c/linux/gpiod2/gpiod.h
+	@mkdir -p $(dir $@)
+	$(CC) $(FW_CFLAGS) $(LINUX_TEST_DEFS) $(if $(filter 2,$*),$(GPIOD2_INCLUDE)) -Wno-strict-prototypes \
+	  $(filter %.c,$^) -lcmocka -o $@
 
 $(OUT)/obj/firmware/programs/%.o: firmware/programs/%.c
 	@mkdir -p $(dir $@)

@@ -121,9 +121,16 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
     }
     cfg->link = dc_linux_serial_hal(&b->link);
     if (conf->gpio_chip[0] != '\0') {
-        dc_gpiod_config gc = {conf->gpio_chip,        conf->trigger_line,
-                              conf->strobe_line,      conf->write_protect_line,
-                              conf->write_protect_active_low, conf->debounce_us};
+        static const dc_gpiod_bias bias[4] = {DC_GPIOD_BIAS_AS_IS, DC_GPIOD_BIAS_DISABLED, DC_GPIOD_BIAS_PULL_UP,
+                                              DC_GPIOD_BIAS_PULL_DOWN}; /* by dc_board_bias */
+        dc_gpiod_config gc = {conf->gpio_chip,
+                              conf->trigger_line,
+                              conf->strobe_line,
+                              conf->write_protect_line,
+                              conf->write_protect_active_low,
+                              conf->debounce_us,
+                              bias[conf->write_protect_bias],
+                              NULL};
         if (dc_gpiod_open(&b->gpiod, &gc, err, sizeof err) != 0) {
             fprintf(stderr, "dotcamd: gpio: %s\n", err);
             return -1;

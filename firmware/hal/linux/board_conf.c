@@ -123,6 +123,15 @@ static const char *conf_apply(dc_board_conf *c, const char *key, const char *v, 
         c->write_protect_active_low = v[0] == '1';
         return NULL;
     }
+    if (strcmp(key, "write_protect_bias") == 0) {
+        static const char *const names[4] = {"as-is", "disabled", "pull-up", "pull-down"};
+        for (int k = 0; k < 4; k++)
+            if (strcmp(v, names[k]) == 0) {
+                c->write_protect_bias = (dc_board_bias)k;
+                return NULL;
+            }
+        return "must be as-is, pull-up, pull-down or disabled";
+    }
     *known = 0;
     return "unknown key";
 }

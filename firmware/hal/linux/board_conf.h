@@ -10,6 +10,13 @@
 #define DC_BOARD_STR_MAX 128
 
 typedef enum { DC_BOARD_CAMERA_LIBCAMERA = 0, DC_BOARD_CAMERA_FILES = 1 } dc_board_camera_kind;
+/* write_protect_bias: as-is (the device tree's), disabled, pull-up, pull-down. */
+typedef enum {
+    DC_BOARD_BIAS_AS_IS = 0,
+    DC_BOARD_BIAS_DISABLED,
+    DC_BOARD_BIAS_PULL_UP,
+    DC_BOARD_BIAS_PULL_DOWN
+} dc_board_bias;
 
 typedef struct {
     char name[33];                    /* reported to the host as the board */
@@ -28,6 +35,7 @@ typedef struct {
     char strobe_line[DC_BOARD_STR_MAX];
     char write_protect_line[DC_BOARD_STR_MAX];
     int write_protect_active_low;
+    dc_board_bias write_protect_bias; /* the line's pull, set when it is requested */
     uint32_t debounce_us;
     char store[DC_BOARD_STR_MAX];
     uint32_t pixel_nm;                /* pixel pitch in nm (documentation for the host) */

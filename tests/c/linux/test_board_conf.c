@@ -25,6 +25,7 @@ static void test_values_and_comments(void **state)
                        "gpio_chip = pinctrl-rp1\n"
                        "trigger_line = GPIO17\n"
                        "write_protect_active_low = 1\n"
+                       "write_protect_bias = pull-up\n"
                        "pixel_um = 1.4\n"
                        "serial = CAM-7\n";
     assert_int_equal(parse(&c, text, err, sizeof err), 0);
@@ -37,6 +38,7 @@ static void test_values_and_comments(void **state)
     assert_int_equal(c.baud, 250000);
     assert_int_equal(c.pixel_nm, 1400);
     assert_int_equal(c.write_protect_active_low, 1);
+    assert_int_equal(c.write_protect_bias, DC_BOARD_BIAS_PULL_UP);
     assert_string_equal(c.trigger_line, "GPIO17");
     assert_string_equal(c.serial, "CAM-7");
     assert_string_equal(c.serial_device, "/dev/ttyGS0"); /* default kept */
@@ -71,6 +73,7 @@ static void test_bad_inputs_are_named(void **state)
     expect_error("trigger_line = GPIO17\n", "'gpio_chip' is not set");
     expect_error("store =\n", "must not be empty");
     expect_error("write_protect_active_low = yes\n", "0 or 1");
+    expect_error("write_protect_bias = pullup\n", "b.conf:1: key 'write_protect_bias': must be as-is, pull-up");
     static const char nul[] = "width = 640\nheight\0 = 480\n";
     dc_board_conf c;
     char err[300];
