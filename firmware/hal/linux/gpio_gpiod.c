@@ -94,9 +94,10 @@ void dc_gpiod_close(dc_gpiod *g)
 
 /* Drains the kernel's event queue without waiting. The kernel timestamps
  * each edge, so the debounce holds however late the app polls. The rule
- * stays when the kernel debounces too: edges it lets through are at least
- * twice its period apart, so the rule drops none of them, and it still
- * holds on a chip or kernel that could not debounce. */
+ * stays when the kernel debounces too: rising edges it lets through are
+ * some twice its period apart (the level holds for the period each way), so
+ * the rule drops none of them, and it still holds where the kernel could
+ * not debounce. */
 static uint32_t gpiod_edges(void *ctx)
 {
     dc_gpiod *g = ctx;

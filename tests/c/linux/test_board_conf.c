@@ -98,6 +98,7 @@ static void test_shipped_boards_load(void **state)
         assert_int_equal(c.width, widths[k]);
         assert_int_equal(c.camera, DC_BOARD_CAMERA_LIBCAMERA);
         assert_true(c.gpio_chip[0] != '\0' && c.trigger_line[0] != '\0' && c.write_protect_line[0] != '\0');
+        assert_int_equal(c.write_protect_bias, DC_BOARD_BIAS_PULL_UP); /* the switch pulls to ground */
     }
     dc_board_conf c;
     char err[300];
