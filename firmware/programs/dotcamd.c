@@ -137,6 +137,10 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
         }
         dc_program_on_close(p, close_gpiod, &b->gpiod);
         cfg->gpio = dc_gpiod_hal(&b->gpiod);
+        /* Which library and debounce a board runs with, for its log. */
+        fprintf(stderr, "dotcamd: gpio: chip %s through libgpiod %s, trigger debounce %u us%s\n", conf->gpio_chip,
+                dc_gpiod_api == 2 ? "2" : "1.6", (unsigned)conf->debounce_us,
+                b->gpiod.kernel_debounce_us != 0 ? " (the kernel's too)" : "");
         if (conf->strobe_line[0] != '\0') {
             b->strobed.inner = cfg->camera;
             b->strobed.gpio = &b->gpiod;

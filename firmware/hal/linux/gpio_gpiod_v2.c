@@ -76,7 +76,7 @@ static struct gpiod_chip *lookup(const char *descr, const char *dir)
     size_t dir_len = strlen(dir);
     int why = 0, len;
     if (all_digits(descr)) {
-        len = snprintf(path, sizeof path, "%s/gpiochip%s", dir, descr);
+        len = snprintf(path, sizeof path, "%s/gpiochip%lu", dir, strtoul(descr, NULL, 10)); /* "04" is 4 */
     } else {
         struct gpiod_chip *chip = open_by_label(dir, descr, &why);
         if (chip != NULL)

@@ -7,6 +7,7 @@
 #include <errno.h>
 #include <gpiod.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "tests/c/linux/fake_gpiod.h"
@@ -79,7 +80,7 @@ struct gpiod_chip *gpiod_chip_open_lookup(const char *descr)
     size_t n = strlen(descr), dir = strlen(fake_gpiod_dir);
     if (strspn(descr, "0123456789") == n) {
         char name[32];
-        snprintf(name, sizeof name, "gpiochip%s", descr);
+        snprintf(name, sizeof name, "gpiochip%lu", strtoul(descr, NULL, 10));
         return open_name(name);
     }
     struct gpiod_chip *chip = open_label(descr);

@@ -105,16 +105,17 @@ static void test_offset_instead_of_name(void **state)
     assert_non_null(strstr(err, "trigger line '8' not found on chip gpiochip4"));
 }
 
-/* 1.6's gpiod_chip_open_lookup rules: a label, a name in /dev, a number, a
- * path; a label first, so a chip labelled like another's name wins. */
+/* 1.6's gpiod_chip_open_lookup rules: a label, a name in /dev, a number (as
+ * a number: 04 is 4), a path; a label first, so a chip labelled like
+ * another's name wins. */
 static void test_chip_by_label_name_number_or_path(void **state)
 {
     (void)state;
     char path[128];
     two_chips(); /* makes fake_gpiod_dir */
     snprintf(path, sizeof path, "%s/gpiochip4", fake_gpiod_dir);
-    const char *descr[4] = {"pinctrl-rp1", "gpiochip4", "4", path};
-    for (int k = 0; k < 4; k++) {
+    const char *descr[5] = {"pinctrl-rp1", "gpiochip4", "4", "04", path};
+    for (int k = 0; k < 5; k++) {
         two_chips();
         dc_gpiod g;
         dc_gpiod_config c = board();
