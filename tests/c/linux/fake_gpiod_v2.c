@@ -8,6 +8,7 @@
 #include <gpiod.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "tests/c/linux/fake_gpiod.h"
 
@@ -72,11 +73,13 @@ static void release(void *p)
 
 bool gpiod_is_gpiochip_device(const char *path) { return fake_gpiod_chip_at(path) != NULL; }
 
+/* A file that is there but no chip (gpiochip-notes) is refused as libgpiod
+ * refuses a file that is no GPIO character device. */
 struct gpiod_chip *gpiod_chip_open(const char *path)
 {
     fake_gpiod_chip *c = fake_gpiod_chip_at(path);
     if (c == NULL || c->open_errno != 0) {
-        errno = c == NULL ? ENOENT : c->open_errno;
+        errno = c != NULL ? c->open_errno : access(path, F_OK) == 0 ? ENOTTY : ENOENT;
         return NULL;
     }
     struct gpiod_chip *chip = object(sizeof *chip);
