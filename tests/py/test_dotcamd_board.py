@@ -110,7 +110,9 @@ def test_hal_linux_unit_tests_pass() -> None:
     names = {p.name for p in UNIT_TESTS}
     want = {"test_board_conf", "test_camera_file", "test_gpiod_v2", "test_link_termios"}
     # The 1.6 back-end's tests build where the host's libgpiod is 1.6.
-    gpiod = subprocess.run(["pkg-config", "--modversion", "libgpiod"], capture_output=True, text=True, check=False)
+    gpiod = subprocess.run(
+        ["pkg-config", "--modversion", "libgpiod"], capture_output=True, text=True, check=False
+    )
     if gpiod.stdout.startswith("1."):
         want.add("test_gpiod_v1")
     assert want <= names, f"{sorted(want - names)} missing from {UNIT_TEST_DIR}: run `make firmware`"
