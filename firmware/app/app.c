@@ -213,12 +213,31 @@ static void fill_wire_dot(dc_wire_dot *w, const dc_dot *d, const dc_calib *measu
     }
 }
 
+/* The first failure of a run goes to the host as an error LOG with the
+ * camera's reason; the DOTS stream pauses while the camera fails, so the host
+ * reads why instead of only seeing frames stop. The rest of the run is counted. */
+static void report_camera_failure(dc_app *app)
+{
+    const char *why = app->cfg.camera.last_error != NULL ? app->cfg.camera.last_error(app->cfg.camera.ctx) : NULL;
+    char text[DC_WIRE_TEXT_MAX + 1];
+    snprintf(text, sizeof text, "camera: %s", why != NULL && why[0] != '\0' ? why : "capture failed");
+    dc_app_send_log(app, DC_LOG_ERROR, text);
+}
+
 static void capture_and_detect(dc_app *app)
 {
     dc_camera_frame frame;
     if (app->cfg.camera.capture(app->cfg.camera.ctx, &frame) != 0) {
         app->n.capture_errors++;
+        if (app->n.failing++ == 0)
+            report_camera_failure(app);
         return;
+    }
+    if (app->n.failing != 0) {
+        char text[80];
+        snprintf(text, sizeof text, "camera: frames again after %lu failed captures", (unsigned long)app->n.failing);
+        dc_app_send_log(app, DC_LOG_INFO, text);
+        app->n.failing = 0;
     }
     dc_detect_params params;
     memset(&params, 0, sizeof params);

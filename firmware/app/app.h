@@ -42,6 +42,7 @@ typedef struct {
     uint32_t frames;         /* frames captured and detected */
     uint32_t dropped;        /* DOTS the host was too slow for, and missed trigger edges */
     uint32_t capture_errors; /* camera failures */
+    uint32_t failing;        /* failed captures since the last good one (one LOG per run of them) */
     uint32_t encode_errors;  /* DOTS that could not be encoded */
     uint32_t link_errors;    /* failed link reads or writes */
     uint64_t detect_total_us;

@@ -117,6 +117,7 @@ static void answer_start_stream(dc_app *app, const dc_frame *f, const dc_msg_sta
     app->trigger_seen = app->cfg.gpio.trigger_edges(app->cfg.gpio.ctx);
     app->captures_pending = 0;
     app->rate_count = 0;
+    app->n.failing = 0; /* a camera still failing is reported to this stream again */
     app->state = DC_APP_STREAMING;
     dc_app_send_ack(app, f->type, f->seq, rate);
 }

@@ -27,6 +27,10 @@ typedef struct {
     /* Takes one frame now (blocking for at most one frame time). Returns 0,
      * or -1 when the sensor failed (the app counts it and goes on). */
     int (*capture)(void *ctx, dc_camera_frame *frame);
+    /* Optional (NULL: no reason is known): after a capture that returned
+     * -1, one line saying why (a request failed, the camera disconnected),
+     * for the host's LOG. Valid until the next capture. */
+    const char *(*last_error)(void *ctx);
 } dc_camera;
 
 #endif

@@ -62,6 +62,12 @@ static void strobed_info(void *ctx, dc_camera_info *info)
     s->inner.get_info(s->inner.ctx, info);
 }
 
+static const char *strobed_last_error(void *ctx)
+{
+    strobed_camera *s = ctx;
+    return s->inner.last_error != NULL ? s->inner.last_error(s->inner.ctx) : NULL;
+}
+
 static int strobed_capture(void *ctx, dc_camera_frame *frame)
 {
     strobed_camera *s = ctx;
@@ -133,7 +139,7 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
         if (conf->strobe_line[0] != '\0') {
             b->strobed.inner = cfg->camera;
             b->strobed.gpio = &b->gpiod;
-            cfg->camera = (dc_camera){&b->strobed, strobed_info, strobed_capture};
+            cfg->camera = (dc_camera){&b->strobed, strobed_info, strobed_capture, strobed_last_error};
         }
     } else {
         b->value_gpio.write_protect_path = b->write_protect_file;

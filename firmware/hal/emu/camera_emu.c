@@ -150,6 +150,6 @@ static int capture(void *ctx, dc_camera_frame *frame)
 
 dc_camera dc_emu_cam_hal(dc_emu_cam *c)
 {
-    dc_camera h = {c, get_info, capture};
+    dc_camera h = {c, get_info, capture, NULL};
     return h;
 }

@@ -176,7 +176,7 @@ static int files_capture(void *ctx, dc_camera_frame *frame)
 
 dc_camera dc_linux_files_cam_hal(dc_linux_files_cam *c)
 {
-    dc_camera h = {c, files_info, files_capture};
+    dc_camera h = {c, files_info, files_capture, NULL};
     return h;
 }
 

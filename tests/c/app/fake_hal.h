@@ -12,7 +12,8 @@
  * every write fail. Each capture takes 1 ms of the fake clock (F.capture_us,
  * when set); with
  * F.paint set, it draws each frame's pixels from the frame's sequence
- * number (the pixels are F.pixels otherwise).
+ * number (the pixels are F.pixels otherwise). While F.capture_fails is
+ * set, captures fail and the camera's last_error says F.capture_why.
  *
  * The stores: F.calib holds the calibration record, F.key the station key
  * (a test passes it as the key store only when it wants one). A store counts
@@ -59,6 +60,8 @@ static struct {
     blob_store calib, key;
     void (*paint)(uint8_t *pixels, uint32_t sequence);
     uint16_t host_seq; /* the host's last frame number */
+    int capture_fails;
+    const char *capture_why; /* NULL: the camera gives no reason */
 } F;
 
 static int32_t link_read(void *ctx, uint8_t *buf, size_t cap)
@@ -103,12 +106,20 @@ static int cam_capture(void *ctx, dc_camera_frame *frame)
 {
     (void)ctx;
     F.now += F.capture_us ? F.capture_us : 1000;
+    if (F.capture_fails)
+        return -1;
     frame->sequence = ++F.seq;
     if (F.paint != NULL)
         F.paint(F.pixels, frame->sequence);
     dc_image_init(&frame->image, CAM_W, CAM_H, CAM_W, F.pixels);
     frame->timestamp_us = F.now;
     return 0;
+}
+
+static const char *cam_last_error(void *ctx)
+{
+    (void)ctx;
+    return F.capture_why;
 }
 
 static dc_store_status store_load(void *ctx, uint8_t *buf, size_t cap, size_t *len, uint8_t *slot)
@@ -169,7 +180,7 @@ static void fake_start_app(const char *serial, int with_key_store)
 {
     dc_app_config cfg;
     memset(&cfg, 0, sizeof cfg);
-    cfg.camera = (dc_camera){NULL, cam_info, cam_capture};
+    cfg.camera = (dc_camera){NULL, cam_info, cam_capture, cam_last_error};
     cfg.link = (dc_link){NULL, link_read, link_write, link_wait};
     cfg.gpio = (dc_gpio){NULL, gpio_edges, gpio_wp};
     cfg.store = (dc_store){&F.calib, store_load, store_save, store_error};

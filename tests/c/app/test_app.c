@@ -34,6 +34,8 @@ static int setup(void **state)
 typedef struct {
     int count;
     int dots;
+    int logs;
+    dc_msg log; /* the first LOG */
     uint32_t last_frame_id;
     dc_msg last;         /* last non-DOTS answer */
     uint16_t last_seq;
@@ -49,6 +51,9 @@ static void take_answer(void *ctx, const dc_frame *f, dc_msg *m)
         assert_true(m->u.dots.frame_id > a->last_frame_id); /* rising, gaps allowed */
         a->last_frame_id = m->u.dots.frame_id;
         a->dots++;
+    } else if (f->type == DC_MSG_LOG) {
+        if (a->logs++ == 0)
+            a->log = *m;
     } else {
         a->last = *m;
         a->last_seq = f->seq;
@@ -166,6 +171,53 @@ static void test_free_run_streams_dots(void **state)
     uint32_t frames = APP.n.frames;
     run(50);
     assert_int_equal(APP.n.frames, frames); /* stopped */
+}
+
+/* A camera that fails mid-stream: the host gets one error LOG with the
+ * camera's reason (not one per frame) and no DOTS meanwhile; when frames come
+ * back it is told so and the DOTS go on. */
+static void test_camera_failing_mid_stream_is_reported_once(void **state)
+{
+    (void)state;
+    set_target("dots:8x6:24");
+    start_stream(DC_STREAM_FREE_RUN, 10000);
+    run(100);
+    answers a;
+    host_read(&a);
+    assert_true(a.dots > 0);
+    assert_int_equal(a.logs, 0);
+    F.capture_fails = 1;
+    F.capture_why = "camera imx708 disconnected (cable, power or its driver)";
+    run(400);
+    host_read(&a);
+    assert_int_equal(a.dots, 0);
+    assert_int_equal(a.logs, 1);
+    assert_int_equal(a.log.u.log.level, DC_LOG_ERROR);
+    assert_string_equal(a.log.u.log.text.text, "camera: camera imx708 disconnected (cable, power or its driver)");
+    uint32_t failed = APP.n.capture_errors;
+    assert_true(failed > 10);
+    F.capture_fails = 0;
+    run(100);
+    host_read(&a);
+    assert_true(a.dots > 0);
+    assert_int_equal(a.logs, 1);
+    assert_int_equal(a.log.u.log.level, DC_LOG_INFO);
+    char want[80];
+    snprintf(want, sizeof want, "camera: frames again after %lu failed captures", (unsigned long)failed);
+    assert_string_equal(a.log.u.log.text.text, want);
+    /* A camera with no reason of its own still says that it failed; a new
+     * stream hears of a failure that goes on. */
+    F.capture_fails = 1;
+    F.capture_why = NULL;
+    run(50);
+    host_read(&a);
+    assert_int_equal(a.logs, 1);
+    assert_string_equal(a.log.u.log.text.text, "camera: capture failed");
+    start_stream(DC_STREAM_FREE_RUN, 10000);
+    run(50);
+    host_read(&a);
+    assert_int_equal(a.logs, 1);
+    assert_string_equal(a.log.u.log.text.text, "camera: capture failed");
 }
 
 static void test_host_never_reads(void **state)
@@ -349,5 +401,6 @@ DC_TEST_MAIN(
     cmocka_unit_test_setup_teardown(test_host_never_reads, setup, teardown),
     cmocka_unit_test_setup_teardown(test_slow_host_gets_whole_frames, setup, teardown),
     cmocka_unit_test_setup_teardown(test_garbage_and_reconnect, setup, teardown),
+    cmocka_unit_test_setup_teardown(test_camera_failing_mid_stream_is_reported_once, setup, teardown),
     cmocka_unit_test_setup_teardown(test_trigger_and_single_modes, setup, teardown),
     cmocka_unit_test_setup_teardown(test_write_and_read_calibration, setup, teardown))

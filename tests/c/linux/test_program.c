@@ -150,7 +150,7 @@ static int fake_open(void *ctx, dc_program *p, dc_app_config *cfg)
     dc_program_on_close(p, mark_closed, &marks[1]);
     if (f->fail_open_late)
         return -1;
-    cfg->camera = (dc_camera){NULL, cam_info, cam_capture};
+    cfg->camera = (dc_camera){NULL, cam_info, cam_capture, NULL};
     cfg->link = (dc_link){NULL, link_read, link_write, link_wait};
     cfg->gpio = (dc_gpio){NULL, gpio_edges, gpio_wp};
     cfg->clock = (dc_clock){NULL, clock_now};
