@@ -50,30 +50,43 @@ static int serial_from_device_tree(char *out, size_t cap)
     return -1;
 }
 
-/* A camera that lights the strobe/LED line while it captures. */
+/* Every back-end's camera as the app sees it: lit by the strobe/LED line
+ * while it captures (when the board has one), and its failures in the log
+ * (the journal): the first of a run with the camera's reason, and when
+ * frames come back, never a line per frame. */
 typedef struct {
     dc_camera inner;
-    dc_gpiod *gpio;
-} strobed_camera;
+    dc_gpiod *strobe; /* NULL: no strobe line */
+    int failing;
+} watched_camera;
 
-static void strobed_info(void *ctx, dc_camera_info *info)
+static void watched_info(void *ctx, dc_camera_info *info)
 {
-    strobed_camera *s = ctx;
+    watched_camera *s = ctx;
     s->inner.get_info(s->inner.ctx, info);
 }
 
-static const char *strobed_last_error(void *ctx)
+static const char *watched_last_error(void *ctx)
 {
-    strobed_camera *s = ctx;
+    watched_camera *s = ctx;
     return s->inner.last_error != NULL ? s->inner.last_error(s->inner.ctx) : NULL;
 }
 
-static int strobed_capture(void *ctx, dc_camera_frame *frame)
+static int watched_capture(void *ctx, dc_camera_frame *frame)
 {
-    strobed_camera *s = ctx;
-    dc_gpiod_set_strobe(s->gpio, 1);
+    watched_camera *s = ctx;
+    if (s->strobe != NULL)
+        dc_gpiod_set_strobe(s->strobe, 1);
     int r = s->inner.capture(s->inner.ctx, frame);
-    dc_gpiod_set_strobe(s->gpio, 0);
+    if (s->strobe != NULL)
+        dc_gpiod_set_strobe(s->strobe, 0);
+    if (r != 0 && !s->failing) {
+        const char *why = watched_last_error(s);
+        fprintf(stderr, "dotcamd: camera: %s\n", why != NULL && why[0] != '\0' ? why : "capture failed");
+    } else if (r == 0 && s->failing) {
+        fprintf(stderr, "dotcamd: camera: frames again\n");
+    }
+    s->failing = r != 0;
     return r;
 }
 
@@ -86,7 +99,7 @@ typedef struct {
     dc_linux_serial link;
     dc_gpiod gpiod;
     dc_linux_gpio value_gpio;
-    strobed_camera strobed;
+    watched_camera watched;
 } board;
 
 static void close_files(void *files) { dc_linux_files_cam_close(files); }
@@ -136,15 +149,14 @@ static int open_board(void *ctx, dc_program *p, dc_app_config *cfg)
         }
         dc_program_on_close(p, close_gpiod, &b->gpiod);
         cfg->gpio = dc_gpiod_hal(&b->gpiod);
-        if (conf->strobe_line[0] != '\0') {
-            b->strobed.inner = cfg->camera;
-            b->strobed.gpio = &b->gpiod;
-            cfg->camera = (dc_camera){&b->strobed, strobed_info, strobed_capture, strobed_last_error};
-        }
+        if (conf->strobe_line[0] != '\0')
+            b->watched.strobe = &b->gpiod;
     } else {
         b->value_gpio.write_protect_path = b->write_protect_file;
         cfg->gpio = dc_linux_gpio_hal(&b->value_gpio);
     }
+    b->watched.inner = cfg->camera;
+    cfg->camera = (dc_camera){&b->watched, watched_info, watched_capture, watched_last_error};
     if (dc_program_open_stores(p, cfg, conf->store,
                                " (check 'store' in the board file and that the folder is writable)",
                                " (check 'store' in the board file)") != 0)

@@ -108,7 +108,7 @@ def test_bad_board_file_names_line_and_key(tmp_path: Path) -> None:
 
 def test_hal_linux_unit_tests_pass() -> None:
     names = {p.name for p in UNIT_TESTS}
-    want = {"test_board_conf", "test_camera_file", "test_gpiod", "test_link_termios"}
+    want = {"test_board_conf", "test_camera_file", "test_gpiod", "test_grey_frame", "test_link_termios"}
     assert want <= names, f"{sorted(want - names)} missing from {UNIT_TEST_DIR}: run `make firmware`"
     for prog in UNIT_TESTS:
         r = subprocess.run(

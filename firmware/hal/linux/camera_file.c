@@ -166,17 +166,25 @@ static int files_capture(void *ctx, dc_camera_frame *frame)
     c->next = (c->next + 1) % c->count;
     int32_t w, h;
     const char *why;
-    if (read_frame(c, k, &w, &h, &why) != 0)
-        return -1; /* a file of another size or gone: a failed frame */
+    if (read_frame(c, k, &w, &h, &why) != 0) { /* a file of another size or gone: a failed frame */
+        snprintf(c->why, sizeof c->why, "image %.255s: %s", c->names[k], why);
+        return -1;
+    }
     dc_image_init(&frame->image, c->width, c->height, c->width, c->pixels);
     frame->timestamp_us = t;
     frame->sequence = ++c->sequence;
     return 0;
 }
 
+static const char *files_last_error(void *ctx)
+{
+    const dc_linux_files_cam *c = ctx;
+    return c->why;
+}
+
 dc_camera dc_linux_files_cam_hal(dc_linux_files_cam *c)
 {
-    dc_camera h = {c, files_info, files_capture, NULL};
+    dc_camera h = {c, files_info, files_capture, files_last_error};
     return h;
 }
 

@@ -29,6 +29,7 @@ typedef struct {
     uint8_t *pixels;
     uint32_t sequence;
     dc_clock clock;
+    char why[300]; /* the last failed frame: "NAME: why", for the host's LOG */
 } dc_linux_files_cam;
 
 int dc_linux_files_cam_open(dc_linux_files_cam *c, const char *dir, double fps, dc_clock clock, char *err,
