@@ -288,6 +288,7 @@ int start_camera(dc_libcamera *c, const dc_libcamera_config *cfg, char *err, siz
                  chosen->layout == DC_GREY_PLANAR ? "grey = Y plane, read in place"
                                                   : "grey = Y bytes, copied out of each frame",
                  grey_format_names().c_str());
+    ControlList controls = start_controls(c, cfg); // said before buffers, which may be what fails
     c->allocator = std::make_unique<FrameBufferAllocator>(c->camera);
     int rc = c->allocator->allocate(c->stream);
     if (rc < 0 || c->allocator->buffers(c->stream).empty()) {
@@ -296,7 +297,6 @@ int start_camera(dc_libcamera *c, const dc_libcamera_config *cfg, char *err, siz
     }
     if (map_buffers(c, err, cap) != 0)
         return -1;
-    ControlList controls = start_controls(c, cfg);
     for (const std::unique_ptr<FrameBuffer> &b : c->allocator->buffers(c->stream)) {
         std::unique_ptr<Request> r = c->camera->createRequest();
         if (!r || r->addBuffer(c->stream, b.get()) < 0) {
