@@ -30,7 +30,7 @@ except ImportError:  # not POSIX
 
 from dotcal.device import protocol
 from dotcal.device.preview import OFF, Preview, PreviewAssembler, PreviewSettings
-from dotcal.device.protocol import Message, MessageType, NakCode
+from dotcal.device.protocol import LogLevel, Message, MessageType, NakCode
 from dotcal.errors import DotcalError
 
 DEFAULT_TIMEOUT_S = 3.0
@@ -111,6 +111,7 @@ class Session:
         self._pending: collections.deque[Message] = collections.deque()
         self.dots: collections.deque[Message] = collections.deque(maxlen=max_dots)
         self.logs: list[Message] = []
+        self._logs_before_last_dots = 0  # len(self.logs) when the last DOTS came
         self.previews: collections.deque[Preview] = collections.deque(maxlen=4)
         self.preview_frames = PreviewAssembler()
         self.bytes_received = 0
@@ -163,6 +164,7 @@ class Session:
         for m in self._decoder.feed(data):
             if m.type == MessageType.DOTS and m.error is None:
                 self.dots.append(m)
+                self._logs_before_last_dots = len(self.logs)
             elif m.type == MessageType.LOG and m.error is None:
                 self.logs.append(m)
             elif m.type == MessageType.PREVIEW_CHUNK:
@@ -208,9 +210,19 @@ class Session:
         while not self.dots:
             left = deadline - time.monotonic()
             if left <= 0:
-                raise LinkError(f"{self.port}: no DOTS frame within the timeout (is the stream started?)")
+                said = self.camera_error()
+                why = f"; the camera reported: {said}" if said else " (is the stream started?)"
+                raise LinkError(f"{self.port}: no DOTS frame within the timeout{why}")
             self._poll(min(left, 0.1))
         return self.dots.popleft()
+
+    def camera_error(self) -> str | None:
+        """The text of the last error LOG the camera sent since its last DOTS (a
+        sensor that failed or disconnected mid-stream: PROTOCOL.md, LOG), or None."""
+        for m in reversed(self.logs[self._logs_before_last_dots :]):
+            if m.fields.get("level") == LogLevel.ERROR:
+                return str(m.fields.get("text", ""))
+        return None
 
     def next_preview(self, timeout: float | None = None) -> Preview:
         """The oldest whole preview not yet taken, waiting for one if needed."""
