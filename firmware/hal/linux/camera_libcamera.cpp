@@ -394,16 +394,23 @@ extern "C" dc_libcamera *dc_libcamera_open(const dc_libcamera_config *cfg, dc_cl
         c->manager.reset();
         return nullptr;
     }
-    std::vector<std::shared_ptr<Camera>> cams = c->manager->cameras();
     std::string want = cfg->camera_id != nullptr ? cfg->camera_id : "";
     std::string seen;
-    for (const std::shared_ptr<Camera> &k : cams) {
-        seen += (seen.empty() ? "" : ", ") + k->id();
-        if (!c->camera && (want.empty() || k->id().find(want) != std::string::npos))
-            c->camera = k;
+    size_t count = 0;
+    {
+        // The list's references must go before the manager does (a Camera
+        // released after it stops is deleted on a thread that has gone:
+        // libcamera 0.4 crashes), so it lives in this block only.
+        std::vector<std::shared_ptr<Camera>> cams = c->manager->cameras();
+        count = cams.size();
+        for (const std::shared_ptr<Camera> &k : cams) {
+            seen += (seen.empty() ? "" : ", ") + k->id();
+            if (!c->camera && (want.empty() || k->id().find(want) != std::string::npos))
+                c->camera = k;
+        }
     }
     if (!c->camera) {
-        if (cams.empty())
+        if (count == 0)
             set_error(err, err_cap,
                       "no camera found by libcamera" + (want.empty() ? std::string() : " (wanted '" + want + "')") +
                           ": check the ribbon cable and its orientation, camera_auto_detect=1 (or the sensor's"
