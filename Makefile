@@ -50,6 +50,7 @@ help:
 	@echo "make bench-emu     emulator frame rate, rendering included"
 	@echo "make bench-station camera frame rate with previews off and on, preview latency, beside OpenCV"
 	@echo "make bench-db      station log: rows/s logged and history-by-serial time on 100,000 rows, SQLite and PostgreSQL"
+	@echo "make bench-jpeg    what the virtual camera's JPEG frames cost in model error against lossless PGMs, per quality"
 	@echo "make deps          install missing system and Python packages"
 	@echo "make vectors       rewrite tests/vectors/ from golden.h, showing what changes (format changes only)"
 
@@ -169,6 +170,10 @@ bench-station: build
 
 bench-db: build
 	$(VPY) tests/bench/bench_db.py
+
+.PHONY: bench-jpeg
+bench-jpeg: build
+	$(VPY) tests/bench/bench_jpeg.py
 
 clean:
 	rm -rf build $(VENV)

@@ -39,9 +39,9 @@ CAMERA_ID = "dotcal-rendered"
 YAML_IN_ROOT = Path("usr/share/libcamera/pipeline/virtual/virtual.yaml")
 
 
-def rig(n_views: int = 12) -> sim.Rig:
+def rig(n_views: int = 12, seed: int = 3) -> sim.Rig:
     """The scenario's camera and poses: the detector rig at WIDTH x HEIGHT."""
-    return sim.detector_rig(WIDTH, HEIGHT, n_views=n_views)
+    return sim.detector_rig(WIDTH, HEIGHT, n_views=n_views, seed=seed)
 
 
 def render(rig_: sim.Rig) -> list[sim.View]:
