@@ -100,7 +100,10 @@ struct dc_libcamera {
 
     void on_disconnected()
     {
-        gone = true;
+        {
+            std::lock_guard<std::mutex> guard(lock); // else capture() could miss the wake-up
+            gone = true;
+        }
         ready.notify_one();
     }
 
