@@ -76,8 +76,10 @@ static void test_file_camera_replays_and_rejects(void **state)
     assert_int_equal(f.image.data[0], 0);
     write_file(dir, "a.pgm", img, 20); /* truncated while running: a failed frame, not a crash */
     assert_int_equal(hal.capture(hal.ctx, &f), -1);
+    assert_string_equal(hal.last_error(hal.ctx), "image a.pgm: pixel data shorter than width x height");
     write_file(dir, "b.pgm", "P5\n5 3\n255\n123456789012345", 26); /* another size */
     assert_int_equal(hal.capture(hal.ctx, &f), -1);
+    assert_string_equal(hal.last_error(hal.ctx), "image b.pgm: size differs from the first image");
     dc_linux_files_cam_close(&cam);
 
     write_file(dir, "a.pgm", img, 20);
