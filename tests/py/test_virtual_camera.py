@@ -18,8 +18,9 @@ own and in bounded time (the subprocess timeout fails a hang).
 
 Environment: DOTCAL_TRIXIE_ROOT (default build/root-trixie), DOTCAL_IN_ROOT
 (the runner, default scripts/in-root.sh), DOTCAL_TRIXIE_DOTCAMD (default
-build/trixie/native/bin/dotcamd, relative to the tree). Without the root the
-test is skipped, unless DOTCAL_TRIXIE_ROOT is set: then it fails.
+build/trixie/native/bin/dotcamd, relative to the tree). Without the root, the
+runner or that dotcamd the test is skipped, unless DOTCAL_TRIXIE_ROOT is set:
+then it fails.
 """
 
 from __future__ import annotations
@@ -76,7 +77,10 @@ def test_dotcamd_finds_configures_and_explains_the_virtual_camera() -> None:
     runner = Path(os.environ.get("DOTCAL_IN_ROOT", ROOT / "scripts" / "in-root.sh"))
     dotcamd = Path(os.environ.get("DOTCAL_TRIXIE_DOTCAMD", ROOT / "build/trixie/native/bin/dotcamd"))
     dotcamd = dotcamd if dotcamd.is_absolute() else ROOT / dotcamd
-    assert dotcamd.exists(), f"{dotcamd} not built: make test-trixie builds it in the root"
+    missing = [str(p) for p in (runner, dotcamd) if not p.exists()]
+    if missing and "DOTCAL_TRIXIE_ROOT" not in os.environ:
+        pytest.skip(f"not built for the Debian 13 root: {', '.join(missing)} (make test-trixie)")
+    assert not missing, f"{', '.join(missing)} missing: make test-trixie builds dotcamd in the root"
     share, conf = _scenario()
     frames = sorted((WORK / "frames").iterdir())
     assert [p.name for p in frames] == ["0.jpg", "1.jpg", "2.jpg", "3.jpg"]
