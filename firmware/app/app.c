@@ -227,7 +227,8 @@ static void capture_and_detect(dc_app *app)
     dc_detect_result res;
     memset(&res, 0, sizeof res);
     uint64_t t0 = dc_app_now_us(app);
-    int rc = dc_detect(&frame.image, &app->target, &params, &app->arena, app->dots, DC_TARGET_MAX_DOTS, &res);
+    int rc = dc_detector_run(&app->detector, &frame.image, &params, &app->arena, app->dots, DC_TARGET_MAX_DOTS,
+                             &res);
     uint64_t dt = dc_app_now_us(app) - t0;
     uint32_t detect_us = dt > 0xFFFFFFFFu ? 0xFFFFFFFFu : (uint32_t)dt;
     dc_arena_release(&app->arena, 0);

@@ -87,7 +87,7 @@ typedef struct {
 
     /* target and stream */
     int has_target;
-    dc_target target;
+    dc_detector detector; /* SET_TARGET's board, with its coded table built there, once */
     dc_app_state state;
     uint8_t mode, flags;
     uint64_t period_us;   /* free-run: time between frames */

@@ -83,8 +83,12 @@ static void answer_set_target(dc_app *app, const dc_frame *f, const dc_msg *m, d
         dc_app_send_nak(app, f->type, f->seq, DC_NAK_BAD_TARGET, text);
         return;
     }
-    app->target = *t;
-    app->has_target = 1;
+    /* the board's coded table is built here, once, not per frame */
+    app->has_target = dc_detector_init(&app->detector, t) == 0;
+    if (!app->has_target) {
+        dc_app_send_nak(app, f->type, f->seq, DC_NAK_BAD_TARGET, "invalid target");
+        return;
+    }
     dc_app_send_ack(app, f->type, f->seq, dc_target_dot_count(t));
 }
 

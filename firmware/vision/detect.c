@@ -50,7 +50,8 @@ size_t dc_detect_arena_bytes(int32_t width, int32_t height, const dc_target *tar
         return 0;
     uint32_t cap = blob_capacity(target);
     size_t blobs = dc_find_blobs_arena_bytes(width, height, cap);
-    size_t grid = dc_grid_arena_bytes(cap, target);
+    /* the grid stage holds dc_detect's code table */
+    size_t grid = dc_grid_arena_bytes(cap, target) + (target->coded ? align16(sizeof(dc_coded_table)) : 0);
     size_t stage = blobs > grid ? blobs : grid; /* each stage releases its scratch */
     /* candidates, the ordering and the other polarity's ordering, then the larger stage */
     return align16((size_t)cap * sizeof(dc_blob)) + 2 * align16(dc_target_dot_count(target) * sizeof(int32_t)) +
@@ -121,8 +122,11 @@ static int grid_rank(dc_grid_status st)
     }
 }
 
-static int run_detect(const dc_image *img, const dc_target *target, const dc_detect_params *params,
-                      dc_arena *arena, dc_dot *dots, uint32_t dots_cap, dc_detect_result *res)
+/* The frame through the pipeline. code: a coded target's window table, or
+ * NULL to build it in the arena for this frame alone (dc_detect). */
+static int run_detect(const dc_image *img, const dc_target *target, const dc_coded_table *code,
+                      const dc_detect_params *params, dc_arena *arena, dc_dot *dots, uint32_t dots_cap,
+                      dc_detect_result *res)
 {
     if (!dc_image_valid(img))
         return fail(res, DC_REASON_BAD_IMAGE);
@@ -155,6 +159,16 @@ static int run_detect(const dc_image *img, const dc_target *target, const dc_det
     res->candidate_count = n;
     if (n == 0)
         return fail(res, DC_REASON_NO_CANDIDATES);
+    if (!target->coded) {
+        code = NULL;
+    } else if (code == NULL) { /* in the grid stage's scratch: the candidate stage has released its own */
+        dc_coded_table *own = dc_arena_alloc(arena, sizeof *own);
+        if (own == NULL)
+            return fail(res, DC_REASON_ARENA_TOO_SMALL);
+        if (dc_coded_table_build(own, target->cols, target->rows) != 0)
+            return fail(res, DC_REASON_BAD_TARGET);
+        code = own;
+    }
 
     /* Majority polarity first; the other one only if that finds no board
      * (a light-dot board can be smaller than dark clutter around it). */
@@ -167,14 +181,14 @@ static int run_detect(const dc_image *img, const dc_target *target, const dc_det
     uint32_t first_count = keep_polarity(blobs, n, first);
     dc_grid_result gres;
     dc_grid_status st =
-        dc_grid_order(blobs, first_count, target, params->allow_partial, arena, board_to_blob, &gres);
+        dc_grid_order(blobs, first_count, target, code, params->allow_partial, arena, board_to_blob, &gres);
     if (st != DC_GRID_FOUND && params->polarity == DC_POLARITY_ANY && first_count < n) {
         int32_t *alt = dc_arena_alloc_array(arena, total, sizeof(int32_t));
         if (alt == NULL)
             return fail(res, DC_REASON_ARENA_TOO_SMALL);
         dc_grid_result gres2;
-        dc_grid_status st2 = dc_grid_order(blobs + first_count, n - first_count, target, params->allow_partial,
-                                           arena, alt, &gres2);
+        dc_grid_status st2 = dc_grid_order(blobs + first_count, n - first_count, target, code,
+                                           params->allow_partial, arena, alt, &gres2);
         if (grid_rank(st2) > grid_rank(st)) {
             st = st2;
             for (uint32_t k = 0; k < total; k++)
@@ -199,8 +213,24 @@ static int run_detect(const dc_image *img, const dc_target *target, const dc_det
     return 0;
 }
 
-int dc_detect(const dc_image *img, const dc_target *target, const dc_detect_params *params, dc_arena *arena,
-              dc_dot *dots, uint32_t dots_cap, dc_detect_result *result)
+int dc_detector_init(dc_detector *det, const dc_target *target)
+{
+    if (det == NULL)
+        return -1;
+    det->target.cols = det->target.rows = 0; /* fails dc_target_validate: every frame says BAD_TARGET */
+    if (target == NULL || dc_target_validate(target) != 0)
+        return -1;
+    if (target->coded && dc_coded_table_build(&det->code, target->cols, target->rows) != 0)
+        return -1;
+    det->target = *target;
+    return 0;
+}
+
+/* Either entry point: the result cleared, the arena's peak measured for
+ * this call and its scratch released. */
+static int detect_frame(const dc_image *img, const dc_target *target, const dc_coded_table *code,
+                        const dc_detect_params *params, dc_arena *arena, dc_dot *dots, uint32_t dots_cap,
+                        dc_detect_result *result)
 {
     dc_detect_result local;
     dc_detect_result *res = result ? result : &local;
@@ -218,10 +248,23 @@ int dc_detect(const dc_image *img, const dc_target *target, const dc_detect_para
     size_t mark = dc_arena_mark(arena);
     size_t caller_peak = arena->peak;
     dc_arena_reset_peak(arena);
-    int rc = run_detect(img, target, params, arena, dots, dots_cap, res);
+    int rc = run_detect(img, target, code, params, arena, dots, dots_cap, res);
     res->arena_peak = arena->peak - mark;
     dc_arena_release(arena, mark);
     if (caller_peak > arena->peak)
         arena->peak = caller_peak;
     return rc;
+}
+
+int dc_detector_run(const dc_detector *det, const dc_image *img, const dc_detect_params *params, dc_arena *arena,
+                    dc_dot *dots, uint32_t dots_cap, dc_detect_result *result)
+{
+    return detect_frame(img, det ? &det->target : NULL, det ? &det->code : NULL, params, arena, dots, dots_cap,
+                        result);
+}
+
+int dc_detect(const dc_image *img, const dc_target *target, const dc_detect_params *params, dc_arena *arena,
+              dc_dot *dots, uint32_t dots_cap, dc_detect_result *result)
+{
+    return detect_frame(img, target, NULL, params, arena, dots, dots_cap, result);
 }

@@ -7,6 +7,7 @@
 #include <stdint.h>
 
 #include "common/arena.h"
+#include "common/coded.h"
 #include "common/image.h"
 #include "common/target.h"
 #include "firmware/vision/blobs.h"
@@ -47,12 +48,32 @@ typedef struct {
     size_t arena_peak;        /* peak scratch bytes of this call */
 } dc_detect_result;
 
-/* Arena bytes enough for any frame up to width x height with this target. */
+/* A detector set up for one board: the target and what depends on it
+ * alone, a coded board's table of window words (common/coded.h), built
+ * once when the target is set rather than for every lattice of every frame.
+ * The caller owns it between frames (the camera keeps it with its state). */
+typedef struct {
+    dc_target target;
+    dc_coded_table code; /* coded targets only */
+} dc_detector;
+
+/* Sets det up for target. Returns 0, or -1 for an invalid target (det
+ * then detects nothing: every frame is BAD_TARGET). */
+int dc_detector_init(dc_detector *det, const dc_target *target);
+
+/* Arena bytes enough for any frame up to width x height with this target,
+ * through either entry point below (dc_detector_run needs a coded board's
+ * table the less). */
 size_t dc_detect_arena_bytes(int32_t width, int32_t height, const dc_target *target);
 
-/* Detects the board. dots must hold dc_target_dot_count(target) entries;
+/* Detects det's board. dots must hold dc_target_dot_count(target) entries;
  * they come out row-major (row 0 col 0 first). Returns 0, or -1 with the
  * reason in *result. */
+int dc_detector_run(const dc_detector *det, const dc_image *img, const dc_detect_params *params, dc_arena *arena,
+                    dc_dot *dots, uint32_t dots_cap, dc_detect_result *result);
+
+/* The same for one frame without a detector: a coded board's table is
+ * built in the arena for this frame alone (tests, tools, the fuzzer). */
 int dc_detect(const dc_image *img, const dc_target *target, const dc_detect_params *params, dc_arena *arena,
               dc_dot *dots, uint32_t dots_cap, dc_detect_result *result);
 

@@ -169,6 +169,13 @@ static int blobs_valid(const dc_blob *blobs, uint32_t count)
     return 1;
 }
 
+/* 1 when code is the window table of the coded board target. */
+static int code_of(const dc_target *target, const dc_coded_table *code)
+{
+    uint32_t windows = (uint32_t)(target->cols - (DC_CODED_WINDOW - 1)) * (target->rows - (DC_CODED_WINDOW - 1));
+    return code != NULL && code->cols == target->cols && code->rows == target->rows && code->count == 4 * windows;
+}
+
 static dc_grid_status finish(dc_grid_result *res, dc_grid_status st)
 {
     res->status = st;
@@ -189,8 +196,8 @@ static void sheared_basis(dc_q16 basis[4], const int8_t a[4])
  * code (grid_coded.h); the one that places most dots wins, and a lattice
  * that covers the whole board ends the search. A lattice the code
  * contradicts makes the frame AMBIGUOUS unless another one is placed. */
-static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target, int allow_partial, dc_arena *arena,
-                                  int32_t *board_to_blob, dc_grid_result *res)
+static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target, const dc_coded_table *code,
+                                  int allow_partial, dc_arena *arena, int32_t *board_to_blob, dc_grid_result *res)
 {
     uint32_t total = dc_target_dot_count(target);
     dc_grid_status st = DC_GRID_NO_GRID;
@@ -212,7 +219,7 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
             continue;
         dc_grid_placement p;
         dc_grid_coded_info info;
-        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, arena, &p, NULL, &info);
+        dc_grid_coded_status cs = dc_grid_coded_place(lat, target, code, arena, &p, NULL, &info);
         if ((cs == DC_GRID_CODED_CONTRADICTED || cs == DC_GRID_CODED_TOO_FEW) && info.shear != 0 &&
             info.agreeing >= 2) {
             /* grown on a sheared basis (a diagonal nearer than an axis step),
@@ -221,8 +228,8 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
             sheared_basis(basis, info.axes);
             nodes = dc_grid_lattice_grow(lat, seed, basis);
             work += nodes;
-            cs = dc_grid_coded_place(lat, target, arena, &p, NULL, &info);
-            }
+            cs = dc_grid_coded_place(lat, target, code, arena, &p, NULL, &info);
+        }
         if (cs == DC_GRID_CODED_E_ARENA)
             return DC_GRID_E_ARENA;
         if (cs == DC_GRID_CODED_CONTRADICTED && best_seed < 0)
@@ -244,7 +251,7 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
     uint8_t *keep = dc_arena_alloc(arena, lat->node_count ? lat->node_count : 1);
     if (keep == NULL)
         return DC_GRID_E_ARENA;
-    if (dc_grid_coded_place(lat, target, arena, &p, keep, NULL) != DC_GRID_CODED_OK)
+    if (dc_grid_coded_place(lat, target, code, arena, &p, keep, NULL) != DC_GRID_CODED_OK)
         return DC_GRID_NO_GRID;
     uint32_t matched = 0;
     for (int32_t r = 0; r < target->rows; r++)
@@ -267,15 +274,17 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
     return DC_GRID_PARTIAL;
 }
 
-dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target, int allow_partial,
-                             dc_arena *arena, int32_t *board_to_blob, dc_grid_result *res)
+dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target,
+                             const dc_coded_table *code, int allow_partial, dc_arena *arena, int32_t *board_to_blob,
+                             dc_grid_result *res)
 {
     dc_grid_result dummy;
     if (res == NULL)
         res = &dummy;
     res->matched = res->lattices = res->largest_lattice = 0;
     if (target == NULL || arena == NULL || board_to_blob == NULL || (blobs == NULL && count > 0) ||
-        dc_target_validate(target) != 0 || (count > 0 && !blobs_valid(blobs, count)))
+        dc_target_validate(target) != 0 || (target->coded && !code_of(target, code)) ||
+        (count > 0 && !blobs_valid(blobs, count)))
         return finish(res, DC_GRID_E_INPUT);
     uint32_t total = dc_target_dot_count(target);
     for (uint32_t k = 0; k < total; k++)
@@ -296,7 +305,7 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
     if (cap < lat.max_nodes)
         lat.max_nodes = cap;
     if (target->coded) {
-        dc_grid_status cst = coded_order(&lat, target, allow_partial, arena, board_to_blob, res);
+        dc_grid_status cst = coded_order(&lat, target, code, allow_partial, arena, board_to_blob, res);
         dc_arena_release(arena, mark);
         return finish(res, cst);
     }

@@ -61,6 +61,7 @@
 #include <stdint.h>
 
 #include "common/arena.h"
+#include "common/coded.h"
 #include "common/target.h"
 #include "firmware/vision/blobs.h"
 
@@ -83,11 +84,14 @@ typedef struct {
 /* Arena bytes dc_grid_order needs for count candidates on this target. */
 size_t dc_grid_arena_bytes(uint32_t count, const dc_target *target);
 
-/* Orders candidates onto the board. board_to_blob must hold
- * dc_target_dot_count(target) entries: entry row * cols + col receives the
- * index into blobs of that dot, or -1 when it has none (PARTIAL). With
- * allow_partial == 0 only FOUND fills it. Returns the status (also in *res). */
-dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target, int allow_partial,
-                             dc_arena *arena, int32_t *board_to_blob, dc_grid_result *res);
+/* Orders candidates onto the board. code: for a coded target its window
+ * table (dc_coded_table_build of its cols x rows, E_INPUT otherwise), else
+ * unused (NULL). board_to_blob must hold dc_target_dot_count(target)
+ * entries: entry row * cols + col receives the index into blobs of that
+ * dot, or -1 when it has none (PARTIAL). With allow_partial == 0 only FOUND
+ * fills it. Returns the status (also in *res). */
+dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target,
+                             const dc_coded_table *code, int allow_partial, dc_arena *arena, int32_t *board_to_blob,
+                             dc_grid_result *res);
 
 #endif

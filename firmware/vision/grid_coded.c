@@ -26,14 +26,18 @@
 #define SHEAR(g) dc_grid_matrix(4 * (g))
 #define ROTATION(r) dc_grid_matrix(r)
 
+#define WINDOW DC_CODED_WINDOW
+#define WINDOW_CELLS (DC_CODED_WINDOW * DC_CODED_WINDOW)
+/* a window word holds one bit per cell */
+typedef char window_word_fits[WINDOW_CELLS <= 16 ? 1 : -1];
+
 static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
 
 size_t dc_grid_coded_bytes(uint32_t count)
 {
     size_t n = count ? count : 1;
-    /* the table, bits, flags and votes here, and grid.c's keep */
-    return align16(sizeof(dc_coded_table)) + 3 * align16(n) +
-           align16(n * sizeof(dc_grid_placement)) + 80;
+    /* bits, flags and votes here, and grid.c's keep (the code table is the caller's) */
+    return 3 * align16(n) + align16(n * sizeof(dc_grid_placement)) + 80;
 }
 
 static const dc_blob *node_blob(const dc_grid_lattice *lat, int32_t node) { return &lat->blobs[lat->nodes[node].blob]; }
@@ -107,16 +111,59 @@ static uint8_t classify(const dc_grid_lattice *lat, uint32_t i, int64_t rq2)
     return UNREAD;
 }
 
+typedef struct {
+    const dc_grid_lattice *lat;
+    const dc_target *tg;
+    const dc_coded_table *code;
+    uint8_t *bit;  /* per node: 0 small, 1 big, UNREAD */
+    uint8_t *flag; /* per node: FLAG_DROPPED, FLAG_COVERED, FLAG_ROUGH */
+    dc_grid_placement *votes;
+} reader;
+
+#define FLAG_DROPPED 1u
+#define FLAG_COVERED 2u
+#define FLAG_ROUGH 4u
+
+/* Step 1 of grid_coded.h, for every node. */
+static void classify_nodes(const reader *rd, dc_grid_coded_info *info)
+{
+    const dc_target *tg = rd->tg;
+    int64_t rq2 = ((int64_t)tg->diameter_um * tg->diameter_um << 16) / ((int64_t)tg->pitch_um * tg->pitch_um);
+    for (uint32_t i = 0; i < rd->lat->node_count; i++) {
+        rd->bit[i] = classify(rd->lat, i, rq2);
+        rd->flag[i] = 0;
+        info->classified += rd->bit[i] != UNREAD;
+    }
+}
+
+/* Reading g's coordinates (a, b) of lattice cell (s, t): SHEAR(g)^-1 (s, t),
+ * the adjugate, as SHEAR(g) has determinant 1. A window is read from each
+ * node as its top-left cell. */
+static void window_origin(const int8_t *h, int32_t s, int32_t t, int32_t *a, int32_t *b)
+{
+    *a = h[3] * s - h[1] * t;
+    *b = -h[2] * s + h[0] * t;
+}
+
+/* Lattice cell (s, t) of cell k (bit k of the word: column k % WINDOW, row
+ * k / WINDOW) of the window whose top-left cell is (a0, b0) in reading h. */
+static void window_cell(const int8_t *h, int32_t a0, int32_t b0, int32_t k, int32_t *s, int32_t *t)
+{
+    int32_t ua = a0 + k % WINDOW, ub = b0 + k / WINDOW;
+    *s = h[0] * ua + h[1] * ub;
+    *t = h[2] * ua + h[3] * ub;
+}
+
 /* Placement of the board on the lattice when the window with top-left
  * cell (a0, b0) in the reading's coordinates (lattice = SHEAR(g) x those)
  * reads board window (r0, c0) turned r times. */
 static dc_grid_placement window_placement(int32_t g, int32_t a0, int32_t b0, int32_t r0, int32_t c0, int32_t r)
 {
-    /* board cell (a, b) of the window sits at window cell (i, j) = (b, 3 - a)
-     * after one quarter turn (coded.h's dc_coded_rotate) */
+    /* board cell (a, b) of the window sits at window cell (i, j) =
+     * (b, WINDOW - 1 - a) after one quarter turn (coded.h's dc_coded_rotate) */
     int32_t i = 0, j = 0;
     for (int32_t k = 0; k < r; k++) {
-        int32_t ni = j, nj = 3 - i;
+        int32_t ni = j, nj = WINDOW - 1 - i;
         i = ni;
         j = nj;
     }
@@ -134,36 +181,22 @@ static int same_placement(const dc_grid_placement *a, const dc_grid_placement *b
     return a->m == b->m && a->ts == b->ts && a->tt == b->tt;
 }
 
-typedef struct {
-    const dc_grid_lattice *lat;
-    const dc_target *tg;
-    const dc_coded_table *table;
-    const uint8_t *bit;
-    uint8_t *flag; /* per node: FLAG_DROPPED, FLAG_COVERED */
-    dc_grid_placement *votes;
-} reader;
-
-#define FLAG_DROPPED 1u
-#define FLAG_COVERED 2u
-#define FLAG_ROUGH 4u
-
-/* Reads every complete window of reading g (each has a node at its top-left
- * cell, so each node is tried as one); the matches' votes go to votes, and
- * their count is returned. */
+/* Step 2: reads every complete window of reading g; the matches' votes go
+ * to rd->votes, and their count is returned. */
 static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uint32_t *matched)
 {
     const dc_grid_lattice *lat = rd->lat;
     const int8_t *h = SHEAR(g);
     uint32_t n = 0;
     for (uint32_t q = 0; q < lat->node_count; q++) {
-        /* SHEAR(g) has determinant 1: its inverse is its adjugate */
-        int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
-        int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
+        int32_t a0, b0;
+        window_origin(h, lat->nodes[q].s, lat->nodes[q].t, &a0, &b0);
         uint32_t w = 0;
         int complete = 1;
-        for (int32_t k = 0; k < 16 && complete; k++) {
-            int32_t ua = a0 + k % 4, ub = b0 + k / 4;
-            int32_t node = dc_grid_cell(lat, h[0] * ua + h[1] * ub, h[2] * ua + h[3] * ub);
+        for (int32_t k = 0; k < WINDOW_CELLS && complete; k++) {
+            int32_t s, t;
+            window_cell(h, a0, b0, k, &s, &t);
+            int32_t node = dc_grid_cell(lat, s, t);
             if (node < 0 || rd->bit[node] == UNREAD)
                 complete = 0;
             else
@@ -173,7 +206,7 @@ static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uin
             continue;
         (*windows)++;
         int32_t r0, c0, rot;
-        if (!dc_coded_table_find(rd->table, (uint16_t)w, &r0, &c0, &rot))
+        if (!dc_coded_table_find(rd->code, (uint16_t)w, &r0, &c0, &rot))
             continue;
         (*matched)++;
         rd->votes[n++] = window_placement(g, a0, b0, r0, c0, rot);
@@ -181,30 +214,58 @@ static uint32_t read_windows(const reader *rd, int32_t g, uint32_t *windows, uin
     return n;
 }
 
-/* Step 5 of grid_coded.h: flags covered the nodes of every window of
- * reading g whose 16 nodes are all present, none dropped, and at most one
- * of them unread or of the other size than the code has under p (a misread
- * dot leaves its windows one off, and the placement is known now). */
-static void cover_windows(const reader *rd, int32_t g, const dc_grid_placement *p)
+/* The vote most of the n votes agree with (the first such), and how many. */
+static uint32_t most_voted(const dc_grid_placement *votes, uint32_t n, uint32_t *count)
 {
-    const dc_grid_lattice *lat = rd->lat;
-    const int8_t *h = SHEAR(g);
-    for (uint32_t q = 0; q < lat->node_count; q++) {
-        int32_t s0 = lat->nodes[q].s, t0 = lat->nodes[q].t;
-        int32_t a0 = h[3] * s0 - h[1] * t0, b0 = -h[2] * s0 + h[0] * t0;
-        int32_t cells[16], errors = 0, k;
-        for (k = 0; k < 16 && errors <= 1; k++) {
-            int32_t ua = a0 + k % 4, ub = b0 + k / 4, ls = h[0] * ua + h[1] * ub, lt = h[2] * ua + h[3] * ub;
-            int32_t node = dc_grid_cell(lat, ls, lt), row, col;
-            if (node < 0 || (rd->flag[node] & FLAG_DROPPED) || !dc_grid_placed_board(rd->tg, p, ls, lt, &row, &col))
-                break;
-            errors += rd->bit[node] != dc_coded_bit(rd->tg->cols, rd->tg->rows, row, col);
-            cells[k] = node;
+    uint32_t top = 0, top_n = 0;
+    for (uint32_t x = 0; x < n; x++) {
+        uint32_t c = 0;
+        for (uint32_t y = 0; y < n; y++)
+            c += same_placement(&votes[x], &votes[y]);
+        if (c > top_n) {
+            top_n = c;
+            top = x;
         }
-        if (k == 16 && errors <= 1)
-            for (k = 0; k < 16; k++)
-                rd->flag[cells[k]] |= FLAG_COVERED;
     }
+    *count = top_n;
+    return top;
+}
+
+/* Steps 2 and 3 over every reading. Under strong foreshortening a lattice
+ * can grow on a basis other than the board's axes (a diagonal or a second
+ * neighbour taken for an axis one); its windows are then read along
+ * u = SHEAR(g)^-1 (s, t), for each g. The reading whose windows agree most
+ * is the lattice's, its placement *p; any other vote of it contradicts, and
+ * a rival reading (see RIVAL_SHARE) makes the lattice ambiguous. */
+static dc_grid_coded_status choose_placement(const reader *rd, dc_grid_placement *p, int32_t *reading,
+                                             dc_grid_coded_info *info)
+{
+    uint32_t nv = 0, best_n = 0, rival_n = 0;
+    int32_t best_g = 0;
+    for (int32_t g = 0; g < SHEARS; g++) {
+        uint32_t windows = 0, matched = 0, top_n;
+        uint32_t n = read_windows(rd, g, &windows, &matched);
+        uint32_t top = most_voted(rd->votes, n, &top_n);
+        if (top_n > best_n) {
+            rival_n = best_n;
+            best_n = top_n;
+            best_g = g;
+            nv = n;
+            *p = rd->votes[top]; /* the next reading overwrites the votes */
+            info->windows = windows;
+            info->matched = matched;
+        } else if (top_n > rival_n) {
+            rival_n = top_n;
+        }
+    }
+    info->agreeing = best_n;
+    info->shear = (uint32_t)best_g;
+    for (int k = 0; k < 4; k++)
+        info->axes[k] = SHEAR(best_g)[k];
+    *reading = best_g;
+    if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
+        return DC_GRID_CODED_CONTRADICTED;
+    return best_n == 0 ? DC_GRID_CODED_TOO_FEW : DC_GRID_CODED_OK;
 }
 
 static int32_t live_node(const reader *rd, const dc_grid_placement *p, int32_t r, int32_t c)
@@ -250,6 +311,70 @@ static int smooth_by_dropping(const reader *rd, const dc_grid_placement *p, uint
     return n <= max_drops;
 }
 
+/* Steps 3 and 4: a node the placement puts off the board is misplaced and
+ * dropped, and counts with the rough ones against the limit. */
+static dc_grid_coded_status drop_misplaced(const reader *rd, const dc_grid_placement *p, dc_grid_coded_info *info)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    uint32_t off_board = 0;
+    for (uint32_t i = 0; i < lat->node_count; i++) {
+        int32_t row, col;
+        if (!dc_grid_placed_board(rd->tg, p, lat->nodes[i].s, lat->nodes[i].t, &row, &col)) {
+            rd->flag[i] |= FLAG_DROPPED;
+            off_board++;
+        }
+    }
+    uint32_t max_drops = lat->node_count / DROP_SHARE;
+    if (off_board > max_drops || !smooth_by_dropping(rd, p, max_drops - off_board, &info->dropped))
+        return DC_GRID_CODED_CONTRADICTED;
+    return DC_GRID_CODED_OK;
+}
+
+/* Step 4's last check: few enough read nodes disagree with the code. */
+static dc_grid_coded_status check_code(const reader *rd, const dc_grid_placement *p, dc_grid_coded_info *info)
+{
+    const dc_target *tg = rd->tg;
+    uint32_t read = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t node = live_node(rd, p, r, c);
+            if (node < 0 || rd->bit[node] == UNREAD)
+                continue;
+            read++;
+            info->mismatched += rd->bit[node] != dc_coded_bit(tg->cols, tg->rows, r, c);
+        }
+    if (info->mismatched > 1 && info->mismatched * MISMATCH_SHARE > read)
+        return DC_GRID_CODED_CONTRADICTED;
+    return DC_GRID_CODED_OK;
+}
+
+/* Step 5 of grid_coded.h: flags covered the nodes of every window of
+ * reading g whose cells are all present, none dropped, and at most one
+ * of them unread or of the other size than the code has under p (a misread
+ * dot leaves its windows one off, and the placement is known now). */
+static void cover_windows(const reader *rd, int32_t g, const dc_grid_placement *p)
+{
+    const dc_grid_lattice *lat = rd->lat;
+    const int8_t *h = SHEAR(g);
+    for (uint32_t q = 0; q < lat->node_count; q++) {
+        int32_t a0, b0;
+        window_origin(h, lat->nodes[q].s, lat->nodes[q].t, &a0, &b0);
+        int32_t cells[WINDOW_CELLS], errors = 0, k;
+        for (k = 0; k < WINDOW_CELLS && errors <= 1; k++) {
+            int32_t ls, lt, row, col;
+            window_cell(h, a0, b0, k, &ls, &lt);
+            int32_t node = dc_grid_cell(lat, ls, lt);
+            if (node < 0 || (rd->flag[node] & FLAG_DROPPED) || !dc_grid_placed_board(rd->tg, p, ls, lt, &row, &col))
+                break;
+            errors += rd->bit[node] != dc_coded_bit(rd->tg->cols, rd->tg->rows, row, col);
+            cells[k] = node;
+        }
+        if (k == WINDOW_CELLS && errors <= 1)
+            for (k = 0; k < WINDOW_CELLS; k++)
+                rd->flag[cells[k]] |= FLAG_COVERED;
+    }
+}
+
 /* Step 5: a node no agreeing window covers is kept when it continues both
  * its row and its column smoothly from two covered nodes (and then counts
  * as covered). One line would not do: at the edge of a lattice a dot one
@@ -269,131 +394,37 @@ static int extends_covered(const reader *rd, const dc_grid_placement *p, int32_t
     return along[0] && along[1];
 }
 
-static dc_grid_coded_status finish(dc_arena *arena, size_t mark, dc_grid_coded_status st)
+/* Step 5: grows the covered part along smooth rows and columns, over the
+ * dots whose windows did not read (a misread dot and its neighbours). */
+static void grow_covered(const reader *rd, const dc_grid_placement *p)
 {
-    dc_arena_release(arena, mark);
-    return st;
-}
-
-dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_target *tg, dc_arena *arena,
-                                         dc_grid_placement *out, uint8_t *keep, dc_grid_coded_info *info)
-{
-    dc_grid_coded_info local;
-    if (info == NULL)
-        info = &local;
-    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
-    info->dropped = info->reported = info->shear = 0;
-    for (int k = 0; k < 4; k++)
-        info->axes[k] = SHEAR(0)[k];
-    if (keep != NULL)
-        for (uint32_t i = 0; i < lat->node_count; i++)
-            keep[i] = 0;
-    uint32_t total = dc_target_dot_count(tg);
-    if (lat->node_count < DC_GRID_CODED_MIN_DOTS && lat->node_count < total)
-        return DC_GRID_CODED_TOO_FEW;
-    size_t mark = dc_arena_mark(arena);
-    dc_coded_table *table = dc_arena_alloc(arena, sizeof *table);
-    uint8_t *bit = dc_arena_alloc(arena, lat->node_count);
-    uint8_t *flag = dc_arena_alloc(arena, lat->node_count);
-    dc_grid_placement *votes = dc_arena_alloc_array(arena, lat->node_count, sizeof *votes);
-    if (!table || !bit || !flag || !votes || dc_coded_table_build(table, tg->cols, tg->rows) != 0)
-        return finish(arena, mark, DC_GRID_CODED_E_ARENA);
-    int64_t rq2 = ((int64_t)tg->diameter_um * tg->diameter_um << 16) / ((int64_t)tg->pitch_um * tg->pitch_um);
-    for (uint32_t i = 0; i < lat->node_count; i++) {
-        bit[i] = classify(lat, i, rq2);
-        flag[i] = 0;
-        info->classified += bit[i] != UNREAD;
-    }
-    reader rd = {lat, tg, table, bit, flag, votes};
-
-    /* Under strong foreshortening a lattice can grow on a basis other than
-     * the board's axes (a diagonal or a second neighbour taken for an axis
-     * one); its windows are then read along u = SHEAR(g)^-1 (s, t), for
-     * each g. The reading whose windows agree most is the lattice's; a
-     * rival reading (see RIVAL_SHARE) makes the lattice ambiguous. */
-    uint32_t nv = 0, best_n = 0, rival_n = 0;
-    int32_t best_g = 0;
-    dc_grid_placement p = {0, 0, 0};
-    for (int32_t g = 0; g < SHEARS; g++) {
-        uint32_t windows = 0, matched = 0;
-        uint32_t n = read_windows(&rd, g, &windows, &matched);
-        /* the placement most windows vote for; any other vote contradicts it */
-        uint32_t top = 0, top_n = 0;
-        for (uint32_t x = 0; x < n; x++) {
-            uint32_t c = 0;
-            for (uint32_t y = 0; y < n; y++)
-                c += same_placement(&votes[x], &votes[y]);
-            if (c > top_n) {
-                top_n = c;
-                top = x;
-            }
-        }
-        if (top_n > best_n) {
-            rival_n = best_n;
-            best_n = top_n;
-            best_g = g;
-            nv = n;
-            p = votes[top];
-            info->windows = windows;
-            info->matched = matched;
-        } else if (top_n > rival_n) {
-            rival_n = top_n;
-        }
-    }
-    info->agreeing = best_n;
-    info->shear = (uint32_t)best_g;
-    for (int k = 0; k < 4; k++)
-        info->axes[k] = SHEAR(best_g)[k];
-    if (best_n < nv || (rival_n >= 2 && rival_n * RIVAL_SHARE >= best_n))
-        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
-    if (best_n == 0)
-        return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
-    /* a node the placement puts off the board is misplaced: dropped, and
-     * counted with the rough ones */
-    uint32_t off_board = 0;
-    for (uint32_t i = 0; i < lat->node_count; i++) {
-        int32_t row, col;
-        if (!dc_grid_placed_board(tg, &p, lat->nodes[i].s, lat->nodes[i].t, &row, &col)) {
-            flag[i] |= FLAG_DROPPED;
-            off_board++;
-        }
-    }
-    uint32_t max_drops = lat->node_count / DROP_SHARE;
-    if (off_board > max_drops || !smooth_by_dropping(&rd, &p, max_drops - off_board, &info->dropped))
-        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
-
-    uint32_t read = 0;
-    for (int32_t r = 0; r < tg->rows; r++)
-        for (int32_t c = 0; c < tg->cols; c++) {
-            int32_t node = live_node(&rd, &p, r, c);
-            if (node < 0 || bit[node] == UNREAD)
-                continue;
-            read++;
-            info->mismatched += bit[node] != dc_coded_bit(tg->cols, tg->rows, r, c);
-        }
-    if (info->mismatched > 1 && info->mismatched * MISMATCH_SHARE > read)
-        return finish(arena, mark, DC_GRID_CODED_CONTRADICTED);
-
-    cover_windows(&rd, best_g, &p);
-    /* grow the covered part along smooth rows and columns, over the dots
-     * whose windows did not read (a misread dot and its neighbours) */
     for (int changed = 1; changed;) {
         changed = 0;
-        for (int32_t r = 0; r < tg->rows; r++)
-            for (int32_t c = 0; c < tg->cols; c++) {
-                int32_t node = live_node(&rd, &p, r, c);
-                if (node >= 0 && !(flag[node] & FLAG_COVERED) && extends_covered(&rd, &p, r, c, node)) {
-                    flag[node] |= FLAG_COVERED;
+        for (int32_t r = 0; r < rd->tg->rows; r++)
+            for (int32_t c = 0; c < rd->tg->cols; c++) {
+                int32_t node = live_node(rd, p, r, c);
+                if (node >= 0 && !(rd->flag[node] & FLAG_COVERED) && extends_covered(rd, p, r, c, node)) {
+                    rd->flag[node] |= FLAG_COVERED;
                     changed = 1;
                 }
             }
     }
+}
+
+/* Step 5's limits on the covered nodes, which keep receives. The whole
+ * board in view needs only its orientation from the code, and a board with
+ * one window has only one to agree; a part of it needs the limits of
+ * grid_coded.h. */
+static dc_grid_coded_status report(const reader *rd, const dc_grid_placement *p, uint8_t *keep,
+                                   dc_grid_coded_info *info)
+{
+    const dc_target *tg = rd->tg;
     uint32_t placed = 0;
     int32_t rmin = INT32_MAX, rmax = INT32_MIN, cmin = INT32_MAX, cmax = INT32_MIN;
     for (int32_t r = 0; r < tg->rows; r++)
         for (int32_t c = 0; c < tg->cols; c++) {
-            int32_t node = live_node(&rd, &p, r, c);
-            if (node < 0 || !(flag[node] & FLAG_COVERED))
+            int32_t node = live_node(rd, p, r, c);
+            if (node < 0 || !(rd->flag[node] & FLAG_COVERED))
                 continue;
             placed++;
             if (keep != NULL)
@@ -404,19 +435,63 @@ dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_ta
             cmax = c > cmax ? c : cmax;
         }
     info->reported = placed;
-    info->dropped = lat->node_count - placed;
-    /* The whole board in view needs only its orientation from the code, and
-     * a board with one window has only one to agree; a part of it needs the
-     * limits of grid_coded.h. */
-    uint32_t board_windows = (uint32_t)(tg->cols - 3) * (uint32_t)(tg->rows - 3);
-    int whole = placed == total && best_n >= (board_windows < 2 ? board_windows : 2);
-    if (!whole && (best_n < 2 || placed < DC_GRID_CODED_MIN_DOTS || rmax - rmin < DC_GRID_CODED_MIN_SPAN ||
-                   cmax - cmin < DC_GRID_CODED_MIN_SPAN)) {
-        if (keep != NULL)
-            for (uint32_t i = 0; i < lat->node_count; i++)
-                keep[i] = 0;
-        return finish(arena, mark, DC_GRID_CODED_TOO_FEW);
+    info->dropped = rd->lat->node_count - placed;
+    uint32_t board_windows = (uint32_t)(tg->cols - (WINDOW - 1)) * (uint32_t)(tg->rows - (WINDOW - 1));
+    uint32_t agreeing = info->agreeing;
+    int whole = placed == dc_target_dot_count(tg) && agreeing >= (board_windows < 2 ? board_windows : 2);
+    if (whole || (agreeing >= 2 && placed >= DC_GRID_CODED_MIN_DOTS && rmax - rmin >= DC_GRID_CODED_MIN_SPAN &&
+                  cmax - cmin >= DC_GRID_CODED_MIN_SPAN))
+        return DC_GRID_CODED_OK;
+    if (keep != NULL)
+        for (uint32_t i = 0; i < rd->lat->node_count; i++)
+            keep[i] = 0;
+    return DC_GRID_CODED_TOO_FEW;
+}
+
+static void clear_info(dc_grid_coded_info *info)
+{
+    info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
+    info->dropped = info->reported = info->shear = 0;
+    for (int k = 0; k < 4; k++)
+        info->axes[k] = SHEAR(0)[k];
+}
+
+dc_grid_coded_status dc_grid_coded_place(const dc_grid_lattice *lat, const dc_target *tg, const dc_coded_table *code,
+                                         dc_arena *arena, dc_grid_placement *out, uint8_t *keep,
+                                         dc_grid_coded_info *info)
+{
+    dc_grid_coded_info local;
+    if (info == NULL)
+        info = &local;
+    clear_info(info);
+    if (keep != NULL)
+        for (uint32_t i = 0; i < lat->node_count; i++)
+            keep[i] = 0;
+    if (lat->node_count < DC_GRID_CODED_MIN_DOTS && lat->node_count < dc_target_dot_count(tg))
+        return DC_GRID_CODED_TOO_FEW;
+    size_t mark = dc_arena_mark(arena);
+    reader rd = {lat, tg, code, NULL, NULL, NULL};
+    rd.bit = dc_arena_alloc(arena, lat->node_count);
+    rd.flag = dc_arena_alloc(arena, lat->node_count);
+    rd.votes = dc_arena_alloc_array(arena, lat->node_count, sizeof(dc_grid_placement));
+    dc_grid_coded_status st = DC_GRID_CODED_E_ARENA;
+    dc_grid_placement p = {0, 0, 0};
+    int32_t reading = 0;
+    if (rd.bit != NULL && rd.flag != NULL && rd.votes != NULL) {
+        classify_nodes(&rd, info);
+        st = choose_placement(&rd, &p, &reading, info);
     }
-    *out = p;
-    return finish(arena, mark, DC_GRID_CODED_OK);
+    if (st == DC_GRID_CODED_OK)
+        st = drop_misplaced(&rd, &p, info);
+    if (st == DC_GRID_CODED_OK)
+        st = check_code(&rd, &p, info);
+    if (st == DC_GRID_CODED_OK) {
+        cover_windows(&rd, reading, &p);
+        grow_covered(&rd, &p);
+        st = report(&rd, &p, keep, info);
+    }
+    if (st == DC_GRID_CODED_OK)
+        *out = p;
+    dc_arena_release(arena, mark);
+    return st;
 }

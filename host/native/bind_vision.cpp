@@ -2,6 +2,7 @@
 // code as on the camera, so a laptop gets the camera's numbers exactly.
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -83,6 +84,26 @@ std::vector<uint8_t> &arena_buffer(size_t bytes)
     return buffer;
 }
 
+bool same_target(const dc_target &a, const dc_target &b)
+{
+    return a.kind == b.kind && a.cols == b.cols && a.rows == b.rows && a.pitch_um == b.pitch_um &&
+           a.diameter_um == b.diameter_um && a.has_marker == b.has_marker && a.coded == b.coded;
+}
+
+// One detector per thread, set up again only when the board changes (the
+// camera's SET_TARGET), so a coded board's table is built once per board.
+const dc_detector &detector_for(const dc_target &target)
+{
+    thread_local std::unique_ptr<dc_detector> det;
+    if (!det || !same_target(det->target, target)) {
+        if (!det)
+            det = std::make_unique<dc_detector>();
+        if (dc_detector_init(det.get(), &target) != 0)
+            throw py::value_error("invalid target");
+    }
+    return *det;
+}
+
 py::dict ellipse_dict(const dc_blob &b)
 {
     py::dict d;
@@ -142,12 +163,13 @@ py::dict detect(const py::array &image, const std::string &spec, const std::stri
     dc_detect_result res{};
     double ms;
     {
+        const dc_detector &det = detector_for(target);
         py::gil_scoped_release release;
         std::vector<uint8_t> &buffer = arena_buffer(bytes);
         dc_arena arena;
         dc_arena_init(&arena, buffer.data(), bytes);
         auto t0 = std::chrono::steady_clock::now();
-        dc_detect(&v.img, &target, &params, &arena, dots.data(), static_cast<uint32_t>(dots.size()), &res);
+        dc_detector_run(&det, &v.img, &params, &arena, dots.data(), static_cast<uint32_t>(dots.size()), &res);
         auto t1 = std::chrono::steady_clock::now();
         ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
     }

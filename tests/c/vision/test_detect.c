@@ -3,6 +3,7 @@
  * reason instead of a crash. */
 #include "tests/c/test_util.h"
 
+#include "common/coded.h"
 #include "firmware/vision/detect.h"
 
 #define W 640
@@ -296,8 +297,71 @@ static void test_coded_boards_fit_the_largest_boards_arena(void **state)
     }
 }
 
+/* A coded board drawn with its big dots (1.5x) where coded.h says, dots
+ * 0.4 pitch across (the other sizes as draw_board). */
+static void draw_coded_board(int32_t w, int32_t h, const dc_target *t)
+{
+    for (int32_t r = 0; r < t->rows; r++)
+        for (int32_t c = 0; c < t->cols; c++)
+            draw_disk(w, h, dot_x8(c), dot_y8(r), dc_coded_bit(t->cols, t->rows, r, c) ? 106 : 70);
+}
+
+/* The camera sets its detector up once per SET_TARGET: the coded board's
+ * table is built then and lives in the detector, which frames only read,
+ * and they report what dc_detect (which builds the table per frame) does. A detector of an invalid target, or holding the
+ * table of another board, detects nothing. */
+static void test_a_detector_set_up_once_places_a_coded_board(void **state)
+{
+    (void)state;
+    dc_target t = parse("dots:12x8:10:d4:coded");
+    clear_frame(W, H);
+    draw_coded_board(W, H, &t);
+    static dc_detector det;
+    assert_int_equal(dc_detector_init(&det, &t), 0);
+    dc_image img;
+    assert_int_equal(dc_image_init(&img, W, H, W, frame), 0);
+    dc_arena arena;
+    dc_arena_init(&arena, arena_buf, need(W, H, &t));
+    dc_dot once[96], each[96];
+    dc_detect_result res, res_each;
+    for (int k = 0; k < 2; k++) { /* the detector is read, never changed, by a frame */
+        assert_int_equal(dc_detector_run(&det, &img, NULL, &arena, once, 96, &res), 0);
+        assert_int_equal(res.status, DC_DETECT_FOUND);
+        assert_int_equal(res.dot_count, 96);
+        assert_int_equal(arena.used, 0);
+    }
+    for (uint32_t i = 0; i < 96; i++) { /* a coded board's indices are its own: no symmetry */
+        assert_int_equal(once[i].row, (int)(i / 12));
+        assert_int_equal(once[i].col, (int)(i % 12));
+    }
+    assert_int_equal(dc_detect(&img, &t, NULL, &arena, each, 96, &res_each), 0);
+    assert_int_equal(res_each.dot_count, 96);
+    assert_memory_equal(once, each, sizeof once);
+    /* frames read the detector's table, and build none: with its words
+     * blanked no window reads */
+    dc_coded_table saved = det.code;
+    memset(det.code.entries, 0, sizeof det.code.entries);
+    assert_int_equal(dc_detector_run(&det, &img, NULL, &arena, once, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_NO_GRID);
+    det.code = saved;
+    assert_int_equal(dc_detector_run(&det, &img, NULL, &arena, once, 96, &res), 0);
+
+    det.code.rows = 5; /* a 12 x 5 board's table */
+    assert_int_equal(dc_detector_run(&det, &img, NULL, &arena, once, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_TARGET);
+    dc_target bad = t;
+    bad.rows = 1;
+    assert_int_equal(dc_detector_init(&det, &bad), -1);
+    assert_int_equal(dc_detector_run(&det, &img, NULL, &arena, once, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_TARGET);
+    assert_int_equal(dc_detector_init(NULL, &t), -1);
+    assert_int_equal(dc_detector_run(NULL, &img, NULL, &arena, once, 96, &res), -1);
+    assert_int_equal(res.reason, DC_REASON_BAD_TARGET);
+}
+
 DC_TEST_MAIN(
     cmocka_unit_test(test_drawn_board_is_found_at_the_drawn_centres),
+    cmocka_unit_test(test_a_detector_set_up_once_places_a_coded_board),
     cmocka_unit_test(test_frame_without_board),
     cmocka_unit_test(test_half_a_board),
     cmocka_unit_test(test_blank_and_saturated_frames),

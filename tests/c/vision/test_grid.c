@@ -181,7 +181,9 @@ static dc_grid_status run(const scene *sc, const dc_target *t, int partial, int3
     dc_arena_init(&arena, arena_buf, sizeof arena_buf);
     size_t need = dc_grid_arena_bytes(sc->count, t);
     assert_true(need > 0 && need < sizeof arena_buf);
-    dc_grid_status st = dc_grid_order(sc->blobs, sc->count, t, partial, &arena, map, res);
+    static dc_coded_table code;
+    assert_int_equal(!t->coded || dc_coded_table_build(&code, t->cols, t->rows) == 0, 1);
+    dc_grid_status st = dc_grid_order(sc->blobs, sc->count, t, t->coded ? &code : NULL, partial, &arena, map, res);
     assert_int_equal(arena.used, 0); /* all scratch released */
     assert_true(arena.peak <= need);
     return st;
@@ -548,26 +550,26 @@ static void test_bad_inputs(void **state)
     int32_t map[80];
     dc_arena arena;
     dc_arena_init(&arena, arena_buf, 256);
-    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, 0, &arena, map, NULL), DC_GRID_E_ARENA);
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, NULL, 0, &arena, map, NULL), DC_GRID_E_ARENA);
     assert_int_equal(arena.used, 0);
     dc_arena_init(&arena, arena_buf, sizeof arena_buf);
-    assert_int_equal(dc_grid_order(NULL, 5, &t, 0, &arena, map, NULL), DC_GRID_E_INPUT);
-    assert_int_equal(dc_grid_order(sc->blobs, 0, &t, 0, &arena, map, NULL), DC_GRID_NO_GRID);
+    assert_int_equal(dc_grid_order(NULL, 5, &t, NULL, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    assert_int_equal(dc_grid_order(sc->blobs, 0, &t, NULL, 0, &arena, map, NULL), DC_GRID_NO_GRID);
     dc_target broken = t;
     broken.cols = 0;
-    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &broken, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &broken, NULL, 0, &arena, map, NULL), DC_GRID_E_INPUT);
     /* candidates no frame can hold, or without size */
     dc_blob saved = sc->blobs[3];
     sc->blobs[3].u = INT32_MAX;
-    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, NULL, 0, &arena, map, NULL), DC_GRID_E_INPUT);
     sc->blobs[3] = saved;
     sc->blobs[5].minor = 0;
-    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, 0, &arena, map, NULL), DC_GRID_E_INPUT);
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, NULL, 0, &arena, map, NULL), DC_GRID_E_INPUT);
     sc->blobs[5] = sc->blobs[6];
     /* a board larger than the lattice in view */
     dc_target big = parse("dots:12x8:25");
     int32_t map_big[96];
-    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &big, 0, &arena, map_big, NULL), DC_GRID_NO_GRID);
+    assert_int_equal(dc_grid_order(sc->blobs, sc->count, &big, NULL, 0, &arena, map_big, NULL), DC_GRID_NO_GRID);
     free(sc);
 }
 
