@@ -21,6 +21,9 @@ HOST_PY_SOURCES := $(shell find host/dotcal -name '*.py' -o -path '*/static/*' -
 
 ASAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 ARM64_RUNNER := qemu-aarch64 -L /usr/aarch64-linux-gnu
+# The Debian 13 root (scripts/root-trixie.sh) the camera is built and tested in
+# against libcamera 0.4, libgpiod 2 and gcc 14.
+TRIXIE_ROOT ?= build/root-trixie
 
 # The tests of the Linux back-ends and the programs' shared start-up (tests/c/linux),
 # which firmware/firmware.mk builds: $(1) build folder, $(2) runner.
@@ -30,7 +33,7 @@ define run_linux_tests
 	echo "C tests in $(1)/tests/linux: 0 of $$n programs failed"
 endef
 
-.PHONY: help deps deps-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
+.PHONY: help deps deps-arm64 deps-trixie root-trixie test-trixie build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
         firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-station bench-db clean fuzz fuzz-replay
 
 help:
@@ -41,6 +44,10 @@ help:
 	@echo "                   (-mgeneral-regs-only) and run their tests under qemu, with"
 	@echo "                   the app, Linux back-end and program tests; builds build/arm64/bin/dotcamd"
 	@echo "make ARCH=arm64 firmware  build/arm64/bin/dotcamd for aarch64 boards (make deps-arm64 first)"
+	@echo "make root-trixie   a Debian 13 root in $(TRIXIE_ROOT) (libcamera 0.4, libgpiod 2, gcc 14,"
+	@echo "                   aarch64 cross compiler); reused while its package list stays the same"
+	@echo "make test-trixie   in that root: dotcamd and the C tests for x86_64 and aarch64 with -Werror"
+	@echo "                   (build/trixie/), file and libgpiod 2 symbol checks, the C tests run natively"
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
@@ -63,6 +70,11 @@ build/.deps-host: scripts/deps.sh
 deps-arm64: build/.deps-arm64
 build/.deps-arm64: scripts/deps.sh
 	scripts/deps.sh arm64
+	@mkdir -p build && touch $@
+
+deps-trixie: build/.deps-trixie
+build/.deps-trixie: scripts/deps.sh
+	scripts/deps.sh trixie
 	@mkdir -p build && touch $@
 
 $(VENV)/.deps: host/pyproject.toml scripts/venv.sh | build/.deps-host
@@ -144,6 +156,14 @@ test-arm64: deps-arm64
 	  LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0 RUNNER="$(ARM64_RUNNER)" run-tests
 	$(MAKE) --no-print-directory -f firmware/firmware.mk ARCH=arm64
 	$(call run_linux_tests,build/arm64,$(ARM64_RUNNER))
+
+# Debian 13: the root is checked (and made or remade) on every run, cheaply
+# when it is current; the builds inside go to build/trixie/, never build/native.
+root-trixie: build/.deps-trixie
+	scripts/root-trixie.sh $(TRIXIE_ROOT)
+
+test-trixie: root-trixie
+	scripts/in-root.sh $(TRIXIE_ROOT) env JOBS=$(or $(JOBS),1) scripts/test-trixie.sh
 
 # ---- the main job -------------------------------------------------------------
 demo: build

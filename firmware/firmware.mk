@@ -7,6 +7,8 @@
 #   make -f firmware/firmware.mk               build/bin/dotcam-emu, build/bin/dotcamd
 #   make -f firmware/firmware.mk ARCH=arm64    build/arm64/bin/dotcamd (aarch64, Debian multiarch
 #                                              libcamera-dev:arm64 and libgpiod-dev:arm64)
+#   make -f firmware/firmware.mk OUT=DIR       objects, tests and programs in DIR (programs in DIR/bin),
+#                                              e.g. build/trixie/native inside the Debian 13 root
 #   make -f firmware/firmware.mk linux-tests   the unit tests of the programs' support and of the
 #                                              hal/linux back-ends (tests/c/linux), also ARCH=arm64
 # dotcamd and the hal/linux tests need the libcamera and libgpiod development
@@ -18,8 +20,8 @@ ARCH ?= native
 ifeq ($(ARCH),arm64)
 CC := aarch64-linux-gnu-gcc
 CXX := aarch64-linux-gnu-g++
-OUT := build/arm64
-BIN := build/arm64/bin
+OUT ?= build/arm64
+BIN ?= $(OUT)/bin
 PKG_CONFIG := PKG_CONFIG_LIBDIR=/usr/lib/aarch64-linux-gnu/pkgconfig pkg-config
 LIB_VARIANT := CC=$(CC) LIB_FLAGS=-mgeneral-regs-only WITH_EMU=0
 PROGRAMS := $(BIN)/dotcamd
@@ -31,8 +33,9 @@ LINUX_TEST_DEFS := -DDC_TEST_UNDER_QEMU_USER
 else
 CC ?= cc
 CXX ?= c++
-OUT := build/native
-BIN := build/bin
+OUT ?= build/native
+# The host's native programs keep their place; any other OUT holds its own.
+BIN ?= $(if $(filter build/native,$(OUT)),build/bin,$(OUT)/bin)
 PKG_CONFIG := pkg-config
 LIB_VARIANT :=
 PROGRAMS := $(BIN)/dotcam-emu $(BIN)/dotcamd

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what the build needs, and nothing that is already there.
-# Usage: scripts/deps.sh host|arm64
+# Usage: scripts/deps.sh host|arm64|trixie
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 
@@ -47,5 +47,11 @@ case "${1:-host}" in
     apt_install gcc-aarch64-linux-gnu g++-aarch64-linux-gnu qemu-user libc6-dev-arm64-cross \
       libcmocka-dev:arm64 libcmocka0:arm64 libcamera-dev:arm64 libgpiod-dev:arm64
     ;;
-  *) echo "usage: $0 host|arm64" >&2; exit 2 ;;
+  trixie)
+    # scripts/root-trixie.sh: debootstrap makes the Debian 13 root, the keyring
+    # (Debian 12's holds Debian 13's key) checks what it fetches, unshare and
+    # chroot (util-linux, coreutils) run commands inside it.
+    apt_install debootstrap debian-archive-keyring util-linux
+    ;;
+  *) echo "usage: $0 host|arm64|trixie" >&2; exit 2 ;;
 esac

@@ -13,9 +13,13 @@ typedef struct {
     size_t err_cap;
 } ctx;
 
+/* The longest message fail() is given: check_keys()'s unknown key with the
+ * list of known ones, both cut to fit, so no message is ever cut short. */
+#define SCENARIO_MSG_MAX 300
+
 static int fail(ctx *c, const char *path, const dc_json *j, const char *fmt, const char *what)
 {
-    char msg[200];
+    char msg[SCENARIO_MSG_MAX];
     snprintf(msg, sizeof msg, fmt, what);
     if (j != NULL)
         snprintf(c->err, c->err_cap, "%s (line %d): %s", path, j->line, msg);
@@ -40,7 +44,7 @@ static int check_keys(ctx *c, const char *path, const dc_json *obj, const char *
                 if (a[1])
                     strncat(list, ", ", sizeof list - strlen(list) - 1);
             }
-            char msg[300];
+            char msg[SCENARIO_MSG_MAX];
             snprintf(msg, sizeof msg, "unknown key '%.40s' (known: %.200s)", m->key, list);
             return fail(c, path, m, "%s", msg);
         }
