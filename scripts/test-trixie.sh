@@ -35,19 +35,27 @@ check "mk/c.mk aarch64: libraries, tests" make --no-print-directory -j"$jobs" -f
 check "firmware.mk aarch64: dotcamd, linux tests" \
   make --no-print-directory -j"$jobs" -f firmware/firmware.mk ARCH=arm64 OUT=$out/arm64
 
-# What was built is what was meant: the machine, and libgpiod 2's calls
-# (gpiod_request_lines and the request object's) and libraries linked.
+# What was built is what was meant: the machine, libgpiod 2's calls and the
+# libraries linked.
 says() { # says FILE PATTERN: `file` on FILE matches PATTERN
   local what
   what=$(file -b "$1" 2>&1)
   echo "$1: $what"
   grep -q "$2" <<<"$what"
 }
+# libgpiod 2 is told from 1.6 by calls only one of them has: 2.x requests
+# lines from the chip with settings and configs and acts on the request
+# object; 1.6 took line handles from the chip and acted on them.
+gpiod2_only='^gpiod_(chip_request_lines|line_settings_new|line_config_new|line_request_release|line_request_get_value)$'
+gpiod1_only='^gpiod_(chip_get_line|chip_find_line|chip_open_lookup|line_get_value|line_set_value|line_release|line_event_read|line_event_wait|line_request_output|line_request_input(_flags)?|line_request_rising_edge_events)$'
 gpiod2_symbols() { # gpiod2_symbols NM FILE
-  local syms
-  syms=$("$1" -D --undefined-only "$2" 2>&1 | awk '{ print $NF }' | grep -E '^gpiod_(request_lines|line_request_|line_settings_|line_config_)' | sort -u)
-  echo "$2: $(grep -c . <<<"$syms") libgpiod 2 calls: $(echo $syms)"
-  grep -qx gpiod_request_lines <<<"$syms" && grep -q '^gpiod_line_request_' <<<"$syms"
+  local syms two one
+  syms=$("$1" -D --undefined-only "$2" 2>&1 | awk '{ sub(/@.*/, "", $NF); print $NF }' | grep '^gpiod_' | sort -u)
+  two=$(grep -cE "$gpiod2_only" <<<"$syms")
+  one=$(grep -E "$gpiod1_only" <<<"$syms" | tr '\n' ' ')
+  echo "$2: $(grep -c . <<<"$syms") libgpiod calls, $two of 5 that only 2.x has (chip_request_lines, line_settings_new," \
+    "line_config_new, line_request_release, line_request_get_value), 1.6's: ${one:-none}"
+  [ "$two" -eq 5 ] && [ -z "$one" ]
 }
 links() { # links READELF FILE LIB...: FILE needs every LIB (soname prefix)
   local readelf=$1 file=$2 needed lib
