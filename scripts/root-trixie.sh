@@ -146,7 +146,15 @@ missing=()
 for p in "${all_packages[@]}"; do
   chroot "$new" dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
 done
-[ ${#missing[@]} -eq 0 ] || die "could not get ${missing[*]} from $mirror ($suite); full log: $log"
+if [ ${#missing[@]} -ne 0 ]; then
+  # apt installs all or nothing: name the packages the archive lacks, if any.
+  unknown=()
+  for p in "${missing[@]}"; do
+    chroot "$new" apt-cache show "$p" >/dev/null 2>&1 || unknown+=("$p")
+  done
+  [ ${#unknown[@]} -eq 0 ] || die "$suite at $mirror has no ${unknown[*]}; nothing installed (full log: $log)"
+  die "could not get ${missing[*]} from $mirror ($suite): apt's errors above, full log: $log"
+fi
 
 # ARCH:arm64's side of a -dev package apt cannot co-install (see arm64_unpacked).
 unpack_arm64_dev() {
