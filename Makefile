@@ -163,8 +163,9 @@ test-arm64: deps-arm64
 root-trixie: build/.deps-trixie
 	scripts/root-trixie.sh $(TRIXIE_ROOT)
 
-test-trixie: root-trixie
+test-trixie: root-trixie native
 	scripts/in-root.sh $(TRIXIE_ROOT) env JOBS=$(or $(JOBS),1) scripts/test-trixie.sh
+	DOTCAL_TRIXIE_ROOT=$(TRIXIE_ROOT) $(VPY) -m pytest -q tests/py/test_virtual_camera.py
 
 # ---- the main job -------------------------------------------------------------
 demo: build
