@@ -269,6 +269,13 @@ void dotcal::bind_solver(py::module_ &m)
           "scaled to a mean of 1). Returns a dict (camera, std, rms_px, rms_raw_px, views, "
           "physical_error_mm, radius_*, distortion_pct, dots: dict of arrays). Raises ValueError naming the "
           "cause for degenerate input.");
+    m.def(
+        "parameter_map", [](const std::vector<std::string> &names) { return Eigen::MatrixXd(ParamMap(names).p); },
+        py::arg("free_parameters"),
+        "The 13 x k matrix P of the solver's parameter map, full intrinsics = base + P q: column j says "
+        "which of fx fy cx cy skew k1 k2 p1 p2 k3 k4 k5 k6 free parameter j (a result's free_parameters; "
+        "'f' is fx and fy as one) moves. Raises ValueError for an unknown or repeated name.");
+    m.attr("MIN_VIEWS_FOR_VIEW_COVARIANCE") = kMinViewsForViewCovariance;
     m.def("contour_centre_offsets", &contour_offsets_py, py::arg("camera"), py::arg("rvec"), py::arg("tvec"),
           py::arg("board_xy"), py::arg("radius_mm"), py::arg("samples") = 48,
           "Predicted contour centre minus projected dot centre (N x 2, px) for dots at board_xy (mm).");

@@ -37,15 +37,15 @@ from typing import Any
 
 import numpy as np
 
+from dotcal import _native
 from dotcal.camera import model_difference
 from dotcal.errors import CalibrationError
 
 #: The four fixed splits; the shuffle's seed is part of the definition.
 SPLITS = ("alternate", "pairs", "halves", "shuffle")
 SHUFFLE_SEED = 2026
-#: A half needs this many views for its own uncertainty to include the per-view noise model
-#: (the solver's kMinViewsForViewCovariance).
-MIN_VIEWS = 6
+#: A half needs this many views for its own uncertainty to include the per-view noise model.
+MIN_VIEWS: int = _native.MIN_VIEWS_FOR_VIEW_COVARIANCE
 #: Median ratios: up to HONEST the uncertainty holds; above DISAGREE the halves disagree
 #: beyond it; below PESSIMISTIC the halves agree better than their uncertainty says.
 HONEST = 2.0
@@ -97,10 +97,13 @@ def compare(a: dict[str, Any], b: dict[str, Any], step: int = 16) -> dict[str, A
     return out
 
 
-def cross_validate(n_views: int, solve: Solve, model: str = "opencv5") -> dict[str, Any]:
+def cross_validate(
+    n_views: int, solve: Solve, model: str = "opencv5", full: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Solves the halves of the four splits of n_views views (solve: indices, model -> result)
     in the lens model given, and all of them in the richer one for the verdict, and judges them
-    (module docstring)."""
+    (module docstring). full: the solve of all n_views in `model` when the caller has it (the
+    calibration being checked), so it is not solved again."""
     if n_views < 2 * MIN_VIEWS:
         raise CalibrationError(
             f"cross-validation needs at least {2 * MIN_VIEWS} views (two halves of {MIN_VIEWS}, "
@@ -137,11 +140,21 @@ def cross_validate(n_views: int, solve: Solve, model: str = "opencv5") -> dict[s
         ok = all(p is not None and p > 0 for p in preds)
         out[f"pooled_{key}"] = math.sqrt(diff2 / sum(p**2 for p in preds)) if ok else None
     everything = list(range(n_views))
-    out["residual_rms_px"] = {
-        m: solve(everything, m)["rms_px"] for m in ((model, richer) if richer else (model,))
-    }
+    out["residual_rms_px"] = {model: (full if full is not None else solve(everything, model))["rms_px"]}
+    if richer:
+        out["residual_rms_px"][richer] = solve(everything, richer)["rms_px"]
     out["verdict"], out["cause"] = _verdict(out, model, richer)
     return out
+
+
+def cross_validate_into(result: dict[str, Any], n_views: int, solve: Solve, model: str = "opencv5") -> None:
+    """result["cross_validation"] for the calibration `result` (the solve of all n_views), or a
+    note saying why there is none: a check of the calibration never costs the calibration (a
+    set too small to split, or a half the solver refuses)."""
+    try:
+        result["cross_validation"] = cross_validate(n_views, solve, model, full=result)
+    except ValueError as exc:  # CalibrationError is one; the solver's own refusals are the rest
+        result["notes"].append(f"no cross-validation: {exc}")
 
 
 def _independent(result: dict[str, Any]) -> float | None:

@@ -30,7 +30,7 @@ import numpy as np
 
 from dotcal import _native
 from dotcal.calibration.detect import Detection, detect_images
-from dotcal.calibration.uncertainty import honest_summary
+from dotcal.calibration.uncertainty import honest_map, honest_summary, used_dots
 from dotcal.errors import CalibrationError
 
 FIX_CHOICES = ("aspect", "skew", "principal", "tangential", "k3")
@@ -114,14 +114,16 @@ def to_json(result: dict[str, Any], files: Sequence[str]) -> dict:
     for d in out["dots"]:
         d["file"] = files[d["view"]]
     # what the result says of its own accuracy (dotcal.calibration.uncertainty)
-    used = [d for d in out["dots"] if not d["outlier"]]
+    observed, dot_views = used_dots(out["dots"])
     honest = honest_summary(
-        cam,
-        result["free_parameters"],
-        result["covariance"],
-        result.get("covariance_views"),
-        np.array([[d["u"], d["v"]] for d in used], dtype=float).reshape(-1, 2),
-        np.array([d["view"] for d in used], dtype=int),
+        honest_map(
+            cam,
+            result["free_parameters"],
+            result["covariance"],
+            result.get("covariance_views"),
+            observed,
+            dot_views,
+        )
     )
     out["model_uncertainty_px"] = {k: _finite(v) for k, v in honest["model_uncertainty_px"].items()}
     if "extrapolated" in honest:
@@ -232,7 +234,7 @@ def calibrate_images(
     detections = detect_images(paths, target)
     result = solve_detections(detections, target, model, fix, bias_correction, robust, robust_px)
     if cross_validate:
-        from dotcal.calibration.crossval import cross_validate as halves
+        from dotcal.calibration.crossval import cross_validate_into
 
         found = [d for d in detections if d.found and d.view is not None]
 
@@ -240,10 +242,5 @@ def calibrate_images(
             views = [found[i] for i in indices]
             return solve_detections(views, target, lens_model, fix, bias_correction, robust, robust_px)
 
-        # A check of the calibration never costs the calibration: a set too small to split,
-        # or a half the solver refuses, leaves a note instead.
-        try:
-            result["cross_validation"] = halves(len(found), solve, model)
-        except ValueError as exc:
-            result["notes"].append(f"no cross-validation: {exc}")
+        cross_validate_into(result, len(found), solve, model)
     return CalibrationRun(detections, result)

@@ -26,8 +26,8 @@ pixel, the larger of the two, so that neither can make it optimistic:
   covariance S^-1 (sum of each view's score outer product) S^-1). Real dot
   boards give residuals that are smooth fields over a view (a bowed sheet,
   blur, lighting), which the first model counts as a hundred independent
-  observations when they are a few. With fewer than 6 views this one is not
-  estimated and the report says so.
+  observations when they are a few. With fewer views than the solver's
+  MIN_VIEWS_FOR_VIEW_COVARIANCE (6) this one is not estimated and the report says so.
 
 Where no dot was ever seen the figures are extrapolations of the lens model:
 right only if the lens follows the model there. `extrapolated_mask` marks that
@@ -37,32 +37,21 @@ result names its fraction of the image.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from dotcal import _native
 from dotcal.camera import CameraLike, as_camera, pixel_grid
 
-#: intrinsic name -> column of the native projection Jacobian (fx fy cx cy skew k1 .. k6);
-#: "f" is fx = fy (--fix aspect)
-_NAMES = ("fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
-_INDEX = {name: i for i, name in enumerate(_NAMES)}
+#: With fewer views the solver gives no per-view covariance (its kMinViewsForViewCovariance).
+MIN_VIEWS_FOR_VIEW_COVARIANCE: int = _native.MIN_VIEWS_FOR_VIEW_COVARIANCE
 #: Where the per-view model is this many times the independent one (RMS, rotation
 #: removed) or more, the report says the residuals are correlated within views.
 CORRELATED_RATIO = 1.5
-
-
-def _direction(name: str) -> np.ndarray:
-    d = np.zeros(13)
-    if name == "f":
-        d[[0, 1]] = 1.0
-    elif name in _INDEX:
-        d[_INDEX[name]] = 1.0
-    else:
-        raise ValueError(f"unknown free parameter {name!r}")
-    return d
 
 
 def projection_jacobians(
@@ -77,7 +66,8 @@ def projection_jacobians(
     rays, valid = cam.rays(pixels)
     pixels, rays = pixels[valid], rays[valid]
     _, d_intrinsics, d_point = cam.project_with_jacobians(rays)
-    directions = np.stack([_direction(name) for name in free_names], axis=1)  # 13 x k
+    # The solver's own map from its free parameters to the 13 intrinsics (13 x k).
+    directions = _native.parameter_map(list(free_names))
     j_theta = (d_intrinsics @ directions).reshape(-1, len(free_names))
     cross = np.zeros((len(rays), 3, 3))
     cross[:, 0, 1], cross[:, 0, 2] = -rays[:, 2], rays[:, 1]
@@ -204,31 +194,103 @@ def extrapolated_mask(pixels: np.ndarray, observed: np.ndarray, spacing_px: floa
     return nearest_sq > spacing_px**2
 
 
-def honest_summary(
+#: The grid a result's own figures and its report's map are computed on, px.
+HONEST_STEP_PX = 16
+
+
+@dataclass(frozen=True)
+class HonestMap:
+    """What a result's statement of its accuracy rests on: the map of both noise models, and
+    the part of it no observed dot is near."""
+
+    map: UncertaintyMap
+    observed: np.ndarray  # N x 2: the dots the solve kept, px
+    spacing_px: float  # observed_spacing_px of those dots
+    extrapolated: np.ndarray  # one bool per map pixel: extrapolated_mask
+
+
+def used_dots(dots: Sequence[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    """(u v as N x 2, view as N) of the dots a result's table lists, its outliers left out."""
+    kept = [d for d in dots if not d.get("outlier")]
+    observed = np.array([[d["u"], d["v"]] for d in kept], dtype=float).reshape(-1, 2)
+    return observed, np.array([d["view"] for d in kept], dtype=int)
+
+
+#: The few maps made last, by their inputs: `dotcal calibrate --report` states the figures
+#: and then draws the map, and would otherwise make the same map twice.
+_MADE: dict[bytes, HonestMap | None] = {}
+_MADE_KEEP = 4
+
+
+def _key(
+    camera: CameraLike, free_names: Sequence[str], arrays: Sequence[Any], views: np.ndarray, step: int
+) -> bytes:
+    cam = as_camera(camera)
+    h = hashlib.sha256(repr((cam.to_dict(), list(free_names), step)).encode())
+    for a in arrays:
+        h.update(b"-" if a is None else np.ascontiguousarray(a, dtype=float).tobytes())
+    # The spacing groups dots by view, whatever the views are numbered.
+    h.update(np.unique(views, return_inverse=True)[1].astype(np.int64).tobytes())
+    return h.digest()
+
+
+def honest_map(
     camera: CameraLike,
     free_names: Sequence[str],
     covariance: Any,
     covariance_views: Any,
     observed: np.ndarray,
     views: np.ndarray,
-    step: int = 16,
-) -> dict[str, Any]:
+    step: int = HONEST_STEP_PX,
+) -> HonestMap | None:
+    """The map and its extrapolated region from a solve's covariances and kept dots; None when
+    the covariance is unusable. Made once for the same inputs (the figures and the report's
+    map share it)."""
+    key = _key(camera, free_names, (covariance, covariance_views, observed), views, step)
+    if key in _MADE:
+        return _MADE[key]
+    m = uncertainty_map(camera, free_names, covariance, covariance_views, step)
+    made = None
+    if m is not None:
+        spacing = observed_spacing_px(observed, views)
+        made = HonestMap(m, observed, spacing, extrapolated_mask(m.pixels, observed, spacing))
+    while len(_MADE) >= _MADE_KEEP:
+        del _MADE[next(iter(_MADE))]
+    _MADE[key] = made
+    return made
+
+
+def honest_map_of(result: dict[str, Any]) -> HonestMap | None:
+    """honest_map of a result JSON (`dotcal calibrate --json`: its covariance block and dots)."""
+    cov = result.get("covariance") or {}
+    observed, views = used_dots(result.get("dots") or [])
+    return honest_map(
+        result["camera"],
+        cov.get("free_parameters") or [],
+        cov.get("independent"),
+        cov.get("per_view"),
+        observed,
+        views,
+    )
+
+
+def honest_summary(h: HonestMap | None) -> dict[str, Any]:
     """What a result states about its own accuracy: the expected error over the image (the
     larger noise model at each pixel), over the extrapolated region alone, the fraction of the
     image that region takes, and which noise model ruled, with a note for the report."""
-    m = uncertainty_map(camera, free_names, covariance, covariance_views, step)
-    if m is None:
-        return {"model_uncertainty_px": model_uncertainty(camera, free_names, covariance, step), "notes": []}
-    spacing = observed_spacing_px(observed, views)
-    outside = extrapolated_mask(m.pixels, observed, spacing)
+    if h is None:
+        nan = float("nan")
+        unknown = {"rms": nan, "max": nan, "rms_rotation_compensated": nan, "max_rotation_compensated": nan}
+        return {"model_uncertainty_px": unknown, "notes": []}
+    m, outside = h.map, h.extrapolated
     independent = float(np.sqrt(np.mean(m.rotation_compensated_independent**2)))
     ruling = float(np.sqrt(np.mean(m.rotation_compensated**2)))
     inflation = ruling / independent if independent > 0 else float("nan")
     notes = []
     if not m.per_view:
         notes.append(
-            "uncertainty from the independent-noise model only: fewer than 6 views, too few to "
-            "see whether a view's residuals are correlated"
+            f"uncertainty from the independent-noise model only: fewer than {MIN_VIEWS_FOR_VIEW_COVARIANCE} "
+            "views, too few to see whether a view's residuals are correlated"
         )
     elif inflation >= CORRELATED_RATIO:
         notes.append(
@@ -246,7 +308,7 @@ def honest_summary(
         "model_uncertainty_px": m.summary(),
         "extrapolated": {
             "fraction": fraction,
-            "spacing_px": spacing,
+            "spacing_px": h.spacing_px,
             "model_uncertainty_px": m.summary(outside),
         },
         "noise_model": {

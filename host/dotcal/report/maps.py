@@ -17,14 +17,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from dotcal.calibration.uncertainty import (
-    extrapolated_mask,
-    observed_spacing_px,
-    uncertainty_map,
-)
+from dotcal.calibration.uncertainty import HONEST_STEP_PX, honest_map_of
 from dotcal.camera import CameraLike, as_camera
 
-STEP_PX = 16
+STEP_PX = HONEST_STEP_PX
 
 
 def corner_note(ax: Any, text: str, color: str = "black", fontsize: int = 9) -> None:
@@ -73,18 +69,13 @@ def _new_figure() -> Figure:
 
 
 def plot_uncertainty(path: Path, result: dict[str, Any]) -> bool:
-    """uncertainty.png from a result with its covariance; False (nothing written) without one."""
-    cov = result.get("covariance") or {}
-    cam = as_camera(result["camera"])
-    m = uncertainty_map(
-        cam, cov.get("free_parameters") or [], cov.get("independent"), cov.get("per_view"), STEP_PX
-    )
-    if m is None:
+    """uncertainty.png from a result with its covariance; False (nothing written) without one.
+    The map and its hatched region are the ones the result's own figures were taken from."""
+    honest = honest_map_of(result)
+    if honest is None:
         return False
-    used = [d for d in result.get("dots", []) if not d.get("outlier")]
-    observed = np.array([[d["u"], d["v"]] for d in used], dtype=float).reshape(-1, 2)
-    spacing = observed_spacing_px(observed, np.array([d["view"] for d in used], dtype=int))
-    outside = extrapolated_mask(m.pixels, observed, spacing)
+    cam = as_camera(result["camera"])
+    m, observed, outside = honest.map, honest.observed, honest.extrapolated
     fig = _new_figure()
     for where, values, title in (
         (1, m.plain, "expected model error, plain"),

@@ -368,7 +368,8 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     std::vector<std::vector<Eigen::Vector2d>> offsets;
     for (const auto &v : views)
         offsets.emplace_back(v.board.size(), Eigen::Vector2d::Zero());
-    st = bundle_adjust(views, &offsets, map, fine, &k, &poses, c.bias_corrected ? update : nullptr);
+    BundleUncertainty unc;
+    st = bundle_adjust(views, &offsets, map, fine, &k, &poses, c.bias_corrected ? update : nullptr, &unc);
     c.iterations += st.iterations;
     c.bias_rounds = rounds;
     c.converged = st.converged;
@@ -382,16 +383,15 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
     const double sigma2 = c.dof > 0 ? st.squared_sum / c.dof : NAN;
     c.sigma_px = std::sqrt(sigma2);
     c.free_names = map.names;
-    Eigen::FullPivLU<Eigen::MatrixXd> lu(st.information);
-    if (lu.isInvertible()) {
-        const Eigen::MatrixXd s_inv = lu.inverse();
+    if (unc.information_inverse.size() > 0) {
+        const Eigen::MatrixXd &s_inv = unc.information_inverse;
         c.covariance = sigma2 * s_inv;
         Eigen::VectorXd variance = c.covariance.diagonal();
         const int g = int(views.size());
-        if (g >= kMinViewsForViewCovariance && st.view_score_spread.size() > 0) {
+        if (g >= kMinViewsForViewCovariance && unc.view_score_spread.size() > 0) {
             // Cluster-robust (by view): the views as independent draws, their
             // dots not (lm.hpp: the leverage-corrected spread of their scores).
-            c.covariance_views = s_inv * st.view_score_spread * s_inv;
+            c.covariance_views = s_inv * unc.view_score_spread * s_inv;
             variance = variance.cwiseMax(c.covariance_views.diagonal());
         }
         // A parameter's std is the larger of the two: never the more optimistic.
@@ -401,8 +401,8 @@ Calibration calibrate(const CalibrationInput &in, const SolveOptions &opt)
         c.std.setConstant(NAN);
         c.notes.push_back("the information matrix is singular: some parameters are not determined");
     }
-    for (size_t u = 0; u < used.size() && u < st.pose_inverse.size(); u++) {
-        const Eigen::Matrix<double, 6, 1> sd = (sigma2 * st.pose_inverse[u].diagonal()).cwiseMax(0.0).cwiseSqrt();
+    for (size_t u = 0; u < used.size() && u < unc.pose_inverse.size(); u++) {
+        const Eigen::Matrix<double, 6, 1> sd = (sigma2 * unc.pose_inverse[u].diagonal()).cwiseMax(0.0).cwiseSqrt();
         c.views[size_t(used[u])].rotation_std_deg = sd.head<3>() * (180.0 / M_PI);
         c.views[size_t(used[u])].tvec_std_mm = sd.tail<3>();
     }

@@ -206,6 +206,24 @@ Eigen::MatrixXd view_score_spread(const Normals &n, const ParamMap &map, const E
     return spread;
 }
 
+BundleUncertainty uncertainty_at_minimum(const Normals &n, const ParamMap &map)
+{
+    BundleUncertainty u;
+    std::vector<Mat66> v_inv;
+    Eigen::VectorXd rhs;
+    const Eigen::MatrixXd information = reduced_system(n, map, 0.0, &rhs, &v_inv);
+    u.view_score_spread = view_score_spread(n, map, information, v_inv);
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(information);
+    if (!lu.isInvertible())
+        return u;
+    u.information_inverse = lu.inverse();
+    for (size_t i = 0; i < n.v.size(); i++) {
+        const Eigen::MatrixXd wv = map.p.transpose() * n.w[i] * v_inv[i]; // m x 6
+        u.pose_inverse.push_back(v_inv[i] + wv.transpose() * u.information_inverse * wv);
+    }
+    return u;
+}
+
 } // namespace
 
 double robust_weight(const SolveOptions &opt, double r)
@@ -224,7 +242,8 @@ double robust_weight(const SolveOptions &opt, double r)
 
 BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
                           std::vector<std::vector<Eigen::Vector2d>> *offsets, const ParamMap &map,
-                          const SolveOptions &opt, Intrinsics *k, std::vector<Pose> *poses, const OffsetUpdate &update)
+                          const SolveOptions &opt, Intrinsics *k, std::vector<Pose> *poses, const OffsetUpdate &update,
+                          BundleUncertainty *uncertainty)
 {
     BundleStats st;
     Normals n;
@@ -274,16 +293,8 @@ BundleStats bundle_adjust(const std::vector<ViewObservations> &views,
     st.iterations = it + 1;
     st.cost = n.cost;
     st.squared_sum = n.squared;
-    st.information = reduced_system(n, map, 0.0, &rhs, &v_inv);
-    st.view_score_spread = view_score_spread(n, map, st.information, v_inv);
-    Eigen::FullPivLU<Eigen::MatrixXd> lu(st.information);
-    if (lu.isInvertible()) {
-        const Eigen::MatrixXd s_inv = lu.inverse();
-        for (size_t i = 0; i < views.size(); i++) {
-            const Eigen::MatrixXd wv = map.p.transpose() * n.w[i] * v_inv[i]; // m x 6
-            st.pose_inverse.push_back(v_inv[i] + wv.transpose() * s_inv * wv);
-        }
-    }
+    if (uncertainty)
+        *uncertainty = uncertainty_at_minimum(n, map);
     return st;
 }
 

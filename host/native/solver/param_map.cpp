@@ -1,8 +1,14 @@
 #include "solver/param_map.hpp"
 
+#include <algorithm>
 #include <initializer_list>
+#include <stdexcept>
 
 namespace dotcal::solver {
+namespace {
+// fx and fy moved as one (--fix aspect).
+const char *const kTiedFocalName = "f";
+} // namespace
 
 const char *intrinsic_name(int index)
 {
@@ -28,12 +34,40 @@ ParamMap::ParamMap(Model model, const FixOptions &fix)
     each_free(fix.tangential, {P1, P2});
     each_free(fix.k3, {K3});
     each_free(model != Model::Rational8, {K4, K5, K6});
+    std::vector<std::string> group_names;
+    for (size_t j = 0; j < groups.size(); j++)
+        group_names.push_back(fix.aspect && j == 0 ? kTiedFocalName : intrinsic_name(groups[j][0]));
+    set(groups, group_names);
+}
+
+ParamMap::ParamMap(const std::vector<std::string> &free_names)
+{
+    std::vector<std::vector<int>> groups;
+    for (const auto &name : free_names) {
+        std::vector<int> group;
+        if (name == kTiedFocalName)
+            group = {FX, FY};
+        for (int i = 0; i < kIntrinsicCount && group.empty(); i++)
+            if (name == intrinsic_name(i))
+                group = {i};
+        if (group.empty())
+            throw std::invalid_argument("unknown free parameter '" + name + "'");
+        for (const auto &g : groups)
+            for (int i : group)
+                if (std::find(g.begin(), g.end(), i) != g.end())
+                    throw std::invalid_argument("free parameter '" + name + "' moves an intrinsic twice");
+        groups.push_back(group);
+    }
+    set(groups, free_names);
+}
+
+void ParamMap::set(const std::vector<std::vector<int>> &groups, const std::vector<std::string> &group_names)
+{
     p.setZero(kIntrinsicCount, Eigen::Index(groups.size()));
-    for (size_t j = 0; j < groups.size(); j++) {
+    for (size_t j = 0; j < groups.size(); j++)
         for (int i : groups[j])
             p(i, Eigen::Index(j)) = 1.0;
-        names.push_back(fix.aspect && j == 0 ? "f" : intrinsic_name(groups[j][0]));
-    }
+    names = group_names;
 }
 
 } // namespace dotcal::solver

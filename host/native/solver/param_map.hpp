@@ -15,7 +15,14 @@ struct ParamMap {
     std::vector<std::string> names; // one per free parameter
 
     ParamMap(Model model, const FixOptions &fix);
+    // The map a solve used, from its names (a result's free_parameters): the
+    // one place that says what a name moves. Throws std::invalid_argument on
+    // an unknown or repeated name.
+    explicit ParamMap(const std::vector<std::string> &free_names);
     int free_count() const { return int(p.cols()); }
+
+private:
+    void set(const std::vector<std::vector<int>> &groups, const std::vector<std::string> &group_names);
 };
 
 const char *intrinsic_name(int index);
