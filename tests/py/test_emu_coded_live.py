@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from dotcal import _native
@@ -58,3 +59,23 @@ def test_live_calibration_with_partial_views_reaches_the_corners(tmp_path: Path)
     # The halves of the live views, solved before the flash: the emulator's lens is opencv5.
     cv = result["cross_validation"]
     assert len(cv["splits"]) == 4 and cv["cause"] != "lens model", cv["verdict"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="open: on the live coded run the halves agree 6x better than their uncertainty says "
+    "(median ratio 0.155 over the four splits, the full set's measured/reported error 0.36) with the "
+    "default 8-frame averaging; with --average 1 the same run gives 0.56 and 0.62",
+)
+def test_live_coded_cross_validation_ratio_is_honest(tmp_path: Path) -> None:
+    """The live coded views' two halves differ by what independent detector noise predicts,
+    0.5x to 2x (the product's promise for a lens the model follows, README "Accuracy and
+    uncertainty"): the emulator's lens is opencv5 and its noise independent per frame."""
+    scenario = json.loads(CODED_SCENARIO.read_text())
+    with Emulator(tmp_path / "emu", tmp_path / "store", CODED_SCENARIO) as emu:
+        args = ["calibrate", "--port", emu.port, "--target", scenario["target"], "--views", "28"]
+        res = CliRunner().invoke(main, [*args, "--json", "--cross-validate"])
+        assert res.exit_code == 0, res.output
+    cv = json.loads(cli_stdout(res))["cross_validation"]
+    assert 0.5 <= cv["ratio"] <= 2.0, cv["splits"]

@@ -12,6 +12,8 @@ dotcal.calibration.detect.detection_weights.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -98,3 +100,63 @@ def test_calibrate_json_states_the_expected_model_error() -> None:
     # an honest figure: the truth's actual error is within a few times the expectation
     d = model_difference(cam, out["camera"])
     assert d.rms_px < 4 * unc["rms"]
+
+
+INTRINSICS = ("fx", "fy", "cx", "cy", "skew")
+
+
+@pytest.mark.parametrize(
+    "model, fix",
+    [
+        ("opencv5", ["skew"]),
+        ("opencv5", ["aspect", "skew", "k3"]),
+        ("rational8", ["principal", "tangential"]),
+    ],
+)
+def test_the_map_python_propagates_with_is_the_solvers(model, fix) -> None:
+    """The solver states each intrinsic's std from its own parameter map; the same covariance
+    taken through the map the binding exports for the result's free_parameters gives the
+    same std, so the uncertainty over the image moves what the solver moved."""
+    rig = sim.wide_angle_rig(n_views=8)
+    cam = rig.camera.to_dict()
+    views = _noisy(_ideal(rig), 0.02, np.random.default_rng(8))
+    r = _native.calibrate(views, rig.target, cam["width"], cam["height"], model=model, fix=fix)
+    p = _native.parameter_map(r["free_parameters"])
+    assert p.shape == (13, len(r["free_parameters"]))
+    variance = np.diag(r["covariance"])
+    if r["covariance_views"] is not None:
+        variance = np.maximum(variance, np.diag(r["covariance_views"]))
+    stds = np.sqrt(np.diag(p @ np.diag(variance) @ p.T))
+    for i, name in enumerate(INTRINSICS):
+        assert stds[i] == pytest.approx(r["std"][name], rel=1e-12, abs=1e-300), name
+    assert stds[5 : 5 + len(r["std"]["dist"])] == pytest.approx(r["std"]["dist"], rel=1e-12, abs=1e-300)
+    if "aspect" in fix:
+        assert r["free_parameters"][0] == "f" and list(p[:2, 0]) == [1.0, 1.0]
+
+
+def test_the_parameter_map_refuses_names_it_does_not_know() -> None:
+    with pytest.raises(ValueError, match="unknown free parameter 'k7'"):
+        _native.parameter_map(["fx", "k7"])
+    with pytest.raises(ValueError, match="twice"):
+        _native.parameter_map(["f", "fy"])
+
+
+def test_the_report_draws_the_map_the_result_states(monkeypatch) -> None:
+    """honest_summary's figures and the report's map come from one HonestMap: the report
+    finds the one the solve made instead of making it again, and its figures are the JSON's."""
+    from dotcal.calibration import uncertainty
+
+    made = []
+    real = uncertainty.uncertainty_map
+    monkeypatch.setattr(uncertainty, "uncertainty_map", lambda *a, **k: made.append(1) or real(*a, **k))
+    rig = sim.wide_angle_rig(n_views=8)
+    cam = rig.camera.to_dict()
+    views = _noisy(_ideal(rig), 0.02, np.random.default_rng(9))
+    dets = [Detection(f"v{i}.png", cam["width"], cam["height"], True, None, v) for i, v in enumerate(views)]
+    out = solve_detections(dets, rig.target)
+    assert len(made) == 1
+    honest = uncertainty.honest_map_of(json.loads(json.dumps(out)))
+    assert len(made) == 1, "the report made the map again"
+    again = uncertainty.honest_summary(honest)
+    assert again["model_uncertainty_px"] == out["model_uncertainty_px"]
+    assert again["extrapolated"]["fraction"] == out["uncertainty"]["extrapolated_fraction"]

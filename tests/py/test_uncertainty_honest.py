@@ -8,7 +8,9 @@ Where the bounds come from:
   uncertainty"). The measured figure is the RMS over noise seeds of one draw each; the
   reported one is their mean. Measured when written: whole-board wide rig, 6 noise seeds,
   measured/reported plain RMS 0.93, max 0.85, rotation-compensated RMS 0.92, max 0.67, the
-  unobserved region's plain RMS 0.93; with errors shared within each view, 1.07 (the
+  unobserved region's plain RMS 0.93 (that region worked out in the test from the renderer's
+  true dot centres, its fraction of the image within 0.05 of the one reported); with errors
+  shared within each view, 1.07 (the
   independent-noise model alone: 7.8); the coded whole-image rig (coded_rig), plain RMS 0.78,
   max 1.32, rotation-compensated RMS 1.05, max 1.41 (pose seed 7; seed 3 gave 0.97, 1.53,
   1.23, 1.56);
@@ -16,6 +18,8 @@ Where the bounds come from:
   whole-board rig, 0.56-1.22 over three of the coded rig.
 - above 3 for a lens the model cannot follow, and the cause named: the same promise.
   Measured: 13.8, rational8 fitting the views with 0.0073 px RMS against 0.0237 px.
+- the real photographs' focal lengths: within RCT_STD_BAND of dotcal's reported std of the
+  intrinsics published with the set (see there).
 - the real photographs: median over the four splits of the halves' difference over the
   root-sum-square of their reported uncertainty between 0.5 and 2. Measured 1.58 (the
   independent-noise prediction alone gives 6.6: the residuals of these photos are correlated
@@ -39,7 +43,7 @@ from dotcal import _native, _render
 from dotcal.calibration.crossval import cross_validate, split
 from dotcal.calibration.detect import Detection, detect_images, detection_to_view
 from dotcal.calibration.solve import solve_detections
-from dotcal.calibration.uncertainty import extrapolated_mask, observed_spacing_px
+from dotcal.calibration.uncertainty import extrapolated_mask
 from dotcal.camera import Camera, as_camera, model_difference
 from dotcal.cli import main
 from real_data import RCT_FILES, RCT_SPEC, require
@@ -47,9 +51,15 @@ from real_data import RCT_FILES, RCT_SPEC, require
 NOISE_SEEDS = 6
 #: A lens opencv5 cannot follow: the rational model's denominator (k4..k6) at work.
 RATIONAL_DIST = (1.5, 0.3, 0.0008, -0.0005, 0.0, 2.0, 0.8, 0.1)
-#: fx of the full ROS-Industrial set before the per-view noise model (README of the set);
-#: the noise model changes the uncertainty, never the fit.
-RCT_FX_BEFORE = 543.52
+#: The intrinsics published with the ROS-Industrial set (its camera_intr_calibrated.yaml).
+RCT_PUBLISHED = {"fx": 542.324, "fy": 543.515}
+#: How many of dotcal's reported standard deviations the published focal lengths may be from
+#: dotcal's. The set states no uncertainty of its own; its figures come from the same 15
+#: photos through another detector, so their own error is of the order of dotcal's, and dotcal's
+#: reported std (the larger of its two noise models) is the scale of a fair disagreement: 2 std
+#: is the 95 % band. Measured when written: fx 543.52 +- 3.62 (0.33 std from the published),
+#: fy 544.80 +- 3.66 (0.35 std).
+RCT_STD_BAND = 2.0
 
 
 def _detections(rig: sim.Rig, noise_seed: int) -> list[Detection]:
@@ -62,6 +72,24 @@ def _detections(rig: sim.Rig, noise_seed: int) -> list[Detection]:
     return found
 
 
+def _unreached(pixels: np.ndarray, truth: list[dict]) -> np.ndarray:
+    """The pixels farther from every true dot centre of these views than the dots' own
+    spacing (the median over the views of each dot's distance to its nearest neighbour in
+    its view), worked out here from the renderer's projections alone."""
+    nearest_neighbour = []
+    centres = []
+    for t in truth:
+        pts = np.column_stack([t["u"], t["v"]])
+        d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
+        np.fill_diagonal(d, np.inf)
+        nearest_neighbour.append(d.min(axis=1))
+        centres.append(pts)
+    spacing = float(np.median(np.concatenate(nearest_neighbour)))
+    dots = np.concatenate(centres)
+    nearest = np.array([np.linalg.norm(dots - p, axis=1).min() for p in pixels])
+    return nearest > spacing
+
+
 def _ratio(measured: list[float], reported: list[float]) -> float:
     return float(np.sqrt(np.mean(np.square(measured))) / np.mean(reported))
 
@@ -72,8 +100,11 @@ def test_reported_uncertainty_matches_the_truth_over_noise_seeds() -> None:
     measured: dict[str, list[float]] = {k: [] for k in keys}
     reported: dict[str, list[float]] = {k: [] for k in keys}
     outside_measured, outside_reported = [], []
+    truth_views = sim.truth_views(rig, "centre")
     for noise_seed in range(NOISE_SEEDS):
-        r = solve_detections(_detections(rig, 1000 * noise_seed + 1), rig.target)
+        dets = _detections(rig, 1000 * noise_seed + 1)
+        found = [int(d.file.removeprefix("view")) for d in dets]
+        r = solve_detections(dets, rig.target)
         truth = model_difference(rig.camera, r["camera"])
         got = {
             "rms": truth.rms_px,
@@ -84,14 +115,12 @@ def test_reported_uncertainty_matches_the_truth_over_noise_seeds() -> None:
         for k in keys:
             measured[k].append(got[k])
             reported[k].append(r["model_uncertainty_px"][k])
-        # The part of the image no dot reached, measured where the report draws it.
+        # The part of the image no dot reached, from where the renderer put the dots of the
+        # views the solve used (not from the product's own mask), measured on the grid the
+        # report draws.
         per_pixel = as_camera(rig.camera).difference(as_camera(r["camera"]), 16, per_pixel=True)
-        dots = [d for d in r["dots"] if not d["outlier"]]
-        observed = np.array([[d["u"], d["v"]] for d in dots])
-        views = np.array([d["view"] for d in dots])
-        outside = extrapolated_mask(
-            np.asarray(per_pixel["pixels"]), observed, observed_spacing_px(observed, views)
-        )
+        used = sorted({d["view"] for d in r["dots"]})
+        outside = _unreached(np.asarray(per_pixel["pixels"]), [truth_views[found[i]] for i in used])
         assert r["uncertainty"]["extrapolated_fraction"] == pytest.approx(outside.mean(), abs=0.05)
         if outside.any():
             outside_measured.append(
@@ -102,7 +131,7 @@ def test_reported_uncertainty_matches_the_truth_over_noise_seeds() -> None:
         ratio = _ratio(measured[k], reported[k])
         assert 0.5 <= ratio <= 2.0, (k, ratio, measured[k], reported[k])
     assert outside_measured, "the rig leaves no part of the image unobserved: the check below tests nothing"
-    assert _ratio(outside_measured, outside_reported) <= 2.0, (outside_measured, outside_reported)
+    assert 0.5 <= _ratio(outside_measured, outside_reported) <= 2.0, (outside_measured, outside_reported)
 
 
 def test_reported_uncertainty_matches_the_truth_on_the_coded_rig() -> None:
@@ -266,7 +295,9 @@ def test_real_photos_halves_differ_by_what_they_report() -> None:
     dets = detect_images(require(RCT_FILES), RCT_SPEC)
     found = [d for d in dets if d.found]
     full = solve_detections(dets, RCT_SPEC)
-    assert full["camera"]["fx"] == pytest.approx(RCT_FX_BEFORE, rel=0.005)
+    for key, published in RCT_PUBLISHED.items():
+        off = abs(full["camera"][key] - published)
+        assert off <= RCT_STD_BAND * full["std"][key], (key, full["camera"], full["std"])
     cv = cross_validate(
         len(found), lambda ix, model: solve_detections([found[i] for i in ix], RCT_SPEC, model)
     )
