@@ -279,6 +279,26 @@ def test_cross_validation_needs_two_halves_of_six_views_and_never_costs_the_resu
     assert "no cross-validation" in res.output
 
 
+def test_cross_validation_solves_the_full_set_only_in_the_richer_model() -> None:
+    """Given the calibration it checks, cross-validation solves the eight halves and the full
+    set once, in the richer lens model, and takes the full set's fit in the model given from
+    that calibration (counted with a stand-in solver; the figures are not the point here)."""
+    cam = sim.wide_angle_rig(1).camera.to_dict() | {"model": "opencv5"}
+    calls = []
+
+    def solve(indices, model):
+        calls.append((len(indices), model))
+        return {"camera": cam, "rms_px": 0.02 if model == "opencv5" else 0.019}
+
+    full = {"camera": cam, "rms_px": 0.0123}
+    cv = cross_validate(12, solve, "opencv5", full=full)
+    assert sorted(calls) == sorted([(6, "opencv5")] * 8 + [(12, "rational8")])
+    assert cv["residual_rms_px"] == {"opencv5": 0.0123, "rational8": 0.019}
+    calls.clear()
+    cross_validate(12, solve, "opencv5")
+    assert (12, "opencv5") in calls, "without the calibration, the full set is solved"
+
+
 def test_splits_are_disjoint_halves_and_fixed() -> None:
     for name in ("alternate", "pairs", "halves", "shuffle"):
         a, b = split(15, name)

@@ -33,11 +33,16 @@ Where no dot was ever seen the figures are extrapolations of the lens model:
 right only if the lens follows the model there. `extrapolated_mask` marks that
 region (farther from every observed dot than the dots' own spacing), and the
 result names its fraction of the image.
+
+`honest_map` makes the map and that region once for a solve; `honest_summary` states the
+result's figures from it and the report (`dotcal.report.maps`) draws it. Which intrinsics a
+free parameter moves is the solver's own parameter map (`_native.parameter_map`).
 """
 
 from __future__ import annotations
 
 import hashlib
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -220,6 +225,7 @@ def used_dots(dots: Sequence[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
 #: and then draws the map, and would otherwise make the same map twice.
 _MADE: dict[bytes, HonestMap | None] = {}
 _MADE_KEEP = 4
+_MADE_LOCK = threading.Lock()  # the station may solve on worker threads
 
 
 def _key(
@@ -247,16 +253,18 @@ def honest_map(
     the covariance is unusable. Made once for the same inputs (the figures and the report's
     map share it)."""
     key = _key(camera, free_names, (covariance, covariance_views, observed), views, step)
-    if key in _MADE:
-        return _MADE[key]
+    with _MADE_LOCK:
+        if key in _MADE:
+            return _MADE[key]
     m = uncertainty_map(camera, free_names, covariance, covariance_views, step)
     made = None
     if m is not None:
         spacing = observed_spacing_px(observed, views)
         made = HonestMap(m, observed, spacing, extrapolated_mask(m.pixels, observed, spacing))
-    while len(_MADE) >= _MADE_KEEP:
-        del _MADE[next(iter(_MADE))]
-    _MADE[key] = made
+    with _MADE_LOCK:
+        while len(_MADE) >= _MADE_KEEP:
+            del _MADE[next(iter(_MADE))]
+        _MADE[key] = made
     return made
 
 

@@ -61,7 +61,8 @@ struct Calibration {
 };
 
 // Below this many views the spread of the views' scores says too little to
-// stand for a covariance.
+// stand for a covariance. Python reads it from the binding
+// (_native.MIN_VIEWS_FOR_VIEW_COVARIANCE) for its notes and cross-validation.
 constexpr int kMinViewsForViewCovariance = 6;
 
 // Throws std::invalid_argument naming the cause for degenerate input.
