@@ -44,7 +44,7 @@ def measure(scenario_path: Path = DEFAULT_SCENARIO, paints: int = PAINTS) -> dic
             )
             try:
                 with browser_page() as (page, errors):
-                    page.goto(server.url)
+                    page.goto(server.hooked_url)
                     page.wait_for_function(f"() => window.dotcalStation.paints.length >= {paints + 1}")
                     got = page.evaluate("() => window.dotcalStation.paints.slice()")
                     drawn = page.evaluate("() => window.dotcalStation.drawn[0]")

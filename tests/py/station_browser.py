@@ -53,6 +53,11 @@ class StationServer:
         self.base = self.url.split("?", 1)[0].rstrip("/")
 
     @property
+    def hooked_url(self) -> str:
+        """The page's address asking for its test hooks (window.dotcalStation: what it drew)."""
+        return self.url + ("&" if "?" in self.url else "?") + "test-hooks"
+
+    @property
     def stderr(self) -> str:
         self._stderr.seek(0)
         return self._stderr.read()
@@ -95,6 +100,35 @@ def browser_page(width: int = 1400, height: int = 1100) -> Iterator[tuple[Any, l
             yield page, errors
         finally:
             browser.close()
+
+
+def wait_drawn_on(page: Any, cameras: Sequence[int], condition: str, arg: Any = None) -> list[dict[str, Any]]:
+    """What the page drew for each of `cameras` (with that preview's pixels) at the first
+    moment the JavaScript `condition` held for all of them: an expression of `d`, one
+    camera's drawing (window.dotcalStation.drawn[c]), and `arg`. The drawings returned are
+    the ones the condition was seen to hold for, taken in that same moment."""
+    handle = page.wait_for_function(
+        f"""([cameras, arg]) => {{
+            const all = cameras.map((c) => window.dotcalStation.drawn[c]);
+            if (!all.every((d) => d && ({condition}))) return false;
+            return all.map((d) => ({{ ...d, pixels: Array.from(d.pixels) }}));
+        }}""",
+        arg=[list(cameras), arg],
+    )
+    return handle.json_value()
+
+
+def wait_state(page: Any, camera: int, condition: str, arg: Any = None) -> dict[str, Any]:
+    """The state of `camera`'s panel the page held at the first moment the JavaScript
+    `condition` (an expression of `s`, that state, and `arg`) held for it."""
+    handle = page.wait_for_function(
+        f"""([camera, arg]) => {{
+            const s = window.dotcalStation.state(camera);
+            return s && ({condition}) ? s : false;
+        }}""",
+        arg=[camera, arg],
+    )
+    return handle.json_value()
 
 
 def shot(page: Any, name: str) -> Path:

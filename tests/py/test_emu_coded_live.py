@@ -17,7 +17,7 @@ from click.testing import CliRunner
 from dotcal import _native
 from dotcal.camera import model_difference
 from dotcal.cli import main
-from dotcal.live.capture import corner_counts
+from dotcal.live.coverage import image_corner_counts
 from emu_util import ROOT, Emulator, cli_stdout, scenario_camera
 
 CODED_SCENARIO = ROOT / "boards" / "emulator" / "scenario-coded.json"
@@ -50,7 +50,7 @@ def test_live_calibration_with_partial_views_reaches_the_corners(tmp_path: Path)
         for i, dots in by_view.items()
         if result["views"][i]["dots"] < whole
     ]
-    assert all(n > 0 for n in corner_counts(partial_dots, cam["width"], cam["height"]).values())
+    assert all(n > 0 for n in image_corner_counts(partial_dots, cam["width"], cam["height"]).values())
     diff = model_difference(scenario_camera(scenario), result["camera"])
     assert diff.rms_rotation_compensated_px <= 0.01, diff.as_dict()
     flashed = result["flash"]

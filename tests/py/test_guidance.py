@@ -10,18 +10,10 @@ import pytest
 from rich.console import Console
 
 from dotcal.device.protocol import DetectStatus, Message, MessageType
-from dotcal.live.capture import AutoCapture, LiveView, board_corners
+from dotcal.live.capture import AutoCapture, LiveView, Step
+from dotcal.live.coverage import Coverage, board_quad, coverage_grid, image_corner_counts, quad_tilt
 from dotcal.live.display import MultiDisplay, SingleDisplay
-from dotcal.live.guidance import (
-    block_map,
-    corner_counts,
-    corner_to_fill,
-    coverage_grid,
-    frame_sharpness,
-    guidance_for,
-    next_hint,
-    view_tilt,
-)
+from dotcal.live.guidance import block_map, frame_sharpness, guidance_for, next_hint
 
 W, H = 800, 600
 TARGET = "dots:9x7:20"
@@ -54,23 +46,20 @@ def make_view(quad: list[tuple[float, float]], frame_id: int = 0) -> LiveView:
         "major": np.full(n, 8.0),
         "minor": np.full(n, 8.0),
     }
-    corners = np.array([(u[i], v[i]) for i in (0, COLS - 1, n - 1, n - COLS)])
-    return LiveView(frame_id, 0, dots, corners)
+    quad = np.array([(u[i], v[i]) for i in (0, COLS - 1, n - 1, n - COLS)])
+    return LiveView(frame_id, 0, dots, quad)
 
 
 def rect(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]]:
     return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
 
 
-def auto_with(views: list[LiveView]) -> AutoCapture:
-    auto = AutoCapture(TARGET, W, H)
-    auto.views.extend(views)
-    return auto
+def coverage_of(views: list[LiveView]) -> Coverage:
+    return Coverage.of([v.dots for v in views], [v.quad for v in views], W, H)
 
 
 def hint_of(views: list[LiveView]) -> str:
-    auto = auto_with(views)
-    return next_hint([v.dots for v in views], [v.corners for v in views], auto.coverage(), W, H)
+    return next_hint(coverage_of(views))
 
 
 def test_coverage_grid_counts_dots_per_cell() -> None:
@@ -107,8 +96,8 @@ def test_hint_names_the_empty_corner() -> None:
         ([(150, 100), (650, 100), (750, 500), (50, 500)], (0, 1)),  # bottom longer
     ],
 )
-def test_view_tilt_reads_which_side_is_nearer(quad: list[tuple[float, float]], sign: tuple[int, int]) -> None:
-    h, v = view_tilt(make_view(quad).corners)
+def test_quad_tilt_reads_which_side_is_nearer(quad: list[tuple[float, float]], sign: tuple[int, int]) -> None:
+    h, v = quad_tilt(make_view(quad).quad)
     for value, s in ((h, sign[0]), (v, sign[1])):
         if s == 0:
             assert abs(value) < 0.01
@@ -169,7 +158,10 @@ def test_sharpness_from_contrast_and_residual() -> None:
 def test_plain_lines_without_a_terminal() -> None:
     out = io.StringIO()
     console = Console(file=out, force_terminal=False, width=200)
-    auto = auto_with([make_view(rect(20, 20, 180, 180))])
+    auto = AutoCapture(TARGET, W, H, average_frames=1)
+    view = make_view(rect(20, 20, 180, 180))
+    steps = [auto.feed(_frame(view, DetectStatus.FOUND, k)).step for k in range(2)]
+    assert steps == [Step.MOVED, Step.CAPTURED]
     g = guidance_for(auto, _fields(60, 0.05), 20)
     with SingleDisplay(console) as display:
         display.frame("/dev/ttyACM0", g, captured=False)
@@ -208,16 +200,16 @@ def test_corners_are_asked_for_once_the_centre_has_dots() -> None:
     centre = make_view(rect(300, 200, 500, 400))
     left_half = make_view(rect(20, 20, 380, 380))  # reaches the top-left corner's square (90 px)
     # Not yet the centre: no corner is asked for before the centre is covered ...
-    assert corner_to_fill([left_half.dots], W, H) is None
+    assert coverage_of([left_half]).next_image_corner is None
     views = [centre, left_half]
-    counts = corner_counts([v.dots for v in views], W, H)
+    counts = image_corner_counts([v.dots for v in views], W, H)
     assert (
         counts["top-left"] > 0 and counts["top-right"] == counts["bottom-right"] == counts["bottom-left"] == 0
     )
     # ... then the empty corner farthest from the dots seen, named, and marked on the map.
     assert "bottom-right corner" in hint_of(views) and "as far in as the whole board" in hint_of(views)
     grid = coverage_grid([v.dots for v in views], W, H)
-    assert corner_to_fill([v.dots for v in views], W, H) == "bottom-right"
+    assert coverage_of(views).next_image_corner == "bottom-right"
     assert block_map(grid, "bottom-right")[2].endswith("◎|")
     assert "◎" not in "".join(block_map(grid, None))
 
@@ -226,9 +218,9 @@ def test_a_corner_is_covered_only_by_dots_inside_it() -> None:
     # A board whose outline spans the bottom-right corner's cell but whose dots stay out of the
     # corner's square (the last dot at 700, 500: 100 px from both edges, the square is 90 px).
     near = make_view(rect(300, 200, 700, 500))
-    assert corner_counts([near.dots], W, H)["bottom-right"] == 0
+    assert image_corner_counts([near.dots], W, H)["bottom-right"] == 0
     into = make_view(rect(500, 400, 790, 590))
-    assert corner_counts([into.dots], W, H)["bottom-right"] > 0
+    assert image_corner_counts([into.dots], W, H)["bottom-right"] > 0
 
 
 def test_a_coded_board_takes_partial_views_and_their_corners() -> None:
@@ -237,22 +229,23 @@ def test_a_coded_board_takes_partial_views_and_their_corners() -> None:
     assert auto.partial
     view = make_view(rect(100, 100, 700, 500))
     part = (view.dots["row"] >= 2) & (view.dots["col"] >= 3)
-    for k in range(2):
-        got = auto.offer(_frame(view, DetectStatus.PARTIAL, k, part))
-    assert got is not None and len(got.dots["u"]) == int(part.sum())
-    # the part's own corners: dots (2,3), (2,8), (6,8), (6,3)
+    fed = [auto.feed(_frame(view, DetectStatus.PARTIAL, k, part)) for k in range(2)]
+    assert [(f.step, f.partial) for f in fed] == [(Step.MOVED, True), (Step.CAPTURED, True)]
+    got = fed[-1].view
+    assert got is not None and len(got.dots["u"]) == int(part.sum()) and auto.views == (got,)
+    # the part's own corner dots, (2,3), (2,8), (6,8), (6,3), make its quad
     expected = [(r, c) for r, c in ((2, 3), (2, 8), (6, 8), (6, 3))]
-    for corner, (r, c) in zip(got.corners, expected, strict=True):
+    for vertex, (r, c) in zip(got.quad, expected, strict=True):
         k = int(np.flatnonzero((view.dots["row"] == r) & (view.dots["col"] == c))[0])
-        assert corner == pytest.approx((view.dots["u"][k], view.dots["v"][k]))
-    assert "let the board run off the image" in next_hint(
-        [make_view(rect(300, 200, 500, 400)).dots], [got.corners], auto.coverage(), W, H, partial=True
-    )
+        assert vertex == pytest.approx((view.dots["u"][k], view.dots["v"][k]))
+    centre = make_view(rect(300, 200, 500, 400))
+    seen = Coverage.of([centre.dots], [got.quad], W, H)
+    assert "let the board run off the image" in next_hint(seen, partial=True)
     # A whole-board target never takes a partial frame.
     whole = AutoCapture(TARGET, W, H, average_frames=1)
     assert not whole.partial
-    assert all(whole.offer(_frame(view, DetectStatus.PARTIAL, k, part)) is None for k in range(3))
-    assert not whole.views
+    steps = [whole.feed(_frame(view, DetectStatus.PARTIAL, k, part)).step for k in range(3)]
+    assert steps == [Step.NO_BOARD] * 3 and not whole.views
 
 
 def test_a_part_seen_as_a_diamond_has_four_distinct_corners() -> None:
@@ -263,7 +256,7 @@ def test_a_part_seen_as_a_diamond_has_four_distinct_corners() -> None:
     keep = (np.abs(rr) + np.abs(cc)) <= 3
     row, col = rr[keep] + 5.0, cc[keep] + 5.0
     dots = {"row": row, "col": col, "u": 300 + 20 * (col - row), "v": 300 + 20 * (col + row - 10)}
-    corners = board_corners(dots)
-    assert len({tuple(c) for c in corners}) == 4
-    h, v = view_tilt(corners)
+    quad = board_quad(dots)
+    assert len({tuple(c) for c in quad}) == 4
+    h, v = quad_tilt(quad)
     assert abs(h) < 0.01 and abs(v) < 0.01

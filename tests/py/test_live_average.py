@@ -70,8 +70,8 @@ def test_a_still_spell_is_averaged_and_its_noise_falls(frames: int) -> None:
     single = AutoCapture(TARGET, W, H, average_frames=1)
     for k in range(frames + 3):  # the spell outlasts the averaging
         msg = frame(truth, k, noise=0.05, rng=rng)
-        auto.offer(msg)
-        single.offer(msg)
+        auto.feed(msg)
+        single.feed(msg)
     assert len(auto.views) == 1 and not auto.settling
     view = auto.views[0]
     assert view.frames == frames
@@ -86,15 +86,15 @@ def test_the_view_is_closed_by_motion_and_the_next_pose_is_new() -> None:
     auto = AutoCapture(TARGET, W, H, average_frames=8)
     fid = 0
     for _ in range(3):  # three still frames, then the board moves away
-        auto.offer(frame(board_at(0.0), fid))
+        auto.feed(frame(board_at(0.0), fid))
         fid += 1
     assert auto.settling and auto.views[0].frames == 3
-    auto.offer(frame(board_at(200.0, 150.0), fid))
+    auto.feed(frame(board_at(200.0, 150.0), fid))
     assert not auto.settling
     assert auto.views[0].frames == 3
     assert auto.views[0].dots["u"] == pytest.approx(board_at(0.0)["u"])
     fid += 1
-    auto.offer(frame(board_at(200.0, 150.0), fid))
+    auto.feed(frame(board_at(200.0, 150.0), fid))
     assert len(auto.views) == 2 and auto.views[1].frames == 2
 
 
@@ -103,7 +103,7 @@ def test_a_slow_drift_ends_the_spell_instead_of_smearing_the_mean() -> None:
     # not average frames more than 0.5 px from its first
     auto = AutoCapture(TARGET, W, H, still_px=0.5, average_frames=16)
     for k in range(12):
-        auto.offer(frame(board_at(0.15 * k), k))
+        auto.feed(frame(board_at(0.15 * k), k))
     first = auto.views[0]
     assert first.frames <= 4
     spread = 0.15 * (first.frames - 1)
@@ -114,9 +114,9 @@ def test_a_slow_drift_ends_the_spell_instead_of_smearing_the_mean() -> None:
 def test_a_lost_board_ends_the_spell() -> None:
     auto = AutoCapture(TARGET, W, H, average_frames=8)
     for k in range(3):
-        auto.offer(frame(board_at(0.0), k))
+        auto.feed(frame(board_at(0.0), k))
     lost = Message(MessageType.DOTS, 3, {"status": DetectStatus.NOT_FOUND, "dots": []})
-    auto.offer(lost)
+    auto.feed(lost)
     assert not auto.settling and auto.views[0].frames == 3
 
 
@@ -174,12 +174,12 @@ def test_a_stream_that_stops_before_the_views_are_in_still_fails() -> None:
 def test_with_still_frames_1_the_first_frame_of_a_spell_is_a_view() -> None:
     # a spell of one frame is still enough when the operator asks for it
     auto = AutoCapture(TARGET, W, H, still_frames=1, average_frames=4)
-    auto.offer(frame(board_at(0.0), 0))
+    auto.feed(frame(board_at(0.0), 0))
     assert len(auto.views) == 1 and auto.views[0].frames == 1 and auto.settling
     for k in range(1, 6):
-        auto.offer(frame(board_at(0.0), k))
+        auto.feed(frame(board_at(0.0), k))
     assert len(auto.views) == 1 and auto.views[0].frames == 4 and not auto.settling
-    auto.offer(frame(board_at(200.0, 150.0), 6))
+    auto.feed(frame(board_at(200.0, 150.0), 6))
     assert len(auto.views) == 2 and auto.views[1].frames == 1
 
 

@@ -17,39 +17,40 @@ import numpy as np
 from dotcal.camera import model_difference
 from dotcal.storage import open_store
 from emu_util import TEST_SCENARIO, Emulator, scenario_camera, second_scenario
-from station_browser import StationServer, browser_page, press_with_keyboard, shot
+from station_browser import StationServer, browser_page, press_with_keyboard, shot, wait_drawn_on, wait_state
 
 TARGET = TEST_SCENARIO["target"]
 DOTS = 9 * 7
 #: The acceptance asks for the drawn dots within 2 preview pixels of the camera's.
 OVERLAY_PX = 2.0
-
-
-def snapshot(page: Any, camera: int) -> dict[str, Any]:
-    """The last preview the page drew for `camera`: what it drew and the preview's pixels
-    (read together, so they are of the same frame)."""
-    return page.evaluate(
-        "c => ({...window.dotcalStation.drawn[c], pixels: window.dotcalStation.previewPixels(c)})", camera
-    )
+#: The page's "small" and "large" previews: (widest, previews per second x 1000).
+SMALL = (160, 1000)
+LARGE = (640, 5000)
+SENSOR = (TEST_SCENARIO["camera"]["width"], TEST_SCENARIO["camera"]["height"])
 
 
 def wait_drawn(
     page: Any, camera: int, after_frame: int = -1, moved_from: tuple[float, float] | None = None
 ) -> dict:
-    """The next preview of `camera` with the whole board drawn on it, later than
-    `after_frame` and, given `moved_from`, with the board's mean moved 2 px from there."""
-    page.wait_for_function(
-        """([c, after, n, from_]) => {
-            const d = window.dotcalStation.drawn[c];
-            if (!d || d.frame_id <= after || d.centres.length !== n) return false;
-            if (!from_) return true;
-            const mx = d.centres.reduce((s, p) => s + p[0], 0) / n;
-            const my = d.centres.reduce((s, p) => s + p[1], 0) / n;
-            return Math.hypot(mx - from_[0], my - from_[1]) > 2;
-        }""",
-        arg=[camera, after_frame, DOTS, list(moved_from) if moved_from else None],
+    """A preview of `camera` with the whole board drawn on it, later than `after_frame`
+    and, given `moved_from`, with the board's mean moved 2 px from there."""
+    (drawn,) = wait_drawn_on(
+        page,
+        [camera],
+        """d.frame_id > arg.after && d.centres.length === arg.n && (!arg.from_ || Math.hypot(
+            d.centres.reduce((s, p) => s + p[0], 0) / arg.n - arg.from_[0],
+            d.centres.reduce((s, p) => s + p[1], 0) / arg.n - arg.from_[1]) > 2)""",
+        {"after": after_frame, "n": DOTS, "from_": list(moved_from) if moved_from else None},
     )
-    return snapshot(page, camera)
+    return drawn
+
+
+def preview_size(sensor: tuple[int, int], max_width: int) -> tuple[int, int]:
+    """PROTOCOL.md 3.7: the smallest scale f with floor(W / f) <= max_width (and the height
+    within 1024) makes a floor(W / f) x floor(H / f) preview."""
+    w, h = sensor
+    f = next(f for f in range(1, w + 1) if w // f <= max_width and h // f <= 1024)
+    return w // f, h // f
 
 
 def moving_previews(page: Any, camera: int) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -135,19 +136,40 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
         )
         try:
             with browser_page() as (page, errors):
-                page.goto(server.url)
+                page.goto(server.hooked_url)
                 # the previews follow the board, with the dots on them
                 for cam in (0, 1):
                     first, later = moving_previews(page, cam)
                     change = np.abs(np.subtract(later["pixels"], first["pixels"], dtype=float)).mean()
                     assert change > 1.0, f"camera {cam}: the preview did not change as the board moved"
                 shot(page, "01-live")
-                # the operator picks a smaller preview; the camera sends that size
+                # the operator picks a smaller preview; the camera sends that size. A preview
+                # drawn under the operator's choice (the panel's own halving to fit the link
+                # keeps the large preset's 5/s, so it cannot pass for 1/s) and no wider than
+                # it asks for: its size is the one PROTOCOL.md gives for the sensor.
                 page.select_option("#cam1-preview", label="small (160 px, 1/s)")
-                page.wait_for_function("() => window.dotcalStation.drawn[1]?.width <= 160")
-                check_overlay(snapshot(page, 1))
+                (small,) = wait_drawn_on(
+                    page,
+                    [1],
+                    "d.settings?.max_width === arg[0] && d.settings?.max_rate_mfps === arg[1]"
+                    " && d.width <= arg[0]",
+                    list(SMALL),
+                )
+                assert (small["width"], small["height"]) == preview_size(SENSOR, SMALL[0]) == (160, 120)
+                said = small["settings"]  # the size the camera said it sends for the request
+                assert (said["width"], said["height"]) == (160, 120)
+                check_overlay(small)
+                # back to the large one: the camera is asked for it and answers with its size
+                # (whether a preview that large then crosses the link whole depends on the
+                # machine's load: the panel may halve it again, which only ever narrows it)
                 page.select_option("#cam1-preview", label="large (640 px, 5/s)")
-                page.wait_for_function("() => window.dotcalStation.drawn[1]?.width > 160")
+                large = wait_state(
+                    page,
+                    1,
+                    "s.preview?.max_width === arg[0] && s.preview?.max_rate_mfps === arg[1]",
+                    list(LARGE),
+                )["preview"]
+                assert (large["width"], large["height"]) == preview_size(SENSOR, LARGE[0]) == (400, 300)
 
                 # views are captured, with thumbnails; one is deleted from the keyboard
                 page.wait_for_function(
@@ -180,12 +202,8 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
                 shot(page, "03-results")
                 # from now on the live dots carry their residual under the new calibration,
                 # which the renderer's camera keeps small
-                page.wait_for_function(
-                    "() => [0, 1].every(c => window.dotcalStation.drawn[c]?.residuals?.length === 63)"
-                )
-                for cam in (0, 1):
-                    residuals = snapshot(page, cam)["residuals"]
-                    assert float(np.median(residuals)) < 0.1, residuals
+                for cam, d in enumerate(wait_drawn_on(page, [0, 1], "d.residuals?.length === arg", DOTS)):
+                    assert float(np.median(d["residuals"])) < 0.1, (cam, d["residuals"])
 
                 # Accept each, Flash both after the page's confirmation; the read-back is shown
                 for cam in (0, 1):
@@ -224,7 +242,7 @@ def test_station_two_cameras_from_preview_to_flash(tmp_path: Path) -> None:
                 page.wait_for_function(
                     "() => document.querySelector('#cam0 .status').textContent === 'disconnected'"
                 )
-                seen = snapshot(page, 1)["frame_id"]
+                seen = wait_drawn(page, 1)["frame_id"]
                 for _ in range(3):
                     seen = wait_drawn(page, 1, seen)["frame_id"]
                 assert "disconnected" in page.inner_text("#cam0 .banner")

@@ -40,7 +40,7 @@ from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import LinkError, Session
 from dotcal.device.protocol import Message
 from dotcal.device.record import Pose, calibration_record, plane_pose
-from dotcal.live.capture import AutoCapture, Interrupted, collect_views, views_for_solver
+from dotcal.live.capture import AutoCapture, Captured, Fed, Interrupted, Step, collect_views, views_for_solver
 from dotcal.live.display import Display, SingleDisplay
 from dotcal.live.guidance import guidance_for
 
@@ -86,10 +86,9 @@ def calibrate_over_port(
             display.state(port, f"camera {info['serial']}: collecting {views} views")
             captured = [0]
 
-            def show(auto: AutoCapture, msg: Message) -> None:
-                new = len(auto.views) != captured[0]
+            def show(auto: AutoCapture, msg: Message, fed: Fed) -> None:
                 captured[0] = len(auto.views)
-                display.frame(port, guidance_for(auto, msg.fields, views), new)
+                display.frame(port, guidance_for(auto, msg.fields, views), fed.step == Step.CAPTURED)
 
             try:
                 auto = collect_views(
@@ -115,7 +114,7 @@ def calibrate_over_port(
                 raise LinkError(f"{port}: only {len(auto.views)} views captured")
             display.state(port, f"solving with {len(auto.views)} views")
             solved = solve_views(
-                auto, target, info, port, model=model, fix=fix, bias_correction=bias_correction
+                auto.snapshot(), target, info, port, model=model, fix=fix, bias_correction=bias_correction
             )
             check("after solving")
             raw, result = solved.raw, solved.result
@@ -150,7 +149,7 @@ class Solved:
 
 
 def solve_views(
-    auto: AutoCapture,
+    captured: Captured,
     target: str,
     info: dict[str, Any],
     port: str,
@@ -161,8 +160,8 @@ def solve_views(
 ) -> Solved:
     """Solves the captured views (named "frame <id>") of the camera `info` (its HELLO
     answer) describes; the result carries the port, serial, firmware and coverage."""
-    solver_views = views_for_solver(auto)
-    names = [f"frame {v.frame_id}" for v in auto.views]
+    solver_views = views_for_solver(captured)
+    names = [f"frame {v.frame_id}" for v in captured.views]
     width, height = info["width"], info["height"]
 
     def solve_raw(indices: Sequence[int], lens_model: str) -> dict[str, Any]:
@@ -176,12 +175,12 @@ def solve_views(
 
     raw = solve_raw(range(len(solver_views)), model)
     result = to_json(raw, names)
-    for entry, v in zip(result["views"], auto.views, strict=True):
+    for entry, v in zip(result["views"], captured.views, strict=True):
         entry["frames_averaged"] = v.frames
     result["port"] = port
     result["camera_serial"] = info["serial"]
     result["firmware"] = info.get("firmware_version")
-    result["coverage"] = auto.coverage().as_dict()
+    result["coverage"] = captured.coverage.bars.as_dict()
     return Solved(raw, result, solve)
 
 

@@ -1,18 +1,17 @@
-"""Live view collection from a streaming camera, for `dotcal calibrate --port`.
+"""Live view collection from a streaming camera: the one capture core that `dotcal
+calibrate --port`, `dotcal verify` and the browser station all drive.
 
 The camera streams DOTS frames while an operator moves the board. A view is
 captured automatically when the board has been found in consecutive frames
 that agree to within `still_px` (the board is still, so there is no motion
-blur and no rolling-shutter skew) and its pose is new: a view whose four
-corner dots all lie within `duplicate_frac` of the image diagonal of an
-already captured view's corners is a near-duplicate and is rejected.
+blur and no rolling-shutter skew) and its pose is new: a view whose quad (the
+image positions of its corner dots, dotcal.live.coverage) lies within
+`duplicate_frac` of the image diagonal of an already captured view's quad is a
+near-duplicate and is rejected.
 
 A coded board (`...:coded`) is located from any part of it, so its views may
 be partial (the camera's PARTIAL status: at least 20 dots, spanning 4 pitches
-both ways): the board can run off the image and put dots into its corners.
-A view's "corner dots" are then those of the part seen: the dots at the
-extremes of row + col and row - col, which for a whole board are its four
-corners.
+both ways): the board can run off the image and put dots into the image corners.
 
 A captured view keeps averaging the frames of its still spell (up to
 `average_frames`, all within `still_px` of the spell's first frame): the
@@ -20,9 +19,10 @@ board has not moved, so the mean of N detections has 1/sqrt(N) of one
 frame's noise. A board that drifts slowly ends the spell rather than being
 smeared into the mean.
 
-Coverage follows ROS camera_calibration's bars: X and Y (where the board's
-centre has been, across the image), size (how large it has looked) and skew
-(how tilted); each is the fraction of its useful range the views span.
+`AutoCapture.feed` takes one frame and says what it did with it (Fed); the views'
+Coverage is made again only when a view is added, averaged or deleted. `feed_stream`
+is the one loop from a session's frames to `feed`; `collect_views` runs it until
+enough views are in.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ import math
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -39,55 +40,51 @@ import numpy as np
 from dotcal import _native
 from dotcal.device.link import LinkError, Session
 from dotcal.device.protocol import DetectStatus, Message
+from dotcal.live.coverage import Coverage, board_quad
 
 VIEW_KEYS = ("row", "col", "u", "v", "major", "minor")
-#: Each image corner's region: a square of this fraction of the image's shorter side.
-CORNER_FRAC = 0.15
-#: The corners in the order guidance names them among equals (clockwise from the top left).
-CORNER_NAMES = ("top-left", "top-right", "bottom-right", "bottom-left")
 
 
-@dataclass
+@dataclass(frozen=True)
 class LiveView:
     """One captured view: the DOTS frame's dots as the solver's arrays."""
 
     frame_id: int
     timestamp_us: int
     dots: dict[str, np.ndarray]
-    corners: np.ndarray  # 4 x 2: dots (0,0), (0,last), (last,last), (last,0)
+    quad: np.ndarray  # 4 x 2: the corner dots' image positions (dotcal.live.coverage.board_quad)
     frames: int = 1  # still frames averaged into dots
+    number: int = 0  # the view's number in its AutoCapture (1, 2, ...; never given twice)
 
 
-@dataclass
-class Coverage:
-    x: float
-    y: float
-    size: float
-    skew: float
+class Step(StrEnum):
+    """What AutoCapture.feed did with a frame."""
 
-    def as_dict(self) -> dict[str, float]:
-        return {"x": self.x, "y": self.y, "size": self.size, "skew": self.skew}
-
-    def sufficient(self, level: float = 0.7) -> bool:
-        return min(self.x, self.y, self.size, self.skew) >= level
+    NO_BOARD = "no board"  # no view in it: no board, or a part of a board that is not coded
+    MOVED = "moved"  # the board moved (or was just found): a still spell starts
+    STILL = "still"  # held still, not a view yet (or the views are full)
+    DUPLICATE = "duplicate"  # held still in a pose already captured
+    CAPTURED = "captured"  # a new view
+    AVERAGED = "averaged"  # one more still frame averaged into the newest view
 
 
-def corner_counts(
-    views: Sequence[dict[str, np.ndarray]], width: int, height: int, frac: float = CORNER_FRAC
-) -> dict[str, int]:
-    """Dots seen inside each image corner's square (CORNER_FRAC), summed over the views."""
-    side = frac * min(width, height)
-    counts = dict.fromkeys(CORNER_NAMES, 0)
-    for dots in views:
-        u = np.asarray(dots["u"], dtype=float)
-        v = np.asarray(dots["v"], dtype=float)
-        left, right = u < side - 0.5, u > width - 0.5 - side
-        top, bottom = v < side - 0.5, v > height - 0.5 - side
-        for name, inside in zip(
-            CORNER_NAMES, (top & left, top & right, bottom & right, bottom & left), strict=True
-        ):
-            counts[name] += int(np.count_nonzero(inside))
-    return counts
+@dataclass(frozen=True)
+class Fed:
+    """The outcome of one frame: the step, whether the board in it is a part of a coded
+    board (PARTIAL), and the view it made or averaged into."""
+
+    step: Step
+    partial: bool = False
+    view: LiveView | None = None
+
+
+@dataclass(frozen=True)
+class Captured:
+    """The views and their coverage as they were at one moment (AutoCapture.snapshot):
+    what a solve works on while the capture goes on."""
+
+    views: tuple[LiveView, ...]
+    coverage: Coverage
 
 
 def view_arrays(dots: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
@@ -95,46 +92,49 @@ def view_arrays(dots: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
     return {k: np.array([d[k] for d in dots], dtype=float) for k in VIEW_KEYS}
 
 
-def board_corners(dots: dict[str, np.ndarray]) -> np.ndarray:
-    """The corner dots (4 x 2, image px) of the part of the board seen, in the board's order
-    (0,0), (0,last), (last,last), (last,0): the extremes of row + col and col - row."""
-    row, col = dots["row"], dots["col"]
-    diagonal, anti = row + col, col - row
-    # Ties (a part seen as a diamond, whose sides run along the diagonals) are broken
-    # each towards the next corner clockwise, so that no two corners are one dot;
-    # lexsort's last key is the primary one.
-    picks = (
-        np.lexsort((row, diagonal))[0],  # least row + col, then least row
-        np.lexsort((-col, -anti))[0],  # most col - row, then most col
-        np.lexsort((-row, -diagonal))[0],  # most row + col, then most row
-        np.lexsort((col, anti))[0],  # least col - row, then least col
-    )
-    return np.array([(dots["u"][k], dots["v"][k]) for k in picks])
-
-
-@dataclass
 class AutoCapture:
-    """Decides, frame by frame, which views to keep."""
+    """Decides, frame by frame, which views to keep; holds them and their coverage.
 
-    target: str
-    width: int
-    height: int
-    still_px: float = 0.5
-    still_frames: int = 2
-    duplicate_frac: float = 0.05
-    average_frames: int = 8
-    views: list[LiveView] = field(default_factory=list)
-    rejected_duplicates: int = 0
-    _previous: dict[str, np.ndarray] | None = None
-    _still_run: int = 0
-    _spell: list[dict[str, np.ndarray]] = field(default_factory=list)
-    _open: LiveView | None = None  # the captured view still taking frames
+    `limit`: no view is captured while this many are held (a deleted one makes room);
+    `first_number`: the number of the first view (then 2, 3, ...)."""
 
-    def __post_init__(self) -> None:
-        t = _native.parse_target(self.target)
+    def __init__(
+        self,
+        target: str,
+        width: int,
+        height: int,
+        *,
+        still_px: float = 0.5,
+        still_frames: int = 2,
+        duplicate_frac: float = 0.05,
+        average_frames: int = 8,
+        limit: int | None = None,
+        first_number: int = 1,
+    ) -> None:
+        self.target, self.width, self.height = target, width, height
+        self.still_px, self.still_frames, self.duplicate_frac = still_px, still_frames, duplicate_frac
+        self.average_frames, self.limit = average_frames, limit
+        t = _native.parse_target(target)
         self.cols, self.rows = int(t["cols"]), int(t["rows"])
         self.count = self.cols * self.rows
         self.partial = bool(t.get("coded"))  # a coded board's partial views are views
+        self.rejected_duplicates = 0
+        self._views: list[LiveView] = []
+        self.next_number = first_number
+        self._previous: dict[str, np.ndarray] | None = None
+        self._still_run = 0
+        self._spell: list[dict[str, np.ndarray]] = []
+        self._open = False  # whether the newest view is still taking frames
+        self.coverage = self._measure()
+
+    @property
+    def views(self) -> tuple[LiveView, ...]:
+        return tuple(self._views)
+
+    @property
+    def settling(self) -> bool:
+        """True while the newest view is still averaging its still spell."""
+        return self._open
 
     def usable(self, fields: dict[str, Any]) -> bool:
         """Whether a DOTS frame holds a view: the whole board, or part of a coded one."""
@@ -143,46 +143,54 @@ class AutoCapture:
             return n == self.count
         return self.partial and status == DetectStatus.PARTIAL and n > 0
 
-    @property
-    def settling(self) -> bool:
-        """True while the newest view is still averaging its still spell."""
-        return self._open is not None
-
-    def offer(self, msg: Message) -> LiveView | None:
-        """Feeds one DOTS frame; returns the view when it was captured."""
+    def feed(self, msg: Message) -> Fed:
+        """Takes one DOTS frame; says what it did with it."""
         f = msg.fields
         if not self.usable(f):
-            self._end_spell()
-            self._previous = None
-            return None
+            self.close()
+            return Fed(Step.NO_BOARD)
+        partial = f.get("status") == DetectStatus.PARTIAL
         dots = view_arrays(f["dots"])
         prev, self._previous = self._previous, dots
         if prev is None or not self._same_dots(prev, dots) or self._moved(prev, dots) > self.still_px:
             self._end_spell()
-            self._spell = [dots]
-            self._still_run = 1
+            self._spell, self._still_run = [dots], 1
         elif self._moved(self._spell[0], dots) > self.still_px:  # a slow drift
             self._end_spell()
-            self._spell = [prev, dots]
-            self._still_run = 2
+            self._spell, self._still_run = [prev, dots], 2
         else:
             self._spell.append(dots)
             self._still_run += 1
-        if self._open is not None:
-            self._absorb()
-            return None
+        if self._open:
+            return Fed(Step.AVERAGED, partial, self._absorb())
+        step = self._capture(dots, f)
+        return Fed(step, partial, self._views[-1] if step == Step.CAPTURED else None)
+
+    def _capture(self, dots: dict[str, np.ndarray], f: dict[str, Any]) -> Step:
         if self._still_run != self.still_frames:
-            return None
-        corners = board_corners(dots)
-        diag = math.hypot(self.width, self.height)
-        for v in self.views:
-            if float(np.max(np.linalg.norm(v.corners - corners, axis=1))) < self.duplicate_frac * diag:
-                self.rejected_duplicates += 1
-                return None
-        view = LiveView(int(f["frame_id"]), int(f["timestamp_us"]), dots, corners)
-        self.views.append(view)
-        self._open = view
+            return Step.MOVED if self._still_run == 1 else Step.STILL
+        if self.limit is not None and len(self._views) >= self.limit:
+            return Step.STILL
+        quad = board_quad(dots)
+        near = self.duplicate_frac * math.hypot(self.width, self.height)
+        if any(float(np.max(np.linalg.norm(v.quad - quad, axis=1))) < near for v in self._views):
+            self.rejected_duplicates += 1
+            return Step.DUPLICATE
+        view = LiveView(int(f["frame_id"]), int(f["timestamp_us"]), dots, quad, number=self.next_number)
+        self.next_number += 1
+        self._views.append(view)
+        self._open = True
         self._absorb()
+        return Step.CAPTURED
+
+    def _absorb(self) -> LiveView:
+        """Averages the spell into the open (newest) view; closes it when full."""
+        spell = self._spell[: self.average_frames]
+        dots = {k: np.mean([d[k] for d in spell], axis=0) for k in VIEW_KEYS}
+        view = replace(self._views[-1], dots=dots, quad=board_quad(dots), frames=len(spell))
+        self._views[-1] = view
+        self._open = len(spell) < self.average_frames
+        self.coverage = self._measure()
         return view
 
     def close(self) -> None:
@@ -190,20 +198,34 @@ class AutoCapture:
         self._end_spell()
         self._previous = None
 
-    def _absorb(self) -> None:
-        """Averages the spell into the open view; closes it when full."""
-        view = self._open
-        if view is None:
-            return
-        spell = self._spell[: self.average_frames]
-        view.dots = {k: np.mean([d[k] for d in spell], axis=0) for k in VIEW_KEYS}
-        view.frames = len(spell)
-        view.corners = board_corners(view.dots)
-        if len(spell) >= self.average_frames:
-            self._open = None
+    def snapshot(self) -> Captured:
+        """The views as they are now (a view still averaging keeps what it has)."""
+        self.close()
+        return Captured(self.views, self.coverage)
+
+    def delete(self, number: int) -> bool:
+        """Deletes the view of that number; False when there is none."""
+        self.close()  # a view still averaging is finished before any is removed
+        kept = [v for v in self._views if v.number != number]
+        if len(kept) == len(self._views):
+            return False
+        self._views = kept
+        self.coverage = self._measure()
+        return True
+
+    def clear(self) -> None:
+        """Deletes every view (their numbers are not given again)."""
+        self.close()
+        self._views, self.rejected_duplicates = [], 0
+        self.coverage = self._measure()
+
+    def _measure(self) -> Coverage:
+        return Coverage.of(
+            [v.dots for v in self._views], [v.quad for v in self._views], self.width, self.height
+        )
 
     def _end_spell(self) -> None:
-        self._open, self._spell, self._still_run = None, [], 0
+        self._open, self._spell, self._still_run = False, [], 0
 
     @staticmethod
     def _same_dots(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
@@ -213,42 +235,14 @@ class AutoCapture:
     def _moved(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
         return float(np.max(np.hypot(b["u"] - a["u"], b["v"] - a["v"])))
 
-    def corners_covered(self) -> bool:
-        """Whether dots have been seen in every image corner's square."""
-        counts = corner_counts([v.dots for v in self.views], self.width, self.height)
-        return all(n > 0 for n in counts.values())
 
-    def coverage(self) -> Coverage:
-        if not self.views:
-            return Coverage(0.0, 0.0, 0.0, 0.0)
-        xs, ys, sizes, skews = [], [], [], []
-        diag = math.hypot(self.width, self.height)
-        for v in self.views:
-            c = v.corners
-            xs.append(float(c[:, 0].mean()) / self.width)
-            ys.append(float(c[:, 1].mean()) / self.height)
-            d1, d2 = c[2] - c[0], c[3] - c[1]
-            area = 0.5 * abs(float(d1[0] * d2[1] - d1[1] * d2[0]))
-            sizes.append(math.sqrt(area) / diag)
-            # Tilt shows as unequal opposite sides of the corner quadrilateral.
-            top, bottom = np.linalg.norm(c[1] - c[0]), np.linalg.norm(c[2] - c[3])
-            left, right = np.linalg.norm(c[3] - c[0]), np.linalg.norm(c[2] - c[1])
-            skews.append(max(abs(top - bottom) / max(top, bottom), abs(left - right) / max(left, right)))
+#: Called with each frame, what the capture did with it, and the capture.
+OnFrame = Callable[[Message, Fed], None]
+Progress = Callable[[AutoCapture, Message, Fed], None]
 
-        def span(values: list[float], lo: float, hi: float) -> float:
-            return float(min(1.0, (max(values) - min(values)) / (hi - lo)))
-
-        # Useful ranges: centres over the middle 60 % of the image, sizes from
-        # a quarter to a half of the diagonal, skew up to 0.3 (about 35 deg).
-        return Coverage(
-            span(xs, 0.2, 0.8), span(ys, 0.2, 0.8), span(sizes, 0.15, 0.45), min(1.0, max(skews) / 0.3)
-        )
-
-
-Progress = Callable[[AutoCapture, Message], None]
-
-#: How often a cancellable collection looks at its cancel event while it waits
-#: for a frame (each look reads what has arrived: a frame waits no longer).
+#: How often a loop that also waits on other things (a cancel event, a front end's own
+#: work) looks at them while it waits for a frame (each look reads what has arrived:
+#: a frame waits no longer).
 CANCEL_POLL_S = 0.02
 
 
@@ -256,17 +250,58 @@ class Interrupted(Exception):  # noqa: N818 (not an error: the operator asked to
     """The collection was cancelled (Ctrl-C); the stream has been stopped."""
 
 
-def _next_dots(session: Session, timeout_s: float, cancel: threading.Event | None) -> Message:
-    """session.next_dots(timeout_s), but giving up within CANCEL_POLL_S once `cancel` is set."""
-    if cancel is None:
+class TooFewViewsError(LinkError):
+    """The time for collecting ran out with fewer views than asked for."""
+
+
+def feed_stream(
+    session: Session,
+    auto: AutoCapture,
+    *,
+    done: Callable[[], bool],
+    on_frame: OnFrame | None = None,
+    idle: Callable[[], None] | None = None,
+    frame_timeout_s: float | None = 5.0,
+    cancel: threading.Event | None = None,
+) -> None:
+    """The one loop from a session's DOTS frames to views: feeds each frame to `auto`
+    (and to `on_frame`) until `done()`. Waiting for a frame gives up after
+    `frame_timeout_s` (LinkError; None: never); with `idle` or `cancel`, the wait looks
+    every CANCEL_POLL_S at `cancel` (Interrupted once set), runs `idle` (the station's
+    commands and previews: only when no frame is waiting, so a preview always comes
+    after its frame) and asks `done()` again."""
+    while not done():
+        msg = _next_dots(session, frame_timeout_s, cancel, idle, done)
+        if msg is None:
+            return
+        fed = auto.feed(msg)
+        if on_frame is not None:
+            on_frame(msg, fed)
+
+
+def _next_dots(
+    session: Session,
+    timeout_s: float | None,
+    cancel: threading.Event | None,
+    idle: Callable[[], None] | None,
+    done: Callable[[], bool],
+) -> Message | None:
+    """The next DOTS frame, or None once done() while waiting for it."""
+    if cancel is None and idle is None:
         return session.next_dots(timeout=timeout_s)
-    end = time.monotonic() + timeout_s
+    end = math.inf if timeout_s is None else time.monotonic() + timeout_s
     while True:
-        if cancel.is_set():  # looked at for every frame, even with frames queued
+        if cancel is not None and cancel.is_set():  # looked at for every frame, even with frames queued
             raise Interrupted(f"{session.port}: stopped while streaming")
+        if session.dots:
+            return session.next_dots(timeout=0.0)
+        if idle is not None:
+            idle()
+        if done():
+            return None
         left = end - time.monotonic()
-        if session.dots or left <= 0:
-            return session.next_dots(timeout=0.0)  # the frame, or the usual "no DOTS frame" error
+        if left <= 0:
+            return session.next_dots(timeout=0.0)  # the usual "no DOTS frame" error
         session.drain(min(CANCEL_POLL_S, left))
 
 
@@ -290,48 +325,56 @@ def collect_views(
     every image corner too), or no new pose has come
     for `idle_stop_s` seconds with at least `min_views` (the operator has shown
     all the poses there are); raises LinkError when the camera stops sending
-    or `timeout_s` passes with too few views (once all `views` are in, the
-    camera going quiet while the last one averages its still spell only ends
-    that spell). Once `cancel` is set (Ctrl-C),
+    or TooFewViewsError when `timeout_s` passes with too few views (once all `views`
+    are in, the camera going quiet while the last one averages its still spell only
+    ends that spell). Once `cancel` is set (Ctrl-C),
     raises Interrupted within about CANCEL_POLL_S; the stream is stopped
     either way."""
     auto = AutoCapture(target, width, height, average_frames=average_frames)
     session.set_target(target)
     session.start_stream("free_run", partial=auto.partial)
     deadline = time.monotonic() + timeout_s
-    last_new = time.monotonic()
+    last_new = [time.monotonic()]
+
+    def done() -> bool:
+        have = len(auto.views) >= min(min_views, views)
+        if len(auto.views) >= views and not auto.settling:
+            return True
+        enough = have and not auto.settling
+        # A coded board can reach the image corners, so its coverage includes them.
+        cov = auto.coverage
+        covered = cov.bars.sufficient() and (not auto.partial or cov.image_corners_filled())
+        if enough and ((stop_on_coverage and covered) or time.monotonic() - last_new[0] > idle_stop_s):
+            return True
+        if time.monotonic() > deadline:
+            if have:
+                return True
+            raise TooFewViewsError(
+                f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "
+                "(is the board in view and held still between moves?)"
+            )
+        return False
+
+    def on_frame(msg: Message, fed: Fed) -> None:
+        if fed.step == Step.CAPTURED:
+            last_new[0] = time.monotonic()
+        if on_progress is not None:
+            on_progress(auto, msg, fed)
+
     try:
-        while len(auto.views) < views or auto.settling:
-            have = len(auto.views) >= min(min_views, views)
-            enough = have and not auto.settling
-            # A coded board can reach the image corners, so its coverage includes them.
-            covered = auto.coverage().sufficient() and (not auto.partial or auto.corners_covered())
-            if enough and stop_on_coverage and covered:
-                break
-            if enough and time.monotonic() - last_new > idle_stop_s:
-                break
-            if time.monotonic() > deadline:
-                if have:
-                    break
-                raise LinkError(
-                    f"{session.port}: only {len(auto.views)} of {views} views in {timeout_s:.0f} s "
-                    "(is the board in view and held still between moves?)"
-                )
-            try:
-                msg = _next_dots(session, 5.0, cancel)
-            except LinkError:
-                if len(auto.views) < views:
-                    raise
-                break  # only the last view's averaging was left: it keeps what it has
-            if auto.offer(msg) is not None:
-                last_new = time.monotonic()
-            if on_progress is not None:
-                on_progress(auto, msg)
+        try:
+            feed_stream(session, auto, done=done, on_frame=on_frame, cancel=cancel)
+        except TooFewViewsError:
+            raise
+        except LinkError:
+            if len(auto.views) < views:
+                raise
+            # only the last view's averaging was left: it keeps what it has
         auto.close()  # a view still averaging (stopped by time or coverage) keeps what it has
     finally:
         session.stop_stream()
     return auto
 
 
-def views_for_solver(auto: AutoCapture) -> list[dict[str, Any]]:
-    return [v.dots for v in auto.views]
+def views_for_solver(captured: AutoCapture | Captured) -> list[dict[str, Any]]:
+    return [v.dots for v in captured.views]

@@ -31,13 +31,14 @@ def guidance_panel(port: str, g: Guidance) -> Table:
     state = "board found" if g.found else "no board"
     t.add_row("camera", port, "")
     t.add_row("views", f"{g.views} / {g.target_views}", state)
-    for name, value in g.coverage.as_dict().items():
+    for name, value in g.coverage.bars.as_dict().items():
         t.add_row(name, bar(value), f"{value:.0%}")
     s = g.sharpness
     t.add_row("sharpness", f"contrast {s.contrast:.0f}, fit residual {s.residual_px:.3f} px", s.quality)
-    for i, line in enumerate(block_map(g.grid, g.next_corner)):
+    for i, line in enumerate(block_map(g.coverage.grid, g.coverage.next_image_corner)):
         t.add_row("image" if i == 0 else "", line, "dots seen per region" if i == 0 else "")
-    t.add_row("corners", "  ".join(f"{name} {n}" for name, n in g.corners.items()), "dots in each corner")
+    corners = "  ".join(f"{name} {n}" for name, n in g.coverage.image_corners.items())
+    t.add_row("corners", corners, "dots in each corner")
     t.add_row("next", f"[bold]{g.hint}[/bold]", "")
     return t
 
@@ -99,7 +100,7 @@ class MultiDisplay(_LiveDisplay):
         return t
 
     def frame(self, port: str, guidance: Guidance, captured: bool) -> None:
-        c, s = guidance.coverage, guidance.sharpness
+        c, s = guidance.coverage.bars, guidance.sharpness
         with self.lock:
             self.rows[port].update(
                 views=f"{guidance.views}/{guidance.target_views}",

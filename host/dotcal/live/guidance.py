@@ -2,19 +2,19 @@
 dots, which tilts the board has shown, how sharp the last view was, and one
 hint on what to do next.
 
-Everything here works on image-space geometry only (the captured views'
-dots and corner quadrilaterals), so it is cheap enough to run on every frame
-and can be tested on synthetic views without a camera.
+Everything here reads the views' Coverage (dotcal.live.coverage), which the capture
+works out only when its views change, and the last frame's own quality, so it is cheap
+enough for every frame and can be tested on synthetic views without a camera.
 
 The image corners hold most of what a lens model can get wrong, and a board
 whose dots must all be in view rarely reaches them. Once the centre of the
-image has dots, the hint asks for the corners one by one (BoofCV's corner
-"magnets"): each corner is a square of capture.CORNER_FRAC of the image's shorter
-side, covered only when dots have been seen inside it (capture.corner_counts). A coded board can run
+image has dots, the hint asks for the image corners one by one (BoofCV's corner
+"magnets"): each is a square of coverage.IMAGE_CORNER_FRAC of the image's shorter
+side, covered only when dots have been seen inside it. A coded board can run
 off the image there; a whole-board-only target is asked to go as far in as it
 can while it stays whole.
 
-Tilt is read from the corner quadrilateral in image space: the side of the
+Tilt is read from each view's quad in image space: the side of the
 board nearer the camera looks longer. "Tilt the board left" means: bring its
 left edge nearer the camera (turn it about the vertical axis), so the left
 side of its image grows.
@@ -22,68 +22,18 @@ side of its image grows.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from dotcal.live.capture import CORNER_NAMES, AutoCapture, Coverage, corner_counts
+from dotcal.live.capture import AutoCapture
+from dotcal.live.coverage import GRID_COLS, GRID_ROWS, Coverage, image_corner_cell
 
-GRID_COLS = 4
-GRID_ROWS = 3
 #: A side this much longer than its opposite counts as a tilt (about 12 deg).
 TILT_MIN = 0.08
 #: Coverage bars below this are worth a hint.
 BAR_LEVEL = 0.7
-
-_ROW_NAMES = ("top", "middle", "bottom")
-_COL_NAMES_4 = ("far left", "left", "right", "far right")
-
-
-def coverage_grid(
-    views: Sequence[dict[str, np.ndarray]],
-    width: int,
-    height: int,
-    cols: int = GRID_COLS,
-    rows: int = GRID_ROWS,
-) -> np.ndarray:
-    """Dots seen per image cell (rows x cols), summed over the views."""
-    grid = np.zeros((rows, cols), dtype=int)
-    for dots in views:
-        u = np.asarray(dots["u"], dtype=float)
-        v = np.asarray(dots["v"], dtype=float)
-        inside = (u >= -0.5) & (u < width - 0.5) & (v >= -0.5) & (v < height - 0.5)
-        ci = np.clip(((u[inside] + 0.5) * cols / width).astype(int), 0, cols - 1)
-        ri = np.clip(((v[inside] + 0.5) * rows / height).astype(int), 0, rows - 1)
-        np.add.at(grid, (ri, ci), 1)
-    return grid
-
-
-def corner_to_fill(views: Sequence[dict[str, np.ndarray]], width: int, height: int) -> str | None:
-    """The corner the operator should fill next: None until the centre of the image (its
-    middle cells of the coverage grid) has dots, and once every corner has them; else the
-    empty corner farthest from the mean of the dots seen."""
-    grid = coverage_grid(views, width, height)
-    rows, cols = grid.shape
-    middle = grid[(rows - 1) // 2 : rows // 2 + 1, (cols - 1) // 2 : cols // 2 + 1]
-    counts = corner_counts(views, width, height)
-    empty = [name for name in CORNER_NAMES if counts[name] == 0]
-    if not empty or not (middle > 0).all():
-        return None
-    u = np.concatenate([np.asarray(d["u"], dtype=float) for d in views])
-    v = np.concatenate([np.asarray(d["v"], dtype=float) for d in views])
-    at = {
-        "top-left": (0.0, 0.0),
-        "top-right": (width - 1.0, 0.0),
-        "bottom-right": (width - 1.0, height - 1.0),
-        "bottom-left": (0.0, height - 1.0),
-    }
-    mean = (float(u.mean()), float(v.mean()))
-    return max(
-        empty,
-        key=lambda name: (round(float(np.hypot(*np.subtract(at[name], mean))), 6), -CORNER_NAMES.index(name)),
-    )
 
 
 def cell_name(row: int, col: int, rows: int = GRID_ROWS, cols: int = GRID_COLS) -> str:
@@ -100,22 +50,6 @@ def cell_name(row: int, col: int, rows: int = GRID_ROWS, cols: int = GRID_COLS) 
     if cols == 4:
         return f"centre, {'left' if col < cols / 2 else 'right'}"
     return "centre"
-
-
-def view_tilt(corners: np.ndarray) -> tuple[float, float]:
-    """(horizontal, vertical) tilt of one view from its 4 image corners.
-
-    horizontal > 0: the right side of the board's image is longer (right edge
-    nearer the camera); vertical > 0: the bottom side is longer. Each is the
-    relative length difference of the two opposite sides."""
-    c = np.asarray(corners, dtype=float)
-    by_u = c[np.argsort(c[:, 0])]
-    by_v = c[np.argsort(c[:, 1])]
-    left = float(np.linalg.norm(by_u[0] - by_u[1]))
-    right = float(np.linalg.norm(by_u[2] - by_u[3]))
-    top = float(np.linalg.norm(by_v[0] - by_v[1]))
-    bottom = float(np.linalg.norm(by_v[2] - by_v[3]))
-    return (right - left) / max(left, right, 1e-9), (bottom - top) / max(top, bottom, 1e-9)
 
 
 @dataclass
@@ -147,61 +81,31 @@ def frame_sharpness(fields: dict[str, Any]) -> Sharpness:
     return Sharpness(contrast, residual, len(dots))
 
 
-def next_empty_cell(grid: np.ndarray) -> tuple[int, int] | None:
-    """The coverage-grid cell (row, col) to fill next, or None when none is empty.
-    Corners first (they hold the distortion), then edges, then the centre; among equals
-    the one farthest from where the dots have been."""
-    rows, cols = grid.shape
-    empty = [(r, c) for r in range(rows) for c in range(cols) if grid[r, c] == 0]
-    if not empty:
-        return None
-    ys, xs = np.nonzero(grid)
-    weights = grid[ys, xs]
-    mean_r, mean_c = (rows - 1) / 2.0, (cols - 1) / 2.0
-    if weights.sum() > 0:
-        mean_r, mean_c = float(np.average(ys, weights=weights)), float(np.average(xs, weights=weights))
-
-    def rank(rc: tuple[int, int]) -> tuple[int, float, int, int]:
-        r, c = rc
-        border = int(r in (0, rows - 1)) + int(c in (0, cols - 1))
-        return (-border, -round(np.hypot(r - mean_r, c - mean_c), 6), r, c)
-
-    return sorted(empty, key=rank)[0]
-
-
-def next_hint(
-    views: Sequence[dict[str, np.ndarray]],
-    corners: Sequence[np.ndarray],
-    coverage: Coverage,
-    width: int,
-    height: int,
-    partial: bool = False,
-) -> str:
+def next_hint(coverage: Coverage, partial: bool = False) -> str:
     """What the operator should do next, from what coverage is missing.
 
     Order: get a first view; once the centre has dots, each image corner
-    (corner_to_fill); fill an empty image region (corners first); show a tilt
+    (coverage.next_image_corner); fill an empty image region (corners first); show a tilt
     direction not yet seen; vary the size; then the emptiest region; else the
     coverage is complete. partial: the board is coded, and may run off the
     image."""
-    if not views:
+    if not coverage.views:
         return "show the whole board to the camera and hold it still"
-    grid = coverage_grid(views, width, height)
+    grid, bars = coverage.grid, coverage.bars
     rows, cols = grid.shape
-    corner = corner_to_fill(views, width, height)
-    if corner is not None:
+    if coverage.next_image_corner is not None:
         how = (
             "let the board run off the image there (a coded board is found from any part of it)"
             if partial
             else "as far in as the whole board stays in view"
         )
+        corner = coverage.next_image_corner
         return f"move the board into the {corner} corner of the image, {how}: no dots there yet"
-    cell = next_empty_cell(grid)
-    if cell is not None:
-        return f"move the board towards the {cell_name(*cell, rows, cols)} of the image (no dots there yet)"
-    tilts = [view_tilt(c) for c in corners]
-    h = [t[0] for t in tilts]
-    v = [t[1] for t in tilts]
+    if coverage.next_cell is not None:
+        name = cell_name(*coverage.next_cell, rows, cols)
+        return f"move the board towards the {name} of the image (no dots there yet)"
+    h = [t[0] for t in coverage.tilts]
+    v = [t[1] for t in coverage.tilts]
     missing = []
     if min(h) > -TILT_MIN:
         missing.append((min(h), "tilt the board left (left edge towards the camera)"))
@@ -213,40 +117,26 @@ def next_hint(
         missing.append((-max(v), "tilt the board down (bottom edge towards the camera)"))
     if missing:
         return sorted(missing)[-1][1]  # the direction furthest from having been shown
-    if coverage.size < BAR_LEVEL:
-        sizes = [_size(c, width, height) for c in corners]
-        if max(sizes) < 0.4:
+    if bars.size < BAR_LEVEL:
+        if max(coverage.sizes) < 0.4:
             return "move the board closer to the camera (fill more of the image)"
         return "move the board farther from the camera"
     weakest = np.unravel_index(int(np.argmin(grid)), grid.shape)
     if grid[weakest] < 0.25 * grid.mean():
         name = cell_name(int(weakest[0]), int(weakest[1]), rows, cols)
         return f"move the board towards the {name} of the image (few dots there)"
-    if coverage.x < BAR_LEVEL or coverage.y < BAR_LEVEL:
-        axis = "left and right" if coverage.x <= coverage.y else "up and down"
+    if bars.x < BAR_LEVEL or bars.y < BAR_LEVEL:
+        axis = "left and right" if bars.x <= bars.y else "up and down"
         return f"move the board {axis} across the image"
     return "coverage is good: a few more varied views, or wait for the solve"
 
 
-def _size(corners: np.ndarray, width: int, height: int) -> float:
-    c = np.asarray(corners, dtype=float)
-    d1, d2 = c[2] - c[0], c[3] - c[1]
-    area = 0.5 * abs(float(d1[0] * d2[1] - d1[1] * d2[0]))
-    return float(np.sqrt(area) / np.hypot(width, height))
-
-
-def block_map(grid: np.ndarray, next_corner: str | None = None) -> list[str]:
-    """The coverage grid as lines of blocks: ' ' none, then light to full; the corner to fill
-    next (corner_to_fill) is marked with a ◎ at its outer side."""
+def block_map(grid: np.ndarray, next_image_corner: str | None = None) -> list[str]:
+    """The coverage grid as lines of blocks: ' ' none, then light to full; the image corner
+    to fill next is marked with a ◎ at its outer side."""
     shades = " ░▒▓█"
     peak = max(int(grid.max()), 1)
-    rows, cols = grid.shape
-    marked = {
-        "top-left": (0, 0),
-        "top-right": (0, cols - 1),
-        "bottom-right": (rows - 1, cols - 1),
-        "bottom-left": (rows - 1, 0),
-    }.get(next_corner or "")
+    marked = image_corner_cell(next_image_corner, grid) if next_image_corner else None
     lines = []
     for r, row in enumerate(grid):
         cells = []
@@ -267,28 +157,20 @@ class Guidance:
     views: int
     target_views: int
     coverage: Coverage
-    grid: np.ndarray
     sharpness: Sharpness
     found: bool
     hint: str
-    corners: dict[str, int]  # dots seen in each image corner's square
-    next_corner: str | None  # the corner the hint asks for, if any
 
 
 def guidance_for(auto: AutoCapture, fields: dict[str, Any], target_views: int) -> Guidance:
-    dots = [v.dots for v in auto.views]
-    corners = [v.corners for v in auto.views]
-    cov = auto.coverage()
+    """The guidance after a frame: the capture's coverage as it stands, this frame's quality."""
     return Guidance(
         views=len(auto.views),
         target_views=target_views,
-        coverage=cov,
-        grid=coverage_grid(dots, auto.width, auto.height),
+        coverage=auto.coverage,
         sharpness=frame_sharpness(fields),
         found=auto.usable(fields),
-        hint=next_hint(dots, corners, cov, auto.width, auto.height, auto.partial),
-        corners=corner_counts(dots, auto.width, auto.height),
-        next_corner=corner_to_fill(dots, auto.width, auto.height),
+        hint=next_hint(auto.coverage, auto.partial),
     )
 
 
@@ -299,7 +181,7 @@ def bar(fraction: float, width: int = 20) -> str:
 
 def progress_line(port: str, g: Guidance) -> str:
     """The plain line printed per captured view when stderr is not a terminal."""
-    c = g.coverage
+    c = g.coverage.bars
     s = g.sharpness
     return (
         f"{port}: view {g.views}/{g.target_views}  x {c.x:.0%} y {c.y:.0%} size {c.size:.0%} "

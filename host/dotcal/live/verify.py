@@ -12,7 +12,6 @@ sensor or a wrong calibration shows as an error far above the detection noise.
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -23,7 +22,7 @@ from dotcal.camera import Camera
 from dotcal.device import protocol
 from dotcal.device.link import LinkError, NakError, Session
 from dotcal.device.protocol import NakCode
-from dotcal.live.capture import AutoCapture, LiveView
+from dotcal.live.capture import LiveView, TooFewViewsError, collect_views
 from dotcal.storage.station import StationError, log_verification, station_db
 
 #: Applied when neither --accept nor the station gives verify_* thresholds.
@@ -56,32 +55,18 @@ def view_errors(camera: dict[str, Any], target: str, dots: dict[str, np.ndarray]
 
 def capture_views(
     session: Session, target: str, width: int, height: int, count: int, timeout_s: float
-) -> list[LiveView]:
-    """The first `count` distinct still views of the stream, each the mean of its still
-    spell (AutoCapture.average_frames) as a calibration's views are."""
-    auto = AutoCapture(target, width, height)
-    session.set_target(target)
-    session.start_stream("free_run")
-    deadline = time.monotonic() + timeout_s
+) -> tuple[LiveView, ...]:
+    """The first `count` distinct still views of the stream (partial ones too for a coded
+    board), each the mean of its still spell as a calibration's views are."""
     try:
-        while len(auto.views) < count or auto.settling:
-            if time.monotonic() > deadline:
-                if len(auto.views) >= count:
-                    break  # only the last view's averaging was left
-                raise LinkError(
-                    f"{session.port}: no still view of the whole board {target} within {timeout_s:.0f} s "
-                    "(is the board in view, the right target given, and held still?)"
-                )
-            try:
-                msg = session.next_dots(timeout=5.0)
-            except LinkError:
-                if len(auto.views) < count:
-                    raise
-                break  # the camera went quiet while the last view averaged: keep what it has
-            auto.offer(msg)
-        auto.close()
-    finally:
-        session.stop_stream()
+        auto = collect_views(
+            session, target, count, width=width, height=height, timeout_s=timeout_s, min_views=count
+        )
+    except TooFewViewsError:
+        raise LinkError(
+            f"{session.port}: no still view of the whole board {target} within {timeout_s:.0f} s "
+            "(is the board in view, the right target given, and held still?)"
+        ) from None
     return auto.views
 
 

@@ -1,12 +1,13 @@
 """One camera of the browser station: a thread that owns the camera's port.
 
-The thread streams DOTS with previews, captures views (dotcal.live.capture.AutoCapture,
-as `calibrate --port` does), works out the guidance, and runs what the page asks for
-(delete a view, calibrate, flash, verify, another preview size) between frames, so the
-port is only ever used from this one thread. The solve runs on a thread of its own: the
-preview keeps moving while it does. A link that fails leaves the panel "disconnected"
-and the thread tries the port again every RECONNECT_S, keeping the views it had; what
-was asked of the camera while it was away is dropped, never carried out later.
+The thread streams DOTS with previews and drives the capture core that `calibrate --port`
+and `verify` drive (dotcal.live.capture.feed_stream and AutoCapture), shows its guidance,
+and runs what the page asks for (an Action: delete a view, calibrate, flash, verify,
+another preview size) between frames, so the port is only ever used from this one thread.
+The solve runs on a thread of its own: the preview keeps moving while it does. A link
+that fails leaves the panel "disconnected" and the thread tries the port again every
+RECONNECT_S, keeping the views it had; what was asked of the camera while it was away is
+dropped, never carried out later.
 
 What the page sees is published as two kinds of event through `publish`: the panel's
 state (a JSON-able dict, sent whenever it changes) and each preview with the dots of
@@ -15,9 +16,7 @@ its own frame drawn in preview pixels (PreviewEvent).
 
 from __future__ import annotations
 
-import dataclasses
 import io
-import itertools
 import math
 import queue
 import sys
@@ -39,14 +38,14 @@ from dotcal.device.protocol import Message
 from dotcal.device.record import plane_pose
 from dotcal.errors import DotcalError
 from dotcal.live.calibrate import Solved, solve_views, write_and_verify
-from dotcal.live.capture import CORNER_FRAC, AutoCapture, LiveView, board_corners, view_arrays
-from dotcal.live.guidance import guidance_for, next_empty_cell
+from dotcal.live.capture import AutoCapture, Captured, Fed, LiveView, Step, feed_stream, view_arrays
+from dotcal.live.coverage import board_quad, image_corner_box
+from dotcal.live.guidance import guidance_for
 from dotcal.live.several import StationLog, report_folder_name, verdict_of
 from dotcal.live.verify import verify_and_log
+from dotcal.ui.page import MIN_VIEWS, Action, Status
 
 RECONNECT_S = 1.0
-#: Views below this make no calibration (the solver needs them for its uncertainty).
-MIN_VIEWS = 3
 THUMB_WIDTH = 160
 VERIFY_TIMEOUT_S = 60.0
 #: How often the preview's size is judged against what the link carries, and the smallest
@@ -55,18 +54,9 @@ FIT_WINDOW_S = 2.0
 SMALLEST_FIT_WIDTH = 160
 #: DOTS frames kept to meet their previews (a preview follows its frame's DOTS).
 _FRAMES_KEPT = 8
-#: Statuses in which the camera's port is open and idle enough to take a command.
-LIVE_STATUSES = (
-    "streaming",
-    "solving",
-    "solved",
-    "solve failed",
-    "flashed",
-    "flash failed",
-    "verified",
-    "verify failed",
-    "error",
-)
+#: How often the panel's state is sent when nothing in it changed (the sharpness, the
+#: board found or not).
+STATE_EVERY_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -111,6 +101,7 @@ Publish = Callable[[int, "dict[str, Any] | PreviewEvent"], None]
 class _Run:
     """The calibration of the views as they were when Calibrate was pressed."""
 
+    whole: int  # the dots of the whole board: a view with fewer is partial
     solved: Solved | None = None
     result: dict[str, Any] | None = None  # set last: a run with a result is complete
     report: Path | None = None
@@ -126,22 +117,37 @@ class CameraPanel:
     def __init__(self, index: int, port: str, job: StationJob, publish: Publish) -> None:
         self.index, self.port, self.job, self._publish = index, port, job, publish
         self.settings = job.preview_for(port)
-        self._commands: queue.Queue[tuple[str, dict[str, Any]]] = queue.Queue()
+        self._preview_size = (0, 0)  # what the camera said it sends for self.settings
+        self._commands: queue.Queue[tuple[Action, dict[str, Any]]] = queue.Queue()
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._main, daemon=True, name=f"camera {port}")
         self.info: dict[str, Any] | None = None
         self.auto: AutoCapture | None = None
-        self._view_ids: dict[int, int] = {}  # id(LiveView) -> the view's number in this panel
-        self._next_view = itertools.count(1)
-        self.thumbs: dict[int, bytes] = {}
+        self.thumbs: dict[int, bytes] = {}  # view number -> its thumbnail
         self._want_thumb: dict[int, int] = {}  # view number -> the frame it was captured at
         self._frames: OrderedDict[int, tuple[Message, float]] = OrderedDict()  # with when it came (ms)
         self._last_fields: dict[str, Any] = {}
+        self._changed = False  # a view or a thumbnail came since the state was last sent
+        self._state_at = 0.0
         self._requested_at_ms = 0.0
         self._fit_since: tuple[float, int, int] | None = None  # (when, completed, dropped)
         self.run: _Run | None = None
-        self.state: dict[str, Any] = {"camera": index, "port": port, "status": "connecting", "message": ""}
+        self.state: dict[str, Any] = {
+            "camera": index,
+            "port": port,
+            "status": Status.CONNECTING,
+            "message": "",
+        }
+        self._handlers: dict[Action, Callable[..., None]] = {
+            Action.CALIBRATE: self._calibrate,
+            Action.ACCEPT: self._accept,
+            Action.FLASH: self._flash,
+            Action.VERIFY: self._verify,
+            Action.CLEAR: self._clear,
+            Action.DELETE_VIEW: self._delete_view,
+            Action.PREVIEW: self._preview,
+        }
 
     # ---- from the web server ------------------------------------------------------------
     def start(self) -> None:
@@ -153,12 +159,11 @@ class CameraPanel:
 
     @property
     def live(self) -> bool:
-        return self.state.get("status") in LIVE_STATUSES
+        return Status(self.state["status"]).live
 
-    def command(self, name: str, **args: Any) -> None:
-        """Queues a request of the page's (delete_view, clear, calibrate, accept, flash,
-        verify, preview)."""
-        self._commands.put((name, args))
+    def command(self, action: Action, **args: Any) -> None:
+        """Queues a request of the page's."""
+        self._commands.put((action, args))
 
     def thumbnail(self, view: int) -> bytes | None:
         return self.thumbs.get(view)
@@ -171,12 +176,12 @@ class CameraPanel:
                 with Session(self.port) as s:
                     self._stream(s)
             except (LinkError, OSError) as exc:
-                self._set(status="disconnected", message=str(exc))
+                self._set(status=Status.DISCONNECTED, message=str(exc))
             except DotcalError as exc:  # a refusal while starting (a target the camera rejects)
-                self._set(status="error", message=str(exc))
+                self._set(status=Status.ERROR, message=str(exc))
             except Exception as exc:  # a defect: said in the panel and on stderr, and tried again
                 traceback.print_exc(file=sys.stderr)
-                self._set(status="error", message=f"internal error: {type(exc).__name__}: {exc}")
+                self._set(status=Status.ERROR, message=f"internal error: {type(exc).__name__}: {exc}")
             self._stop.wait(RECONNECT_S)
 
     def _drop_commands(self) -> None:
@@ -191,43 +196,54 @@ class CameraPanel:
 
     def _stream(self, s: Session) -> None:
         info = s.hello()
+        numbered = self.auto.next_number if self.auto is not None else 1
         if self.info is not None and info["serial"] != self.info["serial"]:
             self._forget_views()  # another camera on this port: the views were of the old one
             self.auto, self.run = None, None
         self.info = info
         if self.auto is None:
+            # Views stop at the target (the solve's time grows with them); deleting one
+            # makes room for another. Numbers go on from the last camera's: the page knows
+            # a view (and its thumbnail) by its number.
             self.auto = AutoCapture(
-                self.job.target, info["width"], info["height"], average_frames=self.job.average_frames
+                self.job.target,
+                info["width"],
+                info["height"],
+                average_frames=self.job.average_frames,
+                limit=self.job.views,
+                first_number=numbered,
             )
         self._start(s)
-        self._set(status="streaming", message="", **self._camera_fields())
-        last_state = 0.0
-        while not self._stop.is_set():
-            self._run_commands(s)
-            s.drain(0.02)
-            changed = False
-            while s.dots:
-                msg = s.dots.popleft()
-                self._frames[int(msg.fields["frame_id"])] = (msg, time.time() * 1000.0)
-                while len(self._frames) > _FRAMES_KEPT:
-                    self._frames.popitem(last=False)
-                # Views stop at the target (the solve's time grows with them); deleting
-                # one makes room for another.
-                full = len(self.auto.views) >= self.job.views and not self.auto.settling
-                view = None if full else self.auto.offer(msg)
-                if view is not None:
-                    number = next(self._next_view)
-                    self._view_ids[id(view)] = number
-                    self._want_thumb[number] = view.frame_id
-                    changed = True
-                self._last_fields = msg.fields
-            while s.previews:
-                changed |= self._send_preview(s.previews.popleft())
-            now = time.monotonic()
-            self._fit_preview_to_link(s, now)
-            if changed or now - last_state > 0.5:
-                last_state = now
-                self._set(**self._guidance())
+        self._set(status=Status.STREAMING, message="", **self._camera_fields())
+        self._state_at = 0.0
+        feed_stream(
+            s,
+            self.auto,
+            done=self._stop.is_set,
+            on_frame=self._on_frame,
+            idle=lambda: self._between_frames(s),
+            frame_timeout_s=None,  # a camera that stops sending is seen by its link
+        )
+
+    def _on_frame(self, msg: Message, fed: Fed) -> None:
+        self._frames[int(msg.fields["frame_id"])] = (msg, time.time() * 1000.0)
+        while len(self._frames) > _FRAMES_KEPT:
+            self._frames.popitem(last=False)
+        if fed.step == Step.CAPTURED and fed.view is not None:
+            self._want_thumb[fed.view.number] = fed.view.frame_id
+            self._changed = True
+        self._last_fields = msg.fields
+
+    def _between_frames(self, s: Session) -> None:
+        """The page's requests, the previews that came, and the state when it changed."""
+        self._run_commands(s)
+        while s.previews:
+            self._changed |= self._send_preview(s.previews.popleft())
+        now = time.monotonic()
+        self._fit_preview_to_link(s, now)
+        if self._changed or now - self._state_at > STATE_EVERY_S:
+            self._changed, self._state_at = False, now
+            self._set(**self._guidance())
 
     def _fit_preview_to_link(self, s: Session, now: float) -> None:
         """Halves the preview's width when most previews of the last FIT_WINDOW_S broke off
@@ -244,9 +260,9 @@ class CameraPanel:
         self._fit_since = (now, frames.completed, frames.dropped)
         width = self.settings.max_width
         if dropped >= 2 and completed < dropped and width // 2 >= SMALLEST_FIT_WIDTH:
-            self.settings = PreviewSettings(width // 2, self.settings.max_rate_mfps, self.settings.max_chunk)
-            self._requested_at_ms = time.time() * 1000.0
-            s.request_preview(self.settings)
+            self._ask_preview(
+                s, PreviewSettings(width // 2, self.settings.max_rate_mfps, self.settings.max_chunk)
+            )
             self._set(
                 message=f"preview made {width // 2} px wide to fit the link: {completed} of "
                 f"{completed + dropped} previews arrived whole in the last {FIT_WINDOW_S:.0f} s",
@@ -256,12 +272,19 @@ class CameraPanel:
     def _start(self, s: Session) -> None:
         s.set_target(self.job.target)
         s.start_stream("free_run", partial=self.auto.partial if self.auto else False)
-        self._requested_at_ms = time.time() * 1000.0
-        s.request_preview(self.settings)
+        if self.auto is not None:
+            self.auto.close()  # the frames before the stream stopped are no still spell with the next
+        self._ask_preview(s, self.settings)
         self._fit_since = None
+
+    def _ask_preview(self, s: Session, settings: PreviewSettings) -> None:
+        self.settings = settings
+        self._requested_at_ms = time.time() * 1000.0
+        self._preview_size = s.request_preview(settings)
 
     def _camera_fields(self) -> dict[str, Any]:
         info = self.info or {}
+        width, height = self._preview_size
         return {
             "serial": info.get("serial"),
             "width": info.get("width"),
@@ -269,42 +292,46 @@ class CameraPanel:
             "firmware": info.get("firmware_version"),
             "target": self.job.target,
             "target_views": self.job.views,
-            "corner_frac": CORNER_FRAC,
-            "preview": self.settings.fields(),
+            # what was asked for, and the size the camera said it sends for it
+            "preview": self.settings.fields() | {"width": width, "height": height},
         }
 
     def _guidance(self) -> dict[str, Any]:
         auto = self.auto
         assert auto is not None
         g = guidance_for(auto, self._last_fields, self.job.views)
-        cell = next_empty_cell(g.grid) if g.next_corner is None and auto.views else None
+        cov = g.coverage
+        corner = cov.next_image_corner
         return {
-            "views": [self._view_entry(v) for v in auto.views],
+            "views": [self._view_entry(v, auto) for v in auto.views],
             "guidance": {
                 "hint": g.hint,
                 "found": g.found,
-                "coverage": g.coverage.as_dict(),
-                "grid": g.grid.tolist(),
-                "corners": g.corners,
-                "next_corner": g.next_corner,
-                "next_cell": list(cell) if cell is not None else None,
+                "coverage": cov.bars.as_dict(),
+                "grid": cov.grid.tolist(),
+                "image_corners": cov.image_corners,
+                # its square in sensor px (x, y, side; pixel edges at whole numbers)
+                "next_image_corner": None
+                if corner is None
+                else {"name": corner, "box": list(image_corner_box(corner, cov.width, cov.height))},
+                "next_cell": list(cov.next_cell) if cov.next_cell is not None else None,
                 "sharpness": g.sharpness.quality,
                 "rejected_duplicates": auto.rejected_duplicates,
             },
         }
 
-    def _view_entry(self, v: LiveView) -> dict[str, Any]:
-        number = self._view_ids.get(id(v), 0)
+    def _view_entry(self, v: LiveView, auto: AutoCapture) -> dict[str, Any]:
+        dots = len(v.dots["u"])
         return {
-            "id": number,
+            "id": v.number,
             "frame_id": v.frame_id,
-            "dots": len(v.dots["u"]),
+            "dots": dots,
+            "partial": dots < auto.count,
             "frames": v.frames,
-            "thumb": number in self.thumbs,
+            "thumb": v.number in self.thumbs,
         }
 
     def _forget_views(self) -> None:
-        self._view_ids.clear()
         self.thumbs.clear()
         self._want_thumb.clear()
 
@@ -315,7 +342,7 @@ class CameraPanel:
         arrays = view_arrays(dots)  # once, for the outline and the residuals
         outline: list[list[float]] = []
         if msg is not None and self.auto is not None and self.auto.usable(msg.fields):
-            outline = [list(p.from_sensor(u, v)) for u, v in board_corners(arrays)]
+            outline = [list(p.from_sensor(u, v)) for u, v in board_quad(arrays)]
         header = {
             "camera": self.index,
             "frame_id": p.frame_id,
@@ -358,17 +385,17 @@ class CameraPanel:
     def _run_commands(self, s: Session) -> None:
         while True:
             try:
-                name, args = self._commands.get_nowait()
+                action, args = self._commands.get_nowait()
             except queue.Empty:
                 return
             try:
-                getattr(self, f"_do_{name}")(s, **args)
+                self._handlers[action](s, **args)
             except NakError as exc:  # refused: the link itself is fine
-                self._set(status="error", message=str(exc))
+                self._set(status=Status.ERROR, message=str(exc))
             except (DotcalError, ValueError) as exc:
                 if isinstance(exc, LinkError) and not self._link_works(s):
                     raise
-                self._set(status="error", message=f"{name}: {exc}")
+                self._set(status=Status.ERROR, message=f"{action}: {exc}")
 
     @staticmethod
     def _link_works(s: Session) -> bool:
@@ -379,48 +406,48 @@ class CameraPanel:
             return False
         return True
 
-    def _do_preview(self, s: Session, width: int, rate_mfps: int) -> None:
+    def _preview(self, s: Session, width: int, rate_mfps: int) -> None:
         self._fit_since = None  # the operator's choice is judged afresh
-        self.settings = PreviewSettings(width, rate_mfps, self.settings.max_chunk)
-        self._requested_at_ms = time.time() * 1000.0
-        s.request_preview(self.settings)
+        self._ask_preview(s, PreviewSettings(width, rate_mfps, self.settings.max_chunk))
         self._set(**self._camera_fields())
 
-    def _do_delete_view(self, s: Session, view: int) -> None:
-        auto = self.auto
-        assert auto is not None
-        auto.close()  # a view still averaging is finished before any is removed
-        auto.views = [v for v in auto.views if self._view_ids.get(id(v)) != view]
+    def _delete_view(self, s: Session, view: int) -> None:
+        assert self.auto is not None
+        if not self.auto.delete(view):
+            self._set(message=f"delete_view: there is no view {view}")
+            return
         self.thumbs.pop(view, None)
         self._want_thumb.pop(view, None)
         self._set(**self._guidance())
 
-    def _do_clear(self, s: Session) -> None:
+    def _clear(self, s: Session) -> None:
         assert self.auto is not None
-        self.auto = dataclasses.replace(self.auto, views=[], rejected_duplicates=0)
-        self.auto.close()
+        self.auto.clear()
         self._forget_views()
         self.run = None
-        self._set(status="streaming", message="", result=None, flash=None, **self._guidance())
+        self._set(status=Status.STREAMING, message="", result=None, flash=None, **self._guidance())
 
-    def _do_calibrate(self, s: Session) -> None:
+    def _calibrate(self, s: Session) -> None:
         auto, info = self.auto, self.info
         assert auto is not None and info is not None
         if self.run is not None and self.run.result is None:
             self._set(message="calibrate: the last solve is still running")
             return
-        auto.close()
-        if len(auto.views) < MIN_VIEWS:
-            self._set(message=f"calibrate: {len(auto.views)} views captured, at least {MIN_VIEWS} are needed")
+        snapshot = auto.snapshot()
+        if len(snapshot.views) < MIN_VIEWS:
+            have = len(snapshot.views)
+            self._set(message=f"calibrate: {have} views captured, at least {MIN_VIEWS} are needed")
             return
-        snapshot = dataclasses.replace(auto, views=list(auto.views))
-        self.run = run = _Run()
+        self.run = run = _Run(whole=auto.count)
         self._set(
-            status="solving", message=f"solving with {len(snapshot.views)} views", result=None, flash=None
+            status=Status.SOLVING,
+            message=f"solving with {len(snapshot.views)} views",
+            result=None,
+            flash=None,
         )
         threading.Thread(target=self._solve, args=(run, snapshot, dict(info)), daemon=True).start()
 
-    def _solve(self, run: _Run, snapshot: AutoCapture, info: dict[str, Any]) -> None:
+    def _solve(self, run: _Run, snapshot: Captured, info: dict[str, Any]) -> None:
         """The solve, the verdict and its station-log row, and the report's figures."""
         from dotcal.report.html import write_report
 
@@ -440,21 +467,24 @@ class CameraPanel:
                 traceback.print_exc(file=sys.stderr)
             if self.run is run:
                 self.run = None
-                self._set(status="solve failed", message=str(exc))
+                self._set(status=Status.SOLVE_FAILED, message=str(exc))
             return
         if self.run is not run:  # cleared meanwhile
             return
         run.solved, run.report = solved, report
         run.result = result
-        self._set(status="solved", message="", result=self._result_summary(run))
+        self._set(status=Status.SOLVED, message="", result=self._result_summary(run))
 
     def _result_summary(self, run: _Run) -> dict[str, Any]:
         r = run.result
         assert r is not None and run.report is not None
         cam = r["camera"]
         acc = r.get("acceptance") or {}
+        view_dots = [v["dots"] for v in r["views"]]
         return {
             "views": len(r["views"]),
+            "view_dots": view_dots,
+            "partial_views": sum(n < run.whole for n in view_dots),
             "rms_px": r.get("rms_px"),
             "camera": {k: cam[k] for k in ("fx", "fy", "cx", "cy")} | {"dist": cam["dist"]},
             "std": r.get("std") or {},
@@ -468,7 +498,7 @@ class CameraPanel:
             "station_record": (r.get("station_log") or {}).get("record"),
         }
 
-    def _do_accept(self, s: Session) -> None:
+    def _accept(self, s: Session) -> None:
         run = self.run
         if run is None or run.result is None:
             self._set(message="accept: nothing solved yet")
@@ -479,12 +509,12 @@ class CameraPanel:
         run.accepted = True
         self._set(message="", result=self._result_summary(run))
 
-    def _do_flash(self, s: Session) -> None:
+    def _flash(self, s: Session) -> None:
         run = self.run
         if run is None or run.solved is None or run.result is None or not run.accepted:
             self._set(message="flash: accept a calibration first")
             return
-        self._set(status="flashing", message="", flash=None)
+        self._set(status=Status.FLASHING, message="", flash=None)
         try:
             s.stop_stream()
             info = s.hello()  # the sequence the camera holds now (it may have been flashed meanwhile)
@@ -492,10 +522,10 @@ class CameraPanel:
             pose = plane_pose(run.solved.raw["camera"], self.job.target, last.dots) if last else None
             flash, record = write_and_verify(s, run.solved.raw["camera"], info, pose)
         except NakError as exc:  # refused: the store is as it was
-            self._set(status="flash failed", flash={"written": False, "error": str(exc)})
+            self._set(status=Status.FLASH_FAILED, flash={"written": False, "error": str(exc)})
         except LinkError as exc:  # the write may have landed: what the camera holds is not known
             self._set(
-                status="flash failed",
+                status=Status.FLASH_FAILED,
                 flash={
                     "written": False,
                     "unknown": True,
@@ -509,14 +539,14 @@ class CameraPanel:
             try:
                 self.job.log.flashed(run.result, record)
             except DotcalError as exc:  # written and read back, but not logged: say both
-                self._set(status="flashed", message=str(exc), flash=flash | {"serial": info["serial"]})
+                self._set(status=Status.FLASHED, message=str(exc), flash=flash | {"serial": info["serial"]})
             else:
-                self._set(status="flashed", flash=run.result["flash"] | {"serial": info["serial"]})
+                self._set(status=Status.FLASHED, flash=run.result["flash"] | {"serial": info["serial"]})
         self._start(s)
 
-    def _do_verify(self, s: Session) -> None:
+    def _verify(self, s: Session) -> None:
         log = self.job.log
-        self._set(status="verifying", message="", verify=None)
+        self._set(status=Status.VERIFYING, message="", verify=None)
         try:
             s.stop_preview()
             s.stop_stream()
@@ -532,13 +562,13 @@ class CameraPanel:
                 session=s,
             )
         except DotcalError as exc:
-            self._set(status="verify failed", message=str(exc))
+            self._set(status=Status.VERIFY_FAILED, message=str(exc))
             if isinstance(exc, LinkError) and not self._link_works(s):
                 raise
         else:
             acc = result["acceptance"]
             self._set(
-                status="verified",
+                status=Status.VERIFIED,
                 verify={
                     "passed": acc["passed"],
                     "failures": acc["failures"],
@@ -552,7 +582,8 @@ class CameraPanel:
     def _set(self, **changes: Any) -> None:
         with self._lock:  # the solve thread sets its outcome too
             self.state = self.state | changes
-            snapshot = dict(self.state, live=self.state.get("status") in LIVE_STATUSES)
+            status = Status(self.state["status"])
+            snapshot = dict(self.state, live=status.live, busy=status.busy)
         self._publish(self.index, snapshot)
 
 

@@ -37,10 +37,8 @@ from dotcal.device.preview import MAX_CHUNK, OFF, PreviewError, PreviewSettings
 from dotcal.storage import StorageError
 from dotcal.storage.station import station_db
 from dotcal.ui.camera import CameraPanel, PreviewEvent, StationJob
+from dotcal.ui.page import Action, page_constants
 
-_ACTIONS = ("calibrate", "accept", "flash", "verify", "clear", "delete_view", "preview")
-#: Actions that need the camera there: asked of an absent camera, they are refused, not kept.
-_NEEDS_CAMERA = ("flash", "verify", "preview", "calibrate")
 #: Sent with every answer: the page is never framed by another site (whose clicks would be
 #: same-origin to us), loads nothing from elsewhere, and its URLs (the token) go nowhere.
 _SECURITY_HEADERS = {
@@ -186,17 +184,18 @@ class Station:
 
     async def _act(self, request: web.Request) -> web.Response:
         panel = self._panel(request)
-        action = request.match_info["action"]
-        if action not in _ACTIONS:
-            return _error(404, f"unknown action {action!r}; one of {', '.join(_ACTIONS)}")
+        try:
+            action = Action(request.match_info["action"])
+        except ValueError:
+            return _error(404, f"unknown action {request.match_info['action']!r}; one of {', '.join(Action)}")
         args: dict[str, Any] = {}
         body = await _json_body(request)
-        if action == "delete_view":
+        if action is Action.DELETE_VIEW:
             view = body.get("view")
             if isinstance(view, bool) or not isinstance(view, int):
                 return _error(400, 'delete_view needs a JSON body {"view": N}')
             args["view"] = view
-        if action == "preview":
+        if action is Action.PREVIEW:
             try:
                 settings = PreviewSettings(body.get("width"), body.get("rate_mfps"), MAX_CHUNK)
             except PreviewError as exc:
@@ -204,7 +203,7 @@ class Station:
             if settings == OFF:
                 return _error(400, "a preview of width 0 is off: the station always shows one")
             args = {"width": settings.max_width, "rate_mfps": settings.max_rate_mfps}
-        if action in _NEEDS_CAMERA and not panel.live:
+        if action.needs_camera and not panel.live:
             return _error(
                 409, f"{action}: camera {panel.index + 1} is {panel.state.get('status')}, not connected"
             )
@@ -302,7 +301,12 @@ class Station:
         return ws
 
     async def _send(self, ws: web.WebSocketResponse, client: _Client) -> None:
-        hello = {"type": "hello", "cameras": len(self.panels), "station": self.job.log.station}
+        hello = {
+            "type": "hello",
+            "cameras": len(self.panels),
+            "station": self.job.log.station,
+            "constants": page_constants(),
+        }
         await ws.send_str(json.dumps(hello))
         while not ws.closed:
             await client.ready.wait()

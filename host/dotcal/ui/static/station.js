@@ -6,25 +6,22 @@ const csrf = document.querySelector('meta[name="dotcal-csrf"]').content;
 const token = new URLSearchParams(location.search).get("token");
 const query = token ? `?token=${encodeURIComponent(token)}` : "";
 const GOOD_PX = 0.1;
-// What the operator can pick per panel; the station starts each camera at its link's default.
-const PREVIEW_SIZES = {
-  "large (640 px, 5/s)": { width: 640, rate_mfps: 5000 },
-  "medium (320 px, 2/s)": { width: 320, rate_mfps: 2000 },
-  "small (160 px, 1/s)": { width: 160, rate_mfps: 1000 },
-};
 const FAIR_PX = 0.3;
+// The server's constants (dotcal/ui/page.py), from the websocket's hello: the panels'
+// statuses, the actions, the fewest views a calibration takes, the preview sizes to pick.
+let STATUS = {};
+let ACTION = {};
+let MIN_VIEWS = Infinity;
+let PRESETS = [];
 
-// What the page drew, for anyone checking it (the browser tests, the latency bench): per
-// camera, the last preview's frame, its grey pixels and the dot centres drawn, in canvas
-// pixels; and when each preview was painted beside the host's times for its frame.
-const drawn = {};
-const paints = [];
+// What the page drew, for whoever asks with ?test-hooks in the page's address (the browser
+// tests, the latency bench); the page keeps none of it otherwise. Per camera, the last
+// preview drawn: its frame, its grey pixels, the dot centres drawn (canvas pixels), the
+// preview settings it came under; and when each preview was painted beside the host's
+// times for its frame.
 const PAINTS_KEPT = 1000;
-window.dotcalStation = {
-  drawn,
-  paints,
-  previewPixels: (camera) => Array.from(panels.get(camera)?.pixels ?? []),
-};
+const hooks = new URLSearchParams(location.search).has("test-hooks") ? { drawn: {}, paints: [] } : null;
+if (hooks) window.dotcalStation = { ...hooks, state: (camera) => panels.get(camera)?.state };
 
 const panels = new Map();
 let socket = null;
@@ -66,8 +63,6 @@ class Panel {
   constructor(index) {
     this.index = index;
     this.state = {};
-    this.pixels = null;
-    this.frame = null;
     const id = `cam${index}`;
     this.title = el("span", { id: `${id}-title`, text: `Camera ${index + 1}` });
     this.badge = el("span", { class: "status", role: "status", "aria-live": "polite" });
@@ -85,17 +80,18 @@ class Panel {
       this.meters[name] = [meter, value];
       bars.append(el("label", { for: `${id}-${name}`, text: name }), meter, value);
     }
-    this.corners = el("p", { class: "corners" });
+    this.imageCorners = el("p", { class: "image-corners" });
+    const button = (action, text) =>
+      el("button", { type: "button", "data-action": action, onclick: () => this.act(action) }, text);
     this.buttons = {
-      calibrate: el("button", { type: "button", "data-action": "calibrate", onclick: () => this.act("calibrate") },
-        "Calibrate"),
-      clear: el("button", { type: "button", "data-action": "clear", onclick: () => this.act("clear") }, "Clear views"),
-      verify: el("button", { type: "button", "data-action": "verify", onclick: () => this.act("verify") },
-        "Verify stored"),
+      calibrate: button(ACTION.CALIBRATE, "Calibrate"),
+      clear: button(ACTION.CLEAR, "Clear views"),
+      verify: button(ACTION.VERIFY, "Verify stored"),
     };
-    this.previewChoice = el("select", { id: `${id}-preview`,
-      onchange: () => this.act("preview", PREVIEW_SIZES[this.previewChoice.value]) },
-      ...Object.keys(PREVIEW_SIZES).map((k) => el("option", { value: k, text: k })));
+    this.previewChoice = el("select", { id: `${id}-preview`, onchange: () => {
+      const p = PRESETS[Number(this.previewChoice.value)];
+      this.act(ACTION.PREVIEW, { width: p.width, rate_mfps: p.rate_mfps });
+    } }, ...PRESETS.map((p, i) => el("option", { value: String(i), text: p.label })));
     this.previewLabel = el("label", { for: `${id}-preview`, text: "preview " });
     this.viewsTitle = el("h3", { text: "Views" });
     this.thumbs = el("ol", { class: "thumbs", "aria-label": `camera ${index + 1}: views captured` });
@@ -109,7 +105,7 @@ class Panel {
       this.view,
       this.hint,
       bars,
-      this.corners,
+      this.imageCorners,
       el("div", { class: "toolbar" }, ...Object.values(this.buttons), this.previewLabel, this.previewChoice),
       this.verifyBox,
       this.viewsTitle,
@@ -145,22 +141,22 @@ class Panel {
         meter.value = g.coverage[name];
         value.textContent = `${Math.round(100 * g.coverage[name])} %`;
       }
-      const c = g.corners;
-      this.corners.textContent = `dots in the image corners: ${Object.entries(c)
+      const c = g.image_corners;
+      this.imageCorners.textContent = `dots in the image corners: ${Object.entries(c)
         .map(([k, n]) => `${k} ${n}`)
         .join(", ")} · frame: ${g.sharpness}`;
     }
     const views = state.views ?? [];
     this.viewsTitle.textContent = `Views: ${views.length} of ${state.target_views ?? "?"}`;
     this.renderThumbs(views);
-    const busy = ["solving", "flashing", "verifying"].includes(state.status);
-    this.buttons.calibrate.disabled = !live || busy || views.length < 3;
+    const busy = Boolean(state.busy);
+    this.buttons.calibrate.disabled = !live || busy || views.length < MIN_VIEWS;
     this.buttons.clear.disabled = !live || busy || views.length === 0;
     this.buttons.verify.disabled = !live || busy;
     this.previewChoice.disabled = !live || busy;
-    const size = Object.entries(PREVIEW_SIZES).find(([, p]) => p.width === state.preview?.max_width &&
+    const size = PRESETS.findIndex((p) => p.width === state.preview?.max_width &&
       p.rate_mfps === state.preview?.max_rate_mfps);
-    if (size && document.activeElement !== this.previewChoice) this.previewChoice.value = size[0];
+    if (size >= 0 && document.activeElement !== this.previewChoice) this.previewChoice.value = String(size);
     this.renderVerify(state.verify);
     this.renderResults(state);
   }
@@ -179,8 +175,9 @@ class Panel {
           : el("div", { class: "nothumb", role: "img", "aria-label": `view ${i + 1}` });
         const remove = el("button", { type: "button", "data-view": v.id,
           "aria-label": `delete view ${i + 1} (frame ${v.frame_id})`,
-          onclick: () => this.act("delete_view", { view: v.id }) }, "delete");
-        return el("li", {}, picture, el("span", { text: `${i + 1}: ${v.dots} dots` }), remove);
+          onclick: () => this.act(ACTION.DELETE_VIEW, { view: v.id }) }, "delete");
+        const part = v.partial ? " (part of the board)" : "";
+        return el("li", {}, picture, el("span", { text: `${i + 1}: ${v.dots} dots${part}` }), remove);
       }),
     );
     // the focus stays in this strip, on the view that took the deleted one's place
@@ -189,7 +186,7 @@ class Panel {
   }
 
   renderVerify(v) {
-    if (this.state.status === "verifying") {
+    if (this.state.status === STATUS.VERIFYING) {
       this.verifyBox.replaceChildren(el("span", { class: "spinner" }), " verifying the stored calibration…");
     } else if (v) {
       const verdict = v.passed ? "PASS" : `FAIL (${v.failures.join("; ")})`;
@@ -202,7 +199,7 @@ class Panel {
 
   renderResults(state) {
     const r = state.result;
-    if (state.status === "solving") {
+    if (state.status === STATUS.SOLVING) {
       this.results.hidden = false;
       this.results.replaceChildren(el("h3", {}, el("span", { class: "spinner" }), " Solving…"),
         el("p", { text: state.message ?? "" }));
@@ -228,7 +225,7 @@ class Panel {
       ? el("span", { class: "verdict pass", text: "PASS" })
       : el("span", { class: "verdict fail", text: `FAIL: ${(r.failures ?? []).join("; ")}` });
     const table = el("table", { class: "summary" },
-      row("views", String(r.views)),
+      row("views", r.partial_views ? `${r.views} (${r.partial_views} partial)` : String(r.views)),
       row("RMS residual", `${fmt(r.rms_px)} px`),
       row("fx", pm("fx")), row("fy", pm("fy")), row("cx", pm("cx")), row("cy", pm("cy")),
       row("distortion", cam.dist.map((d) => fmt(d, 5)).join(", ")),
@@ -241,11 +238,12 @@ class Panel {
       ...wanted.filter((f) => r.figures.includes(f)).map((f) =>
         el("a", { href: `${base}/${f}${query}`, target: "_blank" },
           el("img", { src: `${base}/${f}${query}`, alt: f.replace(".png", "").replace("_", " ") }))));
-    const accept = el("button", { type: "button", "data-action": "accept", onclick: () => this.act("accept") }, r.accepted ? "Accepted" : "Accept");
+    const accept = el("button", { type: "button", "data-action": ACTION.ACCEPT, onclick: () => this.act(ACTION.ACCEPT) },
+      r.accepted ? "Accepted" : "Accept");
     accept.disabled = r.accepted || !r.passed;
-    const flash = el("button", { type: "button", class: "danger", "data-action": "flash",
+    const flash = el("button", { type: "button", class: "danger", "data-action": ACTION.FLASH,
       onclick: () => this.confirmFlash() }, "Flash…");
-    flash.disabled = !r.accepted || !state.live || state.status === "flashing";
+    flash.disabled = !r.accepted || !state.live || state.status === STATUS.FLASHING;
     const firstShown = this.results.hidden || !this.results.querySelector(".verdict");
     this.results.replaceChildren(
       el("h3", { id: `cam${this.index}-results`, tabindex: "-1" }, `Results: `, verdict),
@@ -269,7 +267,7 @@ class Panel {
 
   flashState(state) {
     const f = state.flash;
-    if (state.status === "flashing") return el("p", { class: "flash-state" }, el("span", { class: "spinner" }), " writing and reading back…");
+    if (state.status === STATUS.FLASHING) return el("p", { class: "flash-state" }, el("span", { class: "spinner" }), " writing and reading back…");
     if (!f) return el("p", { class: "flash-state", hidden: "" });
     if (f.written && f.verified) {
       const row = f.station_log ? `, station log row ${f.station_log.record}` : "";
@@ -282,7 +280,7 @@ class Panel {
 
   confirmFlash() {
     const s = this.state;
-    confirmDialog(`Write this calibration into camera ${s.serial} on ${s.port}?`, () => this.act("flash"));
+    confirmDialog(`Write this calibration into camera ${s.serial} on ${s.port}?`, () => this.act(ACTION.FLASH));
   }
 
   draw(header, pixels) {
@@ -291,7 +289,6 @@ class Panel {
       this.canvas.width = w;
       this.canvas.height = h;
     }
-    this.pixels = pixels;
     const ctx = this.canvas.getContext("2d");
     const image = ctx.createImageData(w, h);
     for (let i = 0, j = 0; i < pixels.length; i += 1, j += 4) {
@@ -317,22 +314,26 @@ class Panel {
       ctx.arc(x, y, Math.max(2, 6 / header.scale + 1.5), 0, 2 * Math.PI);
       ctx.stroke();
     });
+    if (hooks) this.record(header, pixels, centres, guidance);
+  }
+
+  record(header, pixels, centres, guidance) {
     const painted = performance.timeOrigin + performance.now();
-    drawn[this.index] = { frame_id: header.frame_id, width: w, height: h, scale: header.scale,
-      centres, sensor_dots: header.sensor_dots, residuals: header.residuals, outline: header.outline,
-      status: header.status, tinted: guidance.tinted, targets: guidance.targets };
-    // per kind of place ("here": a corner, "next": a region), the last preview it was drawn on,
-    // with the guidance it was drawn from
+    const { width: w, height: h } = header;
+    // per kind of place ("here": an image corner, "next": a region), the last preview it was
+    // drawn on, with the guidance it was drawn from
     this.lastTargeted ??= {};
     for (const t of guidance.targets) {
       this.lastTargeted[t.label] = { frame_id: header.frame_id, width: w, height: h, target: t,
         tinted: guidance.tinted, guidance: this.state.guidance, sensor: [this.state.width, this.state.height] };
     }
-    drawn[this.index].last_targeted = this.lastTargeted;
-    paints.push({ camera: this.index, frame_id: header.frame_id, width: w, painted_ms: painted,
+    hooks.drawn[this.index] = { frame_id: header.frame_id, width: w, height: h, scale: header.scale,
+      pixels, settings: this.state.preview, centres, sensor_dots: header.sensor_dots,
+      residuals: header.residuals, outline: header.outline, status: header.status, tinted: guidance.tinted,
+      targets: guidance.targets, last_targeted: this.lastTargeted };
+    hooks.paints.push({ camera: this.index, frame_id: header.frame_id, width: w, painted_ms: painted,
       requested_at_ms: header.requested_at_ms, dots_at_ms: header.dots_at_ms, sent_at_ms: header.sent_at_ms });
-    if (paints.length > PAINTS_KEPT) paints.splice(0, paints.length - PAINTS_KEPT);
-    this.frame = header.frame_id;
+    if (hooks.paints.length > PAINTS_KEPT) hooks.paints.splice(0, hooks.paints.length - PAINTS_KEPT);
   }
 
   drawGuidance(ctx, header) {
@@ -363,13 +364,9 @@ class Panel {
         }
       }
     }
-    if (g.next_corner) {
-      const side = this.state.corner_frac * Math.min(W, H);
-      const at = {
-        "top-left": [0, 0], "top-right": [W - side, 0],
-        "bottom-right": [W - side, H - side], "bottom-left": [0, H - side],
-      }[g.next_corner];
-      drew.targets.push(this.target(ctx, at[0] * sx, at[1] * sy, side * sx, side * sy, "here"));
+    if (g.next_image_corner) {
+      const [x, y, side] = g.next_image_corner.box;
+      drew.targets.push(this.target(ctx, x * sx, y * sy, side * sx, side * sy, "here"));
     }
     return drew;
   }
@@ -422,7 +419,14 @@ function onState(state) {
   const before = panel.state.status;
   panel.update(state);
   updateToolbar();
-  if (before !== state.status && ["solved", "flashed", "verified"].includes(state.status)) loadHistory();
+  const logged = [STATUS.SOLVED, STATUS.FLASHED, STATUS.VERIFIED];  // each adds a row to the station log
+  if (before !== state.status && logged.includes(state.status)) loadHistory();
+}
+
+function onHello(msg) {
+  document.getElementById("station-name").textContent = `· ${msg.station}`;
+  const c = msg.constants;
+  [STATUS, ACTION, MIN_VIEWS, PRESETS] = [c.statuses, c.actions, c.min_views, c.preview_presets];
 }
 
 function onPreview(buffer) {
@@ -441,13 +445,13 @@ function connect() {
   socket.onmessage = (event) => {
     if (typeof event.data !== "string") return onPreview(event.data);
     const msg = JSON.parse(event.data);
-    if (msg.type === "hello") document.getElementById("station-name").textContent = `· ${msg.station}`;
+    if (msg.type === "hello") onHello(msg);
     else if (msg.type === "state") onState(msg);
   };
   socket.onclose = () => {
     linkState.textContent = "the station is not answering (is dotcal ui still running?); retrying…";
     for (const p of panels.values()) {
-      p.update({ ...p.state, status: "disconnected", live: false, message: "no link to the station" });
+      p.update({ ...p.state, status: STATUS.DISCONNECTED, live: false, busy: false, message: "no link to the station" });
     }
     setTimeout(connect, 2000);
   };
@@ -488,13 +492,13 @@ document.getElementById("thresholds-form").addEventListener("submit", async (eve
 });
 document.getElementById("history-refresh").addEventListener("click", loadHistory);
 document.getElementById("calibrate-all").addEventListener("click", () => {
-  for (const p of panels.values()) if (!p.buttons.calibrate.disabled) p.act("calibrate");
+  for (const p of panels.values()) if (!p.buttons.calibrate.disabled) p.act(ACTION.CALIBRATE);
 });
 document.getElementById("flash-all").addEventListener("click", () => {
   const accepted = flashable();
   const names = accepted.map((p) => `${p.state.serial} on ${p.state.port}`).join(", ");
   confirmDialog(`Write the accepted calibrations into ${accepted.length} camera(s): ${names}?`, () => {
-    for (const p of accepted) p.act("flash");
+    for (const p of accepted) p.act(ACTION.FLASH);
   });
 });
 
