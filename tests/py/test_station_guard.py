@@ -166,6 +166,8 @@ def test_the_page_carries_its_token_and_shows_a_missing_camera(guarded: tuple[St
         assert "no such port" in page.inner_text("#cam0 .message")
         page.wait_for_function("() => document.querySelector('#thresholds').value === 'rms<0.08,views>=12'")
         assert page.inner_text("#station-name") == "· line1-st3"
+        # the product page keeps no test hooks unless its address asks for them
+        assert page.evaluate("() => window.dotcalStation === undefined")
         # the thresholds are edited from the keyboard, through the page's own guarded POST
         focus_with_keyboard(page, "#thresholds")
         page.keyboard.press("Control+A")
