@@ -120,7 +120,7 @@ def calibrate_over_port(
             raw, result = solved.raw, solved.result
             if cross_validate:
                 display.state(port, "cross-validating: solving halves of the views")
-                _cross_validate(result, len(auto.views), solved.solve, model)
+                crossval.cross_validate_into(result, len(auto.views), solved.solve, model)
                 check("after cross-validating")
             if flash:
                 # confirm sees the solved result, so the caller can judge it
@@ -182,15 +182,6 @@ def solve_views(
     result["firmware"] = info.get("firmware_version")
     result["coverage"] = captured.coverage.bars.as_dict()
     return Solved(raw, result, solve)
-
-
-def _cross_validate(result: dict[str, Any], n_views: int, solve: Solve, model: str) -> None:
-    """result["cross_validation"], or a note saying why there is none: the run's calibration
-    is never lost to a check of it."""
-    try:
-        result["cross_validation"] = crossval.cross_validate(n_views, solve, model)
-    except ValueError as exc:  # CalibrationError is one; the solver's own refusals are the rest
-        result["notes"].append(f"no cross-validation: {exc}")
 
 
 def write_and_verify(
