@@ -35,12 +35,14 @@ def images(request: pytest.FixtureRequest) -> tuple[Any, list[str]]:
     return request.getfixturevalue("image_files")
 
 
-def _calibrate(station: Station, images: tuple[Any, list[str]], serial: str, *extra: str) -> Any:
+def _calibrate(
+    station: Station, images: tuple[Any, list[str]], serial: str, *extra: str, db: str | None = None
+) -> Any:
     """`calibrate --images` of the rendered views (test_solver_cli.image_files)."""
     rig, paths = images
     res = station.run(
         "calibrate", "--images", *paths, "--target", rig.target, "--serial", serial, "--accept", "rms<1",
-        "--json", *extra,
+        "--json", *extra, db=db,
     )  # fmt: skip
     return json.loads(res.stdout), res.stderr
 
@@ -77,14 +79,15 @@ def test_a_wrong_password_is_one_line_and_the_run_goes_on_into_the_spool(
     [online] = station.history("--serial", "CAM-77", db=good)
     assert online["run_uuid"] == result["station_log"]["run_uuid"]
     assert (online["station"], online["operator"], online["result"]) == ("line3-st2", "lee", "PASS")
-    # a later run that reaches the server pushes what was spooled since
+    # reading the server pushes nothing; the next run that logs into it pushes what was
+    # spooled since, before its own row, so the server has them in the order they were made
     second, _ = _calibrate(station, images, "CAM-77")
-    pushed = station.run("history", "--serial", "CAM-77", "--format", "json", db=good)
-    assert "pushed 1 spooled record(s)" in pushed.stderr
-    assert [r["run_uuid"] for r in json.loads(pushed.stdout)] == [
-        result["station_log"]["run_uuid"],
-        second["station_log"]["run_uuid"],
-    ]
+    read = station.run("history", "--serial", "CAM-77", "--format", "json", db=good)
+    assert "pushed" not in read.stderr and len(json.loads(read.stdout)) == 1
+    third, stderr = _calibrate(station, images, "CAM-77", db=good)
+    assert "pushed 1 spooled record(s)" in stderr
+    runs = [r["station_log"]["run_uuid"] for r in (result, second, third)]
+    assert [r["run_uuid"] for r in station.history("--serial", "CAM-77", db=good)] == runs
 
 
 def test_an_unknown_host_is_one_line_and_the_run_goes_on_into_the_spool(

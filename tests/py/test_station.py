@@ -13,13 +13,15 @@ from click.testing import CliRunner
 import result_synth as rs
 from dotcal.calibration.accept import evaluate, parse_accept
 from dotcal.cli import main
-from dotcal.storage.station import (
-    StationError,
-    default_db_path,
-    log_calibration,
-    open_db,
-    station_db,
-)
+from dotcal.storage.station import StationError, StationLog, default_db_path, open_db, station_db
+
+
+def log_calibration(result, *, serial, station, db_path, accept=None, firmware=None) -> int:
+    """One judged calibration logged as `calibrate` logs it; its record id."""
+    result = dict(result)
+    with StationLog(station, accept, db_path) as log:
+        log.judge(result, serial, firmware)
+    return result["station_log"]["record"]
 
 
 @pytest.fixture(scope="module")
@@ -166,13 +168,15 @@ def test_concurrent_loggers_lose_no_record(tmp_path, results) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     path = tmp_path / "s.db"
-    open_db(path).close()
+    with StationLog("st", None, path) as station_log:  # one log, one connection, four threads
 
-    def log(i: int) -> int:
-        return log_calibration(results[0], serial=f"CAM-{i % 4}", station="st", db_path=path)[0]
+        def log(i: int) -> int:
+            result = dict(results[0])
+            station_log.judge(result, f"CAM-{i % 4}", None)
+            return result["station_log"]["record"]
 
-    with ThreadPoolExecutor(4) as pool:
-        ids = list(pool.map(log, range(40)))
+        with ThreadPoolExecutor(4) as pool:
+            ids = list(pool.map(log, range(40)))
     assert len(set(ids)) == 40
     with station_db(path) as db:
         assert len(db.records()) == 40 and len(db.records("CAM-3")) == 10

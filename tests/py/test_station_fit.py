@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from dotcal.device.preview import PreviewAssembler, PreviewSettings
-from dotcal.live.several import StationLog
+from dotcal.storage.station import StationLog
 from dotcal.ui.camera import FIT_WINDOW_S, CameraPanel, StationJob
 
 

@@ -108,10 +108,10 @@ def test_a_calibration_keeps_everything_it_left_behind(store_location: str, resu
     with open_store(store_location) as store:  # reopening: the same, and the whole result is kept
         again = store.records("CAM-7")
         flashes = store.flashes("CAM-7", with_record=True)
-        raw = store._rows(store._sql("SELECT result_json FROM calibrations WHERE run_uuid = ?"), [k1])
+        [raw] = store.rows("calibrate", [k1])
         history_of = store.station_history("line1-st3")
     assert again == recs
-    assert json.loads(raw[0]["result_json"]) == json.loads(json.dumps(good))
+    assert json.loads(raw.values["result_json"]) == json.loads(json.dumps(good))
     assert [(f["action"], f["sequence"], f["crc"], f["operator"], f["passed"]) for f in flashes] == [
         ("calibrate", 1, crc, "ana", 1)
     ]

@@ -17,7 +17,7 @@ from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import Session
 from dotcal.device.record import calibration_record
 from dotcal.storage import StorageError, new_run_uuid, open_store
-from dotcal.storage.base import judge_and_log
+from dotcal.storage import judge_and_log
 from dotcal.storage.restore import restore
 from emu_util import EMU, TEST_SCENARIO, Emulator
 

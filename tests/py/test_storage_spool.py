@@ -86,16 +86,19 @@ def test_a_wrong_password_is_one_line_without_the_password(
     url = pg_server.url(db, password="Wrong-Pass-42")
     with open_store(url, notify=said.append) as store:
         assert not store.online
-        _log(store, "st1", 0)
+        first = _log(store, "st1", 0)
         spool = store.spool_path
     assert len(said) == 1 and "password authentication failed" in said[0]
     assert "Wrong-Pass-42" not in said[0] and "***" in said[0]
     _no_secret_in(spool, "Wrong-Pass-42", STATION_PASSWORD)
-    # the right password (here from PGPASSWORD) reaches the server, and the run pushes the spool
+    # the right password (here from PGPASSWORD) reaches the server; opening and reading it
+    # push nothing, the next run it logs pushes the spool first
     monkeypatch.setenv("PGPASSWORD", STATION_PASSWORD)
     with open_store(pg_server.url(db, password=None), spool=spool) as store:
-        assert store.online and store.last_sync is not None
-        assert store.last_sync.pushed == 2 and len(store.records()) == 1
+        assert store.online and store.records() == [] and store.last_sync is None
+        later = _log(store, "st1", 1)
+        assert store.last_sync is not None and store.last_sync.pushed == 2
+        assert [r["run_uuid"] for r in store.records()] == [first, later]
         assert STATION_PASSWORD not in store.path
 
 
@@ -206,8 +209,9 @@ def test_the_server_stops_while_eight_stations_log(tmp_path: Path) -> None:
         spools = [Path(env["XDG_DATA_HOME"]) / "dotcal" / parse_postgres(url).spool_name for env in envs]
         for spool in spools[:4]:  # `dotcal sync`
             assert sync(url, spool=spool).pushed == 2 * 25
-        for spool in spools[4:]:  # the next run that reaches the server
+        for spool in spools[4:]:  # a station's server, as it starts
             with open_store(url, spool=spool) as store:
+                store.push_pending()
                 assert store.last_sync is not None and store.last_sync.pushed == 2 * 25
         assert all(sync(url, spool=s).total == 0 for s in spools)
         with open_store(url) as store:

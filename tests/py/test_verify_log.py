@@ -278,51 +278,52 @@ def _user_version(path: Path) -> int:
         return int(c.execute("PRAGMA user_version").fetchone()[0])
 
 
-def test_each_migration_step_stamps_its_own_version(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # a future schema 3 whose step fails: the file must be left at schema 2
-    # (step 2 done and stamped 2), not stamped 3 without step 3
-    from dotcal.storage import station
+def _run_keys(path: Path) -> list[str]:
+    with sqlite3.connect(path) as c:
+        return [r[0] for r in c.execute("SELECT run_uuid FROM calibrations ORDER BY id")]
 
-    monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
-    monkeypatch.setitem(
-        station._MIGRATIONS,
-        3,
-        "CREATE TABLE later (x INTEGER);\nINSERT INTO nowhere VALUES (1);",
-    )
+
+def test_each_migration_step_stamps_its_own_version(tmp_path: Path) -> None:
+    # a schema-1 file in which step 3 cannot run (a table of that name is in its way): the
+    # file must be left at schema 2 (step 2 done and stamped 2), with nothing of step 3 in it
     path = _old_db(tmp_path / "old.db")
-    with pytest.raises(StationError, match="nowhere"):
+    with sqlite3.connect(path) as c:
+        c.execute("CREATE TABLE flashes (x INTEGER)")
+    with pytest.raises(StationError, match="flashes already exists"):
         open_db(path)
     assert _user_version(path) == 2
-    assert "verifications" in _tables(path) and "later" not in _tables(path)
-    # once step 3 is right, opening takes the file on from 2
-    monkeypatch.setitem(station._MIGRATIONS, 3, "CREATE TABLE later (x INTEGER);")
+    tables = _tables(path)
+    assert "verifications" in tables and not tables & {"journal", "station_settings", "calibrations_v3"}
+    with sqlite3.connect(path) as c:  # the rebuild of calibrations was rolled back with the rest
+        assert "run_uuid" not in [r[1] for r in c.execute("PRAGMA table_info(calibrations)")]
+        c.execute("DROP TABLE flashes")
+    # once nothing is in the way, opening takes the file on from 2, its rows kept
     with station_db(path) as db:
         assert db.connection.execute("PRAGMA user_version").fetchone()[0] == 3
-    assert "later" in _tables(path)
+        assert [r["serial"] for r in db.records()] == ["CAM-0001", "CAM-0002"]
+    assert {"journal", "station_settings", "flashes"} <= _tables(path)
 
 
-def test_a_migration_another_dotcal_finished_first_is_not_run_again(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_a_migration_another_dotcal_finished_first_is_not_run_again(tmp_path: Path) -> None:
     # two dotcal processes open the same schema-1 file: both read version 1,
     # one migrates; the other, once it has the lock, must see that and not run
-    # the steps again (a step need not be idempotent: ALTER TABLE is not)
-    from dotcal.storage import station
+    # the steps again (a step need not be idempotent: step 3 gives every old row a new key)
+    from dotcal.storage.sqlite_engine import migrate
 
-    monkeypatch.setattr(station, "SCHEMA_VERSION", 3)
-    monkeypatch.setitem(station._MIGRATIONS, 3, "ALTER TABLE calibrations ADD COLUMN note TEXT;")
     path = _old_db(tmp_path / "old.db")
     late = sqlite3.connect(path, timeout=10.0)
     assert late.execute("PRAGMA user_version").fetchone()[0] == 1  # what it read
     with station_db(path):  # the other process migrates
         pass
     assert _user_version(path) == 3
-    station._migrate(late, 1)  # the late one, with its stale version
+    keys = _run_keys(path)
+    assert len(keys) == 2 and all(keys)
+    migrate(late, 1)  # the late one, with its stale version
     late.close()
     assert _user_version(path) == 3
-    with sqlite3.connect(path) as c:
-        cols = [r[1] for r in c.execute("PRAGMA table_info(calibrations)")]
-    assert cols.count("note") == 1
+    assert _run_keys(path) == keys
+    with station_db(path) as db:
+        assert [r["serial"] for r in db.records()] == ["CAM-0001", "CAM-0002"]
 
 
 def test_a_file_a_newer_dotcal_migrated_meanwhile_is_refused_not_downgraded(
@@ -331,10 +332,10 @@ def test_a_file_a_newer_dotcal_migrated_meanwhile_is_refused_not_downgraded(
     path = _old_db(tmp_path / "old.db")
     with sqlite3.connect(path) as c:  # a newer dotcal got the lock first
         c.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
-    from dotcal.storage import station
+    from dotcal.storage.sqlite_engine import migrate
 
     late = sqlite3.connect(path, timeout=10.0)
     with pytest.raises(StationError, match="newer dotcal"):
-        station._migrate(late, 1)  # it had read version 1 before
+        migrate(late, 1)  # it had read version 1 before
     assert _user_version(path) == SCHEMA_VERSION + 1
     assert "verifications" not in _tables(path)

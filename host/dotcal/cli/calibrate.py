@@ -24,15 +24,8 @@ from dotcal.cli.options import (
 )
 from dotcal.live.capture import Interrupted
 from dotcal.live.display import MultiDisplay
-from dotcal.live.several import (
-    LiveJob,
-    StationLog,
-    calibrate_camera,
-    calibrate_several,
-    interrupt_summary,
-    verdict_of,
-    write_reports,
-)
+from dotcal.live.several import LiveJob, calibrate_camera, calibrate_several, interrupt_summary, write_reports
+from dotcal.storage.station import StationLog, verdict_of
 
 #: Exit status after Ctrl-C (128 + SIGINT, as a shell reports a process killed by it).
 EXIT_INTERRUPTED = 130
@@ -233,6 +226,8 @@ def calibrate_command(
         _exit_interrupted(f"{exc}; nothing flashed")
     except KeyboardInterrupt:
         _exit_interrupted("Ctrl-C again, not waiting for the cameras" if ports else "stopped")
+    finally:
+        log.close()
     if pixel_um:
         cam = result["camera"]
         result["focal_length_mm"] = {"x": cam["fx"] * pixel_um / 1000, "y": cam["fy"] * pixel_um / 1000}

@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from dotcal.cli.options import DB_HELP, db_option, write_or_echo
-from dotcal.storage import ALL_KINDS, SQLStore, is_postgres, resolve_location, sqlite_path
+from dotcal.storage import ALL_KINDS, Store, is_postgres, resolve_location, sqlite_path
 from dotcal.storage.export import export_records
 from dotcal.storage.station import default_db_path, station_db
 
@@ -107,7 +107,7 @@ def _existing_file(db_path: str | None) -> None:
         raise click.ClickException(f"{where}: no such station database (check --db and DOTCAL_DB)")
 
 
-def _where(db: SQLStore) -> str:
+def _where(db: Store) -> str:
     if getattr(db, "online", True):
         return str(db.path)
     return f"{db.path} (offline: only what this station spooled)"

@@ -23,7 +23,7 @@ from dotcal.cli.options import (
     usb_id_option,
 )
 from dotcal.device.preview import PreviewError, PreviewSettings
-from dotcal.live.several import StationLog
+from dotcal.storage.station import StationLog
 
 if TYPE_CHECKING:
     from dotcal.ui.server import Station
@@ -115,7 +115,7 @@ def ui_command(
     """
     from dotcal import _native
     from dotcal.ui.camera import StationJob
-    from dotcal.ui.server import Station
+    from dotcal.ui.server import LOG_CONNECTIONS, Station
 
     ports = cameras_given(ports, all_ports, usb_id)
     if not ports:
@@ -132,7 +132,7 @@ def ui_command(
     job = StationJob(
         target=target,
         views=views,
-        log=StationLog(station, accept_text, db_path, operator),
+        log=StationLog(station, accept_text, db_path, operator, connections=LOG_CONNECTIONS),
         report_dir=Path(report_dir),
         average_frames=average_frames,
         preview_width=width,
@@ -142,7 +142,8 @@ def ui_command(
         station_app = Station(ports, job, host=address, token=token)
     except ValueError as exc:
         raise click.UsageError(str(exc)) from exc
-    asyncio.run(_run(station_app, http_port, not no_browser))
+    with job.log.open():  # one store for the station's life, its migrations checked once, here
+        asyncio.run(_run(station_app, http_port, not no_browser))
 
 
 def _preview_settings(width: int | None, rate: float | None) -> tuple[int | None, int | None]:

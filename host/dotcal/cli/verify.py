@@ -12,6 +12,7 @@ from rich.table import Table
 from dotcal.calibration.accept import AcceptError
 from dotcal.cli.options import db_option, operator_option, port_option, station_option
 from dotcal.live.verify import DEFAULT_VERIFY_ACCEPT, verify_and_log
+from dotcal.storage.station import StationLog
 
 
 @click.command("verify", short_help="Check a camera's stored calibration against a fresh view of the board.")
@@ -56,7 +57,8 @@ def verify_command(
     with the station and the operator (`dotcal history --kind verify` lists them).
     """
     try:
-        result = verify_and_log(port, target, views, timeout, accept_text, station, db_path, operator)
+        with StationLog(station, None, db_path, operator) as log:
+            result = verify_and_log(port, target, views, timeout, accept_text, log)
     except AcceptError as exc:
         raise click.BadParameter(str(exc), param_hint="--accept") from exc
     if as_json:

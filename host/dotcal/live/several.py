@@ -21,8 +21,7 @@ from dotcal.calibration.accept import Verdict
 from dotcal.errors import DotcalError
 from dotcal.live.calibrate import Display, calibrate_over_port
 from dotcal.live.capture import Interrupted
-from dotcal.storage import StorageError, new_run_uuid
-from dotcal.storage.station import log_calibration, log_flash
+from dotcal.storage.station import report_folder_name, verdict_of
 
 #: After a cancel, how long to wait for a camera that is not flashing to stop (it
 #: looks at the cancel event at least every dotcal.live.capture.CANCEL_POLL_S), and for
@@ -55,63 +54,6 @@ class LiveJob:
     judge: Judge
     flashed: Flashed | None = None
     cross_validate: bool = False
-
-
-class StationLog:
-    """How the cameras of one run are logged: each calibration when it is judged (its
-    verdict in the result's "acceptance" entry, its run key in "station_log"), and
-    each record flashed once it read back identical, filed under that run key. One
-    camera at a time, so concurrent cameras share a SQLite file safely."""
-
-    def __init__(self, station: str, accept: str | None, db: str | None, operator: str | None = None) -> None:
-        self.station, self.accept, self.db, self.operator = station, accept, db, operator
-        self._lock = threading.Lock()
-
-    def judge(self, result: dict[str, Any], camera_serial: str, firmware: str | None) -> Verdict:
-        key = new_run_uuid()
-        with self._lock:
-            record, verdict, thresholds = log_calibration(
-                result,
-                serial=camera_serial,
-                station=self.station,
-                accept=self.accept,
-                db_path=self.db,
-                firmware=firmware,
-                operator=self.operator,
-                run_uuid=key,
-            )
-        result["acceptance"] = {
-            "passed": verdict.passed,
-            "thresholds": thresholds,
-            "failures": list(verdict.failures),
-        }
-        result["station_log"] = {"station": self.station, "record": record, "run_uuid": key}
-        return verdict
-
-    def flashed(self, result: dict[str, Any], record: bytes) -> None:
-        flash = result["flash"]
-        try:
-            with self._lock:
-                flash_id = log_flash(
-                    record,
-                    station=self.station,
-                    calibration_uuid=(result.get("station_log") or {}).get("run_uuid"),
-                    db_path=self.db,
-                    firmware=result.get("firmware"),
-                    operator=self.operator,
-                )
-        except StorageError as exc:
-            raise StorageError(
-                f"camera {result.get('camera_serial')} was flashed (sequence {flash['sequence']}, "
-                f"CRC {flash['crc']}, read back identical) but the flash could not be logged: {exc}"
-            ) from exc
-        flash["station_log"] = {"station": self.station, "record": flash_id}
-
-
-def verdict_of(result: dict[str, Any]) -> Verdict | None:
-    """The Verdict a judged result carries, for its report."""
-    acc = result.get("acceptance")
-    return None if acc is None else Verdict(passed=acc["passed"], failures=list(acc["failures"]))
 
 
 def calibrate_camera(
@@ -235,11 +177,6 @@ def _join(threads: list[threading.Thread], cancel: threading.Event, display: _Tr
                 return
         for t in threads:
             t.join(0.05)
-
-
-def report_folder_name(serial: str) -> str:
-    """A camera serial as a folder name: anything but letters, digits and -_. becomes _."""
-    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in serial)
 
 
 def write_reports(results: Sequence[dict[str, Any]], report_dir: str, pixel_um: float | None) -> None:

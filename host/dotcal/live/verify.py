@@ -24,7 +24,7 @@ from dotcal.device import protocol
 from dotcal.device.link import LinkError, NakError, Session
 from dotcal.device.protocol import NakCode
 from dotcal.live.capture import AutoCapture, LiveView
-from dotcal.storage.station import StationError, log_verification, station_db
+from dotcal.storage.station import StationError, StationLog
 
 #: Applied when neither --accept nor the station gives verify_* thresholds.
 #: The detector's noise on a sharp board is a few hundredths of a pixel; a
@@ -137,12 +137,11 @@ def verify_session(s: Session, target: str, views: int, timeout_s: float) -> dic
     }
 
 
-def verify_thresholds(accept: str | None, station: str, db_path: str | None) -> str:
+def verify_thresholds(accept: str | None, log: StationLog) -> str:
     """--accept, else the station's verify_* thresholds, else the default."""
     if accept is not None and accept.strip():
         return accept
-    with station_db(db_path) as db:
-        stored = parse_accept(db.resolve_thresholds(station, None))
+    stored = parse_accept(log.thresholds_to_judge_by())
     terms = [str(t) for t in stored if t.metric.startswith("verify_")]
     return ",".join(terms) or DEFAULT_VERIFY_ACCEPT
 
@@ -153,15 +152,13 @@ def verify_and_log(
     views: int,
     timeout_s: float,
     accept: str | None,
-    station: str,
-    db_path: str | None,
-    operator: str | None = None,
+    log: StationLog,
     session: Session | None = None,
 ) -> dict[str, Any]:
     """The whole verify run (on `session` when the caller keeps the port open):
     thresholds (raises AcceptError or StationError before the camera is touched), the
     views, the verdict in result["acceptance"] and the station log row in result["station_log"]."""
-    thresholds = verify_thresholds(accept, station, db_path)
+    thresholds = verify_thresholds(accept, log)
     parsed = parse_accept(thresholds)
     if session is None:
         result = verify_port(port, target, views, timeout_s)
@@ -170,15 +167,8 @@ def verify_and_log(
     verdict = evaluate(parsed, result)
     result["acceptance"] = {"passed": verdict.passed, "thresholds": thresholds, "failures": verdict.failures}
     try:
-        record = log_verification(
-            result,
-            station=station,
-            thresholds=thresholds,
-            verdict=verdict,
-            db_path=db_path,
-            operator=operator,
-        )
+        record = log.verified(result, thresholds, verdict)
     except StationError as exc:
         raise StationError(f"{exc} (the verify result was {'PASS' if verdict.passed else 'FAIL'})") from exc
-    result["station_log"] = {"station": station, "record": record}
+    result["station_log"] = {"station": log.station, "record": record}
     return result

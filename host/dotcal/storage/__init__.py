@@ -4,8 +4,8 @@ PostgreSQL (the plant's one log of every line, station and camera).
 `open_store(location)` takes a file path, `sqlite:///FILE` or
 `postgresql://...` (`url.py`); without one, DOTCAL_DB, else the default file
 $XDG_DATA_HOME/dotcal/station.db. Both engines hold the same tables
-(`sqlite_engine.py`, `pg_engine.py`), migrate themselves on first use and
-answer the same calls (`base.SQLStore`):
+(`sqlite_engine.py`, `pg_engine.py`), migrate themselves when opened and
+answer the same calls (`store.Store`, in SQL once for both in `base.SQLStore`):
 
 - a calibration: the station log row, its whole result as JSON, the thresholds
   and verdict, the station and operator (`add_calibration`);
@@ -13,7 +13,14 @@ answer the same calls (`base.SQLStore`):
   their sequence and CRC, and the calibration they carry (`add_flash`);
 - a verification (`add_verification`), a station's thresholds (`set_station_thresholds`);
 - history: `records` (filters: serial, station, kind, time range, verdict),
+  `recent(station, n)` (a station's last runs and flashes, one query),
   `flashes(serial)` (what a camera carried, when, from whom), `last_accepted`.
+
+A store is opened once and used until closed, from any thread: one SQLite
+connection taken in turn, or a pool of PostgreSQL connections. `station.py`
+holds the station log as the commands and the browser station use it
+(`StationLog`: judge, log a flash or a verification, the station's thresholds
+and recent history).
 
 Nothing is ever updated or deleted: every table refuses it (triggers), and
 every row carries the key its station gave the run, so a run stored twice
@@ -27,7 +34,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from dotcal.storage.base import SQLStore, judge_and_log
+from dotcal.storage.base import SQLStore
 from dotcal.storage.common import (
     ALL_KINDS,
     KINDS,
@@ -41,6 +48,7 @@ from dotcal.storage.common import (
 from dotcal.storage.spool import Notify, PlantStore, SyncResult, spool_path
 from dotcal.storage.spool import sync as _sync
 from dotcal.storage.sqlite_engine import SCHEMA_VERSION, SQLiteStore, open_sqlite
+from dotcal.storage.store import Store, judge_and_log
 from dotcal.storage.url import DatabaseURL, is_postgres, parse_postgres, sqlite_path
 
 __all__ = [
@@ -53,6 +61,7 @@ __all__ = [
     "SQLStore",
     "SQLiteStore",
     "StorageError",
+    "Store",
     "UnreachableError",
     "SyncResult",
     "default_db_path",
@@ -83,22 +92,27 @@ def redacted(location: str | Path | None = None) -> str:
     return parse_postgres(str(where)).redacted if is_postgres(str(where)) else str(where)
 
 
-def describe(store: SQLStore) -> str:
+def describe(store: Store) -> str:
     return f"{store.engine} {store.path}"
 
 
 def open_store(
-    location: str | Path | None = None, *, spool: Path | None = None, notify: Notify | None = None
-) -> SQLStore:
+    location: str | Path | None = None,
+    *,
+    spool: Path | None = None,
+    notify: Notify | None = None,
+    connections: int = 1,
+) -> Store:
     """Opens the station log at `location` (see resolve_location), migrating it if needed.
 
-    A postgresql:// log that cannot be reached opens all the same, into its spool
-    (`notify`, default a line on stderr, says so once per run); a file that cannot
-    be opened is a StorageError naming it."""
+    A postgresql:// log is a pool of up to `connections` (for as many threads calling at
+    once); one that cannot be reached opens all the same, into its spool (`notify`,
+    default a line on stderr, says so once per run). A file that cannot be opened is a
+    StorageError naming it."""
     where = resolve_location(location)
     text = str(where)
     if is_postgres(text):
-        return PlantStore.open(parse_postgres(text), spool, notify)
+        return PlantStore.open(parse_postgres(text), spool, notify, connections)
     return open_sqlite(sqlite_path(text) if isinstance(where, str) else where)
 
 

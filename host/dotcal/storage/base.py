@@ -10,39 +10,28 @@ so: that is what makes a push idempotent.
 from __future__ import annotations
 
 import json
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Iterator, Sequence
 from contextlib import AbstractContextManager
-from pathlib import Path
-from typing import Any, Self
+from typing import Any
 
-from dotcal.calibration.accept import Verdict, format_accept, parse_accept
-from dotcal.storage.common import (
-    ALL_KINDS,
-    COLUMNS,
-    RECORD_FIELDS,
-    TABLES,
-    Row,
-    StorageError,
-    calibration_row,
-    flash_row,
-    thresholds_row,
-    time_bound,
-    verification_row,
-)
+from dotcal.storage.common import ALL_KINDS, COLUMNS, RECORD_FIELDS, TABLES, Row, StorageError, time_bound
+from dotcal.storage.store import Store
 
 #: Columns of a calibrate record as stored; calib_* come from the last flash that carried
 #: it. The flash is joined on its indexed columns and the later ones ruled out row by row:
 #: joined on a subquery's MAX(id), PostgreSQL hashes the whole flashes table for every history.
+_LAST_FLASH = (
+    " LEFT JOIN flashes f ON f.calibration_uuid = c.run_uuid AND f.serial = c.serial"
+    " AND f.action = 'calibrate' AND NOT EXISTS (SELECT 1 FROM flashes g"
+    " WHERE g.calibration_uuid = f.calibration_uuid AND g.serial = f.serial AND g.action = 'calibrate'"
+    " AND g.id > f.id)"
+)
 _CALIBRATE = (
     "SELECT c.id, c.serial, c.time_utc, c.station, c.passed, c.model, c.width, c.height, c.fx, c.fy,"
     " c.cx, c.cy, c.skew, c.dist, c.std, c.rms_px, c.rms_raw_px, c.physical_error_mean_mm, c.views,"
     " c.failures, c.firmware, c.thresholds, c.source, c.run_uuid, c.operator,"
-    " f.sequence AS calib_sequence, f.crc AS calib_crc"
-    " FROM calibrations c LEFT JOIN flashes f ON f.calibration_uuid = c.run_uuid AND f.serial = c.serial"
-    " AND f.action = 'calibrate' AND NOT EXISTS (SELECT 1 FROM flashes g"
-    " WHERE g.calibration_uuid = f.calibration_uuid AND g.serial = f.serial AND g.action = 'calibrate'"
-    " AND g.id > f.id)"
+    " f.sequence AS calib_sequence, f.crc AS calib_crc FROM calibrations c" + _LAST_FLASH
 )
 _VERIFY = (
     "SELECT c.id, c.serial, c.time_utc, c.station, c.passed, c.model, c.width, c.height, c.fx, c.fy,"
@@ -71,12 +60,32 @@ _LATEST_THRESHOLDS = (
 )
 
 
-class SQLStore(ABC):
-    """One station log (a SQLite file or a PostgreSQL database). `path` says where,
-    for messages: a file path, or a URL without its password."""
+#: A station's last runs and flashes: each kind's last ones by its (station, time) index, then
+#: the newest of those. A calibration carries the sequence of the last flash that carried it.
+_RECENT = (
+    "SELECT * FROM ("
+    " SELECT * FROM (SELECT c.time_utc, 'calibrate' AS kind, c.serial, c.passed, c.rms_px,"
+    " f.sequence, f.crc, c.operator, c.failures, 0 AS rank, c.id FROM calibrations c"
+    + _LAST_FLASH
+    + " WHERE c.station = ? ORDER BY c.time_utc DESC, c.id DESC LIMIT ?) AS a"
+    " UNION ALL SELECT * FROM (SELECT v.time_utc, 'verify', v.serial, v.passed, v.verify_rms_px,"
+    " v.calib_sequence, v.calib_crc, v.operator, v.failures, 1, v.id FROM verifications v"
+    " WHERE v.station = ? ORDER BY v.time_utc DESC, v.id DESC LIMIT ?) AS b"
+    " UNION ALL SELECT * FROM (SELECT f.time_utc,"
+    " CASE WHEN f.action = 'restore' THEN 'restore' ELSE 'flash' END, f.serial, 1, NULL,"
+    " f.sequence, f.crc, f.operator, NULL, 2, f.id FROM flashes f"
+    " WHERE f.station = ? ORDER BY f.time_utc DESC, f.id DESC LIMIT ?) AS d"
+    ") AS h ORDER BY time_utc DESC, rank DESC, id DESC LIMIT ?"
+)
+_VERDICT = {0: "FAIL", 1: "PASS"}
 
-    engine: str
-    path: Path | str
+
+class SQLStore(Store):
+    """One station log in one SQL database (a SQLite file or a PostgreSQL database).
+
+    An engine runs statements in its own connection (`_rows`, inside `_transaction` when
+    there is one): the queries here use ? placeholders that `_sql` turns into its own."""
+
     #: Whether appended rows are journalled for a later push (SQLite: a station's own log or spool).
     journals = False
 
@@ -92,15 +101,6 @@ class SQLStore(ABC):
     @abstractmethod
     def _rows(self, sql: str, args: Sequence[Any] = ()) -> list[dict[str, Any]]:
         """Runs one statement (in the current transaction, if any) and returns its rows."""
-
-    @abstractmethod
-    def close(self) -> None: ...
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # -- appending ------------------------------------------------------------------------------------
 
@@ -128,22 +128,6 @@ class SQLStore(ABC):
         got = self._rows(self._sql(sql), [row.values[c] for c in cols])
         return int(got[0]["id"]) if got else 0
 
-    def add_calibration(self, result: dict[str, Any], **kw: Any) -> int:
-        """Stores one calibration (a validated result dict); returns the record id.
-        Keywords: serial, station, verdict, thresholds, firmware, time_utc, source, operator, run_uuid."""
-        return self.append([calibration_row(result, **kw)])[0]
-
-    def add_verification(self, result: dict[str, Any], **kw: Any) -> int:
-        """Stores one `dotcal verify` run (its result dict); returns the record id.
-        Keywords: station, verdict, thresholds, time_utc, source, operator, run_uuid."""
-        return self.append([verification_row(result, **kw)])[0]
-
-    def add_flash(self, record: bytes, **kw: Any) -> int:
-        """Stores a record written into a camera and read back identical; returns its id.
-        Keywords: station, action ("calibrate" or "restore"), calibration_uuid (the
-        calibration run it carries), restored_from, firmware, time_utc, source, operator, run_uuid."""
-        return self.append([flash_row(record, **kw)])[0]
-
     # -- records --------------------------------------------------------------------------------------
 
     def records(
@@ -156,11 +140,6 @@ class SQLStore(ABC):
         until: str | None = None,
         verdict: str | None = None,
     ) -> list[dict[str, Any]]:
-        """Records, oldest first, optionally of one camera serial, one station, one kind
-        ("calibrate", "verify" or "restore"; all when None), since/until a date (its
-        whole day) or an ISO 8601 time with a zone (both ends included), and of one
-        verdict ("PASS" or "FAIL", either case). Every record has every RECORD_FIELDS
-        key; those its kind does not have are None."""
         if kind is not None and kind not in ALL_KINDS:
             raise StorageError(f"unknown record kind {kind!r}; choose from {', '.join(ALL_KINDS)}")
         verdict = None if verdict is None else verdict.upper()
@@ -208,11 +187,16 @@ class SQLStore(ABC):
         out.sort(key=lambda item: item[0])
         return [rec for _, rec in out]
 
+    def recent(self, station: str, limit: int) -> list[dict[str, Any]]:
+        rows = self._rows(self._sql(_RECENT), [station, limit] * 3 + [limit])
+        for row in rows:
+            passed, _ = row.pop("passed"), row.pop("rank")
+            flashed = row["kind"] in ("flash", "restore")
+            row["result"] = f"read back identical, CRC {row['crc']}" if flashed else _VERDICT[passed]
+            row["failures"] = json.loads(row["failures"]) if row["failures"] is not None else []
+        return rows
+
     def flashes(self, serial: str, *, with_record: bool = False) -> list[dict[str, Any]]:
-        """What camera `serial` was given, oldest first: each record written into it and
-        read back (by calibrate or restore), who did it, when, where, and the verdict of
-        the calibration it carries (passed None when that calibration is not in this log).
-        The last one is what the camera carries now, as far as the log knows."""
         sql = _FLASHES.format(record=", f.record" if with_record else "") + " WHERE f.serial = ?"
         out = []
         for row in self._rows(self._sql(sql + " ORDER BY f.time_utc, f.id"), [serial]):
@@ -223,8 +207,6 @@ class SQLStore(ABC):
         return out
 
     def last_accepted(self, serial: str, sequence: int | None = None) -> dict[str, Any] | None:
-        """The record most recently flashed into camera `serial` (with that sequence, if
-        given) whose calibration PASSED, with its bytes; None if there is none."""
         sql = _FLASHES.format(record=", f.record") + " WHERE f.serial = ? AND k.passed = 1"
         args: list[Any] = [serial]
         if sequence is not None:
@@ -239,14 +221,12 @@ class SQLStore(ABC):
         return row
 
     def has_run(self, run_uuid: str) -> bool:
-        """Whether a run with this key is in this log (of any kind)."""
         for table in TABLES.values():
             if self._rows(self._sql(f"SELECT 1 AS x FROM {table} WHERE run_uuid = ?"), [run_uuid]):
                 return True
         return False
 
     def rows(self, kind: str, run_uuids: Sequence[str]) -> Iterator[Row]:
-        """The rows of these runs of one kind, as stored (for copying into another store)."""
         cols = COLUMNS[kind]
         sql = self._sql(f"SELECT {', '.join(cols)} FROM {TABLES[kind]} WHERE run_uuid = ?")
         for key in run_uuids:
@@ -260,57 +240,15 @@ class SQLStore(ABC):
 
     # -- stations -------------------------------------------------------------------------------------
 
-    def set_station_thresholds(self, station: str, thresholds: str, *, operator: str | None = None) -> str:
-        """Appends a station's default thresholds (checked first); returns their canonical
-        text. The latest (by time, then by id) is the one in force; earlier ones stay."""
-        if not station:
-            raise StorageError("a station id is required")
-        row = thresholds_row(station, thresholds, operator=operator)
-        self.append([row])
-        return str(row.values["thresholds"])
-
     def latest_thresholds_row(self, station: str) -> Row | None:
-        """The setting of a station's thresholds in force, as stored."""
         cols = COLUMNS["thresholds"]
         sql = f"SELECT {', '.join(cols)} FROM station_settings WHERE station = ?"
         rows = self._rows(self._sql(sql + " ORDER BY time_utc DESC, id DESC LIMIT 1"), [station])
         return Row("thresholds", rows[0]) if rows else None
 
-    def station_thresholds(self, station: str) -> str | None:
-        row = self.latest_thresholds_row(station)
-        return None if row is None else str(row.values["thresholds"])
-
     def stations(self) -> dict[str, str]:
         return {r["station"]: r["thresholds"] for r in self._rows(_LATEST_THRESHOLDS + " ORDER BY s.station")}
 
     def station_history(self, station: str) -> list[dict[str, Any]]:
-        """Every threshold setting of a station, oldest first."""
         sql = "SELECT time_utc, thresholds, operator, run_uuid FROM station_settings WHERE station = ?"
         return self._rows(self._sql(sql + " ORDER BY time_utc, id"), [station])
-
-    def resolve_thresholds(self, station: str, given: str | None) -> str:
-        """Thresholds given on the command line win; else the station's stored defaults; else none."""
-        if given is not None and given.strip():
-            return format_accept(parse_accept(given))
-        return self.station_thresholds(station) or ""
-
-
-def judge_and_log(
-    store: SQLStore,
-    result: dict[str, Any],
-    *,
-    serial: str,
-    station: str,
-    accept: str | None = None,
-    **kw: Any,
-) -> tuple[int, Verdict, str]:
-    """Judges a result by the given thresholds (else the station's) and logs it:
-    (record id, verdict, thresholds used)."""
-    from dotcal.calibration.accept import evaluate
-
-    thresholds = store.resolve_thresholds(station, accept)
-    verdict = evaluate(parse_accept(thresholds), result)
-    record = store.add_calibration(
-        result, serial=serial, station=station, verdict=verdict, thresholds=thresholds, **kw
-    )
-    return record, verdict, thresholds

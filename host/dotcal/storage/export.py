@@ -1,5 +1,5 @@
 """History for the plant's systems: the records of a log as CSV or JSON, with
-filters (camera serial, station, kind, date range, verdict; see SQLStore.records).
+filters (camera serial, station, kind, date range, verdict; see Store.records).
 What `dotcal history --format csv|json` writes."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import io
 import json
 from typing import Any
 
-from dotcal.storage.base import SQLStore
 from dotcal.storage.common import RECORD_FIELDS, StorageError
+from dotcal.storage.store import Store
 
 FORMATS = ("csv", "json")
 
@@ -36,14 +36,14 @@ def _check(fmt: str) -> None:
 
 
 def export_records(records: list[dict[str, Any]], fmt: str) -> str:
-    """Records (as SQLStore.records gives them) as CSV or JSON text (a list of records)."""
+    """Records (as Store.records gives them) as CSV or JSON text (a list of records)."""
     _check(fmt)
     if fmt == "csv":
         return records_csv(records)
     return json.dumps(records, indent=1) + "\n"
 
 
-def export_history(store: SQLStore, fmt: str, **filters: Any) -> str:
+def export_history(store: Store, fmt: str, **filters: Any) -> str:
     """store.records(**filters) as CSV or JSON text."""
     _check(fmt)  # before the query
     return export_records(store.records(**filters), fmt)

@@ -9,11 +9,17 @@ the numbers are the SQLite file's, so "schema 3" means the same tables in both.
 
 Every table refuses UPDATE, DELETE and TRUNCATE with a trigger, for every
 role, the owner included: history is append-only.
+
+A store holds a pool of connections for its life (psycopg_pool): a command's run
+needs one, the station's server a few (its cameras and its pages at once), and none
+of them connects again per call. The migrations are checked once, when it opens.
 """
 
 from __future__ import annotations
 
+import logging
 import re
+import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -29,7 +35,7 @@ from dotcal.storage.schema import (
     create_indexes,
     create_table,
 )
-from dotcal.storage.url import DatabaseURL
+from dotcal.storage.url import CONNECT_TIMEOUT_S, DatabaseURL
 
 #: Any fixed number: the key of the advisory lock that serialises migrations of one database.
 _MIGRATION_LOCK = 0x64_6F_74_63_61_6C  # "dotcal"
@@ -77,40 +83,68 @@ def _one_line(exc: BaseException, url: DatabaseURL) -> str:
     return url.scrub(text) or type(exc).__name__
 
 
+#: Seconds a call waits for one of the pool's connections while the others are busy.
+POOL_WAIT_S = 60.0
+
+# A server that goes away is said once, by the store (a plant store: with the spool it
+# carries on into), not again in the pool's own words on stderr.
+logging.getLogger("psycopg.pool").addHandler(logging.NullHandler())
+
+
 class PostgresStore(SQLStore):
-    """A station log in a PostgreSQL database; `path` is the URL without its password."""
+    """A station log in a PostgreSQL database; `path` is the URL without its password.
+    Each call borrows a connection of the pool; a transaction keeps its one throughout
+    (the thread's own, in `_held`)."""
 
     engine = "postgresql"
 
-    def __init__(self, url: DatabaseURL, connection: Any) -> None:
+    def __init__(self, url: DatabaseURL, pool: Any) -> None:
         self.url = url
         self.path = url.redacted
-        self.connection = connection
+        self.pool = pool
         self._psycopg = _psycopg()
+        self._held = threading.local()
 
     def _sql(self, text: str) -> str:
         return text.replace("?", "%s")
 
+    def _failed(self, exc: Exception) -> StorageError:
+        """A psycopg error as one line: UnreachableError when the server is away."""
+        kind = UnreachableError if isinstance(exc, self._psycopg.OperationalError) else StorageError
+        return kind(f"{self.path}: {_one_line(exc, self.url)}")
+
+    @contextmanager
+    def _connection(self) -> Iterator[Any]:
+        held = getattr(self._held, "connection", None)
+        if held is not None:
+            yield held
+            return
+        with self.pool.connection() as connection:
+            yield connection
+
     @contextmanager
     def _transaction(self) -> Iterator[None]:
+        before = getattr(self._held, "connection", None)
         try:
-            with self.connection.transaction():
-                yield
-        except self._psycopg.OperationalError as exc:
-            raise UnreachableError(f"{self.path}: {_one_line(exc, self.url)}") from None
+            with self._connection() as connection, connection.transaction():
+                self._held.connection = connection
+                try:
+                    yield
+                finally:
+                    self._held.connection = before
+        except self._psycopg.Error as exc:
+            raise self._failed(exc) from None
 
     def _rows(self, sql: str, args: Sequence[Any] = ()) -> list[dict[str, Any]]:
-        psycopg = self._psycopg
         try:
-            cur = self.connection.execute(sql, list(args) if args else None)
-            return list(cur.fetchall()) if cur.description is not None else []
-        except psycopg.OperationalError as exc:
-            raise UnreachableError(f"{self.path}: {_one_line(exc, self.url)}") from None
-        except psycopg.Error as exc:
-            raise StorageError(f"{self.path}: {_one_line(exc, self.url)}") from None
+            with self._connection() as connection:
+                cur = connection.execute(sql, list(args) if args else None)
+                return list(cur.fetchall()) if cur.description is not None else []
+        except self._psycopg.Error as exc:
+            raise self._failed(exc) from None
 
     def close(self) -> None:
-        self.connection.close()
+        self.pool.close()
 
 
 def _version(connection: Any) -> int:
@@ -151,27 +185,38 @@ def migrate(connection: Any, url: DatabaseURL) -> None:
             )
 
 
-def open_postgres(url: DatabaseURL) -> PostgresStore:
-    """Connects and migrates; UnreachableError (one line, no secret in it) when the
-    server cannot be reached or refuses the login."""
+def open_postgres(url: DatabaseURL, connections: int = 1) -> PostgresStore:
+    """Connects, migrates, and opens a pool of up to `connections` for the store's calls;
+    UnreachableError (one line, no secret in it) when the server cannot be reached or
+    refuses the login. The first connection is a plain one, for libpq's own reason when
+    it fails (a pool would only time out), and is closed before the pool opens."""
     psycopg = _psycopg()
     from psycopg.rows import dict_row
+    from psycopg_pool import ConnectionPool
 
+    settings = {"autocommit": True, "row_factory": dict_row, **url.defaults()}
     try:
-        connection = psycopg.connect(url.conninfo, autocommit=True, row_factory=dict_row, **url.defaults())
+        with psycopg.connect(url.conninfo, **settings) as connection:
+            migrate(connection, url)
     except psycopg.OperationalError as exc:
         raise UnreachableError(f"{url.redacted}: {_one_line(exc, url)}") from None
     except psycopg.ProgrammingError as exc:  # a malformed URL or an unknown parameter
         raise StorageError(f"{url.redacted}: {_one_line(exc, url)}") from None
-    try:
-        migrate(connection, url)
-    except psycopg.OperationalError as exc:
-        connection.close()
-        raise UnreachableError(f"{url.redacted}: {_one_line(exc, url)}") from None
     except psycopg.Error as exc:
-        connection.close()
         raise StorageError(f"{url.redacted}: cannot migrate the station log: {_one_line(exc, url)}") from None
-    except StorageError:
-        connection.close()
-        raise
-    return PostgresStore(url, connection)
+    pool = ConnectionPool(
+        url.conninfo,
+        kwargs=settings,
+        min_size=1,
+        max_size=max(1, connections),
+        open=False,
+        timeout=POOL_WAIT_S,
+        num_workers=1,
+        name=f"dotcal {url.identity}",
+    )
+    try:
+        pool.open(wait=True, timeout=float(url.defaults().get("connect_timeout", CONNECT_TIMEOUT_S)))
+    except psycopg.OperationalError as exc:  # gone between the check and the pool
+        pool.close()
+        raise UnreachableError(f"{url.redacted}: {_one_line(exc, url)}") from None
+    return PostgresStore(url, pool)

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from dotcal.device.link import Session
-from dotcal.storage.base import SQLStore
 from dotcal.storage.common import StorageError
+from dotcal.storage.store import Store
 
 
 class RestoreError(StorageError):
@@ -43,7 +43,7 @@ class Restored:
     written: bool = True  # False: the camera already held this very record
 
 
-def choose(store: SQLStore, serial: str, sequence: int | None = None) -> dict[str, Any]:
+def choose(store: Store, serial: str, sequence: int | None = None) -> dict[str, Any]:
     """The flash to restore, with its record bytes; StorageError naming what is missing."""
     chosen = store.last_accepted(serial, sequence)
     if chosen is not None:
@@ -62,7 +62,7 @@ def choose(store: SQLStore, serial: str, sequence: int | None = None) -> dict[st
 
 def restore(
     session: Session,
-    store: SQLStore,
+    store: Store,
     *,
     station: str,
     operator: str | None = None,

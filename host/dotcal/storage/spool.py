@@ -11,26 +11,39 @@ keeps one row per run key, so a row pushed twice (a push cut short, two runs
 pushing at once) is stored once. The spool keeps its rows (append-only, like
 every log) and notes in `pushed` what reached which server.
 
-The spool also keeps the station thresholds the server last gave, so that an
-offline station judges its cameras by its own thresholds, not by none.
+A push is a write, so only what writes pushes: `sync`, a run logged while the
+server answers (the spool first, so the server keeps the order the runs were
+made in), and the station's server when it starts (`push_pending`). Opening a
+store and reading from it never do. A store that lost its server tries it again
+once RETRY_S have passed (the station's server lives for a shift).
+
+The spool also keeps the station thresholds the server last gave when a run
+is judged, so that an offline station judges its cameras by its own
+thresholds, not by none.
 """
 
 from __future__ import annotations
 
 import contextlib
 import sys
-from collections.abc import Callable, Sequence
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-from dotcal.storage.base import SQLStore
 from dotcal.storage.common import Row, UnreachableError, default_db_path
 from dotcal.storage.pg_engine import PostgresStore, open_postgres
 from dotcal.storage.sqlite_engine import SQLiteStore, open_sqlite
+from dotcal.storage.store import Store
 from dotcal.storage.url import DatabaseURL
 
 Notify = Callable[[str], None]
+T = TypeVar("T")
+
+#: Seconds a store that lost its server answers from the spool before it tries the server again.
+RETRY_S = 30.0
 
 #: Servers this process has already said are unreachable (one line per run, not per record).
 _said_offline: set[str] = set()
@@ -57,7 +70,7 @@ class SyncResult:
         return self.pushed + self.already
 
 
-def push(source: SQLiteStore, dest: SQLStore, target: str, batch: int = 200) -> tuple[int, int]:
+def push(source: SQLiteStore, dest: Store, target: str, batch: int = 200) -> tuple[int, int]:
     """Copies every row of `source` not yet pushed to `target` into `dest`, oldest first,
     one transaction per batch; returns (rows new to dest, rows it already had)."""
     new = already = 0
@@ -75,35 +88,34 @@ def push(source: SQLiteStore, dest: SQLStore, target: str, batch: int = 200) -> 
         already += len(todo) - added
 
 
-class PlantStore(SQLStore):
+class PlantStore(Store):
     """The plant's PostgreSQL log as one station uses it: rows go to the server, or to
     the spool while it cannot be reached; reads come from the server, or while
-    offline from the spool (this station's rows and the thresholds last seen)."""
+    offline from the spool (this station's rows and the thresholds last seen). Each
+    call is the same call of one of the two stores."""
 
     engine = "postgresql"
 
-    def __init__(self, url: DatabaseURL, spool: Path, notify: Notify) -> None:
+    def __init__(self, url: DatabaseURL, spool: Path, notify: Notify, connections: int = 1) -> None:
         self.url = url
         self.path = url.redacted
         self.spool_path = spool
         self.notify = notify
+        self.connections = connections
         self.server: PostgresStore | None = None
         self._spool: SQLiteStore | None = None
         self.last_sync: SyncResult | None = None
+        self._retry_at = 0.0
+        #: Whether the spool may hold rows the server lacks (None: not looked at yet).
+        self._pending: bool | None = None
+        self._lock = threading.RLock()  # the server's coming and going, the spool's opening
 
     @classmethod
-    def open(cls, url: DatabaseURL, spool: Path | None = None, notify: Notify | None = None) -> PlantStore:
-        store = cls(url, spool or spool_path(url), notify or say_on_stderr)
-        try:
-            store.server = open_postgres(url)
-        except UnreachableError as exc:
-            store._offline(exc)
-            return store
-        if store.spool_path.exists():
-            try:
-                store.push_spool()
-            except UnreachableError as exc:
-                store._offline(exc)
+    def open(
+        cls, url: DatabaseURL, spool: Path | None = None, notify: Notify | None = None, connections: int = 1
+    ) -> PlantStore:
+        store = cls(url, spool or spool_path(url), notify or say_on_stderr, connections)
+        store._reachable()
         return store
 
     @property
@@ -111,15 +123,28 @@ class PlantStore(SQLStore):
         return self.server is not None
 
     def spool(self) -> SQLiteStore:
-        if self._spool is None:
-            self._spool = open_sqlite(self.spool_path)
-        return self._spool
+        with self._lock:
+            if self._spool is None:
+                self._spool = open_sqlite(self.spool_path)
+            return self._spool
+
+    def _reachable(self) -> PostgresStore | None:
+        """The server; None while it cannot be reached (tried again after RETRY_S)."""
+        with self._lock:
+            if self.server is None and time.monotonic() >= self._retry_at:
+                try:
+                    self.server = open_postgres(self.url, self.connections)
+                except UnreachableError as exc:
+                    self._offline(exc)
+            return self.server
 
     def _offline(self, exc: UnreachableError) -> None:
-        if self.server is not None:
-            with contextlib.suppress(Exception):  # the connection is already gone
-                self.server.close()
-            self.server = None
+        with self._lock:
+            self._retry_at = time.monotonic() + RETRY_S
+            if self.server is not None:
+                with contextlib.suppress(Exception):  # the connections are already gone
+                    self.server.close()
+                self.server = None
         if self.url.identity not in _said_offline:
             _said_offline.add(self.url.identity)
             self.notify(
@@ -127,47 +152,63 @@ class PlantStore(SQLStore):
                 "(`dotcal sync` pushes it once the server is back, and so does the next run that reaches it)"
             )
 
-    def push_spool(self) -> SyncResult:
-        """Pushes what the spool holds for this server (UnreachableError if it is offline)."""
-        if self.server is None:
-            raise UnreachableError(f"{self.path}: not connected")
-        new, already = push(self.spool(), self.server, self.url.identity)
+    def _either(self, call: Callable[[Store], T]) -> T:
+        """`call` on the server, else (unreachable) on the spool."""
+        server = self._reachable()
+        if server is not None:
+            try:
+                return call(server)
+            except UnreachableError as exc:
+                self._offline(exc)
+        return call(self.spool())
+
+    # -- writing: the spool's rows first --------------------------------------------------------
+
+    def _push(self, server: PostgresStore) -> SyncResult:
+        new, already = push(self.spool(), server, self.url.identity)
         self.last_sync = SyncResult(new, already, self.spool_path, self.path)
+        self._pending = False
         if new:
             self.notify(f"pushed {new} spooled record(s) from {self.spool_path} to {self.path}")
         return self.last_sync
 
-    # -- SQLStore over the server or the spool ------------------------------------------------------
+    def push_spool(self) -> SyncResult:
+        """Pushes what the spool holds for this server (UnreachableError if it is offline)."""
+        server = self._reachable()
+        if server is None:
+            raise UnreachableError(f"{self.path}: not connected")
+        return self._push(server)
 
-    def _sql(self, text: str) -> str:
-        return text  # the store that runs it converts
-
-    def _transaction(self) -> Any:  # pragma: no cover - append and _rows choose the store
-        raise NotImplementedError
-
-    def _rows(self, sql: str, args: Sequence[Any] = ()) -> list[dict[str, Any]]:
-        if self.server is not None:
+    def push_pending(self) -> None:
+        if self._pending is None:
+            self._pending = self.spool_path.exists()
+        if not self._pending:
+            return
+        server = self._reachable()
+        if server is not None:
             try:
-                return self.server._rows(self.server._sql(sql), args)
+                self._push(server)
             except UnreachableError as exc:
                 self._offline(exc)
-        spool = self.spool()
-        return spool._rows(sql, args)
 
     def append(self, rows: Sequence[Row], *, skip_existing: bool = False, journal: bool = True) -> list[int]:
-        if self.server is not None:
+        self.push_pending()
+        server = self._reachable()
+        if server is not None:
             try:
-                return self.server.append(rows, skip_existing=skip_existing)
+                return server.append(rows, skip_existing=skip_existing)
             except UnreachableError as exc:
                 # The server may have committed before it went: the spool keeps the rows with
                 # their keys, and the push stores each run once.
                 self._offline(exc)
+        self._pending = self._pending or journal
         return self.spool().append(rows, skip_existing=skip_existing, journal=journal)
 
-    def station_thresholds(self, station: str) -> str | None:
-        if self.server is not None:
+    def thresholds_to_judge_by(self, station: str) -> str | None:
+        server = self._reachable()
+        if server is not None:
             try:
-                row = self.server.latest_thresholds_row(station)
+                row = server.latest_thresholds_row(station)
             except UnreachableError as exc:
                 self._offline(exc)
             else:
@@ -176,11 +217,50 @@ class PlantStore(SQLStore):
                 return None if row is None else str(row.values["thresholds"])
         return self.spool().station_thresholds(station)
 
+    # -- reading: the server's answer, else the spool's --------------------------------------------
+
+    def records(
+        self,
+        serial: str | None = None,
+        station: str | None = None,
+        kind: str | None = None,
+        **between: str | None,
+    ) -> list[dict[str, Any]]:
+        return self._either(lambda s: s.records(serial, station, kind, **between))
+
+    def recent(self, station: str, limit: int) -> list[dict[str, Any]]:
+        return self._either(lambda s: s.recent(station, limit))
+
+    def flashes(self, serial: str, *, with_record: bool = False) -> list[dict[str, Any]]:
+        return self._either(lambda s: s.flashes(serial, with_record=with_record))
+
+    def last_accepted(self, serial: str, sequence: int | None = None) -> dict[str, Any] | None:
+        return self._either(lambda s: s.last_accepted(serial, sequence))
+
+    def has_run(self, run_uuid: str) -> bool:
+        return self._either(lambda s: s.has_run(run_uuid))
+
+    def rows(self, kind: str, run_uuids: Sequence[str]) -> Iterator[Row]:
+        return iter(self._either(lambda s: list(s.rows(kind, run_uuids))))
+
+    def count(self, kind: str) -> int:
+        return self._either(lambda s: s.count(kind))
+
+    def latest_thresholds_row(self, station: str) -> Row | None:
+        return self._either(lambda s: s.latest_thresholds_row(station))
+
+    def stations(self) -> dict[str, str]:
+        return self._either(lambda s: s.stations())
+
+    def station_history(self, station: str) -> list[dict[str, Any]]:
+        return self._either(lambda s: s.station_history(station))
+
     def close(self) -> None:
-        for store in (self.server, self._spool):
-            if store is not None:
-                store.close()
-        self.server = self._spool = None
+        with self._lock:
+            for store in (self.server, self._spool):
+                if store is not None:
+                    store.close()
+            self.server = self._spool = None
 
 
 def sync(url: DatabaseURL, spool: Path | None = None, notify: Notify | None = None) -> SyncResult:

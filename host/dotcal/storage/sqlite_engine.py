@@ -21,6 +21,7 @@ turns) with the stamp of the version it reaches:
 from __future__ import annotations
 
 import sqlite3
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -182,7 +183,8 @@ def migrate(connection: sqlite3.Connection, version: int) -> None:
 
 
 class SQLiteStore(SQLStore):
-    """A station log in one SQLite file. `connection` is the sqlite3 connection."""
+    """A station log in one SQLite file. `connection` is the sqlite3 connection: one for
+    the store's life, used by one thread at a time (a transaction holds it throughout)."""
 
     engine = "sqlite"
     journals = True
@@ -190,23 +192,26 @@ class SQLiteStore(SQLStore):
     def __init__(self, path: Path, connection: sqlite3.Connection) -> None:
         self.path = path
         self.connection = connection
+        self._lock = threading.RLock()
 
     def _sql(self, text: str) -> str:
         return text
 
     @contextmanager
     def _transaction(self) -> Iterator[None]:
-        with self.connection:
+        with self._lock, self.connection:
             yield
 
     def _rows(self, sql: str, args: Sequence[Any] = ()) -> list[dict[str, Any]]:
         try:
-            return [dict(r) for r in self.connection.execute(sql, tuple(args)).fetchall()]
+            with self._lock:
+                return [dict(r) for r in self.connection.execute(sql, tuple(args)).fetchall()]
         except sqlite3.Error as exc:
             raise StorageError(f"{self.path}: {exc}") from exc
 
     def close(self) -> None:
-        self.connection.close()
+        with self._lock:
+            self.connection.close()
 
     # -- pushing into another store ---------------------------------------------------------------
 
@@ -243,8 +248,9 @@ def open_sqlite(path: str | Path) -> SQLiteStore:
     db_path = Path(path)
     try:
         db_path.parent.mkdir(parents=True, exist_ok=True)
-        # Several cameras may finish at once (one process per port): wait for the lock.
-        connection = sqlite3.connect(db_path, timeout=BUSY_TIMEOUT_S)
+        # Several cameras may finish at once (one process per port): wait for the lock. The
+        # connection serves the store's threads in turn (SQLiteStore holds its lock).
+        connection = sqlite3.connect(db_path, timeout=BUSY_TIMEOUT_S, check_same_thread=False)
         connection.row_factory = sqlite3.Row
         version = connection.execute("PRAGMA user_version").fetchone()[0]
         if version > SCHEMA_VERSION:

@@ -41,8 +41,8 @@ from dotcal.errors import DotcalError
 from dotcal.live.calibrate import Solved, solve_views, write_and_verify
 from dotcal.live.capture import CORNER_FRAC, AutoCapture, LiveView, board_corners, view_arrays
 from dotcal.live.guidance import guidance_for, next_empty_cell
-from dotcal.live.several import StationLog, report_folder_name, verdict_of
 from dotcal.live.verify import verify_and_log
+from dotcal.storage.station import StationLog, report_folder_name, verdict_of
 
 RECONNECT_S = 1.0
 #: Views below this make no calibration (the solver needs them for its uncertainty).
@@ -515,7 +515,6 @@ class CameraPanel:
         self._start(s)
 
     def _do_verify(self, s: Session) -> None:
-        log = self.job.log
         self._set(status="verifying", message="", verify=None)
         try:
             s.stop_preview()
@@ -526,9 +525,7 @@ class CameraPanel:
                 self.job.verify_views,
                 VERIFY_TIMEOUT_S,
                 accept=None,  # the station's verify_* thresholds, else the default (as `dotcal verify`)
-                station=log.station,
-                db_path=log.db,
-                operator=log.operator,
+                log=self.job.log,
                 session=s,
             )
         except DotcalError as exc:

@@ -13,6 +13,10 @@ Safe by default:
 
 Previews are never queued for a slow browser: each client keeps only the newest preview
 and the newest state of each camera, and sends those when it can.
+
+The station log is the one `dotcal ui` opened for its life (`job.log`, a StationLog): the
+pages' requests and the cameras' runs share its SQLite connection or its pool of
+PostgreSQL connections. A GET only reads it.
 """
 
 from __future__ import annotations
@@ -24,19 +28,20 @@ import json
 import re
 import secrets
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 from urllib.parse import quote
 
 from aiohttp import WSMsgType, web
 
 from dotcal.device.preview import MAX_CHUNK, OFF, PreviewError, PreviewSettings
 from dotcal.storage import StorageError
-from dotcal.storage.station import station_db
 from dotcal.ui.camera import CameraPanel, PreviewEvent, StationJob
+
+T = TypeVar("T")
 
 _ACTIONS = ("calibrate", "accept", "flash", "verify", "clear", "delete_view", "preview")
 #: Actions that need the camera there: asked of an absent camera, they are refused, not kept.
@@ -53,6 +58,9 @@ _SECURITY_HEADERS = {
 _REPORT_FILE = re.compile(r"^[A-Za-z0-9_.-]+\.(png|html)$")
 _LOOPBACK = ("127.0.0.1", "localhost", "[::1]", "::1")
 HISTORY_ROWS = 50
+#: The station log's PostgreSQL connections: enough for the cameras logging and a page or
+#: two reading at once; a request beyond them waits for one instead of connecting again.
+LOG_CONNECTIONS = 4
 
 
 @dataclass(eq=False)  # each open page is its own, in a set
@@ -99,6 +107,7 @@ class Station:
     # ---- the application --------------------------------------------------------------------
     def app(self) -> web.Application:
         app = web.Application(middlewares=[self._guard], client_max_size=64 * 1024)
+        app.on_response_prepare.append(_secure)
         app.router.add_get("/", self._index)
         app.router.add_get("/static/{name}", self._static)
         app.router.add_get("/ws", self._websocket)
@@ -122,26 +131,19 @@ class Station:
 
     @web.middleware
     async def _guard(self, request: web.Request, handler: Any) -> web.StreamResponse:
-        try:
-            response = await self._checked(request, handler)
-        except web.HTTPException as exc:
-            response = exc
-        if not response.prepared:  # a websocket has sent its headers long before it ends
-            response.headers.update(_SECURITY_HEADERS)
-        return response
-
-    async def _checked(self, request: web.Request, handler: Any) -> web.StreamResponse:
         host = request.host.rsplit(":", 1)[0] if not request.host.endswith("]") else request.host
         if self.host in _LOOPBACK and host not in _LOOPBACK:  # DNS rebinding: a page of host's
-            return _error(403, f"this station answers to {self.host}, not {host}")
+            raise _refusal(web.HTTPForbidden, f"this station answers to {self.host}, not {host}")
         if self.token is not None:
             given = request.headers.get("X-Dotcal-Token") or request.query.get("token") or ""
             if not hmac.compare_digest(given.encode(), self.token.encode()):
-                return _error(401, "this station needs its token: open the address `dotcal ui` printed")
+                raise _refusal(
+                    web.HTTPUnauthorized, "this station needs its token: open the address `dotcal ui` printed"
+                )
         if request.method == "POST" or request.path == "/ws":
             refusal = self._cross_site(request)
             if refusal:
-                return _error(403, refusal)
+                raise _refusal(web.HTTPForbidden, refusal)
         return await handler(request)
 
     def _cross_site(self, request: web.Request) -> str | None:
@@ -188,40 +190,33 @@ class Station:
         panel = self._panel(request)
         action = request.match_info["action"]
         if action not in _ACTIONS:
-            return _error(404, f"unknown action {action!r}; one of {', '.join(_ACTIONS)}")
+            raise _refusal(web.HTTPNotFound, f"unknown action {action!r}; one of {', '.join(_ACTIONS)}")
         args: dict[str, Any] = {}
         body = await _json_body(request)
         if action == "delete_view":
             view = body.get("view")
             if isinstance(view, bool) or not isinstance(view, int):
-                return _error(400, 'delete_view needs a JSON body {"view": N}')
+                raise _refusal(web.HTTPBadRequest, 'delete_view needs a JSON body {"view": N}')
             args["view"] = view
         if action == "preview":
             try:
                 settings = PreviewSettings(body.get("width"), body.get("rate_mfps"), MAX_CHUNK)
             except PreviewError as exc:
-                return _error(400, str(exc))
+                raise _refusal(web.HTTPBadRequest, str(exc)) from None
             if settings == OFF:
-                return _error(400, "a preview of width 0 is off: the station always shows one")
+                raise _refusal(web.HTTPBadRequest, "a preview of width 0 is off: the station shows one")
             args = {"width": settings.max_width, "rate_mfps": settings.max_rate_mfps}
         if action in _NEEDS_CAMERA and not panel.live:
-            return _error(
-                409, f"{action}: camera {panel.index + 1} is {panel.state.get('status')}, not connected"
+            raise _refusal(
+                web.HTTPConflict,
+                f"{action}: camera {panel.index + 1} is {panel.state.get('status')}, not connected",
             )
         panel.command(action, **args)
         return web.json_response({"queued": action, "camera": panel.index})
 
     async def _get_station(self, request: web.Request) -> web.Response:
         log = self.job.log
-
-        def read() -> str | None:
-            with station_db(log.db) as db:
-                return db.stations().get(log.station)
-
-        try:
-            text = await asyncio.to_thread(read)
-        except StorageError as exc:
-            return _error(503, str(exc))
+        text = await _logged(log.thresholds)
         return web.json_response({"station": log.station, "thresholds": text, "given": log.accept})
 
     async def _set_station(self, request: web.Request) -> web.Response:
@@ -230,43 +225,19 @@ class Station:
         body = await _json_body(request)
         text = body.get("thresholds")
         if not isinstance(text, str) or len(text) > 1000:
-            return _error(400, "thresholds must be a string such as 'rms<0.1,fx_std<0.5'")
+            raise _refusal(web.HTTPBadRequest, "thresholds must be a string such as 'rms<0.1,fx_std<0.5'")
         try:
             parse_accept(text)
         except AcceptError as exc:
-            return _error(400, str(exc))
+            raise _refusal(web.HTTPBadRequest, str(exc)) from None
         log = self.job.log
-
-        def write() -> str:
-            with station_db(log.db) as db:
-                return db.set_station_thresholds(log.station, text, operator=log.operator)
-
-        try:
-            stored = await asyncio.to_thread(write)
-        except StorageError as exc:
-            return _error(503, str(exc))
+        stored = await _logged(log.set_thresholds, text)
         return web.json_response({"station": log.station, "thresholds": stored})
 
     async def _history(self, request: web.Request) -> web.Response:
+        """The station's last runs and what it flashed, newest first."""
         log = self.job.log
-
-        def read() -> list[dict[str, Any]]:
-            """The station's runs and what it flashed into their cameras, newest first."""
-            with station_db(log.db) as db:
-                rows = db.records(station=log.station)[-HISTORY_ROWS:]
-                for serial in sorted({r["serial"] for r in rows}):
-                    rows += [
-                        f | {"kind": "flash", "result": f"read back identical, CRC {f['crc']}"}
-                        for f in db.flashes(serial)
-                        if f["station"] == log.station
-                    ]
-            rows.sort(key=lambda r: (r["time_utc"], r["kind"] == "flash"), reverse=True)
-            return rows[:HISTORY_ROWS]
-
-        try:
-            rows = await asyncio.to_thread(read)
-        except StorageError as exc:
-            return _error(503, str(exc))
+        rows = await _logged(log.history, HISTORY_ROWS)
         keys = ("time_utc", "kind", "serial", "result", "rms_px", "sequence", "operator", "failures")
         return web.json_response(
             {"station": log.station, "rows": [{k: r.get(k) for k in keys} for r in rows]}
@@ -323,19 +294,33 @@ def _asset(name: str) -> bytes:
     return resources.files("dotcal.ui").joinpath("static", name).read_bytes()
 
 
-def _error(status: int, text: str) -> web.Response:
-    return web.json_response({"error": text}, status=status)
+def _refusal(kind: type[web.HTTPException], text: str) -> web.HTTPException:
+    """An HTTP error to raise, with its reason as the page reads it ({"error": text})."""
+    return kind(text=json.dumps({"error": text}), content_type="application/json")
+
+
+async def _secure(request: web.Request, response: web.StreamResponse) -> None:
+    """Every answer's headers, errors and the websocket's included, just before they go."""
+    response.headers.update(_SECURITY_HEADERS)
+
+
+async def _logged(call: Callable[..., T], *args: Any) -> T:
+    """A call of the station log, off the event loop; a log that cannot answer is a 503."""
+    try:
+        return await asyncio.to_thread(call, *args)
+    except StorageError as exc:
+        raise _refusal(web.HTTPServiceUnavailable, str(exc)) from None
 
 
 async def _json_body(request: web.Request) -> dict[str, Any]:
     if request.content_type != "application/json":
-        raise web.HTTPUnsupportedMediaType(text="send JSON (Content-Type: application/json)")
+        raise _refusal(web.HTTPUnsupportedMediaType, "send JSON (Content-Type: application/json)")
     try:
         body = await request.json()
     except ValueError:
-        raise web.HTTPBadRequest(text="the body is not JSON") from None
+        raise _refusal(web.HTTPBadRequest, "the body is not JSON") from None
     if not isinstance(body, dict):
-        raise web.HTTPBadRequest(text="the body must be a JSON object")
+        raise _refusal(web.HTTPBadRequest, "the body must be a JSON object")
     return body
 
 
@@ -353,9 +338,6 @@ async def serve(station: Station, port: int) -> web.AppRunner:
     """Starts the server on (station.host, port); port 0 takes a free one (station.port)."""
     runner = web.AppRunner(station.app(), access_log=None)
     await runner.setup()
-    site = web.TCPSite(runner, station.host, port)
-    await site.start()
-    server = site._server
-    sockets = getattr(server, "sockets", None) or []
-    station.port = sockets[0].getsockname()[1] if sockets else port
+    await web.TCPSite(runner, station.host, port).start()
+    station.port = int(runner.addresses[0][1])  # the port bound, when 0 asked for any
     return runner
