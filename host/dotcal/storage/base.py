@@ -72,8 +72,9 @@ _RECENT = (
     " v.calib_sequence, v.calib_crc, v.operator, v.failures, 1, v.id FROM verifications v"
     " WHERE v.station = ? ORDER BY v.time_utc DESC, v.id DESC LIMIT ?) AS b"
     " UNION ALL SELECT * FROM (SELECT f.time_utc,"
-    " CASE WHEN f.action = 'restore' THEN 'restore' ELSE 'flash' END, f.serial, 1, NULL,"
-    " f.sequence, f.crc, f.operator, NULL, 2, f.id FROM flashes f"
+    " CASE WHEN f.action = 'restore' THEN 'restore' ELSE 'flash' END, f.serial, 1,"
+    " CAST(NULL AS DOUBLE PRECISION), f.sequence, f.crc, f.operator, CAST(NULL AS TEXT), 2, f.id"
+    " FROM flashes f"
     " WHERE f.station = ? ORDER BY f.time_utc DESC, f.id DESC LIMIT ?) AS d"
     ") AS h ORDER BY time_utc DESC, rank DESC, id DESC LIMIT ?"
 )
