@@ -15,8 +15,8 @@ from collections.abc import Iterator, Sequence
 from contextlib import AbstractContextManager
 from typing import Any
 
-from dotcal.storage.common import ALL_KINDS, COLUMNS, RECORD_FIELDS, TABLES, Row, StorageError, time_bound
-from dotcal.storage.store import Store
+from dotcal.storage.common import COLUMNS, RECORD_FIELDS, TABLES, Row
+from dotcal.storage.store import RecordQuery, Store
 
 #: Columns of a calibrate record as stored; calib_* come from the last flash that carried
 #: it. The flash is joined on its indexed columns and the later ones ruled out row by row:
@@ -131,29 +131,14 @@ class SQLStore(Store):
 
     # -- records --------------------------------------------------------------------------------------
 
-    def records(
-        self,
-        serial: str | None = None,
-        station: str | None = None,
-        kind: str | None = None,
-        *,
-        since: str | None = None,
-        until: str | None = None,
-        verdict: str | None = None,
-    ) -> list[dict[str, Any]]:
-        if kind is not None and kind not in ALL_KINDS:
-            raise StorageError(f"unknown record kind {kind!r}; choose from {', '.join(ALL_KINDS)}")
-        verdict = None if verdict is None else verdict.upper()
-        if verdict is not None and verdict not in ("PASS", "FAIL"):
-            raise StorageError(f"unknown verdict {verdict!r}; choose PASS or FAIL")
-        since = None if since is None else time_bound(since, end=False)
-        until = None if until is None else time_bound(until, end=True)
+    def select(self, query: RecordQuery) -> list[dict[str, Any]]:
+        serial, station, kind, verdict = query.serial, query.station, query.kind, query.verdict
         where, args = [], []
         for column, op, value in (
             ("serial", "=", serial),
             ("station", "=", station),
-            ("time_utc", ">=", since),
-            ("time_utc", "<=", until),
+            ("time_utc", ">=", query.since),
+            ("time_utc", "<=", query.until),
         ):
             if value is not None:
                 where.append(f"{column} {op} ?")

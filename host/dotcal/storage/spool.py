@@ -36,7 +36,7 @@ from typing import Any, TypeVar
 from dotcal.storage.common import Row, UnreachableError, default_db_path
 from dotcal.storage.pg_engine import PostgresStore, open_postgres
 from dotcal.storage.sqlite_engine import SQLiteStore, open_sqlite
-from dotcal.storage.store import Store
+from dotcal.storage.store import RecordQuery, Store
 from dotcal.storage.url import DatabaseURL
 
 Notify = Callable[[str], None]
@@ -219,14 +219,8 @@ class PlantStore(Store):
 
     # -- reading: the server's answer, else the spool's --------------------------------------------
 
-    def records(
-        self,
-        serial: str | None = None,
-        station: str | None = None,
-        kind: str | None = None,
-        **between: str | None,
-    ) -> list[dict[str, Any]]:
-        return self._either(lambda s: s.records(serial, station, kind, **between))
+    def select(self, query: RecordQuery) -> list[dict[str, Any]]:
+        return self._either(lambda s: s.select(query))
 
     def recent(self, station: str, limit: int) -> list[dict[str, Any]]:
         return self._either(lambda s: s.recent(station, limit))

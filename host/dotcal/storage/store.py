@@ -12,18 +12,34 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
 from dotcal.calibration.accept import Verdict, format_accept, parse_accept
 from dotcal.storage.common import (
+    ALL_KINDS,
     Row,
     StorageError,
     calibration_row,
     flash_row,
     thresholds_row,
+    time_bound,
     verification_row,
 )
+
+
+@dataclass(frozen=True)
+class RecordQuery:
+    """Which records `records` asks a store for: each filter checked, the times as the log
+    keeps them (UTC, to the second), the verdict upper case; None is no filter."""
+
+    serial: str | None
+    station: str | None
+    kind: str | None
+    since: str | None
+    until: str | None
+    verdict: str | None
 
 
 class Store(ABC):
@@ -41,21 +57,8 @@ class Store(ABC):
         already present when skip_existing, else such a row is an error)."""
 
     @abstractmethod
-    def records(
-        self,
-        serial: str | None = None,
-        station: str | None = None,
-        kind: str | None = None,
-        *,
-        since: str | None = None,
-        until: str | None = None,
-        verdict: str | None = None,
-    ) -> list[dict[str, Any]]:
-        """Records, oldest first, optionally of one camera serial, one station, one kind
-        ("calibrate", "verify" or "restore"; all when None), since/until a date (its
-        whole day) or an ISO 8601 time with a zone (both ends included), and of one
-        verdict ("PASS" or "FAIL", either case). Every record has every RECORD_FIELDS
-        key; those its kind does not have are None."""
+    def select(self, query: RecordQuery) -> list[dict[str, Any]]:
+        """The records `query` asks for, oldest first (see `records`)."""
 
     @abstractmethod
     def recent(self, station: str, limit: int) -> list[dict[str, Any]]:
@@ -113,6 +116,37 @@ class Store(ABC):
         self.close()
 
     # -- written once, on top of those ------------------------------------------------------------
+
+    def records(
+        self,
+        serial: str | None = None,
+        station: str | None = None,
+        kind: str | None = None,
+        *,
+        since: str | None = None,
+        until: str | None = None,
+        verdict: str | None = None,
+    ) -> list[dict[str, Any]]:
+        """Records, oldest first, optionally of one camera serial, one station, one kind
+        ("calibrate", "verify" or "restore"; all when None), since/until a date (its
+        whole day) or an ISO 8601 time with a zone (both ends included), and of one
+        verdict ("PASS" or "FAIL", either case). Every record has every RECORD_FIELDS
+        key; those its kind does not have are None."""
+        if kind is not None and kind not in ALL_KINDS:
+            raise StorageError(f"unknown record kind {kind!r}; choose from {', '.join(ALL_KINDS)}")
+        verdict = None if verdict is None else verdict.upper()
+        if verdict is not None and verdict not in ("PASS", "FAIL"):
+            raise StorageError(f"unknown verdict {verdict!r}; choose PASS or FAIL")
+        return self.select(
+            RecordQuery(
+                serial,
+                station,
+                kind,
+                None if since is None else time_bound(since, end=False),
+                None if until is None else time_bound(until, end=True),
+                verdict,
+            )
+        )
 
     def add_calibration(self, result: dict[str, Any], **kw: Any) -> int:
         """Stores one calibration (a validated result dict); returns the record id.
