@@ -4,7 +4,9 @@ For each engine: how many calibration runs a station logs per second (each
 run is its calibration row and the record it flashed, in one transaction, as
 `calibrate --flash` leaves them), and how long the history of one camera takes
 (`records(serial)` and `flashes(serial)`) in a log of 100,000 rows (60,000
-calibrations, 30,000 flashes, 10,000 verifications of 2,000 cameras). The
+calibrations, 30,000 flashes, 10,000 verifications of 2,000 cameras at 21
+stations), and the last 50 runs and flashes of one station (`recent`, what the
+browser station shows). The
 PostgreSQL server is a throw-away one (tests/py/pg_server.py) on a Unix socket
 of this machine, with fsync on like SQLite's file: a plant server over a network
 adds its round trip to every figure.
@@ -125,10 +127,11 @@ def _reserial(record: bytes, serial: str) -> bytes:
     return _RESERIALED[key]
 
 
-def history_time(store: Any, repeats: int) -> tuple[float, float, int]:
-    """Median ms of records(serial) and of flashes(serial), and the records one camera has."""
-    rng = random.Random(5)
-    rec_ms, flash_ms, sizes = [], [], []
+def history_time(store: Any, repeats: int) -> tuple[float, float, float, int]:
+    """Median ms of records(serial), of flashes(serial) and of recent(station, 50), and
+    the records one camera has."""
+    rng, stations = random.Random(5), random.Random(6)  # the same cameras as without `recent`
+    rec_ms, flash_ms, recent_ms, sizes = [], [], [], []
     for _ in range(repeats):
         serial = f"CAM-{rng.randrange(CAMERAS):05d}"
         t0 = time.perf_counter()
@@ -136,11 +139,15 @@ def history_time(store: Any, repeats: int) -> tuple[float, float, int]:
         t1 = time.perf_counter()
         store.flashes(serial)
         t2 = time.perf_counter()
+        store.recent(f"line{stations.randrange(7)}-st{stations.randrange(3)}", 50)
+        t3 = time.perf_counter()
         rec_ms.append((t1 - t0) * 1e3)
         flash_ms.append((t2 - t1) * 1e3)
+        recent_ms.append((t3 - t2) * 1e3)
     return (
         statistics.median(rec_ms),
         statistics.median(flash_ms),
+        statistics.median(recent_ms),
         int(statistics.median(sizes)),
     )
 
@@ -156,7 +163,7 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=500, help="runs logged for the rate")
     ap.add_argument("--repeats", type=int, default=25, help="history queries timed")
     args = ap.parse_args()
-    console = Console(width=150)
+    console = Console(width=170)
     table = Table(title=f"station log: logging and history of one camera in {args.rows:,} rows")
     for name, justify in (
         ("engine", "left"),
@@ -165,6 +172,7 @@ def main() -> int:
         (f"fill {args.rows:,} rows", "right"),
         ("history(serial) ms", "right"),
         ("flashes(serial) ms", "right"),
+        ("recent(station, 50) ms", "right"),
         ("records per camera", "right"),
     ):
         table.add_column(name, justify=justify)  # type: ignore[arg-type]
@@ -182,10 +190,10 @@ def main() -> int:
                 rate = log_rate(store, args.runs)
             with open_store(location, spool=Path(tmp) / "spool.db") as store:
                 seconds = fill(store, args.rows - 2 * args.runs)
-                rec_ms, flash_ms, size = history_time(store, args.repeats)
+                rec_ms, flash_ms, recent_ms, size = history_time(store, args.repeats)
             table.add_row(
                 engine, f"{rate:,.0f}", f"{2 * rate:,.0f}", f"{seconds:.1f} s",
-                f"{rec_ms:.2f}", f"{flash_ms:.2f}", str(size),
+                f"{rec_ms:.2f}", f"{flash_ms:.2f}", f"{recent_ms:.2f}", str(size),
             )  # fmt: skip
     console.print(table)
     console.print(
