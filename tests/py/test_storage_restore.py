@@ -16,8 +16,7 @@ from dotcal.device import protocol
 from dotcal.device.flash import flash_and_verify
 from dotcal.device.link import Session
 from dotcal.device.record import calibration_record
-from dotcal.storage import StorageError, new_run_uuid, open_store
-from dotcal.storage import judge_and_log
+from dotcal.storage import StorageError, judge_and_log, new_run_uuid, open_store
 from dotcal.storage.restore import restore
 from emu_util import EMU, TEST_SCENARIO, Emulator
 

@@ -119,8 +119,13 @@ class PostgresStore(SQLStore):
         if held is not None:
             yield held
             return
-        with self.pool.connection() as connection:
+        # getconn/putconn, not pool.connection(): each statement commits itself (autocommit), and
+        # a transaction is the connection's own, so there is nothing for the pool to end here
+        connection = self.pool.getconn()
+        try:
             yield connection
+        finally:
+            self.pool.putconn(connection)
 
     @contextmanager
     def _transaction(self) -> Iterator[None]:
