@@ -41,8 +41,8 @@ from dotcal.live.calibrate import Solved, solve_views, write_and_verify
 from dotcal.live.capture import AutoCapture, Captured, Fed, LiveView, Step, feed_stream, view_arrays
 from dotcal.live.coverage import board_quad, image_corner_box
 from dotcal.live.guidance import guidance_for
-from dotcal.live.several import StationLog, report_folder_name, verdict_of
 from dotcal.live.verify import verify_and_log
+from dotcal.storage.station import StationLog, report_folder_name, verdict_of
 from dotcal.ui.page import MIN_VIEWS, Action, Status
 
 RECONNECT_S = 1.0
@@ -545,7 +545,6 @@ class CameraPanel:
         self._start(s)
 
     def _verify(self, s: Session) -> None:
-        log = self.job.log
         self._set(status=Status.VERIFYING, message="", verify=None)
         try:
             s.stop_preview()
@@ -556,9 +555,7 @@ class CameraPanel:
                 self.job.verify_views,
                 VERIFY_TIMEOUT_S,
                 accept=None,  # the station's verify_* thresholds, else the default (as `dotcal verify`)
-                station=log.station,
-                db_path=log.db,
-                operator=log.operator,
+                log=self.job.log,
                 session=s,
             )
         except DotcalError as exc:
