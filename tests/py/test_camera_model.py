@@ -29,17 +29,7 @@ NAMES = ("fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3", "k4", "k5
 
 def test_the_dict_shape_round_trips_and_the_model_follows_dist() -> None:
     d = WIDE.as_dict()
-    assert list(d) == [
-        "model",
-        "width",
-        "height",
-        "fx",
-        "fy",
-        "cx",
-        "cy",
-        "skew",
-        "dist",
-    ]
+    assert list(d) == ["model", "width", "height", "fx", "fy", "cx", "cy", "skew", "dist"]
     assert d["model"] == "opencv5" and d["dist"] == list(WIDE.dist)
     assert Camera.from_dict(d) == WIDE
     assert RATIONAL.model == "rational8" and Camera.from_dict(RATIONAL.as_dict()) == RATIONAL

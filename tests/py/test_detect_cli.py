@@ -19,17 +19,7 @@ from dotcal.images import ImageLoadError, load_grey, to_grey
 
 VIEW = make_views(1280, 960, 1, seed=5)[0]
 IMAGE, TRUTH = render(VIEW)
-DOT_KEYS = {
-    "row",
-    "col",
-    "u",
-    "v",
-    "major",
-    "minor",
-    "angle_deg",
-    "contrast",
-    "residual",
-}
+DOT_KEYS = {"row", "col", "u", "v", "major", "minor", "angle_deg", "contrast", "residual"}
 IMAGE_KEYS = {"file", "width", "height", "found", "partial", "detect_ms", "dots", "error"}
 
 

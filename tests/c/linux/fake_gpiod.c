@@ -103,3 +103,16 @@ int fake_gpiod_take(fake_gpiod_line *l, fake_gpiod_use use, const char *consumer
     snprintf(l->consumer, sizeof l->consumer, "%s", consumer != NULL ? consumer : "");
     return 0;
 }
+
+int fake_gpiod_poll_events(fake_gpiod_line *l, int could_block)
+{
+    if (l == NULL || l->use != FAKE_EDGES || could_block) {
+        errno = EINVAL;
+        return -1;
+    }
+    if (l->events_fail) {
+        errno = EIO;
+        return -1;
+    }
+    return l->next_event < l->events ? 1 : 0;
+}

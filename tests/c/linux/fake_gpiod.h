@@ -71,5 +71,10 @@ void fake_gpiod_push_event(fake_gpiod_line *line, uint64_t t_ns, int rising);
 fake_gpiod_chip *fake_gpiod_chip_at(const char *path);
 /* Takes line's request for use, or -1 with errno as the kernel sets it. */
 int fake_gpiod_take(fake_gpiod_line *line, fake_gpiod_use use, const char *consumer);
+/* A wait that returns at once, as both generations' waits do given a zero
+ * timeout: 1 when an event is queued, 0 when none, -1 (EINVAL) when the
+ * call could block or line is no edge line (a back-end bug, since the fake
+ * never waits), -1 (EIO) when the queue cannot be read. */
+int fake_gpiod_poll_events(fake_gpiod_line *line, int could_block);
 
 #endif

@@ -153,17 +153,7 @@ void gpiod_line_release(struct gpiod_line *line) { fake_of(line)->use = FAKE_FRE
 
 int gpiod_line_event_wait(struct gpiod_line *line, const struct timespec *timeout)
 {
-    fake_gpiod_line *l = fake_of(line);
-    /* The fake never waits: a wait that could block is a back-end bug. */
-    if (l->use != FAKE_EDGES || timeout == NULL || timeout->tv_sec != 0 || timeout->tv_nsec != 0) {
-        errno = EINVAL;
-        return -1;
-    }
-    if (l->events_fail) {
-        errno = EIO;
-        return -1;
-    }
-    return l->next_event < l->events ? 1 : 0;
+    return fake_gpiod_poll_events(fake_of(line), timeout == NULL || timeout->tv_sec != 0 || timeout->tv_nsec != 0);
 }
 
 int gpiod_line_event_read(struct gpiod_line *line, struct gpiod_line_event *event)

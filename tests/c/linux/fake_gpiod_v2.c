@@ -334,17 +334,7 @@ static fake_gpiod_line *edge_line(struct gpiod_line_request *request)
 
 int gpiod_line_request_wait_edge_events(struct gpiod_line_request *request, int64_t timeout_ns)
 {
-    fake_gpiod_line *l = edge_line(request);
-    /* The fake never waits: a wait that could block is a back-end bug. */
-    if (l == NULL || timeout_ns != 0) {
-        errno = EINVAL;
-        return -1;
-    }
-    if (l->events_fail) {
-        errno = EIO;
-        return -1;
-    }
-    return l->next_event < l->events ? 1 : 0;
+    return fake_gpiod_poll_events(edge_line(request), timeout_ns != 0);
 }
 
 /* Like the kernel's read(): whatever is queued, up to max_events; the real
