@@ -90,6 +90,15 @@ struct dc_libcamera {
     // Set by libcamera's thread when the camera goes away (unplugged, its
     // driver unbound): from then on every capture fails at once.
     std::atomic<bool> gone{false};
+    // Set before stop(), which cancels what is in flight: only then is a
+    // cancelled request dropped. A pipeline that fails to queue a request
+    // to its device also completes it as cancelled, and that one must come
+    // back to capture() to be reported and queued again, or the requests
+    // in flight would run out one failure at a time.
+    std::atomic<bool> stopping{false};
+    // Requests libcamera refused to queue again (capture thread only): tried
+    // again at each capture, and named when no frame comes.
+    std::vector<Request *> unqueued;
 
     // Filled by libcamera's thread, emptied by capture(); it can never hold
     // more than the requests in flight, so it is bounded by their count.
@@ -109,7 +118,7 @@ struct dc_libcamera {
 
     void on_complete(Request *request)
     {
-        if (request->status() == Request::RequestCancelled)
+        if (request->status() == Request::RequestCancelled && stopping)
             return;
         {
             std::lock_guard<std::mutex> guard(lock);
@@ -121,7 +130,17 @@ struct dc_libcamera {
     void requeue(Request *request)
     {
         request->reuse(Request::ReuseBuffers);
-        camera->queueRequest(request);
+        if (camera->queueRequest(request) < 0)
+            unqueued.push_back(request);
+    }
+
+    void requeue_refused()
+    {
+        std::vector<Request *> again;
+        again.swap(unqueued);
+        for (Request *r : again)
+            if (camera->queueRequest(r) < 0)
+                unqueued.push_back(r);
     }
 };
 
@@ -338,6 +357,7 @@ int take_frame(dc_libcamera *c, dc_camera_frame *frame)
 {
     std::vector<Request *> stale;
     Request *newest = nullptr;
+    c->requeue_refused();
     {
         std::unique_lock<std::mutex> guard(c->lock);
         // Two frame times and a margin: a sensor that sends nothing is a failed frame, not a hang.
@@ -349,8 +369,11 @@ int take_frame(dc_libcamera *c, dc_camera_frame *frame)
             return -1;
         }
         if (!got) {
-            c->why = "camera " + c->sensor + ": no frame within " + std::to_string(limit_us / 1000) +
-                     " ms (the sensor stopped sending)";
+            c->why = "camera " + c->sensor + ": no frame within " + std::to_string(limit_us / 1000) + " ms " +
+                     (c->unqueued.empty() ? std::string("(the sensor stopped sending)")
+                                          : "(" + std::to_string(c->unqueued.size()) + " of " +
+                                                std::to_string(c->requests.size()) +
+                                                " capture requests refused by libcamera: see its log above)");
             return -1;
         }
         newest = c->done.back();
@@ -364,6 +387,11 @@ int take_frame(dc_libcamera *c, dc_camera_frame *frame)
         c->requeue(c->lent);
     c->lent = newest;
     FrameBuffer *b = newest->buffers().begin()->second;
+    if (newest->status() == Request::RequestCancelled) {
+        c->why = "camera " + c->sensor + ": a capture request was cancelled by the pipeline (it could not be "
+                 "queued to the device: see libcamera's log above)";
+        return -1;
+    }
     if (newest->status() != Request::RequestComplete || b->metadata().status != FrameMetadata::FrameSuccess) {
         c->why = "camera " + c->sensor + ": frame " + std::to_string(b->metadata().sequence) +
                  " failed (libcamera reported an error for its request)";
@@ -443,6 +471,7 @@ extern "C" void dc_libcamera_close(dc_libcamera *c)
 {
     if (c == nullptr)
         return;
+    c->stopping = true;
     if (c->started)
         c->camera->stop();
     if (c->camera) {
