@@ -109,9 +109,25 @@ class PostgresStore(SQLStore):
         return text.replace("?", "%s")
 
     def _failed(self, exc: Exception) -> StorageError:
-        """A psycopg error as one line: UnreachableError when the server is away."""
-        kind = UnreachableError if isinstance(exc, self._psycopg.OperationalError) else StorageError
+        """A psycopg error as one line: UnreachableError when the server is away. The pool's
+        time-out is an OperationalError too, whether the server went away (the pool cannot
+        connect) or every connection was busy; only the first may send the station offline
+        to its spool, so a plain connection tells which."""
+        from psycopg_pool import PoolTimeout
+
+        away = isinstance(exc, self._psycopg.OperationalError)
+        if isinstance(exc, PoolTimeout):
+            away = not self._server_answers()
+        kind = UnreachableError if away else StorageError
         return kind(f"{self.path}: {_one_line(exc, self.url)}")
+
+    def _server_answers(self) -> bool:
+        settings = {"autocommit": True, **self.url.defaults()}
+        try:
+            with self._psycopg.connect(self.url.conninfo, **settings):
+                return True
+        except self._psycopg.Error:
+            return False
 
     @contextmanager
     def _connection(self) -> Iterator[Any]:

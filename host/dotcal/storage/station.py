@@ -91,12 +91,16 @@ class StationLog:
         self.station, self.accept, self.db, self.operator = station, accept, db, operator
         self.connections = connections
         self._store: Store | None = None
+        self._closed = False
         self._opening = threading.Lock()
 
     @property
     def store(self) -> Store:
-        """The open store (opened now if it was not)."""
+        """The open store (opened now if it was not). After close() it raises StationError:
+        a thread still logging then would open a store (a server pool) that nobody closes."""
         with self._opening:
+            if self._closed:
+                raise StationError(f"the station log of {self.station} is closed: nothing more is logged")
             if self._store is None:
                 self._store = open_db(self.db, connections=self.connections)
             return self._store
@@ -109,6 +113,7 @@ class StationLog:
 
     def close(self) -> None:
         with self._opening:
+            self._closed = True
             if self._store is not None:
                 self._store.close()
                 self._store = None
