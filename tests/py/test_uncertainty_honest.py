@@ -19,7 +19,7 @@ Where the bounds come from:
 - above 3 for a lens the model cannot follow, and the cause named: the same promise.
   Measured: 13.8, rational8 fitting the views with 0.0073 px RMS against 0.0237 px.
 - the real photographs' focal lengths: within RCT_STD_BAND of dotcal's reported std of the
-  intrinsics published with the set (see there).
+  intrinsics published with the set, and within RCT_RELATIVE of them (see there).
 - the real photographs: median over the four splits of the halves' difference over the
   root-sum-square of their reported uncertainty between 0.5 and 2. Measured 1.58 (the
   independent-noise prediction alone gives 6.6: the residuals of these photos are correlated
@@ -60,6 +60,10 @@ RCT_PUBLISHED = {"fx": 542.324, "fy": 543.515}
 #: is the 95 % band. Measured when written: fx 543.52 +- 3.62 (0.33 std from the published),
 #: fy 544.80 +- 3.66 (0.35 std).
 RCT_STD_BAND = 2.0
+#: And a fixed bound that does not grow with what the code reports: 0.5 % of the published
+#: focal length (2.7 px), where photos of a 10x10 board 15 times over can be expected to agree
+#: between two detectors. Measured when written: 0.22 % (fx) and 0.24 % (fy).
+RCT_RELATIVE = 0.005
 
 
 def _detections(rig: sim.Rig, noise_seed: int) -> list[Detection]:
@@ -318,6 +322,7 @@ def test_real_photos_halves_differ_by_what_they_report() -> None:
     for key, published in RCT_PUBLISHED.items():
         off = abs(full["camera"][key] - published)
         assert off <= RCT_STD_BAND * full["std"][key], (key, full["camera"], full["std"])
+        assert off <= RCT_RELATIVE * published, (key, full["camera"][key], published)
     cv = cross_validate(
         len(found), lambda ix, model: solve_detections([found[i] for i in ix], RCT_SPEC, model)
     )
