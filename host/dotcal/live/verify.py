@@ -64,8 +64,9 @@ def capture_views(
         )
     except TooFewViewsError:
         raise LinkError(
-            f"{session.port}: no still view of the whole board {target} within {timeout_s:.0f} s "
-            "(is the board in view, the right target given, and held still?)"
+            f"{session.port}: fewer than {count} still views of the board {target} (whole, or a coded "
+            f"board's part) within {timeout_s:.0f} s (is the board in view, the right target given, "
+            "and held still?)"
         ) from None
     return auto.views
 
