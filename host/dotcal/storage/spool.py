@@ -104,6 +104,7 @@ class PlantStore(Store):
         self.connections = connections
         self.server: PostgresStore | None = None
         self._spool: SQLiteStore | None = None
+        self._no_spool: SQLiteStore | None = None  # read in place of a spool not made yet
         self.last_sync: SyncResult | None = None
         self._retry_at = 0.0
         #: Whether the spool may hold rows the server lacks (None: not looked at yet).
@@ -153,13 +154,19 @@ class PlantStore(Store):
             )
 
     def _either(self, call: Callable[[Store], T]) -> T:
-        """`call` on the server, else (unreachable) on the spool."""
+        """`call` (a read) on the server, else (unreachable) on the spool; a spool that does
+        not exist yet is read as an empty one, never made by a read."""
         server = self._reachable()
         if server is not None:
             try:
                 return call(server)
             except UnreachableError as exc:
                 self._offline(exc)
+        with self._lock:
+            if self._spool is None and not self.spool_path.exists():
+                if self._no_spool is None:
+                    self._no_spool = open_sqlite(":memory:")
+                return call(self._no_spool)
         return call(self.spool())
 
     # -- writing: the spool's rows first --------------------------------------------------------
@@ -251,10 +258,10 @@ class PlantStore(Store):
 
     def close(self) -> None:
         with self._lock:
-            for store in (self.server, self._spool):
+            for store in (self.server, self._spool, self._no_spool):
                 if store is not None:
                     store.close()
-            self.server = self._spool = None
+            self.server = self._spool = self._no_spool = None
 
 
 def sync(url: DatabaseURL, spool: Path | None = None, notify: Notify | None = None) -> SyncResult:
