@@ -7,6 +7,8 @@ VENV := .venv
 VPY := $(VENV)/bin/python
 ARCH ?= native
 export PYTHONDONTWRITEBYTECODE := 1
+# The native module's C++ (Eigen, -O3, LTO) is most of a fresh build's time: one compiler per core.
+export CMAKE_BUILD_PARALLEL_LEVEL ?= $(shell nproc 2>/dev/null || echo 2)
 
 C_SOURCES := $(shell find common firmware host/native -name '*.[ch]' -o -name '*.cpp' -o -name '*.hpp' 2>/dev/null)
 # The editable install maps the package's modules when it is made, so a module
