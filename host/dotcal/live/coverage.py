@@ -187,14 +187,15 @@ class Coverage:
         grid = coverage_grid(dots, width, height)
         counts = image_corner_counts(dots, width, height)
         corner = _image_corner_to_fill(dots, grid, counts, width, height)
+        sizes = tuple(quad_size(q, width, height) for q in quads)
         return cls(
             width=width,
             height=height,
             views=len(dots),
             grid=grid,
             image_corners=counts,
-            bars=_bars(quads, width, height),
-            sizes=tuple(quad_size(q, width, height) for q in quads),
+            bars=_bars(quads, sizes, width, height),
+            sizes=sizes,
             tilts=tuple(quad_tilt(q) for q in quads),
             next_image_corner=corner,
             next_cell=next_empty_cell(grid) if corner is None and dots else None,
@@ -205,12 +206,11 @@ class Coverage:
         return all(n > 0 for n in self.image_corners.values())
 
 
-def _bars(quads: Sequence[np.ndarray], width: int, height: int) -> Bars:
+def _bars(quads: Sequence[np.ndarray], sizes: Sequence[float], width: int, height: int) -> Bars:
     if not quads:
         return NO_BARS
     xs = [float(q[:, 0].mean()) / width for q in quads]
     ys = [float(q[:, 1].mean()) / height for q in quads]
-    sizes = [quad_size(q, width, height) for q in quads]
     skews = [quad_skew(q) for q in quads]
     # Useful ranges: centres over the middle 60 % of the image, sizes from
     # a quarter to a half of the diagonal, skew up to 0.3 (about 35 deg).
