@@ -121,6 +121,9 @@ class CameraPanel:
         self._commands: queue.Queue[tuple[Action, dict[str, Any]]] = queue.Queue()
         self._stop = threading.Event()
         self._lock = threading.Lock()
+        # The solve thread's "is my run still the current one, then set its outcome" must not
+        # interleave with the page clearing the run, or a cleared panel would show SOLVED.
+        self._run_lock = threading.Lock()
         self._thread = threading.Thread(target=self._main, daemon=True, name=f"camera {port}")
         self.info: dict[str, Any] | None = None
         self.auto: AutoCapture | None = None
@@ -199,7 +202,8 @@ class CameraPanel:
         numbered = self.auto.next_number if self.auto is not None else 1
         if self.info is not None and info["serial"] != self.info["serial"]:
             self._forget_views()  # another camera on this port: the views were of the old one
-            self.auto, self.run = None, None
+            with self._run_lock:
+                self.auto, self.run = None, None
         self.info = info
         if self.auto is None:
             # Views stop at the target (the solve's time grows with them); deleting one
@@ -424,8 +428,9 @@ class CameraPanel:
         assert self.auto is not None
         self.auto.clear()
         self._forget_views()
-        self.run = None
-        self._set(status=Status.STREAMING, message="", result=None, flash=None, **self._guidance())
+        with self._run_lock:
+            self.run = None
+            self._set(status=Status.STREAMING, message="", result=None, flash=None, **self._guidance())
 
     def _calibrate(self, s: Session) -> None:
         auto, info = self.auto, self.info
@@ -438,7 +443,8 @@ class CameraPanel:
             have = len(snapshot.views)
             self._set(message=f"calibrate: {have} views captured, at least {MIN_VIEWS} are needed")
             return
-        self.run = run = _Run(whole=auto.count)
+        with self._run_lock:
+            self.run = run = _Run(whole=auto.count)
         self._set(
             status=Status.SOLVING,
             message=f"solving with {len(snapshot.views)} views",
@@ -465,15 +471,17 @@ class CameraPanel:
         except Exception as exc:  # every failure ends the solve: the panel must not stay "solving"
             if not isinstance(exc, (DotcalError, ValueError, OSError)):
                 traceback.print_exc(file=sys.stderr)
-            if self.run is run:
-                self.run = None
-                self._set(status=Status.SOLVE_FAILED, message=str(exc))
+            with self._run_lock:
+                if self.run is run:
+                    self.run = None
+                    self._set(status=Status.SOLVE_FAILED, message=str(exc))
             return
-        if self.run is not run:  # cleared meanwhile
-            return
-        run.solved, run.report = solved, report
-        run.result = result
-        self._set(status=Status.SOLVED, message="", result=self._result_summary(run))
+        with self._run_lock:
+            if self.run is not run:  # cleared meanwhile
+                return
+            run.solved, run.report = solved, report
+            run.result = result
+            self._set(status=Status.SOLVED, message="", result=self._result_summary(run))
 
     def _result_summary(self, run: _Run) -> dict[str, Any]:
         r = run.result
