@@ -13,19 +13,24 @@
 #define MARKER_AREA_NUM 8  /* marker: area >= 1.6x the mean of its neighbours */
 #define MARKER_AREA_DEN 5
 #define PARTIAL_MIN_NODES 6
+#define COVERING_MAX_MISSING 3     /* a plain board missing this many dots (or 1/8 of them) is still placed */
+#define COVERING_MISSING_SHARE 8
 #define RETRY_SEEDS 3
 
 static int64_t blob_area(const dc_blob *b) { return (int64_t)b->major * b->minor; }
 
-/* 1 when board dot (0, 0) under p is clearly larger than its neighbours. */
+/* 1 when board dot (0, 0) under p is clearly larger than its neighbours
+ * (the diagonal one when both of them are missing, as under a clip). */
 static int marker_at_origin(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
 {
     int32_t m = dc_grid_placed_node(lat, tg, p, 0, 0);
     if (m < 0)
         return 0;
     int64_t sum = 0, n = 0;
-    int32_t nb[2] = {dc_grid_placed_node(lat, tg, p, 0, 1), dc_grid_placed_node(lat, tg, p, 1, 0)};
-    for (int k = 0; k < 2; k++)
+    int32_t nb[3] = {dc_grid_placed_node(lat, tg, p, 0, 1), dc_grid_placed_node(lat, tg, p, 1, 0), -1};
+    if (nb[0] < 0 && nb[1] < 0)
+        nb[2] = dc_grid_placed_node(lat, tg, p, 1, 1);
+    for (int k = 0; k < 3; k++)
         if (nb[k] >= 0) {
             sum += blob_area(&lat->blobs[lat->nodes[nb[k]].blob]) >> 8;
             n++;
@@ -274,6 +279,65 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
     return DC_GRID_PARTIAL;
 }
 
+static uint32_t covering_max_missing(uint32_t total)
+{
+    uint32_t share = total / COVERING_MISSING_SHARE;
+    return share > COVERING_MAX_MISSING ? share : COVERING_MAX_MISSING;
+}
+
+/* The board's empty cells under p get the candidates that sit where their
+ * lattice neighbours put them; returns how many. */
+static int fill_board(dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    int filled = 0;
+    for (int32_t r = 0; r < tg->rows; r++)
+        for (int32_t c = 0; c < tg->cols; c++) {
+            int32_t s, t;
+            dc_grid_placed_cell(tg, p, r, c, &s, &t);
+            filled += dc_grid_lattice_fill(lat, s, t, dc_grid_matrix(p->m));
+        }
+    return filled;
+}
+
+/* A plain board with a few dots missing: the lattice must reach every row
+ * and column of the board (which leaves it one translation per rotation)
+ * and the board's own orientation rule must pick one of the rotations that
+ * remain. Before that the board's empty cells are filled where a candidate
+ * sits at the predicted place (growth cannot reach a dot whose lattice
+ * neighbours are all missing, a marker among them); the placements of one
+ * shear class put the board on the same cells, so this does not depend on
+ * the rotation still to be chosen, and the fills are dropped (the lattice
+ * grown again) when they break the rows' smoothness. Growth is
+ * deterministic, so a lattice grown again from seed and basis is placed
+ * again the same way. Writes the placement to *out and returns 1; 0 when
+ * the lattice does not reach every row and column; -1 when it does but the
+ * placement is ambiguous. */
+static int place_covering(dc_grid_lattice *lat, const dc_target *tg, int32_t seed, const dc_q16 basis[4],
+                          dc_grid_placement *out)
+{
+    dc_grid_placement pl[MAX_PLACEMENTS];
+    uint32_t n = dc_grid_find_covering_placements(lat, tg, pl, MAX_PLACEMENTS);
+    if (n == 0)
+        return 0;
+    if (n > MAX_PLACEMENTS)
+        return -1;
+    for (uint32_t i = 1; i < n; i++)
+        if (pl[i].m / 4 != pl[0].m / 4)
+            return -1;
+    if (fill_board(lat, tg, &pl[0]) > 0) {
+        if (!dc_grid_placement_smooth(lat, tg, &pl[0]))
+            dc_grid_lattice_grow(lat, seed, basis);
+        n = dc_grid_find_covering_placements(lat, tg, pl, MAX_PLACEMENTS);
+        if (n == 0 || n > MAX_PLACEMENTS)
+            return -1;
+    }
+    int pick = choose_placement(lat, tg, pl, n);
+    if (pick < 0 || !right_handed(lat, tg, &pl[pick]))
+        return -1;
+    *out = pl[pick];
+    return 1;
+}
+
 dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_target *target,
                              const dc_coded_table *code, int allow_partial, dc_arena *arena, int32_t *board_to_blob,
                              dc_grid_result *res)
@@ -317,6 +381,11 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
      * placed is regrown from up to RETRY_SEEDS of its own nodes far from its
      * seed, since growth order decides which of two close candidates wins. */
     int32_t *used = lat.stamp;
+    /* the plain board with most dots that is placed though some are missing */
+    int32_t cover_seed = -1;
+    dc_q16 cover_basis[4] = {0, 0, 0, 0};
+    uint32_t cover_nodes = 0;
+    dc_grid_placement cover;
     int32_t retry[RETRY_SEEDS];
     int retries = 0, retried = 0;
     uint64_t work = 0, budget = (uint64_t)WORK_PER_DOT * total + 1024;
@@ -342,8 +411,21 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
             for (int k = 0; k < 4; k++)
                 largest_basis[k] = basis[k];
         }
-        if (nodes < total)
+        if (nodes < total) {
+            if (allow_partial && nodes + covering_max_missing(total) >= total && nodes > cover_nodes &&
+                nodes >= PARTIAL_MIN_NODES) {
+                int placed = place_covering(&lat, target, seed, basis, &cover);
+                if (placed > 0) {
+                    cover_seed = seed;
+                    cover_nodes = nodes;
+                    for (int k = 0; k < 4; k++)
+                        cover_basis[k] = basis[k];
+                } else if (placed < 0) {
+                    st = DC_GRID_AMBIGUOUS;
+                }
+            }
             continue;
+        }
         dc_grid_placement pl[MAX_PLACEMENTS];
         uint32_t n = dc_grid_find_full_placements(&lat, target, pl, MAX_PLACEMENTS);
         if (n == 0) {
@@ -364,15 +446,32 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
         return finish(res, DC_GRID_FOUND);
     }
 
-    if (allow_partial && largest_seed >= 0 && res->largest_lattice >= PARTIAL_MIN_NODES) {
-        dc_grid_lattice_grow(&lat, largest_seed, largest_basis);
-        dc_grid_placement pl[MAX_PARTIAL_PLACEMENTS];
-        uint32_t n = dc_grid_find_partial_placements(&lat, target, pl, MAX_PARTIAL_PLACEMENTS);
-        int pick = n > 0 && n <= MAX_PARTIAL_PLACEMENTS ? choose_placement(&lat, target, pl, n) : -1;
-        if (pick >= 0 && right_handed(&lat, target, &pl[pick])) {
-            res->matched = emit(&lat, target, &pl[pick], board_to_blob);
+    if (cover_seed >= 0) {
+        dc_grid_lattice_grow(&lat, cover_seed, cover_basis);
+        if (place_covering(&lat, target, cover_seed, cover_basis, &cover) > 0) {
+            res->matched = emit(&lat, target, &cover, board_to_blob);
             dc_arena_release(arena, mark);
-            return finish(res, DC_GRID_PARTIAL);
+            /* the fills can complete the board: then it is whole */
+            return finish(res, res->matched == total ? DC_GRID_FOUND : DC_GRID_PARTIAL);
+        }
+    }
+    /* A part of the board that does not reach every row and column: only a
+     * marker places it (the one placement with the big dot at the origin).
+     * On other boards a part that fits in a single place up to rotation can
+     * still be one the board's symmetry does not explain (an odd-row adots
+     * board without its first row is an even-row one, turned onto itself
+     * by a half turn): it is not placed. */
+    if (allow_partial && largest_seed >= 0 && res->largest_lattice >= PARTIAL_MIN_NODES) {
+        if (target->has_marker) {
+            dc_grid_lattice_grow(&lat, largest_seed, largest_basis);
+            dc_grid_placement pl[MAX_PARTIAL_PLACEMENTS];
+            uint32_t n = dc_grid_find_partial_placements(&lat, target, pl, MAX_PARTIAL_PLACEMENTS);
+            int pick = n > 0 && n <= MAX_PARTIAL_PLACEMENTS ? choose_placement(&lat, target, pl, n) : -1;
+            if (pick >= 0 && right_handed(&lat, target, &pl[pick])) {
+                res->matched = emit(&lat, target, &pl[pick], board_to_blob);
+                dc_arena_release(arena, mark);
+                return finish(res, DC_GRID_PARTIAL);
+            }
         }
         st = DC_GRID_AMBIGUOUS;
     }

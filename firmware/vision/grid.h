@@ -43,10 +43,31 @@
  * reading the code confirm (or that continue their rows and columns
  * smoothly from them) are reported.
  *
- * Dots cut by the frame's edge never reach this stage (blobs.h): for the
- * whole-board kinds a board that runs off the frame is therefore PARTIAL at
- * best (with allow_partial; NO_GRID without), and a marker board whose
- * marker is cut cannot be oriented (AMBIGUOUS or NO_GRID).
+ * Plain boards seen with a few dots missing (cut by the frame, under a
+ * clip, in glare: up to 3, or an eighth of the board) are PARTIAL with
+ * allow_partial when their placement is unambiguous: the lattice must reach
+ * every row and every column of the board (an adots board's columns are
+ * its 2 COLS positions along X) with every node on a board dot. That
+ * leaves each rotation one translation at most, and two rotations that
+ * both fit are then the board's own symmetry, which the orientation rule
+ * above decides: the marker must be found and clearly larger than its
+ * neighbours (than the diagonal one when both are missing), an odd-row
+ * adots board cannot be turned at all, the others take the convention.
+ * Placements that differ otherwise (two shear classes) are AMBIGUOUS.
+ * Before orienting, the board's empty cells take the candidates that sit
+ * where two dots in line with them (along an axis or a diagonal) put them,
+ * kept only if the rows stay smooth (a board completed so is FOUND). A
+ * part of the board that does not reach every row and column (a whole
+ * outer row lost) is placed only by a marker (the one placement with the
+ * big dot at row 0, col 0); on the other boards it is AMBIGUOUS, since a
+ * part can fit one way up to rotation without the board's symmetry
+ * explaining the others (an odd-row adots board without its first row is
+ * an even-row board, turned onto itself by a half turn).
+ *
+ * Dots cut by the frame's edge never reach this stage (blobs.h): a board
+ * that runs off the frame is PARTIAL at best (with allow_partial; NO_GRID
+ * without), and a marker board whose marker is cut cannot be oriented
+ * (AMBIGUOUS or NO_GRID).
  *
  * Lattice coordinates: symmetric dot (row, col) sits at (s, t) = (col, row);
  * adots dot (row i, col j), board point (x, y) = (2j + i%2, i) in pitch units,
@@ -67,7 +88,7 @@
 
 typedef enum {
     DC_GRID_FOUND = 0,     /* every board dot has a candidate */
-    DC_GRID_PARTIAL = 1,   /* part of the board, placed unambiguously */
+    DC_GRID_PARTIAL = 1,   /* part of the board, placed unambiguously (see above) */
     DC_GRID_NO_GRID = 2,   /* no lattice of the board's shape */
     DC_GRID_AMBIGUOUS = 3, /* lattice found, orientation or position undecidable */
     DC_GRID_E_ARENA = 4,   /* the arena is too small */

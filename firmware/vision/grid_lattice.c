@@ -420,6 +420,32 @@ static void lattice_refine(dc_grid_lattice *lat)
         }
 }
 
+#define FILL_TOLERANCE_PCT 25 /* as growth's extrapolation */
+
+int dc_grid_lattice_fill(dc_grid_lattice *lat, int32_t s, int32_t t, const int8_t m[4])
+{
+    /* the two axes first, then the diagonals: a corner dot cut off from the
+     * lattice by its two missing neighbours is still on its diagonal */
+    static const int8_t dirs[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}};
+    if (!in_window(lat, s, t) || dc_grid_cell(lat, s, t) >= 0 || lat->node_count >= lat->max_nodes)
+        return 0;
+    for (int d = 0; d < 8; d++) {
+        int32_t ds = m[0] * dirs[d][0] + m[1] * dirs[d][1], dt = m[2] * dirs[d][0] + m[3] * dirs[d][1];
+        int32_t a = dc_grid_cell(lat, s + ds, t + dt);
+        int32_t b = dc_grid_cell(lat, s + 2 * ds, t + 2 * dt);
+        if (a < 0 || b < 0)
+            continue;
+        const dc_blob *ba = &lat->blobs[lat->nodes[a].blob], *bb = &lat->blobs[lat->nodes[b].blob];
+        int64_t su = (int64_t)ba->u - bb->u, sv = (int64_t)ba->v - bb->v;
+        int32_t j = find_near(lat, ba->u + su, ba->v + sv, vec_len(su, sv) * FILL_TOLERANCE_PCT / 100, ba);
+        if (j >= 0) {
+            lattice_add(lat, j, s, t, &lat->nodes[a]);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 uint32_t dc_grid_lattice_grow(dc_grid_lattice *lat, int32_t seed, const dc_q16 basis[4])
 {
     static const int8_t dirs[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};

@@ -45,6 +45,15 @@ int dc_grid_seed_basis(const dc_grid_lattice *lat, int32_t blob, dc_q16 basis[4]
 /* Grows a new lattice from seed (cleared first); returns its node count. */
 uint32_t dc_grid_lattice_grow(dc_grid_lattice *lat, int32_t seed, const dc_q16 basis[4]);
 
+/* Fills the empty cell (s, t) of the current lattice with the candidate
+ * nearest to where two nodes in a line with it put it, within growth's
+ * tolerance: for the cells of a placed board that growth did not reach.
+ * The lines are the board's axes and diagonals, m d for the unit steps d of
+ * the board's lattice (m: the placement's matrix, grid_place.h; a lattice
+ * grown on a sheared basis has the board's diagonal as an axis). Returns 1
+ * when it filled the cell. */
+int dc_grid_lattice_fill(dc_grid_lattice *lat, int32_t s, int32_t t, const int8_t m[4]);
+
 /* Node index at (s, t), or -1 when empty or outside the window. */
 static inline int32_t dc_grid_cell(const dc_grid_lattice *lat, int32_t s, int32_t t)
 {

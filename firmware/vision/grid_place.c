@@ -99,10 +99,9 @@ static int board_index(const dc_target *tg, int32_t s, int32_t t, int32_t *row, 
 int32_t dc_grid_placed_node(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p,
                             int32_t row, int32_t col)
 {
-    int32_t s, t, rs, rt;
-    board_point(tg, row, col, &s, &t);
-    rotate(p->m, s, t, &rs, &rt);
-    return dc_grid_cell(lat, rs + p->ts, rt + p->tt);
+    int32_t s, t;
+    dc_grid_placed_cell(tg, p, row, col, &s, &t);
+    return dc_grid_cell(lat, s, t);
 }
 
 static int board_covered(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
@@ -201,14 +200,41 @@ int dc_grid_placement_smooth(const dc_grid_lattice *lat, const dc_target *tg, co
     return 1;
 }
 
+/* Every lattice node lands on a board dot under p, and every board row and
+ * every board column holds one at least. An adots board's columns are its
+ * 2 COLS positions along X (2 col + row % 2), not its col indices: a lattice
+ * missing the last dot of every odd row reaches every col index, yet an
+ * even-row board seen without it is turned onto itself by a half turn. */
+static int placement_covers(const dc_grid_lattice *lat, const dc_target *tg, const dc_grid_placement *p)
+{
+    uint8_t row_hit[DC_TARGET_MAX_SIDE] = {0}, x_hit[2 * DC_TARGET_MAX_SIDE] = {0};
+    int32_t adots = tg->kind == DC_GRID_ASYMMETRIC;
+    int32_t rows = 0, xs = 0;
+    for (uint32_t i = 0; i < lat->node_count; i++) {
+        int32_t s, t, row, col;
+        unrotate(p->m, lat->nodes[i].s - p->ts, lat->nodes[i].t - p->tt, &s, &t);
+        if (!board_index(tg, s, t, &row, &col))
+            return 0;
+        int32_t x = adots ? 2 * col + (row & 1) : col;
+        rows += !row_hit[row];
+        xs += !x_hit[x];
+        row_hit[row] = x_hit[x] = 1;
+    }
+    return rows == tg->rows && xs == (adots ? 2 : 1) * tg->cols;
+}
+
+enum { PLACE_FULL, PLACE_INSIDE, PLACE_COVERING };
+
 /* The placements, over every rotation, that pass the smoothness check and
- * either give every board dot a node (full) or put every lattice node on the
- * board; writes the first cap and returns how many passed. A full placement
- * keeps the board's box inside the lattice's, a partial one the lattice's
- * inside the board's: the same translation bounds, swapped. */
-static uint32_t find_placements(const dc_grid_lattice *lat, const dc_target *tg, int full, dc_grid_placement *out,
+ * give every board dot a node (full), put every lattice node on the board
+ * (inside), or also reach every board row and column (covering); writes the
+ * first cap and returns how many passed. A full placement keeps the board's
+ * box inside the lattice's, the others the lattice's inside the board's:
+ * the same translation bounds, swapped. */
+static uint32_t find_placements(const dc_grid_lattice *lat, const dc_target *tg, int mode, dc_grid_placement *out,
                                 uint32_t cap)
 {
+    int full = mode == PLACE_FULL;
     uint32_t n = 0;
     for (int32_t rot = 0; rot < MATRIX_COUNT; rot++) {
         int32_t smin, smax, tmin, tmax;
@@ -224,7 +250,9 @@ static uint32_t find_placements(const dc_grid_lattice *lat, const dc_target *tg,
         for (int32_t ts = s_lo; ts <= s_hi; ts++)
             for (int32_t tt = t_lo; tt <= t_hi; tt++) {
                 dc_grid_placement p = {rot, ts, tt};
-                int fits = full ? board_covered(lat, tg, &p) : dc_grid_placement_inside(lat, tg, &p);
+                int fits = full                      ? board_covered(lat, tg, &p)
+                           : mode == PLACE_COVERING ? placement_covers(lat, tg, &p)
+                                                    : dc_grid_placement_inside(lat, tg, &p);
                 if (fits && dc_grid_placement_smooth(lat, tg, &p)) {
                     if (n < cap)
                         out[n] = p;
@@ -238,12 +266,28 @@ static uint32_t find_placements(const dc_grid_lattice *lat, const dc_target *tg,
 uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
                                       uint32_t cap)
 {
-    uint32_t n = find_placements(lat, tg, 1, out, cap);
+    uint32_t n = find_placements(lat, tg, PLACE_FULL, out, cap);
     return n < cap ? n : cap;
 }
 
 uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
                                          uint32_t cap)
 {
-    return find_placements(lat, tg, 0, out, cap);
+    return find_placements(lat, tg, PLACE_INSIDE, out, cap);
+}
+
+uint32_t dc_grid_find_covering_placements(const dc_grid_lattice *lat, const dc_target *tg,
+                                          dc_grid_placement *out, uint32_t cap)
+{
+    return find_placements(lat, tg, PLACE_COVERING, out, cap);
+}
+
+void dc_grid_placed_cell(const dc_target *tg, const dc_grid_placement *p, int32_t row, int32_t col, int32_t *s,
+                         int32_t *t)
+{
+    int32_t bs, bt;
+    board_point(tg, row, col, &bs, &bt);
+    rotate(p->m, bs, bt, s, t);
+    *s += p->ts;
+    *t += p->tt;
 }

@@ -35,6 +35,18 @@ uint32_t dc_grid_find_full_placements(const dc_grid_lattice *lat, const dc_targe
 uint32_t dc_grid_find_partial_placements(const dc_grid_lattice *lat, const dc_target *tg, dc_grid_placement *out,
                                          uint32_t cap);
 
+/* Placements that put every lattice node on a board dot, reach every board
+ * row and every board column, and pass the smoothness check; writes up to
+ * cap, returns how many exist. Reaching every row and column leaves each
+ * matrix one translation at most (the lattice cannot slide on the board),
+ * so two of them differ by a rotation: the board's own symmetry, or none. */
+uint32_t dc_grid_find_covering_placements(const dc_grid_lattice *lat, const dc_target *tg,
+                                          dc_grid_placement *out, uint32_t cap);
+
+/* The lattice cell (s, t) of board dot (row, col) under p. */
+void dc_grid_placed_cell(const dc_target *tg, const dc_grid_placement *p, int32_t row, int32_t col, int32_t *s,
+                         int32_t *t);
+
 /* The board dot (row, col) that lattice cell (s, t) holds under p: 1, or
  * 0 when the cell is off the board. */
 int dc_grid_placed_board(const dc_target *tg, const dc_grid_placement *p, int32_t s, int32_t t, int32_t *row,
