@@ -68,8 +68,11 @@ def board_points(target: str) -> np.ndarray:
     return np.array([(x, y, 0.0) for _, _, x, y in _native.target_object_points(target)])
 
 
-def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
-    """count views with the whole board inside the frame (with a margin)."""
+def make_views(
+    width: int, height: int, count: int, seed: int, targets: tuple[tuple[str, float], ...] = TARGETS
+) -> list[View]:
+    """count views with the whole board inside the frame (with a margin), of the
+    targets (spec, dot radius mm) in turn."""
     rng = np.random.default_rng(seed)
     camera = camera_for(width, height)
     views: list[View] = []
@@ -78,7 +81,7 @@ def make_views(width: int, height: int, count: int, seed: int) -> list[View]:
         attempts += 1
         if attempts > 200 * count:
             raise RuntimeError("cannot place boards in view")
-        spec, radius_mm = TARGETS[len(views) % len(TARGETS)]
+        spec, radius_mm = targets[len(views) % len(targets)]
         pts = board_points(spec)
         # the largest radius at which this board still fits the frame
         extent = pts.max(axis=0) - pts.min(axis=0) + 2 * radius_mm
