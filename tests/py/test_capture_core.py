@@ -124,3 +124,81 @@ def test_feed_says_whether_the_board_was_a_part(status: int) -> None:
     msg = frame(board_at(0.0), 0)
     msg.fields["status"] = status
     assert coded.feed(msg).partial == (status == DetectStatus.PARTIAL)
+
+
+# ---- still spells judged on the dots two frames share ----
+
+
+def _without(dots: dict[str, np.ndarray], lost: list[tuple[int, int]]) -> dict[str, np.ndarray]:
+    keep = np.ones(len(dots["u"]), dtype=bool)
+    for r, c in lost:
+        keep &= ~((dots["row"] == r) & (dots["col"] == c))
+    return {k: v[keep] for k, v in dots.items()}
+
+
+def _part(dots: dict[str, np.ndarray], frame_id: int) -> Message:
+    msg = frame(dots, frame_id)
+    if len(dots["u"]) < COLS * ROWS:
+        msg.fields["status"] = DetectStatus.PARTIAL
+    return msg
+
+
+def test_a_dot_flickering_at_the_border_does_not_restart_the_still_spell() -> None:
+    board = board_at(0.0)
+    # the corner dot (6, 8) is found in every other frame only, as a dot at the border is
+    frames = [board if k % 2 == 0 else _without(board, [(ROWS - 1, COLS - 1)]) for k in range(8)]
+    auto = AutoCapture(TARGET, W, H, average_frames=6)
+    steps = [auto.feed(_part(d, k)).step for k, d in enumerate(frames)]
+    assert steps == [Step.MOVED, Step.CAPTURED] + [Step.AVERAGED] * 4 + [Step.STILL] * 2
+    (view,) = auto.views
+    assert view.frames == 6 and len(view.dots["u"]) == COLS * ROWS  # the flickering dot kept
+    # two dots lost in turn, and the board held: still one spell
+    turns = [_without(board, [(0, k % 3)]) for k in range(4)]
+    other = AutoCapture(TARGET, W, H, average_frames=4)
+    assert [other.feed(_part(d, k)).step for k, d in enumerate(turns)] == [
+        Step.MOVED,
+        Step.CAPTURED,
+        Step.AVERAGED,
+        Step.AVERAGED,
+    ]
+
+
+def test_each_dot_is_the_mean_of_the_frames_that_have_it() -> None:
+    board = board_at(0.0)
+    frames = []
+    for k in range(4):
+        d = {key: v.copy() for key, v in board.items()}
+        d["u"] = d["u"] + 0.1 * k  # a still board's noise: 0, 0.1, 0.2, 0.3 px
+        frames.append(d if k in (0, 3) else _without(d, [(0, 0)]))
+    auto = AutoCapture(TARGET, W, H, average_frames=4)
+    for k, d in enumerate(frames):
+        auto.feed(_part(d, k))
+    dots = auto.views[0].dots
+    first = int(np.flatnonzero((dots["row"] == 0) & (dots["col"] == 0))[0])
+    other = int(np.flatnonzero((dots["row"] == 3) & (dots["col"] == 4))[0])
+    assert dots["u"][first] == pytest.approx(board["u"][0] + 0.15)  # frames 0 and 3
+    assert dots["u"][other] == pytest.approx(board["u"][other] + 0.15)  # all four
+    assert list(zip(dots["row"], dots["col"], strict=True)) == sorted(
+        zip(board["row"], board["col"], strict=True)
+    )
+
+
+def test_a_board_that_moves_while_a_dot_flickers_is_not_still() -> None:
+    auto = AutoCapture(TARGET, W, H, average_frames=1)
+    steps = []
+    for k in range(4):
+        d = board_at(2.0 * k)  # 2 px a frame, over still_px
+        steps.append(auto.feed(_part(d if k % 2 else _without(d, [(0, 0)]), k)).step)
+    assert steps == [Step.MOVED] * 4 and not auto.views
+
+
+def test_frames_that_share_too_few_dots_are_not_one_spell() -> None:
+    # two parts of a coded board at the same place share 3 dots: not enough to tell it held
+    board = board_at(0.0)
+    top = _without(board, [(r, c) for r in range(3, ROWS) for c in range(COLS)])
+    lower = _without(
+        board, [(r, c) for r in range(0, 2) for c in range(COLS)] + [(2, c) for c in range(3, COLS)]
+    )
+    coded = AutoCapture("dots:9x7:20:d8:coded", W, H, average_frames=1)
+    steps = [coded.feed(_part(d, k)).step for k, d in enumerate((top, lower, top, lower))]
+    assert steps == [Step.MOVED] * 4 and not coded.views

@@ -14,10 +14,13 @@ matter (blobs.h)."""
 from __future__ import annotations
 
 import functools
+import json
 from collections.abc import Callable
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
+from PIL import Image
 
 import solver_synth as ss
 from detect_views import board_symmetries, make_views, match_to_truth, render
@@ -25,6 +28,7 @@ from dotcal import _native
 from dotcal.calibration.detect import detection_to_view
 from dotcal.calibration.uncertainty import model_uncertainty
 from dotcal.camera import model_difference
+from dotcal.cli import main
 
 #: kind -> (spec, dot radius mm): each rule that orients a plain board.
 KINDS = {
@@ -235,3 +239,27 @@ def test_a_solve_with_partial_views_is_as_accurate() -> None:
     # and so is the same set solved whole, for comparison
     w = model_difference(cam, whole["camera"])
     assert w.rms_rotation_compensated_px <= 0.025 and w.rms_px <= 0.07
+
+
+def test_the_cli_uses_a_view_whose_corner_dot_is_lost(tmp_path) -> None:
+    """`dotcal detect` and `dotcal calibrate --images` ask for parts on a plain board too:
+    a view whose corner dot is lost is found (partial) and solved, not dropped."""
+    rig, views, _ = ss.rendered_detections("wide_angle")
+    paths = []
+    for k, v in enumerate(views):
+        image = paint(v.image, v.truth, {(0, 0)}, glare=False) if k == 0 else v.image
+        paths.append(tmp_path / f"view{k:02d}.png")
+        Image.fromarray(image).save(paths[-1])
+    res = CliRunner().invoke(main, ["detect", "--target", rig.target, "--json", str(paths[0])])
+    assert res.exit_code == 0, res.output
+    record = json.loads(res.output)["images"][0]
+    assert record["found"] and record["partial"] and len(record["dots"]) == 62
+    assert (0, 0) not in {(d["row"], d["col"]) for d in record["dots"]}
+    res = CliRunner().invoke(
+        main, ["calibrate", "--images", *map(str, paths), "--target", rig.target, "--json"]
+    )
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert [v["used"] for v in out["views"]] == [True] * 20 and out["views"][0]["dots"] == 62
+    d = model_difference(rig.camera.to_dict(), out["camera"])
+    assert d.rms_rotation_compensated_px <= 0.025 and d.rms_px <= 0.07

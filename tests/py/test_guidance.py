@@ -223,7 +223,7 @@ def test_a_corner_is_covered_only_by_dots_inside_it() -> None:
     assert image_corner_counts([into.dots], W, H)["bottom-right"] > 0
 
 
-def test_a_coded_board_takes_partial_views_and_their_corners() -> None:
+def test_partial_views_are_taken_and_a_coded_board_runs_off_the_image() -> None:
     coded = "dots:9x7:20:d8:coded"
     auto = AutoCapture(coded, W, H, average_frames=1)
     assert auto.partial
@@ -241,11 +241,14 @@ def test_a_coded_board_takes_partial_views_and_their_corners() -> None:
     centre = make_view(rect(300, 200, 500, 400))
     seen = Coverage.of([centre.dots], [got.quad], W, H)
     assert "let the board run off the image" in next_hint(seen, partial=True)
-    # A whole-board target never takes a partial frame.
-    whole = AutoCapture(TARGET, W, H, average_frames=1)
-    assert not whole.partial
-    steps = [whole.feed(_frame(view, DetectStatus.PARTIAL, k, part)).step for k in range(3)]
-    assert steps == [Step.NO_BOARD] * 3 and not whole.views
+    # A plain board takes the camera's parts too (a few dots lost, placed unambiguously:
+    # grid.h), but it does not run off the image: its guidance asks for the whole board.
+    plain = AutoCapture(TARGET, W, H, average_frames=1)
+    assert plain.partial and not plain.coded and auto.coded
+    corner_lost = (view.dots["row"] + view.dots["col"]) > 0
+    steps = [plain.feed(_frame(view, DetectStatus.PARTIAL, k, corner_lost)).step for k in range(2)]
+    assert steps == [Step.MOVED, Step.CAPTURED] and len(plain.views[0].dots["u"]) == int(corner_lost.sum())
+    assert "as far in as the whole board stays in view" in next_hint(seen, partial=plain.coded)
 
 
 def test_a_part_seen_as_a_diamond_has_four_distinct_corners() -> None:

@@ -135,7 +135,7 @@ class _Stream:
         pass
 
     def start_stream(self, mode: str = "free_run", *, partial: bool = False) -> int:
-        assert not partial, "a whole-board target asks for whole views only"
+        assert partial, "the camera's parts of a plain board are views too (placed unambiguously)"
         return 15000
 
     def stop_stream(self) -> None:

@@ -54,17 +54,19 @@ def detection_weights(detection: dict[str, Any]) -> np.ndarray:
     return np.maximum(edge, 1.0) * np.maximum(contrast, 1.0) ** 2
 
 
-def allows_partial(target: str) -> bool:
-    """A coded board's part-views carry their true (row, col): they are views like any other."""
-    return bool(_native.parse_target(target)["coded"])
+#: Partial views are asked for on every board: the detector reports one only where its
+#: place on the board is unambiguous (a coded board's part read by its code; a plain board
+#: with a few dots missing whose lattice still reaches every row and column, oriented by its
+#: own rule; a marker board's part that holds the marker), and each dot then carries its
+#: true (row, col), so it is a view like any other.
+ALLOW_PARTIAL = True
 
 
 def detect_images(paths: Sequence[str | Path], target: str, polarity: str = "any") -> list[Detection]:
-    partial = allows_partial(target)
     out = []
     for path in paths:
         image = load_grey(path)
-        det = _native.detect(image, target, polarity=polarity, allow_partial=partial)
+        det = _native.detect(image, target, polarity=polarity, allow_partial=ALLOW_PARTIAL)
         height, width = image.shape[:2]
         found = det["status"] in ("found", "partial")
         view = detection_to_view(det) if found else None
@@ -91,7 +93,7 @@ def detect_file(path: str, target: str, polarity: str) -> dict[str, Any]:
         return record
     record["height"], record["width"] = (int(n) for n in grey.shape)
     try:
-        result = _native.detect(grey, target, polarity=polarity, allow_partial=allows_partial(target))
+        result = _native.detect(grey, target, polarity=polarity, allow_partial=ALLOW_PARTIAL)
     except ValueError as exc:  # e.g. a frame over the detector's size limit
         record["error"] = f"{path}: {exc}"
         return record

@@ -61,7 +61,8 @@ def _print_table(console: Console, record: dict[str, Any]) -> None:
     "as_json",
     is_flag=True,
     help='Print one JSON document {"images": [...]} instead of tables: per image the file, size, '
-    "found, partial (a coded board seen in part), detect_ms and the dots (u, v, major, minor in px, "
+    "found, partial (part of the board: a coded board's part, or a board with a few dots missing, "
+    "placed unambiguously), detect_ms and the dots (u, v, major, minor in px, "
     "angle_deg in degrees), or the error.",
 )
 @click.option(

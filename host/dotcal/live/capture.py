@@ -9,15 +9,19 @@ image positions of its corner dots, dotcal.live.coverage) lies within
 `duplicate_frac` of the image diagonal of an already captured view's quad is a
 near-duplicate and is rejected.
 
-A coded board (`...:coded`) is located from any part of it, so its views may
-be partial (the camera's PARTIAL status: at least 20 dots, spanning 4 pitches
-both ways): the board can run off the image and put dots into the image corners.
+A view may be partial (the camera's PARTIAL status): a coded board (`...:coded`)
+is located from any part of it (at least 20 dots, spanning 4 pitches both
+ways), so the board can run off the image and put dots into the image corners;
+a plain board is located with a few dots missing (under a clip, in glare, cut
+by the frame) when its placement on the board is unambiguous (grid.h).
 
 A captured view keeps averaging the frames of its still spell (up to
 `average_frames`, all within `still_px` of the spell's first frame): the
 board has not moved, so the mean of N detections has 1/sqrt(N) of one
 frame's noise. A board that drifts slowly ends the spell rather than being
-smeared into the mean.
+smeared into the mean. Stillness is judged on the dots two frames share, so a
+dot that flickers in and out (at the border, in glare) does not end the spell;
+each dot of the view is the mean of the spell's frames that have it.
 
 `AutoCapture.feed` takes one frame and says what it did with it (Fed); the views'
 Coverage is made again only when a view is added, averaged or deleted. `feed_stream`
@@ -60,7 +64,7 @@ class LiveView:
 class Step(StrEnum):
     """What AutoCapture.feed did with a frame."""
 
-    NO_BOARD = "no board"  # no view in it: no board, or a part of a board that is not coded
+    NO_BOARD = "no board"  # no view in it: no board, or a part the camera could not place
     MOVED = "moved"  # the board moved (or was just found): a still spell starts
     STILL = "still"  # held still, not a view yet (or the views are full)
     DUPLICATE = "duplicate"  # held still in a pose already captured
@@ -70,8 +74,8 @@ class Step(StrEnum):
 
 @dataclass(frozen=True)
 class Fed:
-    """The outcome of one frame: the step, whether the board in it is a part of a coded
-    board (PARTIAL), and the view it made or averaged into."""
+    """The outcome of one frame: the step, whether the board in it is a part (PARTIAL: a
+    coded board's, or a board with a few dots lost), and the view it made or averaged into."""
 
     step: Step
     partial: bool = False
@@ -117,7 +121,9 @@ class AutoCapture:
         t = _native.parse_target(target)
         self.cols, self.rows = int(t["cols"]), int(t["rows"])
         self.count = self.cols * self.rows
-        self.partial = bool(t.get("coded"))  # a coded board's partial views are views
+        # a coded board runs off the image; any board's partial views are views
+        self.coded = bool(t.get("coded"))
+        self.partial = True
         self.rejected_duplicates = 0
         self._views: list[LiveView] = []
         self.next_number = first_number
@@ -137,7 +143,7 @@ class AutoCapture:
         return self._open
 
     def usable(self, fields: dict[str, Any]) -> bool:
-        """Whether a DOTS frame holds a view: the whole board, or part of a coded one."""
+        """Whether a DOTS frame holds a view: the whole board, or a part the camera placed."""
         status, n = fields.get("status"), len(fields.get("dots") or [])
         if status == DetectStatus.FOUND:
             return n == self.count
@@ -152,7 +158,7 @@ class AutoCapture:
         partial = f.get("status") == DetectStatus.PARTIAL
         dots = view_arrays(f["dots"])
         prev, self._previous = self._previous, dots
-        if prev is None or not self._same_dots(prev, dots) or self._moved(prev, dots) > self.still_px:
+        if prev is None or self._moved(prev, dots) > self.still_px:
             self._end_spell()
             self._spell, self._still_run = [dots], 1
         elif self._moved(self._spell[0], dots) > self.still_px:  # a slow drift
@@ -186,7 +192,7 @@ class AutoCapture:
     def _absorb(self) -> LiveView:
         """Averages the spell into the open (newest) view; closes it when full."""
         spell = self._spell[: self.average_frames]
-        dots = {k: np.mean([d[k] for d in spell], axis=0) for k in VIEW_KEYS}
+        dots = _mean_dots(spell)
         view = replace(self._views[-1], dots=dots, quad=board_quad(dots), frames=len(spell))
         self._views[-1] = view
         self._open = len(spell) < self.average_frames
@@ -228,12 +234,35 @@ class AutoCapture:
         self._open, self._spell, self._still_run = False, [], 0
 
     @staticmethod
-    def _same_dots(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
-        return bool(np.array_equal(a["row"], b["row"]) and np.array_equal(a["col"], b["col"]))
-
-    @staticmethod
     def _moved(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
-        return float(np.max(np.hypot(b["u"] - a["u"], b["v"] - a["v"])))
+        """How far the dots two frames share moved (px); infinite when they share too
+        few to tell (fewer than SHARED_MIN, or than half the larger frame's dots)."""
+        _, ia, ib = np.intersect1d(_dot_keys(a), _dot_keys(b), return_indices=True)
+        if len(ia) < max(SHARED_MIN, (max(len(a["u"]), len(b["u"])) + 1) // 2):
+            return math.inf
+        return float(np.max(np.hypot(b["u"][ib] - a["u"][ia], b["v"][ib] - a["v"][ia])))
+
+
+#: A still spell needs at least this many dots shared by its frames (a planar board's
+#: pose takes four points).
+SHARED_MIN = 4
+
+
+def _dot_keys(dots: dict[str, np.ndarray]) -> np.ndarray:
+    """One integer per dot from its (row, col): a board side is at most 100 dots."""
+    return np.asarray(dots["row"], dtype=np.int64) * 1000 + np.asarray(dots["col"], dtype=np.int64)
+
+
+def _mean_dots(frames: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Every dot that any of the frames has, each the mean over the frames that have it,
+    in (row, col) order."""
+    keys = [_dot_keys(d) for d in frames]
+    union, where = np.unique(np.concatenate(keys), return_inverse=True)
+    counts = np.bincount(where, minlength=len(union)).astype(float)
+    return {
+        k: np.bincount(where, weights=np.concatenate([d[k] for d in frames]), minlength=len(union)) / counts
+        for k in VIEW_KEYS
+    }
 
 
 #: Called with each frame, what the capture did with it, and the capture.
@@ -343,7 +372,7 @@ def collect_views(
         enough = have and not auto.settling
         # A coded board can reach the image corners, so its coverage includes them.
         cov = auto.coverage
-        covered = cov.bars.sufficient() and (not auto.partial or cov.image_corners_filled())
+        covered = cov.bars.sufficient() and (not auto.coded or cov.image_corners_filled())
         if enough and ((stop_on_coverage and covered) or time.monotonic() - last_new[0] > idle_stop_s):
             return True
         if time.monotonic() > deadline:

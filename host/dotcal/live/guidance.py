@@ -170,7 +170,7 @@ def guidance_for(auto: AutoCapture, fields: dict[str, Any], target_views: int) -
         coverage=auto.coverage,
         sharpness=frame_sharpness(fields),
         found=auto.usable(fields),
-        hint=next_hint(auto.coverage, auto.partial),
+        hint=next_hint(auto.coverage, auto.coded),
     )
 
 

@@ -56,16 +56,17 @@ def view_errors(camera: dict[str, Any], target: str, dots: dict[str, np.ndarray]
 def capture_views(
     session: Session, target: str, width: int, height: int, count: int, timeout_s: float
 ) -> tuple[LiveView, ...]:
-    """The first `count` distinct still views of the stream (partial ones too for a coded
-    board), each the mean of its still spell as a calibration's views are."""
+    """The first `count` distinct still views of the stream (partial ones too: a coded
+    board's parts, a plain board with a few dots lost), each the mean of its still spell as
+    a calibration's views are."""
     try:
         auto = collect_views(
             session, target, count, width=width, height=height, timeout_s=timeout_s, min_views=count
         )
     except TooFewViewsError:
         raise LinkError(
-            f"{session.port}: fewer than {count} still views of the board {target} (whole, or a coded "
-            f"board's part) within {timeout_s:.0f} s (is the board in view, the right target given, "
+            f"{session.port}: fewer than {count} still views of the board {target} (whole, or a part "
+            f"the camera placed) within {timeout_s:.0f} s (is the board in view, the right target given, "
             "and held still?)"
         ) from None
     return auto.views
