@@ -36,7 +36,7 @@ define run_linux_tests
 endef
 
 .PHONY: help deps deps-arm64 deps-trixie root-trixie test-trixie build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
-        firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-station bench-db clean fuzz fuzz-replay
+        firmware demo bench-detect bench-border bench-solve bench-coded bench-render bench-emu bench-station bench-db clean fuzz fuzz-replay
 
 help:
 	@echo "make demo          build everything and run the main job on the emulator"
@@ -53,6 +53,7 @@ help:
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
+	@echo "make bench-border  dots 0.5-6 px from the frame's edge, and cut by it: found, measured, against OpenCV"
 	@echo "make bench-solve   solver speed/accuracy against cv2.calibrateCamera, and the information limit (Cramér-Rao bound)"
 	@echo "make bench-coded   the coded board's whole-image rig: model error with and without its partial views"
 	@echo "make bench-render  ground-truth renderer speed and accuracy against OpenCV drawing"
@@ -175,6 +176,9 @@ demo: build
 
 bench-detect: build
 	$(VPY) tests/bench/bench_detect.py
+
+bench-border: build
+	$(VPY) tests/bench/bench_border.py
 
 bench-solve: build
 	$(VPY) tests/bench/bench_solve.py

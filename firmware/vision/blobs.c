@@ -23,6 +23,11 @@
 #define ALL_SECTORS 0xFFFFu
 #define SMALL_CONTOUR_POINTS 48
 #define WIDE_KERNEL_MIN_PX 10 /* narrower contours use the 5-tap subpixel kernels */
+/* Share of a contour's pixels that must be measured (their kernels inside
+ * the frame) for a fit: a whole dot 0.5 px from the frame keeps about two
+ * thirds (radius 8 px, 9-tap kernels), and an arc shorter than half the
+ * outline leaves the centre loosely held. */
+#define MIN_MEASURED_PERCENT 50
 /* Mean bend per px^2 above which (flatter peaks: a magnitude profile wider
  * than sigma ~1.9 px, i.e. image blur over ~1.15 px) two-step samples
  * locate the edge better: the crossover measured on the benchmark renders (tests/bench/bench_detect.py)
@@ -104,10 +109,11 @@ static void sample_ellipse(const dc_image *img, const dc_ellipse *e, dc_q30 c, d
     acc->count++;
 }
 
-/* Mean grey in a ring just outside the edge's blur minus the mean grey
- * inside (the centre and half-way out); > 0 for a dark dot. */
-static int32_t ellipse_contrast(const dc_image *img, const dc_ellipse *e)
+/* Mean grey in a ring just outside the edge's blur (*outside) minus the
+ * mean grey inside (the centre and half-way out); > 0 for a dark dot. */
+static int32_t ellipse_contrast(const dc_image *img, const dc_ellipse *e, int32_t *outside)
 {
+    *outside = 0;
     dc_q30 c, s;
     dc_cos_sin_q30(e->angle_deg, &c, &s);
     grey_mean in = {0, 0}, out = {0, 0};
@@ -126,6 +132,7 @@ static int32_t ellipse_contrast(const dc_image *img, const dc_ellipse *e)
     if (in.count == 0 || out.count == 0)
         return 0;
     int64_t mean_in = in.sum / in.count, mean_out = out.sum / out.count;
+    *outside = (int32_t)mean_out;
     return (int32_t)(mean_out - mean_in);
 }
 
@@ -136,13 +143,6 @@ typedef struct {
     dc_polarity polarity;
     dc_blob_stats *stats;
 } blob_context;
-
-static int touches_margin(const blob_context *ctx, const dc_contour *ct)
-{
-    const int32_t m = DC_CANNY_MARGIN;
-    return ct->min_x <= m || ct->min_y <= m || ct->max_x >= ctx->img->width - 1 - m ||
-           ct->max_y >= ctx->img->height - 1 - m;
-}
 
 /* Whether a contour goes all round a centre, given the sectors (sector16)
  * its points fall in: 1 closed, 0 open. A small contour has too few points
@@ -155,26 +155,73 @@ static int closed(const dc_contour *ct, uint32_t sectors)
     return sectors == (small ? 0x5555u : ALL_SECTORS);
 }
 
+/* Lines from the frame's outermost pixels (line 0, which never holds an
+ * edge) within which a contour is looked at for a cut: the gradient of the
+ * first DC_SOBEL_MARGIN lines reads replicated pixels (sobel.h), so there an
+ * outline that runs out of the frame may fade before line 1. */
+#define CUT_LINES 3
+
+/* Distance of pixel (x, y) from the nearest outermost line of the frame. */
+static int32_t border_distance(const blob_context *ctx, int32_t x, int32_t y)
+{
+    int32_t dx = x < ctx->img->width - 1 - x ? x : ctx->img->width - 1 - x;
+    int32_t dy = y < ctx->img->height - 1 - y ? y : ctx->img->height - 1 - y;
+    return dx < dy ? dx : dy;
+}
+
+/* Whether a contour's pixels on line `at` (x = at when vertical, else
+ * y = at), between lo and hi along it, form one run but for holes of at
+ * most RUN_HOLE px: where a whole outline's tangent point falls half-way
+ * between two pixel lines, noise makes its ridge step between them. The
+ * chord a cut leaves is longer. */
+#define RUN_HOLE 2
+#define RUN_SPAN_MAX 256
+static int one_run(const dc_contour *ct, const uint32_t *pixels, int vertical, int32_t at, int32_t lo, int32_t hi)
+{
+    if (hi - lo >= RUN_SPAN_MAX)
+        return 0;
+    uint32_t on[RUN_SPAN_MAX / 32] = {0};
+    for (uint32_t i = 0; i < ct->count; i++) {
+        int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+        if ((vertical ? x : y) == at) {
+            int32_t k = (vertical ? y : x) - lo;
+            on[k >> 5] |= 1u << (k & 31);
+        }
+    }
+    int32_t hole = 0;
+    for (int32_t k = 0; k <= hi - lo; k++) {
+        hole = on[k >> 5] & (1u << (k & 31)) ? 0 : hole + 1;
+        if (hole > RUN_HOLE)
+            return 0;
+    }
+    return 1;
+}
+
 /* Dots cut by the frame's edge are dropped: their centre cannot be
- * measured. Canny keeps no edge closer than DC_CANNY_MARGIN px to a border
- * (its blur and sobel support, and the 9-tap gradient subpixel.h recomputes
- * at a neighbour pixel), so an outline that passes there loses that arc.
- * Its edge ridge is 8-connected, so where it enters and leaves the band it
- * crosses the first allowed line of pixels, at two places with the missing
- * arc's chord between them. An outline that only reaches that line (its
- * extreme in it) meets it in one unbroken run and has lost nothing. So a
- * contour is cut when its pixels on a border's first allowed line do not
- * form one run; a cut shallower than a pixel can look like a run, and moves
- * the centre by far less. (The fitted ellipse is no guide: on a distorted
- * dot it can overshoot the outline by a pixel or two.) */
+ * measured. A whole outline near the frame leaves a closed edge ring (canny
+ * finds edges to line 1, canny.h). One that runs out of the frame leaves an
+ * arc: at each place where it meets the frame the ridge either ends (an end
+ * pixel, with one neighbour or none in the 8-connected ring) or runs on to
+ * the frame's first usable line and crosses it, leaving that line's pixels
+ * in two runs with the missing arc's chord between them. So a contour near
+ * the frame is cut when it has an end pixel within CUT_LINES of the frame,
+ * or when its pixels on its extreme line on a side that close do not form
+ * one run (one_run). A whole outline only touches its extreme line, in one
+ * run around its tangent point. A cut shallower than about half a pixel
+ * can look whole, and moves the centre by far less. (The fitted ellipse is
+ * no guide: on a distorted dot it can overshoot the outline by a pixel or
+ * two.) */
 static int cut_by_border(const blob_context *ctx, const dc_contour *ct, const uint32_t *pixels)
 {
-    if (!touches_margin(ctx, ct))
+    const int32_t w = ctx->img->width, h = ctx->img->height;
+    /* each side's extreme line and its distance from the outermost line */
+    const int32_t at[4] = {ct->min_x, ct->max_x, ct->min_y, ct->max_y};
+    const int32_t dist[4] = {ct->min_x, w - 1 - ct->max_x, ct->min_y, h - 1 - ct->max_y};
+    if (dist[0] > CUT_LINES && dist[1] > CUT_LINES && dist[2] > CUT_LINES && dist[3] > CUT_LINES)
         return 0;
-    const int32_t m = DC_CANNY_MARGIN;
-    /* the lines x = m, x = w-1-m (runs along y) and y = m, y = h-1-m (along x) */
-    const int32_t at[4] = {m, ctx->img->width - 1 - m, m, ctx->img->height - 1 - m};
     for (int side = 0; side < 4; side++) {
+        if (dist[side] > CUT_LINES)
+            continue;
         int32_t lo = INT32_MAX, hi = INT32_MIN, n = 0;
         for (uint32_t i = 0; i < ct->count; i++) {
             int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
@@ -185,8 +232,53 @@ static int cut_by_border(const blob_context *ctx, const dc_contour *ct, const ui
             hi = along > hi ? along : hi;
             n++;
         }
-        if (n > 0 && hi - lo + 1 != n)
+        if (n > 0 && hi - lo + 1 != n && !one_run(ct, pixels, side < 2, at[side], lo, hi))
             return 1;
+    }
+    /* End pixels: the map's strong neighbours of a pixel are all in its
+     * own (8-connected) contour. */
+    for (uint32_t i = 0; i < ct->count; i++) {
+        int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+        if (border_distance(ctx, x, y) > CUT_LINES)
+            continue;
+        const uint8_t *e = ctx->edges + (size_t)y * (size_t)w + (size_t)x;
+        int neighbours = 0;
+        for (int32_t dy = -1; dy <= 1; dy++)
+            for (int32_t dx = -1; dx <= 1; dx++)
+                neighbours += (dx || dy) && (e[dy * w + dx] & DC_EDGE_CLASS_MASK) == DC_EDGE_STRONG;
+        if (neighbours < 2)
+            return 1;
+    }
+    return 0;
+}
+
+/* Whether a contour on the frame's first usable line (line 1) has an
+ * outline that passes the centre of the outermost pixel beside it: that
+ * pixel's grey is more than REACH_SIXTEENTHS / 16 of the way from the grey
+ * outside the dot to the grey inside (outside - contrast, ellipse_contrast).
+ * A whole outline half a pixel from the frame's edge runs through that
+ * centre and, curving away, covers a little less than half of the pixel;
+ * one the frame cuts covers more. The ring then still closes along line 1
+ * (canny.h), so this is the only sign of such a cut. */
+#define REACH_SIXTEENTHS 9
+static int reaches_outermost_pixel(const blob_context *ctx, const dc_contour *ct, const uint32_t *pixels,
+                                   int32_t outside, int32_t contrast)
+{
+    const int32_t w = ctx->img->width, h = ctx->img->height;
+    if (ct->min_x > 1 && ct->min_y > 1 && ct->max_x < w - 2 && ct->max_y < h - 2)
+        return 0;
+    const int32_t sign = contrast < 0 ? -1 : 1, c = sign * contrast;
+    for (uint32_t i = 0; i < ct->count; i++) {
+        int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
+        int32_t outer[4][2] = {{0, y}, {w - 1, y}, {x, 0}, {x, h - 1}};
+        int on[4] = {x == 1, x == w - 2, y == 1, y == h - 2};
+        for (int side = 0; side < 4; side++) {
+            if (!on[side])
+                continue;
+            int32_t towards = sign * (outside - dc_image_at(ctx->img, outer[side][0], outer[side][1]));
+            if (16 * towards > REACH_SIXTEENTHS * c)
+                return 1;
+        }
     }
     return 0;
 }
@@ -209,24 +301,31 @@ static int reject_polarity(blob_context *ctx)
     return 0;
 }
 
-/* The subpixel points of a contour; returns the mean bend of the magnitude
- * peaks per px^2 (Q16, dc_edge_point.bend), which measures the edge's blur. */
+/* The subpixel points of a contour's pixels whose kernels at this scale
+ * fit in the frame (dc_subpixel_fits), packed into pts[0 .. *n); the rest,
+ * next to the frame's edge, would be measured from pixels it does not hold.
+ * Returns the mean bend of the magnitude peaks per px^2 (Q16,
+ * dc_edge_point.bend), which measures the edge's blur. */
 static int32_t subpixel_points(const blob_context *ctx, const dc_contour *ct, const uint32_t *pixels,
-                               dc_subpixel_scale scale, dc_edge_point *pts)
+                               dc_subpixel_scale scale, dc_edge_point *pts, uint32_t *n)
 {
-    size_t w = (size_t)ctx->img->width;
+    const int32_t w = ctx->img->width, h = ctx->img->height;
     int64_t bend = 0;
-    uint32_t bent = 0;
+    uint32_t bent = 0, kept = 0;
     for (uint32_t i = 0; i < ct->count; i++) {
         int32_t x = dc_contour_x(pixels[i]), y = dc_contour_y(pixels[i]);
-        uint32_t dir = (ctx->edges[(size_t)y * w + (size_t)x] & DC_EDGE_DIR_MASK) >> DC_EDGE_DIR_SHIFT;
-        dc_subpixel_edge(ctx->img, x, y, dir, scale, &pts[i]);
-        if (pts[i].bend < 0) {
+        if (!dc_subpixel_fits(w, h, x, y, scale))
+            continue;
+        uint32_t dir = (ctx->edges[(size_t)y * (size_t)w + (size_t)x] & DC_EDGE_DIR_MASK) >> DC_EDGE_DIR_SHIFT;
+        dc_edge_point *p = &pts[kept++];
+        dc_subpixel_edge(ctx->img, x, y, dir, scale, p);
+        if (p->bend < 0) {
             /* diagonal steps are sqrt(2) px: twice the bend of an axis step */
-            bend += dir == DC_DIR_DIAG || dir == DC_DIR_ANTI ? pts[i].bend / 2 : pts[i].bend;
+            bend += dir == DC_DIR_DIAG || dir == DC_DIR_ANTI ? p->bend / 2 : p->bend;
             bent++;
         }
     }
+    *n = kept;
     return bent ? (int32_t)(bend / bent) : 0;
 }
 
@@ -259,10 +358,14 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
         return reject_shape(ctx);
 
     dc_subpixel_scale scale = narrow >= WIDE_KERNEL_MIN_PX ? DC_SUBPIXEL_WIDE : DC_SUBPIXEL_NARROW;
-    if (subpixel_points(ctx, ct, pixels, scale, pts) > BLURRED_BEND_Q16 && scale == DC_SUBPIXEL_WIDE)
-        subpixel_points(ctx, ct, pixels, DC_SUBPIXEL_FAR, pts);
+    uint32_t n;
+    if (subpixel_points(ctx, ct, pixels, scale, pts, &n) > BLURRED_BEND_Q16 && scale == DC_SUBPIXEL_WIDE)
+        subpixel_points(ctx, ct, pixels, DC_SUBPIXEL_FAR, pts, &n); /* the same pixels fit */
+    /* Next to the frame's edge the fit has the rest of the outline: most of it. */
+    if (n * 100 < ct->count * MIN_MEASURED_PERCENT)
+        return reject_shape(ctx);
     dc_ellipse e;
-    if (dc_ellipse_fit(pts, ct->count, &e) != 0)
+    if (dc_ellipse_fit(pts, n, &e) != 0)
         return reject_shape(ctx);
     dc_q16 semi_major = e.major / 2;
     if (semi_major < dc_q16_from_int(ctx->min_radius) || semi_major > dc_q16_from_int(ctx->max_radius))
@@ -277,28 +380,35 @@ static int examine_contour(blob_context *ctx, const dc_contour *ct, const uint32
     /* Closed: edge points all round the centre, and the gradient pointing
      * the same way (out of a dark dot, into a light one) nearly everywhere. */
     uint32_t sectors = 0, outward = 0;
-    for (uint32_t i = 0; i < ct->count; i++) {
+    for (uint32_t i = 0; i < n; i++) {
         int64_t dx = (int64_t)pts[i].x - e.cx, dy = (int64_t)pts[i].y - e.cy;
         sectors |= 1u << sector16(dx, dy);
         outward += dx * pts[i].gx + dy * pts[i].gy > 0;
     }
+    if (n < ct->count) /* the pixels left unmeasured next to the frame's edge close it too */
+        for (uint32_t i = 0; i < ct->count; i++) {
+            int64_t dx = dc_q16_from_int(dc_contour_x(pixels[i])) - e.cx;
+            int64_t dy = dc_q16_from_int(dc_contour_y(pixels[i])) - e.cy;
+            sectors |= 1u << sector16(dx, dy);
+        }
     if (!closed(ct, sectors))
         return reject_shape(ctx);
-    uint32_t inward = ct->count - outward;
+    uint32_t inward = n - outward;
     uint8_t polarity;
-    if (outward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
+    if (outward * 100 >= n * POLARITY_AGREEMENT_PERCENT)
         polarity = DC_POLARITY_DARK;
-    else if (inward * 100 >= ct->count * POLARITY_AGREEMENT_PERCENT)
+    else if (inward * 100 >= n * POLARITY_AGREEMENT_PERCENT)
         polarity = DC_POLARITY_LIGHT;
     else
         return reject_polarity(ctx);
     if (ctx->polarity != DC_POLARITY_ANY && (uint8_t)ctx->polarity != polarity)
         return reject_polarity(ctx);
-    int32_t contrast = ellipse_contrast(ctx->img, &e);
-    if (polarity == DC_POLARITY_LIGHT)
-        contrast = -contrast;
+    int32_t outside, signed_contrast = ellipse_contrast(ctx->img, &e, &outside);
+    int32_t contrast = polarity == DC_POLARITY_LIGHT ? -signed_contrast : signed_contrast;
     if (contrast < MIN_CONTRAST)
         return reject_polarity(ctx);
+    if (reaches_outermost_pixel(ctx, ct, pixels, outside, signed_contrast))
+        return reject_clipped(ctx);
 
     out->u = e.cx;
     out->v = e.cy;

@@ -1,6 +1,8 @@
 /* Dot candidates: every closed edge contour that fits an ellipse, found by
  * blur -> sobel -> canny -> subpixel edges -> contours -> ellipse fit.
- * Integer only; scratch comes from the caller's arena. */
+ * A dot whose outline comes within a pixel of the frame's edge is measured
+ * (from the points whose kernels fit in the frame); one that the frame's
+ * edge cuts never is. Integer only; scratch comes from the caller's arena. */
 #ifndef DC_VISION_BLOBS_H
 #define DC_VISION_BLOBS_H
 
@@ -26,8 +28,8 @@ typedef struct {
     uint16_t contrast;    /* grey-level difference between inside and outside */
     uint16_t edge_points; /* subpixel edge points used by the fit */
     uint8_t polarity;     /* DC_POLARITY_DARK or DC_POLARITY_LIGHT */
-    uint8_t clipped;      /* always 0: a dot the frame's edge cuts, or nearly, is never a
-                           * candidate (dc_blob_stats.rejected_clipped); kept for layout */
+    uint8_t clipped;      /* always 0: a dot the frame's edge cuts is never a candidate
+                           * (dc_blob_stats.rejected_clipped); kept for layout */
 } dc_blob;
 
 typedef struct {
@@ -56,8 +58,8 @@ typedef struct {
     uint32_t contours;          /* connected edge components examined */
     uint32_t rejected_shape;    /* too small/large, open, truncated or not an ellipse */
     uint32_t rejected_polarity; /* mixed or unwanted polarity, or no contrast */
-    uint32_t rejected_clipped;  /* edge contour touching canny's edge-free band along the
-                                 * frame's edge (DC_CANNY_MARGIN, blobs.c): cut, centre not measurable */
+    uint32_t rejected_clipped;  /* edge contour open at the frame's edge, or crossing its first
+                                 * usable line (blobs.c): cut, centre not measurable */
     uint32_t dropped_cap;       /* accepted candidates beyond blobs_cap */
     size_t arena_peak;          /* peak arena bytes of the call, above the arena's use at entry */
 } dc_blob_stats;

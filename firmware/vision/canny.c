@@ -84,7 +84,7 @@ int dc_canny_thresholds_estimate(const dc_image *img, dc_arena *arena, dc_canny_
     out->low2 = MIN_LOW2;
     out->high2 = 4 * MIN_LOW2;
     out->noise2 = 0;
-    if (w < 2 * DC_CANNY_MARGIN + 2 || h < 2 * DC_CANNY_MARGIN + 2)
+    if (w < 5 || h < 5) /* dc_sobel_row's least width */
         return 0;
     size_t mark = dc_arena_mark(arena);
     dc_sobel_scratch scratch;
@@ -229,14 +229,20 @@ int dc_canny_edges(const dc_image *img, const dc_canny_thresholds *th, dc_arena 
     for (int32_t y = 0; y < h; y++)
         if (y < first || y > last)
             memset(edges + (size_t)y * (size_t)w, 0, (size_t)w);
-    if (last < first || w < 2 * DC_CANNY_MARGIN + 1) {
+    if (w < 5 || h < 5) { /* dc_sobel_row's least width */
         memset(edges, 0, (size_t)w * (size_t)h);
         dc_arena_release(arena, mark);
         return 0;
     }
     for (int32_t y = first - 1; y <= last + 1; y++) {
         int slot = y % 3;
-        dc_sobel_row(img, y, &scratch, gx[slot], gy[slot], mag2[slot]);
+        /* The outermost rows (like the columns, sobel.h) have no neighbour
+         * beyond them to be a maximum against: 0 there makes the first
+         * usable line a maximum against the line inside it alone. */
+        if (y == 0 || y == h - 1)
+            memset(mag2[slot], 0, (size_t)w * sizeof(uint32_t));
+        else
+            dc_sobel_row(img, y, &scratch, gx[slot], gy[slot], mag2[slot]);
         int32_t ny = y - 1; /* the row whose three rows are now ready */
         if (ny < first)
             continue;

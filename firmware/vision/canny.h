@@ -47,10 +47,15 @@ static inline size_t dc_canny_active_bytes(int32_t width, int32_t height)
     return (size_t)dc_canny_active_stride(width) * (size_t)(height > 0 ? height : 0);
 }
 
-/* Pixels closer than this to a border never become edges, so that every
- * later neighbour look-up and gradient recomputation (subpixel.h's 9-tap
- * kernels at the neighbours) stays in the frame. */
-#define DC_CANNY_MARGIN 5
+/* The outermost pixel rows and columns never become edges, so that every
+ * later 8-neighbour look-up stays in the frame without bounds checks. Edges
+ * reach the next line in: the gradient there comes from replicated pixels
+ * (sobel.h), and non-maximum suppression compares it with its inner
+ * neighbour alone, so an outline that passes between that line and the
+ * frame's edge still leaves a ridge there. (The subpixel stage recomputes
+ * the gradient with wider kernels and uses a point only where they fit in
+ * the frame: subpixel.h, blobs.c.) */
+#define DC_CANNY_MARGIN 1
 
 typedef struct {
     uint32_t low2;  /* weak edge: squared magnitude above this */
@@ -100,7 +105,7 @@ int dc_canny_edges(const dc_image *img, const dc_canny_thresholds *th, dc_arena 
 /* Promotes every weak pixel 8-connected (through weak pixels) to a strong
  * one. stack is scratch of stack_cap entries; when it overflows, raster
  * sweeps finish the job, so the result never depends on stack_cap. The
- * map's DC_CANNY_MARGIN border must be free of edges; the activity map is
+ * map's outermost rows and columns (DC_CANNY_MARGIN) must be free of edges; the activity map is
  * kept up to date. Returns the number of promoted pixels. */
 uint32_t dc_canny_hysteresis(uint8_t *edges, uint8_t *active, int32_t width, int32_t height, uint32_t *stack,
                              uint32_t stack_cap);

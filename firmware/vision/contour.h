@@ -30,8 +30,9 @@ static inline uint32_t dc_contour_pack(int32_t x, int32_t y) { return (uint32_t)
 static inline int32_t dc_contour_x(uint32_t p) { return (int32_t)(p & 0xFFFFu); }
 static inline int32_t dc_contour_y(uint32_t p) { return (int32_t)(p >> 16); }
 
-/* The map's DC_CANNY_MARGIN border must hold no edges (dc_canny_edges
- * guarantees it), so neighbour look-ups need no bounds checks. */
+/* The map's outermost rows and columns (DC_CANNY_MARGIN) must hold no
+ * edges (dc_canny_edges guarantees it), so neighbour look-ups need no
+ * bounds checks. */
 void dc_contour_scan_init(dc_contour_scan *scan, uint8_t *edges, const uint8_t *active, int32_t width,
                           int32_t height);
 

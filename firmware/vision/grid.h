@@ -43,10 +43,11 @@
  * reading the code confirm (or that continue their rows and columns
  * smoothly from them) are reported.
  *
- * Dots cut by the frame's edge never reach this stage (blobs.h): for the
- * whole-board kinds a board that runs off the frame is therefore PARTIAL at
- * best (with allow_partial; NO_GRID without), and a marker board whose
- * marker is cut cannot be oriented (AMBIGUOUS or NO_GRID).
+ * Dots cut by the frame's edge never reach this stage, whole ones do up to
+ * within a pixel of it (blobs.h): for the whole-board kinds a board that
+ * runs off the frame is therefore PARTIAL at best (with allow_partial;
+ * NO_GRID without), and a marker board whose marker is cut cannot be
+ * oriented (AMBIGUOUS or NO_GRID).
  *
  * Lattice coordinates: symmetric dot (row, col) sits at (s, t) = (col, row);
  * adots dot (row i, col j), board point (x, y) = (2j + i%2, i) in pitch units,

@@ -25,13 +25,32 @@ static inline void vertical_passes(const uint8_t *const rows[5], int32_t n, int1
     }
 }
 
+/* Gradient at column x (1 or w - 2) of the vertical sums s, d, with the
+ * columns past the frame's edge replicated from its outermost one. */
+static void edge_column(const int16_t *s, const int16_t *d, int32_t w, int32_t x, int16_t *gx, int16_t *gy,
+                        uint32_t *mag2)
+{
+    int32_t i[5];
+    for (int32_t k = 0; k < 5; k++) {
+        int32_t c = x - 2 + k;
+        i[k] = c < 0 ? 0 : (c >= w ? w - 1 : c);
+    }
+    int16_t hx = (int16_t)(2 * (s[i[3]] - s[i[1]]) + (s[i[4]] - s[i[0]]));
+    int16_t hy = (int16_t)(d[i[0]] + d[i[4]] + 4 * (d[i[1]] + d[i[3]]) + 6 * d[i[2]]);
+    gx[x] = hx;
+    gy[x] = hy;
+    mag2[x] = (uint32_t)((int32_t)hx * hx + (int32_t)hy * hy);
+}
+
 DC_WIDE_VECTORS void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel_scratch *scratch, int16_t *gx_out,
                   int16_t *gy_out, uint32_t *mag2_out)
 {
-    int32_t w = img->width;
+    int32_t w = img->width, h = img->height;
     const uint8_t *rows[5];
-    for (int32_t k = 0; k < 5; k++)
-        rows[k] = dc_image_row(img, y - 2 + k);
+    for (int32_t k = 0; k < 5; k++) { /* rows past the frame's edge replicate its outermost one */
+        int32_t r = y - 2 + k;
+        rows[k] = dc_image_row(img, r < 0 ? 0 : (r >= h ? h - 1 : r));
+    }
     const int16_t *restrict s = scratch->smooth;
     const int16_t *restrict d = scratch->deriv;
     vertical_passes(rows, w, scratch->smooth, scratch->deriv);
@@ -48,6 +67,8 @@ DC_WIDE_VECTORS void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel
         gy[x] = hy;
         mag2[x] = (uint32_t)((int32_t)hx * hx + (int32_t)hy * hy);
     }
+    edge_column(s, d, w, 1, gx, gy, mag2);
+    edge_column(s, d, w, w - 2, gx, gy, mag2);
 }
 
 void dc_sobel_at(const dc_image *img, int32_t x, int32_t y, int32_t *gx, int32_t *gy)

@@ -5,9 +5,11 @@
  * gx = derivative along x of the vertically smoothed image, gy likewise.
  * gx > 0 where the image brightens towards +x. |gx|, |gy| <= 12240, so the
  * squared magnitude gx^2 + gy^2 <= 3.0e8 fits an int32/uint32.
- * Only pixels at least DC_SOBEL_MARGIN from every border get a gradient:
- * the kernels never read outside the frame, so no clamping is needed and the
- * row and point versions give identical numbers. */
+ * dc_sobel_row gives every pixel but the outermost ones a gradient: where
+ * the kernels reach past the frame's edge (rows and columns 1 and 2 from
+ * it) they read its outermost row or column again, as if the image went on
+ * unchanged beyond it. dc_sobel_at, for pixels DC_SOBEL_MARGIN inside the
+ * frame, reads no replicated pixel and gives dc_sobel_row's numbers there. */
 #ifndef DC_VISION_SOBEL_H
 #define DC_VISION_SOBEL_H
 
@@ -24,9 +26,9 @@ typedef struct {
     int16_t *deriv;  /* vertical derivative pass */
 } dc_sobel_scratch;
 
-/* Gradient of row y (DC_SOBEL_MARGIN <= y < height - DC_SOBEL_MARGIN) into
- * gx, gy and mag2 = gx^2 + gy^2, each width long; the first and last
- * DC_SOBEL_MARGIN entries are 0. */
+/* Gradient of row y (0 <= y < height; width >= 5) into gx, gy and
+ * mag2 = gx^2 + gy^2, each width long, with replicated pixels past the
+ * frame's edge; the first and last entries (the outermost columns) are 0. */
 void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel_scratch *scratch, int16_t *gx, int16_t *gy,
                   uint32_t *mag2);
 

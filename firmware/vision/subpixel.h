@@ -38,10 +38,15 @@
 #include "common/fixed.h"
 #include "common/image.h"
 
-/* Distance from the border a pixel needs for dc_subpixel_edge: 4 for the
- * kernels plus 1 for the neighbours (2 for DC_SUBPIXEL_FAR, which falls
- * back to one step nearer the border). */
+/* Distance from the border a pixel needs for dc_subpixel_edge at the wide
+ * scales: 4 for the 9-tap kernels plus 1 for the neighbours (2 for
+ * DC_SUBPIXEL_FAR, which falls back to one step nearer the border); the
+ * narrow scale's 5-tap kernels need DC_SUBPIXEL_NARROW_MARGIN. The canny
+ * pass finds edge pixels closer to the frame's edge than that (canny.h):
+ * their points are not measured (dc_subpixel_fits), for a gradient from
+ * pixels the frame does not hold would move them. */
 #define DC_SUBPIXEL_MARGIN 5
+#define DC_SUBPIXEL_NARROW_MARGIN 3
 
 /* Kernel support and sample spacing of dc_subpixel_edge. */
 typedef enum {
@@ -80,10 +85,18 @@ dc_q16 dc_subpixel_unlock(dc_q16 t, int32_t bend, dc_subpixel_scale scale, int d
 void dc_subpixel_gradient(const dc_image *img, int32_t x, int32_t y, int32_t *gx, int32_t *gy);
 
 /* The subpixel point of edge pixel (x, y) with canny direction bucket dir,
- * at the given scale; (x, y) must lie DC_SUBPIXEL_MARGIN inside the frame
- * (DC_SUBPIXEL_FAR falls back to DC_SUBPIXEL_WIDE closer than one more px). */
+ * at the given scale; dc_subpixel_fits must hold for (x, y) (DC_SUBPIXEL_FAR
+ * falls back to DC_SUBPIXEL_WIDE closer than one more px). */
 void dc_subpixel_edge(const dc_image *img, int32_t x, int32_t y, uint32_t dir, dc_subpixel_scale scale,
                       dc_edge_point *out);
+
+/* Whether dc_subpixel_edge's support at this scale, around (x, y), lies in
+ * a width x height frame. */
+static inline int dc_subpixel_fits(int32_t width, int32_t height, int32_t x, int32_t y, dc_subpixel_scale scale)
+{
+    int32_t m = scale == DC_SUBPIXEL_NARROW ? DC_SUBPIXEL_NARROW_MARGIN : DC_SUBPIXEL_MARGIN;
+    return x >= m && y >= m && x < width - m && y < height - m;
+}
 
 /* Second difference of log2 of three squared magnitudes, Q16 (the bend
  * dc_subpixel_offset fits its parabola to). */

@@ -16,7 +16,10 @@ from dotcal import _native, _render
 
 SPEC = "dots:30x20:20:d9:coded"  # 580 x 380 mm between the outer dots
 W, H = 1280, 960
-BAND = 5  # canny's edge-free band along the frame's edge (DC_CANNY_MARGIN)
+# How far inside the frame's edge a reported dot's outline must lie: dots are
+# measured to the edge, and one the edge cuts by 0.5 px or more is never
+# reported (blobs.c: a shallower cut may pass, and moves the centre by far less).
+BAND = -0.5
 
 
 @dataclass
@@ -80,9 +83,9 @@ def wrong_indices(dots: list[dict], truth: dict) -> list:
 
 
 def outline_clear_of_band(truth: dict, j: int) -> bool:
-    """The dot's ideal outline (its fitted ellipse's bounding box) lies in
-    pixels that may hold edges: past the band's outer pixel edge, BAND - 0.5
-    from the frame's first pixel centre."""
+    """The dot's ideal outline (its fitted ellipse's bounding box) lies
+    BAND px inside the frame's edge, itself half a pixel beyond the
+    outermost pixel centre."""
     a, b = truth["major"][j] / 2, truth["minor"][j] / 2
     t = np.radians(truth["angle_deg"][j])
     hu, hv = (
@@ -253,8 +256,8 @@ def _off_the_edge(view, to_u: float) -> tuple[np.ndarray, np.ndarray]:
 def test_dots_cut_by_the_frame_edge_are_never_reported() -> None:
     """Whole-board views of every kind, and a coded board, pushed off the
     left and right edges of the frame: no reported dot has an outline that
-    reaches canny's edge-free band, whatever the status, and a board with a
-    cut dot is never FOUND."""
+    the frame cuts by 0.5 px or more, whatever the status, and a board with
+    a cut dot is never FOUND."""
     views = make_views(W, H, 7, seed=2024)  # one of each kind of board
     coded = make_views(W, H, 1, seed=5)[0]
     coded.target = "dots:10x8:25:d11:coded"

@@ -71,9 +71,11 @@ def check_common(result: dict, cols: int, rows: int) -> np.ndarray:
     return grid
 
 
-# In 2.png the frame's edge cuts the marker (its centre would lie 10 px from
-# the edge with a radius of 11 px): a dot whose centre cannot be measured is
-# never reported, so that view has no orientation and no board.
+# In 2.png the marker runs into the frame's outermost pixel column, past its
+# centre (those pixels are some 60 % of the way from the paper's grey to the
+# marker's; its fitted outline reaches the frame's edge): a dot whose outline
+# may leave the image is never reported, so that view has no orientation and
+# no board.
 MARKER_CUT = "2.png"
 
 
@@ -82,7 +84,10 @@ def test_rct_view_whose_marker_is_cut_is_not_found() -> None:
     image = load_grey(require([path])[0])
     result = _native.detect(image, RCT_SPEC)
     assert result["status"] == "not_found"
-    assert all(b["u"] - b["major"] / 2 > 5 for b in _native.find_blobs(image))
+    # the dot next to it, whole, is still a candidate; the marker is not
+    blobs = _native.find_blobs(image)
+    assert any(b["u"] - b["major"] / 2 < 8 and b["v"] > 400 for b in blobs)
+    assert all(b["u"] - b["major"] / 2 > 1 for b in blobs)
 
 
 @pytest.mark.parametrize("path", [p for p in RCT_FILES if p.name != MARKER_CUT], ids=lambda p: p.name)
@@ -114,18 +119,22 @@ def test_rct_marker_board_found_and_ordered(path: Path) -> None:
     assert area[0, 0] > 2.0 * max(others)
 
 
-# In image00000.jpg the bottom edge of the frame cuts the outline of a dot
-# of the bottom row by about a pixel: it is not reported, so the board is not.
-DOT_CUT = "image00000.jpg"
+# In image00000.jpg the bottom row's outlines come within 5 px of the frame's
+# edge: whole dots, measured and reported (before dots were measured to the
+# edge, that row was lost with the view).
+NEAR_EDGE = "image00000.jpg"
 
 
-def test_boofcv_view_with_a_cut_dot_is_not_found() -> None:
-    path = next(p for p in BOOFCV_FILES if p.name == DOT_CUT)
-    result = _native.detect(load_grey(require([path])[0]), BOOFCV_SPEC)
-    assert result["status"] == "not_found"
+def test_boofcv_view_with_dots_near_the_edge_is_found() -> None:
+    path = next(p for p in BOOFCV_FILES if p.name == NEAR_EDGE)
+    image = load_grey(require([path])[0])
+    result = _native.detect(image, BOOFCV_SPEC)
+    check_common(result, 10, 8)
+    bottom = max(d["v"] + d["major"] / 2 for d in result["dots"])
+    assert image.shape[0] - 0.5 - bottom < 5
 
 
-@pytest.mark.parametrize("path", [p for p in BOOFCV_FILES if p.name != DOT_CUT], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", BOOFCV_FILES, ids=lambda p: p.name)
 def test_boofcv_board_with_clutter_found_and_ordered(path: Path) -> None:
     result = _native.detect(load_grey(require([path])[0]), BOOFCV_SPEC)
     grid = check_common(result, 10, 8)

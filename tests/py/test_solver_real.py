@@ -18,12 +18,11 @@ def boofcv():
 
 
 def test_boofcv_uses_every_view(boofcv) -> None:
-    """Every view whose board is whole; in image00000 the frame's edge cuts
-    a dot, and a dot whose centre cannot be measured is never reported."""
+    """Every view: the board is whole in all six (in image00000 its bottom
+    row comes within 5 px of the frame's edge, and dots are measured to it)."""
     _, r = boofcv
     assert len(r["views"]) == 6
-    assert not r["views"][0]["used"] and "not found" in r["views"][0]["reason"]
-    assert all(v["used"] for v in r["views"][1:])
+    assert all(v["used"] for v in r["views"])
 
 
 def test_boofcv_agrees_with_opencv_on_the_same_points(boofcv) -> None:

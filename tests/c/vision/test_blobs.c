@@ -206,18 +206,32 @@ static void bad_frames_get_a_clear_answer(void **state)
     assert_true(whole == 0 && d < 0.05);
     assert_int_equal(blobs[whole].clipped, 0);
     assert_true(st.rejected_clipped >= 2);
-    /* Dots by the edge: kept with their outline 0.8 px clear of canny's
-     * edge-free band (5 px), dropped when it reaches 1.5 px into it, on
-     * every side. */
-    const double r = 6, keep = 5 + 0.8 + r, drop = 5 - 1.5 + r;
-    syn_ellipse edge[8] = {{keep, 40, r, r, 0},       {drop, 80, r, r, 0},
-                           {159 - keep, 40, r, r, 0}, {159 - drop, 80, r, r, 0},
-                           {60, keep, r, r, 0},       {100, drop, r, r, 0},
-                           {60, 119 - keep, r, r, 0}, {100, 119 - drop, r, r, 0}};
-    assert_int_equal(syn_render(f.pixels, 160, 120, edge, 8, &sc), 0);
+    /* Dots by the edge, on every side: measured with their outline 0.5 and
+     * 2 px from the frame's edge (half a pixel beyond the outermost pixel
+     * centre), dropped when the frame cuts 0.5 px off them. Rendered 8 px
+     * wider all round and cropped, so that the blur takes in what lies
+     * beyond the frame, as a lens does. */
+    enum { PAD = 8, BW = 160 + 2 * PAD, BH = 120 + 2 * PAD };
+    static uint8_t big[BW * BH];
+    const double r = 8, gaps[3] = {0.5, 2, -0.5};
+    syn_ellipse edge[12];
+    for (int k = 0; k < 3; k++) {
+        double in = PAD + r - 0.5 + gaps[k], along = PAD + 22 + 38 * k;
+        edge[4 * k + 0] = (syn_ellipse){in, along, r, r, 0};
+        edge[4 * k + 1] = (syn_ellipse){BW - 1 - in, along, r, r, 0};
+        edge[4 * k + 2] = (syn_ellipse){along + 20, in, r, r, 0};
+        edge[4 * k + 3] = (syn_ellipse){along + 20, BH - 1 - in, r, r, 0};
+    }
+    assert_int_equal(syn_render(big, BW, BH, edge, 12, &sc), 0);
+    for (int y = 0; y < 120; y++)
+        memcpy(f.pixels + y * 160, big + (y + PAD) * BW + PAD, 160);
+    for (int k = 0; k < 12; k++) {
+        edge[k].cx -= PAD;
+        edge[k].cy -= PAD;
+    }
     int32_t n_edge = dc_find_blobs_ex(&f.img, NULL, &f.arena, blobs, MAX_BLOBS, &st);
-    assert_int_equal(n_edge, 4);
-    for (int k = 0; k < 8; k += 2) {
+    assert_int_equal(n_edge, 8);
+    for (int k = 0; k < 8; k++) {
         int i = nearest(blobs, n_edge, edge[k].cx, edge[k].cy, &d);
         assert_true(i >= 0 && d < 0.1);
     }

@@ -175,7 +175,7 @@ static void hysteresis_promotes_connected_weak_pixels_only(void **state)
     assert_memory_equal(m, m2, sizeof m);
 }
 
-static void tiny_frames_get_an_empty_map(void **state)
+static void tiny_frames_keep_their_outermost_pixels_free(void **state)
 {
     (void)state;
     uint8_t px[6 * 5], edges[6 * 5], active[5];
@@ -187,9 +187,18 @@ static void tiny_frames_get_an_empty_map(void **state)
     dc_arena_init(&arena, arena_buf, sizeof arena_buf);
     dc_canny_thresholds th;
     assert_int_equal(dc_canny_thresholds_estimate(&img, &arena, &th), 0);
+    /* 6 x 5: edges may reach the second row and column, never the outermost */
     memset(edges, 0xEE, sizeof edges);
     assert_int_equal(dc_canny_edges(&img, &th, &arena, edges, active), 0);
-    for (size_t i = 0; i < sizeof edges; i++)
+    for (int y = 0; y < 5; y++)
+        for (int x = 0; x < 6; x++)
+            if (x == 0 || y == 0 || x == 5 || y == 4)
+                assert_int_equal(edges[y * 6 + x], 0);
+    /* 4 x 5: under the gradient's least width, no edges at all */
+    assert_int_equal(dc_image_init(&img, 4, 5, 4, px), 0);
+    memset(edges, 0xEE, sizeof edges);
+    assert_int_equal(dc_canny_edges(&img, &th, &arena, edges, active), 0);
+    for (size_t i = 0; i < 4 * 5; i++)
         assert_int_equal(edges[i], 0);
     dc_arena tiny;
     dc_arena_init(&tiny, arena_buf, 100);
@@ -205,4 +214,4 @@ DC_TEST_MAIN(
     cmocka_unit_test(disc_edges_are_thin_and_on_the_circle),
     cmocka_unit_test(noise_alone_makes_almost_no_strong_edges),
     cmocka_unit_test(hysteresis_promotes_connected_weak_pixels_only),
-    cmocka_unit_test(tiny_frames_get_an_empty_map))
+    cmocka_unit_test(tiny_frames_keep_their_outermost_pixels_free))

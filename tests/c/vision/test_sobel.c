@@ -59,6 +59,44 @@ static void row_and_point_versions_agree(void **state)
     }
 }
 
+/* Next to the frame's edge the row version reads the outermost row or column
+ * again: its numbers are dc_sobel_at's on the image padded by 2 px of
+ * replicated pixels, down to the second row and column; the outermost ones
+ * get no gradient. */
+static void border_gradients_come_from_replicated_pixels(void **state)
+{
+    (void)state;
+    enum { PW = W + 4, PH = H + 4 };
+    static uint8_t padded[PW * PH];
+    uint32_t s = 777;
+    for (int i = 0; i < W * H; i++) {
+        s = s * 1103515245u + 12345u;
+        pixels[i] = (uint8_t)(s >> 24);
+    }
+    for (int y = 0; y < PH; y++)
+        for (int x = 0; x < PW; x++) {
+            int sx = x - 2 < 0 ? 0 : (x - 2 >= W ? W - 1 : x - 2);
+            int sy = y - 2 < 0 ? 0 : (y - 2 >= H ? H - 1 : y - 2);
+            padded[y * PW + x] = pixels[sy * W + sx];
+        }
+    dc_image img, pimg;
+    assert_int_equal(dc_image_init(&img, W, H, W, pixels), 0);
+    assert_int_equal(dc_image_init(&pimg, PW, PH, PW, padded), 0);
+    dc_sobel_scratch sc = {smooth, deriv};
+    for (int y = 0; y < H; y++) {
+        dc_sobel_row(&img, y, &sc, gx, gy, mag2);
+        assert_int_equal(mag2[0], 0);
+        assert_int_equal(mag2[W - 1], 0);
+        for (int x = 1; x < W - 1; x++) {
+            int32_t px, py;
+            dc_sobel_at(&pimg, x + 2, y + 2, &px, &py);
+            assert_int_equal(px, gx[x]);
+            assert_int_equal(py, gy[x]);
+            assert_int_equal(mag2[x], (uint32_t)(px * px + py * py));
+        }
+    }
+}
+
 static void extreme_steps_stay_within_the_bound(void **state)
 {
     (void)state;
@@ -93,4 +131,5 @@ static void extreme_steps_stay_within_the_bound(void **state)
 DC_TEST_MAIN(
     cmocka_unit_test(ramps_give_gain_128_along_their_direction),
     cmocka_unit_test(row_and_point_versions_agree),
+    cmocka_unit_test(border_gradients_come_from_replicated_pixels),
     cmocka_unit_test(extreme_steps_stay_within_the_bound))
