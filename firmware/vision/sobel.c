@@ -42,15 +42,13 @@ static void edge_column(const int16_t *s, const int16_t *d, int32_t w, int32_t x
     mag2[x] = (uint32_t)((int32_t)hx * hx + (int32_t)hy * hy);
 }
 
-DC_WIDE_VECTORS void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel_scratch *scratch, int16_t *gx_out,
-                  int16_t *gy_out, uint32_t *mag2_out)
+/* The rows' gradient inside the 2-px band the kernels need. No call leaves
+ * it: GCC 12 then lets an AVX2 clone return without vzeroupper, which cost
+ * every later SSE loop of the frame a false dependency (the whole detector
+ * measured 1.6x slower, for the same instructions). */
+DC_WIDE_VECTORS static void interior_row(const uint8_t *const rows[5], int32_t w, const dc_sobel_scratch *scratch,
+                                         int16_t *gx_out, int16_t *gy_out, uint32_t *mag2_out)
 {
-    int32_t w = img->width, h = img->height;
-    const uint8_t *rows[5];
-    for (int32_t k = 0; k < 5; k++) { /* rows past the frame's edge replicate its outermost one */
-        int32_t r = y - 2 + k;
-        rows[k] = dc_image_row(img, r < 0 ? 0 : (r >= h ? h - 1 : r));
-    }
     const int16_t *restrict s = scratch->smooth;
     const int16_t *restrict d = scratch->deriv;
     vertical_passes(rows, w, scratch->smooth, scratch->deriv);
@@ -67,8 +65,20 @@ DC_WIDE_VECTORS void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel
         gy[x] = hy;
         mag2[x] = (uint32_t)((int32_t)hx * hx + (int32_t)hy * hy);
     }
-    edge_column(s, d, w, 1, gx, gy, mag2);
-    edge_column(s, d, w, w - 2, gx, gy, mag2);
+}
+
+void dc_sobel_row(const dc_image *img, int32_t y, const dc_sobel_scratch *scratch, int16_t *gx, int16_t *gy,
+                  uint32_t *mag2)
+{
+    int32_t w = img->width, h = img->height;
+    const uint8_t *rows[5];
+    for (int32_t k = 0; k < 5; k++) { /* rows past the frame's edge replicate its outermost one */
+        int32_t r = y - 2 + k;
+        rows[k] = dc_image_row(img, r < 0 ? 0 : (r >= h ? h - 1 : r));
+    }
+    interior_row(rows, w, scratch, gx, gy, mag2);
+    edge_column(scratch->smooth, scratch->deriv, w, 1, gx, gy, mag2);
+    edge_column(scratch->smooth, scratch->deriv, w, w - 2, gx, gy, mag2);
 }
 
 void dc_sobel_at(const dc_image *img, int32_t x, int32_t y, int32_t *gx, int32_t *gy)

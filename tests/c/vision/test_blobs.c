@@ -208,24 +208,24 @@ static void bad_frames_get_a_clear_answer(void **state)
     assert_true(st.rejected_clipped >= 2);
     /* Dots by the edge, on every side: measured with their outline 0.5 and
      * 2 px from the frame's edge (half a pixel beyond the outermost pixel
-     * centre), dropped when the frame cuts 0.5 px off them. Rendered 8 px
-     * wider all round and cropped, so that the blur takes in what lies
-     * beyond the frame, as a lens does. */
-    enum { PAD = 8, BW = 160 + 2 * PAD, BH = 120 + 2 * PAD };
+     * centre), dropped when the frame cuts 0.5, 1.5 or 4 px off them.
+     * Rendered 8 px wider all round and cropped, so that the blur takes in
+     * what lies beyond the frame, as a lens does. */
+    enum { PAD = 8, BW = 160 + 2 * PAD, BH = 120 + 2 * PAD, KINDS = 5 };
     static uint8_t big[BW * BH];
-    const double r = 8, gaps[3] = {0.5, 2, -0.5};
-    syn_ellipse edge[12];
-    for (int k = 0; k < 3; k++) {
-        double in = PAD + r - 0.5 + gaps[k], along = PAD + 22 + 38 * k;
+    const double r = 8, gaps[KINDS] = {0.5, 2, -0.5, -1.5, -4};
+    syn_ellipse edge[4 * KINDS];
+    for (int k = 0; k < KINDS; k++) {
+        double in = PAD + r - 0.5 + gaps[k], along = PAD + 12 + 24 * k;
         edge[4 * k + 0] = (syn_ellipse){in, along, r, r, 0};
         edge[4 * k + 1] = (syn_ellipse){BW - 1 - in, along, r, r, 0};
         edge[4 * k + 2] = (syn_ellipse){along + 20, in, r, r, 0};
         edge[4 * k + 3] = (syn_ellipse){along + 20, BH - 1 - in, r, r, 0};
     }
-    assert_int_equal(syn_render(big, BW, BH, edge, 12, &sc), 0);
+    assert_int_equal(syn_render(big, BW, BH, edge, 4 * KINDS, &sc), 0);
     for (int y = 0; y < 120; y++)
         memcpy(f.pixels + y * 160, big + (y + PAD) * BW + PAD, 160);
-    for (int k = 0; k < 12; k++) {
+    for (int k = 0; k < 4 * KINDS; k++) {
         edge[k].cx -= PAD;
         edge[k].cy -= PAD;
     }
@@ -235,7 +235,7 @@ static void bad_frames_get_a_clear_answer(void **state)
         int i = nearest(blobs, n_edge, edge[k].cx, edge[k].cy, &d);
         assert_true(i >= 0 && d < 0.1);
     }
-    assert_int_equal(st.rejected_clipped, 4);
+    assert_int_equal(st.rejected_clipped, 12);
     /* Too little arena for the frame. */
     dc_arena small;
     dc_arena_init(&small, f.arena_mem, f.arena_bytes / 2);

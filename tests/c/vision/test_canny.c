@@ -74,6 +74,35 @@ static void edges_of_scene(uint8_t *img_px, int w, int h, const syn_ellipse *e, 
     assert_int_equal(arena.used, 0);
 }
 
+/* A disc whose outline comes within half a pixel of each side of the frame
+ * still leaves its ridge on the second row or column there, around its
+ * tangent point: the outermost pixels carry no edge, the next line does. */
+static void edges_reach_the_second_line_from_the_frame(void **state)
+{
+    (void)state;
+    enum { W = 64, H = 48 };
+    static uint8_t img_px[W * H], edges[W * H];
+    static uint8_t active[((W + 31) / 32) * H];
+    const double r = 10, in = r - 0.5 + 0.5; /* outline 0.5 px from the frame's edge */
+    syn_ellipse e[4] = {
+        {in, 20.3, r, r, 0}, {W - 1 - in, 27.6, r, r, 0}, {31.2, in, r, r, 0}, {33.7, H - 1 - in, r, r, 0}};
+    syn_scene sc = {200, 50, 0.8, 0, 0, 1};
+    for (int k = 0; k < 4; k++) {
+        edges_of_scene(img_px, W, H, &e[k], 1, &sc, edges, active);
+        int on_line = 0;
+        for (int i = -2; i <= 2; i++) {
+            int x = k == 0 ? 1 : k == 1 ? W - 2 : (int)(e[k].cx + 0.5) + i;
+            int y = k >= 2 ? (k == 2 ? 1 : H - 2) : (int)(e[k].cy + 0.5) + i;
+            on_line += (edges[y * W + x] & DC_EDGE_CLASS_MASK) != 0;
+        }
+        assert_int_equal(on_line, 5);
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++)
+                if (x == 0 || y == 0 || x == W - 1 || y == H - 1)
+                    assert_int_equal(edges[y * W + x], 0);
+    }
+}
+
 static void disc_edges_are_thin_and_on_the_circle(void **state)
 {
     (void)state;
@@ -212,6 +241,7 @@ DC_TEST_MAIN(
     cmocka_unit_test(direction_buckets_split_at_22_5_degrees),
     cmocka_unit_test(thresholds_follow_the_noise_level),
     cmocka_unit_test(disc_edges_are_thin_and_on_the_circle),
+    cmocka_unit_test(edges_reach_the_second_line_from_the_frame),
     cmocka_unit_test(noise_alone_makes_almost_no_strong_edges),
     cmocka_unit_test(hysteresis_promotes_connected_weak_pixels_only),
     cmocka_unit_test(tiny_frames_keep_their_outermost_pixels_free))
