@@ -49,6 +49,8 @@ def _rms_max(e: list[float]) -> tuple[str, str]:
 def main() -> int:
     cv2.setNumThreads(1)
     console = Console()
+    if not console.is_terminal:  # a log keeps every column
+        console = Console(width=170)
     table = Table(
         title="Dots by the frame's edge: 640x480, 4 sides per row, noise 2, blur 0.8, k1 -0.3 "
         f"(OpenCV {cv2.__version__})",
@@ -118,8 +120,8 @@ def main() -> int:
     console.print(
         f"whole dots found by the candidate stage: {totals['seen']}/{totals['whole']}; "
         f"cut dots reported (detect + candidates): {totals['cut_bad']}. "
-        "'cut reported' is detect / find_blobs; a plain board with a dot cut is located only "
-        "where the grid stage takes boards with dots missing."
+        "'cut reported' is detect / find_blobs; where the frame cuts dots a view is located as "
+        "partial (allow_partial), and a marker board whose marker is cut is not located."
     )
     return 0
 
