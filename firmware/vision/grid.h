@@ -64,10 +64,10 @@
  * explaining the others (an odd-row adots board without its first row is
  * an even-row board, turned onto itself by a half turn).
  *
- * Dots cut by the frame's edge never reach this stage (blobs.h): a board
- * that runs off the frame is PARTIAL at best (with allow_partial; NO_GRID
- * without), and a marker board whose marker is cut cannot be oriented
- * (AMBIGUOUS or NO_GRID).
+ * Dots cut by the frame's edge never reach this stage, whole ones do up to
+ * within a pixel of it (blobs.h): a board that runs off the frame is
+ * PARTIAL at best (with allow_partial; NO_GRID without), and a marker board
+ * whose marker is cut cannot be oriented (AMBIGUOUS or NO_GRID).
  *
  * Lattice coordinates: symmetric dot (row, col) sits at (s, t) = (col, row);
  * adots dot (row i, col j), board point (x, y) = (2j + i%2, i) in pitch units,
