@@ -191,6 +191,7 @@ static int run_detect(const dc_image *img, const dc_target *target, const dc_cod
                                            params->allow_partial, arena, alt, &gres2);
         if (grid_rank(st2) > grid_rank(st)) {
             st = st2;
+            gres = gres2;
             for (uint32_t k = 0; k < total; k++)
                 board_to_blob[k] = alt[k] < 0 ? -1 : alt[k] + (int32_t)first_count;
         }
@@ -208,6 +209,9 @@ static int run_detect(const dc_image *img, const dc_target *target, const dc_cod
         out++;
     }
     res->dot_count = out;
+    res->coded_read = gres.coded_read;
+    res->coded_misread = gres.coded_misread;
+    res->coded_thin = gres.coded_thin;
     res->status = st == DC_GRID_FOUND ? DC_DETECT_FOUND : DC_DETECT_PARTIAL;
     res->reason = DC_REASON_NONE;
     return 0;
@@ -239,6 +243,7 @@ static int detect_frame(const dc_image *img, const dc_target *target, const dc_c
     res->dot_count = 0;
     res->candidate_count = 0;
     res->arena_peak = 0;
+    res->coded_read = res->coded_misread = res->coded_thin = 0;
     if (arena == NULL || arena->base == NULL)
         return fail(res, DC_REASON_ARENA_TOO_SMALL);
     static const dc_detect_params defaults = {DC_POLARITY_ANY, 0};

@@ -46,6 +46,9 @@ typedef struct {
     uint32_t dot_count;       /* dots written to the caller's array */
     uint32_t candidate_count; /* ellipse candidates seen */
     size_t arena_peak;        /* peak scratch bytes of this call */
+    /* A coded board located (dc_grid_result's; 0 otherwise): dots read big or
+     * small, dots reported but misread, and dots placed but too edge-on to report */
+    uint32_t coded_read, coded_misread, coded_thin;
 } dc_detect_result;
 
 /* A detector set up for one board: the target and what depends on it

@@ -251,8 +251,12 @@ static dc_grid_status coded_order(dc_grid_lattice *lat, const dc_target *target,
     uint8_t *keep = dc_arena_alloc(arena, lat->node_count ? lat->node_count : 1);
     if (keep == NULL)
         return DC_GRID_E_ARENA;
-    if (dc_grid_coded_place(lat, target, code, arena, &p, keep, NULL) != DC_GRID_CODED_OK)
+    dc_grid_coded_info info;
+    if (dc_grid_coded_place(lat, target, code, arena, &p, keep, &info) != DC_GRID_CODED_OK)
         return DC_GRID_NO_GRID;
+    res->coded_read = info.classified;
+    res->coded_misread = info.misread;
+    res->coded_thin = info.thin;
     uint32_t matched = 0;
     for (int32_t r = 0; r < target->rows; r++)
         for (int32_t c = 0; c < target->cols; c++) {
@@ -282,6 +286,7 @@ dc_grid_status dc_grid_order(const dc_blob *blobs, uint32_t count, const dc_targ
     if (res == NULL)
         res = &dummy;
     res->matched = res->lattices = res->largest_lattice = 0;
+    res->coded_read = res->coded_misread = res->coded_thin = 0;
     if (target == NULL || arena == NULL || board_to_blob == NULL || (blobs == NULL && count > 0) ||
         dc_target_validate(target) != 0 || (target->coded && !code_of(target, code)) ||
         (count > 0 && !blobs_valid(blobs, count)))

@@ -79,6 +79,10 @@ typedef struct {
     uint32_t matched;         /* board positions that got a candidate */
     uint32_t lattices;        /* lattices grown */
     uint32_t largest_lattice; /* nodes of the largest lattice grown */
+    /* A coded board's located lattice (grid_coded.h's info; 0 otherwise): */
+    uint32_t coded_read;      /* its dots read big or small */
+    uint32_t coded_misread;   /* its dots reported but read as the other size than the code has there */
+    uint32_t coded_thin;      /* its dots placed but too edge-on to report (grid_coded.c) */
 } dc_grid_result;
 
 /* Arena bytes dc_grid_order needs for count candidates on this target. */

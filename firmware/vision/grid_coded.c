@@ -411,10 +411,26 @@ static void grow_covered(const reader *rd, const dc_grid_placement *p)
     }
 }
 
-/* Step 5's limits on the covered nodes, which keep receives. The whole
- * board in view needs only its orientation from the code, and a board with
- * one window has only one to agree; a part of it needs the limits of
- * grid_coded.h. */
+/* A dot seen so edge-on that it is both long (minor / major below 2/5,
+ * about 66 degrees from the line of sight) and sharp at the ends of its
+ * major axis (their radius of curvature, b^2 / a = minor^2 / (2 major),
+ * below 1.5 px, within the image's and canny's blur) has its centre slide
+ * along the major axis by up to 0.5 px: those ends' edges pull in by most of
+ * a pixel, and unequally. Measured on the steep coded rig (obliquities to 80
+ * degrees, tests/py/test_coded_steep.py): every other dot's centre was
+ * within 0.07 px of the truth, these up to 0.55 px. Its size still reads
+ * (its area, step 1, is barely touched), so it still helps locate the board;
+ * only its centre is not reported. */
+static int thin(const dc_blob *b)
+{
+    int64_t minor = b->minor, major = b->major;
+    return 5 * minor < 2 * major && minor * minor < 3 * major * DC_Q16_ONE;
+}
+
+/* Step 5's limits on the covered nodes that are not thin, which keep
+ * receives. The whole board in view needs only its orientation from the
+ * code, and a board with one window has only one to agree; a part of it
+ * needs the limits of grid_coded.h, on the dots it reports. */
 static dc_grid_coded_status report(const reader *rd, const dc_grid_placement *p, uint8_t *keep,
                                    dc_grid_coded_info *info)
 {
@@ -426,7 +442,12 @@ static dc_grid_coded_status report(const reader *rd, const dc_grid_placement *p,
             int32_t node = live_node(rd, p, r, c);
             if (node < 0 || !(rd->flag[node] & FLAG_COVERED))
                 continue;
+            if (thin(node_blob(rd->lat, node))) {
+                info->thin++;
+                continue;
+            }
             placed++;
+            info->misread += rd->bit[node] != UNREAD && rd->bit[node] != dc_coded_bit(tg->cols, tg->rows, r, c);
             if (keep != NULL)
                 keep[node] = 1;
             rmin = r < rmin ? r : rmin;
@@ -451,7 +472,7 @@ static dc_grid_coded_status report(const reader *rd, const dc_grid_placement *p,
 static void clear_info(dc_grid_coded_info *info)
 {
     info->classified = info->windows = info->matched = info->agreeing = info->mismatched = 0;
-    info->dropped = info->reported = info->shear = 0;
+    info->dropped = info->reported = info->shear = info->thin = info->misread = 0;
     for (int k = 0; k < 4; k++)
         info->axes[k] = SHEAR(0)[k];
 }

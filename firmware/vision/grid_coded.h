@@ -28,7 +28,9 @@
  *    reads the code under the placement with at most one dot unread or
  *    misread (and no dropped node), or that continue both their row and
  *    their column smoothly from two such nodes (repeatedly), are reported.
- *    report: at least two windows must agree, and the reported dots number
+ *    report: a dot seen too edge-on for its centre to be measured (axes
+ *    below 2:5 and the radius of curvature at the ends of its major axis
+ *    under 1.5 px) is not reported; at least two windows must agree, and the reported dots number
  *    at least 20 and span at least 4 pitches along the board's rows and its
  *    columns; unless they are the whole board, which the windows only orient
  *    (two must agree, or the one window of a 4 x 4 board).
@@ -63,6 +65,8 @@ typedef struct {
     uint32_t mismatched;  /* read nodes whose size disagrees with the code under it */
     uint32_t dropped;     /* nodes dropped for rough rows or columns, or not covered */
     uint32_t reported;    /* nodes to report */
+    uint32_t thin;        /* covered nodes too edge-on to report (grid_coded.c) */
+    uint32_t misread;     /* of the nodes to report, read as the other size than the code has */
     uint32_t shear;       /* the shear (grid_place.h) of the best reading; 0 none */
     int8_t axes[4];       /* the lattice steps of the board's axes under it: board axis 1 is
                            * axes[0] e_s + axes[2] e_t, axis 2 axes[1] e_s + axes[3] e_t */

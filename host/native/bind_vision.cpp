@@ -193,6 +193,15 @@ py::dict detect(const py::array &image, const std::string &spec, const std::stri
     r["candidate_count"] = res.candidate_count;
     r["arena_peak"] = res.arena_peak;
     r["arena_bytes"] = bytes;
+    if (target.coded) {
+        py::dict c;
+        c["read"] = res.coded_read;
+        c["misread"] = res.coded_misread;
+        c["thin"] = res.coded_thin;
+        r["coded"] = c;
+    } else {
+        r["coded"] = py::none();
+    }
     r["detect_ms"] = ms;
     return r;
 }
@@ -219,7 +228,9 @@ void dotcal::bind_vision(py::module_ &m)
           py::arg("allow_partial") = false,
           "Detect and order the board's dots: dict with found, status ('found', 'partial', 'not_found'),\n"
           "reason (text or None), dots (row, col, u, v, major, minor, angle_deg, contrast, edge_points,\n"
-          "residual), candidate_count, arena_peak, arena_bytes and detect_ms (the native call alone).");
+          "residual), candidate_count, arena_peak, arena_bytes, detect_ms (the native call alone) and coded\n"
+          "(a coded board's located lattice: dots read big or small, misread (reported dots read as the other\n"
+          "size than the code has there), and thin (dots placed but too edge-on to report); None for other boards).");
     m.def("detect_arena_bytes", &detect_arena_bytes, py::arg("width"), py::arg("height"), py::arg("target"),
           "Arena bytes dc_detect needs for frames up to width x height with this target.");
 }

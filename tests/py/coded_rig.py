@@ -41,6 +41,9 @@ DEFAULT_SEED = 7
 MAX_OBLIQUITY_DEG = 60.0  # close views, at the aimed board point
 MAX_WHOLE_OBLIQUITY_DEG = 70.0  # whole views, at the board's corners
 WHOLE_DISTANCE_MM = (450.0, 700.0)
+STEEP_VIEWS = 24  # the steep rig's close views (steep_views)
+STEEP_MAX_DEG = 70.0  # their largest obliquity, at the aimed board point
+STEEP_DISTANCE_MM = (280.0, 500.0)
 
 
 @dataclass
@@ -58,6 +61,8 @@ class Detected:
     wrong: int  # dots whose (row, col) is not the truth's there
     unmatched: int  # dots no truth dot is near
     error: np.ndarray  # each matched dot's detected centre less the renderer's contour centre, px (N x 2)
+    coded: dict | None = None  # the detector's counts on the located lattice (read, misread, thin)
+    obliquity: float = float("nan")  # seen_obliquity_deg
 
 
 def camera() -> Camera:
@@ -128,6 +133,50 @@ def _whole_poses(cam: Camera, rng: np.random.Generator) -> list[sim.Pose]:
     return out
 
 
+def _steep_pose(cam: Camera, rng: np.random.Generator, k: int) -> sim.Pose:
+    """A close view aimed near image corner k % 4 whose board the line of sight there meets
+    at a drawn obliquity, every third at STEEP_MAX_DEG and the rest uniform over
+    [0, STEEP_MAX_DEG]: the tilt is to the line of sight, not to the optical axis, and nothing
+    is drawn again, as an operator on the line holds the board where it falls."""
+    tilt = STEEP_MAX_DEG if k % 3 == 0 else float(rng.uniform(0.0, STEEP_MAX_DEG))
+    right, bottom = k % 2, (k // 2) % 2
+    fu = 0.92 - 0.1 * rng.uniform() if right else 0.08 + 0.1 * rng.uniform()
+    fv = 0.92 - 0.1 * rng.uniform() if bottom else 0.08 + 0.1 * rng.uniform()
+    xy = _render.undistort_points(cam.to_dict(), np.array([[fu * cam.width, fv * cam.height]]))[0]
+    ray = np.array([xy[0], xy[1], 1.0])
+    sight = ray / np.linalg.norm(ray)
+    # the board's normal: the line of sight turned by tilt about an axis across it
+    across = np.cross(sight, [0.0, 1.0, 0.0])
+    across /= np.linalg.norm(across)
+    turn = rng.uniform(0.0, 2.0 * math.pi)
+    axis = math.cos(turn) * across + math.sin(turn) * np.cross(sight, across)
+    normal = rotation_matrix(axis * math.radians(tilt)) @ sight
+    x = np.cross([0.0, 1.0, 0.0], normal)
+    x /= np.linalg.norm(x)
+    spin = rng.uniform(0.0, 2.0 * math.pi)
+    x = math.cos(spin) * x + math.sin(spin) * np.cross(normal, x)
+    rot = np.column_stack([x, np.cross(normal, x), normal])
+    p0 = np.array([rng.uniform(140.0, 320.0), rng.uniform(100.0, 200.0), 0.0])
+    z = float(rng.uniform(*STEEP_DISTANCE_MM))
+    return sim.Pose(rotation_vector(rot), z * ray - rot @ p0)
+
+
+def steep_views(seed: int = DEFAULT_SEED) -> list[RigView]:
+    """The steep rig: the 16 whole views of sim.random_board_poses (tilts to 50 degrees to
+    the optical axis, up to ~80 to the line of sight at a board corner near the frame's
+    edge) with none drawn again, and STEEP_VIEWS close views aimed at the image corners at
+    obliquities to STEEP_MAX_DEG (_steep_pose)."""
+    cam = camera()
+    rng = np.random.default_rng(10_000 + seed)
+    whole = sim.random_board_poses(
+        cam, TARGET, WHOLE_VIEWS, distance_mm=WHOLE_DISTANCE_MM, max_tilt_deg=50.0, rng=rng
+    )
+    out = [RigView(p, False, int(rng.integers(1, 2**31))) for p in whole]
+    for k in range(STEEP_VIEWS):
+        out.append(RigView(_steep_pose(cam, rng, k), True, int(rng.integers(1, 2**31))))
+    return out
+
+
 def views(seed: int = DEFAULT_SEED) -> list[RigView]:
     """The rig's 30 views: whole first, then close."""
     cam = camera()
@@ -144,6 +193,14 @@ def _truth_index(dots: list[dict], truth: dict, max_px: float = 1.0) -> np.ndarr
     tu = np.nan_to_num(np.asarray(truth["u_contour"], dtype=float), nan=1e9)
     tv = np.nan_to_num(np.asarray(truth["v_contour"], dtype=float), nan=1e9)
     return nearest(dots, tu, tv, max_px)
+
+
+def seen_obliquity_deg(view: RigView, rendered: sim.View) -> float:
+    """obliquity_deg over the board's dots the renderer sees in the frame: how edge-on the
+    most oblique part of the board in view is."""
+    centres, _ = sim.board_geometry(TARGET)
+    seen = np.asarray(rendered.truth["visible"], dtype=bool)
+    return obliquity_deg(view.pose, centres[seen]) if seen.any() else float("nan")
 
 
 def render(view: RigView, cam: Camera | None = None) -> sim.View:
@@ -165,7 +222,16 @@ def detect(view: RigView, cam: Camera | None = None) -> Detected:
     error = np.array(
         [(d["u"] - tu[j], d["v"] - tv[j]) for d, j in zip(res["dots"], idx, strict=True) if j >= 0]
     ).reshape(-1, 2)
-    return Detected(view, res["status"], res["dots"], wrong, int(np.sum(idx < 0)), error)
+    return Detected(
+        view,
+        res["status"],
+        res["dots"],
+        wrong,
+        int(np.sum(idx < 0)),
+        error,
+        res["coded"],
+        seen_obliquity_deg(view, rendered),
+    )
 
 
 def detector_rms_px(dets: list[Detected]) -> float:
