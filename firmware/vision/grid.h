@@ -41,7 +41,9 @@
  * contradicts beyond a few dropped dots, give AMBIGUOUS; too little gives
  * NO_GRID. A misread dot does not move the view; only dots that windows
  * reading the code confirm (or that continue their rows and columns
- * smoothly from them) are reported.
+ * smoothly from them) are reported, less those seen too edge-on for their
+ * centres to be measured (grid_coded.c's thin dots, which still help read
+ * the code), so a whole board with such dots is PARTIAL.
  *
  * Dots cut by the frame's edge never reach this stage (blobs.h): for the
  * whole-board kinds a board that runs off the frame is therefore PARTIAL at

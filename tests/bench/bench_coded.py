@@ -11,6 +11,11 @@ whole image (every 16 px and the last row and column, corners included) plain an
 rotation-compensated, RMS and max, and the rotation-compensated error at the four corners;
 then the worst of each column over the seeds.
 
+A second table does the same for the steep rig (coded_rig.steep_views: nothing drawn again,
+close views at up to 70 degrees to the line of sight at the corners): views located and
+refused by obliquity, wrong indices, misread and thin dots, reported centres against the
+truth, and the model error from every view located.
+
 `python tests/bench/bench_coded.py --seeds N` runs pose seeds 1..N (default 10).
 """
 
@@ -22,6 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py"))
 
+import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
@@ -75,6 +81,55 @@ def main() -> None:
         table.add_row("worst", name, "", "", "", "", *(f"{x:.4f}" for x in figures), "", "")
     Console(width=200).print(table)
     print("corners: x where a located dot of a partial view lies within 10 % of the width and height")
+    steep(args.seeds, cam)
+
+
+def steep(seeds: int, cam: cr.Camera) -> None:
+    """The steep rig (coded_rig.steep_views): views located and refused by the obliquity of
+    the board in view, reported centres against the truth, thin dots left out, model error."""
+    bins = (0.0, 50.0, 60.0, 70.0, 75.0, 90.0)
+    names = [f"{a:.0f}-{b:.0f}" for a, b in zip(bins[:-1], bins[1:], strict=True)]
+    table = Table(
+        title=f"steep coded rig, {cr.WHOLE_VIEWS} whole + {cr.STEEP_VIEWS} close views, errors in px"
+    )
+    for col in (
+        "seed",
+        *(f"{n} deg" for n in names),
+        "refused",
+        "wrong",
+        "misread",
+        "thin",
+        "centre RMS",
+        "centre max",
+        "rot RMS",
+        "rot max",
+    ):
+        table.add_column(col, justify="right")
+    for seed in range(1, seeds + 1):
+        dets = [cr.detect(v, cam) for v in cr.steep_views(seed)]
+        cells = []
+        for lo, hi in zip(bins[:-1], bins[1:], strict=True):
+            inside = [d for d in dets if lo <= d.obliquity < hi]
+            cells.append(f"{sum(d.status != 'not_found' for d in inside)}/{len(inside)}")
+        located = [d for d in dets if d.status != "not_found"]
+        error = np.concatenate([np.hypot(*d.error.T) for d in located])
+        em = cr.error_map(cam, cr.solve(dets, cam)["camera"])
+        table.add_row(
+            str(seed),
+            *cells,
+            str(len(dets) - len(located)),
+            str(sum(d.wrong + d.unmatched for d in dets)),
+            str(sum(d.coded["misread"] for d in located)),
+            str(sum(d.coded["thin"] for d in located)),
+            f"{np.sqrt(np.mean(error**2)):.4f}",
+            f"{error.max():.3f}",
+            f"{em.rms_rot:.4f}",
+            f"{em.max_rot:.4f}",
+        )
+    Console(width=200).print(table)
+    print(
+        "N deg: views located / views whose board in view is seen that many degrees from its normal at most"
+    )
 
 
 if __name__ == "__main__":
