@@ -41,7 +41,9 @@
  * contradicts beyond a few dropped dots, give AMBIGUOUS; too little gives
  * NO_GRID. A misread dot does not move the view; only dots that windows
  * reading the code confirm (or that continue their rows and columns
- * smoothly from them) are reported.
+ * smoothly from them) are reported, less those seen too edge-on for their
+ * centres to be measured (grid_coded.c's thin dots, which still help read
+ * the code), so a whole board with such dots is PARTIAL.
  *
  * Plain boards seen with a few dots missing (cut by the frame, under a
  * clip, in glare: up to 3, or an eighth of the board) are PARTIAL with
@@ -100,6 +102,10 @@ typedef struct {
     uint32_t matched;         /* board positions that got a candidate */
     uint32_t lattices;        /* lattices grown */
     uint32_t largest_lattice; /* nodes of the largest lattice grown */
+    /* A coded board's located lattice (grid_coded.h's info; 0 otherwise): */
+    uint32_t coded_read;      /* its dots read big or small */
+    uint32_t coded_misread;   /* its dots reported but read as the other size than the code has there */
+    uint32_t coded_thin;      /* its dots placed but too edge-on to report (grid_coded.c) */
 } dc_grid_result;
 
 /* Arena bytes dc_grid_order needs for count candidates on this target. */
