@@ -157,7 +157,7 @@ def test_big_and_small_read_right_to_80_degrees() -> None:
 
 PART_SPEC = "dots:30x20:20:d9:coded"
 PW, PH = 1440, 1080
-BAND = 6  # canny's edge-free band (5 px) and one more: a dot this clear is measured today
+BAND = 2  # a whole dot is measured to within a pixel of the frame; one pixel more of slack
 
 
 def _part_pose(
