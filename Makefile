@@ -35,7 +35,7 @@ define run_linux_tests
 	echo "C tests in $(1)/tests/linux: 0 of $$n programs failed"
 endef
 
-.PHONY: help deps deps-arm64 deps-trixie root-trixie test-trixie build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
+.PHONY: help deps deps-arm64 deps-trixie deps-board root-trixie test-trixie board-arm64 test-board-arm64 bench-board-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
         firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-station bench-db clean fuzz fuzz-replay
 
 help:
@@ -50,6 +50,9 @@ help:
 	@echo "                   aarch64 cross compiler); reused while its package list stays the same"
 	@echo "make test-trixie   in that root: dotcamd and the C tests for x86_64 and aarch64 with -Werror"
 	@echo "                   (build/trixie/), file and libgpiod 2 symbol checks, the C tests run natively"
+	@echo "make board-arm64   an aarch64 board in $(BOARD_OUT) from Debian 13's packages, for qemu-system-aarch64"
+	@echo "                   (boards/qemu-arm64/README.md); boards/qemu-arm64/boot.sh boots it"
+	@echo "make test-board-arm64  boots it and checks the host's dotcal against its camera over the USB gadget"
 	@echo "make build         build the C libraries, the firmware and the host tool"
 	@echo "make wheel         build/dist/dotcal-*.whl: the host tool with its native module, for pip"
 	@echo "make bench-detect  detector speed/memory/precision against OpenCV"
@@ -73,6 +76,11 @@ build/.deps-host: scripts/deps.sh
 deps-arm64: build/.deps-arm64
 build/.deps-arm64: scripts/deps.sh
 	scripts/deps.sh arm64
+	@mkdir -p build && touch $@
+
+deps-board: build/.deps-board
+build/.deps-board: scripts/deps.sh
+	scripts/deps.sh board
 	@mkdir -p build && touch $@
 
 deps-trixie: build/.deps-trixie
@@ -168,6 +176,17 @@ root-trixie: build/.deps-trixie
 test-trixie: root-trixie native
 	scripts/in-root.sh $(TRIXIE_ROOT) env JOBS=$(or $(JOBS),1) scripts/test-trixie.sh
 	DOTCAL_TRIXIE_ROOT=$(TRIXIE_ROOT) $(VPY) -m pytest -q tests/py/test_virtual_camera.py
+
+# The qemu arm64 board (boards/qemu-arm64): Debian 13's arm64 kernel and
+# packages, dotcamd and the relay built in the Debian 13 root; base/ is reused
+# while its package list stays the same.
+BOARD_OUT ?= build/board-arm64
+board-arm64: root-trixie deps-board
+	scripts/in-root.sh $(TRIXIE_ROOT) env JOBS=$(or $(JOBS),1) boards/qemu-arm64/programs.sh
+	boards/qemu-arm64/build.sh $(BOARD_OUT)
+
+test-board-arm64: board-arm64 build
+	DOTCAL_BOARD_ARM64=$(BOARD_OUT) $(VPY) -m pytest -q -s tests/py/test_board_arm64.py
 
 # ---- the main job -------------------------------------------------------------
 demo: build

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what the build needs, and nothing that is already there.
-# Usage: scripts/deps.sh host|arm64|trixie
+# Usage: scripts/deps.sh host|arm64|trixie|board
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 
@@ -53,5 +53,11 @@ case "${1:-host}" in
     # chroot (util-linux, coreutils) run commands inside it.
     apt_install debootstrap debian-archive-keyring util-linux
     ;;
-  *) echo "usage: $0 host|arm64|trixie" >&2; exit 2 ;;
+  board)
+    # boards/qemu-arm64: qemu-system-aarch64 boots it (qemu-system-arm), depmod
+    # and modprobe pick the kernel's modules (kmod), cpio packs the initramfs,
+    # xz unpacks the modules; apt-get and dpkg-deb fetch and unpack the .debs.
+    apt_install qemu-system-arm kmod cpio xz-utils file
+    ;;
+  *) echo "usage: $0 host|arm64|trixie|board" >&2; exit 2 ;;
 esac

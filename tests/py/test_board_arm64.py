@@ -1,0 +1,191 @@
+"""The aarch64 camera on the qemu arm64 board, from the x86 host.
+
+The board (boards/qemu-arm64, `make board-arm64`) is Debian 13's arm64
+kernel under qemu-system-aarch64 with an initramfs of Debian's arm64
+packages; its init brings up the USB ACM gadget on dummy_hcd with
+boards/common/usb-gadget.sh, starts the aarch64 dotcamd on /dev/ttyGS0, and
+relays the guest's own cdc_acm end (/dev/ttyACM0) to a virtio console the
+host sees as a pty. So the host's `dotcal` reaches dotcamd through the real
+USB gadget stack. Frames come from libcamera 0.4's virtual camera in the
+guest, serving tests/py/virtual_camera.py's rendered views (known truth).
+
+Environment: DOTCAL_BOARD_ARM64, the board's folder (default
+build/board-arm64). Without a board there the tests are skipped, unless the
+variable is set: then they fail (`make test-board-arm64` sets it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import virtual_camera as vc
+from board_arm64 import ROOT, Board, Link
+from dotcal.camera import model_difference
+from dotcal.cli import main
+
+WORK = ROOT / "build" / "board-arm64-test"
+FRAMES_IN_GUEST = "/srv/frames/"
+BOARD_SERIAL = "QEMU-ARM64-1"  # boards/qemu-arm64/board.conf
+RELAY_SRC = ROOT / "boards" / "qemu-arm64" / "byte-relay.c"
+
+
+def _board_dir() -> Path:
+    given = os.environ.get("DOTCAL_BOARD_ARM64")
+    out = Path(given) if given else ROOT / "build" / "board-arm64"
+    out = out if out.is_absolute() else ROOT / out
+    if not (out / "board.cpio").exists():
+        if given:
+            pytest.fail(f"DOTCAL_BOARD_ARM64={given}: no board there (make board-arm64)")
+        pytest.skip("no qemu arm64 board: make board-arm64 (or set DOTCAL_BOARD_ARM64)")
+    return out
+
+
+def scenario_files(views: list, extra: dict[str, bytes | Link] | None = None) -> dict[str, bytes | Link]:
+    """The virtual camera's frames and virtual.yaml, as paths in the guest."""
+    files: dict[str, bytes | Link] = {
+        f"srv/frames/{k}.jpg": vc.encode_jpeg(v.image, vc.QUALITY) for k, v in enumerate(views)
+    }
+    files[str(vc.YAML_IN_ROOT)] = vc.virtual_yaml(FRAMES_IN_GUEST).encode()
+    return files | (extra or {})
+
+
+@pytest.fixture(scope="module")
+def board() -> Iterator[Board]:
+    out = _board_dir()
+    views = vc.render(vc.rig(4))
+    with Board(out, scenario_files(views), WORK / "info") as b:
+        print(f"\nboard ready {b.ready_after_s:.1f} s after qemu started")
+        yield b
+        print(b.console_text())
+
+
+def test_dotcal_info_reaches_the_aarch64_camera_over_the_usb_gadget(board: Board) -> None:
+    # The path is the real gadget: the guest's USB device controller is bound, its ACM
+    # function is the device dotcamd serves, and cdc_acm is the host end the relay carries.
+    status, udc = board.sh(
+        "cat /sys/kernel/config/usb_gadget/dotcal/UDC; ls /sys/class/tty | grep -E 'ttyGS|ttyACM'"
+    )
+    assert status == 0 and udc.split() == ["dummy_udc.0", "ttyACM0", "ttyGS0"], udc
+    status, arch = board.sh("uname -m; cat /proc/$(pidof dotcamd)/cmdline | tr '\\0' ' '")
+    assert status == 0 and arch.split()[0] == "aarch64" and "--board /etc/dotcamd/board.conf" in arch, arch
+    result = CliRunner().invoke(main, ["info", "--port", board.link, "--json", "--timeout", "60"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    assert info["serial"] == BOARD_SERIAL
+    assert (info["width"], info["height"]) == (vc.WIDTH, vc.HEIGHT)
+    table = CliRunner().invoke(main, ["info", "--port", board.link, "--timeout", "60"])
+    assert table.exit_code == 0 and BOARD_SERIAL in table.output, table.output
+
+
+def test_relay_adds_and_drops_nothing(tmp_path: Path) -> None:
+    """byte-relay, built for this machine, between two ptys: every byte value,
+    both ways at once, in writes of odd sizes, arrives in order and alone."""
+    import random
+    import select
+    import time
+    import tty
+
+    _board_dir()
+    relay = tmp_path / "byte-relay"
+    subprocess.run(
+        ["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-o", str(relay), str(RELAY_SRC)], check=True
+    )
+    ends = []
+    for _ in range(2):
+        master, slave = os.openpty()
+        tty.setraw(master)
+        ends.append((master, os.ttyname(slave), slave))
+    proc = subprocess.Popen([str(relay), ends[0][1], ends[1][1]], stderr=subprocess.PIPE)
+    try:
+        rng = random.Random(5)
+        payload = [bytes(range(256)) * 4 + rng.randbytes(20000) for _ in range(2)]
+        got = [bytearray(), bytearray()]
+        sent = [0, 0]
+        deadline = time.monotonic() + 60
+        while any(len(got[i]) < len(payload[1 - i]) for i in range(2)) and time.monotonic() < deadline:
+            for i in range(2):
+                if sent[i] < len(payload[i]):
+                    n = rng.randint(1, 700)
+                    sent[i] += os.write(ends[i][0], payload[i][sent[i] : sent[i] + n])
+            r, _, _ = select.select([ends[0][0], ends[1][0]], [], [], 0.05)
+            for i in range(2):
+                if ends[i][0] in r:
+                    got[i] += os.read(ends[i][0], 65536)
+        time.sleep(0.3)  # anything added would come now
+        for i in range(2):
+            while select.select([ends[i][0]], [], [], 0)[0]:
+                got[i] += os.read(ends[i][0], 65536)
+        assert bytes(got[1]) == payload[0]
+        assert bytes(got[0]) == payload[1]
+    finally:
+        proc.kill()
+        proc.wait()
+        for master, _, slave in ends:
+            os.close(master)
+            os.close(slave)
+
+
+#: Views rendered for a live calibration; it asks for LIVE_VIEWS of them.
+RENDERED_VIEWS = 14
+LIVE_VIEWS = 12
+TARGET = "dots:8x6:24:d9.6"  # sim.detector_rig's board
+#: Acceptance 2: the virtual camera's JPEG frames within this factor of camera_file's PGMs.
+JPEG_FACTOR = 1.5
+
+
+def _live_calibration(tmp: Path, files: dict[str, bytes | Link], name: str) -> tuple[dict, dict, str]:
+    """Boots the board with files, calibrates it live with --flash --yes;
+    (the result, `dotcal info --json` afterwards, the console)."""
+    out = _board_dir()
+    with Board(out, files, WORK / name) as b:
+        result_file = tmp / f"{name}.json"
+        args = ["calibrate", "--port", b.link, "--target", TARGET, "--views", str(LIVE_VIEWS)]
+        r = CliRunner().invoke(main, [*args, "--flash", "--yes", "--out", str(result_file)])
+        assert r.exit_code == 0, r.output + b.console_text()
+        info = CliRunner().invoke(main, ["info", "--port", b.link, "--json", "--timeout", "60"])
+        assert info.exit_code == 0, info.output
+        return json.loads(result_file.read_text()), json.loads(info.output), b.console_text()
+
+
+def test_live_calibration_through_the_virtual_camera_against_camera_file(tmp_path: Path) -> None:
+    """Acceptance 2: dotcal calibrates the aarch64 camera live, frames captured by
+    libcamera 0.4's virtual camera in the guest, dots over the USB gadget; the
+    flash reads back identical; its model error against the renders' truth is
+    within JPEG_FACTOR of the same views served losslessly by camera_file."""
+    rig = vc.rig(RENDERED_VIEWS)
+    views = vc.render(rig)
+    live, info, console = _live_calibration(tmp_path, scenario_files(views), "virtual")
+    assert "NV12, stride 1280, grey = Y plane" in console  # the frames are libcamera's
+    # camera_file serves each image once: four names per view hold it still
+    # for four frames, as the virtual camera does.
+    pgm: dict[str, bytes | Link] = {}
+    for k, v in enumerate(views):
+        h, w = v.image.shape
+        pgm[f"srv/pgm-data/{k:03d}.pgm"] = f"P5\n{w} {h}\n255\n".encode() + v.image.tobytes()
+        for j in range(4):
+            pgm[f"srv/pgm/{k:03d}-{j}.pgm"] = Link(f"/srv/pgm-data/{k:03d}.pgm")
+    conf = (ROOT / "boards/qemu-arm64/board.conf").read_text().replace("camera = libcamera", "camera = files")
+    pgm["etc/dotcamd/board.conf"] = (conf + "images = /srv/pgm\n").encode()
+    lossless, _, console_files = _live_calibration(tmp_path, pgm, "files")
+    assert "pgm-files" in console_files or "camera = files" in conf
+    for run in (live, lossless):
+        assert sum(1 for v in run["views"] if v["used"]) >= LIVE_VIEWS
+        assert run["flash"]["verified"]
+    assert info["calibration"]["present"] and info["calibration"]["crc"] == live["flash"]["crc"]
+    d_live = model_difference(rig.camera, live["camera"])
+    d_file = model_difference(rig.camera, lossless["camera"])
+    print(
+        f"\nmodel error against the renders' truth, rotation-compensated RMS / max px:"
+        f"\n  virtual camera (JPEG q{vc.QUALITY}, libcamera 0.4, aarch64): "
+        f"{d_live.rms_rotation_compensated_px:.4f} / {d_live.max_rotation_compensated_px:.4f}"
+        f"\n  camera_file (PGM, aarch64):                         "
+        f"{d_file.rms_rotation_compensated_px:.4f} / {d_file.max_rotation_compensated_px:.4f}"
+    )
+    assert d_live.rms_rotation_compensated_px <= JPEG_FACTOR * d_file.rms_rotation_compensated_px
