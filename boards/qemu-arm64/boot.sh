@@ -23,7 +23,9 @@ for f in "$out/base/vmlinuz" "$out/base/base.cpio" "$out/board.cpio"; do
 done
 # One initrd for qemu, deleted at once and handed over by its open descriptor.
 initrd=$(mktemp "${TMPDIR:-/tmp}/board-arm64-initrd.XXXXXX")
-cat "$out/base/base.cpio" "$out/board.cpio" ${extra[@]+"${extra[@]}"} >"$initrd"
+gpio_sim=()
+[ -f "$out/gpio-sim.cpio" ] && gpio_sim=("$out/gpio-sim.cpio") # gpio-sim.sh's module, when built
+cat "$out/base/base.cpio" "$out/board.cpio" ${gpio_sim[@]+"${gpio_sim[@]}"} ${extra[@]+"${extra[@]}"} >"$initrd"
 exec 9<"$initrd"
 rm -f "$initrd"
 exec qemu-system-aarch64 -M virt -cpu cortex-a72 -smp 2 -m 1024 -nographic -nic none \

@@ -49,12 +49,22 @@ dpkg-deb --fsys-tarfile "$work"/debs/linux-source-6.12_*.deb | tar -xO ./usr/src
   tar -xJ -C "$work/mod" --strip-components=3 linux-source-6.12/drivers/gpio/gpio-sim.c linux-source-6.12/kernel/irq/irq_sim.c ||
   die "linux-source-6.12 ($pkgver) lacks drivers/gpio/gpio-sim.c or kernel/irq/irq_sim.c"
 mv "$work/mod/gpio-sim.c" "$work/mod/gpio-sim-main.c" # the module keeps gpio-sim's name
+# irq_sim.c, built in, calls handle_simple_irq(irq_to_desc(irq)); a module
+# cannot (irq_to_desc is not exported). generic_handle_irq(irq) looks up the
+# same descriptor and runs its handler, which irq_sim sets to handle_simple_irq.
+grep -q 'handle_simple_irq(irq_to_desc(irqnum));' "$work/mod/irq_sim.c" ||
+  die "irq_sim.c ($pkgver) no longer calls handle_simple_irq(irq_to_desc(irqnum)): see the patch here"
+sed -i 's/handle_simple_irq(irq_to_desc(irqnum));/generic_handle_irq(irqnum);/' "$work/mod/irq_sim.c"
 printf '%s\n' "# gpio-sim with the irq_sim it needs, which this kernel does not build in" \
   "obj-m := gpio-sim.o" "gpio-sim-y := gpio-sim-main.o irq_sim.o" >"$work/mod/Kbuild"
 
 inside() { echo "/src/${1#"$here"/}"; }
+# The arm64 headers' Makefile includes the -common one by its installed path:
+# point it where the tree is, as the root sees it.
+sed -i "s|/usr/src/linux-headers-|$(inside "$tree")/usr/src/linux-headers-|g" "$tree/usr/src/linux-headers-$kver/Makefile"
 kdir=$(inside "$tree/usr/src/linux-headers-$kver")
-"$here/scripts/in-root.sh" "$root" make -C "$kdir" M="$(inside "$work/mod")" modules >"$work/build.log" 2>&1 ||
+# No BTF for the module: that needs pahole (dwarves), and nothing here reads it.
+"$here/scripts/in-root.sh" "$root" make -C "$kdir" M="$(inside "$work/mod")" CONFIG_DEBUG_INFO_BTF_MODULES= modules >"$work/build.log" 2>&1 ||
   { tail -n 20 "$work/build.log" >&2; die "the module did not build (log: $work/build.log)"; }
 ko=$work/mod/gpio-sim.ko
 modinfo -F vermagic "$ko" | grep -q "^$kver " || die "$ko is not for $kver: $(modinfo -F vermagic "$ko")"

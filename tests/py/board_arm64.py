@@ -2,8 +2,8 @@
 
 `Board` runs boards/qemu-arm64/boot.sh with a run's own files as one more
 initramfs archive (`newc_cpio`), reads the console (the guest's PL011) for
-qemu's "char device redirected to /dev/pts/N (label L)" lines and the init's
-"board-arm64: ready", and offers the two host ptys: `link`, the camera's
+qemu's "char device redirected to /dev/pts/N (label L)" lines and dotcamd's
+"dotcamd: SERIAL on /dev/ttyGS0, ..." (it serves the gadget), and offers the two host ptys: `link`, the camera's
 serial line (the guest's /dev/ttyACM0 relayed to a virtio console) and a
 shell in the guest on the other virtio console (`sh`).
 """
@@ -123,7 +123,8 @@ class Board:
             m = re.search(r"char device redirected to (/dev/pts/\d+) \(label (\w+)\)", line)
             if m:
                 self.ptys[m.group(2)] = m.group(1)
-            if "board-arm64: ready at" in line:
+            # Ready once dotcamd serves the gadget (it starts after the init's "ready").
+            if re.match(r"dotcamd: \S+ on /dev/ttyGS0, ", line):
                 self.ready_after_s = time.monotonic() - self.started
                 self._ready.set()
         self._ready.set()  # qemu ended: the waiter sees it

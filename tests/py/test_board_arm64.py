@@ -29,11 +29,15 @@ import virtual_camera as vc
 from board_arm64 import ROOT, Board, Link
 from dotcal.camera import model_difference
 from dotcal.cli import main
+from dotcal.device import protocol
+from dotcal.device.link import NakError, Session
+from dotcal.device.protocol import NakCode
 
 WORK = ROOT / "build" / "board-arm64-test"
 FRAMES_IN_GUEST = "/srv/frames/"
 BOARD_SERIAL = "QEMU-ARM64-1"  # boards/qemu-arm64/board.conf
 RELAY_SRC = ROOT / "boards" / "qemu-arm64" / "byte-relay.c"
+EVENT_TIMEOUT_S = 120.0  # bounds a hang: the guest is emulated on a shared machine
 
 
 def _board_dir() -> Path:
@@ -189,3 +193,136 @@ def test_live_calibration_through_the_virtual_camera_against_camera_file(tmp_pat
         f"{d_file.rms_rotation_compensated_px:.4f} / {d_file.max_rotation_compensated_px:.4f}"
     )
     assert d_live.rms_rotation_compensated_px <= JPEG_FACTOR * d_file.rms_rotation_compensated_px
+
+
+# ---- real GPIO lines (gpio-sim) and the real gadget ------------------------
+
+WP_LINE, TRIGGER_LINE, STROBE_LINE = "sim_gpio2", "sim_gpio0", "sim_gpio1"  # the init's offsets
+
+
+def _record(sequence: int, fx: float) -> bytes:
+    """A calibration record this camera takes: its serial and sensor mode."""
+    return protocol.encode_calib(
+        {
+            "sequence": sequence,
+            "serial": BOARD_SERIAL,
+            "width": vc.WIDTH,
+            "height": vc.HEIGHT,
+            "model": "opencv5",
+            "fx": fx,
+            "fy": fx + 1.5,
+            "cx": 640.2,
+            "cy": 479.1,
+            "skew": 0.0,
+            "dist": [-0.08, 0.02, 0.0, 0.0, 0.0],
+            "pose": None,
+            "table": None,
+        }
+    )
+
+
+def _line(board: Board, line: str, pull: str) -> None:
+    status, out = board.sh(f". /run/gpio-sim.env && echo {pull} >$GPIO_SIM/{line}/pull")
+    assert status == 0, out
+
+
+def _store(board: Board) -> str:
+    status, out = board.sh("cd /var/lib/dotcamd/store && md5sum * 2>/dev/null | sort")
+    assert status == 0, out
+    return out
+
+
+@pytest.fixture(scope="module")
+def gpio_board() -> Iterator[Board]:
+    out = _board_dir()
+    if not (out / "gpio-sim.cpio").exists():
+        pytest.fail(f"{out}/gpio-sim.cpio is missing: make board-arm64 builds gpio-sim")
+    with Board(out, scenario_files(vc.render(vc.rig(4))), WORK / "gpio") as b:
+        status, said = b.sh("cat /run/gpio-sim.env")
+        assert status == 0, b.console_text()
+        yield b
+        print(b.console_text())
+
+
+def test_write_protect_on_the_gpio_sim_line(gpio_board: Board) -> None:
+    b = gpio_board
+    with Session(b.link) as s:
+        first = _record(1, 1100.0)
+        s.write_calib(first)
+        before = _store(b)
+        _line(b, WP_LINE, "pull-down")  # the switch closed: active low, protected
+        with pytest.raises(NakError) as e:
+            s.write_calib(_record(2, 1101.0))
+        assert e.value.code == NakCode.WRITE_PROTECTED and "write-protect" in e.value.text
+        assert _store(b) == before
+        assert bytes(s.read_calib()["record"]) == first
+        _line(b, WP_LINE, "pull-up")  # released
+        second = _record(2, 1101.0)
+        s.write_calib(second)
+        assert bytes(s.read_calib()["record"]) == second
+        assert _store(b) != before
+
+
+def test_trigger_edges_pace_the_dots_and_the_strobe_pulses(gpio_board: Board) -> None:
+    b = gpio_board
+    _line(b, TRIGGER_LINE, "pull-down")
+    with Session(b.link) as s:
+        s.set_target(TARGET)
+        s.start_stream("trigger")
+        for _ in range(5):  # passes of the camera's loop, none with an edge
+            s.hello()
+        assert s.stats()["frames"] == 0 and not s.dots
+        # The strobe, sampled in the guest as fast as it can while the edges come.
+        status, _ = b.sh(
+            ". /run/gpio-sim.env; (while [ ! -e /tmp/stop ]; do cat $GPIO_SIM/sim_gpio1/value; done"
+            " >/tmp/strobe) >/dev/null 2>&1 &"
+        )
+        assert status == 0
+        ids = []
+        for _ in range(3):
+            _line(b, TRIGGER_LINE, "pull-up")  # a rising edge
+            ids.append(s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"])
+            _line(b, TRIGGER_LINE, "pull-down")
+        # A burst of rising edges closer together than debounce_us (2000) is one edge.
+        status, took = b.sh(
+            ". /run/gpio-sim.env; p=$GPIO_SIM/sim_gpio0/pull; a=$(cut -d' ' -f1 /proc/uptime);"
+            " echo pull-up >$p; echo pull-down >$p; echo pull-up >$p; echo pull-down >$p; echo pull-up >$p;"
+            " echo $a $(cut -d' ' -f1 /proc/uptime)"
+        )
+        ids.append(s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"])
+        for _ in range(5):
+            s.hello()
+        stats = s.stats()
+        s.stop_stream()
+    b.sh("touch /tmp/stop; sleep 1")
+    _, samples = b.sh("cat /tmp/strobe; rm -f /tmp/stop")
+    levels = "".join(samples.split())
+    pulses = levels.count("01")
+    print(
+        f"\nburst of 3 rising edges in {took.split()} s (uptime);"
+        f" strobe samples {len(levels)}, pulses {pulses}"
+    )
+    assert stats["frames"] == 4 and stats["dropped"] == 0, stats
+    assert len(set(ids)) == 4 and not s.dots
+    assert 1 <= pulses <= 4 and levels.endswith("0"), levels
+
+
+def test_unplug_and_replug_mid_stream(gpio_board: Board) -> None:
+    b = gpio_board
+    _, pid = b.sh("pidof dotcamd")
+    with Session(b.link) as s:
+        s.set_target(TARGET)
+        s.start_stream()
+        got = [s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"] for _ in range(2)]
+        status, out = b.sh("usb-gadget.sh down; ls /dev/ttyACM0 /dev/ttyGS0 2>&1; sleep 2; usb-gadget.sh up")
+        assert status == 0 and "No such file" in out, out
+    assert got[1] > got[0]
+    with Session(b.link) as s:  # the host reconnects
+        info = s.hello()
+        assert info["serial"] == BOARD_SERIAL
+        s.set_target(TARGET)
+        s.start_stream()
+        assert s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"] > got[1]
+        s.stop_stream()
+    _, pid_after = b.sh("pidof dotcamd")
+    assert pid_after == pid  # dotcamd ran on throughout

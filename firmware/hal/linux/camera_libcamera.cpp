@@ -127,10 +127,36 @@ struct dc_libcamera {
         ready.notify_one();
     }
 
+    // A pipeline handler that fills a buffer without a device (libcamera
+    // 0.4's virtual camera) leaves the buffer's metadata as it was, and a
+    // new FrameBuffer's is uninitialised: its status then reads as garbage
+    // (seen as "frame 65535 failed" on the qemu board). Each buffer's
+    // metadata is therefore set to "success, no sequence, no timestamp"
+    // before it is queued; a handler with a device overwrites all three, and
+    // take_frame falls back to the request's SensorTimestamp and its own
+    // count where the handler left them.
+    static void blank_metadata(Request *request)
+    {
+        for (const auto &entry : request->buffers()) {
+            FrameMetadata &m = const_cast<FrameMetadata &>(entry.second->metadata());
+            m.status = FrameMetadata::FrameSuccess;
+            m.sequence = NO_SEQUENCE;
+            m.timestamp = 0;
+        }
+    }
+    static constexpr unsigned int NO_SEQUENCE = ~0u;
+    unsigned int completed = 0; // frames taken, the sequence where the handler gives none
+
+    int queue(Request *request)
+    {
+        blank_metadata(request);
+        return camera->queueRequest(request);
+    }
+
     void requeue(Request *request)
     {
         request->reuse(Request::ReuseBuffers);
-        if (camera->queueRequest(request) < 0)
+        if (queue(request) < 0)
             unqueued.push_back(request);
     }
 
@@ -139,7 +165,7 @@ struct dc_libcamera {
         std::vector<Request *> again;
         again.swap(unqueued);
         for (Request *r : again)
-            if (camera->queueRequest(r) < 0)
+            if (queue(r) < 0)
                 unqueued.push_back(r);
     }
 };
@@ -335,7 +361,7 @@ int start_camera(dc_libcamera *c, const dc_libcamera_config *cfg, char *err, siz
     }
     c->started = true;
     for (std::unique_ptr<Request> &r : c->requests)
-        if (c->camera->queueRequest(r.get()) < 0) {
+        if (c->queue(r.get()) < 0) {
             set_error(err, cap, "camera " + c->sensor + ": cannot queue a capture request");
             return -1;
         }
@@ -402,9 +428,14 @@ int take_frame(dc_libcamera *c, dc_camera_frame *frame)
         c->why = "camera " + c->sensor + ": frame refused: " + why;
         return -1;
     }
-    // V4L2 stamps buffers with CLOCK_MONOTONIC, dc_monotonic_clock's base.
-    frame->timestamp_us = b->metadata().timestamp / 1000u;
-    frame->sequence = b->metadata().sequence;
+    // V4L2 stamps buffers with CLOCK_MONOTONIC, dc_monotonic_clock's base;
+    // the virtual camera stamps only the request (SensorTimestamp, the same clock).
+    uint64_t stamp_ns = b->metadata().timestamp;
+    if (stamp_ns == 0)
+        stamp_ns = static_cast<uint64_t>(newest->metadata().get(controls::SensorTimestamp).value_or(0));
+    frame->timestamp_us = stamp_ns / 1000u;
+    frame->sequence = b->metadata().sequence == dc_libcamera::NO_SEQUENCE ? c->completed : b->metadata().sequence;
+    c->completed++;
     return 0;
 }
 
