@@ -3,9 +3,10 @@
 `Board` runs boards/qemu-arm64/boot.sh with a run's own files as one more
 initramfs archive (`newc_cpio`), reads the console (the guest's PL011) for
 qemu's "char device redirected to /dev/pts/N (label L)" lines and dotcamd's
-"dotcamd: SERIAL on /dev/ttyGS0, ..." (it serves the gadget), and offers the two host ptys: `link`, the camera's
-serial line (the guest's /dev/ttyACM0 relayed to a virtio console) and a
-shell in the guest on the other virtio console (`sh`).
+"dotcamd: SERIAL on /dev/ttyGS0, ..." (it serves the gadget), and offers
+the two host ptys: `link`, the camera's serial line (the guest's
+/dev/ttyACM0 relayed to a virtio serial port) and a shell in the guest on the
+other port (`sh`).
 """
 
 from __future__ import annotations
@@ -24,8 +25,9 @@ from typing import Self
 
 ROOT = Path(__file__).resolve().parents[2]
 BOOT = ROOT / "boards" / "qemu-arm64" / "boot.sh"
-#: Bounds a hang only: the board is ready in about 12 s of guest time here.
-BOOT_TIMEOUT_S = 180.0
+#: Bounds a hang only: the board is ready in 10-20 s here, dotcamd a little
+#: later (the virtual camera decodes every image file at start-up).
+BOOT_TIMEOUT_S = 600.0
 SH_TIMEOUT_S = 60.0
 
 

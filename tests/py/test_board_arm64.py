@@ -38,6 +38,7 @@ FRAMES_IN_GUEST = "/srv/frames/"
 BOARD_SERIAL = "QEMU-ARM64-1"  # boards/qemu-arm64/board.conf
 RELAY_SRC = ROOT / "boards" / "qemu-arm64" / "byte-relay.c"
 EVENT_TIMEOUT_S = 120.0  # bounds a hang: the guest is emulated on a shared machine
+ANSWER_TIMEOUT_S = 30.0  # an answer; dotcal's 3 s is for a real board
 
 
 def _board_dir() -> Path:
@@ -51,11 +52,28 @@ def _board_dir() -> Path:
     return out
 
 
-def scenario_files(views: list, extra: dict[str, bytes | Link] | None = None) -> dict[str, bytes | Link]:
-    """The virtual camera's frames and virtual.yaml, as paths in the guest."""
-    files: dict[str, bytes | Link] = {
-        f"srv/frames/{k}.jpg": vc.encode_jpeg(v.image, vc.QUALITY) for k, v in enumerate(views)
-    }
+#: The virtual camera serves each image file for 4 frames, and it makes a
+#: frame as soon as a request is queued: with dotcamd's 4 requests it makes
+#: about 4 for each frame dotcamd takes. Each view is named HOLD_FILES times
+#: (links to one file) so that it stays about 6 taken frames in view, which a
+#: live calibration needs to see it still and average it (camera_file, one
+#: file per frame taken, gets 6 names for the same hold). Each name is
+#: decoded at start-up: more would slow the emulated board's start.
+HOLD_FILES = 6
+HOLD_FRAMES = 6
+AVERAGE = 3  # frames averaged per view in both runs (dotcal's --average)
+
+
+def scenario_files(
+    views: list, extra: dict[str, bytes | Link] | None = None, hold: int = 1
+) -> dict[str, bytes | Link]:
+    """The virtual camera's frames (each view named `hold` times) and
+    virtual.yaml, as paths in the guest."""
+    files: dict[str, bytes | Link] = {}
+    for k, v in enumerate(views):
+        files[f"srv/jpeg/{k}.jpg"] = vc.encode_jpeg(v.image, vc.QUALITY)
+        for j in range(hold):
+            files[f"srv/frames/{k * hold + j}.jpg"] = Link(f"/srv/jpeg/{k}.jpg")
     files[str(vc.YAML_IN_ROOT)] = vc.virtual_yaml(FRAMES_IN_GUEST).encode()
     return files | (extra or {})
 
@@ -93,8 +111,8 @@ def test_relay_adds_and_drops_nothing(tmp_path: Path) -> None:
     both ways at once, in writes of odd sizes, arrives in order and alone."""
     import random
     import select
+    import termios
     import time
-    import tty
 
     _board_dir()
     relay = tmp_path / "byte-relay"
@@ -103,11 +121,16 @@ def test_relay_adds_and_drops_nothing(tmp_path: Path) -> None:
     )
     ends = []
     for _ in range(2):
+        # Left as a pty starts (echo, CR/LF mapping, XON/XOFF): the relay's own
+        # raw mode is what keeps the bytes as they are.
         master, slave = os.openpty()
-        tty.setraw(master)
         ends.append((master, os.ttyname(slave), slave))
     proc = subprocess.Popen([str(relay), ends[0][1], ends[1][1]], stderr=subprocess.PIPE)
     try:
+        # Bytes go in only once the relay has made both ends raw (no echo).
+        deadline = time.monotonic() + 30
+        while any(termios.tcgetattr(e[2])[3] & termios.ECHO for e in ends) and time.monotonic() < deadline:
+            time.sleep(0.01)
         rng = random.Random(5)
         payload = [bytes(range(256)) * 4 + rng.randbytes(20000) for _ in range(2)]
         got = [bytearray(), bytearray()]
@@ -151,6 +174,7 @@ def _live_calibration(tmp: Path, files: dict[str, bytes | Link], name: str) -> t
     with Board(out, files, WORK / name) as b:
         result_file = tmp / f"{name}.json"
         args = ["calibrate", "--port", b.link, "--target", TARGET, "--views", str(LIVE_VIEWS)]
+        args += ["--average", str(AVERAGE)]
         r = CliRunner().invoke(main, [*args, "--flash", "--yes", "--out", str(result_file)])
         assert r.exit_code == 0, r.output + b.console_text()
         info = CliRunner().invoke(main, ["info", "--port", b.link, "--json", "--timeout", "60"])
@@ -165,15 +189,14 @@ def test_live_calibration_through_the_virtual_camera_against_camera_file(tmp_pat
     within JPEG_FACTOR of the same views served losslessly by camera_file."""
     rig = vc.rig(RENDERED_VIEWS)
     views = vc.render(rig)
-    live, info, console = _live_calibration(tmp_path, scenario_files(views), "virtual")
+    live, info, console = _live_calibration(tmp_path, scenario_files(views, hold=HOLD_FILES), "virtual")
     assert "NV12, stride 1280, grey = Y plane" in console  # the frames are libcamera's
-    # camera_file serves each image once: four names per view hold it still
-    # for four frames, as the virtual camera does.
+    # camera_file serves each image once: HOLD_FRAMES names per view.
     pgm: dict[str, bytes | Link] = {}
     for k, v in enumerate(views):
         h, w = v.image.shape
         pgm[f"srv/pgm-data/{k:03d}.pgm"] = f"P5\n{w} {h}\n255\n".encode() + v.image.tobytes()
-        for j in range(4):
+        for j in range(HOLD_FRAMES):
             pgm[f"srv/pgm/{k:03d}-{j}.pgm"] = Link(f"/srv/pgm-data/{k:03d}.pgm")
     conf = (ROOT / "boards/qemu-arm64/board.conf").read_text().replace("camera = libcamera", "camera = files")
     pgm["etc/dotcamd/board.conf"] = (conf + "images = /srv/pgm\n").encode()
@@ -246,7 +269,7 @@ def gpio_board() -> Iterator[Board]:
 
 def test_write_protect_on_the_gpio_sim_line(gpio_board: Board) -> None:
     b = gpio_board
-    with Session(b.link) as s:
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
         first = _record(1, 1100.0)
         s.write_calib(first)
         before = _store(b)
@@ -266,7 +289,7 @@ def test_write_protect_on_the_gpio_sim_line(gpio_board: Board) -> None:
 def test_trigger_edges_pace_the_dots_and_the_strobe_pulses(gpio_board: Board) -> None:
     b = gpio_board
     _line(b, TRIGGER_LINE, "pull-down")
-    with Session(b.link) as s:
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
         s.set_target(TARGET)
         s.start_stream("trigger")
         for _ in range(5):  # passes of the camera's loop, none with an edge
@@ -274,8 +297,9 @@ def test_trigger_edges_pace_the_dots_and_the_strobe_pulses(gpio_board: Board) ->
         assert s.stats()["frames"] == 0 and not s.dots
         # The strobe, sampled in the guest as fast as it can while the edges come.
         status, _ = b.sh(
-            ". /run/gpio-sim.env; (while [ ! -e /tmp/stop ]; do cat $GPIO_SIM/sim_gpio1/value; done"
-            " >/tmp/strobe) >/dev/null 2>&1 &"
+            # shell builtins only: a process per sample would starve the camera
+            ". /run/gpio-sim.env; (while [ ! -e /tmp/stop ]; do read v <$GPIO_SIM/sim_gpio1/value;"
+            " echo $v; done >/tmp/strobe) >/dev/null 2>&1 &"
         )
         assert status == 0
         ids = []
@@ -310,14 +334,14 @@ def test_trigger_edges_pace_the_dots_and_the_strobe_pulses(gpio_board: Board) ->
 def test_unplug_and_replug_mid_stream(gpio_board: Board) -> None:
     b = gpio_board
     _, pid = b.sh("pidof dotcamd")
-    with Session(b.link) as s:
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
         s.set_target(TARGET)
         s.start_stream()
         got = [s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"] for _ in range(2)]
         status, out = b.sh("usb-gadget.sh down; ls /dev/ttyACM0 /dev/ttyGS0 2>&1; sleep 2; usb-gadget.sh up")
         assert status == 0 and "No such file" in out, out
     assert got[1] > got[0]
-    with Session(b.link) as s:  # the host reconnects
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:  # the host reconnects
         info = s.hello()
         assert info["serial"] == BOARD_SERIAL
         s.set_target(TARGET)
