@@ -35,7 +35,7 @@ define run_linux_tests
 	echo "C tests in $(1)/tests/linux: 0 of $$n programs failed"
 endef
 
-.PHONY: help deps deps-arm64 deps-trixie deps-board root-trixie test-trixie board-arm64 test-board-arm64 bench-board-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
+.PHONY: help deps deps-arm64 deps-trixie deps-board root-trixie test-trixie board-arm64 test-board-arm64 build native wheel c-build c-test c-test-asan py-test linux-test lint test test-arm64 \
         firmware demo bench-detect bench-solve bench-coded bench-render bench-emu bench-station bench-db clean fuzz fuzz-replay
 
 help:
@@ -184,6 +184,7 @@ BOARD_OUT ?= build/board-arm64
 board-arm64: root-trixie deps-board
 	scripts/in-root.sh $(TRIXIE_ROOT) env JOBS=$(or $(JOBS),1) boards/qemu-arm64/programs.sh
 	boards/qemu-arm64/build.sh $(BOARD_OUT)
+	TRIXIE_ROOT=$(TRIXIE_ROOT) boards/qemu-arm64/gpio-sim.sh $(BOARD_OUT)
 
 test-board-arm64: board-arm64 build
 	DOTCAL_BOARD_ARM64=$(BOARD_OUT) $(VPY) -m pytest -q -s tests/py/test_board_arm64.py
