@@ -1,0 +1,386 @@
+"""The aarch64 camera on the qemu arm64 board, from the x86 host.
+
+The board (boards/qemu-arm64, `make board-arm64`) is Debian 13's arm64
+kernel under qemu-system-aarch64 with an initramfs of Debian's arm64
+packages; its init brings up the USB ACM gadget on dummy_hcd with
+boards/common/usb-gadget.sh, starts the aarch64 dotcamd on /dev/ttyGS0, and
+relays the guest's own cdc_acm end (/dev/ttyACM0) to a virtio console the
+host sees as a pty. So the host's `dotcal` reaches dotcamd through the real
+USB gadget stack. Frames come from libcamera 0.4's virtual camera in the
+guest, serving tests/py/virtual_camera.py's rendered views (known truth).
+
+Environment: DOTCAL_BOARD_ARM64, the board's folder (default
+build/board-arm64). Without a board there the tests are skipped, unless the
+variable is set: then they fail (`make test-board-arm64` sets it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import virtual_camera as vc
+from board_arm64 import ROOT, Board, Link
+from dotcal.camera import model_difference
+from dotcal.cli import main
+from dotcal.device import protocol
+from dotcal.device.link import NakError, Session
+from dotcal.device.protocol import NakCode
+
+WORK = ROOT / "build" / "board-arm64-test"
+FRAMES_IN_GUEST = "/srv/frames/"
+BOARD_SERIAL = "QEMU-ARM64-1"  # boards/qemu-arm64/board.conf
+RELAY_SRC = ROOT / "boards" / "qemu-arm64" / "byte-relay.c"
+EVENT_TIMEOUT_S = 120.0  # bounds a hang: the guest is emulated on a shared machine
+ANSWER_TIMEOUT_S = 30.0  # an answer; dotcal's 3 s is for a real board
+
+
+def _board_dir() -> Path:
+    given = os.environ.get("DOTCAL_BOARD_ARM64")
+    out = Path(given) if given else ROOT / "build" / "board-arm64"
+    out = out if out.is_absolute() else ROOT / out
+    if not (out / "board.cpio").exists():
+        if given:
+            pytest.fail(f"DOTCAL_BOARD_ARM64={given}: no board there (make board-arm64)")
+        pytest.skip("no qemu arm64 board: make board-arm64 (or set DOTCAL_BOARD_ARM64)")
+    return out
+
+
+#: The virtual camera serves each image file for 4 frames, and it makes a
+#: frame as soon as a request is queued: with dotcamd's 4 requests it makes
+#: about 4 for each frame dotcamd takes. Each view is named HOLD_FILES times
+#: (links to one file) so that it stays about 6 taken frames in view, which a
+#: live calibration needs to see it still and average it (camera_file, one
+#: file per frame taken, gets 6 names for the same hold). Each name is
+#: decoded at start-up: more would slow the emulated board's start.
+HOLD_FILES = 6
+HOLD_FRAMES = 6
+AVERAGE = 3  # frames averaged per view in both runs (dotcal's --average)
+#: The virtual camera decodes with libyuv, whose MJPEG decoder asks libjpeg
+#: for its fast integer IDCT; at virtual_camera.QUALITY (95, chosen with
+#: PIL's accurate one) that gave 0.031 px reprojection RMS per view here
+#: against camera_file's 0.0065, and 2.4-15x camera_file's model error.
+LIVE_QUALITY = 100
+
+
+def scenario_files(
+    views: list, extra: dict[str, bytes | Link] | None = None, hold: int = 1, quality: int = vc.QUALITY
+) -> dict[str, bytes | Link]:
+    """The virtual camera's frames (each view named `hold` times) and
+    virtual.yaml, as paths in the guest."""
+    files: dict[str, bytes | Link] = {}
+    for k, v in enumerate(views):
+        files[f"srv/jpeg/{k}.jpg"] = vc.encode_jpeg(v.image, quality)
+        for j in range(hold):
+            files[f"srv/frames/{k * hold + j}.jpg"] = Link(f"/srv/jpeg/{k}.jpg")
+    files[str(vc.YAML_IN_ROOT)] = vc.virtual_yaml(FRAMES_IN_GUEST).encode()
+    return files | (extra or {})
+
+
+@pytest.fixture(scope="module")
+def board() -> Iterator[Board]:
+    out = _board_dir()
+    views = vc.render(vc.rig(4))
+    with Board(out, scenario_files(views), WORK / "info") as b:
+        print(f"\nboard ready {b.ready_after_s:.1f} s after qemu started")
+        yield b
+        print(b.console_text())
+
+
+def test_dotcal_info_reaches_the_aarch64_camera_over_the_usb_gadget(board: Board) -> None:
+    # The path is the real gadget: the guest's USB device controller is bound, its ACM
+    # function is the device dotcamd serves, and cdc_acm is the host end the relay carries.
+    status, udc = board.sh(
+        "cat /sys/kernel/config/usb_gadget/dotcal/UDC; ls /sys/class/tty | grep -E 'ttyGS|ttyACM'"
+    )
+    assert status == 0 and udc.split() == ["dummy_udc.0", "ttyACM0", "ttyGS0"], udc
+    status, arch = board.sh("uname -m; cat /proc/$(pidof dotcamd)/cmdline | tr '\\0' ' '")
+    assert status == 0 and arch.split()[0] == "aarch64" and "--board /etc/dotcamd/board.conf" in arch, arch
+    result = CliRunner().invoke(main, ["info", "--port", board.link, "--json", "--timeout", "60"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    assert info["serial"] == BOARD_SERIAL
+    assert (info["width"], info["height"]) == (vc.WIDTH, vc.HEIGHT)
+    table = CliRunner().invoke(main, ["info", "--port", board.link, "--timeout", "60"])
+    assert table.exit_code == 0 and BOARD_SERIAL in table.output, table.output
+
+
+def test_relay_adds_and_drops_nothing(tmp_path: Path) -> None:
+    """byte-relay, built for this machine, between two ptys: every byte value,
+    both ways at once, in writes of odd sizes, arrives in order and alone."""
+    import random
+    import select
+    import termios
+    import time
+
+    _board_dir()
+    relay = tmp_path / "byte-relay"
+    subprocess.run(
+        ["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-o", str(relay), str(RELAY_SRC)], check=True
+    )
+    ends = []
+    for _ in range(2):
+        # Left as a pty starts (echo, CR/LF mapping, XON/XOFF): the relay's own
+        # raw mode is what keeps the bytes as they are.
+        master, slave = os.openpty()
+        ends.append((master, os.ttyname(slave), slave))
+    proc = subprocess.Popen([str(relay), ends[0][1], ends[1][1]], stderr=subprocess.PIPE)
+    try:
+        # Bytes go in only once the relay has made both ends raw (no echo).
+        deadline = time.monotonic() + 30
+        while any(termios.tcgetattr(e[2])[3] & termios.ECHO for e in ends) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        rng = random.Random(5)
+        payload = [bytes(range(256)) * 4 + rng.randbytes(20000) for _ in range(2)]
+        got = [bytearray(), bytearray()]
+        sent = [0, 0]
+        deadline = time.monotonic() + 60
+        while any(len(got[i]) < len(payload[1 - i]) for i in range(2)) and time.monotonic() < deadline:
+            for i in range(2):
+                if sent[i] < len(payload[i]):
+                    n = rng.randint(1, 700)
+                    sent[i] += os.write(ends[i][0], payload[i][sent[i] : sent[i] + n])
+            r, _, _ = select.select([ends[0][0], ends[1][0]], [], [], 0.05)
+            for i in range(2):
+                if ends[i][0] in r:
+                    got[i] += os.read(ends[i][0], 65536)
+        time.sleep(0.3)  # anything added would come now
+        for i in range(2):
+            while select.select([ends[i][0]], [], [], 0)[0]:
+                got[i] += os.read(ends[i][0], 65536)
+        assert bytes(got[1]) == payload[0]
+        assert bytes(got[0]) == payload[1]
+    finally:
+        proc.kill()
+        proc.wait()
+        for master, _, slave in ends:
+            os.close(master)
+            os.close(slave)
+
+
+#: Views rendered for a live calibration; it asks for LIVE_VIEWS of them.
+RENDERED_VIEWS = 14
+LIVE_VIEWS = 12
+TARGET = "dots:8x6:24:d9.6"  # sim.detector_rig's board
+#: Acceptance 2: the virtual camera's JPEG frames within this factor of camera_file's PGMs.
+JPEG_FACTOR = 1.5
+
+
+def _live_calibration(tmp: Path, files: dict[str, bytes | Link], name: str) -> tuple[dict, dict, str]:
+    """Boots the board with files, calibrates it live with --flash --yes;
+    (the result, `dotcal info --json` afterwards, the console)."""
+    out = _board_dir()
+    with Board(out, files, WORK / name) as b:
+        result_file = tmp / f"{name}.json"
+        args = ["calibrate", "--port", b.link, "--target", TARGET, "--views", str(LIVE_VIEWS)]
+        args += ["--average", str(AVERAGE)]
+        r = CliRunner().invoke(main, [*args, "--flash", "--yes", "--out", str(result_file)])
+        assert r.exit_code == 0, r.output + b.console_text()
+        info = CliRunner().invoke(main, ["info", "--port", b.link, "--json", "--timeout", "60"])
+        assert info.exit_code == 0, info.output
+        return json.loads(result_file.read_text()), json.loads(info.output), b.console_text()
+
+
+@pytest.fixture(scope="module")
+def live_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The same rendered views calibrated live twice on the board: through
+    libcamera 0.4's virtual camera (JPEG) and through camera_file (PGM)."""
+    tmp = tmp_path_factory.mktemp("live")
+    rig = vc.rig(RENDERED_VIEWS)
+    views = vc.render(rig)
+    files = scenario_files(views, hold=HOLD_FILES, quality=LIVE_QUALITY)
+    live, info, console = _live_calibration(tmp, files, "virtual")
+    # camera_file serves each image once: HOLD_FRAMES names per view.
+    pgm: dict[str, bytes | Link] = {}
+    for k, v in enumerate(views):
+        h, w = v.image.shape
+        pgm[f"srv/pgm-data/{k:03d}.pgm"] = f"P5\n{w} {h}\n255\n".encode() + v.image.tobytes()
+        for j in range(HOLD_FRAMES):
+            pgm[f"srv/pgm/{k:03d}-{j}.pgm"] = Link(f"/srv/pgm-data/{k:03d}.pgm")
+    conf = (ROOT / "boards/qemu-arm64/board.conf").read_text().replace("camera = libcamera", "camera = files")
+    pgm["etc/dotcamd/board.conf"] = (conf + "images = /srv/pgm\n").encode()
+    lossless, info_files, console_files = _live_calibration(tmp, pgm, "files")
+    d_live = model_difference(rig.camera, live["camera"])
+    d_file = model_difference(rig.camera, lossless["camera"])
+    print(
+        f"\nmodel error against the renders' truth, rotation-compensated RMS / max px"
+        f" (reprojection RMS px):"
+        f"\n  virtual camera (JPEG q{LIVE_QUALITY}, libcamera 0.4, aarch64): "
+        f"{d_live.rms_rotation_compensated_px:.4f} / {d_live.max_rotation_compensated_px:.4f}"
+        f" ({live['rms_px']:.4f})"
+        f"\n  camera_file (PGM, aarch64):                          "
+        f"{d_file.rms_rotation_compensated_px:.4f} / {d_file.max_rotation_compensated_px:.4f}"
+        f" ({lossless['rms_px']:.4f})"
+    )
+    return {
+        "live": live, "info": info, "console": console, "lossless": lossless,
+        "info_files": info_files, "console_files": console_files, "d_live": d_live, "d_file": d_file,
+    }  # fmt: skip
+
+
+def test_live_calibration_through_the_virtual_camera_with_flash(live_runs: dict) -> None:
+    """dotcal calibrates the aarch64 camera live, frames captured by libcamera
+    0.4's virtual camera in the guest, dots over the USB gadget, and flashes it:
+    the record reads back identical (dotcal's verify) and `info` then reports
+    its CRC; the same over camera_file."""
+    assert "NV12, stride 1280, grey = Y plane" in live_runs["console"]  # the frames are libcamera's
+    assert "pgm-files" in live_runs["info_files"]["sensor"] or "camera = files" in live_runs["console_files"]
+    for run, info in (
+        (live_runs["live"], live_runs["info"]),
+        (live_runs["lossless"], live_runs["info_files"]),
+    ):
+        assert sum(1 for v in run["views"] if v["used"]) >= LIVE_VIEWS
+        assert run["flash"]["verified"]
+        assert info["calibration"]["present"] and info["calibration"]["crc"] == run["flash"]["crc"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="acceptance 2 not met yet: the virtual camera's views give 0.020-0.129 px against camera_file's "
+    "0.0084 (reprojection 0.031 px a view against 0.0065), at JPEG quality 95 and 100 alike",
+)
+def test_virtual_camera_model_error_within_the_factor_of_camera_file(live_runs: dict) -> None:
+    """Acceptance 2: the virtual camera's model error against the renders'
+    truth within JPEG_FACTOR of the same views served losslessly by camera_file."""
+    d_live, d_file = live_runs["d_live"], live_runs["d_file"]
+    assert d_live.rms_rotation_compensated_px <= JPEG_FACTOR * d_file.rms_rotation_compensated_px
+
+
+# ---- real GPIO lines (gpio-sim) and the real gadget ------------------------
+
+WP_LINE, TRIGGER_LINE, STROBE_LINE = "sim_gpio2", "sim_gpio0", "sim_gpio1"  # the init's offsets
+
+
+def _record(sequence: int, fx: float) -> bytes:
+    """A calibration record this camera takes: its serial and sensor mode."""
+    return protocol.encode_calib(
+        {
+            "sequence": sequence,
+            "serial": BOARD_SERIAL,
+            "width": vc.WIDTH,
+            "height": vc.HEIGHT,
+            "model": "opencv5",
+            "fx": fx,
+            "fy": fx + 1.5,
+            "cx": 640.2,
+            "cy": 479.1,
+            "skew": 0.0,
+            "dist": [-0.08, 0.02, 0.0, 0.0, 0.0],
+            "pose": None,
+            "table": None,
+        }
+    )
+
+
+def _line(board: Board, line: str, pull: str) -> None:
+    status, out = board.sh(f". /run/gpio-sim.env && echo {pull} >$GPIO_SIM/{line}/pull")
+    assert status == 0, out
+
+
+def _store(board: Board) -> str:
+    status, out = board.sh("cd /var/lib/dotcamd/store && md5sum * 2>/dev/null | sort")
+    assert status == 0, out
+    return out
+
+
+@pytest.fixture(scope="module")
+def gpio_board() -> Iterator[Board]:
+    out = _board_dir()
+    if not (out / "gpio-sim.cpio").exists():
+        pytest.fail(f"{out}/gpio-sim.cpio is missing: make board-arm64 builds gpio-sim")
+    with Board(out, scenario_files(vc.render(vc.rig(4))), WORK / "gpio") as b:
+        status, said = b.sh("cat /run/gpio-sim.env")
+        assert status == 0, b.console_text()
+        yield b
+        print(b.console_text())
+
+
+def test_write_protect_on_the_gpio_sim_line(gpio_board: Board) -> None:
+    b = gpio_board
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+        first = _record(1, 1100.0)
+        s.write_calib(first)
+        before = _store(b)
+        _line(b, WP_LINE, "pull-down")  # the switch closed: active low, protected
+        with pytest.raises(NakError) as e:
+            s.write_calib(_record(2, 1101.0))
+        assert e.value.code == NakCode.WRITE_PROTECTED and "write-protect" in e.value.text
+        assert _store(b) == before
+        assert bytes(s.read_calib()["record"]) == first
+        _line(b, WP_LINE, "pull-up")  # released
+        second = _record(2, 1101.0)
+        s.write_calib(second)
+        assert bytes(s.read_calib()["record"]) == second
+        assert _store(b) != before
+
+
+def test_trigger_edges_pace_the_dots_and_the_strobe_pulses(gpio_board: Board) -> None:
+    b = gpio_board
+    _line(b, TRIGGER_LINE, "pull-down")
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+        s.set_target(TARGET)
+        s.start_stream("trigger")
+        for _ in range(5):  # passes of the camera's loop, none with an edge
+            s.hello()
+        assert s.stats()["frames"] == 0 and not s.dots
+        # The strobe, sampled in the guest as fast as it can while the edges come.
+        status, _ = b.sh(
+            # shell builtins only: a process per sample would starve the camera
+            ". /run/gpio-sim.env; (while [ ! -e /tmp/stop ]; do read v <$GPIO_SIM/sim_gpio1/value;"
+            " echo $v; done >/tmp/strobe) >/dev/null 2>&1 &"
+        )
+        assert status == 0
+        ids = []
+        for _ in range(3):
+            _line(b, TRIGGER_LINE, "pull-up")  # a rising edge
+            ids.append(s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"])
+            _line(b, TRIGGER_LINE, "pull-down")
+        # A burst of rising edges closer together than debounce_us (2000) is one edge.
+        status, took = b.sh(
+            ". /run/gpio-sim.env; p=$GPIO_SIM/sim_gpio0/pull; a=$(cut -d' ' -f1 /proc/uptime);"
+            " echo pull-up >$p; echo pull-down >$p; echo pull-up >$p; echo pull-down >$p; echo pull-up >$p;"
+            " echo $a $(cut -d' ' -f1 /proc/uptime)"
+        )
+        ids.append(s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"])
+        for _ in range(5):
+            s.hello()
+        stats = s.stats()
+        s.stop_stream()
+    b.sh("touch /tmp/stop; sleep 1")
+    _, samples = b.sh("cat /tmp/strobe; rm -f /tmp/stop")
+    levels = "".join(samples.split())
+    pulses = levels.count("01")
+    print(
+        f"\nburst of 3 rising edges in {took.split()} s (uptime);"
+        f" strobe samples {len(levels)}, pulses {pulses}"
+    )
+    assert stats["frames"] == 4 and stats["dropped"] == 0, stats
+    assert len(set(ids)) == 4 and not s.dots
+    assert 1 <= pulses <= 4 and levels.endswith("0"), levels
+
+
+def test_unplug_and_replug_mid_stream(gpio_board: Board) -> None:
+    b = gpio_board
+    _, pid = b.sh("pidof dotcamd")
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+        s.set_target(TARGET)
+        s.start_stream()
+        got = [s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"] for _ in range(2)]
+        status, out = b.sh("usb-gadget.sh down; ls /dev/ttyACM0 /dev/ttyGS0 2>&1; sleep 2; usb-gadget.sh up")
+        assert status == 0 and "No such file" in out, out
+    assert got[1] > got[0]
+    with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:  # the host reconnects
+        info = s.hello()
+        assert info["serial"] == BOARD_SERIAL
+        s.set_target(TARGET)
+        s.start_stream()
+        assert s.next_dots(timeout=EVENT_TIMEOUT_S).fields["frame_id"] > got[1]
+        s.stop_stream()
+    _, pid_after = b.sh("pidof dotcamd")
+    assert pid_after == pid  # dotcamd ran on throughout
