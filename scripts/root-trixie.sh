@@ -59,37 +59,8 @@ command -v debootstrap >/dev/null || die "debootstrap is missing: run scripts/de
 keyring=/usr/share/keyrings/debian-archive-keyring.gpg
 [ -r "$keyring" ] || die "$keyring is missing: run scripts/deps.sh trixie (or apt-get install debian-archive-keyring)"
 
-# The Debian archive this machine already uses: the first deb822 stanza of
-# /etc/apt/sources.list.d/*.sources, or line of sources.list, that serves a
-# release suite (not -security, -updates, ...) of Debian. Read only.
-machine_mirror() {
-  local f
-  for f in /etc/apt/sources.list.d/*.sources; do
-    [ -r "$f" ] || continue
-    awk 'BEGIN { RS = ""; FS = "\n" }
-      {
-        uris = ""; suites = ""; types = ""; enabled = "yes"
-        for (i = 1; i <= NF; i++) {
-          if ($i ~ /^[ \t]*#/) continue
-          split($i, kv, ":[ \t]*")
-          key = tolower(kv[1]); val = substr($i, length(kv[1]) + 2); sub(/^[ \t]+/, "", val)
-          if (key == "uris") uris = val
-          else if (key == "suites") suites = val
-          else if (key == "types") types = val
-          else if (key == "enabled") enabled = tolower(val)
-        }
-        if (enabled == "no" || types !~ /(^|[ \t])deb([ \t]|$)/) next
-        n = split(suites, s, /[ \t]+/)
-        for (j = 1; j <= n; j++) if (s[j] ~ /^[a-z]+$/ && uris ~ /debian/) { split(uris, u, /[ \t]+/); print u[1]; exit }
-      }' "$f"
-  done
-  if [ -r /etc/apt/sources.list ]; then
-    awk '$1 == "deb" { i = 2; if ($i ~ /^\[/) while ($i !~ /\]$/) i++; if ($i ~ /^\[/ || $i ~ /\]$/) i++;
-      if ($(i + 1) ~ /^[a-z]+$/ && $i ~ /debian/) { print $i; exit } }' /etc/apt/sources.list
-  fi
-}
-mirror=${TRIXIE_MIRROR:-$(machine_mirror | head -n1)}
-[ -n "$mirror" ] || die "found no Debian archive in /etc/apt/sources.list.d/*.sources or /etc/apt/sources.list: set TRIXIE_MIRROR"
+# The Debian archive this machine already uses (read only; TRIXIE_MIRROR overrides it).
+mirror=$("$here/scripts/debian-mirror.sh") || die "no Debian archive to build the root from: set TRIXIE_MIRROR"
 
 # Removes a root, first taking off anything still mounted inside it (a
 # command killed before its namespace went away, a chroot made by hand):
