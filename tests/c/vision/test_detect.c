@@ -5,6 +5,7 @@
 
 #include "common/coded.h"
 #include "firmware/vision/detect.h"
+#include "tests/c/vision/grid_test_util.h"
 
 #define W 640
 #define H 480
@@ -13,14 +14,6 @@
 
 static uint8_t frame[2048 * 1536]; /* the largest frame below */
 static uint8_t arena_buf[8 << 20];
-
-static dc_target parse(const char *spec)
-{
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    assert_int_equal(dc_target_parse(spec, strlen(spec), &t, err, sizeof err), 0);
-    return t;
-}
 
 /* Fills a w x h frame with a left-to-right light ramp (uneven light). */
 static void clear_frame(int32_t w, int32_t h)
@@ -86,7 +79,7 @@ static size_t need(int32_t w, int32_t h, const dc_target *t)
 static void test_drawn_board_is_found_at_the_drawn_centres(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10:marker");
+    dc_target t = dc_test_target("dots:12x8:10:marker");
     clear_frame(W, H);
     draw_board(W, H, &t, 99);
     dc_dot dots[96];
@@ -116,7 +109,7 @@ static void test_drawn_board_is_found_at_the_drawn_centres(void **state)
 static void test_frame_without_board(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10");
+    dc_target t = dc_test_target("dots:12x8:10");
     clear_frame(W, H);
     /* a few scattered dots of assorted sizes: candidates, but no lattice */
     draw_disk(W, H, 8 * 100, 8 * 100, 8 * 12);
@@ -135,7 +128,7 @@ static void test_frame_without_board(void **state)
 static void test_half_a_board(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10:marker");
+    dc_target t = dc_test_target("dots:12x8:10:marker");
     clear_frame(W, H);
     draw_board(W, H, &t, 3); /* rows 0..3 only */
     dc_dot dots[96];
@@ -152,7 +145,7 @@ static void test_half_a_board(void **state)
         assert_int_equal(dots[i].col, (int)(i % 12));
     }
     /* without a marker the half's place on the board is unknown */
-    dc_target plain = parse("dots:12x8:10");
+    dc_target plain = dc_test_target("dots:12x8:10");
     clear_frame(W, H);
     draw_board(W, H, &plain, 3);
     assert_int_equal(run(W, H, &plain, 1, need(W, H, &plain), dots, &res), -1);
@@ -163,7 +156,7 @@ static void test_half_a_board(void **state)
 static void test_blank_and_saturated_frames(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10");
+    dc_target t = dc_test_target("dots:12x8:10");
     dc_dot dots[96];
     dc_detect_result res;
     const uint8_t levels[] = {0, 128, 255};
@@ -183,7 +176,7 @@ static void test_small_board_between_the_blank_check_samples(void **state)
 {
     (void)state;
     enum { BW = 2048, BH = 1536 };
-    dc_target t = parse("dots:4x3:10");
+    dc_target t = dc_test_target("dots:4x3:10");
     memset(frame, BG, (size_t)BW * BH);
     for (int32_t r = 0; r < 3; r++)
         for (int32_t c = 0; c < 4; c++) /* centres at (9 i + 4.5, 7 j + 3.5) px, pitch 63 px, radius 2.5 px */
@@ -201,7 +194,7 @@ static void test_small_board_between_the_blank_check_samples(void **state)
 static void test_one_pixel_frame(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10");
+    dc_target t = dc_test_target("dots:12x8:10");
     dc_dot dots[96];
     dc_detect_result res;
     frame[0] = 7;
@@ -213,7 +206,7 @@ static void test_one_pixel_frame(void **state)
 static void test_frame_wider_than_the_arena(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10");
+    dc_target t = dc_test_target("dots:12x8:10");
     clear_frame(2 * W, H);
     dc_dot dots[96];
     dc_detect_result res;
@@ -227,7 +220,7 @@ static void test_frame_wider_than_the_arena(void **state)
 static void test_invalid_arguments(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10");
+    dc_target t = dc_test_target("dots:12x8:10");
     dc_dot dots[96];
     dc_detect_result res;
     dc_arena arena;
@@ -252,7 +245,7 @@ static void test_invalid_arguments(void **state)
 static void test_random_frames_get_a_status(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:4x3:10");
+    dc_target t = dc_test_target("dots:4x3:10");
     uint32_t rng = 99;
     dc_dot dots[12];
     for (int trial = 0; trial < 60; trial++) {
@@ -279,7 +272,7 @@ static void test_random_frames_get_a_status(void **state)
 static void test_coded_boards_fit_the_largest_boards_arena(void **state)
 {
     (void)state;
-    dc_target big = parse("dots:64x32:10");
+    dc_target big = dc_test_target("dots:64x32:10");
     const int32_t sizes[4][2] = {{64, 48}, {640, 480}, {2592, 1944}, {8192, 8192}};
     for (int k = 0; k < 4; k++) {
         size_t limit = dc_detect_arena_bytes(sizes[k][0], sizes[k][1], &big);
@@ -313,7 +306,7 @@ static void draw_coded_board(int32_t w, int32_t h, const dc_target *t)
 static void test_a_detector_set_up_once_places_a_coded_board(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:12x8:10:d4:coded");
+    dc_target t = dc_test_target("dots:12x8:10:d4:coded");
     clear_frame(W, H);
     draw_coded_board(W, H, &t);
     static dc_detector det;

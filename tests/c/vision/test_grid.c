@@ -6,6 +6,7 @@
 #include "tests/c/test_util.h"
 
 #include "firmware/vision/grid.h"
+#include "tests/c/vision/grid_test_util.h"
 
 #define MAX_CAND 4096
 
@@ -24,11 +25,7 @@ typedef struct {
 static uint8_t arena_buf[4 << 20];
 static uint32_t rng_state = 12345;
 
-static double urand(void)
-{
-    rng_state = rng_state * 1664525u + 1013904223u;
-    return (double)(rng_state >> 8) / (double)(1u << 24);
-}
+static double urand(void) { return dc_test_urand(&rng_state); }
 
 /* The vision tests link without libm, so the few functions needed are here. */
 #define PI 3.14159265358979323846
@@ -63,16 +60,6 @@ static double syn_sqrt_abs(double v)
     return r;
 }
 
-static dc_q16 q16(double v) { return (dc_q16)(v >= 0 ? v * 65536.0 + 0.5 : v * 65536.0 - 0.5); }
-
-static dc_target parse(const char *spec)
-{
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    assert_int_equal(dc_target_parse(spec, strlen(spec), &t, err, sizeof err), 0);
-    return t;
-}
-
 /* Projects board point (x, y) mm; returns the pixel and the scale px/mm. */
 static void project(const view *vw, double x, double y, double *u, double *v, double *scale)
 {
@@ -97,10 +84,10 @@ static void add_blob(scene *sc, double u, double v, double diameter, uint16_t co
         return;
     dc_blob *b = &sc->blobs[sc->count];
     memset(b, 0, sizeof *b);
-    b->u = q16(u);
-    b->v = q16(v);
-    b->major = q16(diameter * 1.05);
-    b->minor = q16(diameter * 0.95);
+    b->u = dc_test_q16(u);
+    b->v = dc_test_q16(v);
+    b->major = dc_test_q16(diameter * 1.05);
+    b->minor = dc_test_q16(diameter * 0.95);
     b->contrast = contrast;
     b->edge_points = 60;
     b->polarity = DC_POLARITY_DARK;
@@ -154,15 +141,7 @@ static void add_board(scene *sc, const dc_target *t, const view *vw, double pitc
 
 static void shuffle(scene *sc)
 {
-    for (uint32_t i = sc->count; i > 1; i--) {
-        uint32_t j = (uint32_t)(urand() * i) % i;
-        dc_blob b = sc->blobs[i - 1];
-        int32_t tr = sc->truth[i - 1];
-        sc->blobs[i - 1] = sc->blobs[j];
-        sc->truth[i - 1] = sc->truth[j];
-        sc->blobs[j] = b;
-        sc->truth[j] = tr;
-    }
+    dc_test_shuffle(sc->blobs, sc->truth, sc->count, &rng_state);
 }
 
 /* A scene of board t alone, seen as vw, its dots in random order. */
@@ -177,50 +156,14 @@ static scene *shuffled_board(const dc_target *t, const view *vw, double pitch)
 
 static dc_grid_status run(const scene *sc, const dc_target *t, int partial, int32_t *map, dc_grid_result *res)
 {
-    dc_arena arena;
-    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
-    size_t need = dc_grid_arena_bytes(sc->count, t);
-    assert_true(need > 0 && need < sizeof arena_buf);
-    static dc_coded_table code;
-    assert_int_equal(!t->coded || dc_coded_table_build(&code, t->cols, t->rows) == 0, 1);
-    dc_grid_status st = dc_grid_order(sc->blobs, sc->count, t, t->coded ? &code : NULL, partial, &arena, map, res);
-    assert_int_equal(arena.used, 0); /* all scratch released */
-    assert_true(arena.peak <= need);
-    return st;
-}
-
-/* Board dot of map entry k under the board's 180-degree (or, square, 90)
- * symmetry r: returns the index the truth would have. */
-static int32_t symmetric_index(const dc_target *t, int32_t k, int rot)
-{
-    int32_t r = k / t->cols, c = k % t->cols;
-    if (rot & 2) {
-        r = t->rows - 1 - r;
-        c = t->cols - 1 - c;
-    }
-    if (rot & 1) { /* square boards only */
-        int32_t nr = c, nc = t->cols - 1 - r;
-        r = nr;
-        c = nc;
-    }
-    return r * t->cols + c;
+    return dc_test_grid_order(sc->blobs, sc->count, t, partial, arena_buf, sizeof arena_buf, map, res);
 }
 
 /* The map is the truth, or the truth under one rotation symmetry of the
- * board (never a mirror); returns that rotation in quarter turns, or -1. */
+ * board (never a mirror), for every board dot; that rotation, or -1. */
 static int match_truth(const scene *sc, const dc_target *t, const int32_t *map)
 {
-    uint32_t total = dc_target_dot_count(t);
-    for (int rot = 0; rot < 4; rot++) {
-        if ((rot & 1) && t->cols != t->rows)
-            continue;
-        int ok = 1;
-        for (uint32_t k = 0; k < total && ok; k++)
-            ok = map[k] >= 0 && sc->truth[map[k]] == symmetric_index(t, (int32_t)k, rot);
-        if (ok)
-            return rot;
-    }
-    return -1;
+    return dc_test_truth_rotation(sc->truth, t, map, 1);
 }
 
 /* cross(+X, +Y) of the emitted ordering in the image, using the whole board. */
@@ -237,7 +180,7 @@ static const view upright = {1000, 640, 480, 0.0, 10, 0, 0, 600, 0};
 static void test_upright_symmetric_follows_convention(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x8:25");
+    dc_target t = dc_test_target("dots:10x8:25");
     scene *sc = shuffled_board(&t, &upright, 25);
     int32_t map[80];
     dc_grid_result res;
@@ -251,7 +194,7 @@ static void test_upright_symmetric_follows_convention(void **state)
 static void test_upside_down_symmetric_is_reordered_upright(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x8:25");
+    dc_target t = dc_test_target("dots:10x8:25");
     scene *sc = calloc(1, sizeof *sc);
     view vw = upright;
     vw.spin_deg = 175;
@@ -271,8 +214,8 @@ static void test_portrait_and_rolled_boards_keep_one_convention(void **state)
     /* Rectangular board near the portrait pose: always +X down the image
      * (no flip between 85 and 95 degrees of roll). Square board near any
      * quarter turn: +X along +u. */
-    dc_target rect = parse("dots:10x8:25");
-    dc_target square = parse("dots:7x7:25");
+    dc_target rect = dc_test_target("dots:10x8:25");
+    dc_target square = dc_test_target("dots:7x7:25");
     for (int spin = 80; spin <= 100; spin += 5) {
         scene *sc = calloc(1, sizeof *sc);
         view vw = upright;
@@ -301,7 +244,7 @@ static void test_portrait_and_rolled_boards_keep_one_convention(void **state)
 static void test_strong_tilt_and_barrel_distortion(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x8:25:d15");
+    dc_target t = dc_test_target("dots:10x8:25:d15");
     const double spins[] = {0, 30, 60, 100, 150, 200, 290};
     const double axes[] = {0, 45, 90, 135};
     for (size_t i = 0; i < sizeof spins / sizeof spins[0]; i++)
@@ -321,7 +264,7 @@ static void test_strong_tilt_and_barrel_distortion(void **state)
 static void test_marker_fixes_orientation(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x10:25.4:marker");
+    dc_target t = dc_test_target("dots:10x10:25.4:marker");
     for (int spin = 0; spin < 360; spin += 45) {
         view vw = {800, 320, 240, -0.1, 35, 20, spin, 900, 0};
         scene *sc = shuffled_board(&t, &vw, 25.4);
@@ -335,7 +278,7 @@ static void test_marker_fixes_orientation(void **state)
 static void test_asymmetric_staggering_fixes_orientation(void **state)
 {
     (void)state;
-    dc_target t = parse("adots:4x11:20");
+    dc_target t = dc_test_target("adots:4x11:20");
     for (int spin = 0; spin < 360; spin += 40) {
         view vw = {1000, 640, 480, -0.2, 40, 60, spin, 500, 0};
         scene *sc = shuffled_board(&t, &vw, 20);
@@ -351,7 +294,7 @@ static void test_mirrored_asymmetric_board_is_not_ordered(void **state)
     (void)state;
     /* Seen from behind, an even-row adots board has no right-handed
      * ordering (its only symmetry is the half turn). */
-    dc_target t = parse("adots:4x10:20");
+    dc_target t = dc_test_target("adots:4x10:20");
     scene *sc = calloc(1, sizeof *sc);
     view vw = {1000, 640, 480, 0, 20, 0, 30, 500, 1};
     add_board(sc, &t, &vw, 20, 0, 0, NULL, 0);
@@ -364,7 +307,7 @@ static void test_mirrored_asymmetric_board_is_not_ordered(void **state)
     assert_int_equal(run(sc, &t, 0, map, NULL), DC_GRID_FOUND);
     assert_true(match_truth(sc, &t, map) >= 0);
     /* an odd-row board is mirror-symmetric: its mirror image is ordered, right-handed */
-    dc_target odd = parse("adots:4x11:20");
+    dc_target odd = dc_test_target("adots:4x11:20");
     memset(sc, 0, sizeof *sc);
     vw.mirrored = 1;
     add_board(sc, &odd, &vw, 20, 0, 0, NULL, 0);
@@ -378,7 +321,7 @@ static void test_mirrored_asymmetric_board_is_not_ordered(void **state)
 static void test_mirrored_marker_board_stays_right_handed(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x10:25.4:marker");
+    dc_target t = dc_test_target("dots:10x10:25.4:marker");
     scene *sc = calloc(1, sizeof *sc);
     view vw = {800, 320, 240, 0, 20, 0, 10, 900, 1};
     add_board(sc, &t, &vw, 25.4, 0, 0, NULL, 0);
@@ -420,14 +363,14 @@ static void test_clutter_and_second_board_are_rejected(void **state)
     /* Dense clutter (up to 400 random blobs of 2-60 px), printed text and a
      * second, smaller board: a found grid must always be the right one, and
      * nearly every scene must be found. */
-    dc_target t = parse("dots:10x8:25:d15");
+    dc_target t = dc_test_target("dots:10x8:25:d15");
     int found = 0, trials = 40;
     for (int trial = 0; trial < trials; trial++) {
         rng_state = 1000u + (uint32_t)trial * 7919u;
         scene *sc = calloc(1, sizeof *sc);
         view vw = {1000, 640, 480, -0.25, 20 + urand() * 30, urand() * 180, urand() * 360, 700, 0};
         add_board(sc, &t, &vw, 25, -150 + urand() * 100, urand() * 50, skip_none, 0);
-        dc_target other = parse("dots:6x5:10");
+        dc_target other = dc_test_target("dots:6x5:10");
         view vw2 = {1000, 1130, 600, 0, 10, 0, -10, 700, 0};
         add_board(sc, &other, &vw2, 10, 0, 0, NULL, -1);
         for (int i = 0; i < 30; i++)
@@ -465,7 +408,7 @@ static void test_clutter_and_second_board_are_rejected(void **state)
 static void test_two_identical_boards_give_one_whole_board(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:6x5:25");
+    dc_target t = dc_test_target("dots:6x5:25");
     scene *sc = calloc(1, sizeof *sc);
     view vw = {1000, 640, 480, 0, 20, 0, 5, 900, 0};
     add_board(sc, &t, &vw, 25, -220, 0, NULL, 0);   /* truth 0..29 */
@@ -494,7 +437,7 @@ static int skip_upper_half(int r, int c)
 static void test_missing_dot_gives_partial_only_when_asked(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x10:25.4:marker");
+    dc_target t = dc_test_target("dots:10x10:25.4:marker");
     scene *sc = calloc(1, sizeof *sc);
     view vw = {800, 320, 240, 0, 25, 0, 100, 900, 0};
     add_board(sc, &t, &vw, 25.4, 0, 0, skip_one, 0);
@@ -516,8 +459,8 @@ static void test_missing_dot_gives_partial_only_when_asked(void **state)
 static void test_half_board_needs_the_marker(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x10:25.4:marker");
-    dc_target plain = parse("dots:10x10:25.4");
+    dc_target t = dc_test_target("dots:10x10:25.4:marker");
+    dc_target plain = dc_test_target("dots:10x10:25.4");
     scene *sc = calloc(1, sizeof *sc);
     view vw = {800, 320, 240, 0, 25, 0, 200, 900, 0};
     add_board(sc, &t, &vw, 25.4, 0, 0, skip_lower_half, 0);
@@ -544,7 +487,7 @@ static void test_half_board_needs_the_marker(void **state)
 static void test_bad_inputs(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:10x8:25");
+    dc_target t = dc_test_target("dots:10x8:25");
     scene *sc = calloc(1, sizeof *sc);
     add_board(sc, &t, &upright, 25, 0, 0, NULL, 0);
     int32_t map[80];
@@ -567,7 +510,7 @@ static void test_bad_inputs(void **state)
     assert_int_equal(dc_grid_order(sc->blobs, sc->count, &t, NULL, 0, &arena, map, NULL), DC_GRID_E_INPUT);
     sc->blobs[5] = sc->blobs[6];
     /* a board larger than the lattice in view */
-    dc_target big = parse("dots:12x8:25");
+    dc_target big = dc_test_target("dots:12x8:25");
     int32_t map_big[96];
     assert_int_equal(dc_grid_order(sc->blobs, sc->count, &big, NULL, 0, &arena, map_big, NULL), DC_GRID_NO_GRID);
     free(sc);
@@ -578,7 +521,7 @@ static void test_bad_inputs(void **state)
 static void test_random_candidates_are_safe(void **state)
 {
     (void)state;
-    dc_target t = parse("dots:5x4:10");
+    dc_target t = dc_test_target("dots:5x4:10");
     scene *sc = calloc(1, sizeof *sc);
     int32_t map[20];
     for (int trial = 0; trial < 200; trial++) {
@@ -599,7 +542,6 @@ static void test_random_candidates_are_safe(void **state)
     }
     free(sc);
 }
-
 
 /* ---- coded boards: partial views located by their code ---- */
 
@@ -644,7 +586,7 @@ static void test_coded_partial_views_at_all_rotations(void **state)
 {
     (void)state;
     static int32_t map[600];
-    dc_target t = parse("dots:30x20:25:d10:coded");
+    dc_target t = dc_test_target("dots:30x20:25:d10:coded");
     const double spins[] = {0, 90, 180, 270, 37, -128};
     for (int k = 0; k < 6; k++) {
         view vw = {900, 640, 480, -0.25, 40, 20 + 30 * k, spins[k], 700, 0};
@@ -667,7 +609,7 @@ static void test_coded_one_misread_dot_does_not_relocate(void **state)
 {
     (void)state;
     static int32_t map[600];
-    dc_target t = parse("dots:30x20:25:d10:coded");
+    dc_target t = dc_test_target("dots:30x20:25:d10:coded");
     view vw = {900, 640, 480, -0.2, 35, 60, 20, 700, 0};
     uint32_t emitted;
     for (int k = 0; k < 4; k++) {
@@ -685,7 +627,7 @@ static void test_coded_too_few_dots_give_no_view(void **state)
 {
     (void)state;
     static int32_t map[600];
-    dc_target t = parse("dots:30x20:25:d10:coded");
+    dc_target t = dc_test_target("dots:30x20:25:d10:coded");
     view vw = {900, 640, 480, 0, 10, 0, 15, 700, 0};
     uint32_t emitted;
     /* 4 x 4: one window, 16 dots */
@@ -711,7 +653,7 @@ static void test_coded_off_by_one_is_caught(void **state)
 {
     (void)state;
     static int32_t map[600];
-    dc_target t = parse("dots:30x20:25:d10:coded");
+    dc_target t = dc_test_target("dots:30x20:25:d10:coded");
     const double spins[] = {0, 100, 200};
     for (int k = 0; k < 3; k++) {
         view vw = {900, 640, 480, -0.15, 25, 10, spins[k], 800, 0};

@@ -8,6 +8,7 @@
 #include "tests/c/test_util.h"
 
 #include "firmware/vision/grid.h"
+#include "tests/c/vision/grid_test_util.h"
 
 #define MAX_CAND 512
 #define MAX_LOST 12
@@ -32,21 +33,7 @@ typedef struct {
 static uint8_t arena_buf[1 << 20];
 static uint32_t rng = 777;
 
-static double urand(void)
-{
-    rng = rng * 1664525u + 1013904223u;
-    return (double)(rng >> 8) / (double)(1u << 24);
-}
-
-static dc_target parse(const char *spec)
-{
-    dc_target t;
-    char err[DC_TARGET_ERR_MAX];
-    assert_int_equal(dc_target_parse(spec, strlen(spec), &t, err, sizeof err), 0);
-    return t;
-}
-
-static dc_q16 q16(double v) { return (dc_q16)(v >= 0 ? v * 65536.0 + 0.5 : v * 65536.0 - 0.5); }
+static double urand(void) { return dc_test_urand(&rng); }
 
 static int is_lost(const dc_target *t, const lost *l, int r, int c)
 {
@@ -79,73 +66,26 @@ static void make_scene(scene *sc, const dc_target *t, const pose *p, const lost 
             double diameter = 0.4 * pitch * f / Z * (t->has_marker && r == 0 && c == 0 ? 2.0 : 1.0);
             dc_blob *b = &sc->blobs[sc->count];
             memset(b, 0, sizeof *b);
-            b->u = q16(cx + f * xn * d + (urand() - 0.5) * 0.1);
-            b->v = q16(cy + f * yn * d + (urand() - 0.5) * 0.1);
-            b->major = q16(diameter * 1.05);
-            b->minor = q16(diameter * 0.95);
+            b->u = dc_test_q16(cx + f * xn * d + (urand() - 0.5) * 0.1);
+            b->v = dc_test_q16(cy + f * yn * d + (urand() - 0.5) * 0.1);
+            b->major = dc_test_q16(diameter * 1.05);
+            b->minor = dc_test_q16(diameter * 0.95);
             b->contrast = 120;
             b->edge_points = 60;
             b->polarity = DC_POLARITY_DARK;
             sc->truth[sc->count++] = r * t->cols + c;
         }
-    for (uint32_t i = sc->count; i > 1; i--) {
-        uint32_t j = (uint32_t)(urand() * i) % i;
-        dc_blob b = sc->blobs[i - 1];
-        int32_t tr = sc->truth[i - 1];
-        sc->blobs[i - 1] = sc->blobs[j];
-        sc->truth[i - 1] = sc->truth[j];
-        sc->blobs[j] = b;
-        sc->truth[j] = tr;
-    }
+    dc_test_shuffle(sc->blobs, sc->truth, sc->count, &rng);
 }
 
 static dc_grid_status order(const scene *sc, const dc_target *t, int partial, int32_t *map, dc_grid_result *res)
 {
-    dc_arena arena;
-    dc_arena_init(&arena, arena_buf, sizeof arena_buf);
-    size_t need = dc_grid_arena_bytes(sc->count, t);
-    assert_true(need > 0 && need < sizeof arena_buf);
-    dc_grid_status st = dc_grid_order(sc->blobs, sc->count, t, NULL, partial, &arena, map, res);
-    assert_int_equal(arena.used, 0);
-    assert_true(arena.peak <= need);
-    return st;
+    return dc_test_grid_order(sc->blobs, sc->count, t, partial, arena_buf, sizeof arena_buf, map, res);
 }
 
-/* Board index k under quarter turns rot (2: the half turn; odd: square boards). */
-static int32_t turned(const dc_target *t, int32_t k, int rot)
-{
-    int32_t r = k / t->cols, c = k % t->cols;
-    if (rot & 2) {
-        r = t->rows - 1 - r;
-        c = t->cols - 1 - c;
-    }
-    if (rot & 1) {
-        int32_t nr = c, nc = t->cols - 1 - r;
-        r = nr;
-        c = nc;
-    }
-    return r * t->cols + c;
-}
-
-/* The board's rotation (quarter turns) under which every emitted index is
- * the truth, -1 when there is none. */
 static int rotation_of(const scene *sc, const dc_target *t, const int32_t *map)
 {
-    uint32_t total = dc_target_dot_count(t);
-    for (int rot = 0; rot < 4; rot++) {
-        if ((rot & 1) && t->cols != t->rows)
-            continue;
-        int ok = 1, any = 0;
-        for (uint32_t k = 0; k < total && ok; k++) {
-            if (map[k] < 0)
-                continue;
-            any = 1;
-            ok = sc->truth[map[k]] == turned(t, (int32_t)k, rot);
-        }
-        if (ok && any)
-            return rot;
-    }
-    return -1;
+    return dc_test_truth_rotation(sc->truth, t, map, 0);
 }
 
 static const char *const KINDS[] = {
@@ -185,7 +125,7 @@ static void test_plain_boards_with_dots_lost_are_placed_true(void **state)
     static scene sc;
     int32_t map[DC_TARGET_MAX_DOTS];
     for (size_t kind = 0; kind < sizeof KINDS / sizeof KINDS[0]; kind++) {
-        dc_target t = parse(KINDS[kind]);
+        dc_target t = dc_test_target(KINDS[kind]);
         uint32_t total = dc_target_dot_count(&t);
         int fixed = t.has_marker || (t.kind == DC_GRID_ASYMMETRIC && t.rows % 2 == 1);
         for (size_t p = 0; p < sizeof POSES / sizeof POSES[0]; p++) {
@@ -237,7 +177,7 @@ static void refused(const char *spec, const pose *p, const lost *l, const char *
 {
     static scene sc;
     int32_t map[DC_TARGET_MAX_DOTS];
-    dc_target t = parse(spec);
+    dc_target t = dc_test_target(spec);
     make_scene(&sc, &t, p, l);
     dc_grid_status st = order(&sc, &t, 1, map, NULL);
     if (st != DC_GRID_AMBIGUOUS && st != DC_GRID_NO_GRID)
@@ -251,7 +191,7 @@ static void test_ambiguous_placements_are_refused(void **state)
     (void)state;
     for (size_t p = 0; p < sizeof POSES / sizeof POSES[0]; p++) {
         for (size_t kind = 0; kind < 4; kind++) {
-            dc_target t = parse(KINDS[kind]);
+            dc_target t = dc_test_target(KINDS[kind]);
             lost l = outer_row(&t, 0);
             refused(KINDS[kind], &POSES[p], &l, "first row lost");
             l = outer_col(&t, t.cols - 1);
@@ -260,7 +200,7 @@ static void test_ambiguous_placements_are_refused(void **state)
         /* an odd-row adots board without its first or last row is an
          * even-row one: a half turn fits it too, and the staggering no
          * longer tells which */
-        dc_target odd = parse("adots:4x11:20");
+        dc_target odd = dc_test_target("adots:4x11:20");
         lost l = outer_row(&odd, odd.rows - 1);
         refused("adots:4x11:20", &POSES[p], &l, "last row lost");
         /* without the last dot of each odd row every col index is still
@@ -284,7 +224,7 @@ static void test_marker_places_a_board_without_its_last_column(void **state)
     (void)state;
     static scene sc;
     int32_t map[100];
-    dc_target t = parse("dots:10x10:25:marker");
+    dc_target t = dc_test_target("dots:10x10:25:marker");
     for (size_t p = 0; p < sizeof POSES / sizeof POSES[0]; p++) {
         lost l = outer_col(&t, 9);
         make_scene(&sc, &t, &POSES[p], &l);
