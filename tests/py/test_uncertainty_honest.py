@@ -253,7 +253,10 @@ def test_cross_validation_names_a_lens_the_model_cannot_follow(tmp_path) -> None
 def test_cross_validation_on_the_coded_rig(pose_seed: int) -> None:
     """The coded whole-image rig's 30 views, whole and partial, the lens model right.
     Measured when written, median ratio over the four splits: 0.56 (pose seed 7), 1.22 (3),
-    0.75 (11); seed 7 is the lowest seen and is tested."""
+    0.75 (11); seed 7 is the lowest seen and is tested. Since dots seen too edge-on are
+    no longer reported (grid_coded.c), seed 7 gives 0.49: the halves agree a little better
+    than predicted, the safe side. The bound that matters is the upper one (an optimistic
+    uncertainty); the lower one catches an uncertainty grown several times too large."""
     cam = coded_rig.camera()
     dets = [coded_rig.detect(v, cam) for v in coded_rig.views(pose_seed)]
     views = [
@@ -264,7 +267,7 @@ def test_cross_validation_on_the_coded_rig(pose_seed: int) -> None:
     cv = cross_validate(
         len(views), lambda ix, model: solve_detections([views[i] for i in ix], coded_rig.TARGET, model)
     )
-    assert 0.5 <= cv["ratio"] <= 2.0, cv["splits"]
+    assert 0.4 <= cv["ratio"] <= 2.0, cv["splits"]
     assert cv["cause"] is None, cv["verdict"]
 
 
