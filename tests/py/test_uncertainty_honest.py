@@ -249,6 +249,42 @@ def test_cross_validation_names_a_lens_the_model_cannot_follow(tmp_path) -> None
     assert cv["residual_rms_px"]["rational8"] < 0.8 * cv["residual_rms_px"]["opencv5"]
 
 
+def _farthest_dot_r2(rig: sim.Rig) -> float:
+    """The largest squared normalised radius (x^2 + y^2, x = X/Z) of a visible dot's true centre."""
+    pts, _ = sim.board_geometry(rig.target)
+    board = np.column_stack([pts, np.zeros(len(pts))])
+    r2 = 0.0
+    for pose in rig.poses:
+        t = _render.ideal_contour_centres(rig.camera.to_dict(), rig.target, pose.rvec, pose.tvec)
+        theta = float(np.linalg.norm(pose.rvec))
+        a = np.asarray(pose.rvec, float) / theta
+        k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        rot = np.eye(3) + np.sin(theta) * k + (1 - np.cos(theta)) * k @ k
+        cam = board @ rot.T + np.asarray(pose.tvec, float)
+        seen = cam[np.asarray(t["visible"]) > 0]
+        r2 = max(r2, float(np.max((seen[:, 0] ** 2 + seen[:, 1] ** 2) / seen[:, 2] ** 2)))
+    return r2
+
+
+def test_bias_corrected_rational_fit_keeps_its_pole_off_the_dots(tmp_path) -> None:
+    """The rational model can cancel a pole against a numerator root and still place the
+    dot centres, but a rim projected across that spike gives a bias offset that is nonsense,
+    and the alternation of offsets and steps once settled there at 0.032 px RMS (the
+    uncorrected fit: 0.011 px). Measured when written: the pole at r = 0.82 against the
+    farthest true dot at r = 0.749 (the bad fit: 0.743), RMS 0.0076 px, opencv5 0.0235 px."""
+    rig = sim.wide_angle_rig(n_views=24)
+    c = rig.camera
+    rig = rig._replace(camera=Camera(c.width, c.height, c.fx, c.fy, c.cx, c.cy, 0.0, RATIONAL_DIST))
+    dets = detect_images(_write_images(rig, tmp_path), rig.target)
+    assert len(dets) == 24 and all(d.found for d in dets)
+    fit = solve_detections(dets, rig.target, model="rational8")
+    k4, k5, k6 = fit["camera"]["dist"][5:8]
+    t = np.linspace(0.0, _farthest_dot_r2(rig), 2001)
+    assert np.min(1 + k4 * t + k5 * t**2 + k6 * t**3) > 0, fit["camera"]["dist"]
+    plain = solve_detections(dets, rig.target, model="opencv5")
+    assert fit["rms_px"] < 0.5 * plain["rms_px"], (fit["rms_px"], plain["rms_px"])
+
+
 @pytest.mark.parametrize("pose_seed", [7, 11])
 def test_cross_validation_on_the_coded_rig(pose_seed: int) -> None:
     """The coded whole-image rig's 30 views, whole and partial, the lens model right.

@@ -41,6 +41,32 @@ Eigen::Vector2d distort(const Intrinsics &k, const Eigen::Vector2d &xy, Eigen::M
     return d;
 }
 
+bool denominator_positive(const Intrinsics &k, double r2_max)
+{
+    const double a = k[K4], b = k[K5], c = k[K6];
+    const auto den = [&](double t) { return 1.0 + t * (a + t * (b + t * c)); };
+    if (!(den(r2_max) > 0.0))
+        return false;
+    // The cubic's least value on the interval is at an end or where its
+    // derivative a + 2 b t + 3 c t^2 vanishes (den(0) = 1).
+    double roots[2];
+    int n = 0;
+    if (c != 0.0) {
+        const double disc = b * b - 3.0 * a * c;
+        if (disc >= 0.0) {
+            const double s = std::sqrt(disc);
+            roots[n++] = (-b + s) / (3.0 * c);
+            roots[n++] = (-b - s) / (3.0 * c);
+        }
+    } else if (b != 0.0) {
+        roots[n++] = -a / (2.0 * b);
+    }
+    for (int i = 0; i < n; i++)
+        if (roots[i] > 0.0 && roots[i] < r2_max && !(den(roots[i]) > 0.0))
+            return false;
+    return true;
+}
+
 namespace {
 
 // The unfolded side is the region around the centre where the distortion

@@ -29,6 +29,13 @@ struct Inversion {
     bool valid() const { return converged && unfolded; }
 };
 
+// True when the rational model's denominator 1 + k4 r^2 + k5 r^4 + k6 r^6
+// stays positive for every r^2 in [0, r2_max]. Where it reaches zero the
+// model has a pole; a numerator root cancelling it keeps the centres in place
+// but leaves a spike no lens has, where a dot's rim (and so its bias offset)
+// is projected through nonsense.
+bool denominator_positive(const Intrinsics &k, double r2_max);
+
 // Inverse of distort by damped Newton iteration started at the distorted point.
 Inversion undistort_checked(const Intrinsics &k, const Eigen::Vector2d &distorted, Eigen::Vector2d *xy);
 // The same, true when valid.

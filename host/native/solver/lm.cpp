@@ -1,6 +1,7 @@
 #include "solver/lm.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace dotcal::solver {
@@ -11,6 +12,10 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 using MatC6 = Eigen::Matrix<double, kIntrinsicCount, 6>;
 using MatCC = Eigen::Matrix<double, kIntrinsicCount, kIntrinsicCount>;
 using VecC = Eigen::Matrix<double, kIntrinsicCount, 1>;
+
+// The dots' rims reach past their centres: the field checked for a pole is
+// that much wider (in r^2) than the farthest centre.
+constexpr double kFieldMargin = 1.2;
 
 double robust_loss(const SolveOptions &opt, double r2)
 {
@@ -55,7 +60,7 @@ struct Normals {
 double evaluate(const std::vector<ViewObservations> &views, const std::vector<std::vector<Eigen::Vector2d>> &off,
                 const SolveOptions &opt, const Intrinsics &k, const std::vector<Pose> &poses, double *squared)
 {
-    double cost = 0.0, sq = 0.0;
+    double cost = 0.0, sq = 0.0, r2_max = 0.0;
     for (size_t vi = 0; vi < views.size(); vi++) {
         const ViewObservations &view = views[vi];
         for (size_t i = 0; i < view.board.size(); i++) {
@@ -64,11 +69,16 @@ double evaluate(const std::vector<ViewObservations> &views, const std::vector<st
                 poses[vi].translation;
             if (!(pc.z() > 0.0))
                 return INFINITY;
+            r2_max = std::max(r2_max, pc.head<2>().squaredNorm() / (pc.z() * pc.z()));
             const double r2 = dot_weight(view, i) * (view.pixel[i] - project(k, pc) - off[vi][i]).squaredNorm();
             sq += r2;
             cost += robust_loss(opt, r2);
         }
     }
+    // A step that puts a pole of the rational model among the dots is no
+    // model of a lens, however low its cost.
+    if (!denominator_positive(k, kFieldMargin * r2_max))
+        return INFINITY;
     if (squared)
         *squared = sq;
     return std::isfinite(cost) ? cost : INFINITY;
