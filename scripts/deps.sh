@@ -57,7 +57,9 @@ case "${1:-host}" in
     # boards/qemu-arm64: qemu-system-aarch64 boots it (qemu-system-arm), depmod
     # and modprobe pick the kernel's modules (kmod), cpio packs the initramfs,
     # xz unpacks the modules; apt-get and dpkg-deb fetch and unpack the .debs.
-    apt_install qemu-system-arm kmod cpio xz-utils file
+    # libyuv0: the live check encodes the virtual camera's JPEGs against the
+    # decoder that camera uses (tests/py/virtual_camera.py, libyuv_decode_y).
+    apt_install qemu-system-arm kmod cpio xz-utils file libyuv0
     ;;
   *) echo "usage: $0 host|arm64|trixie|board" >&2; exit 2 ;;
 esac

@@ -19,14 +19,16 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 import virtual_camera as vc
 from board_arm64 import ROOT, Board, Link
+from dotcal.calibration.solve import calibrate_images
 from dotcal.camera import model_difference
 from dotcal.cli import main
 from dotcal.device import protocol
@@ -63,20 +65,24 @@ HOLD_FILES = 6
 HOLD_FRAMES = 6
 AVERAGE = 3  # frames averaged per view in both runs (dotcal's --average)
 #: The virtual camera decodes with libyuv, whose MJPEG decoder asks libjpeg
-#: for its fast integer IDCT; at virtual_camera.QUALITY (95, chosen with
-#: PIL's accurate one) that gave 0.031 px reprojection RMS per view here
-#: against camera_file's 0.0065, and 2.4-15x camera_file's model error.
-LIVE_QUALITY = 100
+#: for its fast integer IDCT: a plain JPEG of a view (quality 95 or 100)
+#: reaches dotcamd with its dots' centres moved 0.03 px, which made 0.122 px
+#: of model error here against camera_file's 0.0084. The live views are
+#: encoded against that decoder (virtual_camera.encode_for_virtual_camera).
+LIVE_ENCODING = "quality 100, precompensated for libyuv's decoder"
 
 
 def scenario_files(
-    views: list, extra: dict[str, bytes | Link] | None = None, hold: int = 1, quality: int = vc.QUALITY
+    views: list,
+    extra: dict[str, bytes | Link] | None = None,
+    hold: int = 1,
+    encode: Callable[[np.ndarray], bytes] = lambda grey: vc.encode_jpeg(grey, vc.QUALITY),
 ) -> dict[str, bytes | Link]:
-    """The virtual camera's frames (each view named `hold` times) and
-    virtual.yaml, as paths in the guest."""
+    """The virtual camera's frames (each view encoded once, named `hold`
+    times) and virtual.yaml, as paths in the guest."""
     files: dict[str, bytes | Link] = {}
     for k, v in enumerate(views):
-        files[f"srv/jpeg/{k}.jpg"] = vc.encode_jpeg(v.image, quality)
+        files[f"srv/jpeg/{k}.jpg"] = encode(v.image)
         for j in range(hold):
             files[f"srv/frames/{k * hold + j}.jpg"] = Link(f"/srv/jpeg/{k}.jpg")
     files[str(vc.YAML_IN_ROOT)] = vc.virtual_yaml(FRAMES_IN_GUEST).encode()
@@ -194,8 +200,19 @@ def live_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     tmp = tmp_path_factory.mktemp("live")
     rig = vc.rig(RENDERED_VIEWS)
     views = vc.render(rig)
-    files = scenario_files(views, hold=HOLD_FILES, quality=LIVE_QUALITY)
+    files = scenario_files(views, hold=HOLD_FILES, encode=vc.encode_for_virtual_camera)
     live, info, console = _live_calibration(tmp, files, "virtual")
+    # The same views as the host decodes them with libyuv, calibrated from files:
+    # if the guest's frames are exactly that decode (no frames of two views
+    # mixed, no scaling), the two calibrations are the same numbers.
+    decoded = tmp / "libyuv"
+    decoded.mkdir()
+    for n, view in enumerate(live["views"]):
+        k = min(range(len(rig.poses)), key=lambda i: float(np.linalg.norm(rig.poses[i].rvec - view["rvec"])))
+        data = files[f"srv/jpeg/{k}.jpg"]
+        assert isinstance(data, bytes)
+        vc.write_pgm(decoded / f"{n:03d}.pgm", vc.libyuv_decode_y(data))
+    on_host = calibrate_images(sorted(decoded.glob("*.pgm")), TARGET).result
     # camera_file serves each image once: HOLD_FRAMES names per view.
     pgm: dict[str, bytes | Link] = {}
     for k, v in enumerate(views):
@@ -211,16 +228,17 @@ def live_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     print(
         f"\nmodel error against the renders' truth, rotation-compensated RMS / max px"
         f" (reprojection RMS px):"
-        f"\n  virtual camera (JPEG q{LIVE_QUALITY}, libcamera 0.4, aarch64): "
+        f"\n  virtual camera (JPEG {LIVE_ENCODING}, libcamera 0.4, aarch64): "
         f"{d_live.rms_rotation_compensated_px:.4f} / {d_live.max_rotation_compensated_px:.4f}"
         f" ({live['rms_px']:.4f})"
-        f"\n  camera_file (PGM, aarch64):                          "
+        f"\n  camera_file (PGM, aarch64): "
         f"{d_file.rms_rotation_compensated_px:.4f} / {d_file.max_rotation_compensated_px:.4f}"
         f" ({lossless['rms_px']:.4f})"
     )
     return {
         "live": live, "info": info, "console": console, "lossless": lossless,
         "info_files": info_files, "console_files": console_files, "d_live": d_live, "d_file": d_file,
+        "on_host": on_host,
     }  # fmt: skip
 
 
@@ -240,16 +258,28 @@ def test_live_calibration_through_the_virtual_camera_with_flash(live_runs: dict)
         assert info["calibration"]["present"] and info["calibration"]["crc"] == run["flash"]["crc"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="acceptance 2 not met yet: the virtual camera's views give 0.020-0.129 px against camera_file's "
-    "0.0084 (reprojection 0.031 px a view against 0.0065), at JPEG quality 95 and 100 alike",
-)
 def test_virtual_camera_model_error_within_the_factor_of_camera_file(live_runs: dict) -> None:
     """Acceptance 2: the virtual camera's model error against the renders'
     truth within JPEG_FACTOR of the same views served losslessly by camera_file."""
-    d_live, d_file = live_runs["d_live"], live_runs["d_file"]
-    assert d_live.rms_rotation_compensated_px <= JPEG_FACTOR * d_file.rms_rotation_compensated_px
+    live = live_runs["d_live"].rms_rotation_compensated_px
+    lossless = live_runs["d_file"].rms_rotation_compensated_px
+    print(
+        f"\nrotation-compensated model error RMS: virtual camera {live:.4f} px, camera_file {lossless:.4f} px"
+        f" ({live / lossless:.2f}x, bound {JPEG_FACTOR}x)"
+    )
+    assert live <= JPEG_FACTOR * lossless
+
+
+def test_virtual_camera_frames_are_libyuvs_decode_of_the_files(live_runs: dict) -> None:
+    """What dotcamd measured through the virtual camera is exactly what the
+    host gets decoding the served files with libyuv: each frame is one whole
+    image file, as the pipeline decoded it, unscaled and unmixed; so the
+    virtual camera's accuracy is its decoder's, which the host can see."""
+    live, on_host = live_runs["live"], live_runs["on_host"]
+    for key in ("fx", "fy", "cx", "cy"):
+        assert abs(live["camera"][key] - on_host["camera"][key]) < 1e-6, (key, live["camera"], on_host)
+    assert np.allclose(live["camera"]["dist"], on_host["camera"]["dist"], atol=1e-9, rtol=0)
+    assert abs(live["rms_px"] - on_host["rms_px"]) < 1e-9
 
 
 # ---- real GPIO lines (gpio-sim) and the real gadget ------------------------

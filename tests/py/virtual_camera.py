@@ -12,13 +12,19 @@ NV12 only.
 
 So the views are written as JPEG: grey as R = G = B, whose luma is the grey
 itself, chroma 4:2:0 as a UVC camera's MJPEG. `decode_y` reads back the luma
-plane as libyuv hands it to the NV12 buffer (no colour conversion), which is
-what dotcamd's grey would be. The accuracy this costs is
-tests/bench/bench_jpeg.py's table; `QUALITY` is chosen from it.
+plane with PIL's accurate IDCT (no colour conversion); tests/bench/bench_jpeg.py's
+table of what JPEG costs, and `QUALITY`, are from it. libyuv, which the
+virtual camera decodes with, asks libjpeg for the fast IDCT instead:
+`libyuv_decode_y` is its decode (on the qemu board the frames dotcamd
+measures are exactly that), and `encode_for_virtual_camera` writes a JPEG
+whose libyuv decode is close to the render, for checks against the truth.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import functools
 import io
 from pathlib import Path
 
@@ -63,6 +69,63 @@ def decode_y(data: bytes) -> np.ndarray:
     if im.mode != "YCbCr":
         raise ValueError(f"JPEG decoded as {im.mode}, not YCbCr")
     return np.ascontiguousarray(np.asarray(im)[:, :, 0])
+
+
+@functools.cache
+def _libyuv() -> ctypes.CDLL:
+    name = ctypes.util.find_library("yuv") or "libyuv.so.0"
+    try:
+        return ctypes.CDLL(name)
+    except OSError as e:
+        raise RuntimeError(f"libyuv is missing ({e}): apt-get install libyuv0 (scripts/deps.sh board)") from e
+
+
+def libyuv_decode_y(data: bytes, width: int = WIDTH, height: int = HEIGHT) -> np.ndarray:
+    """The JPEG's luma as libcamera's virtual camera hands it over: libyuv's
+    MJPGToI420, the call its image frame generator makes. libyuv asks libjpeg
+    for the fast integer IDCT (JDCT_IFAST), not the accurate one PIL decodes
+    with (`decode_y`): at quality 100 the two differ by up to 17 grey levels
+    at the dots' edges, enough to move their centres 0.03 px."""
+    y = np.zeros((height, width), np.uint8)
+    u = np.zeros(((height + 1) // 2, (width + 1) // 2), np.uint8)
+    v = np.zeros_like(u)
+    p = ctypes.c_void_p
+    cw = (width + 1) // 2
+    rc = _libyuv().MJPGToI420(
+        ctypes.c_char_p(data), ctypes.c_size_t(len(data)), y.ctypes.data_as(p), width,
+        u.ctypes.data_as(p), cw, v.ctypes.data_as(p), cw, width, height, width, height,
+    )  # fmt: skip
+    if rc != 0:
+        raise ValueError(f"libyuv could not decode the JPEG as {width}x{height} (MJPGToI420 returned {rc})")
+    return y
+
+
+#: Rounds of `encode_for_virtual_camera`: the decoded luma's error stops
+#: falling after 5-7 (0.71 grey levels RMS, from 1.04 for the plain encoding).
+PRECOMPENSATE_ROUNDS = 8
+
+
+def encode_for_virtual_camera(grey: np.ndarray, rounds: int = PRECOMPENSATE_ROUNDS) -> bytes:
+    """A quality-100 JPEG whose luma, decoded as the virtual camera decodes it
+    (`libyuv_decode_y`), is as close to grey as these rounds get: each round
+    adds the last decode's error to what is encoded; the round whose decode is
+    nearest grey (least squares) is kept. The fast IDCT's error is a function
+    of the image, so it is taken out before the camera sees it, as a real
+    camera's lens and sensor would not add it."""
+    target = np.ascontiguousarray(grey, dtype=np.uint8)
+    h, w = target.shape
+    want = target.astype(np.float64)
+    x = want.copy()
+    best: tuple[float, bytes] | None = None
+    for _ in range(rounds):
+        data = encode_jpeg(np.clip(np.rint(x), 0, 255).astype(np.uint8), 100)
+        err = want - libyuv_decode_y(data, w, h)
+        sq = float(np.mean(err * err))
+        if best is None or sq < best[0]:
+            best = (sq, data)
+        x += err
+    assert best is not None
+    return best[1]
 
 
 def write_pgm(path: Path, grey: np.ndarray) -> None:
