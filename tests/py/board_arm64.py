@@ -70,7 +70,9 @@ def newc_cpio(files: dict[str, bytes | Link], dirs: tuple[str, ...] = ()) -> byt
 class Board:
     """One booted board. `console` holds every console line so far."""
 
-    def __init__(self, out: Path, files: dict[str, bytes | Link], work: Path) -> None:
+    def __init__(
+        self, out: Path, files: dict[str, bytes | Link], work: Path, qemu_args: tuple[str, ...] = ()
+    ) -> None:
         work.mkdir(parents=True, exist_ok=True)
         extra = work / "run.cpio"
         extra.write_bytes(newc_cpio(files))
@@ -78,7 +80,7 @@ class Board:
         self.ptys: dict[str, str] = {}
         self._ready = threading.Event()
         self.proc = subprocess.Popen(
-            [str(BOOT), str(extra)],
+            [str(BOOT), str(extra), "--", *qemu_args],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
@@ -151,6 +153,14 @@ class Board:
 
     def console_text(self) -> str:
         return "\n".join(self.console)
+
+    def cut_power(self) -> None:
+        """Kills qemu at once, as pulling the board's power would: nothing the
+        guest has not yet handed to its disk reaches it."""
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+        self.stop()
 
     def stop(self) -> None:
         if self.proc.poll() is None:

@@ -32,7 +32,7 @@ from dotcal.calibration.solve import calibrate_images
 from dotcal.camera import model_difference
 from dotcal.cli import main
 from dotcal.device import protocol
-from dotcal.device.link import NakError, Session
+from dotcal.device.link import LinkError, NakError, Session
 from dotcal.device.protocol import NakCode
 
 WORK = ROOT / "build" / "board-arm64-test"
@@ -414,3 +414,132 @@ def test_unplug_and_replug_mid_stream(gpio_board: Board) -> None:
         s.stop_stream()
     _, pid_after = b.sh("pidof dotcamd")
     assert pid_after == pid  # dotcamd ran on throughout
+
+
+# ---- power cut during WRITE_CALIB: the store on a virtio-blk disk ----------
+
+#: ext4 and the virtio disk are modules in Debian's arm64 kernel (ext4's
+#: checksums take crc32c from the crypto API): loaded in this order.
+DISK_MODULES = (
+    "kernel/crypto/crc32c_generic.ko.xz",
+    "kernel/lib/crc16.ko.xz",
+    "kernel/fs/mbcache.ko.xz",
+    "kernel/fs/jbd2/jbd2.ko.xz",
+    "kernel/fs/ext4/ext4.ko.xz",
+    "kernel/drivers/block/virtio_blk.ko.xz",
+)
+STORE_DIR = "/var/lib/dotcamd/store"  # board.conf's store
+#: Power cuts; the first comes this long after WRITE_CALIB is sent, each next
+#: one later if the last came before the store had the new record, earlier if
+#: after: so they close in on the moments the store is being written.
+CUTS, FIRST_CUT_S, LATER_S, EARLIER_S = 7, 0.1, 0.05, 0.03
+
+
+def _disk_files(out: Path) -> dict[str, bytes | Link]:
+    """The disk's modules (decompressed: busybox's insmod reads no xz) and
+    an /etc/board.d script that mounts the disk as the store before dotcamd starts."""
+    import lzma
+
+    (kver,) = [p for p in (out / "base/modules/lib/modules").iterdir() if p.is_dir()]
+    files: dict[str, bytes | Link] = {}
+    names = []
+    for m in DISK_MODULES:
+        name = Path(m).name.removesuffix(".xz")
+        files[f"srv/ko/{name}"] = lzma.decompress((kver / m).read_bytes())
+        names.append(f"/srv/ko/{name}")
+    files["etc/board.d/store-disk.sh"] = (
+        f"for m in {' '.join(names)}; do\n"
+        '  insmod $m || echo "store-disk: insmod $m failed" >/dev/console\n'
+        "done\n"
+        "n=0; while [ ! -b /dev/vda ] && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done\n"
+        f"mkdir -p {STORE_DIR} && mount -t ext4 /dev/vda {STORE_DIR} ||"
+        " echo 'store-disk: mount /dev/vda failed' >/dev/console\n"
+    ).encode()
+    return files
+
+
+#: HELLOs (each on the pty opened afresh) before a rebooted board counts as silent.
+HELLO_TRIES = 6
+
+
+def _stored(b: Board, tries: list[int] | None = None) -> bytes | None:
+    """The record the store holds after this boot (None: none). Right after a
+    boot the first HELLO sometimes goes unanswered (seen on reboots here, the
+    relay's port reopening as the host's pty opens); opening the pty again
+    hangs the port up and the relay reopens it, so HELLO is asked again."""
+    status, mounts = b.sh("cat /proc/mounts")
+    assert status == 0 and f"/dev/vda {STORE_DIR} ext4" in mounts, mounts + b.console_text()
+    for attempt in range(1, HELLO_TRIES + 1):
+        with Session(b.link, timeout=10.0) as s:
+            try:
+                s.hello()
+            except LinkError as e:
+                if attempt == HELLO_TRIES:
+                    raise AssertionError(f"{e}\n{b.console_text()}") from None
+                continue
+            if tries is not None:
+                tries.append(attempt)
+            try:
+                return bytes(s.read_calib()["record"])
+            except NakError as e:
+                assert e.code == NakCode.NO_CALIB, e
+                return None
+    raise AssertionError("unreachable")
+
+
+def test_power_cut_during_write_calib_leaves_the_old_or_the_new_calibration(tmp_path: Path) -> None:
+    """The store on an ext4 disk made on the host with mke2fs (virtio-blk);
+    qemu is killed at points through a WRITE_CALIB; after each reboot the
+    camera holds the calibration it had before that write or the one written
+    (the new one, if the write was acknowledged), never anything else."""
+    import contextlib
+    import threading
+    import time
+
+    out = _board_dir()
+    disk = tmp_path / "store.img"
+    subprocess.run(["mke2fs", "-q", "-t", "ext4", "-F", str(disk), "32M"], check=True)
+    files = scenario_files(vc.render(vc.rig(2))) | _disk_files(out)
+    qemu = ("-drive", f"file={disk},if=none,format=raw,id=store", "-device", "virtio-blk-pci,drive=store")
+    old = _record(1, 1100.0)
+    with Board(out, files, WORK / "power", qemu) as b:
+        assert _stored(b) is None
+        with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+            s.write_calib(_record(0, 1099.0))
+            t0 = time.monotonic()
+            s.write_calib(old)
+            write_s = time.monotonic() - t0
+        b.cut_power()  # right after the answer: an acknowledged write is on the disk
+    seen: list[tuple[float, str, str]] = []
+    hellos: list[int] = []  # HELLOs each reboot took
+    new: bytes | None = None  # the record the last cut interrupted
+    acked: list[int] = []
+    cut_s = FIRST_CUT_S
+    for n in range(CUTS + 1):
+        with Board(out, files, WORK / "power", qemu) as b:
+            got = _stored(b, hellos)
+            if new is not None:  # the last cut's outcome, seen after this boot
+                outcome = "new" if got == new else "old" if got == old else "broken"
+                seen.append((round(cut_s, 3), "answered" if acked else "-", outcome))
+                assert outcome != "broken", (seen, got)
+                assert not acked or outcome == "new", seen  # an acknowledged write survives
+                old = got
+                cut_s = cut_s + LATER_S if outcome == "old" else max(0.0, cut_s - EARLIER_S)
+            elif got != old:
+                raise AssertionError(f"the first write did not survive: {got!r}")
+            if n == CUTS:
+                break
+            new, acked = _record(n + 2, 1101.0 + n), []
+
+            def write(s: Session, record: bytes = new, acked: list[int] = acked) -> None:
+                with contextlib.suppress(Exception):  # the link goes with the power
+                    acked.append(s.write_calib(record))
+
+            with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+                writer = threading.Thread(target=write, args=(s,), daemon=True)
+                writer.start()
+                time.sleep(cut_s)
+                b.cut_power()
+                writer.join(ANSWER_TIMEOUT_S + 5)
+    print(f"\nuncut WRITE_CALIB {write_s * 1000:.0f} ms; cuts (at, answered, after reboot): {seen}")
+    print(f"HELLOs a reboot took: {hellos}")
