@@ -183,6 +183,7 @@ def _live_calibration(tmp: Path, files: dict[str, bytes | Link], name: str) -> t
     (the result, `dotcal info --json` afterwards, the console)."""
     out = _board_dir()
     with Board(out, files, WORK / name) as b:
+        _wake_link(b)
         result_file = tmp / f"{name}.json"
         args = ["calibrate", "--port", b.link, "--target", TARGET, "--views", str(LIVE_VIEWS)]
         args += ["--average", str(AVERAGE)]
@@ -458,15 +459,29 @@ def _disk_files(out: Path) -> dict[str, bytes | Link]:
     return files
 
 
-#: HELLOs (each on the pty opened afresh) before a rebooted board counts as silent.
+#: HELLOs (each on the pty opened afresh) before a booted board counts as silent.
 HELLO_TRIES = 6
 
 
-def _stored(b: Board, tries: list[int] | None = None) -> bytes | None:
-    """The record the store holds after this boot (None: none). Right after a
-    boot the first HELLO sometimes goes unanswered (seen on reboots here, the
+def _wake_link(b: Board) -> int:
+    """Asks HELLO until dotcamd answers; how many it took. Right after a boot
+    the first HELLO sometimes goes unanswered (seen on reboots here, the
     relay's port reopening as the host's pty opens); opening the pty again
     hangs the port up and the relay reopens it, so HELLO is asked again."""
+    for attempt in range(1, HELLO_TRIES + 1):
+        with Session(b.link, timeout=10.0) as s:
+            try:
+                s.hello()
+                return attempt
+            except LinkError as e:
+                if attempt == HELLO_TRIES:
+                    raise AssertionError(f"{e}\n{b.console_text()}") from None
+    raise AssertionError("unreachable")
+
+
+def _stored(b: Board, tries: list[int] | None = None) -> bytes | None:
+    """The record the store holds after this boot (None: none); HELLO asked
+    as `_wake_link` does, the record read in the session that answered."""
     status, mounts = b.sh("cat /proc/mounts")
     assert status == 0 and f"/dev/vda {STORE_DIR} ext4" in mounts, mounts + b.console_text()
     for attempt in range(1, HELLO_TRIES + 1):
