@@ -19,18 +19,20 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 import virtual_camera as vc
 from board_arm64 import ROOT, Board, Link
+from dotcal.calibration.solve import calibrate_images
 from dotcal.camera import model_difference
 from dotcal.cli import main
 from dotcal.device import protocol
-from dotcal.device.link import NakError, Session
+from dotcal.device.link import LinkError, NakError, Session
 from dotcal.device.protocol import NakCode
 
 WORK = ROOT / "build" / "board-arm64-test"
@@ -63,20 +65,24 @@ HOLD_FILES = 6
 HOLD_FRAMES = 6
 AVERAGE = 3  # frames averaged per view in both runs (dotcal's --average)
 #: The virtual camera decodes with libyuv, whose MJPEG decoder asks libjpeg
-#: for its fast integer IDCT; at virtual_camera.QUALITY (95, chosen with
-#: PIL's accurate one) that gave 0.031 px reprojection RMS per view here
-#: against camera_file's 0.0065, and 2.4-15x camera_file's model error.
-LIVE_QUALITY = 100
+#: for its fast integer IDCT: a plain JPEG of a view (quality 95 or 100)
+#: reaches dotcamd with its dots' centres moved 0.03 px, which made 0.122 px
+#: of model error here against camera_file's 0.0084. The live views are
+#: encoded against that decoder (virtual_camera.encode_for_virtual_camera).
+LIVE_ENCODING = "quality 100, precompensated for libyuv's decoder"
 
 
 def scenario_files(
-    views: list, extra: dict[str, bytes | Link] | None = None, hold: int = 1, quality: int = vc.QUALITY
+    views: list,
+    extra: dict[str, bytes | Link] | None = None,
+    hold: int = 1,
+    encode: Callable[[np.ndarray], bytes] = lambda grey: vc.encode_jpeg(grey, vc.QUALITY),
 ) -> dict[str, bytes | Link]:
-    """The virtual camera's frames (each view named `hold` times) and
-    virtual.yaml, as paths in the guest."""
+    """The virtual camera's frames (each view encoded once, named `hold`
+    times) and virtual.yaml, as paths in the guest."""
     files: dict[str, bytes | Link] = {}
     for k, v in enumerate(views):
-        files[f"srv/jpeg/{k}.jpg"] = vc.encode_jpeg(v.image, quality)
+        files[f"srv/jpeg/{k}.jpg"] = encode(v.image)
         for j in range(hold):
             files[f"srv/frames/{k * hold + j}.jpg"] = Link(f"/srv/jpeg/{k}.jpg")
     files[str(vc.YAML_IN_ROOT)] = vc.virtual_yaml(FRAMES_IN_GUEST).encode()
@@ -177,6 +183,7 @@ def _live_calibration(tmp: Path, files: dict[str, bytes | Link], name: str) -> t
     (the result, `dotcal info --json` afterwards, the console)."""
     out = _board_dir()
     with Board(out, files, WORK / name) as b:
+        _wake_link(b)
         result_file = tmp / f"{name}.json"
         args = ["calibrate", "--port", b.link, "--target", TARGET, "--views", str(LIVE_VIEWS)]
         args += ["--average", str(AVERAGE)]
@@ -194,8 +201,19 @@ def live_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     tmp = tmp_path_factory.mktemp("live")
     rig = vc.rig(RENDERED_VIEWS)
     views = vc.render(rig)
-    files = scenario_files(views, hold=HOLD_FILES, quality=LIVE_QUALITY)
+    files = scenario_files(views, hold=HOLD_FILES, encode=vc.encode_for_virtual_camera)
     live, info, console = _live_calibration(tmp, files, "virtual")
+    # The same views as the host decodes them with libyuv, calibrated from files:
+    # if the guest's frames are exactly that decode (no frames of two views
+    # mixed, no scaling), the two calibrations are the same numbers.
+    decoded = tmp / "libyuv"
+    decoded.mkdir()
+    for n, view in enumerate(live["views"]):
+        k = min(range(len(rig.poses)), key=lambda i: float(np.linalg.norm(rig.poses[i].rvec - view["rvec"])))
+        data = files[f"srv/jpeg/{k}.jpg"]
+        assert isinstance(data, bytes)
+        vc.write_pgm(decoded / f"{n:03d}.pgm", vc.libyuv_decode_y(data))
+    on_host = calibrate_images(sorted(decoded.glob("*.pgm")), TARGET).result
     # camera_file serves each image once: HOLD_FRAMES names per view.
     pgm: dict[str, bytes | Link] = {}
     for k, v in enumerate(views):
@@ -211,16 +229,17 @@ def live_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     print(
         f"\nmodel error against the renders' truth, rotation-compensated RMS / max px"
         f" (reprojection RMS px):"
-        f"\n  virtual camera (JPEG q{LIVE_QUALITY}, libcamera 0.4, aarch64): "
+        f"\n  virtual camera (JPEG {LIVE_ENCODING}, libcamera 0.4, aarch64): "
         f"{d_live.rms_rotation_compensated_px:.4f} / {d_live.max_rotation_compensated_px:.4f}"
         f" ({live['rms_px']:.4f})"
-        f"\n  camera_file (PGM, aarch64):                          "
+        f"\n  camera_file (PGM, aarch64): "
         f"{d_file.rms_rotation_compensated_px:.4f} / {d_file.max_rotation_compensated_px:.4f}"
         f" ({lossless['rms_px']:.4f})"
     )
     return {
         "live": live, "info": info, "console": console, "lossless": lossless,
         "info_files": info_files, "console_files": console_files, "d_live": d_live, "d_file": d_file,
+        "on_host": on_host,
     }  # fmt: skip
 
 
@@ -240,16 +259,28 @@ def test_live_calibration_through_the_virtual_camera_with_flash(live_runs: dict)
         assert info["calibration"]["present"] and info["calibration"]["crc"] == run["flash"]["crc"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="acceptance 2 not met yet: the virtual camera's views give 0.020-0.129 px against camera_file's "
-    "0.0084 (reprojection 0.031 px a view against 0.0065), at JPEG quality 95 and 100 alike",
-)
 def test_virtual_camera_model_error_within_the_factor_of_camera_file(live_runs: dict) -> None:
     """Acceptance 2: the virtual camera's model error against the renders'
     truth within JPEG_FACTOR of the same views served losslessly by camera_file."""
-    d_live, d_file = live_runs["d_live"], live_runs["d_file"]
-    assert d_live.rms_rotation_compensated_px <= JPEG_FACTOR * d_file.rms_rotation_compensated_px
+    live = live_runs["d_live"].rms_rotation_compensated_px
+    lossless = live_runs["d_file"].rms_rotation_compensated_px
+    print(
+        f"\nrotation-compensated model error RMS: virtual camera {live:.4f} px, camera_file {lossless:.4f} px"
+        f" ({live / lossless:.2f}x, bound {JPEG_FACTOR}x)"
+    )
+    assert live <= JPEG_FACTOR * lossless
+
+
+def test_virtual_camera_frames_are_libyuvs_decode_of_the_files(live_runs: dict) -> None:
+    """What dotcamd measured through the virtual camera is exactly what the
+    host gets decoding the served files with libyuv: each frame is one whole
+    image file, as the pipeline decoded it, unscaled and unmixed; so the
+    virtual camera's accuracy is its decoder's, which the host can see."""
+    live, on_host = live_runs["live"], live_runs["on_host"]
+    for key in ("fx", "fy", "cx", "cy"):
+        assert abs(live["camera"][key] - on_host["camera"][key]) < 1e-6, (key, live["camera"], on_host)
+    assert np.allclose(live["camera"]["dist"], on_host["camera"]["dist"], atol=1e-9, rtol=0)
+    assert abs(live["rms_px"] - on_host["rms_px"]) < 1e-9
 
 
 # ---- real GPIO lines (gpio-sim) and the real gadget ------------------------
@@ -384,3 +415,146 @@ def test_unplug_and_replug_mid_stream(gpio_board: Board) -> None:
         s.stop_stream()
     _, pid_after = b.sh("pidof dotcamd")
     assert pid_after == pid  # dotcamd ran on throughout
+
+
+# ---- power cut during WRITE_CALIB: the store on a virtio-blk disk ----------
+
+#: ext4 and the virtio disk are modules in Debian's arm64 kernel (ext4's
+#: checksums take crc32c from the crypto API): loaded in this order.
+DISK_MODULES = (
+    "kernel/crypto/crc32c_generic.ko.xz",
+    "kernel/lib/crc16.ko.xz",
+    "kernel/fs/mbcache.ko.xz",
+    "kernel/fs/jbd2/jbd2.ko.xz",
+    "kernel/fs/ext4/ext4.ko.xz",
+    "kernel/drivers/block/virtio_blk.ko.xz",
+)
+STORE_DIR = "/var/lib/dotcamd/store"  # board.conf's store
+#: Power cuts; the first comes this long after WRITE_CALIB is sent, each next
+#: one later if the last came before the store had the new record, earlier if
+#: after: so they close in on the moments the store is being written.
+CUTS, FIRST_CUT_S, LATER_S, EARLIER_S = 7, 0.1, 0.05, 0.03
+
+
+def _disk_files(out: Path) -> dict[str, bytes | Link]:
+    """The disk's modules (decompressed: busybox's insmod reads no xz) and
+    an /etc/board.d script that mounts the disk as the store before dotcamd starts."""
+    import lzma
+
+    (kver,) = [p for p in (out / "base/modules/lib/modules").iterdir() if p.is_dir()]
+    files: dict[str, bytes | Link] = {}
+    names = []
+    for m in DISK_MODULES:
+        name = Path(m).name.removesuffix(".xz")
+        files[f"srv/ko/{name}"] = lzma.decompress((kver / m).read_bytes())
+        names.append(f"/srv/ko/{name}")
+    files["etc/board.d/store-disk.sh"] = (
+        f"for m in {' '.join(names)}; do\n"
+        '  insmod $m || echo "store-disk: insmod $m failed" >/dev/console\n'
+        "done\n"
+        "n=0; while [ ! -b /dev/vda ] && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done\n"
+        f"mkdir -p {STORE_DIR} && mount -t ext4 /dev/vda {STORE_DIR} ||"
+        " echo 'store-disk: mount /dev/vda failed' >/dev/console\n"
+    ).encode()
+    return files
+
+
+#: HELLOs (each on the pty opened afresh) before a booted board counts as silent.
+HELLO_TRIES = 6
+
+
+def _wake_link(b: Board) -> int:
+    """Asks HELLO until dotcamd answers; how many it took. Right after a boot
+    the first HELLO sometimes goes unanswered (seen on reboots here, the
+    relay's port reopening as the host's pty opens); opening the pty again
+    hangs the port up and the relay reopens it, so HELLO is asked again."""
+    for attempt in range(1, HELLO_TRIES + 1):
+        with Session(b.link, timeout=10.0) as s:
+            try:
+                s.hello()
+                return attempt
+            except LinkError as e:
+                if attempt == HELLO_TRIES:
+                    raise AssertionError(f"{e}\n{b.console_text()}") from None
+    raise AssertionError("unreachable")
+
+
+def _stored(b: Board, tries: list[int] | None = None) -> bytes | None:
+    """The record the store holds after this boot (None: none); HELLO asked
+    as `_wake_link` does, the record read in the session that answered."""
+    status, mounts = b.sh("cat /proc/mounts")
+    assert status == 0 and f"/dev/vda {STORE_DIR} ext4" in mounts, mounts + b.console_text()
+    for attempt in range(1, HELLO_TRIES + 1):
+        with Session(b.link, timeout=10.0) as s:
+            try:
+                s.hello()
+            except LinkError as e:
+                if attempt == HELLO_TRIES:
+                    raise AssertionError(f"{e}\n{b.console_text()}") from None
+                continue
+            if tries is not None:
+                tries.append(attempt)
+            try:
+                return bytes(s.read_calib()["record"])
+            except NakError as e:
+                assert e.code == NakCode.NO_CALIB, e
+                return None
+    raise AssertionError("unreachable")
+
+
+def test_power_cut_during_write_calib_leaves_the_old_or_the_new_calibration(tmp_path: Path) -> None:
+    """The store on an ext4 disk made on the host with mke2fs (virtio-blk);
+    qemu is killed at points through a WRITE_CALIB; after each reboot the
+    camera holds the calibration it had before that write or the one written
+    (the new one, if the write was acknowledged), never anything else."""
+    import contextlib
+    import threading
+    import time
+
+    out = _board_dir()
+    disk = tmp_path / "store.img"
+    subprocess.run(["mke2fs", "-q", "-t", "ext4", "-F", str(disk), "32M"], check=True)
+    files = scenario_files(vc.render(vc.rig(2))) | _disk_files(out)
+    qemu = ("-drive", f"file={disk},if=none,format=raw,id=store", "-device", "virtio-blk-pci,drive=store")
+    old = _record(1, 1100.0)
+    with Board(out, files, WORK / "power", qemu) as b:
+        assert _stored(b) is None
+        with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+            s.write_calib(_record(0, 1099.0))
+            t0 = time.monotonic()
+            s.write_calib(old)
+            write_s = time.monotonic() - t0
+        b.cut_power()  # right after the answer: an acknowledged write is on the disk
+    seen: list[tuple[float, str, str]] = []
+    hellos: list[int] = []  # HELLOs each reboot took
+    new: bytes | None = None  # the record the last cut interrupted
+    acked: list[int] = []
+    cut_s = FIRST_CUT_S
+    for n in range(CUTS + 1):
+        with Board(out, files, WORK / "power", qemu) as b:
+            got = _stored(b, hellos)
+            if new is not None:  # the last cut's outcome, seen after this boot
+                outcome = "new" if got == new else "old" if got == old else "broken"
+                seen.append((round(cut_s, 3), "answered" if acked else "-", outcome))
+                assert outcome != "broken", (seen, got)
+                assert not acked or outcome == "new", seen  # an acknowledged write survives
+                old = got
+                cut_s = cut_s + LATER_S if outcome == "old" else max(0.0, cut_s - EARLIER_S)
+            elif got != old:
+                raise AssertionError(f"the first write did not survive: {got!r}")
+            if n == CUTS:
+                break
+            new, acked = _record(n + 2, 1101.0 + n), []
+
+            def write(s: Session, record: bytes = new, acked: list[int] = acked) -> None:
+                with contextlib.suppress(Exception):  # the link goes with the power
+                    acked.append(s.write_calib(record))
+
+            with Session(b.link, timeout=ANSWER_TIMEOUT_S) as s:
+                writer = threading.Thread(target=write, args=(s,), daemon=True)
+                writer.start()
+                time.sleep(cut_s)
+                b.cut_power()
+                writer.join(ANSWER_TIMEOUT_S + 5)
+    print(f"\nuncut WRITE_CALIB {write_s * 1000:.0f} ms; cuts (at, answered, after reboot): {seen}")
+    print(f"HELLOs a reboot took: {hellos}")
