@@ -299,3 +299,19 @@ def raw_answer(session: Any, msg_type: Any, seq: int, payload: bytes) -> dict[st
             if m.seq == seq and m.type in (MessageType.NAK, MessageType.ACK):
                 return {"type": m.type, **m.fields}
     raise AssertionError(f"no answer to {msg_type} seq {seq}")
+
+
+def built_or_skip(env: str, default: str, marker: str, make: str, what: str) -> Path:
+    """The folder a slow make target builds (`what`, by `make`): $env when set (absolute,
+    or relative to the tree), else ROOT/default. A folder without `marker` skips the test,
+    or fails it when $env named that folder: a path given by hand must hold what it says."""
+    import pytest
+
+    given = os.environ.get(env)
+    out = Path(given) if given else ROOT / default
+    out = out if out.is_absolute() else ROOT / out
+    if not (out / marker).exists():
+        if given:
+            pytest.fail(f"{env}={given}: no {what} there ({make})")
+        pytest.skip(f"no {what}: {make} (or set {env})")
+    return out

@@ -34,6 +34,7 @@ from dotcal.cli import main
 from dotcal.device import protocol
 from dotcal.device.link import LinkError, NakError, Session
 from dotcal.device.protocol import NakCode
+from emu_util import built_or_skip
 
 WORK = ROOT / "build" / "board-arm64-test"
 FRAMES_IN_GUEST = "/srv/frames/"
@@ -44,14 +45,9 @@ ANSWER_TIMEOUT_S = 30.0  # an answer; dotcal's 3 s is for a real board
 
 
 def _board_dir() -> Path:
-    given = os.environ.get("DOTCAL_BOARD_ARM64")
-    out = Path(given) if given else ROOT / "build" / "board-arm64"
-    out = out if out.is_absolute() else ROOT / out
-    if not (out / "board.cpio").exists():
-        if given:
-            pytest.fail(f"DOTCAL_BOARD_ARM64={given}: no board there (make board-arm64)")
-        pytest.skip("no qemu arm64 board: make board-arm64 (or set DOTCAL_BOARD_ARM64)")
-    return out
+    return built_or_skip(
+        "DOTCAL_BOARD_ARM64", "build/board-arm64", "board.cpio", "make board-arm64", "qemu arm64 board"
+    )
 
 
 #: The virtual camera serves each image file for 4 frames, and it makes a

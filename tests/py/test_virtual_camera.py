@@ -32,7 +32,7 @@ from pathlib import Path
 import pytest
 
 import virtual_camera as vc
-from emu_util import ROOT
+from emu_util import ROOT, built_or_skip
 
 EXIT_START = 2  # firmware/programs/program.h DC_PROGRAM_EXIT_START: a back-end did not start
 RUN_TIMEOUT_S = 120.0  # the root's start-up included; dotcamd itself needs about a second
@@ -40,14 +40,9 @@ WORK = ROOT / "build" / "virtual-camera"  # inside the tree: the root sees it at
 
 
 def _root() -> Path:
-    given = os.environ.get("DOTCAL_TRIXIE_ROOT")
-    root = Path(given) if given else ROOT / "build" / "root-trixie"
-    root = root if root.is_absolute() else ROOT / root
-    if not (root / "usr/bin/env").exists():
-        if given:
-            pytest.fail(f"DOTCAL_TRIXIE_ROOT={given}: no root there (make root-trixie)")
-        pytest.skip("no Debian 13 root: make root-trixie (or set DOTCAL_TRIXIE_ROOT)")
-    return root
+    return built_or_skip(
+        "DOTCAL_TRIXIE_ROOT", "build/root-trixie", "usr/bin/env", "make root-trixie", "Debian 13 root"
+    )
 
 
 def _inside(path: Path) -> str:
